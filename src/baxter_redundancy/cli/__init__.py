@@ -1,0 +1,17 @@
+"""The ``baxter-redundancy`` command line (typer).
+
+Each command lives in its own module of this package and registers itself on
+:data:`app`; heavy imports happen inside the commands, so ``--help`` is instant.
+"""
+
+from __future__ import annotations
+
+from baxter_redundancy.cli._app import app
+from baxter_redundancy.cli import model as _model  # noqa: F401  (registers `model`)
+
+__all__ = ["app", "main"]
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()

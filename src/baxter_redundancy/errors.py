@@ -1,0 +1,54 @@
+"""The package's exception hierarchy.
+
+Every error raised on purpose by baxter-redundancy derives from
+:class:`BaxterRedundancyError`, so callers can catch one type. Messages name what
+is wrong: the joint, the value, the limit, the key of a config file.
+"""
+
+from __future__ import annotations
+
+
+class BaxterRedundancyError(Exception):
+    """Base class of every error raised on purpose by this package."""
+
+
+class InputError(BaxterRedundancyError, ValueError):
+    """An argument has the wrong shape, a non-finite value or an unknown name."""
+
+
+class JointLimitError(InputError):
+    """A joint configuration lies outside the joint limits.
+
+    Attributes:
+        joint: name of the first offending joint, e.g. ``"left_e1"``.
+        value: its value (rad).
+        lower: lower limit (rad).
+        upper: upper limit (rad).
+        index: index into the batch (flattened) of the offending configuration.
+    """
+
+    def __init__(
+        self, joint: str, value: float, lower: float, upper: float, index: int = 0
+    ) -> None:
+        self.joint, self.value, self.lower, self.upper, self.index = (
+            joint,
+            value,
+            lower,
+            upper,
+            index,
+        )
+        side = "below the lower" if value < lower else "above the upper"
+        where = f" (configuration {index} of the batch)" if index else ""
+        super().__init__(
+            f"joint {joint} = {value:.6g} rad is {side} limit "
+            f"[{lower:.6g}, {upper:.6g}] rad{where}; pass check_limits=False to analyse "
+            "configurations outside the limits"
+        )
+
+
+class ConfigError(BaxterRedundancyError, ValueError):
+    """An experiment or search configuration is invalid (names the key)."""
+
+
+class SingularityError(BaxterRedundancyError, ArithmeticError):
+    """A computation needs a full-rank Jacobian and the arm is singular."""

@@ -1,0 +1,50 @@
+"""The one implementation of the maths: DH chains, FK, Jacobians, manipulability.
+
+Pure array functions, batched over leading axes; the hot loops are numba kernels
+in this package, compiled lazily and cached.
+"""
+
+from baxter_redundancy.kinematics.chain import (
+    DHChain,
+    forward_kinematics,
+    frames,
+    hessian,
+    jacobian,
+    manipulability_gradient,
+    state,
+    manipulability_of_configurations,
+)
+from baxter_redundancy.kinematics.manipulability import (
+    ball_volume,
+    condition_number,
+    ellipsoid_axes,
+    ellipsoid_volume,
+    manipulability,
+    min_singular_value,
+    select_axes,
+    singular_values,
+)
+from baxter_redundancy.kinematics.transforms import rot_x, rot_z, transform, translation
+
+__all__ = [
+    "DHChain",
+    "ball_volume",
+    "condition_number",
+    "ellipsoid_axes",
+    "ellipsoid_volume",
+    "forward_kinematics",
+    "frames",
+    "hessian",
+    "jacobian",
+    "manipulability",
+    "manipulability_gradient",
+    "manipulability_of_configurations",
+    "min_singular_value",
+    "rot_x",
+    "rot_z",
+    "select_axes",
+    "singular_values",
+    "state",
+    "transform",
+    "translation",
+]

@@ -1,0 +1,231 @@
+"""The batched manipulability kernel for 7-joint chains (the search's hot loop).
+
+It computes the same quantity as :func:`state_many` (Yoshikawa's 6D w of the
+geometric Jacobian) with the same modified-DH step and the same Gram-Schmidt
+determinant, rearranged so that LLVM vectorises it across configurations:
+
+* w does not depend on theta_1 or theta_7 (joint 1 turns the whole arm rigidly,
+  joint 7 spins frame {7} about its own axis: neither changes the joint axes
+  relative to one another), so only joints 2-6 are evaluated;
+* w does not depend on the reference point of the Jacobian (changing it multiplies
+  J by a block-triangular matrix of determinant 1), so the origin of frame {7} is
+  used, which needs no tool transform;
+* sine and cosine are evaluated by a branch-free polynomial (below) instead of
+  the C library, so the loop body is straight-line code;
+* everything lives in scalars: the loop body has no arrays, calls or branches.
+
+The test-suite checks this kernel against the general one to 1e-13 relative.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+# Cody-Waite split of pi/2: _PIO2_HI has 33 significant bits, so k * _PIO2_HI is
+# exact for |k| < 2^20; _PIO2_LO carries the rest of pi/2.
+_PIO2_HI = 1.5707963267341256
+_PIO2_LO = math.pi / 2 - _PIO2_HI
+_TWO_OVER_PI = 2.0 / math.pi
+
+# Taylor coefficients 1/n! with alternating signs; on |r| <= pi/4 the first
+# omitted term is below 1e-19, a fraction of an ulp.
+_S3, _S5, _S7, _S9 = -1 / 6, 1 / 120, -1 / 5040, 1 / 362880
+_S11, _S13, _S15, _S17 = -1 / 39916800, 1 / 6227020800, -1 / 1307674368000, 1 / 355687428096000
+_C2, _C4, _C6, _C8 = -1 / 2, 1 / 24, -1 / 720, 1 / 40320
+_C10, _C12, _C14, _C16 = -1 / 3628800, 1 / 479001600, -1 / 87178291200, 1 / 20922789888000
+_C18 = -1 / 6402373705728000
+
+
+@njit(cache=True)
+def sincos(x):  # pragma: no cover - compiled
+    """(sin x, cos x) to about 1 ulp for |x| < 1e5, branch-free (vectorisable)."""
+    k = np.rint(x * _TWO_OVER_PI)
+    r = (x - k * _PIO2_HI) - k * _PIO2_LO
+    r2 = r * r
+    s = r + r * r2 * (
+        _S3
+        + r2 * (_S5 + r2 * (_S7 + r2 * (_S9 + r2 * (_S11 + r2 * (_S13 + r2 * (_S15 + r2 * _S17))))))
+    )
+    c = 1.0 + r2 * (
+        _C2
+        + r2
+        * (
+            _C4
+            + r2 * (_C6 + r2 * (_C8 + r2 * (_C10 + r2 * (_C12 + r2 * (_C14 + r2 * (_C16 + r2 * _C18))))))
+        )
+    )
+    quad = k - 4.0 * np.floor(k * 0.25)  # 0, 1, 2, 3
+    odd = (quad == 1.0) | (quad == 3.0)
+    sv = c if odd else s
+    cv = s if odd else c
+    sin_x = -sv if quad >= 2.0 else sv
+    cos_x = -cv if (quad == 1.0) | (quad == 2.0) else cv
+    return sin_x, cos_x
+
+
+@njit(cache=True)
+def _step(R, p, ca, sa, a, d, ct, st):  # pragma: no cover - compiled
+    """One modified-DH step on scalars; same formulas as frames_one."""
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+    m0 = r01 * ca + r02 * sa
+    m1 = r11 * ca + r12 * sa
+    m2 = r21 * ca + r22 * sa
+    n0 = r02 * ca - r01 * sa
+    n1 = r12 * ca - r11 * sa
+    n2 = r22 * ca - r21 * sa
+    R2 = (
+        r00 * ct + m0 * st,
+        -r00 * st + m0 * ct,
+        n0,
+        r10 * ct + m1 * st,
+        -r10 * st + m1 * ct,
+        n1,
+        r20 * ct + m2 * st,
+        -r20 * st + m2 * ct,
+        n2,
+    )
+    p2 = (p[0] + r00 * a + n0 * d, p[1] + r10 * a + n1 * d, p[2] + r20 * a + n2 * d)
+    return R2, p2
+
+
+@njit(cache=True)
+def _column(R, o, p):  # pragma: no cover - compiled
+    """Jacobian column [z x (p - o); z] of a joint with frame rotation R, origin o."""
+    zx, zy, zz = R[2], R[5], R[8]
+    rx, ry, rz = p[0] - o[0], p[1] - o[1], p[2] - o[2]
+    return (zy * rz - zz * ry, zz * rx - zx * rz, zx * ry - zy * rx, zx, zy, zz)
+
+
+@njit(cache=True)
+def _dot7(u, v):  # pragma: no cover - compiled
+    return (
+        u[0] * v[0]
+        + u[1] * v[1]
+        + u[2] * v[2]
+        + u[3] * v[3]
+        + u[4] * v[4]
+        + u[5] * v[5]
+        + u[6] * v[6]
+    )
+
+
+@njit(cache=True)
+def _axpy7(s, u, v):  # pragma: no cover - compiled
+    """v - s u."""
+    return (
+        v[0] - s * u[0],
+        v[1] - s * u[1],
+        v[2] - s * u[2],
+        v[3] - s * u[3],
+        v[4] - s * u[4],
+        v[5] - s * u[5],
+        v[6] - s * u[6],
+    )
+
+
+@njit(cache=True)
+def _unit7(v):  # pragma: no cover - compiled
+    """(v / |v|, |v|); a zero vector stays zero."""
+    nrm = _dot7(v, v) ** 0.5  # ** 0.5 (not sqrt) lets LLVM vectorise
+    inv = 1.0 / nrm if nrm > 0.0 else 0.0
+    return (
+        (v[0] * inv, v[1] * inv, v[2] * inv, v[3] * inv, v[4] * inv, v[5] * inv, v[6] * inv),
+        nrm,
+    )
+
+
+@njit(cache=True)
+def _row(dh, i):  # pragma: no cover - compiled
+    """Row i of a DH table as a tuple (read once, before the hot loop)."""
+    return (dh[i, 0], dh[i, 1], dh[i, 2], dh[i, 3], dh[i, 4])
+
+
+@njit(cache=True)
+def _link(R, o, row, q):  # pragma: no cover - compiled
+    st, ct = sincos(q + row[4])
+    return _step(R, o, row[0], row[1], row[2], row[3], ct, st)
+
+
+@njit(cache=True)
+def w7_scalar(q2, q3, q4, q5, q6, rows):  # pragma: no cover - compiled
+    """6D manipulability of a 7-joint chain from its joints 2-6.
+
+    ``rows`` holds the seven DH rows as tuples (see _row); theta_1 = theta_7 = 0.
+    """
+    d1, d2, d3, d4, d5, d6, d7 = rows
+    eye = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+    R1, o1 = _link(eye, (0.0, 0.0, 0.0), d1, 0.0)
+    R2, o2 = _link(R1, o1, d2, q2)
+    R3, o3 = _link(R2, o2, d3, q3)
+    R4, o4 = _link(R3, o3, d4, q4)
+    R5, o5 = _link(R4, o4, d5, q5)
+    R6, o6 = _link(R5, o5, d6, q6)
+    R7, o7 = _link(R6, o6, d7, 0.0)
+    j1 = _column(R1, o1, o7)
+    j2 = _column(R2, o2, o7)
+    j3 = _column(R3, o3, o7)
+    j4 = _column(R4, o4, o7)
+    j5 = _column(R5, o5, o7)
+    j6 = _column(R6, o6, o7)
+    j7 = _column(R7, o7, o7)
+    # The six rows of J (each a 7-vector), then Gram-Schmidt as in gram_lower.
+    a = (j1[0], j2[0], j3[0], j4[0], j5[0], j6[0], j7[0])
+    b = (j1[1], j2[1], j3[1], j4[1], j5[1], j6[1], j7[1])
+    c = (j1[2], j2[2], j3[2], j4[2], j5[2], j6[2], j7[2])
+    d = (j1[3], j2[3], j3[3], j4[3], j5[3], j6[3], j7[3])
+    e = (j1[4], j2[4], j3[4], j4[4], j5[4], j6[4], j7[4])
+    f = (j1[5], j2[5], j3[5], j4[5], j5[5], j6[5], j7[5])
+    ua, na = _unit7(a)
+    b = _axpy7(_dot7(ua, b), ua, b)
+    ub, nb = _unit7(b)
+    c = _axpy7(_dot7(ua, c), ua, c)
+    c = _axpy7(_dot7(ub, c), ub, c)
+    uc, nc = _unit7(c)
+    d = _axpy7(_dot7(ua, d), ua, d)
+    d = _axpy7(_dot7(ub, d), ub, d)
+    d = _axpy7(_dot7(uc, d), uc, d)
+    ud, nd = _unit7(d)
+    e = _axpy7(_dot7(ua, e), ua, e)
+    e = _axpy7(_dot7(ub, e), ub, e)
+    e = _axpy7(_dot7(uc, e), uc, e)
+    e = _axpy7(_dot7(ud, e), ud, e)
+    ue, ne = _unit7(e)
+    f = _axpy7(_dot7(ua, f), ua, f)
+    f = _axpy7(_dot7(ub, f), ub, f)
+    f = _axpy7(_dot7(uc, f), uc, f)
+    f = _axpy7(_dot7(ud, f), ud, f)
+    f = _axpy7(_dot7(ue, f), ue, f)
+    nf = _dot7(f, f) ** 0.5
+    return na * nb * nc * nd * ne * nf
+
+
+_BLOCK = 1024
+
+
+@njit(cache=True, parallel=True)
+def w7_many(Q, dh, out):  # pragma: no cover - compiled
+    """w of each row of Q (N, 7), in parallel blocks of vectorised loops."""
+    N = Q.shape[0]
+    nblocks = (N + _BLOCK - 1) // _BLOCK
+    for blk in prange(nblocks):
+        rows = (_row(dh, 0), _row(dh, 1), _row(dh, 2), _row(dh, 3), _row(dh, 4), _row(dh, 5), _row(dh, 6))
+        lo = blk * _BLOCK
+        hi = min(N, lo + _BLOCK)
+        for k in range(lo, hi):
+            out[k] = w7_scalar(Q[k, 1], Q[k, 2], Q[k, 3], Q[k, 4], Q[k, 5], rows)
+
+
+@njit(cache=True, parallel=True)
+def w7_columns(q2, q3, q4, q5, q6, dh, out):  # pragma: no cover - compiled
+    """w for joint columns given as five (N,) arrays (contiguous: best vectorised)."""
+    N = q2.shape[0]
+    nblocks = (N + _BLOCK - 1) // _BLOCK
+    for blk in prange(nblocks):
+        rows = (_row(dh, 0), _row(dh, 1), _row(dh, 2), _row(dh, 3), _row(dh, 4), _row(dh, 5), _row(dh, 6))
+        lo = blk * _BLOCK
+        hi = min(N, lo + _BLOCK)
+        for k in range(lo, hi):
+            out[k] = w7_scalar(q2[k], q3[k], q4[k], q5[k], q6[k], rows)

@@ -1,0 +1,261 @@
+"""Serial chains in modified DH, and their batched kinematics.
+
+A :class:`DHChain` holds the numbers (DH table, joint limits, tool transform);
+the functions here validate the joint input once and call the numba kernels.
+Shapes: ``q`` is ``(..., n)``; poses ``(..., 4, 4)``; Jacobians ``(..., 6, n)``
+with rows ``[v; omega]`` (1.27); Hessians ``(..., n, 6, n)`` with ``H[..., i, :, :]
+= dJ/dq_i``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.errors import InputError, JointLimitError
+from baxter_redundancy.kinematics import _fastw, _kernels
+
+JacobianFrame = Literal["base", "body", "tool"]
+PoseFrame = Literal["base", "body"]
+
+
+def _snap(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Round cos/sin of multiples of 90 degrees to exact 0 and +-1."""
+    x = np.where(np.abs(x) < 1e-15, 0.0, x)
+    return np.where(np.abs(np.abs(x) - 1.0) < 1e-15, np.sign(x), x)
+
+
+@dataclass(frozen=True, eq=False)
+class DHChain:
+    """A revolute serial chain in modified DH (Craig), thesis (1.17)-(1.19).
+
+    Attributes:
+        joint_names: names of the n joints.
+        alpha, a, d, offset: DH columns alpha_{i-1} (rad), a_{i-1} (m), d_i (m) and
+            the constant added to theta_i (rad), each (n,).
+        lower, upper: joint limits (rad), (n,).
+        T_body_base: pose of the chain's base frame {0} in the body frame {B}, (4, 4).
+        T_flange_tool: pose of the tool frame in the last frame {n}, (4, 4).
+    """
+
+    joint_names: tuple[str, ...]
+    alpha: NDArray[np.float64]
+    a: NDArray[np.float64]
+    d: NDArray[np.float64]
+    offset: NDArray[np.float64]
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    T_body_base: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
+    T_flange_tool: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
+    dh: NDArray[np.float64] = field(init=False, repr=False)  # (n, 5) kernel table
+
+    def __post_init__(self) -> None:
+        n = len(self.joint_names)
+        for name in ("alpha", "a", "d", "offset", "lower", "upper"):
+            v = np.array(getattr(self, name), dtype=np.float64)
+            if v.shape != (n,) or not np.isfinite(v).all():
+                raise InputError(f"DH column {name!r} must be {n} finite numbers, got {v!r}")
+            v.setflags(write=False)
+            object.__setattr__(self, name, v)
+        if np.any(self.lower > self.upper):
+            j = int(np.argmax(self.lower > self.upper))
+            raise InputError(f"joint {self.joint_names[j]}: lower limit exceeds upper limit")
+        for name in ("T_body_base", "T_flange_tool"):
+            T = np.array(getattr(self, name), dtype=np.float64)
+            if T.shape != (4, 4) or not np.isfinite(T).all():
+                raise InputError(f"{name} must be a finite 4x4 transform, got shape {T.shape}")
+            T.setflags(write=False)
+            object.__setattr__(self, name, T)
+        dh = np.column_stack(
+            [_snap(np.cos(self.alpha)), _snap(np.sin(self.alpha)), self.a, self.d, self.offset]
+        )
+        dh.setflags(write=False)
+        object.__setattr__(self, "dh", np.ascontiguousarray(dh))
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return len(self.joint_names)
+
+    def prepare(self, q: ArrayLike, check_limits: bool = True) -> tuple[NDArray[np.float64], tuple[int, ...]]:
+        """Validate joint input; return it as a C-contiguous (N, n) array and the batch shape.
+
+        Raises:
+            InputError: wrong shape, NaN or infinite entries.
+            JointLimitError: with ``check_limits``, a value outside [lower, upper].
+        """
+        try:
+            Q = np.asarray(q, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"joint configuration must be numeric, got {q!r}") from exc
+        n = len(self.joint_names)
+        if Q.ndim == 0 or Q.shape[-1] != n:
+            raise InputError(f"joint configuration must have shape (..., {n}), got shape {Q.shape}")
+        batch = Q.shape[:-1]
+        Q2 = np.ascontiguousarray(Q.reshape(-1, n))
+        status, row, j = _kernels.check_q(Q2, self.lower, self.upper, check_limits)
+        if status == _kernels.NOT_FINITE:
+            where = f" (configuration {row} of the batch)" if batch else ""
+            raise InputError(f"joint {self.joint_names[j]} is {Q2[row, j]}{where}: joint values must be finite")
+        if status == _kernels.OUT_OF_LIMITS:
+            raise JointLimitError(
+                self.joint_names[j], float(Q2[row, j]), float(self.lower[j]), float(self.upper[j]), int(row)
+            )
+        return Q2, batch
+
+
+class KinematicState(NamedTuple):
+    """Fused result of :func:`state` for configurations of batch shape (...).
+
+    Attributes:
+        T: tool pose in {0}, (..., 4, 4).
+        J: geometric Jacobian in {0} at the tool point, (..., 6, n).
+        w: Yoshikawa manipulability, (...).
+        xi: analytic gradient dw/dq (3.5), (..., n); None unless asked for.
+    """
+
+    T: NDArray[np.float64]
+    J: NDArray[np.float64]
+    w: NDArray[np.float64]
+    xi: NDArray[np.float64] | None
+
+
+def _block_rotate(R: NDArray[np.float64], J: NDArray[np.float64]) -> NDArray[np.float64]:
+    """blockdiag(R, R) @ J for R (..., 3, 3) and J (..., 6, k)."""
+    out = np.empty(np.broadcast_shapes(R.shape[:-2], J.shape[:-2]) + J.shape[-2:])
+    np.matmul(R, J[..., :3, :], out=out[..., :3, :])
+    np.matmul(R, J[..., 3:, :], out=out[..., 3:, :])
+    return out
+
+
+def _check_frame(frame: str, allowed: tuple[str, ...]) -> None:
+    if frame not in allowed:
+        raise InputError(f"unknown frame {frame!r}; expected one of {', '.join(map(repr, allowed))}")
+
+
+def forward_kinematics(
+    chain: DHChain, q: ArrayLike, frame: PoseFrame = "base", check_limits: bool = True
+) -> NDArray[np.float64]:
+    """Tool pose ``T_base_tool`` (..., 4, 4), or ``T_body_tool`` with ``frame="body"``."""
+    _check_frame(frame, ("base", "body"))
+    Q, batch = chain.prepare(q, check_limits)
+    T = np.empty((Q.shape[0], 4, 4))
+    _kernels.fk_many(Q, chain.dh, chain.T_flange_tool, T)
+    if frame == "body":
+        T = chain.T_body_base @ T
+    return T.reshape(batch + (4, 4))
+
+
+def frames(
+    chain: DHChain, q: ArrayLike, frame: PoseFrame = "base", check_limits: bool = True
+) -> NDArray[np.float64]:
+    """Frames {0}..{n} (..., n+1, 4, 4) in {0} (or in {B} with ``frame="body"``)."""
+    _check_frame(frame, ("base", "body"))
+    Q, batch = chain.prepare(q, check_limits)
+    F = np.empty((Q.shape[0], chain.n + 1, 4, 4))
+    _kernels.frames_many(Q, chain.dh, F)
+    if frame == "body":
+        F = chain.T_body_base @ F
+    return F.reshape(batch + (chain.n + 1, 4, 4))
+
+
+def _base_jacobian(chain: DHChain, Q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    T = np.empty((Q.shape[0], 4, 4))
+    J = np.empty((Q.shape[0], 6, chain.n))
+    _kernels.jacobian_many(Q, chain.dh, chain.T_flange_tool, T, J)
+    return T, J
+
+
+def jacobian(
+    chain: DHChain, q: ArrayLike, frame: JacobianFrame = "base", check_limits: bool = True
+) -> NDArray[np.float64]:
+    """Geometric Jacobian (..., 6, n) of the tool point, rows [v; omega].
+
+    ``frame`` names the frame whose axes express v and omega: ``"base"`` {0}
+    (1.32), ``"body"`` {B} (1.33: blockdiag(R_B0, R_B0) J_0), or ``"tool"``.
+    """
+    _check_frame(frame, ("base", "body", "tool"))
+    Q, batch = chain.prepare(q, check_limits)
+    T, J = _base_jacobian(chain, Q)
+    if frame == "body":
+        J = _block_rotate(chain.T_body_base[:3, :3], J)
+    elif frame == "tool":
+        J = _block_rotate(np.swapaxes(T[:, :3, :3], -1, -2), J)
+    return J.reshape(batch + (6, chain.n))
+
+
+def _skew_times(z: NDArray[np.float64], A: NDArray[np.float64]) -> NDArray[np.float64]:
+    """[z]x @ A for z (..., 3) and A (..., 3, k): z crossed with every column."""
+    return np.cross(z[..., :, None], A, axis=-2)
+
+
+def hessian(
+    chain: DHChain, q: ArrayLike, frame: JacobianFrame = "base", check_limits: bool = True
+) -> NDArray[np.float64]:
+    """Analytic derivative of :func:`jacobian`: (..., n, 6, n), ``H[..., i] = dJ/dq_i``."""
+    _check_frame(frame, ("base", "body", "tool"))
+    Q, batch = chain.prepare(q, check_limits)
+    N, n = Q.shape
+    T = np.empty((N, 4, 4))
+    J = np.empty((N, 6, n))
+    H = np.empty((N, n, 6, n))
+    _kernels.hessian_many(Q, chain.dh, chain.T_flange_tool, T, J, H)
+    if frame == "body":
+        H = _block_rotate(chain.T_body_base[:3, :3], H)
+    elif frame == "tool":
+        # J_tool = blockdiag(R^T, R^T) J_0 with dR/dq_i = [z_i]x R, so
+        # dJ_tool/dq_i = blockdiag(R^T, R^T) (H_i - blockdiag([z_i]x, [z_i]x) J_0).
+        z = np.swapaxes(J[:, 3:, :], -1, -2)  # (N, n, 3): axis of joint i in {0}
+        Jb = J[:, None, :, :]
+        D = H.copy()
+        D[..., :3, :] -= _skew_times(z, Jb[..., :3, :])
+        D[..., 3:, :] -= _skew_times(z, Jb[..., 3:, :])
+        Rt = np.swapaxes(T[:, :3, :3], -1, -2)[:, None]
+        H = _block_rotate(Rt, D)
+    return H.reshape(batch + (n, 6, n))
+
+
+def state(
+    chain: DHChain, q: ArrayLike, gradient: bool = False, check_limits: bool = True
+) -> KinematicState:
+    """FK, base Jacobian and w (and the gradient (3.5)) in one compiled pass."""
+    Q, batch = chain.prepare(q, check_limits)
+    N, n = Q.shape
+    T = np.empty((N, 4, 4))
+    J = np.empty((N, 6, n))
+    w = np.empty(N)
+    xi = np.empty((N, n))
+    _kernels.state_many(Q, chain.dh, chain.T_flange_tool, gradient, T, J, w, xi)
+    return KinematicState(
+        T.reshape(batch + (4, 4)),
+        J.reshape(batch + (6, n)),
+        w.reshape(batch),
+        xi.reshape(batch + (n,)) if gradient else None,
+    )
+
+
+def manipulability_gradient(chain: DHChain, q: ArrayLike, check_limits: bool = True) -> NDArray[np.float64]:
+    """Analytic xi = dw/dq, thesis (3.5), shape (..., n). Frame- and tool-invariant."""
+    xi = state(chain, q, gradient=True, check_limits=check_limits).xi
+    assert xi is not None
+    return xi
+
+
+def manipulability_of_configurations(
+    chain: DHChain, q: ArrayLike, check_limits: bool = True
+) -> NDArray[np.float64]:
+    """6D manipulability w of many configurations (..., n), the fastest path.
+
+    For 7-joint chains this runs the vectorised, multi-threaded kernel of
+    :mod:`._fastw`; otherwise the general fused kernel.
+    """
+    Q, batch = chain.prepare(q, check_limits)
+    out = np.empty(Q.shape[0])
+    if chain.n == 7:
+        _fastw.w7_many(Q, chain.dh, out)
+    else:
+        out = state(chain, Q, check_limits=False).w
+    return out.reshape(batch)

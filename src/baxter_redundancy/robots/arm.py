@@ -1,0 +1,148 @@
+"""The :class:`Arm` type: a named 7-DOF chain with limits, speeds, mount and tool.
+
+A thin object layer over :mod:`baxter_redundancy.kinematics`: every method
+validates its input once and calls the one implementation there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.errors import InputError
+from baxter_redundancy.kinematics import chain as _chain
+from baxter_redundancy.kinematics.chain import DHChain, JacobianFrame, KinematicState, PoseFrame
+from baxter_redundancy.kinematics.manipulability import Axes, manipulability, select_axes
+
+__all__ = ["Arm", "KinematicState"]
+
+
+@dataclass(frozen=True, eq=False)
+class Arm:
+    """One arm: its chain plus the facts a controller needs.
+
+    Attributes:
+        name: e.g. ``"left"``.
+        chain: the modified-DH chain (limits, mount ``T_body_base``, tool ``T_flange_tool``).
+        velocity_limits: maximum joint speeds (rad/s), (7,).
+        torque_limits: peak joint torques (N m), (7,).
+        tool: name of the tool frame (``"hand"``, ``"gripper"``, ..., or ``"custom"``).
+        poses: named joint configurations (rad).
+    """
+
+    name: str
+    chain: DHChain
+    velocity_limits: NDArray[np.float64]
+    torque_limits: NDArray[np.float64]
+    tool: str = "hand"
+    poses: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for attr in ("velocity_limits", "torque_limits"):
+            v = np.array(getattr(self, attr), dtype=np.float64)
+            if v.shape != (self.chain.n,) or np.any(~(v > 0)):
+                raise InputError(f"{attr} must be {self.chain.n} positive numbers, got {v!r}")
+            v.setflags(write=False)
+            object.__setattr__(self, attr, v)
+        poses = {}
+        for key, q in self.poses.items():
+            arr = np.array(q, dtype=np.float64)
+            arr.setflags(write=False)
+            poses[key] = arr
+        object.__setattr__(self, "poses", MappingProxyType(poses))
+
+    # ---- facts ---------------------------------------------------------------
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Joint names, e.g. ``("left_s0", ..., "left_w2")``."""
+        return self.chain.joint_names
+
+    @property
+    def n(self) -> int:
+        """Number of joints (7)."""
+        return self.chain.n
+
+    @property
+    def lower(self) -> NDArray[np.float64]:
+        """Lower joint limits (rad), (7,)."""
+        return self.chain.lower
+
+    @property
+    def upper(self) -> NDArray[np.float64]:
+        """Upper joint limits (rad), (7,)."""
+        return self.chain.upper
+
+    @property
+    def T_body_base(self) -> NDArray[np.float64]:
+        """Pose of the arm base frame {0} (at the s0 joint) in the body frame {B}."""
+        return self.chain.T_body_base
+
+    @property
+    def T_flange_tool(self) -> NDArray[np.float64]:
+        """Pose of the tool frame in frame {7} (the hand)."""
+        return self.chain.T_flange_tool
+
+    def pose(self, name: str) -> NDArray[np.float64]:
+        """A named configuration (rad), e.g. ``arm.pose("neutral")``."""
+        try:
+            return self.poses[name].copy()
+        except KeyError:
+            raise InputError(f"unknown pose {name!r}; known poses: {', '.join(sorted(self.poses))}") from None
+
+    def with_tool(self, T_flange_tool: ArrayLike, tool: str = "custom") -> Arm:
+        """The same arm with another tool transform (4x4 in frame {7})."""
+        return replace(self, chain=replace(self.chain, T_flange_tool=np.asarray(T_flange_tool)), tool=tool)
+
+    def check(self, q: ArrayLike, check_limits: bool = True) -> NDArray[np.float64]:
+        """Validate ``q`` (..., 7) and return it as a float array of the same shape."""
+        Q, batch = self.chain.prepare(q, check_limits)
+        return Q.reshape(batch + (self.n,))
+
+    # ---- kinematics ----------------------------------------------------------
+    def fk(self, q: ArrayLike, frame: PoseFrame = "base", check_limits: bool = True) -> NDArray[np.float64]:
+        """Tool pose (..., 4, 4) in the arm base frame {0} or the body frame {B}."""
+        return _chain.forward_kinematics(self.chain, q, frame, check_limits)
+
+    def frames(self, q: ArrayLike, frame: PoseFrame = "base", check_limits: bool = True) -> NDArray[np.float64]:
+        """Frames {0}..{7} (..., 8, 4, 4) in {0} (or {B})."""
+        return _chain.frames(self.chain, q, frame, check_limits)
+
+    def jacobian(
+        self,
+        q: ArrayLike,
+        frame: JacobianFrame = "base",
+        axes: Axes = "all",
+        check_limits: bool = True,
+    ) -> NDArray[np.float64]:
+        """Geometric Jacobian (..., 6, 7) rows [v; omega] (or the ``axes`` rows)."""
+        J = _chain.jacobian(self.chain, q, frame, check_limits)
+        return J if axes == "all" else select_axes(J, axes)
+
+    def hessian(self, q: ArrayLike, frame: JacobianFrame = "base", check_limits: bool = True) -> NDArray[np.float64]:
+        """dJ/dq (..., 7, 6, 7), analytic."""
+        return _chain.hessian(self.chain, q, frame, check_limits)
+
+    def state(self, q: ArrayLike, gradient: bool = False, check_limits: bool = True) -> KinematicState:
+        """Fused FK + base Jacobian + w (+ xi): the fastest per-step call."""
+        return _chain.state(self.chain, q, gradient, check_limits)
+
+    def manipulability(
+        self, q: ArrayLike, axes: Axes = "all", check_limits: bool = True
+    ) -> NDArray[np.float64] | Any:
+        """w of configurations (...,7); the vectorised batch kernel for ``axes="all"``."""
+        if axes == "all":
+            w = _chain.manipulability_of_configurations(self.chain, q, check_limits)
+            return float(w) if w.ndim == 0 else w
+        return manipulability(self.jacobian(q, axes=axes, check_limits=check_limits))
+
+    def manipulability_gradient(self, q: ArrayLike, check_limits: bool = True) -> NDArray[np.float64]:
+        """Analytic xi = dw/dq, thesis (3.5), (..., 7)."""
+        return _chain.manipulability_gradient(self.chain, q, check_limits)
+
+    def __repr__(self) -> str:
+        return f"Arm(name={self.name!r}, tool={self.tool!r}, joints={list(self.joint_names)})"

@@ -1,0 +1,89 @@
+"""Numbers that describe the Rethink Baxter, each with its source.
+
+Sources:
+    * "the thesis": the Baxter thesis this project reproduces, Tables 1.2-1.8.
+    * "the URDF": Rethink Robotics' ``baxter_description/urdf/baxter.urdf`` (BSD),
+      and ``rethink_ee_description`` for the grippers.
+
+Everything is in metres, radians and seconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# --- Link lengths, thesis Table 1.2 (mm there, m here) ----------------------------
+L0 = 0.27035  # s0 -> s1 height; URDF left_s1 origin z = 0.27035
+L1 = 0.069  # s1 offset; URDF left_s1 origin x = 0.069
+# L2: the thesis gives 364.35 mm. The URDF has e0 origin x = 0.102 plus e1 origin
+# z = 0.26242, i.e. 364.42 mm: 0.07 mm longer. We keep the thesis value; the FK test
+# against the URDF allows 0.1 mm for this reason.
+L2 = 0.36435
+L3 = 0.069  # e1 offset; URDF left_e1 origin x = 0.069
+L4 = 0.37429  # URDF w0 origin x 0.10359 + w1 origin z 0.2707
+L5 = 0.010  # w1 offset; URDF left_w1 origin x = 0.01
+L6 = 0.229525  # URDF w2 origin x 0.115975 + left_hand origin z 0.11355
+L7 = 0.010  # thesis Table 1.2 (not used by the hand frame)
+
+HALF_PI = math.pi / 2
+
+# --- Modified-DH table, thesis Table 1.8 ------------------------------------------
+# Columns: alpha_{i-1}, a_{i-1}, d_i, theta offset. The thesis's row 2 prints
+# "theta_1 + 90 deg"; it means theta_2 + 90 deg.
+# T_{i-1,i} = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(theta_i + offset_i) TransZ(d_i).
+DH_ALPHA = np.array([0.0, -HALF_PI, HALF_PI, -HALF_PI, HALF_PI, -HALF_PI, HALF_PI])
+DH_A = np.array([0.0, L1, 0.0, L3, 0.0, L5, 0.0])
+DH_D = np.array([L0, 0.0, L2, 0.0, L4, 0.0, L6])  # d7 = L6: frame {7} is the hand
+DH_OFFSET = np.array([0.0, HALF_PI, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+JOINTS = ("s0", "s1", "e0", "e1", "w0", "w1", "w2")  # thesis Table 1.1
+
+# --- Joint limits, thesis Table 1.3 (the radian columns) --------------------------
+# The URDF agrees to the digits it prints (s0 +-1.70167993878, e0 +-3.05417993878).
+LOWER = np.array([-1.7016, -2.147, -3.0541, -0.05, -3.059, -1.5707, -3.059])
+UPPER = np.array([1.7016, 1.047, 3.0541, 2.618, 3.059, 2.094, 3.059])
+
+# --- Maximum joint speeds, thesis Table 1.4 (rad/s) --------------------------------
+# The URDF's <limit velocity> says 1.5 for s0, s1, e0, e1; the thesis says 2.0. We
+# keep the thesis value (w0, w1, w2 agree at 4.0).
+VELOCITY_LIMITS = np.array([2.0, 2.0, 2.0, 2.0, 4.0, 4.0, 4.0])
+URDF_VELOCITY_LIMITS = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])
+
+# --- Peak torques, thesis Table 1.7 (N m) ------------------------------------------
+# (The URDF's <limit effort> gives 100 N m for s1; the thesis gives 50.)
+TORQUE_LIMITS = np.array([50.0, 50.0, 50.0, 50.0, 15.0, 15.0, 15.0])
+
+# --- Mounts: body (torso) frame {B} -> arm base frame {0} at the s0 joint ----------
+# URDF joint <side>_torso_arm_mount: torso -> <side>_arm_mount (rpy = 0 0 +-0.7854).
+# URDF joint <side>_s0: <side>_arm_mount -> s0 joint origin (xyz only).
+ARM_MOUNT_XYZ = {
+    "left": (0.024645, 0.219645, 0.118588),
+    "right": (0.024645, -0.219645, 0.118588),
+}
+ARM_MOUNT_YAW = {"left": 0.7854, "right": -0.7854}
+S0_ORIGIN_XYZ = (0.055695, 0.0, 0.011038)
+
+# --- Tool frames, as offsets along z of frame {7} (the URDF's <side>_hand) --------
+# "hand": frame {7} itself (URDF <side>_hand).
+# "gripper": baxter.urdf's <side>_gripper_base (0) + <side>_endpoint (z 0.025).
+# "null_gripper": rethink_ee_description null_gripper.xacro (base 0, endpoint 0).
+# "electric_gripper": rethink_electric_gripper.xacro, fingers of the URDF's
+#   left/right_end_effector.urdf.xacro (extended_narrow, finger_length 0.1127):
+#   gripper_base z 0.025 + endpoint z (0.1127 + 0.02).
+TOOL_Z = {
+    "hand": 0.0,
+    "gripper": 0.025,
+    "null_gripper": 0.0,
+    "electric_gripper": 0.025 + 0.1127 + 0.02,
+}
+
+# --- Named poses -----------------------------------------------------------------
+POSES = {
+    # baxter_interface (Limb.move_to_neutral) neutral angles
+    "neutral": (0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0),
+    # the thesis's experiment start, chapter III
+    "thesis_start": (-math.pi / 4, -math.pi / 4, 0.0, math.pi / 2, 0.0, -math.pi / 4, 0.0),
+    "zeros": (0.0,) * 7,
+}
