@@ -87,3 +87,22 @@ POSES = {
     "thesis_start": (-math.pi / 4, -math.pi / 4, 0.0, math.pi / 2, 0.0, -math.pi / 4, 0.0),
     "zeros": (0.0,) * 7,
 }
+
+# --- Link capsules (your source) -------------------------------------------------
+# Radii (m) of the capsules that model the arm's links in geometry/capsules.py, from
+# the <collision><cylinder radius length> elements of the URDF's left_* links (the
+# right arm's are the same). Segments run between the DH frame origins.
+CAPSULE_NAMES = ("shoulder", "shoulder_offset", "upper_arm", "elbow", "forearm", "wrist", "hand")
+CAPSULE_RADIUS = {
+    "shoulder": 0.06,  # left_upper_shoulder cylinder r 0.06, length 0.2722 (s0 column, o0 -> o1)
+    "shoulder_offset": 0.06,  # left_lower_shoulder cylinder r 0.06, length 0.12 (o1 -> o2, L1)
+    "upper_arm": 0.06,  # left_upper_elbow (+ _visual) cylinders r 0.06, lengths 0.107 + 0.273 (o2 -> o3, L2)
+    "elbow": 0.06,  # left_lower_elbow cylinder r 0.06, length 0.10 (o3 -> o4, L3)
+    "forearm": 0.06,  # left_upper_forearm (+ _visual) cylinders r 0.06, lengths 0.088 + 0.272 (o4 -> o5, L4)
+    "wrist": 0.06,  # left_lower_forearm r 0.06, length 0.10 and left_wrist r 0.06, length 0.165 (o5 -> w2)
+    # left_wrist r 0.06 still covers 0.0825 of the 0.11355 from w2 to the hand; the
+    # left_hand cylinder (r 0.04, length 0.0464) covers the rest: we keep the larger.
+    "hand": 0.06,  # w2 -> tool point
+}
+# Distance from frame {6} (w1) to the w2 joint along the hand axis: URDF left_w2 origin x.
+W1_TO_W2 = 0.115975
