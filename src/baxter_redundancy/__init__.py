@@ -30,8 +30,7 @@ from baxter_redundancy.kinematics import (
     min_singular_value,
     singular_values,
 )
-from baxter_redundancy.robots import Arm, KinematicState
-from baxter_redundancy.robots import baxter
+from baxter_redundancy.robots import Arm, KinematicState, baxter
 
 try:
     __version__ = version("baxter-redundancy")

@@ -27,9 +27,7 @@ class JointLimitError(InputError):
         index: index into the batch (flattened) of the offending configuration.
     """
 
-    def __init__(
-        self, joint: str, value: float, lower: float, upper: float, index: int = 0
-    ) -> None:
+    def __init__(self, joint: str, value: float, lower: float, upper: float, index: int = 0) -> None:
         self.joint, self.value, self.lower, self.upper, self.index = (
             joint,
             value,

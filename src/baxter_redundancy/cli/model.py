@@ -28,7 +28,15 @@ def model(
         raise fail(str(exc)) from exc
     con = Console()
     t = Table(title=f"Baxter {arm} arm, modified DH (thesis Table 1.8), tool '{tool}'")
-    for col in ("joint", "alpha_{i-1} (deg)", "a_{i-1} (m)", "d_i (m)", "offset (deg)", "limits (rad)", "max speed (rad/s)"):
+    for col in (
+        "joint",
+        "alpha_{i-1} (deg)",
+        "a_{i-1} (m)",
+        "d_i (m)",
+        "offset (deg)",
+        "limits (rad)",
+        "max speed (rad/s)",
+    ):
         t.add_column(col)
     c = a.chain
     for i, name in enumerate(a.joint_names):
@@ -48,7 +56,5 @@ def model(
     con.print(f"tool position in {{0}} (m): {np.array2string(p, precision=5)}")
     con.print(f"tool position in {{B}} (m): {np.array2string(a.fk(q, frame='body')[:3, 3], precision=5)}")
     con.print(f"manipulability w = {st.w:.6g}   ellipsoid volume = {br.ellipsoid_volume(J):.6g}")
-    con.print(
-        f"sigma_min = {br.min_singular_value(J):.6g}   condition number = {br.condition_number(J):.6g}"
-    )
+    con.print(f"sigma_min = {br.min_singular_value(J):.6g}   condition number = {br.condition_number(J):.6g}")
     con.print(f"xi = dw/dq (3.5): {np.array2string(st.xi, precision=5)}")

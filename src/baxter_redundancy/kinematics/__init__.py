@@ -11,8 +11,8 @@ from baxter_redundancy.kinematics.chain import (
     hessian,
     jacobian,
     manipulability_gradient,
-    state,
     manipulability_of_configurations,
+    state,
 )
 from baxter_redundancy.kinematics.manipulability import (
     ball_volume,

@@ -39,34 +39,35 @@ _C10, _C12, _C14, _C16 = -1 / 3628800, 1 / 479001600, -1 / 87178291200, 1 / 2092
 _C18 = -1 / 6402373705728000
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sincos(x):  # pragma: no cover - compiled
     """(sin x, cos x) to about 1 ulp for |x| < 1e5, branch-free (vectorisable)."""
     k = np.rint(x * _TWO_OVER_PI)
     r = (x - k * _PIO2_HI) - k * _PIO2_LO
     r2 = r * r
     s = r + r * r2 * (
-        _S3
-        + r2 * (_S5 + r2 * (_S7 + r2 * (_S9 + r2 * (_S11 + r2 * (_S13 + r2 * (_S15 + r2 * _S17))))))
+        _S3 + r2 * (_S5 + r2 * (_S7 + r2 * (_S9 + r2 * (_S11 + r2 * (_S13 + r2 * (_S15 + r2 * _S17))))))
     )
     c = 1.0 + r2 * (
         _C2
         + r2
-        * (
-            _C4
-            + r2 * (_C6 + r2 * (_C8 + r2 * (_C10 + r2 * (_C12 + r2 * (_C14 + r2 * (_C16 + r2 * _C18))))))
-        )
+        * (_C4 + r2 * (_C6 + r2 * (_C8 + r2 * (_C10 + r2 * (_C12 + r2 * (_C14 + r2 * (_C16 + r2 * _C18)))))))
     )
+    # Quadrant selection by exact arithmetic with 0/1 factors (no branches, so
+    # LLVM vectorises the loops that call this): x * 1 = x and x * 0 = 0 exactly.
     quad = k - 4.0 * np.floor(k * 0.25)  # 0, 1, 2, 3
-    odd = (quad == 1.0) | (quad == 3.0)
-    sv = c if odd else s
-    cv = s if odd else c
-    sin_x = -sv if quad >= 2.0 else sv
-    cos_x = -cv if (quad == 1.0) | (quad == 2.0) else cv
+    odd = quad - 2.0 * np.floor(quad * 0.5)  # 1 in quadrants 1 and 3
+    even = 1.0 - odd
+    sv = s * even + c * odd
+    cv = c * even + s * odd
+    sin_x = sv * (1.0 - 2.0 * np.floor(quad * 0.5))  # negative in quadrants 2, 3
+    qc = quad + 1.0
+    qc = qc - 4.0 * np.floor(qc * 0.25)
+    cos_x = cv * (1.0 - 2.0 * np.floor(qc * 0.5))  # negative in quadrants 1, 2
     return sin_x, cos_x
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _step(R, p, ca, sa, a, d, ct, st):  # pragma: no cover - compiled
     """One modified-DH step on scalars; same formulas as frames_one."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
@@ -91,7 +92,7 @@ def _step(R, p, ca, sa, a, d, ct, st):  # pragma: no cover - compiled
     return R2, p2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _column(R, o, p):  # pragma: no cover - compiled
     """Jacobian column [z x (p - o); z] of a joint with frame rotation R, origin o."""
     zx, zy, zz = R[2], R[5], R[8]
@@ -99,20 +100,12 @@ def _column(R, o, p):  # pragma: no cover - compiled
     return (zy * rz - zz * ry, zz * rx - zx * rz, zx * ry - zy * rx, zx, zy, zz)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _dot7(u, v):  # pragma: no cover - compiled
-    return (
-        u[0] * v[0]
-        + u[1] * v[1]
-        + u[2] * v[2]
-        + u[3] * v[3]
-        + u[4] * v[4]
-        + u[5] * v[5]
-        + u[6] * v[6]
-    )
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2] + u[3] * v[3] + u[4] * v[4] + u[5] * v[5] + u[6] * v[6]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _axpy7(s, u, v):  # pragma: no cover - compiled
     """v - s u."""
     return (
@@ -126,51 +119,57 @@ def _axpy7(s, u, v):  # pragma: no cover - compiled
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _unit7(v):  # pragma: no cover - compiled
     """(v / |v|, |v|); a zero vector stays zero."""
     nrm = _dot7(v, v) ** 0.5  # ** 0.5 (not sqrt) lets LLVM vectorise
-    inv = 1.0 / nrm if nrm > 0.0 else 0.0
+    inv = 1.0 / max(nrm, 1e-300)
     return (
         (v[0] * inv, v[1] * inv, v[2] * inv, v[3] * inv, v[4] * inv, v[5] * inv, v[6] * inv),
         nrm,
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _row(dh, i):  # pragma: no cover - compiled
     """Row i of a DH table as a tuple (read once, before the hot loop)."""
     return (dh[i, 0], dh[i, 1], dh[i, 2], dh[i, 3], dh[i, 4])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _link(R, o, row, q):  # pragma: no cover - compiled
     st, ct = sincos(q + row[4])
     return _step(R, o, row[0], row[1], row[2], row[3], ct, st)
 
 
-@njit(cache=True)
-def w7_scalar(q2, q3, q4, q5, q6, rows):  # pragma: no cover - compiled
-    """6D manipulability of a 7-joint chain from its joints 2-6.
+@njit(cache=True, inline="always")
+def w7_full_scalar(q1, q2, q3, q4, q5, q6, q7, rows, tx, ty, tz):  # pragma: no cover - compiled
+    """6D manipulability of a 7-joint chain at the tool point (tx, ty, tz) of frame {7}.
 
-    ``rows`` holds the seven DH rows as tuples (see _row); theta_1 = theta_7 = 0.
+    ``rows`` holds the seven DH rows as tuples (see _row). Every joint is evaluated:
+    this is the brute-force form.
     """
     d1, d2, d3, d4, d5, d6, d7 = rows
     eye = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
-    R1, o1 = _link(eye, (0.0, 0.0, 0.0), d1, 0.0)
+    R1, o1 = _link(eye, (0.0, 0.0, 0.0), d1, q1)
     R2, o2 = _link(R1, o1, d2, q2)
     R3, o3 = _link(R2, o2, d3, q3)
     R4, o4 = _link(R3, o3, d4, q4)
     R5, o5 = _link(R4, o4, d5, q5)
     R6, o6 = _link(R5, o5, d6, q6)
-    R7, o7 = _link(R6, o6, d7, 0.0)
-    j1 = _column(R1, o1, o7)
-    j2 = _column(R2, o2, o7)
-    j3 = _column(R3, o3, o7)
-    j4 = _column(R4, o4, o7)
-    j5 = _column(R5, o5, o7)
-    j6 = _column(R6, o6, o7)
-    j7 = _column(R7, o7, o7)
+    R7, o7 = _link(R6, o6, d7, q7)
+    p = (
+        o7[0] + R7[0] * tx + R7[1] * ty + R7[2] * tz,
+        o7[1] + R7[3] * tx + R7[4] * ty + R7[5] * tz,
+        o7[2] + R7[6] * tx + R7[7] * ty + R7[8] * tz,
+    )
+    j1 = _column(R1, o1, p)
+    j2 = _column(R2, o2, p)
+    j3 = _column(R3, o3, p)
+    j4 = _column(R4, o4, p)
+    j5 = _column(R5, o5, p)
+    j6 = _column(R6, o6, p)
+    j7 = _column(R7, o7, p)
     # The six rows of J (each a 7-vector), then Gram-Schmidt as in gram_lower.
     a = (j1[0], j2[0], j3[0], j4[0], j5[0], j6[0], j7[0])
     b = (j1[1], j2[1], j3[1], j4[1], j5[1], j6[1], j7[1])
@@ -202,30 +201,66 @@ def w7_scalar(q2, q3, q4, q5, q6, rows):  # pragma: no cover - compiled
     return na * nb * nc * nd * ne * nf
 
 
-_BLOCK = 1024
+@njit(cache=True, inline="always")
+def w7_scalar(q2, q3, q4, q5, q6, rows):  # pragma: no cover - compiled
+    """The reduced form: w from joints 2-6 alone (theta_1 = theta_7 = 0, point o_7)."""
+    return w7_full_scalar(0.0, q2, q3, q4, q5, q6, 0.0, rows, 0.0, 0.0, 0.0)
+
+
+_BLOCK = 512
+
+
+@njit(cache=True)
+def w7_block(C, dh, tx, ty, tz, out):  # pragma: no cover - compiled
+    """out[k] = w(C[:, k]) for joint columns C (7, B): the vectorised inner loop.
+
+    C is column-major per joint (C[j, k] is joint j + 1 of configuration k) so the
+    loads are contiguous; the loop body has no calls or branches.
+    """
+    rows = (_row(dh, 0), _row(dh, 1), _row(dh, 2), _row(dh, 3), _row(dh, 4), _row(dh, 5), _row(dh, 6))
+    for k in range(C.shape[1]):
+        out[k] = w7_full_scalar(
+            C[0, k], C[1, k], C[2, k], C[3, k], C[4, k], C[5, k], C[6, k], rows, tx, ty, tz
+        )
 
 
 @njit(cache=True, parallel=True)
-def w7_many(Q, dh, out):  # pragma: no cover - compiled
-    """w of each row of Q (N, 7), in parallel blocks of vectorised loops."""
+def w7_many(Q, dh, tool_xyz, reduced, out):  # pragma: no cover - compiled
+    """w of each row of Q (N, 7), in parallel blocks of vectorised loops.
+
+    With ``reduced`` only joints 2-6 are read (the invariance of w to theta_1,
+    theta_7 and to the reference point); otherwise all seven joints and the tool
+    point ``tool_xyz`` (in frame {7}) are evaluated.
+    """
     N = Q.shape[0]
     nblocks = (N + _BLOCK - 1) // _BLOCK
+    tx, ty, tz = (0.0, 0.0, 0.0) if reduced else (tool_xyz[0], tool_xyz[1], tool_xyz[2])
     for blk in prange(nblocks):
-        rows = (_row(dh, 0), _row(dh, 1), _row(dh, 2), _row(dh, 3), _row(dh, 4), _row(dh, 5), _row(dh, 6))
         lo = blk * _BLOCK
         hi = min(N, lo + _BLOCK)
-        for k in range(lo, hi):
-            out[k] = w7_scalar(Q[k, 1], Q[k, 2], Q[k, 3], Q[k, 4], Q[k, 5], rows)
+        C = np.empty((7, hi - lo))
+        for j in range(7):
+            skip = reduced and (j == 0 or j == 6)
+            for k in range(hi - lo):
+                C[j, k] = 0.0 if skip else Q[lo + k, j]
+        w7_block(C, dh, tx, ty, tz, out[lo:hi])
 
 
 @njit(cache=True, parallel=True)
 def w7_columns(q2, q3, q4, q5, q6, dh, out):  # pragma: no cover - compiled
-    """w for joint columns given as five (N,) arrays (contiguous: best vectorised)."""
+    """Reduced w for joints 2-6 given as five contiguous (N,) arrays."""
     N = q2.shape[0]
     nblocks = (N + _BLOCK - 1) // _BLOCK
     for blk in prange(nblocks):
-        rows = (_row(dh, 0), _row(dh, 1), _row(dh, 2), _row(dh, 3), _row(dh, 4), _row(dh, 5), _row(dh, 6))
         lo = blk * _BLOCK
         hi = min(N, lo + _BLOCK)
-        for k in range(lo, hi):
-            out[k] = w7_scalar(q2[k], q3[k], q4[k], q5[k], q6[k], rows)
+        C = np.empty((7, hi - lo))
+        for k in range(hi - lo):
+            C[0, k] = 0.0
+            C[1, k] = q2[lo + k]
+            C[2, k] = q3[lo + k]
+            C[3, k] = q4[lo + k]
+            C[4, k] = q5[lo + k]
+            C[5, k] = q6[lo + k]
+            C[6, k] = 0.0
+        w7_block(C, dh, 0.0, 0.0, 0.0, out[lo:hi])

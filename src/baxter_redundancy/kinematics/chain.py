@@ -99,7 +99,9 @@ class DHChain:
         status, row, j = _kernels.check_q(Q2, self.lower, self.upper, check_limits)
         if status == _kernels.NOT_FINITE:
             where = f" (configuration {row} of the batch)" if batch else ""
-            raise InputError(f"joint {self.joint_names[j]} is {Q2[row, j]}{where}: joint values must be finite")
+            raise InputError(
+                f"joint {self.joint_names[j]} is {Q2[row, j]}{where}: joint values must be finite"
+            )
         if status == _kernels.OUT_OF_LIMITS:
             raise JointLimitError(
                 self.joint_names[j], float(Q2[row, j]), float(self.lower[j]), float(self.upper[j]), int(row)
@@ -218,9 +220,7 @@ def hessian(
     return H.reshape(batch + (n, 6, n))
 
 
-def state(
-    chain: DHChain, q: ArrayLike, gradient: bool = False, check_limits: bool = True
-) -> KinematicState:
+def state(chain: DHChain, q: ArrayLike, gradient: bool = False, check_limits: bool = True) -> KinematicState:
     """FK, base Jacobian and w (and the gradient (3.5)) in one compiled pass."""
     Q, batch = chain.prepare(q, check_limits)
     N, n = Q.shape
@@ -255,7 +255,7 @@ def manipulability_of_configurations(
     Q, batch = chain.prepare(q, check_limits)
     out = np.empty(Q.shape[0])
     if chain.n == 7:
-        _fastw.w7_many(Q, chain.dh, out)
+        _fastw.w7_many(Q, chain.dh, chain.T_flange_tool[:3, 3].copy(), True, out)
     else:
         out = state(chain, Q, check_limits=False).w
     return out.reshape(batch)

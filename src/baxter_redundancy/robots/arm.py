@@ -108,7 +108,9 @@ class Arm:
         """Tool pose (..., 4, 4) in the arm base frame {0} or the body frame {B}."""
         return _chain.forward_kinematics(self.chain, q, frame, check_limits)
 
-    def frames(self, q: ArrayLike, frame: PoseFrame = "base", check_limits: bool = True) -> NDArray[np.float64]:
+    def frames(
+        self, q: ArrayLike, frame: PoseFrame = "base", check_limits: bool = True
+    ) -> NDArray[np.float64]:
         """Frames {0}..{7} (..., 8, 4, 4) in {0} (or {B})."""
         return _chain.frames(self.chain, q, frame, check_limits)
 
@@ -123,7 +125,9 @@ class Arm:
         J = _chain.jacobian(self.chain, q, frame, check_limits)
         return J if axes == "all" else select_axes(J, axes)
 
-    def hessian(self, q: ArrayLike, frame: JacobianFrame = "base", check_limits: bool = True) -> NDArray[np.float64]:
+    def hessian(
+        self, q: ArrayLike, frame: JacobianFrame = "base", check_limits: bool = True
+    ) -> NDArray[np.float64]:
         """dJ/dq (..., 7, 6, 7), analytic."""
         return _chain.hessian(self.chain, q, frame, check_limits)
 

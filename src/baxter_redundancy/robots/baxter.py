@@ -22,9 +22,13 @@ TOOLS = tuple(data.TOOL_Z)
 POSES = tuple(data.POSES)
 
 
-def body_to_base(side: str):  # noqa: ANN201 - returns a 4x4 array
+def body_to_base(side: str):
     """T_body_base: torso -> <side>_arm_mount -> s0 joint origin (URDF)."""
-    return translation(data.ARM_MOUNT_XYZ[side]) @ rot_z(data.ARM_MOUNT_YAW[side]) @ translation(data.S0_ORIGIN_XYZ)
+    return (
+        translation(data.ARM_MOUNT_XYZ[side])
+        @ rot_z(data.ARM_MOUNT_YAW[side])
+        @ translation(data.S0_ORIGIN_XYZ)
+    )
 
 
 def arm(side: str, tool: str = "hand", offset: ArrayLike | None = None) -> Arm:
@@ -53,7 +57,9 @@ def arm(side: str, tool: str = "hand", offset: ArrayLike | None = None) -> Arm:
         if off.shape == (3,):
             off = translation(off)
         if off.shape != (4, 4) or not np.isfinite(off).all():
-            raise InputError(f"tool offset must be (x, y, z) or a finite 4x4 transform, got shape {off.shape}")
+            raise InputError(
+                f"tool offset must be (x, y, z) or a finite 4x4 transform, got shape {off.shape}"
+            )
         T_tool = T_tool @ off
         name = f"{tool}+offset"
     chain = DHChain(
