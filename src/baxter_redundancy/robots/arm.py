@@ -148,5 +148,23 @@ class Arm:
         """Analytic xi = dw/dq, thesis (3.5), (..., 7)."""
         return _chain.manipulability_gradient(self.chain, q, check_limits)
 
+    def ik(
+        self,
+        T_target: ArrayLike,
+        seed: ArrayLike | None = None,
+        position_only: bool = False,
+        frame: PoseFrame = "base",
+        **options: Any,
+    ) -> Any:
+        """Inverse kinematics of the tool pose ``T_target`` (4, 4): an ``IKResult``.
+
+        ``seed`` is the initial joint guess (7,) (None: mid-range of the limits); other
+        keywords (``rng``, ``tol``, ``tol_rot``, ``max_restarts``, ``time_limit``, ...)
+        go to :func:`baxter_redundancy.analysis.ik.ik`.
+        """
+        from baxter_redundancy.analysis.ik import ik as _ik
+
+        return _ik(self, T_target, seed=seed, position_only=position_only, frame=frame, **options)
+
     def __repr__(self) -> str:
         return f"Arm(name={self.name!r}, tool={self.tool!r}, joints={list(self.joint_names)})"

@@ -1,0 +1,360 @@
+"""Numerical inverse kinematics of a 7-DOF arm: full 6D tool pose or position only.
+
+Damped least squares / Levenberg-Marquardt within the joint limits (steps
+projected on the limits, joints at a limit locked out of the step), with random
+restarts; the iteration is the numba kernel of :mod:`._ik_kernels`, which calls
+the kinematics kernels of :mod:`baxter_redundancy.kinematics._kernels`.
+
+Every answer says whether it met the tolerance: :class:`IKResult` carries
+``success``, the configuration, and its position (m) and orientation (rad)
+residuals. An unreachable target gives ``success=False`` and the closest
+configuration found (smallest ``sqrt(|dp|^2 + angle^2)``, or ``|dp|`` for
+position-only IK), never a silent wrong answer.
+
+Example:
+    >>> import numpy as np
+    >>> import baxter_redundancy as br
+    >>> arm = br.baxter.left_arm()
+    >>> T = arm.fk(arm.pose("neutral"))
+    >>> res = arm.ik(T, rng=0)
+    >>> bool(res.success), bool(res.position_error < 1e-6)
+    (True, True)
+    >>> bool(np.allclose(arm.fk(res.q), T, atol=1e-6))
+    True
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.analysis import _ik_kernels as _K
+from baxter_redundancy.errors import InputError
+
+if TYPE_CHECKING:
+    from baxter_redundancy.robots.arm import Arm
+
+__all__ = ["IKOptions", "IKResult", "IKResults", "check_pose", "ik", "ik_many", "pose_errors"]
+
+RngLike = int | np.random.Generator | None
+
+
+@dataclass(frozen=True)
+class IKOptions:
+    """Solver settings.
+
+    Attributes:
+        tol: position tolerance (m) on |p_target - p|.
+        tol_rot: orientation tolerance (rad) on the angle of R_target R^T.
+        max_iter: LM iterations per attempt before a restart.
+        max_restarts: random restarts after the first attempt.
+        time_limit: wall-clock limit (s) of one :func:`ik` call; None for no limit
+            (restarts are then bounded by ``max_restarts`` only). Checked between attempts.
+        max_step: largest joint step per iteration (rad, Euclidean norm).
+    """
+
+    tol: float = 1e-6
+    tol_rot: float = 1e-6
+    max_iter: int = 25
+    max_restarts: int = 200
+    time_limit: float | None = None
+    max_step: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("tol", "tol_rot", "max_step"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
+                raise InputError(f"IK option {name} must be a positive number, got {v!r}")
+        for name in ("max_iter", "max_restarts"):
+            v = getattr(self, name)
+            if not isinstance(v, int | np.integer) or v < 0 or (name == "max_iter" and v == 0):
+                raise InputError(f"IK option {name} must be a non-negative integer, got {v!r}")
+        if self.time_limit is not None and not (np.isfinite(self.time_limit) and self.time_limit > 0):
+            raise InputError(f"IK option time_limit must be positive seconds or None, got {self.time_limit!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class IKResult:
+    """The answer of :func:`ik` for one target.
+
+    Attributes:
+        success: True when both residuals are within tolerance (position only for
+            position-only IK). ``bool(result)`` is ``success``.
+        q: the configuration found (rad), (7,), within the joint limits; for a failure,
+            the closest one found.
+        position_error: |p_target - p(q)| (m).
+        orientation_error: angle of R_target R(q)^T (rad); reported also for
+            position-only IK, where it is not part of ``success``.
+        iterations: LM iterations, all attempts together.
+        restarts: random restarts used (attempts - 1).
+        position_only: whether the orientation was ignored.
+    """
+
+    success: bool
+    q: NDArray[np.float64]
+    position_error: float
+    orientation_error: float
+    iterations: int
+    restarts: int
+    position_only: bool = False
+
+    def __bool__(self) -> bool:
+        return bool(self.success)
+
+    def __repr__(self) -> str:
+        return (
+            f"IKResult(success={self.success}, q={np.array2string(self.q, precision=4)}, "
+            f"position_error={self.position_error:.3g} m, orientation_error={self.orientation_error:.3g} rad, "
+            f"iterations={self.iterations}, restarts={self.restarts})"
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class IKResults:
+    """The answers of :func:`ik_many` for N targets (arrays over the targets).
+
+    Attributes:
+        success: (N,) bool.
+        q: (N, 7) configurations (rad), within the limits.
+        position_error: (N,) m.
+        orientation_error: (N,) rad.
+        iterations: (N,) LM iterations per target.
+        restarts: (N,) restarts per target.
+    """
+
+    success: NDArray[np.bool_]
+    q: NDArray[np.float64]
+    position_error: NDArray[np.float64]
+    orientation_error: NDArray[np.float64]
+    iterations: NDArray[np.int64]
+    restarts: NDArray[np.int64]
+    position_only: bool = False
+
+    def __len__(self) -> int:
+        return int(self.success.shape[0])
+
+    def __getitem__(self, k: int) -> IKResult:
+        return IKResult(
+            bool(self.success[k]),
+            self.q[k].copy(),
+            float(self.position_error[k]),
+            float(self.orientation_error[k]),
+            int(self.iterations[k]),
+            int(self.restarts[k]),
+            self.position_only,
+        )
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of targets solved."""
+        return float(np.mean(self.success)) if len(self) else float("nan")
+
+
+def check_pose(T: ArrayLike, name: str = "T_target", batch: bool = False) -> NDArray[np.float64]:
+    """Validate homogeneous transform(s): shape (4, 4) (or (..., 4, 4) with ``batch``), finite,
+    a proper rotation (orthonormal to 1e-6, det +1) and last row [0, 0, 0, 1].
+
+    Raises:
+        InputError: naming what is wrong.
+    """
+    try:
+        A = np.asarray(T, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be a numeric 4x4 transform, got {T!r}") from exc
+    if A.shape[-2:] != (4, 4) or (not batch and A.ndim != 2):
+        want = "(..., 4, 4)" if batch else "(4, 4)"
+        raise InputError(f"{name} must have shape {want}, got shape {A.shape}")
+    if not np.isfinite(A).all():
+        raise InputError(f"{name} contains NaN or infinite entries")
+    if not np.allclose(A[..., 3, :], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
+        raise InputError(f"{name} must have last row [0, 0, 0, 1]")
+    R = A[..., :3, :3]
+    orth = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
+    if np.any(orth > 1e-6) or np.any(np.linalg.det(R) < 0):
+        raise InputError(f"{name} rotation block is not a proper rotation (R^T R = I, det R = +1 to 1e-6)")
+    return np.ascontiguousarray(A)
+
+
+def _to_base(arm: Arm, T: NDArray[np.float64], frame: str) -> NDArray[np.float64]:
+    if frame == "base":
+        return T
+    if frame == "body":
+        return np.ascontiguousarray(np.linalg.inv(arm.T_body_base) @ T)
+    raise InputError(f"unknown frame {frame!r}; expected 'base' or 'body'")
+
+
+def _seed_config(arm: Arm, seed: ArrayLike | None, N: int | None = None) -> NDArray[np.float64]:
+    """Initial guess(es): mid-range of the limits when None; clipped onto the limits."""
+    if seed is None:
+        q0 = 0.5 * (arm.lower + arm.upper)
+    else:
+        q0 = arm.check(seed, check_limits=False)
+        q0 = np.clip(q0, arm.lower, arm.upper)
+    if N is None:
+        if q0.shape != (arm.n,):
+            raise InputError(f"seed must be one configuration of shape ({arm.n},), got shape {q0.shape}")
+        return np.ascontiguousarray(q0)
+    if q0.shape == (arm.n,):
+        q0 = np.broadcast_to(q0, (N, arm.n))
+    if q0.shape != (N, arm.n):
+        raise InputError(f"seed must have shape ({arm.n},) or ({N}, {arm.n}), got shape {q0.shape}")
+    return np.ascontiguousarray(q0, dtype=np.float64)
+
+
+def _seed_int(rng: RngLike) -> int:
+    if isinstance(rng, np.random.Generator):
+        return int(rng.integers(0, 2**63 - 1))
+    if rng is None or isinstance(rng, int | np.integer):
+        return int(np.random.default_rng(rng).integers(0, 2**63 - 1))
+    raise InputError(f"rng must be an int, a numpy Generator or None, got {rng!r}")
+
+
+def _options(options: IKOptions | None, overrides: dict[str, object]) -> IKOptions:
+    base = options if options is not None else IKOptions()
+    if not overrides:
+        return base
+    known = set(IKOptions.__dataclass_fields__)
+    bad = sorted(set(overrides) - known)
+    if bad:
+        raise InputError(f"unknown IK option(s) {', '.join(bad)}; known: {', '.join(sorted(known))}")
+    fields = {k: getattr(base, k) for k in known}
+    fields.update(overrides)
+    return IKOptions(**fields)  # type: ignore[arg-type]
+
+
+def ik(
+    arm: Arm,
+    T_target: ArrayLike,
+    seed: ArrayLike | None = None,
+    position_only: bool = False,
+    frame: Literal["base", "body"] = "base",
+    rng: RngLike = None,
+    options: IKOptions | None = None,
+    **overrides: object,
+) -> IKResult:
+    """Solve IK for one tool pose.
+
+    Args:
+        arm: the arm (its tool frame is the one solved for).
+        T_target: target tool pose (4, 4) in ``frame``; with ``position_only`` only
+            its translation column is used (the rotation must still be valid).
+        seed: initial joint guess (7,) (rad), clipped onto the limits; None: mid-range
+            of the limits.
+        position_only: solve the 3 position rows only.
+        frame: ``"base"`` (arm base {0}) or ``"body"`` (Baxter's body frame {B}).
+        rng: seeds the random restarts: an int or a Generator for a reproducible
+            answer, None for fresh entropy.
+        options: :class:`IKOptions`; keyword ``overrides`` replace single fields,
+            e.g. ``tol=1e-5, time_limit=5e-3``.
+
+    Returns:
+        :class:`IKResult`.
+
+    Raises:
+        InputError: malformed target, seed, frame or options.
+    """
+    opt = _options(options, overrides)
+    T = _to_base(arm, check_pose(T_target), frame)
+    q0 = _seed_config(arm, seed)
+    c = arm.chain
+    state = np.empty(1, dtype=np.uint64)
+    _K.stream_state(_seed_int(rng), 0, state)
+    qb = q0.copy()
+    info = np.zeros(_K.INFO_SIZE)
+    info[_K.INFO_COST] = np.inf
+    args = (c.dh, c.T_flange_tool, c.lower, c.upper, bool(position_only), opt.tol, opt.tol_rot, opt.max_iter)
+    attempts = 1 + opt.max_restarts
+    if opt.time_limit is None:
+        ok = _K.solve_one(T, q0, True, *args, attempts, opt.max_step, state, qb, info)
+    else:
+        deadline = time.perf_counter() + opt.time_limit
+        ok = _K.solve_one(T, q0, True, *args, 1, opt.max_step, state, qb, info)
+        while not ok and info[_K.INFO_ATTEMPTS] < attempts and time.perf_counter() < deadline:
+            ok = _K.solve_one(T, q0, False, *args, 1, opt.max_step, state, qb, info)
+    return IKResult(
+        bool(ok),
+        qb,
+        float(info[_K.INFO_POS_ERR]),
+        float(info[_K.INFO_ROT_ERR]),
+        int(info[_K.INFO_ITERS]),
+        int(info[_K.INFO_ATTEMPTS]) - 1,
+        bool(position_only),
+    )
+
+
+def ik_many(
+    arm: Arm,
+    T_targets: ArrayLike,
+    seed: ArrayLike | None = None,
+    position_only: bool = False,
+    frame: Literal["base", "body"] = "base",
+    rng: RngLike = None,
+    options: IKOptions | None = None,
+    **overrides: object,
+) -> IKResults:
+    """Solve IK for many targets (N, 4, 4) in parallel (numba threads).
+
+    Target ``k`` uses stream ``k`` of one seed drawn from ``rng``, so the answers do
+    not depend on the thread count. ``seed`` is one guess (7,) for all targets or
+    one per target (N, 7). ``options.time_limit`` is not applied here (restarts are
+    bounded by ``max_restarts``).
+    """
+    opt = _options(options, overrides)
+    Ts = check_pose(T_targets, "T_targets", batch=True)
+    if Ts.ndim != 3:
+        Ts = Ts.reshape(-1, 4, 4)
+    Ts = _to_base(arm, Ts, frame)
+    N = Ts.shape[0]
+    Q0 = _seed_config(arm, seed, N)
+    c = arm.chain
+    Qb = Q0.copy()
+    infos = np.zeros((N, _K.INFO_SIZE))
+    ok = np.zeros(N, dtype=np.bool_)
+    if N:
+        _K.solve_many(
+            Ts,
+            Q0,
+            True,
+            c.dh,
+            c.T_flange_tool,
+            c.lower,
+            c.upper,
+            bool(position_only),
+            opt.tol,
+            opt.tol_rot,
+            opt.max_iter,
+            1 + opt.max_restarts,
+            opt.max_step,
+            _seed_int(rng),
+            Qb,
+            infos,
+            ok,
+        )
+    return IKResults(
+        ok,
+        Qb,
+        infos[:, _K.INFO_POS_ERR].copy(),
+        infos[:, _K.INFO_ROT_ERR].copy(),
+        infos[:, _K.INFO_ITERS].astype(np.int64),
+        infos[:, _K.INFO_ATTEMPTS].astype(np.int64) - 1,
+        bool(position_only),
+    )
+
+
+def pose_errors(
+    arm: Arm, q: ArrayLike, T_target: ArrayLike, frame: Literal["base", "body"] = "base"
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Position (m) and orientation (rad) residuals of configurations (..., 7) against
+    target pose(s) (..., 4, 4), recomputed from the arm's FK (an independent check)."""
+    T = arm.fk(q, frame=frame, check_limits=False)
+    Tt = np.asarray(T_target, dtype=np.float64)
+    dp = np.linalg.norm(Tt[..., :3, 3] - T[..., :3, 3], axis=-1)
+    Re = Tt[..., :3, :3] @ np.swapaxes(T[..., :3, :3], -1, -2)
+    tr = np.trace(Re, axis1=-2, axis2=-1)
+    v = np.stack([Re[..., 2, 1] - Re[..., 1, 2], Re[..., 0, 2] - Re[..., 2, 0], Re[..., 1, 0] - Re[..., 0, 1]], -1)
+    ang = np.arctan2(0.5 * np.linalg.norm(v, axis=-1), 0.5 * (tr - 1.0))
+    return dp, ang
