@@ -1,0 +1,227 @@
+"""The Cartesian velocity controller: (3.3) with error feedback (4.3), one compiled step.
+
+Example:
+    >>> import numpy as np
+    >>> import baxter_redundancy as br
+    >>> from baxter_redundancy.control import Controller, Manipulability, pack_reference
+    >>> arm = br.baxter.left_arm()
+    >>> ctl = Controller(arm, objective=Manipulability(), k1=5.0, dt=0.01)
+    >>> q = arm.pose("thesis_start")
+    >>> T = arm.fk(q)
+    >>> ref = pack_reference(T[:3, 3], T[:3, :3], [0.0, 0.1, 0.0], [0.0, 0.0, 0.0])
+    >>> cmd = ctl.step(q, ref)
+    >>> bool(np.allclose(arm.jacobian(q) @ cmd.qdot, [0, 0.1, 0, 0, 0, 0]))
+    True
+"""
+
+from __future__ import annotations
+
+from typing import Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.control import _kernels as K
+from baxter_redundancy.control.objective import Objective
+from baxter_redundancy.errors import ConfigError, InputError
+from baxter_redundancy.robots.arm import Arm
+
+Task = Literal["pose", "position"]
+
+
+class Command(NamedTuple):
+    """One control step's output.
+
+    Attributes:
+        qdot: joint-velocity command (n,) (rad/s), within speed and joint limits.
+        w: manipulability at q. objective: p(q). k1: gain used. scale: uniform factor.
+        position_error: |p* - p| (m). orientation_error: |log(R* R^T)| (rad).
+        damping: lambda used. svd_branch: True if the SVD fallback / DLS ran.
+    """
+
+    qdot: NDArray[np.float64]
+    w: float
+    objective: float
+    k1: float
+    scale: float
+    position_error: float
+    orientation_error: float
+    damping: float
+    svd_branch: bool
+
+
+def pack_reference(p: ArrayLike, R: ArrayLike, v: ArrayLike, omega: ArrayLike) -> NDArray[np.float64]:
+    """The (18,) reference of the step: p* (m), R* (3, 3), v* (m/s), omega* (rad/s) in {0}."""
+    ref = np.empty(18)
+    ref[:3] = p
+    ref[3:12] = np.asarray(R, dtype=np.float64).reshape(9)
+    ref[12:15] = v
+    ref[15:18] = omega
+    return ref
+
+
+class Controller:
+    """qdot = J+ rdot_M + (I - J+ J) k1 xi with rdot_M = rdot* + H1 (r* - r).
+
+    Args:
+        arm: the arm (its chain, limits and speeds).
+        objective: the secondary objective p(q) (None: no null-space term).
+        k1: null-space gain of (3.3).
+        kp, ko: diagonal error-feedback gains H1 for position and orientation (1/s), (4.3).
+        task: ``"pose"`` (m = 6) or ``"position"`` (m = 3, orientation free).
+        dt: control period (s); the joint-limit check looks one period ahead.
+        method: ``"pinv"`` (exact pseudo-inverse, SVD fallback near rank loss) or
+            ``"dls"`` (damped least squares, adaptive damping below ``eps``).
+        lam_max, eps: damping parameters of ``"dls"``.
+        gain_bound: ``(k3, qdot_H)`` to cap k1 by (3.4), or None.
+        speed_limits: joint speeds to scale into (default: the arm's, Table 1.4).
+        margin: commands keep joints this far inside their limits (rad).
+        rcond: relative rank threshold.
+
+    Raises:
+        ConfigError: a parameter out of range (the message names it).
+    """
+
+    def __init__(
+        self,
+        arm: Arm,
+        objective: Objective | None = None,
+        k1: float = 0.0,
+        kp: float = 10.0,
+        ko: float = 10.0,
+        task: Task = "pose",
+        dt: float = 0.01,
+        method: Literal["pinv", "dls"] = "pinv",
+        lam_max: float = 0.05,
+        eps: float = 0.05,
+        gain_bound: tuple[float, float] | None = None,
+        speed_limits: ArrayLike | None = None,
+        margin: float = 1e-6,
+        rcond: float = 1e-10,
+    ) -> None:
+        def check(
+            name: str, value: float, lo: float = 0.0, hi: float = np.inf, open_lo: bool = False
+        ) -> float:
+            v = float(value)
+            if not np.isfinite(v) or not (v > lo if open_lo else v >= lo) or v > hi:
+                raise ConfigError(
+                    f"{name} = {value!r} is out of range ({'(' if open_lo else '['}{lo}, {hi}])"
+                )
+            return v
+
+        self.arm = arm
+        self.objective = objective
+        self.k1 = check("k1", k1)
+        self.kp = check("kp", kp)
+        self.ko = check("ko", ko)
+        self.dt = check("dt", dt, 0.0, 1.0, open_lo=True)
+        if self.kp * self.dt >= 1.0 or self.ko * self.dt >= 1.0:
+            raise ConfigError(
+                f"kp * dt and ko * dt must be < 1 for a stable loop (kp={kp}, ko={ko}, dt={dt})"
+            )
+        if task not in ("pose", "position"):
+            raise ConfigError(f"task = {task!r}; expected 'pose' or 'position'")
+        if method not in ("pinv", "dls"):
+            raise ConfigError(f"method = {method!r}; expected 'pinv' or 'dls'")
+        self.task, self.method = task, method
+        self.lam_max = check("lam_max", lam_max)
+        self.eps = check("eps", eps, 0.0, np.inf, open_lo=True)
+        self.margin = check("margin", margin)
+        self.rcond = check("rcond", rcond, 0.0, 1.0, open_lo=True)
+        if gain_bound is not None:
+            k3, qdh = gain_bound
+            gain_bound = (check("k3", k3, 0.0, 1.0), check("qdot_h", qdh, 0.0, np.inf, open_lo=True))
+        self.gain_bound = gain_bound
+        n = arm.n
+        vmax = arm.velocity_limits if speed_limits is None else np.asarray(speed_limits, dtype=np.float64)
+        if vmax.shape != (n,) or not np.all(vmax > 0):
+            raise ConfigError(f"speed_limits must be {n} positive numbers, got {speed_limits!r}")
+        self.speed_limits = np.minimum(vmax, arm.velocity_limits)
+        self._python_parts: list[tuple[float, Objective]] = []
+        self.cfg = self._build_cfg()
+        self._dh = arm.chain.dh
+        self._tool = np.ascontiguousarray(arm.chain.T_flange_tool)
+        self._extra = np.zeros(n)
+        self._out = np.empty(n + K.N_DIAG)
+
+    def _build_cfg(self) -> NDArray[np.float64]:
+        from baxter_redundancy.control.objectives import WeightedSum
+
+        arm, n = self.arm, self.arm.n
+        cfg = np.zeros(K.cfg_size(n))
+        cfg[K.DT], cfg[K.KP], cfg[K.KO], cfg[K.K1] = self.dt, self.kp, self.ko, self.k1
+        if self.gain_bound is not None:
+            cfg[K.K3], cfg[K.QDH] = self.gain_bound
+        cfg[K.METHOD] = 1.0 if self.method == "dls" else 0.0
+        cfg[K.LAM_MAX], cfg[K.EPS] = self.lam_max, self.eps
+        cfg[K.TASK_M] = 6.0 if self.task == "pose" else 3.0
+        cfg[K.MARGIN], cfg[K.RCOND] = self.margin, self.rcond
+        o = K.HEADER
+        cfg[o : o + n] = arm.lower
+        cfg[o + n : o + 2 * n] = arm.upper
+        cfg[o + 2 * n : o + 3 * n] = self.speed_limits
+        cfg[o + 4 * n : o + 5 * n] = 1.0
+        obj = self.objective
+        if obj is not None:
+            t = obj.terms()
+            cfg[K.C_MANIP], cfg[K.C_POSTURE], cfg[K.C_LIMITS], cfg[K.C_EXTRA] = (
+                t.manipulability,
+                t.posture,
+                t.limits,
+                t.extra,
+            )
+            if t.theta_r is not None:
+                if t.theta_r.shape != (n,):
+                    raise ConfigError(f"theta_r must have {n} joint angles, got shape {t.theta_r.shape}")
+                cfg[o + 3 * n : o + 4 * n] = t.theta_r
+                cfg[o + 4 * n : o + 5 * n] = t.h2
+            if t.extra:
+                self._python_parts = obj.python_parts() if isinstance(obj, WeightedSum) else [(1.0, obj)]
+        return cfg
+
+    def step_into(self, q: NDArray[np.float64], ref: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+        """The fast path: q (n,) and ref (18,) float64, contiguous; writes out (n + 8,)."""
+        if self._python_parts:
+            self._extra[:] = sum(c * o.gradient(self.arm, q) for c, o in self._python_parts)
+        K.control_step(q, self._dh, self._tool, ref, self.cfg, self._extra, out)
+
+    def step(self, q: ArrayLike, ref: ArrayLike) -> Command:
+        """Validate q and ref and return the :class:`Command` of one step."""
+        qq = np.ascontiguousarray(self.arm.check(q, check_limits=False), dtype=np.float64)
+        r = np.ascontiguousarray(ref, dtype=np.float64)
+        if qq.shape != (self.arm.n,) or r.shape != (18,) or not np.isfinite(r).all():
+            raise InputError(
+                f"step takes q ({self.arm.n},) and a finite reference (18,); got {qq.shape}, {r.shape}"
+            )
+        out = np.empty(self.arm.n + K.N_DIAG)
+        self.step_into(qq, r, out)
+        n = self.arm.n
+        d = out[n:]
+        return Command(
+            out[:n].copy(),
+            float(d[K.D_W]),
+            float(d[K.D_P]),
+            float(d[K.D_K1]),
+            float(d[K.D_SCALE]),
+            float(d[K.D_EP]),
+            float(d[K.D_EO]),
+            float(d[K.D_LAM]),
+            bool(d[K.D_SING]),
+        )
+
+    def describe(self) -> dict:
+        """JSON-able parameters (for run metadata)."""
+        return {
+            "k1": self.k1,
+            "kp": self.kp,
+            "ko": self.ko,
+            "task": self.task,
+            "dt": self.dt,
+            "method": self.method,
+            "lam_max": self.lam_max,
+            "eps": self.eps,
+            "gain_bound": list(self.gain_bound) if self.gain_bound else None,
+            "speed_limits": self.speed_limits.tolist(),
+            "margin": self.margin,
+            "objective": self.objective.describe() if self.objective is not None else None,
+        }
