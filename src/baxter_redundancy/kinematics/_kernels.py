@@ -301,3 +301,56 @@ def state_many(Q, dh, tool, want_grad, T, J, w, xi):  # pragma: no cover - compi
             w[k] = manipulability_gradient_one(J[k], H, L, Qr, X, xi[k])
         else:
             w[k] = gram_lower(J[k], L, Qr)
+
+
+@njit(cache=True)
+def _check_one(q, lower, upper, check_limits):  # pragma: no cover - compiled
+    for j in range(q.shape[0]):
+        x = q[j]
+        if not np.isfinite(x):
+            return NOT_FINITE, j
+        if check_limits and (x < lower[j] or x > upper[j]):
+            return OUT_OF_LIMITS, j
+    return OK, -1
+
+
+@njit(cache=True)
+def state_one(q, dh, tool, lower, upper, check_limits, want_grad):  # pragma: no cover - compiled
+    """Validate one configuration and return (status, joint, T, J, w, xi) in one call."""
+    n = dh.shape[0]
+    T = np.empty((4, 4))
+    J = np.empty((6, n))
+    xi = np.zeros(n)
+    status, j = _check_one(q, lower, upper, check_limits)
+    if status != OK:
+        return status, j, T, J, 0.0, xi
+    F = np.empty((n + 1, 4, 4))
+    frames_one(q, dh, F)
+    tool_pose(F[n], tool, T)
+    jacobian_one(F, T[:3, 3], J)
+    L = np.empty((6, 6))
+    Qr = np.empty((6, n))
+    if want_grad:
+        H = np.empty((n, 6, n))
+        X = np.empty((6, n))
+        hessian_one(F, J, H)
+        w = manipulability_gradient_one(J, H, L, Qr, X, xi)
+    else:
+        w = gram_lower(J, L, Qr)
+    return OK, -1, T, J, w, xi
+
+
+@njit(cache=True)
+def jacobian_single(q, dh, tool, lower, upper, check_limits):  # pragma: no cover - compiled
+    """Validate one configuration and return (status, joint, T, J) in one call."""
+    n = dh.shape[0]
+    T = np.empty((4, 4))
+    J = np.empty((6, n))
+    status, j = _check_one(q, lower, upper, check_limits)
+    if status != OK:
+        return status, j, T, J
+    F = np.empty((n + 1, 4, 4))
+    frames_one(q, dh, F)
+    tool_pose(F[n], tool, T)
+    jacobian_one(F, T[:3, 3], J)
+    return OK, -1, T, J

@@ -97,16 +97,26 @@ class DHChain:
         batch = Q.shape[:-1]
         Q2 = np.ascontiguousarray(Q.reshape(-1, n))
         status, row, j = _kernels.check_q(Q2, self.lower, self.upper, check_limits)
+        if status != _kernels.OK:
+            raise self.input_error(status, Q2, row, j, bool(batch))
+        return Q2, batch
+
+    def is_single(self, q: object) -> bool:
+        """True for a float64 ndarray of shape (n,): the one-call fast path applies."""
+        return type(q) is np.ndarray and q.shape == (len(self.joint_names),) and q.dtype == np.float64
+
+    def input_error(
+        self, status: int, Q2: NDArray[np.float64], row: int, j: int, batched: bool
+    ) -> InputError:
+        """The exception for a failed check (status from the kernels)."""
         if status == _kernels.NOT_FINITE:
-            where = f" (configuration {row} of the batch)" if batch else ""
-            raise InputError(
+            where = f" (configuration {row} of the batch)" if batched else ""
+            return InputError(
                 f"joint {self.joint_names[j]} is {Q2[row, j]}{where}: joint values must be finite"
             )
-        if status == _kernels.OUT_OF_LIMITS:
-            raise JointLimitError(
-                self.joint_names[j], float(Q2[row, j]), float(self.lower[j]), float(self.upper[j]), int(row)
-            )
-        return Q2, batch
+        return JointLimitError(
+            self.joint_names[j], float(Q2[row, j]), float(self.lower[j]), float(self.upper[j]), int(row)
+        )
 
 
 class KinematicState(NamedTuple):
@@ -143,6 +153,13 @@ def forward_kinematics(
 ) -> NDArray[np.float64]:
     """Tool pose ``T_base_tool`` (..., 4, 4), or ``T_body_tool`` with ``frame="body"``."""
     _check_frame(frame, ("base", "body"))
+    if chain.is_single(q):
+        status, j, T1, _ = _kernels.jacobian_single(
+            q, chain.dh, chain.T_flange_tool, chain.lower, chain.upper, check_limits
+        )
+        if status:
+            raise chain.input_error(status, q.reshape(1, -1), 0, j, False)
+        return chain.T_body_base @ T1 if frame == "body" else T1
     Q, batch = chain.prepare(q, check_limits)
     T = np.empty((Q.shape[0], 4, 4))
     _kernels.fk_many(Q, chain.dh, chain.T_flange_tool, T)
@@ -180,6 +197,16 @@ def jacobian(
     (1.32), ``"body"`` {B} (1.33: blockdiag(R_B0, R_B0) J_0), or ``"tool"``.
     """
     _check_frame(frame, ("base", "body", "tool"))
+    if chain.is_single(q):
+        status, j, T1, J1 = _kernels.jacobian_single(
+            q, chain.dh, chain.T_flange_tool, chain.lower, chain.upper, check_limits
+        )
+        if status:
+            raise chain.input_error(status, q.reshape(1, -1), 0, j, False)
+        if frame == "base":
+            return J1
+        R = chain.T_body_base[:3, :3] if frame == "body" else T1[:3, :3].T
+        return _block_rotate(R, J1)
     Q, batch = chain.prepare(q, check_limits)
     T, J = _base_jacobian(chain, Q)
     if frame == "body":
@@ -222,6 +249,13 @@ def hessian(
 
 def state(chain: DHChain, q: ArrayLike, gradient: bool = False, check_limits: bool = True) -> KinematicState:
     """FK, base Jacobian and w (and the gradient (3.5)) in one compiled pass."""
+    if chain.is_single(q):  # one configuration: validate and compute in one kernel call
+        status, j, T1, J1, w1, xi1 = _kernels.state_one(
+            q, chain.dh, chain.T_flange_tool, chain.lower, chain.upper, check_limits, gradient
+        )
+        if status:
+            raise chain.input_error(status, q.reshape(1, -1), 0, j, False)
+        return KinematicState(T1, J1, np.float64(w1), xi1 if gradient else None)
     Q, batch = chain.prepare(q, check_limits)
     N, n = Q.shape
     T = np.empty((N, 4, 4))
