@@ -354,3 +354,16 @@ def jacobian_single(q, dh, tool, lower, upper, check_limits):  # pragma: no cove
     tool_pose(F[n], tool, T)
     jacobian_one(F, T[:3, 3], J)
     return OK, -1, T, J
+
+
+@njit(cache=True)
+def manipulability_single(J):  # pragma: no cover - compiled
+    """(finite, w) of one Jacobian (m, n): validation and w in one call."""
+    m, n = J.shape
+    for a in range(m):
+        for b in range(n):
+            if not np.isfinite(J[a, b]):
+                return False, 0.0
+    L = np.empty((m, m))
+    Qr = np.empty((m, n))
+    return True, gram_lower(J, L, Qr)

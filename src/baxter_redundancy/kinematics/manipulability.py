@@ -60,6 +60,13 @@ def manipulability(J: ArrayLike, axes: Axes = "all") -> NDArray[np.float64] | fl
         >>> float(manipulability(np.diag([2.0, 3.0])))
         6.0
     """
+    if axes == "all" and type(J) is np.ndarray and J.ndim == 2 and J.dtype == np.float64:
+        m, n = J.shape
+        if 1 <= m <= n:  # one Jacobian: validate and compute in one kernel call
+            finite, w = _kernels.manipulability_single(J)
+            if not finite:
+                raise InputError("J contains NaN or infinite entries")
+            return w
     A = _as_jacobian(select_axes(J, axes) if axes != "all" else J)
     batch = A.shape[:-2]
     flat = np.ascontiguousarray(A.reshape((-1,) + A.shape[-2:]))
