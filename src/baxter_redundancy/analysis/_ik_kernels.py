@@ -343,7 +343,9 @@ def solve_many(
 
 
 @njit(cache=True)
-def newton_project(Tt, q, dh, tool, lower, upper, tol, max_iter, position_only):  # pragma: no cover - compiled
+def newton_project(
+    Tt, q, dh, tool, lower, upper, tol, max_iter, position_only
+):  # pragma: no cover - compiled
     """Gauss-Newton re-projection of ``q`` (in place) onto the pose ``Tt``.
 
     Minimum-norm steps ``dq = J^+ e`` (tiny damping), so the correction is
@@ -360,7 +362,7 @@ def newton_project(Tt, q, dh, tool, lower, upper, tol, max_iter, position_only):
     A = np.empty((6, 6))
     y = np.empty(6)
     dq = np.empty(n)
-    cost, dp, th = evaluate(q, Tt, dh, tool, F, T, e, position_only)
+    _cost, dp, th = evaluate(q, Tt, dh, tool, F, T, e, position_only)
     it = 0
     while it < max_iter and (dp > tol or ((not position_only) and th > tol)):
         it += 1
@@ -369,5 +371,5 @@ def newton_project(Tt, q, dh, tool, lower, upper, tol, max_iter, position_only):
             break
         for k in range(n):
             q[k] += dq[k]
-        cost, dp, th = evaluate(q, Tt, dh, tool, F, T, e, position_only)
+        _cost, dp, th = evaluate(q, Tt, dh, tool, F, T, e, position_only)
     return dp, th, it

@@ -74,7 +74,9 @@ class IKOptions:
             if not isinstance(v, int | np.integer) or v < 0 or (name == "max_iter" and v == 0):
                 raise InputError(f"IK option {name} must be a non-negative integer, got {v!r}")
         if self.time_limit is not None and not (np.isfinite(self.time_limit) and self.time_limit > 0):
-            raise InputError(f"IK option time_limit must be positive seconds or None, got {self.time_limit!r}")
+            raise InputError(
+                f"IK option time_limit must be positive seconds or None, got {self.time_limit!r}"
+            )
 
 
 @dataclass(frozen=True, eq=False)
@@ -355,6 +357,8 @@ def pose_errors(
     dp = np.linalg.norm(Tt[..., :3, 3] - T[..., :3, 3], axis=-1)
     Re = Tt[..., :3, :3] @ np.swapaxes(T[..., :3, :3], -1, -2)
     tr = np.trace(Re, axis1=-2, axis2=-1)
-    v = np.stack([Re[..., 2, 1] - Re[..., 1, 2], Re[..., 0, 2] - Re[..., 2, 0], Re[..., 1, 0] - Re[..., 0, 1]], -1)
+    v = np.stack(
+        [Re[..., 2, 1] - Re[..., 1, 2], Re[..., 0, 2] - Re[..., 2, 0], Re[..., 1, 0] - Re[..., 0, 1]], -1
+    )
     ang = np.arctan2(0.5 * np.linalg.norm(v, axis=-1), 0.5 * (tr - 1.0))
     return dp, ang

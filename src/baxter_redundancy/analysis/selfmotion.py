@@ -1,0 +1,501 @@
+"""Self-motion: every posture of a 7-DOF arm that holds one tool pose, and the best of them.
+
+At a tool pose ``T`` where the Jacobian J (6, 7) has full rank, the configurations
+with ``fk(q) = T`` form a one-dimensional manifold (thesis chapter II §2, Figure
+2.1: the same end-effector pose, different postures, different manipulability).
+:func:`trace_self_motion` follows it by predictor-corrector continuation:
+
+* predictor: a step of length ``h`` (rad, joint-space arc length) along the null
+  direction ``n(q)``, the right singular vector of J for its zero singular value,
+  its sign kept continuous (``n_k . n_{k-1} > 0``);
+* corrector: Gauss-Newton re-projection onto the pose with minimum-norm steps
+  ``dq = J^+ e`` (orthogonal to the null space) to ``tol`` (default 1e-10 m / rad);
+* step control: ``h`` halves when the corrector fails, the tangent turns by more
+  than 30 degrees, or the predictor leaves the joint limits; it stops at a limit
+  once ``h`` falls below ``min_step``.
+
+It goes both ways from the start until the curve closes (comes back to the start)
+or meets a joint limit, and returns the postures with w, the minimum singular value
+and the joint-limit margin. :meth:`SelfMotion.best` picks the best posture by w (or
+another criterion), refined between samples. :func:`self_motion_family` traces all
+the components met by IK from many random starts (a pose can have several).
+
+Example:
+    >>> import numpy as np
+    >>> import baxter_redundancy as br
+    >>> from baxter_redundancy.analysis.selfmotion import trace_self_motion
+    >>> arm = br.baxter.left_arm()
+    >>> sm = trace_self_motion(arm, arm.pose("neutral"))
+    >>> bool(np.abs(arm.fk(sm.q)[:, :3, 3] - sm.T_target[:3, 3]).max() < 1e-6)
+    True
+    >>> bool(sm.best().w >= sm.w.max())
+    True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.analysis import _ik_kernels as _K
+from baxter_redundancy.analysis.ik import RngLike, check_pose, ik_many
+from baxter_redundancy.errors import InputError, SingularityError
+
+if TYPE_CHECKING:
+    from baxter_redundancy.robots.arm import Arm
+
+__all__ = [
+    "Posture",
+    "SelfMotion",
+    "TrajectoryRun",
+    "joint_limit_margin",
+    "null_direction",
+    "run_same_trajectory",
+    "self_motion_family",
+    "trace_self_motion",
+]
+
+Criterion = Literal["w", "sigma_min", "margin"] | Callable[[NDArray[np.float64]], NDArray[np.float64]]
+
+
+def joint_limit_margin(arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
+    """Distance (rad) of each configuration (..., 7) to its nearest joint limit, (...)."""
+    Q = np.asarray(q, dtype=np.float64)
+    return np.minimum(Q - arm.lower, arm.upper - Q).min(axis=-1)
+
+
+def null_direction(J: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Unit null direction (7,) of J (6, 7): the last right singular vector; and the singular values."""
+    _, s, Vt = np.linalg.svd(J)
+    return Vt[-1], s
+
+
+@dataclass(frozen=True)
+class Posture:
+    """One posture on a self-motion manifold.
+
+    Attributes:
+        q: joint configuration (rad), (7,).
+        w: Yoshikawa manipulability (2.4).
+        sigma_min: smallest singular value of J (6, 7).
+        margin: distance to the nearest joint limit (rad).
+        s: joint-space arc length along the manifold (rad) from its first sample.
+        index: index of the nearest sample of the manifold.
+    """
+
+    q: NDArray[np.float64]
+    w: float
+    sigma_min: float
+    margin: float
+    s: float
+    index: int
+
+
+@dataclass(frozen=True, eq=False)
+class SelfMotion:
+    """A traced self-motion manifold: K postures in order along the curve.
+
+    Attributes:
+        arm: the arm.
+        T_target: the tool pose held (4, 4), in the arm base frame {0}.
+        q: postures (K, 7) (rad), ordered along the curve.
+        s: joint-space arc length (K,) (rad), increasing from 0.
+        w: manipulability (K,).
+        sigma_min: smallest singular value of J (K,).
+        margin: joint-limit margin (K,) (rad).
+        position_error: |p - p_target| of each posture (K,) (m), recomputed by FK.
+        orientation_error: rotation angle to the target (K,) (rad), recomputed by FK.
+        start_index: the index of the start posture.
+        closed: True when the curve came back to its start (a loop).
+        ends: why each end stopped: ``"closed"``, ``"limit <joint> (lower|upper)"``,
+            ``"stalled"`` or ``"max_steps"`` (first end = the start of ``q``).
+    """
+
+    arm: Arm
+    T_target: NDArray[np.float64]
+    q: NDArray[np.float64]
+    s: NDArray[np.float64]
+    w: NDArray[np.float64]
+    sigma_min: NDArray[np.float64]
+    margin: NDArray[np.float64]
+    position_error: NDArray[np.float64]
+    orientation_error: NDArray[np.float64]
+    start_index: int
+    closed: bool
+    ends: tuple[str, str]
+    tol: float = field(default=1e-10, repr=False)
+
+    def __len__(self) -> int:
+        return int(self.q.shape[0])
+
+    @property
+    def length(self) -> float:
+        """Joint-space length of the traced curve (rad)."""
+        return float(self.s[-1]) if len(self) else 0.0
+
+    def posture(self, k: int) -> Posture:
+        """Sample ``k`` as a :class:`Posture`."""
+        return Posture(
+            self.q[k].copy(),
+            float(self.w[k]),
+            float(self.sigma_min[k]),
+            float(self.margin[k]),
+            float(self.s[k]),
+            k,
+        )
+
+    def scores(self, criterion: Criterion = "w") -> NDArray[np.float64]:
+        """Score of every sample (larger is better) for ``criterion``."""
+        if callable(criterion):
+            sc = np.asarray(criterion(self.q), dtype=np.float64)
+            if sc.shape != (len(self),):
+                raise InputError(f"criterion must return ({len(self)},) scores, got shape {sc.shape}")
+            return sc
+        table = {"w": self.w, "sigma_min": self.sigma_min, "margin": self.margin}
+        if criterion not in table:
+            raise InputError(
+                f"unknown criterion {criterion!r}; expected 'w', 'sigma_min', 'margin' or a callable"
+            )
+        return table[criterion]
+
+    def best(self, criterion: Criterion = "w", refine: bool = True) -> Posture:
+        """The best posture by ``criterion`` (largest w by default).
+
+        With ``refine`` (built-in criteria), the maximum is refined between the two
+        neighbours of the best sample by a bounded scalar search along the curve
+        (each trial point re-projected onto the pose), so the answer is never worse
+        than the best sample.
+        """
+        sc = self.scores(criterion)
+        k = int(np.argmax(sc))
+        best = self.posture(k)
+        if not refine or callable(criterion) or len(self) < 3 or not (0 < k < len(self) - 1):
+            return best
+        from scipy.optimize import minimize_scalar
+
+        arm, c = self.arm, self.arm.chain
+
+        def at(s: float) -> tuple[NDArray[np.float64], float]:
+            j = int(np.clip(np.searchsorted(self.s, s) - 1, 0, len(self) - 2))
+            f = (s - self.s[j]) / max(self.s[j + 1] - self.s[j], 1e-300)
+            q = (1.0 - f) * self.q[j] + f * self.q[j + 1]
+            dp, th, _ = _K.newton_project(
+                self.T_target, q, c.dh, c.T_flange_tool, c.lower, c.upper, self.tol, 30, False
+            )
+            if dp > 1e-9 or th > 1e-9 or np.any(q < arm.lower) or np.any(q > arm.upper):
+                return q, -np.inf
+            return q, float(self._score_one(q, criterion))
+
+        r = minimize_scalar(
+            lambda s: -at(s)[1],
+            bounds=(self.s[k - 1], self.s[k + 1]),
+            method="bounded",
+            options={"xatol": 1e-7},
+        )
+        q, val = at(float(r.x))
+        if val > sc[k]:
+            st = arm.state(q)
+            sv = np.linalg.svd(st.J, compute_uv=False)
+            best = Posture(q, float(st.w), float(sv[-1]), float(joint_limit_margin(arm, q)), float(r.x), k)
+        return best
+
+    def _score_one(self, q: NDArray[np.float64], criterion: Criterion) -> float:
+        if criterion == "w":
+            return float(self.arm.manipulability(q))
+        if criterion == "sigma_min":
+            return float(np.linalg.svd(self.arm.jacobian(q), compute_uv=False)[-1])
+        return float(joint_limit_margin(self.arm, q))
+
+    def worst(self, criterion: Criterion = "w") -> Posture:
+        """The sample with the smallest score."""
+        return self.posture(int(np.argmin(self.scores(criterion))))
+
+    def spread(self, n: int = 4, criterion: Criterion = "w") -> list[Posture]:
+        """``n`` samples from best to worst at evenly spaced score quantiles (Figure 2.1: W1 > ... > W4)."""
+        if n < 1:
+            raise InputError(f"n must be >= 1, got {n}")
+        order = np.argsort(-self.scores(criterion))
+        picks = order[np.unique(np.round(np.linspace(0, len(order) - 1, n)).astype(int))]
+        return [self.posture(int(k)) for k in picks]
+
+    def to_csv(self, path: str) -> None:
+        """Write the samples: s, q1..q7, w, sigma_min, margin, position and orientation errors."""
+        names = ",".join(self.arm.joint_names)
+        header = f"s_rad,{names},w,sigma_min,margin_rad,position_error_m,orientation_error_rad"
+        data = np.column_stack(
+            [self.s, self.q, self.w, self.sigma_min, self.margin, self.position_error, self.orientation_error]
+        )
+        np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.12g")
+
+
+def _project(arm: Arm, T: NDArray[np.float64], q: NDArray[np.float64], tol: float, max_iter: int) -> bool:
+    c = arm.chain
+    dp, th, _ = _K.newton_project(T, q, c.dh, c.T_flange_tool, c.lower, c.upper, tol, max_iter, False)
+    return bool(dp <= tol and th <= tol)
+
+
+def _limit_name(arm: Arm, q: NDArray[np.float64]) -> str:
+    lo = q - arm.lower
+    hi = arm.upper - q
+    j = int(np.argmin(np.minimum(lo, hi)))
+    return f"limit {arm.joint_names[j]} ({'lower' if lo[j] <= hi[j] else 'upper'})"
+
+
+def _walk(
+    arm: Arm,
+    T: NDArray[np.float64],
+    q0: NDArray[np.float64],
+    t0: NDArray[np.float64],
+    step: float,
+    min_step: float,
+    max_steps: int,
+    tol: float,
+    close_check: bool,
+) -> tuple[list[NDArray[np.float64]], str]:
+    """Walk from q0 along +t0; return the new postures and why it stopped."""
+    lower, upper = arm.lower, arm.upper
+    q, t = q0.copy(), t0.copy()
+    out: list[NDArray[np.float64]] = []
+    h = step
+    travelled = 0.0
+    cos_max_turn = np.cos(np.radians(30.0))
+    while len(out) < max_steps:
+        qp = q + h * t
+        if np.any(qp < lower) or np.any(qp > upper):
+            if h <= min_step:
+                return out, _limit_name(arm, q)
+            h *= 0.5
+            continue
+        qc = qp.copy()
+        ok = _project(arm, T, qc, tol, 8)
+        inside = not (np.any(qc < lower) or np.any(qc > upper))
+        jump = np.linalg.norm(qc - q)
+        if ok and inside and jump < 2.0 * h:
+            tn, _ = null_direction(arm.jacobian(qc, check_limits=False))
+            if tn @ t < 0.0:
+                tn = -tn
+            if tn @ t >= cos_max_turn or h <= min_step:
+                q, t = qc, tn
+                out.append(q)
+                travelled += jump
+                h = min(1.5 * h, step)
+                if close_check and travelled > 4.0 * step and np.linalg.norm(q - q0) < 1.5 * step:
+                    return out, "closed"
+                continue
+        if h <= min_step:
+            return out, (_limit_name(arm, q) if ok and not inside else "stalled")
+        h *= 0.5
+    return out, "max_steps"
+
+
+def trace_self_motion(
+    arm: Arm,
+    q0: ArrayLike,
+    T_target: ArrayLike | None = None,
+    step: float = 0.02,
+    min_step: float = 1e-5,
+    max_steps: int = 20_000,
+    tol: float = 1e-10,
+) -> SelfMotion:
+    """Trace the self-motion manifold through ``q0`` at its tool pose (or at ``T_target``).
+
+    Args:
+        arm: the arm.
+        q0: start configuration (7,), within the limits; re-projected onto the pose.
+        T_target: pose to hold (4, 4) in {0}; default ``arm.fk(q0)``.
+        step: largest predictor step (rad, joint-space arc length); also the sample spacing.
+        min_step: smallest step before stopping at a limit (rad).
+        max_steps: most postures per direction.
+        tol: corrector tolerance (m and rad).
+
+    Returns:
+        :class:`SelfMotion`.
+
+    Raises:
+        InputError: bad arguments, or ``q0`` does not reach ``T_target``.
+        SingularityError: J is rank deficient at ``q0`` (the null space is not a line).
+    """
+    if not (step > 0 and min_step > 0 and min_step < step and tol > 0 and max_steps >= 1):
+        raise InputError("need step > min_step > 0, tol > 0 and max_steps >= 1")
+    q = arm.check(q0).astype(np.float64).copy()
+    if q.shape != (arm.n,):
+        raise InputError(f"q0 must be one configuration ({arm.n},), got shape {q.shape}")
+    T = arm.fk(q) if T_target is None else check_pose(T_target)
+    T = np.ascontiguousarray(T)
+    if not _project(arm, T, q, tol, 30):
+        raise InputError("q0 does not reach T_target (Newton re-projection did not converge)")
+    q = np.clip(q, arm.lower, arm.upper)
+    t0, sv = null_direction(arm.jacobian(q))
+    if sv[-1] < 1e-9 * sv[0]:
+        raise SingularityError(
+            f"J is singular at q0 (sigma_6 = {sv[-1]:.3g}): the self-motion is not a curve"
+        )
+    fwd, why_f = _walk(arm, T, q, t0, step, min_step, max_steps, tol, True)
+    if why_f == "closed":
+        Q = np.vstack([q[None], np.array(fwd).reshape(-1, arm.n), q[None]])  # the loop, closed explicitly
+        ends = ("closed", "closed")
+        start, closed = 0, True
+    else:
+        bwd, why_b = _walk(arm, T, q, -t0, step, min_step, max_steps, tol, False)
+        parts = [np.array(bwd[::-1]).reshape(-1, arm.n), q[None], np.array(fwd).reshape(-1, arm.n)]
+        Q = np.vstack(parts)
+        start, closed, ends = len(bwd), False, (why_b, why_f)
+    return _finish(arm, T, Q, start, closed, ends, tol)
+
+
+def _finish(
+    arm: Arm,
+    T: NDArray[np.float64],
+    Q: NDArray[np.float64],
+    start: int,
+    closed: bool,
+    ends: tuple[str, str],
+    tol: float,
+) -> SelfMotion:
+    from baxter_redundancy.analysis.ik import pose_errors
+
+    Q = np.ascontiguousarray(Q)
+    st = arm.state(Q)
+    sv = np.linalg.svd(st.J, compute_uv=False)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))])
+    dp, ang = pose_errors(arm, Q, np.broadcast_to(T, (len(Q), 4, 4)))
+    return SelfMotion(
+        arm, T, Q, s, st.w, sv[:, -1], joint_limit_margin(arm, Q), dp, ang, start, closed, ends, tol
+    )
+
+
+def self_motion_family(
+    arm: Arm,
+    T_target: ArrayLike,
+    n_starts: int = 64,
+    frame: Literal["base", "body"] = "base",
+    rng: RngLike = 0,
+    step: float = 0.02,
+    **trace_options: float,
+) -> list[SelfMotion]:
+    """All self-motion components of a pose met from ``n_starts`` IK solutions.
+
+    IK is solved from random starts (within the limits); each solution not already on
+    a traced component is traced with :func:`trace_self_motion`. Components are
+    returned longest first. An empty list means the pose was not reached.
+    """
+    T = check_pose(T_target)
+    if frame == "body":
+        T = np.linalg.inv(arm.T_body_base) @ T
+    elif frame != "base":
+        raise InputError(f"unknown frame {frame!r}; expected 'base' or 'body'")
+    g = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng
+    seeds = g.uniform(arm.lower, arm.upper, size=(n_starts, arm.n))
+    res = ik_many(arm, np.broadcast_to(T, (n_starts, 4, 4)), seed=seeds, rng=g, tol=1e-10, tol_rot=1e-10)
+    comps: list[SelfMotion] = []
+    for k in np.flatnonzero(res.success):
+        qk = res.q[k]
+        if any(np.min(np.linalg.norm(c.q - qk, axis=1)) < 2.0 * step for c in comps):
+            continue
+        try:
+            comps.append(trace_self_motion(arm, qk, T, step=step, **trace_options))  # type: ignore[arg-type]
+        except SingularityError:
+            continue
+    comps.sort(key=lambda c: -c.length)
+    return comps
+
+
+@dataclass(frozen=True, eq=False)
+class TrajectoryRun:
+    """One end-effector trajectory tracked from one start posture (Figures 2.2/2.3).
+
+    Attributes:
+        label: e.g. ``"posture 1 (w = 0.12)"``.
+        t: times (N,) (s).
+        q: joint trajectory (N, 7) (rad).
+        w: manipulability along it (N,).
+        position_error: tracking error |p - p_desired| (N,) (m).
+        p_desired: desired tool positions (N, 3) in {0} (m).
+        controller: which controller ran it.
+        hit_limit: True when a joint limit was reached (the run clips at the limits).
+    """
+
+    label: str
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    w: NDArray[np.float64]
+    position_error: NDArray[np.float64]
+    p_desired: NDArray[np.float64]
+    controller: str
+    hit_limit: bool
+
+
+def line_trajectory(
+    T0: NDArray[np.float64], displacement: ArrayLike, duration: float, dt: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Straight-line tool motion with fixed orientation and a smooth (quintic) time law.
+
+    Returns:
+        t (N,), desired poses (N, 4, 4), desired twists (N, 6) in {0}.
+    """
+    d = np.asarray(displacement, dtype=np.float64)
+    t = np.arange(0.0, duration + 0.5 * dt, dt)
+    tau = t / duration
+    sig = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
+    dsig = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / duration
+    Ts = np.broadcast_to(T0, (len(t), 4, 4)).copy()
+    Ts[:, :3, 3] = T0[:3, 3] + sig[:, None] * d
+    V = np.zeros((len(t), 6))
+    V[:, :3] = dsig[:, None] * d
+    return t, Ts, V
+
+
+def run_same_trajectory(
+    arm: Arm,
+    starts: list[Posture] | list[NDArray[np.float64]],
+    displacement: ArrayLike = (0.0, 0.0, 0.25),
+    duration: float = 4.0,
+    dt: float = 0.01,
+    gain: float = 5.0,
+    labels: list[str] | None = None,
+) -> list[TrajectoryRun]:
+    """Track the same straight-line tool motion (position and orientation) from several
+    start postures of one manifold with resolved-rate control (Figures 2.2 and 2.3).
+
+    Controller: ``qdot = J^+ (V_d + gain * e)`` by ``np.linalg.lstsq`` (the minimum-norm
+    solution, no null-space term), joint speeds scaled into Baxter's velocity limits,
+    explicit Euler at ``dt``, joints clipped at their limits.
+    """
+    from baxter_redundancy.analysis.ik import pose_errors
+
+    runs: list[TrajectoryRun] = []
+    qs = [np.asarray(p.q if isinstance(p, Posture) else p, dtype=np.float64) for p in starts]
+    T0 = arm.fk(qs[0])
+    t, Ts, V = line_trajectory(T0, displacement, duration, dt)
+    for i, q0 in enumerate(qs):
+        q = q0.copy()
+        Q = np.empty((len(t), arm.n))
+        hit = False
+        for k in range(len(t)):
+            Q[k] = q
+            st = arm.state(q, check_limits=False)
+            e = np.zeros(6)
+            e[:3] = Ts[k, :3, 3] - st.T[:3, 3]
+            Re = Ts[k, :3, :3] @ st.T[:3, :3].T
+            e[3:] = 0.5 * np.array([Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]])
+            qd = np.linalg.lstsq(st.J, V[k] + gain * e, rcond=None)[0]
+            scale = np.max(np.abs(qd) / arm.velocity_limits)
+            if scale > 1.0:
+                qd /= scale
+            qn = q + dt * qd
+            if np.any(qn < arm.lower) or np.any(qn > arm.upper):
+                hit = True
+            q = np.clip(qn, arm.lower, arm.upper)
+        w = arm.manipulability(Q)
+        dp, _ = pose_errors(arm, Q, Ts)
+        lab = labels[i] if labels else f"posture {i + 1} (w0 = {w[0]:.3f})"
+        runs.append(
+            TrajectoryRun(
+                lab, t, Q, w, dp, Ts[:, :3, 3].copy(), "resolved-rate lstsq (analysis.selfmotion)", hit
+            )
+        )
+    return runs
