@@ -14,14 +14,21 @@ from baxter_redundancy.geometry.capsules import (
     sphere_distance,
     sphere_distance_gradient,
 )
+from baxter_redundancy.geometry.scenarios import Scenario, obstacle_scenarios
+from baxter_redundancy.geometry.teach import TeachResult, pose_error, teach_posture
 
 __all__ = [
     "CAPSULE_NAMES",
     "Capsules",
     "MinDistance",
+    "Scenario",
+    "TeachResult",
     "link_capsules",
     "min_sphere_distance",
+    "obstacle_scenarios",
+    "pose_error",
     "segment_point_distance",
     "sphere_distance",
     "sphere_distance_gradient",
+    "teach_posture",
 ]
