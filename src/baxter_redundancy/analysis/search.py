@@ -1,0 +1,1196 @@
+"""The global manipulability search, thesis chapter II section 2.
+
+The thesis evaluated w on a 20-degree grid of all seven joints, shifted by
+several offsets (an estimated 410,572,800 cases, Comet supercomputer). This
+module does the same job exactly, on a laptop or on a Dask cluster:
+
+* :func:`make_grid` defines the grid: for each joint ``lower + offset + k * step
+  <= upper`` and for each offset, all joints shifted by the same offset;
+* :func:`run_search` evaluates it in chunks (checkpointed, resumable,
+  progress callback, optional Dask), merges the chunks in a fixed order (so the
+  answer does not depend on the machine, the thread count or the worker that ran
+  a chunk), refines the extremes with a bounded optimiser and returns a
+  :class:`SearchResult`.
+
+w depends only on joints 2-6 (joint 1 turns the arm rigidly, joint 7 spins the
+hand about its own axis), so by default only joints 2-6 are enumerated and each
+evaluated configuration stands for ``n_1 * n_7`` grid configurations; the
+brute-force mode enumerates every configuration of all seven joints anyway. The
+test-suite proves the two equal on random sub-grids.
+
+Example:
+    >>> import baxter_redundancy as br
+    >>> from baxter_redundancy.analysis.search import make_grid
+    >>> spec = make_grid(br.baxter.left_arm(), step_deg=20.0, offsets_deg=[0.0])
+    >>> spec.cases
+    51321600
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import os
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.kinematics.manipulability import ball_volume
+from baxter_redundancy.robots.arm import Arm
+
+__all__ = [
+    "THESIS_CASES",
+    "Chunk",
+    "ChunkResult",
+    "Extreme",
+    "GridSpec",
+    "Progress",
+    "Refinement",
+    "SearchInterrupted",
+    "SearchResult",
+    "Singularity",
+    "classify_singularity",
+    "estimate",
+    "evaluate_chunk",
+    "make_grid",
+    "refine_max",
+    "refine_min",
+    "run_search",
+]
+
+THESIS_CASES = 410_572_800  # thesis ch. II section 2: "An estimate of 410,572,800 cases"
+D6 = ball_volume(6)  # (2 pi)^3 / 48, thesis (2.7)
+
+DEFAULT_STEP_DEG = 20.0
+DEFAULT_NBINS = 1 << 16
+DEFAULT_CHUNK = 1 << 22  # configurations per chunk
+_FORMAT = 1  # bump when the chunk file layout or the maths changes
+
+
+# --------------------------------------------------------------------------- grid
+@dataclass(frozen=True, eq=False)
+class GridSpec:
+    """A search grid and everything a chunk needs (picklable, for Dask).
+
+    Attributes:
+        arm_name, tool: which arm (for the record).
+        joint_names: (7,) names.
+        lower, upper: joint limits (rad), (7,).
+        dh: (7, 5) kernel DH table of the chain.
+        tool_xyz: tool point in frame {7} (m), (3,): used by the brute-force mode.
+        step: grid step (rad).
+        offsets: grid offsets (rad), each in [0, step).
+        brute_force: enumerate all seven joints (else joints 2-6).
+        top_k: how many best and worst configurations to keep.
+        nbins: histogram bins on [0, w_bound].
+        w_bound: an a-priori upper bound of w (the histogram range).
+        chunk_size: configurations per chunk (approximately).
+    """
+
+    arm_name: str
+    tool: str
+    joint_names: tuple[str, ...]
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    dh: NDArray[np.float64]
+    tool_xyz: NDArray[np.float64]
+    step: float
+    offsets: tuple[float, ...]
+    brute_force: bool = False
+    top_k: int = 10
+    nbins: int = DEFAULT_NBINS
+    w_bound: float = 1.0
+    chunk_size: int = DEFAULT_CHUNK
+    _values: tuple[tuple[NDArray[np.float64], ...], ...] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        vals = []
+        for off in self.offsets:
+            per = []
+            for j in range(7):
+                span = self.upper[j] - self.lower[j] - off
+                n = 0 if span < 0 else math.floor(span / self.step + 1e-9) + 1
+                v = self.lower[j] + off + self.step * np.arange(n)
+                per.append(np.minimum(v, self.upper[j]))
+            vals.append(tuple(per))
+        object.__setattr__(self, "_values", tuple(vals))
+
+    # ---- counts -----------------------------------------------------------
+    def values(self, o: int) -> tuple[NDArray[np.float64], ...]:
+        """Grid values (rad) of each joint for offset number ``o``: 7 arrays."""
+        return self._values[o]
+
+    def counts(self, o: int) -> NDArray[np.int64]:
+        """Number of grid values of each joint for offset ``o``, (7,)."""
+        return np.array([len(v) for v in self._values[o]], dtype=np.int64)
+
+    @property
+    def cases(self) -> int:
+        """Exact number of 7-joint configurations of the grid (all offsets)."""
+        return int(sum(int(np.prod(self.counts(o), dtype=object)) for o in range(len(self.offsets))))
+
+    @property
+    def cases_offset0_estimate(self) -> int:
+        """Number of offsets times the offset-0 grid: how the thesis's figure arises."""
+        return len(self.offsets) * int(np.prod(self.counts(0), dtype=object)) if self.offsets else 0
+
+    @property
+    def enumerated(self) -> tuple[int, ...]:
+        """Joints (0-based) the search enumerates."""
+        return (0, 1, 2, 3, 4, 5, 6) if self.brute_force else (1, 2, 3, 4, 5)
+
+    @property
+    def evaluations(self) -> int:
+        """Number of w evaluations the search performs."""
+        e = list(self.enumerated)
+        return int(sum(int(np.prod(self.counts(o)[e], dtype=object)) for o in range(len(self.offsets))))
+
+    def weight(self, o: int) -> int:
+        """Grid configurations each evaluation stands for (n_1 * n_7 when reduced)."""
+        if self.brute_force:
+            return 1
+        c = self.counts(o)
+        return int(c[0] * c[6])
+
+    def layout(self, o: int) -> tuple[tuple[int, ...], tuple[int, ...], int, int, int, int]:
+        """(prefix joints, prefix counts, inner joint a, inner joint b, n_a, n_b)."""
+        c = self.counts(o)
+        e = self.enumerated
+        pre = e[:-2]
+        ja, jb = e[-2], e[-1]
+        return pre, tuple(int(c[j]) for j in pre), ja, jb, int(c[ja]), int(c[jb])
+
+    def chunks(self) -> list[Chunk]:
+        """The chunks of the search, in their fixed merge order."""
+        out: list[Chunk] = []
+        for o in range(len(self.offsets)):
+            _pre, pre_ns, _, _, na, nb = self.layout(o)
+            L = na * nb
+            nprefix = int(np.prod(pre_ns, dtype=object)) if L else 0
+            if nprefix == 0 or L == 0:
+                continue
+            per = max(1, self.chunk_size // L)
+            for plo in range(0, nprefix, per):
+                out.append(Chunk(len(out), o, plo, min(nprefix, plo + per)))
+        return out
+
+    # ---- identity ---------------------------------------------------------
+    def describe(self) -> dict[str, Any]:
+        """Everything that defines the answer (for checkpoints and search.json)."""
+        return {
+            "format": _FORMAT,
+            "arm": self.arm_name,
+            "tool": self.tool,
+            "dh": self.dh.tolist(),
+            "lower": self.lower.tolist(),
+            "upper": self.upper.tolist(),
+            "tool_xyz": self.tool_xyz.tolist(),
+            "step": self.step,
+            "offsets": list(self.offsets),
+            "brute_force": self.brute_force,
+            "top_k": self.top_k,
+            "nbins": self.nbins,
+            "w_bound": self.w_bound,
+            "chunk_size": self.chunk_size,
+        }
+
+    def fingerprint(self) -> str:
+        """A short hash of :meth:`describe`: the checkpoint folder's name."""
+        blob = json.dumps(self.describe(), sort_keys=True).encode()
+        return hashlib.sha256(blob).hexdigest()[:16]
+
+    def decode(self, o: int, flat: int) -> NDArray[np.float64]:
+        """The 7-joint configuration (rad) of flat index ``flat`` of offset ``o``.
+
+        Reduced mode: joints 1 and 7 (which do not change w) take their first grid value.
+        """
+        c = self.counts(o)
+        e = self.enumerated
+        digits = np.unravel_index(int(flat), tuple(int(c[j]) for j in e))
+        vals = self.values(o)
+        q = np.array([vals[j][0] for j in range(7)])
+        for j, d in zip(e, digits, strict=True):
+            q[j] = vals[j][int(d)]
+        return q
+
+
+def w_bound(arm: Arm) -> float:
+    """An a-priori upper bound of w over all configurations (the histogram range).
+
+    ``w = prod(sigma_i) <= (|J|_F^2 / 6)^3`` (AM-GM on the sigma_i^2), and each
+    column has ``|J_i|^2 = 1 + |z_i x r_i|^2 <= 1 + R_i^2`` with R_i the sum of the
+    link lengths from joint i to the tool point.
+    """
+    dh = arm.chain.dh
+    lengths = np.abs(dh[:, 2]) + np.abs(dh[:, 3])
+    tool = float(np.linalg.norm(arm.T_flange_tool[:3, 3]))
+    R = np.array([lengths[i + 1 :].sum() + tool for i in range(7)])
+    return float(((7.0 + float((R**2).sum())) / 6.0) ** 3)
+
+
+def make_grid(
+    arm: Arm,
+    step_deg: float = DEFAULT_STEP_DEG,
+    offsets_deg: Sequence[float] | None = None,
+    brute_force: bool = False,
+    top_k: int = 10,
+    chunk_size: int = DEFAULT_CHUNK,
+    nbins: int = DEFAULT_NBINS,
+) -> GridSpec:
+    """Validate the search options and build the :class:`GridSpec`.
+
+    Args:
+        arm: the arm (limits, DH, tool).
+        step_deg: grid step (degrees), > 0.
+        offsets_deg: offsets (degrees), each in [0, step); default the 8 offsets
+            ``0, step/8, ..., 7 step/8`` (0, 2.5, ..., 17.5 for a 20-degree step).
+        brute_force: enumerate all seven joints.
+        top_k: best and worst configurations kept (>= 1).
+        chunk_size: configurations per chunk (>= 1).
+        nbins: histogram bins (>= 1).
+
+    Raises:
+        ConfigError: naming the bad option and value.
+    """
+    if not isinstance(arm, Arm):
+        raise ConfigError(f"arm must be an Arm, got {type(arm).__name__}")
+    if arm.n != 7:
+        raise ConfigError(f"the search needs a 7-joint arm, got {arm.n} joints")
+    try:
+        step_deg = float(step_deg)
+    except (TypeError, ValueError):
+        raise ConfigError(f"step must be a number of degrees, got {step_deg!r}") from None
+    if not math.isfinite(step_deg) or step_deg <= 0:
+        raise ConfigError(f"step must be a positive number of degrees, got {step_deg}")
+    if offsets_deg is None:
+        offsets_deg = [step_deg * i / 8 for i in range(8)]
+    offs = []
+    for x in offsets_deg:
+        try:
+            v = float(x)
+        except (TypeError, ValueError):
+            raise ConfigError(f"offset must be a number of degrees, got {x!r}") from None
+        if not math.isfinite(v) or v < 0 or v >= step_deg:
+            raise ConfigError(f"offset {v:g} deg is outside [0, step) = [0, {step_deg:g}) deg")
+        offs.append(v)
+    if not offs:
+        raise ConfigError("offsets must hold at least one value")
+    if len(set(offs)) != len(offs):
+        raise ConfigError(f"offsets must be distinct, got {offs}")
+    if int(top_k) < 1:
+        raise ConfigError(f"top_k must be >= 1, got {top_k}")
+    if int(chunk_size) < 1:
+        raise ConfigError(f"chunk_size must be >= 1, got {chunk_size}")
+    if int(nbins) < 1:
+        raise ConfigError(f"nbins must be >= 1, got {nbins}")
+    spec = GridSpec(
+        arm_name=arm.name,
+        tool=arm.tool,
+        joint_names=arm.joint_names,
+        lower=np.array(arm.lower),
+        upper=np.array(arm.upper),
+        dh=np.ascontiguousarray(arm.chain.dh),
+        tool_xyz=np.array(arm.T_flange_tool[:3, 3]),
+        step=math.radians(step_deg),
+        offsets=tuple(math.radians(v) for v in offs),
+        brute_force=bool(brute_force),
+        top_k=int(top_k),
+        nbins=int(nbins),
+        w_bound=w_bound(arm),
+        chunk_size=int(chunk_size),
+    )
+    if spec.evaluations > 10**15:
+        raise ConfigError(f"step {step_deg:g} deg gives {spec.evaluations:.3g} evaluations: too many")
+    return spec
+
+
+# --------------------------------------------------------------------------- chunks
+@dataclass(frozen=True)
+class Chunk:
+    """Prefix indices [plo, phi) of offset number ``offset`` (see the kernels)."""
+
+    index: int
+    offset: int
+    plo: int
+    phi: int
+
+
+@dataclass
+class ChunkResult:
+    """The reductions of one chunk (what a checkpoint file holds).
+
+    Attributes:
+        index, offset: the chunk.
+        evaluated: w evaluations done.
+        top_max_w, top_max_i: (k,) largest w, descending, with flat indices (-1: none).
+        top_min_w, top_min_i: (k,) smallest w, ascending.
+        hist: (nbins,) weighted counts.
+        jmax, jmin: (7, maxn) max / min of w per grid value of each joint
+            (+-inf where not enumerated).
+        wsum: weighted sum of w.
+        seconds: compute time.
+    """
+
+    index: int
+    offset: int
+    evaluated: int
+    top_max_w: NDArray[np.float64]
+    top_max_i: NDArray[np.int64]
+    top_min_w: NDArray[np.float64]
+    top_min_i: NDArray[np.int64]
+    hist: NDArray[np.int64]
+    jmax: NDArray[np.float64]
+    jmin: NDArray[np.float64]
+    wsum: float
+    seconds: float
+
+    _ARRAYS = ("top_max_w", "top_max_i", "top_min_w", "top_min_i", "hist", "jmax", "jmin")
+
+    def save(self, path: Path) -> None:
+        """Write atomically (temp file in the same folder, fsync, rename)."""
+        arrays = {name: getattr(self, name) for name in self._ARRAYS}
+        meta = np.array([self.index, self.offset, self.evaluated], dtype=np.int64)
+        floats = np.array([self.wsum, self.seconds])
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez_compressed(fh, meta=meta, floats=floats, **arrays)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+
+    @classmethod
+    def load(cls, path: Path) -> ChunkResult:
+        with np.load(path) as z:
+            meta = z["meta"]
+            floats = z["floats"]
+            arrays = {name: z[name] for name in cls._ARRAYS}
+        return cls(
+            index=int(meta[0]),
+            offset=int(meta[1]),
+            evaluated=int(meta[2]),
+            wsum=float(floats[0]),
+            seconds=float(floats[1]),
+            **arrays,
+        )
+
+
+_KERNEL_LOCK = threading.Lock()  # one parallel kernel at a time per process
+
+
+def evaluate_chunk(spec: GridSpec, chunk: Chunk) -> ChunkResult:
+    """Evaluate one chunk: the unit of work of the search (also on Dask workers)."""
+    from baxter_redundancy.analysis import _search_kernels as K
+
+    t0 = time.perf_counter()
+    o = chunk.offset
+    vals_t = spec.values(o)
+    maxn = max(1, max(len(v) for v in vals_t))
+    vals = np.zeros((7, maxn))
+    for j, v in enumerate(vals_t):
+        vals[j, : len(v)] = v
+    pre, pre_ns, ja, jb, na, nb = spec.layout(o)
+    nprefix = chunk.phi - chunk.plo
+    nblk = (nprefix + K.PREFIXES_PER_BLOCK - 1) // K.PREFIXES_PER_BLOCK
+    k = spec.top_k
+    nthreads = numba.config.NUMBA_NUM_THREADS
+    top_w_max = np.empty((nblk, k))
+    top_i_max = np.empty((nblk, k), dtype=np.int64)
+    top_w_min = np.empty((nblk, k))
+    top_i_min = np.empty((nblk, k), dtype=np.int64)
+    hist = np.zeros((nthreads, spec.nbins), dtype=np.int64)
+    jmax = np.full((nthreads, 7, maxn), -np.inf)
+    jmin = np.full((nthreads, 7, maxn), np.inf)
+    bsum = np.zeros(nblk)
+    weight = spec.weight(o)
+    with _KERNEL_LOCK:
+        K.grid_chunk(
+            vals,
+            np.array(pre, dtype=np.int64),
+            np.array(pre_ns, dtype=np.int64),
+            ja,
+            jb,
+            na,
+            nb,
+            chunk.plo,
+            chunk.phi,
+            spec.dh,
+            spec.brute_force,
+            np.ascontiguousarray(spec.tool_xyz, dtype=np.float64),
+            weight,
+            spec.nbins / spec.w_bound,
+            top_w_max,
+            top_i_max,
+            top_w_min,
+            top_i_min,
+            hist,
+            jmax,
+            jmin,
+            bsum,
+        )
+    tmw, tmi = _merge_top(top_w_max.ravel(), top_i_max.ravel(), k, largest=True)
+    tnw, tni = _merge_top(top_w_min.ravel(), top_i_min.ravel(), k, largest=False)
+    wsum = 0.0
+    for s in bsum:  # fixed order: deterministic
+        wsum += float(s)
+    return ChunkResult(
+        index=chunk.index,
+        offset=o,
+        evaluated=nprefix * na * nb,
+        top_max_w=tmw,
+        top_max_i=tmi,
+        top_min_w=tnw,
+        top_min_i=tni,
+        hist=hist.sum(axis=0),
+        jmax=jmax.max(axis=0),
+        jmin=jmin.min(axis=0),
+        wsum=wsum * weight,
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def _merge_top(
+    w: NDArray[np.float64],
+    idx: NDArray[np.int64],
+    k: int,
+    largest: bool,
+    key2: NDArray[np.int64] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The k best of (w, idx) in the total order (w, [key2,] idx); drops empty (-1) slots."""
+    keep = idx >= 0
+    w, idx = w[keep], idx[keep]
+    k2 = np.zeros_like(idx) if key2 is None else key2[keep]
+    order = np.lexsort((idx, k2, -w if largest else w))[:k]
+    return w[order], idx[order]
+
+
+# --------------------------------------------------------------------------- results
+@dataclass
+class Extreme:
+    """One configuration of the grid (or of the refinement).
+
+    Attributes:
+        w: manipulability. volume: d(6) * w, (2.7). q: (7,) joint values (rad).
+        offset: offset number (grid) or None.
+    """
+
+    w: float
+    q: NDArray[np.float64]
+    offset: int | None = None
+
+    @property
+    def volume(self) -> float:
+        return D6 * self.w
+
+    def to_json(self) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "w": self.w,
+            "volume": self.volume,
+            "q": [float(x) for x in self.q],
+            "q_deg": [round(math.degrees(float(x)), 6) for x in self.q],
+        }
+        if self.offset is not None:
+            d["offset"] = self.offset
+        return d
+
+
+@dataclass
+class Refinement:
+    """A refined extreme with its certificate.
+
+    Attributes:
+        best: the refined configuration.
+        starts: (M, 7) start configurations (the best grid candidates).
+        start_w, final_w: (M,) w at each start and after refinement.
+        agreement: how many starts reached the best value to ``rtol``.
+        rtol: the agreement tolerance.
+        method: the optimiser.
+        projected_gradient: norm of the projected gradient at the best (rad^-1).
+        active: names of joints on a limit at the best.
+        iterations: per start.
+        extra: method-specific facts (e.g. the singularity).
+    """
+
+    best: Extreme
+    starts: NDArray[np.float64]
+    start_w: NDArray[np.float64]
+    final_w: NDArray[np.float64]
+    agreement: int
+    rtol: float
+    method: str
+    projected_gradient: float
+    active: list[str]
+    iterations: list[int]
+    seconds: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        d = self.best.to_json()
+        d["certificate"] = {
+            "method": self.method,
+            "candidates": len(self.starts),
+            "starts": [
+                {"q": [float(x) for x in s], "w_start": float(a), "w_final": float(b), "iterations": int(it)}
+                for s, a, b, it in zip(self.starts, self.start_w, self.final_w, self.iterations, strict=True)
+            ],
+            "agreement": int(self.agreement),
+            "agreement_rtol": self.rtol,
+            "projected_gradient_norm": self.projected_gradient,
+            "active_limits": self.active,
+            "seconds": self.seconds,
+        }
+        d.update(self.extra)
+        return d
+
+
+@dataclass
+class Singularity:
+    """What is lost at a (near-)singular configuration.
+
+    Attributes:
+        kind: a short name, e.g. ``"wrist"``, ``"elbow"``, ``"shoulder"`` or ``"coupled"``.
+        sigma: (6,) singular values.
+        lost_direction: (6,) left singular vector of the smallest singular value,
+            [v; omega] in the base frame {0}: the task-space direction the tool cannot move in.
+        lost_linear, lost_angular: its linear and angular parts' norms (squared sum 1).
+        dependent_joints: the smallest sets of joints whose Jacobian columns are
+            linearly dependent (names).
+        null_motion: (7,) right singular vector of the smallest singular value:
+            the joint motion that the singularity adds to the self-motion.
+        description: one sentence.
+    """
+
+    kind: str
+    sigma: NDArray[np.float64]
+    lost_direction: NDArray[np.float64]
+    lost_linear: float
+    lost_angular: float
+    dependent_joints: list[list[str]]
+    null_motion: NDArray[np.float64]
+    description: str
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "description": self.description,
+            "singular_values": [float(x) for x in self.sigma],
+            "lost_direction": [float(x) for x in self.lost_direction],
+            "lost_linear_part": self.lost_linear,
+            "lost_angular_part": self.lost_angular,
+            "dependent_joints": self.dependent_joints,
+            "null_motion": [float(x) for x in self.null_motion],
+        }
+
+
+@dataclass
+class JointMap:
+    """Best and worst w as a function of one joint's grid value (all offsets)."""
+
+    joint: str
+    values: NDArray[np.float64]  # (n,) rad, sorted
+    best: NDArray[np.float64]  # (n,)
+    worst: NDArray[np.float64]  # (n,)
+
+
+@dataclass
+class SearchResult:
+    """Everything a search found; ``to_json`` gives search.json."""
+
+    spec: GridSpec
+    cases: int
+    evaluations: int
+    max: Extreme
+    min: Extreme
+    top_max: list[Extreme]
+    top_min: list[Extreme]
+    hist_counts: NDArray[np.int64]
+    hist_edges: NDArray[np.float64]
+    mean_w: float
+    joint_maps: list[JointMap]
+    refined_max: Refinement | None
+    refined_min: Refinement | None
+    singularity: Singularity | None
+    seconds: float
+    seconds_grid: float
+    seconds_refine: float
+    chunks: int
+    chunks_resumed: int
+    backend: str
+
+    @property
+    def rate(self) -> float:
+        """w evaluations per second of the grid phase."""
+        return self.evaluations / self.seconds_grid if self.seconds_grid > 0 else float("nan")
+
+    def to_json(self) -> dict[str, Any]:
+        s = self.spec
+        return {
+            "cases": self.cases,
+            "thesis_cases_estimate": THESIS_CASES,
+            "offsets_times_offset0_grid": s.cases_offset0_estimate,
+            "evaluations": self.evaluations,
+            "mode": "brute-force"
+            if s.brute_force
+            else "reduced (joints 2-6; w is independent of joints 1 and 7)",
+            "arm": s.arm_name,
+            "tool": s.tool,
+            "step_deg": math.degrees(s.step),
+            "offsets_deg": [round(math.degrees(o), 9) for o in s.offsets],
+            "grid_counts": [[int(c) for c in s.counts(o)] for o in range(len(s.offsets))],
+            "max": self.max.to_json(),
+            "min": self.min.to_json(),
+            "refined_max": self.refined_max.to_json() if self.refined_max else None,
+            "refined_min": self.refined_min.to_json() if self.refined_min else None,
+            "singularity": self.singularity.to_json() if self.singularity else None,
+            "top_max": [e.to_json() for e in self.top_max],
+            "top_min": [e.to_json() for e in self.top_min],
+            "mean_w": self.mean_w,
+            "histogram": {
+                "w_bound": s.w_bound,
+                "nbins": s.nbins,
+                "nonzero_bins": {
+                    str(int(i)): int(self.hist_counts[i]) for i in np.flatnonzero(self.hist_counts)
+                },
+            },
+            "joint_maps": [
+                {
+                    "joint": m.joint,
+                    "values": [float(x) for x in m.values],
+                    "best_w": [float(x) for x in m.best],
+                    "worst_w": [float(x) for x in m.worst],
+                }
+                for m in self.joint_maps
+            ],
+            "seconds": self.seconds,
+            "seconds_grid": self.seconds_grid,
+            "seconds_refine": self.seconds_refine,
+            "evaluations_per_second": self.rate,
+            "chunks": self.chunks,
+            "chunks_resumed": self.chunks_resumed,
+            "backend": self.backend,
+            "fingerprint": s.fingerprint(),
+        }
+
+
+# --------------------------------------------------------------------------- running
+@dataclass(frozen=True)
+class Progress:
+    """Passed to the progress callback after each chunk."""
+
+    chunks_done: int
+    chunks_total: int
+    evaluations_done: int
+    evaluations_total: int
+    resumed: int
+    elapsed: float
+
+
+class SearchInterrupted(RuntimeError):
+    """Raised by a progress callback to stop a search (checkpoints are kept)."""
+
+
+def _checkpoint_dir(out_dir: Path, spec: GridSpec) -> Path:
+    d = out_dir / "checkpoints" / spec.fingerprint()
+    d.mkdir(parents=True, exist_ok=True)
+    manifest = d / "grid.json"
+    if not manifest.exists():
+        _atomic_write_text(manifest, json.dumps(spec.describe(), indent=1))
+    return d
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _chunk_path(d: Path, c: Chunk) -> Path:
+    return d / f"chunk_{c.index:07d}.npz"
+
+
+def _load_done(d: Path | None, chunks: list[Chunk]) -> dict[int, ChunkResult]:
+    done: dict[int, ChunkResult] = {}
+    if d is None:
+        return done
+    for c in chunks:
+        p = _chunk_path(d, c)
+        if p.exists():
+            try:
+                r = ChunkResult.load(p)
+            except Exception:  # a corrupt file (cannot happen with atomic writes): redo it
+                p.unlink(missing_ok=True)
+                continue
+            if r.index == c.index and r.offset == c.offset:
+                done[c.index] = r
+    return done
+
+
+def _run_chunks(
+    spec: GridSpec,
+    chunks: list[Chunk],
+    ckpt: Path | None,
+    progress: Callable[[Progress], None] | None,
+    scheduler: str | None,
+    workers: int | None,
+) -> tuple[dict[int, ChunkResult], int, str]:
+    done = _load_done(ckpt, chunks)
+    resumed = len(done)
+    total_eval = spec.evaluations
+    t0 = time.perf_counter()
+
+    def report() -> None:
+        if progress is not None:
+            ev = sum(r.evaluated for r in done.values())
+            progress(Progress(len(done), len(chunks), ev, total_eval, resumed, time.perf_counter() - t0))
+
+    def accept(r: ChunkResult) -> None:
+        if ckpt is not None:
+            r.save(_chunk_path(ckpt, chunks[r.index]))
+        done[r.index] = r
+        report()
+
+    report()
+    todo = [c for c in chunks if c.index not in done]
+    if scheduler is None and workers is None:
+        for c in todo:
+            accept(evaluate_chunk(spec, c))
+        return done, resumed, "in-process"
+    client, cluster, backend = _dask_client(scheduler, workers)
+    try:
+        from distributed import as_completed
+
+        spec_f = client.scatter(spec, broadcast=True)
+        futures = [
+            client.submit(evaluate_chunk, spec_f, c, pure=False, key=f"chunk-{spec.fingerprint()}-{c.index}")
+            for c in todo
+        ]
+        try:
+            for fut in as_completed(futures):
+                accept(fut.result())
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return done, resumed, backend
+
+
+def _dask_client(scheduler: str | None, workers: int | None) -> tuple[Any, Any, str]:
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise ConfigError(
+            "a Dask cluster needs the [cluster] extra: pip install 'baxter-redundancy[cluster]'"
+        ) from exc
+    if scheduler is not None:
+        return Client(scheduler), None, f"dask {scheduler}"
+    assert workers is not None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+    return Client(cluster), cluster, f"dask LocalCluster({workers} workers)"
+
+
+def _merge(spec: GridSpec, chunks: list[Chunk], done: dict[int, ChunkResult]) -> dict[str, Any]:
+    """Merge chunk results in chunk order (deterministic)."""
+    k = spec.top_k
+    rs = [done[c.index] for c in chunks]
+    mw = np.concatenate([r.top_max_w for r in rs])
+    mi = np.concatenate([r.top_max_i for r in rs])
+    mo = np.concatenate([np.full(len(r.top_max_i), r.offset, dtype=np.int64) for r in rs])
+    nw = np.concatenate([r.top_min_w for r in rs])
+    ni = np.concatenate([r.top_min_i for r in rs])
+    no = np.concatenate([np.full(len(r.top_min_i), r.offset, dtype=np.int64) for r in rs])
+
+    def top(w: NDArray, i: NDArray, o: NDArray, largest: bool) -> list[Extreme]:
+        keep = i >= 0
+        w, i, o = w[keep], i[keep], o[keep]
+        order = np.lexsort((i, o, -w if largest else w))[:k]
+        return [Extreme(float(w[j]), spec.decode(int(o[j]), int(i[j])), int(o[j])) for j in order]
+
+    top_max = top(mw, mi, mo, True)
+    top_min = top(nw, ni, no, False)
+    hist = np.zeros(spec.nbins, dtype=np.int64)
+    wsum = 0.0
+    for r in rs:
+        hist += r.hist
+        wsum += r.wsum
+    # Per-joint maps: per offset, then joined over offsets by joint value.
+    n_off = len(spec.offsets)
+    maxn = max((r.jmax.shape[1] for r in rs), default=1)
+    jmax = np.full((n_off, 7, maxn), -np.inf)
+    jmin = np.full((n_off, 7, maxn), np.inf)
+    for r in rs:
+        m = r.jmax.shape[1]
+        jmax[r.offset, :, :m] = np.maximum(jmax[r.offset, :, :m], r.jmax)
+        jmin[r.offset, :, :m] = np.minimum(jmin[r.offset, :, :m], r.jmin)
+    maps = []
+    for j in range(7):
+        xs, bs, ws = [], [], []
+        for o in range(n_off):
+            v = spec.values(o)[j]
+            if j in spec.enumerated:
+                b, w = jmax[o, j, : len(v)], jmin[o, j, : len(v)]
+            else:  # w does not depend on this joint: every value sees the offset's extremes
+                b = np.full(len(v), jmax[o].max())
+                w = np.full(len(v), jmin[o].min())
+            xs.append(v)
+            bs.append(b)
+            ws.append(w)
+        x = np.concatenate(xs)
+        order = np.argsort(x, kind="stable")
+        maps.append(
+            JointMap(spec.joint_names[j], x[order], np.concatenate(bs)[order], np.concatenate(ws)[order])
+        )
+    return {
+        "top_max": top_max,
+        "top_min": top_min,
+        "hist": hist,
+        "mean": wsum / spec.cases if spec.cases else float("nan"),
+        "maps": maps,
+        "evaluated": sum(r.evaluated for r in rs),
+    }
+
+
+def run_search(
+    arm: Arm,
+    spec: GridSpec,
+    out_dir: str | os.PathLike[str] | None = None,
+    refine: bool = True,
+    progress: Callable[[Progress], None] | None = None,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    n_starts: int = 8,
+) -> SearchResult:
+    """Run the search: chunks (resuming from checkpoints in ``out_dir``), merge, refine.
+
+    Args:
+        arm: the arm the spec was made from (used by the refinement).
+        spec: from :func:`make_grid`.
+        out_dir: folder for checkpoints (``out_dir/checkpoints/<fingerprint>/``);
+            None: no checkpoints.
+        refine: refine the grid extremes with a bounded optimiser.
+        progress: called with a :class:`Progress` after each chunk; it may raise
+            (e.g. :class:`SearchInterrupted`) to stop the search, keeping checkpoints.
+        scheduler: address of a Dask scheduler (``tcp://HOST:PORT``).
+        workers: number of workers of a local Dask cluster.
+        n_starts: grid candidates refined (best distinct ones).
+
+    Raises:
+        ConfigError: bad options (before any work).
+    """
+    if scheduler is not None and workers is not None:
+        raise ConfigError("give either a scheduler address or a number of workers, not both")
+    if workers is not None and int(workers) < 1:
+        raise ConfigError(f"workers must be >= 1, got {workers}")
+    if scheduler is not None and "://" not in scheduler:
+        raise ConfigError(f"scheduler must be an address like tcp://HOST:PORT, got {scheduler!r}")
+    if int(n_starts) < 1:
+        raise ConfigError(f"n_starts must be >= 1, got {n_starts}")
+    t0 = time.perf_counter()
+    chunks = spec.chunks()
+    if not chunks:
+        raise ConfigError("the grid is empty: no offset fits inside the joint limits")
+    ckpt = _checkpoint_dir(Path(out_dir), spec) if out_dir is not None else None
+    done, resumed, backend = _run_chunks(spec, chunks, ckpt, progress, scheduler, workers)
+    m = _merge(spec, chunks, done)
+    t_grid = time.perf_counter() - t0
+    top_max: list[Extreme] = m["top_max"]
+    top_min: list[Extreme] = m["top_min"]
+    rmax = rmin = None
+    sing = None
+    t1 = time.perf_counter()
+    if refine:
+        rmax = refine_max(arm, _distinct_starts(top_max, n_starts))
+        rmin = refine_min(arm, _distinct_starts(top_min, n_starts))
+        sing = classify_singularity(arm, rmin.best.q)
+        rmin.extra["singularity"] = sing.to_json()
+    t_ref = time.perf_counter() - t1
+    edges = np.linspace(0.0, spec.w_bound, spec.nbins + 1)
+    return SearchResult(
+        spec=spec,
+        cases=spec.cases,
+        evaluations=m["evaluated"],
+        max=top_max[0],
+        min=top_min[0],
+        top_max=top_max,
+        top_min=top_min,
+        hist_counts=m["hist"],
+        hist_edges=edges,
+        mean_w=m["mean"],
+        joint_maps=m["maps"],
+        refined_max=rmax,
+        refined_min=rmin,
+        singularity=sing,
+        seconds=time.perf_counter() - t0,
+        seconds_grid=t_grid,
+        seconds_refine=t_ref,
+        chunks=len(chunks),
+        chunks_resumed=resumed,
+        backend=backend,
+    )
+
+
+def _distinct_starts(top: list[Extreme], n: int) -> NDArray[np.float64]:
+    """Up to n start points with distinct joints 2-6 (1 and 7 do not change w)."""
+    seen: set[tuple[float, ...]] = set()
+    out = []
+    for e in top:
+        key = tuple(np.round(e.q[1:6], 12))
+        if key in seen:
+            continue
+        seen.add(key)
+        out.append(e.q)
+        if len(out) == n:
+            break
+    return np.array(out)
+
+
+def estimate(spec: GridSpec, sample_evaluations: int = 200_000) -> dict[str, float]:
+    """Measure a short sample (after compiling) and extrapolate the search time.
+
+    Returns:
+        {"cases", "evaluations", "sample_evaluations", "rate" (evaluations/s), "seconds"}.
+    """
+    chunks = spec.chunks()
+    if not chunks:
+        raise ConfigError("the grid is empty: no offset fits inside the joint limits")
+    c0 = chunks[0]
+    _, _, _, _, na, nb = spec.layout(c0.offset)
+    L = na * nb
+    evaluate_chunk(spec, Chunk(0, c0.offset, c0.plo, c0.plo + 1))  # compile / load the cache
+    n = max(1, min(c0.phi - c0.plo, sample_evaluations // L))
+    t = time.perf_counter()
+    r = evaluate_chunk(spec, Chunk(0, c0.offset, c0.plo, c0.plo + n))
+    dt = time.perf_counter() - t
+    rate = r.evaluated / dt
+    return {
+        "cases": float(spec.cases),
+        "evaluations": float(spec.evaluations),
+        "sample_evaluations": float(r.evaluated),
+        "rate": rate,
+        "seconds": spec.evaluations / rate,
+    }
+
+
+# --------------------------------------------------------------------------- refinement
+def _projected_gradient(q: NDArray, g: NDArray, lower: NDArray, upper: NDArray) -> float:
+    """Norm of the projected gradient of a function to be minimised (g = its gradient)."""
+    return float(np.linalg.norm(np.clip(q - g, lower, upper) - q))
+
+
+def _active(arm: Arm, q: NDArray, tol: float = 1e-9) -> list[str]:
+    return [
+        f"{arm.joint_names[j]}={'lower' if abs(q[j] - arm.lower[j]) <= tol else 'upper'}"
+        for j in range(7)
+        if abs(q[j] - arm.lower[j]) <= tol or abs(q[j] - arm.upper[j]) <= tol
+    ]
+
+
+def refine_max(arm: Arm, starts: NDArray[np.float64], rtol: float = 1e-9) -> Refinement:
+    """Maximise w within the joint limits from each start (L-BFGS-B, analytic gradient (3.5)).
+
+    Returns the best with its certificate: starts, their final values, the number
+    of starts agreeing with the best to ``rtol``, and the projected gradient.
+    """
+    from scipy.optimize import minimize
+
+    t0 = time.perf_counter()
+    lo, hi = np.array(arm.lower), np.array(arm.upper)
+    bounds = list(zip(lo, hi, strict=True))
+
+    def f(q: NDArray) -> tuple[float, NDArray]:
+        s = arm.state(np.clip(q, lo, hi), gradient=True, check_limits=False)
+        assert s.xi is not None
+        return -float(s.w), -np.asarray(s.xi)
+
+    finals, fw, sw, its = [], [], [], []
+    for q0 in np.atleast_2d(starts):
+        w0 = float(arm.state(q0).w)
+        res = minimize(
+            f,
+            q0,
+            jac=True,
+            method="L-BFGS-B",
+            bounds=bounds,
+            options={"ftol": 1e-15, "gtol": 1e-11, "maxiter": 1000},
+        )
+        q = np.clip(res.x, lo, hi)
+        w = float(arm.state(q).w)
+        if w < w0:  # never worse than the start
+            q, w = q0.copy(), w0
+        finals.append(q)
+        fw.append(w)
+        sw.append(w0)
+        its.append(int(res.nit))
+    b = int(np.argmax(fw))
+    qb = finals[b]
+    s = arm.state(qb, gradient=True)
+    assert s.xi is not None
+    pg = _projected_gradient(qb, -np.asarray(s.xi), lo, hi)
+    agree = int(sum(w >= fw[b] * (1 - rtol) for w in fw))
+    return Refinement(
+        best=Extreme(fw[b], qb),
+        starts=np.atleast_2d(starts),
+        start_w=np.array(sw),
+        final_w=np.array(fw),
+        agreement=agree,
+        rtol=rtol,
+        method="L-BFGS-B (scipy), analytic gradient xi of (3.5), joint-limit bounds",
+        projected_gradient=pg,
+        active=_active(arm, qb),
+        iterations=its,
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def _sigma_min_step(arm: Arm, q: NDArray) -> tuple[float, NDArray, NDArray]:
+    """sigma_min, its gradient d sigma/dq = u^T (dJ/dq_i) v, and J's SVD right vector v."""
+    J = arm.jacobian(q, check_limits=False)
+    H = arm.hessian(q, check_limits=False)  # (7, 6, 7)
+    U, s, Vt = np.linalg.svd(J)
+    u, v = U[:, -1], Vt[5]
+    g = np.einsum("a,iab,b->i", u, H, v)
+    return float(s[-1]), g, v
+
+
+def refine_min(
+    arm: Arm, starts: NDArray[np.float64], target: float = 1e-13, max_iter: int = 60
+) -> Refinement:
+    """Drive w to 0 within the limits from each start: Newton steps on sigma_min.
+
+    Near a singularity sigma_min behaves like the distance to the singular set,
+    so the minimum-norm Newton step ``dq = -sigma g / |g|^2`` (g = d sigma/dq from
+    the analytic Hessian, joints on a limit frozen) converges quadratically to a
+    singular configuration. Reported w is evaluated by the general kernel.
+    """
+    t0 = time.perf_counter()
+    lo, hi = np.array(arm.lower), np.array(arm.upper)
+    finals, fw, sw, its = [], [], [], []
+    for q0 in np.atleast_2d(starts):
+        q = q0.copy()
+        w0 = float(arm.state(q).w)
+        best_q, best_w = q.copy(), w0
+        it = 0
+        for it in range(1, max_iter + 1):  # noqa: B007
+            sig, g, _ = _sigma_min_step(arm, q)
+            free = ~(((q <= lo + 1e-12) & (g > 0)) | ((q >= hi - 1e-12) & (g < 0)))
+            gf = np.where(free, g, 0.0)
+            gg = float(gf @ gf)
+            if gg == 0.0:
+                break
+            step = -sig * gf / gg
+            nrm = float(np.linalg.norm(step))
+            if nrm > 0.3:
+                step *= 0.3 / nrm
+            q = np.clip(q + step, lo, hi)
+            w = float(arm.state(q).w)
+            if w < best_w:
+                best_q, best_w = q.copy(), w
+            if best_w < target:
+                break
+        finals.append(best_q)
+        fw.append(best_w)
+        sw.append(w0)
+        its.append(it)
+    b = int(np.argmin(fw))
+    qb = finals[b]
+    s = arm.state(qb, gradient=True)
+    assert s.xi is not None
+    sig, g, _ = _sigma_min_step(arm, qb)
+    return Refinement(
+        best=Extreme(fw[b], qb),
+        starts=np.atleast_2d(starts),
+        start_w=np.array(sw),
+        final_w=np.array(fw),
+        agreement=int(sum(w < target for w in fw)),
+        rtol=target,
+        method="Newton on sigma_min (analytic Hessian dJ/dq), joint-limit active set",
+        projected_gradient=float(np.linalg.norm(s.xi)),
+        active=_active(arm, qb),
+        iterations=its,
+        seconds=time.perf_counter() - t0,
+        extra={"target_w": target, "sigma_min": sig},
+    )
+
+
+def classify_singularity(arm: Arm, q: NDArray[np.float64], rel_tol: float = 1e-6) -> Singularity:
+    """Name the singularity at q: which joints' columns are dependent, which direction is lost.
+
+    ``dependent_joints`` are the minimal sets S of joints whose columns J[:, S]
+    have sigma_min < rel_tol * sigma_max(J): e.g. two parallel wrist axes through
+    one point, or the shoulder-elbow-wrist plane of a stretched arm.
+    """
+    J = arm.jacobian(q)
+    U, s, Vt = np.linalg.svd(J)
+    u = U[:, -1]
+    u = u * (1.0 if u[np.argmax(np.abs(u))] >= 0 else -1.0)
+    lin, ang = float(np.linalg.norm(u[:3])), float(np.linalg.norm(u[3:]))
+    tol = rel_tol * s[0]
+    # Minimal dependent column sets of at most 5 joints (at a rank-5 singularity every
+    # 6 of the 7 columns are dependent, which says nothing).
+    minimal: list[tuple[int, ...]] = []
+    for r in range(2, 6):
+        for S in itertools.combinations(range(7), r):
+            if any(set(m) <= set(S) for m in minimal):
+                continue
+            if np.linalg.svd(J[:, S], compute_uv=False)[-1] < tol:
+                minimal.append(S)
+    names = [[arm.joint_names[j] for j in S] for S in minimal]
+    flat = {j for S in minimal for j in S}
+    part = "translation" if lin > 0.9 else "rotation" if ang > 0.9 else "mixed translation/rotation"
+    if minimal and flat <= {4, 5, 6}:
+        kind = "wrist"
+    elif minimal and flat <= {0, 1, 2}:
+        kind = "shoulder"
+    elif minimal and flat <= {2, 3, 4}:
+        kind = "elbow"
+    elif minimal:
+        kind = "coupled"
+    else:
+        kind = f"coupled {part}"
+    if minimal:
+        deps = "; ".join("{" + ", ".join(n) + "}" for n in names)
+        jtxt = f"the Jacobian columns of joints {deps} are linearly dependent"
+    else:
+        jtxt = "no set of 5 or fewer columns is dependent: all seven joints take part (rank 5)"
+    d = u[:3] / lin if lin >= ang else u[3:] / ang
+    e1, w1 = math.degrees(float(q[3])), math.degrees(float(q[5]))
+    description = (
+        f"{kind} singularity: {jtxt}; the tool loses a {part} direction "
+        f"({'v' if lin >= ang else 'omega'} along [{d[0]:+.3f}, {d[1]:+.3f}, {d[2]:+.3f}] in frame {{0}}, "
+        f"linear part {lin:.3f}, angular part {ang:.3f}); elbow {arm.joint_names[3]} = {e1:.2f} deg, "
+        f"wrist {arm.joint_names[5]} = {w1:.2f} deg"
+    )
+    return Singularity(
+        kind=kind,
+        sigma=s,
+        lost_direction=u,
+        lost_linear=lin,
+        lost_angular=ang,
+        dependent_joints=names,
+        null_motion=Vt[5],
+        description=description,
+    )
