@@ -326,9 +326,16 @@ def trace_self_motion(
         raise InputError(f"q0 must be one configuration ({arm.n},), got shape {q.shape}")
     T = arm.fk(q) if T_target is None else check_pose(T_target)
     T = np.ascontiguousarray(T)
-    if not _project(arm, T, q, tol, 30):
-        raise InputError("q0 does not reach T_target (Newton re-projection did not converge)")
-    q = np.clip(q, arm.lower, arm.upper)
+    from baxter_redundancy.analysis.ik import pose_errors
+
+    dp0, ang0 = pose_errors(arm, q, T)
+    if dp0 > 1e-4 or ang0 > 1e-4:
+        raise InputError(
+            f"q0 does not reach T_target (position error {float(dp0):.3g} m, orientation error "
+            f"{float(ang0):.3g} rad; need <= 1e-4): solve IK first"
+        )
+    if not _project(arm, T, q, tol, 30) or np.any(q < arm.lower) or np.any(q > arm.upper):
+        raise InputError("q0 does not reach T_target within the joint limits (re-projection failed)")
     t0, sv = null_direction(arm.jacobian(q))
     if sv[-1] < 1e-9 * sv[0]:
         raise SingularityError(
