@@ -25,9 +25,14 @@ class JointLimitError(InputError):
         lower: lower limit (rad).
         upper: upper limit (rad).
         index: index into the batch (flattened) of the offending configuration.
+
+    ``batched`` says the input was a batch, so that the message names the index even
+    when it is 0.
     """
 
-    def __init__(self, joint: str, value: float, lower: float, upper: float, index: int = 0) -> None:
+    def __init__(
+        self, joint: str, value: float, lower: float, upper: float, index: int = 0, batched: bool = False
+    ) -> None:
         self.joint, self.value, self.lower, self.upper, self.index = (
             joint,
             value,
@@ -36,7 +41,8 @@ class JointLimitError(InputError):
             index,
         )
         side = "below the lower" if value < lower else "above the upper"
-        where = f" (configuration {index} of the batch)" if index else ""
+        # name the batch index whenever the input was a batch, including row 0
+        where = f" (configuration {index} of the batch)" if (batched or index) else ""
         super().__init__(
             f"joint {joint} = {value:.6g} rad is {side} limit "
             f"[{lower:.6g}, {upper:.6g}] rad{where}; pass check_limits=False to analyse "

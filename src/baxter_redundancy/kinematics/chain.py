@@ -115,7 +115,12 @@ class DHChain:
                 f"joint {self.joint_names[j]} is {Q2[row, j]}{where}: joint values must be finite"
             )
         return JointLimitError(
-            self.joint_names[j], float(Q2[row, j]), float(self.lower[j]), float(self.upper[j]), int(row)
+            self.joint_names[j],
+            float(Q2[row, j]),
+            float(self.lower[j]),
+            float(self.upper[j]),
+            int(row),
+            batched=batched,
         )
 
 
