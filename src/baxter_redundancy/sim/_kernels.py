@@ -1,0 +1,52 @@
+"""Compiled checks of the simulated velocity mode (validation and integration)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+OK = 0
+NOT_FINITE = 1
+PAST_LIMIT = 2
+
+
+@njit(cache=True)
+def check_command(q, v, lower, upper, vmax, h, out):  # pragma: no cover - compiled
+    """Validate a velocity command v (n,) at q (n,) over the horizon h (s).
+
+    Writes the speed-capped command into ``out`` and returns ``(status, joint,
+    saturated_joint)``: status OK, NOT_FINITE or PAST_LIMIT (with the first offending
+    joint), and the first capped joint (or -1).
+    """
+    n = q.shape[0]
+    sat = -1
+    for j in range(n):
+        x = v[j]
+        if not np.isfinite(x):
+            return NOT_FINITE, j, sat
+        if x > vmax[j]:
+            x = vmax[j]
+            if sat < 0:
+                sat = j
+        elif x < -vmax[j]:
+            x = -vmax[j]
+            if sat < 0:
+                sat = j
+        out[j] = x
+    for j in range(n):
+        qn = q[j] + out[j] * h
+        if qn > upper[j] or qn < lower[j]:
+            return PAST_LIMIT, j, sat
+    return OK, -1, sat
+
+
+@njit(cache=True)
+def integrate(q, qdot, dt, lower, upper):  # pragma: no cover - compiled
+    """q += qdot dt in place, kept within [lower, upper]."""
+    for j in range(q.shape[0]):
+        x = q[j] + qdot[j] * dt
+        if x > upper[j]:
+            x = upper[j]
+        elif x < lower[j]:
+            x = lower[j]
+        q[j] = x

@@ -1,0 +1,203 @@
+"""A simulated Baxter in joint-velocity mode, thesis §1.3.
+
+Rules kept from the real robot's motor controller:
+
+* **Timeout**: a command not renewed within 0.2 s (5 Hz) times the arm out: it
+  leaves velocity mode and holds its current joint angles until a new command.
+* **Invalid commands**: if the command would carry any joint past its limit within
+  the next step, the whole command is rejected and no joint is commanded (the arm
+  holds still); the rejection is recorded.
+* **Speed caps**: each joint speed is capped at its maximum (Table 1.4); a capped
+  command is recorded as saturated (per joint, so the direction can change: the
+  controller scales uniformly before sending so that this does not happen).
+* Both arms are independent: each has its own mode, timer and command.
+
+The joints follow the accepted command exactly over a step (ideal velocity
+tracking), so the arm stays within its limits by construction.
+
+Example:
+    >>> import numpy as np
+    >>> from baxter_redundancy.sim import SimulatedBaxter
+    >>> robot = SimulatedBaxter()
+    >>> robot.command_velocity("left", np.full(7, 0.1))
+    True
+    >>> for _ in range(30):
+    ...     robot.step(0.01)
+    >>> [e.kind for e in robot.events]
+    ['velocity_mode', 'timeout']
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.errors import InputError
+from baxter_redundancy.robots import baxter as _baxter
+from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.sim import _kernels as _k
+from baxter_redundancy.sim.robot import Event, JointState, Robot
+
+COMMAND_TIMEOUT = 0.2  # s, thesis §1.3 (5 Hz)
+
+
+class _ArmState:
+    __slots__ = ("arm", "last_command", "lower", "q", "q_view", "qdot", "upper", "velocity_mode", "vmax")
+
+    def __init__(self, arm: Arm, q: NDArray[np.float64]) -> None:
+        self.arm = arm
+        self.q = q.copy()  # updated in place, never rebound
+        self.q_view = self.q.view()
+        self.q_view.flags.writeable = False
+        self.qdot = np.zeros(arm.n)
+        self.lower = np.asarray(arm.lower)
+        self.upper = np.asarray(arm.upper)
+        self.vmax = np.asarray(arm.velocity_limits)
+        self.velocity_mode = False
+        self.last_command = -np.inf
+
+
+class SimulatedBaxter(Robot):
+    """Both arms of a Baxter in simulated joint-velocity mode.
+
+    Args:
+        q0: initial joint angles per arm, ``{"left": q, "right": q}`` (default: the
+            ``neutral`` pose); must lie within the limits.
+        arms: the Arm models (default: ``br.baxter.left_arm()`` and ``right_arm()``).
+        horizon: the look-ahead (s) of the joint-limit check of a command; None uses
+            the duration of the last :meth:`step` (0.01 s before the first).
+        timeout: the command timeout (s), 0.2 on the real robot.
+    """
+
+    def __init__(
+        self,
+        q0: Mapping[str, ArrayLike] | None = None,
+        arms: Mapping[str, Arm] | None = None,
+        horizon: float | None = None,
+        timeout: float = COMMAND_TIMEOUT,
+    ) -> None:
+        models = dict(arms) if arms is not None else {s: _baxter.arm(s) for s in _baxter.SIDES}
+        q0 = dict(q0 or {})
+        unknown = set(q0) - set(models)
+        if unknown:
+            raise InputError(f"unknown arm(s) {sorted(unknown)}; expected {sorted(models)}")
+        self._arms: dict[str, _ArmState] = {}
+        for name, model in models.items():
+            q = model.check(q0[name] if name in q0 else model.pose("neutral"))  # raises JointLimitError
+            self._arms[name] = _ArmState(model, np.asarray(q, dtype=np.float64))
+        if not timeout > 0:
+            raise InputError(f"timeout must be > 0 s, got {timeout}")
+        self.timeout = float(timeout)
+        self.horizon = horizon
+        self._t = 0.0
+        self._events: list[Event] = []
+        self._next_dt = 0.01
+
+    # ---- protocol ---------------------------------------------------------------
+    @property
+    def arms(self) -> tuple[str, ...]:
+        return tuple(self._arms)
+
+    @property
+    def time(self) -> float:
+        return self._t
+
+    @property
+    def events(self) -> list[Event]:
+        return self._events
+
+    def _get(self, arm: str) -> _ArmState:
+        try:
+            return self._arms[arm]
+        except KeyError:
+            raise InputError(f"unknown arm {arm!r}; expected one of {', '.join(self._arms)}") from None
+
+    def model(self, arm: str) -> Arm:
+        """The kinematic model of ``arm``."""
+        return self._get(arm).arm
+
+    def joint_state(self, arm: str) -> JointState:
+        s = self._get(arm)
+        return JointState(s.q.copy(), s.qdot.copy(), self._t)
+
+    def joint_positions(self, arm: str) -> NDArray[np.float64]:
+        """Current joint angles (n,) (rad): a live read-only view (no copy: the fast path)."""
+        return self._get(arm).q_view
+
+    def in_velocity_mode(self, arm: str) -> bool:
+        """Whether ``arm`` is in velocity mode (False before the first command and after a timeout)."""
+        return self._get(arm).velocity_mode
+
+    def command_velocity(self, arm: str, qdot: ArrayLike, horizon: float | None = None) -> bool:
+        """Send a joint-velocity command; False (and a ``rejected`` event) if invalid.
+
+        A command is invalid when not finite, of the wrong shape, or when it would carry
+        a joint past its limit within ``horizon`` s (default: the robot's horizon, else
+        the last step's dt). An invalid command commands no joint: the arm holds still.
+        """
+        s = self._get(arm)
+        v = np.asarray(qdot, dtype=np.float64)
+        if v.shape != s.q.shape:
+            self._reject(s, arm, -1, f"command must have shape {s.q.shape}, got {v.shape}")
+            return False
+        h = horizon if horizon is not None else (self.horizon if self.horizon is not None else self._next_dt)
+        cmd = np.empty_like(s.q)
+        status, j, sat = _k.check_command(s.q, v, s.lower, s.upper, s.vmax, float(h), cmd)
+        if status == _k.NOT_FINITE:
+            self._reject(s, arm, j, f"{s.arm.joint_names[j]} velocity is {v[j]}: commands must be finite")
+            return False
+        if sat >= 0:
+            self._events.append(
+                Event(
+                    self._t,
+                    arm,
+                    "saturated",
+                    sat,
+                    f"{s.arm.joint_names[sat]} speed capped at {s.vmax[sat]} rad/s",
+                )
+            )
+        if status == _k.PAST_LIMIT:
+            qn = s.q[j] + cmd[j] * h
+            self._reject(
+                s,
+                arm,
+                j,
+                f"{s.arm.joint_names[j]} would reach {qn:.6g} rad outside "
+                f"[{s.lower[j]:.6g}, {s.upper[j]:.6g}] within {h:.3g} s",
+            )
+            return False
+        if not s.velocity_mode:
+            s.velocity_mode = True
+            self._events.append(Event(self._t, arm, "velocity_mode", -1, "entered joint-velocity mode"))
+        s.qdot = cmd
+        s.last_command = self._t
+        return True
+
+    def _reject(self, s: _ArmState, arm: str, joint: int, detail: str) -> None:
+        s.qdot = np.zeros_like(s.q)
+        self._events.append(Event(self._t, arm, "rejected", joint, detail))
+
+    def step(self, dt: float) -> None:
+        """Advance by ``dt`` s: integrate each arm's accepted command, apply the timeout."""
+        if not dt > 0 or not np.isfinite(dt):
+            raise InputError(f"dt must be a positive number of seconds, got {dt}")
+        self._next_dt = dt
+        t_next = self._t + dt
+        for name, s in self._arms.items():
+            if not s.velocity_mode:
+                continue
+            t_out = s.last_command + self.timeout
+            if t_out < t_next - 1e-12:
+                # the command runs until the timeout, then the arm holds its angles
+                run = max(0.0, t_out - self._t)
+                _k.integrate(s.q, s.qdot, run, s.lower, s.upper)
+                s.qdot = np.zeros_like(s.q)
+                s.velocity_mode = False
+                self._events.append(
+                    Event(t_out, name, "timeout", -1, f"no command for {self.timeout} s: holding position")
+                )
+            else:
+                _k.integrate(s.q, s.qdot, dt, s.lower, s.upper)  # in place; clipping only if dt > horizon
+        self._t = t_next

@@ -1,0 +1,238 @@
+"""The :class:`Result` of a closed-loop run, and its run-folder format (CSV + JSON)."""
+
+from __future__ import annotations
+
+import json
+import platform
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from baxter_redundancy.control.so3 import so3_log
+from baxter_redundancy.errors import InputError
+from baxter_redundancy.sim.robot import Event
+
+TIMESERIES = "timeseries.csv"
+METADATA = "meta.json"
+
+
+def versions() -> dict[str, str]:
+    """Versions of the interpreter and the libraries a run depends on."""
+    import numba
+
+    import baxter_redundancy
+
+    return {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "numba": numba.__version__,
+        "baxter_redundancy": baxter_redundancy.__version__,
+        "platform": platform.platform(),
+    }
+
+
+@dataclass(eq=False)
+class Result:
+    """A closed-loop run, sampled at N times (every ``record_every`` control steps).
+
+    Attributes:
+        name: the run's name.
+        t: times (N,) (s).
+        q: joint angles (N, n) (rad).
+        qdot: joint-velocity commands sent at t (N, n) (rad/s); 0 in the last row.
+        T_des, T: desired and actual tool poses in {0} (N, 4, 4).
+        position_error: |p* - p| (N,) (m). orientation_error: |log(R* R^T)| (N,) (rad).
+        w: manipulability (N,). sigma_min: smallest singular value of J (N,).
+        condition: condition number of J (N,). objective: p(q) (N,) (NaN without objective).
+        obstacle_distance: minimum link-obstacle distance (N,) (m), or None.
+        events: what the robot recorded during the run.
+        joint_names, lower, upper, velocity_limits: facts of the arm (for figures).
+        stats: whole-run figures over every control step (not only the samples).
+        meta: configuration, versions and seed (JSON-able).
+    """
+
+    name: str
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qdot: NDArray[np.float64]
+    T_des: NDArray[np.float64]
+    T: NDArray[np.float64]
+    position_error: NDArray[np.float64]
+    orientation_error: NDArray[np.float64]
+    w: NDArray[np.float64]
+    sigma_min: NDArray[np.float64]
+    condition: NDArray[np.float64]
+    objective: NDArray[np.float64]
+    joint_names: tuple[str, ...]
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    velocity_limits: NDArray[np.float64]
+    obstacle_distance: NDArray[np.float64] | None = None
+    events: list[Event] = field(default_factory=list)
+    stats: dict[str, float] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    # ---- summary figures --------------------------------------------------------
+    @property
+    def min_w(self) -> float:
+        """Minimum manipulability over the run."""
+        return float(self.stats.get("min_w", np.min(self.w)))
+
+    @property
+    def max_position_error(self) -> float:
+        """Maximum tool position error over the run (m)."""
+        return float(self.stats.get("max_position_error_m", np.max(self.position_error)))
+
+    @property
+    def max_orientation_error(self) -> float:
+        """Maximum tool orientation error over the run (rad)."""
+        return float(self.stats.get("max_orientation_error_rad", np.max(self.orientation_error)))
+
+    @property
+    def min_obstacle_distance(self) -> float | None:
+        """Minimum link-obstacle distance over the samples (m), None without obstacle."""
+        return None if self.obstacle_distance is None else float(np.min(self.obstacle_distance))
+
+    def event_counts(self) -> dict[str, int]:
+        """Number of events of each kind."""
+        out: dict[str, int] = {}
+        for e in self.events:
+            out[e.kind] = out.get(e.kind, 0) + 1
+        return out
+
+    def summary(self) -> dict[str, Any]:
+        """The run's headline figures (JSON-able)."""
+        return {
+            "name": self.name,
+            "k1": self.meta.get("controller", {}).get("k1"),
+            "min_w": self.min_w,
+            "max_path_error_m": self.max_position_error,
+            "max_orientation_error_rad": self.max_orientation_error,
+            "min_obstacle_distance_m": self.min_obstacle_distance,
+            "min_sigma": float(np.min(self.sigma_min)),
+            "max_condition_number": float(np.max(self.condition)),
+            "events": self.event_counts(),
+            "duration_s": float(self.t[-1] - self.t[0]),
+            "steps": int(self.stats.get("steps", len(self.t) - 1)),
+        }
+
+    # ---- run folder -------------------------------------------------------------
+    def columns(self) -> tuple[list[str], NDArray[np.float64]]:
+        """Column names and the (N, k) table written to ``timeseries.csv``."""
+        n = self.q.shape[1]
+        rv = so3_log(self.T[:, :3, :3])
+        rv_d = so3_log(self.T_des[:, :3, :3])
+        names = (
+            ["t"]
+            + [f"q{i + 1}" for i in range(n)]
+            + [f"qd{i + 1}" for i in range(n)]
+            + ["x", "y", "z", "rx", "ry", "rz", "x_des", "y_des", "z_des", "rx_des", "ry_des", "rz_des"]
+            + ["position_error_m", "orientation_error_rad", "w", "sigma_min", "condition_number", "objective"]
+        )
+        cols = [
+            self.t[:, None],
+            self.q,
+            self.qdot,
+            self.T[:, :3, 3],
+            rv,
+            self.T_des[:, :3, 3],
+            rv_d,
+            np.column_stack(
+                [
+                    self.position_error,
+                    self.orientation_error,
+                    self.w,
+                    self.sigma_min,
+                    self.condition,
+                    self.objective,
+                ]
+            ),
+        ]
+        if self.obstacle_distance is not None:
+            names.append("obstacle_distance_m")
+            cols.append(self.obstacle_distance[:, None])
+        return names, np.hstack(cols)
+
+    def save(self, directory: str | Path) -> Path:
+        """Write ``timeseries.csv`` and ``meta.json`` into ``directory`` (created)."""
+        d = Path(directory)
+        d.mkdir(parents=True, exist_ok=True)
+        names, table = self.columns()
+        np.savetxt(d / TIMESERIES, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+        meta = {
+            "name": self.name,
+            "summary": self.summary(),
+            "stats": self.stats,
+            "joint_names": list(self.joint_names),
+            "lower": self.lower.tolist(),
+            "upper": self.upper.tolist(),
+            "velocity_limits": self.velocity_limits.tolist(),
+            "events": [e._asdict() for e in self.events],
+            **self.meta,
+        }
+        (d / METADATA).write_text(json.dumps(meta, indent=2, default=_json_default) + "\n")
+        return d
+
+    @classmethod
+    def load(cls, directory: str | Path) -> Result:
+        """Read a run folder written by :meth:`save` (poses rebuilt from the CSV)."""
+        from baxter_redundancy.control.so3 import so3_exp
+
+        d = Path(directory)
+        if not (d / TIMESERIES).exists():
+            raise InputError(f"no {TIMESERIES} in {d}")
+        meta = json.loads((d / METADATA).read_text())
+        with open(d / TIMESERIES) as fh:
+            names = fh.readline().strip().split(",")
+        data = np.loadtxt(d / TIMESERIES, delimiter=",", skiprows=1, ndmin=2)
+        col = {k: data[:, i] for i, k in enumerate(names)}
+        n = len(meta["joint_names"])
+
+        def pose(px: str, rx: str) -> NDArray[np.float64]:
+            T = np.zeros((len(data), 4, 4))
+            T[:, :3, :3] = so3_exp(np.column_stack([col[f"r{a}{rx}"] for a in "xyz"]))
+            T[:, :3, 3] = np.column_stack([col[f"{a}{px}"] for a in "xyz"])
+            T[:, 3, 3] = 1.0
+            return T
+
+        extra = {
+            k: v
+            for k, v in meta.items()
+            if k
+            not in {"name", "summary", "stats", "joint_names", "lower", "upper", "velocity_limits", "events"}
+        }
+        return cls(
+            name=meta["name"],
+            t=col["t"],
+            q=np.column_stack([col[f"q{i + 1}"] for i in range(n)]),
+            qdot=np.column_stack([col[f"qd{i + 1}"] for i in range(n)]),
+            T_des=pose("_des", "_des"),
+            T=pose("", ""),
+            position_error=col["position_error_m"],
+            orientation_error=col["orientation_error_rad"],
+            w=col["w"],
+            sigma_min=col["sigma_min"],
+            condition=col["condition_number"],
+            objective=col["objective"],
+            joint_names=tuple(meta["joint_names"]),
+            lower=np.array(meta["lower"]),
+            upper=np.array(meta["upper"]),
+            velocity_limits=np.array(meta["velocity_limits"]),
+            obstacle_distance=col.get("obstacle_distance_m"),
+            events=[Event(**e) for e in meta["events"]],
+            stats=meta["stats"],
+            meta=extra,
+        )
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON-serialisable: {type(o).__name__}")

@@ -1,0 +1,71 @@
+"""The robot the controller talks to: a small abstract protocol.
+
+A controller reads the joint state, sends a joint-velocity command and lets time
+advance. :class:`~baxter_redundancy.sim.baxter.SimulatedBaxter` implements it with
+Baxter's velocity-mode rules; a hardware adapter (e.g. over ``baxter_interface``)
+can implement the same three methods.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+class JointState(NamedTuple):
+    """Joint positions (rad) and velocities (rad/s), (n,), and the robot time (s)."""
+
+    position: NDArray[np.float64]
+    velocity: NDArray[np.float64]
+    time: float
+
+
+class Event(NamedTuple):
+    """Something the robot did on its own: a timeout, a rejected or saturated command.
+
+    Attributes:
+        t: robot time (s). arm: ``"left"`` or ``"right"``.
+        kind: ``"timeout"``, ``"rejected"``, ``"saturated"`` or ``"velocity_mode"``.
+        joint: index of the joint concerned, or -1.
+        detail: a human-readable sentence.
+    """
+
+    t: float
+    arm: str
+    kind: str
+    joint: int
+    detail: str
+
+
+class Robot(ABC):
+    """Read joint state, send a joint-velocity command, advance time."""
+
+    @property
+    @abstractmethod
+    def arms(self) -> tuple[str, ...]:
+        """Names of the arms that can be commanded."""
+
+    @property
+    @abstractmethod
+    def time(self) -> float:
+        """Robot time (s)."""
+
+    @abstractmethod
+    def joint_state(self, arm: str) -> JointState:
+        """The current joint state of ``arm``."""
+
+    @abstractmethod
+    def command_velocity(self, arm: str, qdot: ArrayLike) -> bool:
+        """Send a joint-velocity command (n,) (rad/s); return whether it was accepted."""
+
+    @abstractmethod
+    def step(self, dt: float) -> None:
+        """Advance time by ``dt`` (s) (a simulator integrates; hardware waits)."""
+
+    @property
+    @abstractmethod
+    def events(self) -> list[Event]:
+        """Events recorded so far, oldest first."""
