@@ -132,11 +132,11 @@ def test_unknown_arm_tool_pose() -> None:
         br.baxter.arm("middle")
     with pytest.raises(br.InputError, match="unknown arm"):
         br.baxter.arm("Left")
-    with pytest.raises(br.InputError, match="unknown tool 'hammer'.*gripper"):
+    with pytest.raises(br.InputError, match=r"unknown tool 'hammer'.*gripper"):
         br.baxter.arm("left", tool="hammer")
     with pytest.raises(br.InputError, match="unknown tool"):
         br.baxter.right_arm(tool="")
-    with pytest.raises(br.InputError, match="unknown pose 'tucked'.*neutral"):
+    with pytest.raises(br.InputError, match=r"unknown pose 'tucked'.*neutral"):
         br.baxter.left_arm().pose("tucked")
 
 
@@ -191,7 +191,9 @@ def test_out_of_limits_names_joint_value_and_limit(arm: br.Arm, j: int, side_: s
 def test_limit_message_example(left: br.Arm) -> None:
     q = left.pose("neutral")
     q[3] = -0.3
-    with pytest.raises(br.JointLimitError, match=r"left_e1 = -0\.3 rad is below the lower limit \[-0\.05, 2\.618\]"):
+    with pytest.raises(
+        br.JointLimitError, match=r"left_e1 = -0\.3 rad is below the lower limit \[-0\.05, 2\.618\]"
+    ):
         left.fk(q)
 
 
@@ -223,7 +225,9 @@ def test_check_limits_false_computes_anyway(arm: br.Arm, call: Callable[..., Any
     if call is METHODS["check"]:
         np.testing.assert_array_equal(got, q_out)
         return
-    for g, r in zip(got if isinstance(got, tuple) else (got,), ref if isinstance(ref, tuple) else (ref,), strict=True):
+    for g, r in zip(
+        got if isinstance(got, tuple) else (got,), ref if isinstance(ref, tuple) else (ref,), strict=True
+    ):
         np.testing.assert_allclose(g, r, atol=1e-12, rtol=0)
 
 
