@@ -97,6 +97,63 @@ def _insert_min(tw, ti, n, w, idx):  # pragma: no cover - compiled
     return min(n + 1, k)
 
 
+@njit(cache=True)
+def _reduce(
+    buf,
+    na,
+    nb,
+    ja,
+    jb,
+    base,
+    s,
+    weight,
+    inv_width,
+    hist,
+    jmax,
+    jmin,
+    tw_max,
+    ti_max,
+    nmax,
+    tw_min,
+    ti_min,
+    nmin,
+):  # pragma: no cover - compiled
+    """Fold one inner block buf (na * nb,) into the running reductions."""
+    nbins = hist.shape[0]
+    k = tw_max.shape[0]
+    pmax = -np.inf
+    pmin = np.inf
+    for ia in range(na):
+        rmax = -np.inf
+        rmin = np.inf
+        o = ia * nb
+        for ib in range(nb):
+            w = buf[o + ib]
+            s += w
+            rmax = max(rmax, w)
+            rmin = min(rmin, w)
+            jmax[jb, ib] = max(jmax[jb, ib], w)
+            jmin[jb, ib] = min(jmin[jb, ib], w)
+        jmax[ja, ia] = max(jmax[ja, ia], rmax)
+        jmin[ja, ia] = min(jmin[ja, ia], rmin)
+        pmax = max(pmax, rmax)
+        pmin = min(pmin, rmin)
+    for t in range(buf.shape[0]):
+        b = min(nbins - 1, max(0, int(buf[t] * inv_width)))
+        hist[b] += weight
+    if nmax < k or pmax > tw_max[k - 1]:
+        for t in range(buf.shape[0]):
+            w = buf[t]
+            if nmax < k or w > tw_max[k - 1]:
+                nmax = _insert_max(tw_max, ti_max, nmax, w, base + t)
+    if nmin < k or pmin < tw_min[k - 1]:
+        for t in range(buf.shape[0]):
+            w = buf[t]
+            if nmin < k or w < tw_min[k - 1]:
+                nmin = _insert_min(tw_min, ti_min, nmin, w, base + t)
+    return s, pmax, pmin, nmax, nmin
+
+
 @njit(cache=True, parallel=True)
 def grid_chunk(
     vals,  # (7, maxn) grid values of each joint (rad), this offset
@@ -124,7 +181,6 @@ def grid_chunk(
 ):  # pragma: no cover - compiled
     L = na * nb
     P = pre_joints.shape[0]
-    nbins = hist.shape[1]
     k = top_w_max.shape[1]
     # Inner columns: qa[t], qb[t] for t = ia * nb + ib.
     qa = np.empty(L)
@@ -165,36 +221,26 @@ def grid_chunk(
             else:
                 _inner_reduced(q[1], q[2], q[3], qa, qb, dh, buf)
             # Reductions over the inner block.
-            base = p * L
-            pmax = -np.inf
-            pmin = np.inf
-            for t in range(L):
-                w = buf[t]
-                s += w
-                if w > pmax:
-                    pmax = w
-                if w < pmin:
-                    pmin = w
-                b = int(w * inv_width)
-                if b >= nbins:
-                    b = nbins - 1
-                if b < 0:
-                    b = 0
-                hist[tid, b] += weight
-                ia = t // nb
-                ib = t - ia * nb
-                if w > jmax[tid, ja, ia]:
-                    jmax[tid, ja, ia] = w
-                if w < jmin[tid, ja, ia]:
-                    jmin[tid, ja, ia] = w
-                if w > jmax[tid, jb, ib]:
-                    jmax[tid, jb, ib] = w
-                if w < jmin[tid, jb, ib]:
-                    jmin[tid, jb, ib] = w
-                if nmax < k or w > tw_max[k - 1]:
-                    nmax = _insert_max(tw_max, ti_max, nmax, w, base + t)
-                if nmin < k or w < tw_min[k - 1]:
-                    nmin = _insert_min(tw_min, ti_min, nmin, w, base + t)
+            s, pmax, pmin, nmax, nmin = _reduce(
+                buf,
+                na,
+                nb,
+                ja,
+                jb,
+                p * L,
+                s,
+                weight,
+                inv_width,
+                hist[tid],
+                jmax[tid],
+                jmin[tid],
+                tw_max,
+                ti_max,
+                nmax,
+                tw_min,
+                ti_min,
+                nmin,
+            )
             for m in range(P):
                 j = pre_joints[m]
                 if pmax > jmax[tid, j, digits[m]]:
