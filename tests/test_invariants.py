@@ -305,3 +305,45 @@ def test_right_arm_mirrors_left_in_body_frame(q: np.ndarray) -> None:
     )
     close_w(right.manipulability(qs), left.manipulability(q), left.jacobian(q))
     np.testing.assert_allclose(right.lower, np.minimum(MIRROR_SIGNS * left.lower, MIRROR_SIGNS * left.upper))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="library: _fastw.sincos splits pi/2 as _PIO2_HI + _PIO2_LO with _PIO2_LO = math.pi/2 - "
+    "_PIO2_HI, so hi + lo is only fl(pi/2) (error 6e-17) and the reduced argument is off by k * 6e-17: "
+    "about 1750 ulp at |x| = 1e4, not 'about 1 ulp for |x| < 1e5' as documented; the fast w then "
+    "differs from the reference by ~600 eps kappa at |q| ~ 1e4. Harmless inside the joint limits "
+    "(|theta| < 5: <= 2 ulp).",
+)
+def test_fast_batched_w_accurate_for_huge_angles(rng: np.random.Generator) -> None:
+    arm = ARMS["left"]
+    Q = rng.uniform(-1e4, 1e4, size=(20000, 7))
+    J = arm.jacobian(Q, check_limits=False)
+    close_w(arm.manipulability(Q, check_limits=False), br.manipulability(J), J)
+
+
+@prop
+@given(side=sides, q=q_in_limits)
+def test_single_configuration_equals_batch(side: str, q: np.ndarray) -> None:
+    """The one-call path for a single (7,) float64 configuration = row 0 of a batch of 1."""
+    arm = ARMS[side]
+    Q = q[None]
+    for frame in ("base", "body"):
+        np.testing.assert_allclose(arm.fk(q, frame=frame), arm.fk(Q, frame=frame)[0], atol=1e-15, rtol=0)
+        np.testing.assert_allclose(
+            arm.frames(q, frame=frame), arm.frames(Q, frame=frame)[0], atol=1e-15, rtol=0
+        )
+    for frame in ("base", "body", "tool"):
+        np.testing.assert_allclose(
+            arm.jacobian(q, frame=frame), arm.jacobian(Q, frame=frame)[0], atol=1e-15, rtol=0
+        )
+        np.testing.assert_allclose(
+            arm.hessian(q, frame=frame), arm.hessian(Q, frame=frame)[0], atol=1e-14, rtol=0
+        )
+    s1, sb = arm.state(q, gradient=True), arm.state(Q, gradient=True)
+    for a, b in zip(s1, sb, strict=True):
+        np.testing.assert_allclose(a, b[0], atol=1e-15, rtol=0)
+    close_w(arm.manipulability(q), arm.manipulability(Q)[0], arm.jacobian(q))
+    np.testing.assert_allclose(arm.manipulability_gradient(q), arm.manipulability_gradient(Q)[0], atol=1e-15)
+    # list input takes the general path and agrees too
+    np.testing.assert_allclose(arm.jacobian(list(q)), arm.jacobian(q), atol=1e-15, rtol=0)
