@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -287,3 +289,57 @@ def test_scenario_uncontrolled_collides_taught_posture_and_controlled_run_are_cl
     assert err_c.max() < 1e-3
     mdc = min_sphere_distance(ARM, Qc, s.center, s.radius, frame="body")
     assert mdc.distance.min() > 0.04
+
+
+# ---- 3D pictures -------------------------------------------------------------------
+def test_figure_compare_and_postures_draw_and_save(tmp_path: Path) -> None:
+    import matplotlib.image as mpimg
+    from mpl_toolkits.mplot3d import Axes3D
+
+    from baxter_redundancy.plots.arm3d import arm_points, draw_arm, figure_compare, figure_postures
+
+    s = obstacle_scenarios()["body_y"]
+    Q, _ = _line_run(s)
+    hit = int(np.argmax(min_sphere_distance(ARM, Q, s.center, s.radius, frame="body").distance < 0))
+    res = teach_posture(ARM, Q[hit], s.center, s.radius, clearance=s.teach_clearance, frame="body")
+    Qc, _ = _line_run(s, res.theta_r, k1=s.k1)
+    p0 = ARM.fk(Q[0], frame="body")[:3, 3]
+    line = np.array([p0, p0 + s.direction * s.speed * s.duration])
+
+    fig = figure_compare(ARM, Q, Qc, s, desired_path=line, ghosts=4, mark=(hit, None))
+    axes = fig.get_axes()
+    assert len(axes) == 2 and all(isinstance(ax, Axes3D) for ax in axes)
+    # 3 faded postures (links only), the last posture (links, joints, tool), the marked
+    # posture (3 lines, uncontrolled side only), the desired and the tool paths
+    assert [len(ax.lines) for ax in axes] == [3 + 3 + 3 + 2, 3 + 3 + 2]
+    assert [len(ax.collections) for ax in axes] == [1, 1]  # the sphere
+    assert axes[0].get_title().startswith("uncontrolled") and axes[1].get_title() == "controlled"
+    assert axes[0].get_xlim() == axes[1].get_xlim() and axes[0].get_zlim() == axes[1].get_zlim()
+    # the last tool point of the drawing is the tool position of the last configuration
+    tool_dots = axes[1].lines[5]
+    x, y, z = tool_dots.get_data_3d()
+    np.testing.assert_allclose([x[0], y[0], z[0]], ARM.fk(Qc[-1], frame="body")[:3, 3])
+    out = tmp_path / "compare.png"
+    fig.savefig(out, dpi=60)
+    img = mpimg.imread(out)
+    assert img.shape[0] > 200 and img.shape[1] > 2 * img.shape[0] * 0.8  # side by side
+    assert img[..., :3].std() > 0.05  # not blank
+
+    fig2 = figure_postures(
+        ARM, [Q[0], Q[hit], res.theta_r], ["start", "hit", "taught"], obstacle=(s.center, s.radius)
+    )
+    (ax,) = fig2.get_axes()
+    assert len(ax.lines) == 9 and len(ax.collections) == 1
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["start", "hit", "taught"]
+    fig2.savefig(tmp_path / "postures.png", dpi=60)
+    assert (tmp_path / "postures.png").stat().st_size > 10_000
+
+    # the base-frame polyline is the body-frame one moved by T_body_base
+    T = ARM.T_body_base
+    np.testing.assert_allclose(
+        arm_points(ARM, Q[0], "body"), arm_points(ARM, Q[0], "base") @ T[:3, :3].T + T[:3, 3], atol=1e-14
+    )
+    with pytest.raises(InputError):
+        draw_arm(axes[0], ARM, Q[:2])
+    with pytest.raises(InputError):
+        figure_compare(ARM, Q[:, :6], Qc)
