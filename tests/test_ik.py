@@ -288,3 +288,78 @@ def test_same_trajectory_two_postures(manifold) -> None:
         np.testing.assert_allclose(r.p_desired, runs[0].p_desired)
         assert r.w.shape == r.t.shape
     assert runs[0].w[0] > runs[1].w[0]
+
+
+# ---- command line -----------------------------------------------------------------------
+
+
+def _cli(*args: str):
+    from typer.testing import CliRunner
+
+    from baxter_redundancy.cli import app
+
+    return CliRunner().invoke(app, ["ik", *args])
+
+
+def _pose_args(arm: br.Arm, q: np.ndarray, frame: str = "base") -> list[str]:
+    T = arm.fk(q, frame=frame)
+    quat = Rotation.from_matrix(T[:3, :3]).as_quat()  # x, y, z, w
+    return [f"{v:.12f}" for v in (*T[:3, 3], *quat)]
+
+
+def test_cli_ik_solves_and_prints_w(left: br.Arm) -> None:
+    q = left.pose("thesis_start")
+    r = _cli("--arm", "left", "--pose", *_pose_args(left, q))
+    assert r.exit_code == 0, r.output
+    assert "solved" in r.output and "manipulability w" in r.output
+    r = _cli("--arm", "left", "--frame", "body", "--pose", *_pose_args(left, q, "body"), "--position-only")
+    assert r.exit_code == 0, r.output
+
+
+def test_cli_ik_all_postures_writes_manifold(left: br.Arm, tmp_path) -> None:
+    q = left.pose("thesis_start")
+    r = _cli("--pose", *_pose_args(left, q), "--all-postures", "--out", str(tmp_path))
+    assert r.exit_code == 0, r.output
+    data = np.loadtxt(tmp_path / "manifold.csv", delimiter=",", skiprows=1)
+    Q = data[:, 2:9]
+    T = left.fk(q)
+    assert len(Q) > 100
+    assert np.abs(left.fk(Q)[:, :3, 3] - T[:3, 3]).max() < 1e-6
+    np.testing.assert_allclose(data[:, 9], left.manipulability(Q), rtol=1e-9)
+    for name in ("manifold.png", "postures.png", "trajectory.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "pose, match",
+    [
+        (["0.6", "0.1", "0.2", "0", "0", "0", "0"], "zero norm"),
+        (["0.6", "0.1", "0.2", "nan", "0", "0", "1"], "finite"),
+        (["0.6", "0.1", "0.2", "0", "0", "1"], "7 arguments"),
+        (["0.6", "0.1", "0.2", "x", "0", "0", "1"], "Invalid value for '--pose'"),
+        (["0.6", "0.1", "0.2", "0", "0", "0", "1", "2"], "unexpected extra argument"),
+    ],
+)
+def test_cli_ik_malformed_pose(pose: list[str], match: str) -> None:
+    r = _cli("--pose", *pose)
+    assert r.exit_code == 2
+    assert match in r.output
+
+
+def test_cli_ik_unreachable_and_bad_options() -> None:
+    r = _cli("--pose", "3", "0", "0", "0", "0", "0", "1")
+    assert r.exit_code == 1 and "NOT REACHED" in r.output
+    r = _cli("--pose", "0.5", "0", "0", "0", "0", "0", "1", "--frame", "tool")
+    assert r.exit_code == 2 and "--frame" in r.output
+    r = _cli("--pose", "0.5", "0", "0", "0", "0", "0", "1", "--arm", "middle")
+    assert r.exit_code == 2 and "unknown arm" in r.output
+
+
+def test_pose_matrix() -> None:
+    from baxter_redundancy.cli.ik import pose_matrix
+
+    T = pose_matrix((0.1, 0.2, 0.3, 0.0, 0.0, 2.0, 0.0))  # not unit: normalised, 180 deg about z
+    np.testing.assert_allclose(T[:3, :3], np.diag([-1.0, -1.0, 1.0]), atol=1e-15)
+    np.testing.assert_allclose(T[:3, 3], [0.1, 0.2, 0.3])
+    with pytest.raises(br.InputError, match="7 numbers"):
+        pose_matrix((1.0, 2.0))

@@ -1,0 +1,167 @@
+"""``baxter-redundancy ik``: inverse kinematics of one tool pose, and all its postures."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from baxter_redundancy.cli._app import app, fail
+
+_POSE_HELP = "tool pose: position X Y Z (m) and unit quaternion QX QY QZ QW (ROS order), 7 numbers"
+
+
+def pose_matrix(values: tuple[float, ...] | list[float]):
+    """4x4 transform from (x, y, z, qx, qy, qz, qw); the quaternion is normalised.
+
+    Raises:
+        InputError: not 7 finite numbers, or a quaternion of (near) zero norm.
+    """
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from baxter_redundancy.errors import InputError
+
+    v = np.asarray(values, dtype=np.float64)
+    if v.shape != (7,):
+        raise InputError(f"--pose needs 7 numbers X Y Z QX QY QZ QW, got {v.size}")
+    if not np.isfinite(v).all():
+        raise InputError(f"--pose values must be finite, got {v.tolist()}")
+    nq = float(np.linalg.norm(v[3:]))
+    if nq < 1e-9:
+        raise InputError(
+            f"--pose quaternion (QX QY QZ QW) = {v[3:].tolist()} has zero norm; e.g. 0 0 0 1 is no rotation"
+        )
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat(v[3:] / nq).as_matrix()  # scipy: (x, y, z, w)
+    T[:3, 3] = v[:3]
+    return T
+
+
+def _fmt(x, digits: int) -> str:
+    return "[" + ", ".join(f"{v:+.{digits}f}" for v in x) + "]"
+
+
+@app.command()
+def ik(
+    pose: tuple[float, float, float, float, float, float, float] = typer.Option(
+        ..., "--pose", help=_POSE_HELP, show_default=False
+    ),
+    arm: str = typer.Option("left", help="left or right"),
+    frame: str = typer.Option("base", help="frame of --pose: base (arm base {0}) or body (Baxter {B})"),
+    tool: str = typer.Option("hand", help="hand, gripper, null_gripper, electric_gripper"),
+    position_only: bool = typer.Option(
+        False, "--position-only", help="solve the position, ignore the rotation"
+    ),
+    all_postures: bool = typer.Option(
+        False, "--all-postures", help="trace every posture of the pose (self-motion); write CSV and figures"
+    ),
+    out: str = typer.Option("ik-out", "--out", help="folder for --all-postures output"),
+    rng: int = typer.Option(0, "--rng", help="seed of the random restarts (reproducible)"),
+    tol: float = typer.Option(1e-9, "--tol", help="tolerance (m and rad)"),
+) -> None:
+    """Solve IK for a tool pose and print the solution with its manipulability w.
+
+    With --all-postures, trace the self-motion manifold(s) of the pose (6D only),
+    print the best and worst postures by w, and write manifold.csv, manifold.png,
+    postures.png and trajectory.png (the same tool line run from the best and worst
+    postures) into --out.
+    """
+    import numpy as np
+    from rich.console import Console
+
+    import baxter_redundancy as br
+
+    if frame not in ("base", "body"):
+        raise fail(f"--frame must be 'base' or 'body', got {frame!r}")
+    if all_postures and position_only:
+        raise fail("--all-postures traces the self-motion of a full 6D pose; drop --position-only")
+    try:
+        a = br.baxter.arm(arm, tool=tool)
+        T = pose_matrix(pose)
+        res = a.ik(T, position_only=position_only, frame=frame, rng=rng, tol=tol, tol_rot=tol)  # type: ignore[arg-type]
+    except br.BaxterRedundancyError as exc:
+        raise fail(str(exc)) from exc
+    con = Console()
+    st = a.state(res.q)
+    sv = np.linalg.svd(st.J, compute_uv=False)
+    status = "solved" if res.success else "NOT REACHED (closest configuration found)"
+    con.print(f"Baxter {arm} arm, tool '{tool}', target in {{{'0' if frame == 'base' else 'B'}}}: {status}")
+    con.print(f"q (rad) = {_fmt(res.q, 6)}")
+    con.print(f"q (deg) = {_fmt(np.degrees(res.q), 3)}")
+    con.print(
+        f"position error = {res.position_error:.3g} m   orientation error = {res.orientation_error:.3g} rad"
+        + ("  (ignored: --position-only)" if position_only else "")
+    )
+    con.print(f"manipulability w = {st.w:.6g}   sigma_min = {sv[-1]:.6g}")
+    con.print(f"iterations = {res.iterations}   restarts = {res.restarts}")
+    if not res.success:
+        raise typer.Exit(code=1)
+    if not all_postures:
+        return
+    _all_postures(a, T if frame == "base" else np.linalg.inv(a.T_body_base) @ T, res.q, Path(out), rng, con)
+
+
+def _all_postures(a, T, q, out: Path, rng: int, con) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import numpy as np
+
+    from baxter_redundancy.analysis.selfmotion import (
+        run_same_trajectory,
+        self_motion_family,
+        trace_self_motion,
+    )
+    from baxter_redundancy.plots import selfmotion as figs
+
+    comps = self_motion_family(a, T, rng=rng)
+    if not any(np.min(np.linalg.norm(c.q - q, axis=1)) < 0.05 for c in comps):
+        comps.insert(0, trace_self_motion(a, q, T))
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for i, c in enumerate(comps):
+        data = np.column_stack(
+            [
+                np.full(len(c), i + 1),
+                c.s,
+                c.q,
+                c.w,
+                c.sigma_min,
+                c.margin,
+                c.position_error,
+                c.orientation_error,
+            ]
+        )
+        rows.append(data)
+    header = (
+        "component,s_rad,"
+        + ",".join(a.joint_names)
+        + ",w,sigma_min,margin_rad,position_error_m,orientation_error_rad"
+    )
+    np.savetxt(out / "manifold.csv", np.vstack(rows), delimiter=",", header=header, comments="", fmt="%.12g")
+    bests = [c.best() for c in comps]
+    kb = int(np.argmax([b.w for b in bests]))
+    best = bests[kb]
+    worst_c = int(np.argmin([c.w.min() for c in comps]))
+    worst = comps[worst_c].worst()
+    n = sum(len(c) for c in comps)
+    con.print(
+        f"self-motion: {len(comps)} component(s), {n} postures, max pose error "
+        f"{max(c.position_error.max() for c in comps):.2g} m"
+    )
+    for i, c in enumerate(comps):
+        ends = "closed loop" if c.closed else f"ends: {c.ends[0]}, {c.ends[1]}"
+        con.print(
+            f"  component {i + 1}: {len(c)} postures, length {c.length:.3f} rad, "
+            f"w in [{c.w.min():.5f}, {c.w.max():.5f}], {ends}"
+        )
+    con.print(f"best posture (component {kb + 1}): w = {best.w:.6g}, q (rad) = {_fmt(best.q, 6)}")
+    con.print(f"worst posture (component {worst_c + 1}): w = {worst.w:.6g}, q (rad) = {_fmt(worst.q, 6)}")
+    figs.figure_manifold(comps).savefig(out / "manifold.png", dpi=130)
+    figs.figure_postures(a, comps[kb].spread(4)).savefig(out / "postures.png", dpi=130)
+    runs = run_same_trajectory(
+        a, [best, worst], labels=[f"best, w0 = {best.w:.4f}", f"worst, w0 = {worst.w:.4f}"]
+    )
+    figs.figure_same_trajectory(a, runs).savefig(out / "trajectory.png", dpi=130)
+    con.print(f"wrote {out / 'manifold.csv'}, manifold.png, postures.png, trajectory.png")
