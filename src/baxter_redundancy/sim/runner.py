@@ -67,7 +67,7 @@ def run(
         raise InputError(f"record_every must be >= 1, got {record_every}")
     arm = controller.arm
     n = arm.n
-    steps = int(round(T_run / dt))
+    steps = round(T_run / dt)
     t_all = np.arange(steps + 1) * dt
     ref = trajectory.sample(t_all).packed()  # (steps + 1, 18)
     rec = np.arange(0, steps + 1, record_every)

@@ -1,0 +1,236 @@
+"""Experiment configurations as data: a validated schema, TOML loading, defaults.
+
+A run is described by four tables (``run``, ``trajectory``, ``controller`` and the
+optional ``obstacle``); angles are in degrees here, at the config edge, and in
+radians everywhere inside. Every error names the offending key.
+
+Example TOML::
+
+    [run]
+    name = "singularity_k20"
+    arm = "left"
+    q0 = "thesis_start"        # a named pose, or q0_deg = [7 angles]
+    dt = 0.01
+
+    [trajectory]
+    kind = "line"              # line | point_to_point | circle | waypoints
+    axis = "y"
+    frame = "body"             # body {B} (= the URDF's `base` link) or base {0}
+    speed = 0.1
+    duration = 4.4
+
+    [controller]
+    k1 = 20.0
+    objective = "manipulability"
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from baxter_redundancy.errors import ConfigError
+
+Check = Callable[[Any], str | None]  # returns an error message or None
+
+
+def _num(lo: float = -math.inf, hi: float = math.inf, open_lo: bool = False) -> Check:
+    def check(v: Any) -> str | None:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            return f"must be a number, got {type(v).__name__} {v!r}"
+        if not math.isfinite(v):
+            return f"must be finite, got {v!r}"
+        if (v <= lo if open_lo else v < lo) or v > hi:
+            return f"must be in {'(' if open_lo else '['}{lo}, {hi}], got {v!r}"
+        return None
+
+    return check
+
+
+def _int(lo: int = 0) -> Check:
+    def check(v: Any) -> str | None:
+        if isinstance(v, bool) or not isinstance(v, int):
+            return f"must be an integer, got {type(v).__name__} {v!r}"
+        return None if v >= lo else f"must be >= {lo}, got {v!r}"
+
+    return check
+
+
+def _str(*choices: str) -> Check:
+    def check(v: Any) -> str | None:
+        if not isinstance(v, str):
+            return f"must be a string, got {type(v).__name__} {v!r}"
+        if choices and v not in choices:
+            return f"must be one of {', '.join(map(repr, choices))}, got {v!r}"
+        return None
+
+    return check
+
+
+def _vec(n: int | None, lo: float = -math.inf, hi: float = math.inf) -> Check:
+    def check(v: Any) -> str | None:
+        if not isinstance(v, list | tuple) or (n is not None and len(v) != n):
+            return f"must be a list of {n if n is not None else 'some'} numbers, got {v!r}"
+        for i, x in enumerate(v):
+            msg = _num(lo, hi)(x)
+            if msg:
+                return f"entry {i} {msg}"
+        return None
+
+    return check
+
+
+def _vecs(n: int) -> Check:
+    def check(v: Any) -> str | None:
+        if not isinstance(v, list | tuple) or not v:
+            return f"must be a non-empty list of {n}-vectors, got {v!r}"
+        for i, x in enumerate(v):
+            msg = _vec(n)(x)
+            if msg:
+                return f"entry {i} {msg}"
+        return None
+
+    return check
+
+
+def _q0(v: Any) -> str | None:
+    return _str()(v)
+
+
+def _bool(v: Any) -> str | None:
+    return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
+
+
+SCHEMA: dict[str, dict[str, tuple[Check, Any]]] = {
+    # key: (check, default); default None = optional, absent
+    "run": {
+        "name": (_str(), "run"),
+        "arm": (_str("left", "right"), "left"),
+        "tool": (_str("hand", "gripper", "null_gripper", "electric_gripper"), "hand"),
+        "q0": (_q0, "thesis_start"),
+        "q0_deg": (_vec(7), None),
+        "dt": (_num(0.0, 0.5, open_lo=True), 0.01),
+        "duration": (_num(0.0, 3600.0, open_lo=True), None),
+        "seed": (_int(0), 0),
+        "record_every": (_int(1), 1),
+    },
+    "trajectory": {
+        "kind": (_str("line", "point_to_point", "circle", "waypoints"), "line"),
+        "axis": (_str("x", "y", "z", "-x", "-y", "-z", "+x", "+y", "+z"), "y"),
+        "frame": (_str("base", "body"), "body"),
+        "speed": (_num(0.0, 2.0, open_lo=True), 0.1),
+        "duration": (_num(0.0, 3600.0, open_lo=True), 4.4),
+        "goal": (_vec(3), None),  # point_to_point: goal position (m) in `frame`
+        "goal_rpy_deg": (_vec(3), None),  # point_to_point: goal orientation offset (deg)
+        "orientation": (_str("hold", "slerp"), "slerp"),
+        "timing": (_str("quintic", "cubic", "linear"), "quintic"),
+        "radius": (_num(0.0, 2.0, open_lo=True), 0.1),  # circle
+        "normal": (_vec(3), None),  # circle axis in `frame` (default z)
+        "points": (_vecs(3), None),  # waypoints: positions (m) in `frame`
+    },
+    "controller": {
+        "k1": (_num(0.0, 1e6), 0.0),
+        "kp": (_num(0.0, 1e3), 10.0),
+        "ko": (_num(0.0, 1e3), 10.0),
+        "task": (_str("pose", "position"), "pose"),
+        "method": (_str("pinv", "dls"), "pinv"),
+        "lam_max": (_num(0.0, 10.0), 0.05),
+        "eps": (_num(0.0, 10.0, open_lo=True), 0.05),
+        "objective": (_str("manipulability", "posture", "joint_limits", "none"), "manipulability"),
+        "theta_r_deg": (_vec(7), None),
+        "h2": (_vec(7, 0.0), None),
+        "limits_weight": (_num(0.0, 1e6), 0.0),  # adds joint-limit avoidance to the objective
+        "gain_bound": (_vec(2, 0.0), None),  # [k3, qdot_H (rad/s)] of (3.4)
+        "teach": (_bool, False),  # obstacle runs: teach theta_r by null-space motion
+        "teach_clearance": (_num(0.0, 1.0), 0.12),  # clearance (m) asked of the taught posture
+    },
+    "obstacle": {
+        "center": (_vec(3), None),
+        "frame": (_str("base", "body"), "body"),
+        "radius": (_num(0.0, 2.0, open_lo=True), 0.1),
+    },
+}
+REQUIRED = {"obstacle": ("center",)}
+
+
+def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[str, Any]]:
+    """Check ``data`` against :data:`SCHEMA`; return it with the defaults filled in.
+
+    Raises:
+        ConfigError: an unknown table or key, a wrong type or a value out of range;
+            the message names the key as ``[table].key``.
+    """
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{source}: expected tables {', '.join(SCHEMA)}, got {type(data).__name__}")
+    unknown = set(data) - set(SCHEMA)
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown table [{sorted(unknown)[0]}]; expected one of {', '.join(SCHEMA)}"
+        )
+    out: dict[str, dict[str, Any]] = {}
+    for table, keys in SCHEMA.items():
+        given = data.get(table)
+        if given is None:
+            if table == "obstacle":
+                continue
+            given = {}
+        if not isinstance(given, Mapping):
+            raise ConfigError(f"{source}: [{table}] must be a table, got {given!r}")
+        bad = set(given) - set(keys)
+        if bad:
+            raise ConfigError(
+                f"{source}: unknown key [{table}].{sorted(bad)[0]}; expected one of {', '.join(keys)}"
+            )
+        vals: dict[str, Any] = {}
+        for key, (check, default) in keys.items():
+            if key in given:
+                msg = check(given[key])
+                if msg:
+                    raise ConfigError(f"{source}: [{table}].{key} {msg}")
+                vals[key] = copy.deepcopy(given[key])
+            elif default is not None:
+                vals[key] = default
+        for key in REQUIRED.get(table, ()):
+            if key not in vals:
+                raise ConfigError(f"{source}: [{table}].{key} is required")
+        out[table] = vals
+    c = out["controller"]
+    if c["objective"] == "posture" and "theta_r_deg" not in c and not c["teach"]:
+        raise ConfigError(
+            f"{source}: [controller].theta_r_deg is required for objective 'posture' (or teach = true)"
+        )
+    if c["teach"] and "obstacle" not in out:
+        raise ConfigError(f"{source}: [controller].teach needs an [obstacle] table")
+    dt = out["run"]["dt"]
+    if c["kp"] * dt >= 1 or c["ko"] * dt >= 1:
+        raise ConfigError(f"{source}: [controller].kp and .ko times [run].dt must be < 1 (dt = {dt})")
+    t = out["trajectory"]
+    if t["kind"] == "point_to_point" and "goal" not in t:
+        raise ConfigError(f"{source}: [trajectory].goal is required for kind 'point_to_point'")
+    if t["kind"] == "waypoints" and "points" not in t:
+        raise ConfigError(f"{source}: [trajectory].points is required for kind 'waypoints'")
+    return out
+
+
+def load_toml(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read and validate an experiment file."""
+    p = Path(path)
+    try:
+        raw = tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"experiment file {p} not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: invalid TOML: {exc}") from exc
+    return validate(raw, str(p))
+
+
+def merged(base: Mapping[str, Any], **tables: Mapping[str, Any]) -> dict[str, Any]:
+    """A deep copy of ``base`` with some keys of some tables replaced."""
+    out = copy.deepcopy(dict(base))
+    for table, keys in tables.items():
+        out.setdefault(table, {}).update(keys)
+    return out

@@ -1,0 +1,259 @@
+"""Run validated experiment configurations and write run folders.
+
+A run folder holds ``summary.json`` (one entry per run), one sub-folder per run
+with ``timeseries.csv`` and ``meta.json``, and the figures. It is written into a
+temporary sibling folder and renamed at the end: an interrupted or failed
+experiment leaves nothing half-written.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
+from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.experiments.config import validate
+from baxter_redundancy.robots import baxter
+from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.sim import (
+    Circle,
+    Line,
+    PointToPoint,
+    Result,
+    SimulatedBaxter,
+    Trajectory,
+    Waypoints,
+    run,
+)
+from baxter_redundancy.sim.result import _json_default
+
+Progress = Callable[[int, int], None]
+
+
+def _to_base(arm: Arm, x: Sequence[float], frame: str, point: bool) -> NDArray[np.float64]:
+    """A point (or direction) given in {B} or {0}, expressed in {0}."""
+    v = np.asarray(x, dtype=np.float64)
+    if frame == "base":
+        return v
+    Tinv = np.linalg.inv(arm.T_body_base)
+    return Tinv[:3, :3] @ v + (Tinv[:3, 3] if point else 0.0)
+
+
+def initial_configuration(arm: Arm, run_cfg: dict[str, Any]) -> NDArray[np.float64]:
+    """q0 (rad) of a run table: ``q0_deg`` if given, else the named pose ``q0``."""
+    if "q0_deg" in run_cfg:
+        q0 = np.radians(run_cfg["q0_deg"])
+    else:
+        try:
+            q0 = arm.pose(run_cfg["q0"])
+        except Exception as exc:
+            raise ConfigError(f"[run].q0: {exc}") from None
+    try:
+        return arm.check(q0)
+    except Exception as exc:
+        raise ConfigError(f"[run].q0: {exc}") from None
+
+
+def build_trajectory(arm: Arm, q0: NDArray[np.float64], t: dict[str, Any]) -> Trajectory:
+    """The trajectory of a validated ``[trajectory]`` table."""
+    T0 = arm.fk(q0)
+    frame = t["frame"]
+    if t["kind"] == "line":
+        return Line.along(arm, q0, t["axis"], frame, t["speed"], t["duration"])
+    if t["kind"] == "point_to_point":
+        goal = T0.copy()
+        goal[:3, 3] = _to_base(arm, t["goal"], frame, point=True)
+        if "goal_rpy_deg" in t:
+            from scipy.spatial.transform import Rotation
+
+            goal[:3, :3] = (
+                T0[:3, :3] @ Rotation.from_euler("xyz", t["goal_rpy_deg"], degrees=True).as_matrix()
+            )
+        return PointToPoint(T0, goal, t["duration"], t["orientation"], t["timing"])
+    if t["kind"] == "circle":
+        normal = _to_base(arm, t.get("normal", [0.0, 0.0, 1.0]), frame, point=False)
+        return Circle(T0, t["radius"], normal, t["speed"], t["duration"])
+    pts = [_to_base(arm, p, frame, point=True) for p in t["points"]]
+    return Waypoints(T0, pts, t["duration"] / len(pts), t["timing"])
+
+
+def build_objective(
+    arm: Arm, c: dict[str, Any], theta_r: NDArray[np.float64] | None = None
+) -> Objective | None:
+    """The objective of a validated ``[controller]`` table (theta_r overrides theta_r_deg)."""
+    kind = c["objective"]
+    obj: Objective | None
+    if kind == "manipulability":
+        obj = Manipulability()
+    elif kind == "posture":
+        th = theta_r if theta_r is not None else np.radians(c["theta_r_deg"])
+        obj = Posture(th, c.get("h2", 1.0))
+    elif kind == "joint_limits":
+        obj = JointLimits()
+    else:
+        obj = None
+    if c.get("limits_weight", 0.0) > 0:
+        parts = [(1.0, obj)] if obj is not None else []
+        obj = WeightedSum([*parts, (c["limits_weight"], JointLimits())])
+    return obj
+
+
+def obstacle_function(
+    cfg: dict[str, Any],
+) -> Callable[[Arm, NDArray[np.float64]], NDArray[np.float64]] | None:
+    """``f(arm, Q) -> (N,)`` minimum signed link-sphere distance, or None without obstacle."""
+    ob = cfg.get("obstacle")
+    if ob is None:
+        return None
+    from baxter_redundancy.geometry import sphere_distance
+
+    center, radius, frame = np.asarray(ob["center"], dtype=np.float64), ob["radius"], ob["frame"]
+
+    def distance(arm: Arm, Q: NDArray[np.float64]) -> NDArray[np.float64]:
+        return sphere_distance(arm, Q, center, radius, frame=frame, check_limits=False).min(axis=-1)
+
+    return distance
+
+
+def run_config(
+    data: dict[str, Any], progress: Progress | None = None, theta_r: NDArray[np.float64] | None = None
+) -> Result:
+    """One closed-loop run on a fresh SimulatedBaxter from a (validated or raw) config."""
+    cfg = validate(data)
+    r, c = cfg["run"], cfg["controller"]
+    arm = baxter.arm(r["arm"], tool=r["tool"])
+    q0 = initial_configuration(arm, r)
+    traj = build_trajectory(arm, q0, cfg["trajectory"])
+    if c["teach"] and theta_r is None:
+        theta_r = teach(arm, cfg)["theta_r"]
+    ctl = Controller(
+        arm,
+        build_objective(arm, c, theta_r),
+        k1=c["k1"],
+        kp=c["kp"],
+        ko=c["ko"],
+        task=c["task"],
+        dt=r["dt"],
+        method=c["method"],
+        lam_max=c["lam_max"],
+        eps=c["eps"],
+        gain_bound=tuple(c["gain_bound"]) if "gain_bound" in c else None,
+    )
+    robot = SimulatedBaxter({r["arm"]: q0})
+    return run(
+        robot,
+        r["arm"],
+        ctl,
+        traj,
+        r.get("duration"),
+        record_every=r["record_every"],
+        obstacle_distance=obstacle_function(cfg),
+        name=r["name"],
+        meta={"config": cfg},
+        seed=r["seed"],
+        progress=progress,
+    )
+
+
+def first_contact(result: Result) -> int | None:
+    """Index of the first sample with a negative obstacle distance, or None."""
+    if result.obstacle_distance is None:
+        return None
+    hit = np.flatnonzero(result.obstacle_distance < 0)
+    return int(hit[0]) if hit.size else None
+
+
+def teach(arm: Arm, cfg: dict[str, Any], clearance: float | None = None) -> dict[str, Any]:
+    """Teach theta_r (thesis ch. IV §2): run uncontrolled, stop at the first contact,
+    move there in the null space only (tool fixed) until clear of the sphere.
+
+    Returns ``{"theta_r", "q_hit", "t_hit", "teach"}`` (the last a TeachResult).
+
+    Raises:
+        ConfigError: the uncontrolled run never touches the obstacle, or teaching fails.
+    """
+    from baxter_redundancy.experiments.config import merged
+    from baxter_redundancy.geometry import teach_posture
+
+    plain = merged(cfg, controller={"k1": 0.0, "teach": False, "objective": "none"})
+    res = run_config(plain)
+    k = first_contact(res)
+    if k is None:
+        raise ConfigError(
+            "[controller].teach: the uncontrolled run never touches the obstacle; nothing to teach"
+        )
+    ob = cfg["obstacle"]
+    clearance = cfg["controller"]["teach_clearance"] if clearance is None else clearance
+    tr = teach_posture(arm, res.q[k], ob["center"], ob["radius"], clearance=clearance, frame=ob["frame"])
+    if not tr.success:
+        raise ConfigError(f"[controller].teach: no clear posture found at the contact pose ({tr.message})")
+    return {"theta_r": tr.theta_r, "q_hit": res.q[k], "t_hit": float(res.t[k]), "teach": tr}
+
+
+def summary_entry(result: Result, directory: str) -> dict[str, Any]:
+    """The ``summary.json`` entry of a run."""
+    s = result.summary()
+    return {
+        "name": s["name"],
+        "k1": s["k1"],
+        "min_w": s["min_w"],
+        "max_path_error_m": s["max_path_error_m"],
+        "max_orientation_error_rad": s["max_orientation_error_rad"],
+        "min_obstacle_distance_m": s["min_obstacle_distance_m"],
+        "min_sigma": s["min_sigma"],
+        "events": s["events"],
+        "dir": directory,
+    }
+
+
+class RunFolder:
+    """A run folder written atomically: use as a context manager.
+
+    Inside the ``with`` block write into :attr:`tmp`; on success the temporary folder
+    is renamed to ``path`` (an existing ``path`` is replaced); on error it is removed.
+    """
+
+    def __init__(self, path: str | Path, overwrite: bool = True) -> None:
+        self.path = Path(path).resolve()
+        if self.path.exists() and not overwrite:
+            raise ConfigError(f"output folder {self.path} exists")
+        self.tmp = Path("")
+
+    def __enter__(self) -> RunFolder:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.tmp-", dir=self.path.parent))
+        return self
+
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        if exc_type is not None:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+            return
+        os.chmod(self.tmp, 0o755)
+        if self.path.exists():
+            old = self.path.with_name(f".{self.path.name}.old-{os.getpid()}")
+            os.replace(self.path, old)
+            os.replace(self.tmp, self.path)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(self.tmp, self.path)
+
+
+def write_results(folder: Path, results: Iterable[Result], extra: dict[str, Any] | None = None) -> list[dict]:
+    """Save each result in ``folder/<name>/`` and write ``folder/summary.json``."""
+    entries = []
+    for res in results:
+        res.save(folder / res.name)
+        entries.append(summary_entry(res, res.name))
+    (folder / "summary.json").write_text(json.dumps(entries, indent=2, default=_json_default) + "\n")
+    if extra:
+        (folder / "experiment.json").write_text(json.dumps(extra, indent=2, default=_json_default) + "\n")
+    return entries
