@@ -1,0 +1,177 @@
+"""``baxter-redundancy search``: the global manipulability search (thesis ch. II section 2)."""
+
+from __future__ import annotations
+
+import re
+
+import typer
+
+from baxter_redundancy.cli._app import app, fail
+
+
+def _parse_offsets(text: str | None) -> list[float] | None:
+    if text is None:
+        return None
+    parts = [p for p in re.split(r"[,\s]+", text.strip()) if p]
+    try:
+        return [float(p) for p in parts]
+    except ValueError:
+        raise fail(
+            f"--offsets must be numbers of degrees separated by commas or spaces, got {text!r}"
+        ) from None
+
+
+@app.command()
+def search(
+    step: float = typer.Option(20.0, "--step", help="grid step (degrees), > 0"),
+    offsets: str = typer.Option(
+        None,
+        "--offsets",
+        help="grid offsets (degrees, each in [0, step)), e.g. '0 2.5 5' or '0,10'; default 8 offsets 0, step/8, ...",
+    ),
+    brute_force: bool = typer.Option(
+        False, "--brute-force", help="enumerate all 7 joints (default: joints 2-6)"
+    ),
+    top: int = typer.Option(10, "--top", help="how many best and worst configurations to keep"),
+    refine: bool = typer.Option(
+        True, "--refine/--no-refine", help="refine the extremes with a bounded optimiser"
+    ),
+    scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address, tcp://HOST:PORT"),
+    workers: int = typer.Option(
+        None, "--workers", help="run on a local Dask cluster with N worker processes"
+    ),
+    out: str = typer.Option("search-out", "--out", help="output folder (search.json, figures, checkpoints)"),
+    dry_run: bool = typer.Option(
+        False, "--dry-run", help="print the number of configurations and the estimated time"
+    ),
+    arm: str = typer.Option("left", "--arm", help="left or right"),
+    tool: str = typer.Option("hand", "--tool", help="hand, gripper, null_gripper, electric_gripper"),
+    chunk_size: int = typer.Option(
+        1 << 22, "--chunk-size", help="configurations per chunk (checkpoint unit)"
+    ),
+    figures: bool = typer.Option(True, "--figures/--no-figures", help="write the figures"),
+) -> None:
+    """Find Baxter's best and worst manipulability on a joint grid, exactly (resumable)."""
+    import json
+    import math
+    import time
+    from pathlib import Path
+
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    import baxter_redundancy as br
+    from baxter_redundancy.analysis import search as S
+
+    con = Console()
+    t_start = time.perf_counter()
+    offs = _parse_offsets(offsets)
+    try:
+        a = br.baxter.arm(arm, tool=tool)
+        spec = S.make_grid(a, step, offs, brute_force=brute_force, top_k=top, chunk_size=chunk_size)
+        if scheduler is not None and workers is not None:
+            raise br.ConfigError("give either --scheduler or --workers, not both")
+        if workers is not None and workers < 1:
+            raise br.ConfigError(f"--workers must be >= 1, got {workers}")
+        if scheduler is not None and "://" not in scheduler:
+            raise br.ConfigError(f"--scheduler must be an address like tcp://HOST:PORT, got {scheduler!r}")
+    except br.BaxterRedundancyError as exc:
+        raise fail(str(exc)) from exc
+
+    mode = (
+        "brute force (all 7 joints)"
+        if brute_force
+        else "reduced (joints 2-6; w does not depend on joints 1 and 7)"
+    )
+    con.print(
+        f"grid: step {step:g} deg, offsets {[round(math.degrees(o), 6) for o in spec.offsets]} deg, {mode}\n"
+        f"configurations: {spec.cases:,} exact (the thesis estimated {S.THESIS_CASES:,} = "
+        f"{len(spec.offsets)} offsets x the offset-0 grid of {spec.cases_offset0_estimate // len(spec.offsets):,}); "
+        f"w evaluations: {spec.evaluations:,} in {len(spec.chunks())} chunks"
+    )
+    if dry_run:
+        est = S.estimate(spec)
+        con.print(
+            f"dry run: measured {est['rate'] / 1e6:.1f} M evaluations/s on {est['sample_evaluations']:,.0f} "
+            f"evaluations (in-process); estimated grid time {est['seconds']:.2f} s (plus refinement, about 0.3 s)"
+        )
+        return
+
+    out_dir = Path(out)
+    with Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("chunks {task.fields[chunks]}"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        console=con,
+        transient=False,
+    ) as bar:
+        task = bar.add_task("evaluating w", total=spec.evaluations, chunks="0/0")
+
+        def progress(p: S.Progress) -> None:
+            bar.update(task, completed=p.evaluations_done, chunks=f"{p.chunks_done}/{p.chunks_total}")
+
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+            res = S.run_search(
+                a,
+                spec,
+                out_dir=out_dir,
+                refine=refine,
+                progress=progress,
+                scheduler=scheduler,
+                workers=workers,
+            )
+        except br.BaxterRedundancyError as exc:
+            raise fail(str(exc)) from exc
+        except OSError as exc:
+            raise fail(f"cannot write to {out_dir}: {exc}") from exc
+
+    data = res.to_json()
+    S._atomic_write_text(out_dir / "search.json", json.dumps(data, indent=1))
+    paths = []
+    if figures:
+        from baxter_redundancy.plots.search import save_figures
+
+        paths = save_figures(res, a, out_dir)
+
+    def qd(q: object) -> str:
+        import numpy as np
+
+        return "[" + ", ".join(f"{x:+.2f}" for x in np.degrees(np.asarray(q))) + "] deg"
+
+    con.print(
+        f"\n[bold]Manipulability search[/bold] ({res.backend}; {res.chunks_resumed} of {res.chunks} chunks resumed)"
+    )
+    con.print(f"cases: {res.cases:,} (thesis estimate {S.THESIS_CASES:,})")
+    con.print(f"grid max   w = {res.max.w:.6g}  volume = {res.max.volume:.6g}  q = {qd(res.max.q)}")
+    con.print(f"grid min   w = {res.min.w:.4g}  volume = {res.min.volume:.4g}  q = {qd(res.min.q)}")
+    if res.refined_max is not None and res.refined_min is not None:
+        rm, rn = res.refined_max, res.refined_min
+        con.print(
+            f"refined max w = {rm.best.w:.8g}  volume = {rm.best.volume:.8g}  q = {qd(rm.best.q)}\n"
+            f"   certificate: {len(rm.starts)} starts, {rm.agreement} agree to {rm.rtol:g}, "
+            f"projected gradient {rm.projected_gradient:.2e}, active limits {rm.active or 'none'}"
+        )
+        con.print(
+            f"refined min w = {rn.best.w:.3g}  q = {qd(rn.best.q)}\n"
+            f"   {rn.agreement} of {len(rn.starts)} starts reach w < {rn.rtol:g}"
+        )
+        if res.singularity is not None:
+            con.print(f"   {res.singularity.description}")
+    con.print(f"mean w over the grid = {res.mean_w:.6g}")
+    con.print(
+        f"time: {res.seconds:.2f} s (grid {res.seconds_grid:.2f} s at {res.rate / 1e6:.1f} M evaluations/s, "
+        f"refinement {res.seconds_refine:.2f} s); wall including output {time.perf_counter() - t_start:.2f} s"
+    )
+    con.print(f"wrote {out_dir / 'search.json'}" + "".join(f", {p.name}" for p in paths))
