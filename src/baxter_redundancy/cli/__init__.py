@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from baxter_redundancy.cli._app import app
 from baxter_redundancy.cli import model as _model  # noqa: F401  (registers `model`)
+from baxter_redundancy.cli import search as _search  # noqa: F401  (registers `search`)
 from baxter_redundancy.cli import ik as _ik  # noqa: F401
 
 __all__ = ["app", "main"]
