@@ -307,15 +307,8 @@ def test_right_arm_mirrors_left_in_body_frame(q: np.ndarray) -> None:
     np.testing.assert_allclose(right.lower, np.minimum(MIRROR_SIGNS * left.lower, MIRROR_SIGNS * left.upper))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="library: _fastw.sincos splits pi/2 as _PIO2_HI + _PIO2_LO with _PIO2_LO = math.pi/2 - "
-    "_PIO2_HI, so hi + lo is only fl(pi/2) (error 6e-17) and the reduced argument is off by k * 6e-17: "
-    "about 1750 ulp at |x| = 1e4, not 'about 1 ulp for |x| < 1e5' as documented; the fast w then "
-    "differs from the reference by ~600 eps kappa at |q| ~ 1e4. Harmless inside the joint limits "
-    "(|theta| < 5: <= 2 ulp).",
-)
 def test_fast_batched_w_accurate_for_huge_angles(rng: np.random.Generator) -> None:
+    """The three-part pi/2 reduction keeps sincos within 1 ulp far outside the limits."""
     arm = ARMS["left"]
     Q = rng.uniform(-1e4, 1e4, size=(20000, 7))
     J = arm.jacobian(Q, check_limits=False)

@@ -195,3 +195,22 @@ def test_trans_w_depends_on_tool_point(left: br.Arm) -> None:
     assert left.manipulability(q) == pytest.approx(
         br.baxter.left_arm(tool="electric_gripper").manipulability(q), rel=1e-12
     )
+
+
+def test_polynomial_sincos_within_one_ulp_of_libm() -> None:
+    """The vectorisable sincos of the batched kernel agrees with libm to 1 ulp."""
+    from numba import njit
+
+    from baxter_redundancy.kinematics import _fastw
+
+    @njit
+    def evaluate(x, s, c):
+        for i in range(x.size):
+            s[i], c[i] = _fastw.sincos(x[i])
+
+    for span in (4.0, 100.0, 1e5):
+        x = np.random.default_rng(3).uniform(-span, span, 100_001)
+        s, c = np.empty_like(x), np.empty_like(x)
+        evaluate(x, s, c)
+        assert np.max(np.abs(s - np.sin(x))) <= np.spacing(1.0)
+        assert np.max(np.abs(c - np.cos(x))) <= np.spacing(1.0)

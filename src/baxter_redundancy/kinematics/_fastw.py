@@ -14,7 +14,9 @@ determinant, rearranged so that LLVM vectorises it across configurations:
   the C library, so the loop body is straight-line code;
 * everything lives in scalars: the loop body has no arrays, calls or branches.
 
-The test-suite checks this kernel against the general one to 1e-13 relative.
+The test-suite checks this kernel against the general one to the larger of 1e-12
+relative and 10 eps times the condition number of J (two correct methods differ
+by about eps * cond(J) near a singularity).
 """
 
 from __future__ import annotations
@@ -24,10 +26,12 @@ import math
 import numpy as np
 from numba import njit, prange
 
-# Cody-Waite split of pi/2: _PIO2_HI has 33 significant bits, so k * _PIO2_HI is
-# exact for |k| < 2^20; _PIO2_LO carries the rest of pi/2.
+# Three-part Cody-Waite split of pi/2 (computed from 80 digits of pi): _PIO2_HI and
+# _PIO2_MID have at most 33 significant bits, so k * _PIO2_HI and k * _PIO2_MID are
+# exact for |k| < 2^20, and hi + mid + lo equals pi/2 to about 1e-37.
 _PIO2_HI = 1.5707963267341256
-_PIO2_LO = math.pi / 2 - _PIO2_HI
+_PIO2_MID = 6.077100506303966e-11
+_PIO2_LO = 2.0222662487959506e-21
 _TWO_OVER_PI = 2.0 / math.pi
 
 # Taylor coefficients 1/n! with alternating signs; on |r| <= pi/4 the first
@@ -43,7 +47,7 @@ _C18 = -1 / 6402373705728000
 def sincos(x):  # pragma: no cover - compiled
     """(sin x, cos x) to about 1 ulp for |x| < 1e5, branch-free (vectorisable)."""
     k = np.rint(x * _TWO_OVER_PI)
-    r = (x - k * _PIO2_HI) - k * _PIO2_LO
+    r = ((x - k * _PIO2_HI) - k * _PIO2_MID) - k * _PIO2_LO
     r2 = r * r
     s = r + r * r2 * (
         _S3 + r2 * (_S5 + r2 * (_S7 + r2 * (_S9 + r2 * (_S11 + r2 * (_S13 + r2 * (_S15 + r2 * _S17))))))
