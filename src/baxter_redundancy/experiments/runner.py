@@ -182,21 +182,28 @@ def teach(arm: Arm, cfg: dict[str, Any], clearance: float | None = None) -> dict
         ConfigError: the uncontrolled run never touches the obstacle, or teaching fails.
     """
     from baxter_redundancy.experiments.config import merged
-    from baxter_redundancy.geometry import teach_posture
 
     plain = merged(cfg, controller={"k1": 0.0, "teach": False, "objective": "none"})
-    res = run_config(plain)
-    k = first_contact(res)
+    return teach_from(run_config(plain), arm, cfg, clearance)
+
+
+def teach_from(
+    result: Result, arm: Arm, cfg: dict[str, Any], clearance: float | None = None
+) -> dict[str, Any]:
+    """As :func:`teach`, from an uncontrolled run already made."""
+    from baxter_redundancy.geometry import teach_posture
+
+    k = first_contact(result)
     if k is None:
         raise ConfigError(
             "[controller].teach: the uncontrolled run never touches the obstacle; nothing to teach"
         )
     ob = cfg["obstacle"]
     clearance = cfg["controller"]["teach_clearance"] if clearance is None else clearance
-    tr = teach_posture(arm, res.q[k], ob["center"], ob["radius"], clearance=clearance, frame=ob["frame"])
+    tr = teach_posture(arm, result.q[k], ob["center"], ob["radius"], clearance=clearance, frame=ob["frame"])
     if not tr.success:
         raise ConfigError(f"[controller].teach: no clear posture found at the contact pose ({tr.message})")
-    return {"theta_r": tr.theta_r, "q_hit": res.q[k], "t_hit": float(res.t[k]), "teach": tr}
+    return {"theta_r": tr.theta_r, "q_hit": result.q[k], "t_hit": float(result.t[k]), "teach": tr}
 
 
 def summary_entry(result: Result, directory: str) -> dict[str, Any]:

@@ -1,0 +1,145 @@
+"""The demo: both thesis experiments on the simulated Baxter, written into one run folder.
+
+Layout of the run folder::
+
+    summary.json                 one entry per run (name, k1, min_w, max_path_error_m, ...)
+    experiment.json              what was run: configs, taught postures, versions
+    <run name>/timeseries.csv    t, q1..q7, qd1..qd7, x, y, z, ..., w, ...
+    <run name>/meta.json         config, versions, seed, events, summary
+    figures/*.png                w(t) per k1, paths, joints, obstacle distance, 3D postures
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baxter_redundancy.experiments import thesis
+from baxter_redundancy.experiments.runner import (
+    RunFolder,
+    first_contact,
+    run_config,
+    teach_from,
+    write_results,
+)
+from baxter_redundancy.robots import baxter
+from baxter_redundancy.sim.result import Result, versions
+
+DemoProgress = Callable[[str, int, int], None]  # (run name, step, steps)
+
+
+def planned_runs(quick: bool = False, obstacles: bool | None = None) -> list[str]:
+    """Names of the runs :func:`run_demo` makes, in order."""
+    names = [c["run"]["name"] for c in thesis.singularity_avoidance(quick)]
+    if thesis.geometry_available() if obstacles is None else obstacles:
+        for plain, ctl in thesis.obstacle_avoidance():
+            names += [plain["run"]["name"], ctl["run"]["name"]]
+    return names
+
+
+def run_demo(
+    out: str | Path, quick: bool = False, progress: DemoProgress | None = None, figures: bool = True
+) -> list[dict[str, Any]]:
+    """Run experiment 1 (and experiment 2 when the geometry layer is there) into ``out``.
+
+    Returns the ``summary.json`` entries. The folder appears only when complete.
+    """
+
+    def cb(name: str) -> Callable[[int, int], None] | None:
+        return None if progress is None else (lambda k, n: progress(name, k, n))
+
+    results: list[Result] = []
+    extra: dict[str, Any] = {"versions": versions(), "quick": quick, "experiments": {}}
+    with RunFolder(out) as folder:
+        sing = [run_config(c, cb(c["run"]["name"])) for c in thesis.singularity_avoidance(quick)]
+        results += sing
+        extra["experiments"]["singularity_avoidance"] = {
+            "runs": [r.name for r in sing],
+            "claim": "min w grows with k1 while the path error stays below 1 mm",
+            "min_w": {r.name: r.min_w for r in sing},
+        }
+        pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]] = []
+        if thesis.geometry_available():
+            for plain_cfg, ctl_cfg in thesis.obstacle_avoidance():
+                plain = run_config(plain_cfg, cb(plain_cfg["run"]["name"]))
+                arm = baxter.arm(ctl_cfg["run"]["arm"], tool=ctl_cfg["run"]["tool"])
+                taught = teach_from(plain, arm, ctl_cfg)
+                ctl = run_config(ctl_cfg, cb(ctl_cfg["run"]["name"]), theta_r=taught["theta_r"])
+                results += [plain, ctl]
+                pairs.append((plain, ctl, ctl_cfg, taught))
+                extra["experiments"][ctl_cfg["run"]["name"]] = {
+                    "uncontrolled": plain.name,
+                    "controlled": ctl.name,
+                    "t_first_contact_s": taught["t_hit"],
+                    "q_hit": taught["q_hit"],
+                    "theta_r": taught["theta_r"],
+                    "teach_message": taught["teach"].message,
+                    "obstacle": ctl_cfg["obstacle"],
+                }
+        else:
+            extra["experiments"]["obstacle_avoidance"] = (
+                "skipped: baxter_redundancy.geometry is not installed"
+            )
+        entries = write_results(folder.tmp, results, extra)
+        if figures:
+            _figures(folder.tmp / "figures", sing, pairs)
+    return entries
+
+
+def _figures(
+    d: Path, sing: list[Result], pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]]
+) -> None:
+    from baxter_redundancy.plots.control import (
+        figure_joints,
+        figure_manipulability,
+        figure_obstacle_distance,
+        figure_path,
+    )
+
+    d.mkdir(parents=True, exist_ok=True)
+    figs = {
+        "singularity_w.png": figure_manipulability(
+            sing, "Singularity avoidance: left arm along Y of the base (body) frame, (3.3)+(3.5)"
+        ),
+        "singularity_path.png": figure_path(sing, "Singularity avoidance: desired vs actual tool path"),
+        "singularity_joints_k1_0.png": figure_joints(sing[0]),
+        f"singularity_joints_{sing[-1].name.removeprefix('singularity_')}.png": figure_joints(sing[-1]),
+    }
+    for plain, ctl, cfg, _ in pairs:
+        key = ctl.name.removeprefix("obstacle_").split("_k1_")[0]
+        figs[f"obstacle_{key}_distance.png"] = figure_obstacle_distance(
+            [plain, ctl], f"Obstacle avoidance ({key}): minimum link-sphere distance"
+        )
+        figs[f"obstacle_{key}_path.png"] = figure_path([plain, ctl], f"Obstacle avoidance ({key}): tool path")
+        figs[f"obstacle_{key}_joints.png"] = figure_joints(ctl)
+        try:
+            from baxter_redundancy.plots.arm3d import figure_compare
+        except ImportError:  # pragma: no cover - the geometry plots are optional
+            continue
+        arm = baxter.arm(cfg["run"]["arm"], tool=cfg["run"]["tool"])
+        ob = cfg["obstacle"]
+        T_body_base = arm.T_body_base
+        path = (T_body_base[:3, :3] @ ctl.T_des[:, :3, 3].T).T + T_body_base[:3, 3]
+        if ob["frame"] == "base":
+            path = ctl.T_des[:, :3, 3]
+        k = first_contact(plain)
+        figs[f"obstacle_{key}_3d.png"] = figure_compare(
+            arm,
+            plain.q,
+            ctl.q,
+            obstacle=(np.asarray(ob["center"]), ob["radius"]),
+            frame=ob["frame"],
+            desired_path=path,
+            titles=(
+                f"uncontrolled ($k_1 = 0$): min distance {plain.min_obstacle_distance * 1e3:.0f} mm",
+                f"controlled ($k_1 = {ctl.meta['controller']['k1']:g}$): min distance "
+                f"{ctl.min_obstacle_distance * 1e3:.0f} mm",
+            ),
+            layout="row" if key.endswith("y") else "column",
+            mark=(k, None),
+        )
+    for name, fig in figs.items():
+        fig.savefig(d / name, dpi=110)
