@@ -177,6 +177,26 @@ def test_distance_gradient_matches_finite_differences(frame: str) -> None:
     assert np.all(g[CAPSULE_NAMES.index("upper_arm"), 3:] == 0.0)
 
 
+def test_compiled_kernel_matches_the_numpy_reference() -> None:
+    from baxter_redundancy.geometry import capsules
+
+    rng = np.random.default_rng(RNG_SEED + 4)
+    arm = br.baxter.left_arm(tool="gripper", offset=(0.01, 0.02, 0.03))
+    Q = _random_q(rng, 60).reshape(6, 10, 7)
+    centers = rng.normal(scale=0.4, size=(6, 10, 3))
+    for frame in ("base", "body"):
+        d1, g1 = capsules._distances(arm, Q, centers, 0.05, frame, True, True)
+        d2, g2 = capsules._distances_numpy(arm, Q, centers, 0.05, frame, True, True)
+        assert d1.shape == d2.shape == (6, 10, 7) and g1.shape == g2.shape == (6, 10, 7, 7)
+        np.testing.assert_allclose(d1, d2, atol=1e-14)
+        np.testing.assert_allclose(g1, g2, atol=1e-13)
+    # a center exactly on a link axis: distance -(r_link + R), gradient zero, no NaN
+    caps = link_capsules(arm, Q[0, 0])
+    on_axis = 0.5 * (caps.a[2] + caps.b[2])
+    d, g = sphere_distance_gradient(arm, Q[0, 0], on_axis, 0.05)
+    assert d[2] == pytest.approx(-(caps.radius[2] + 0.05)) and np.all(g[2] == 0.0) and np.isfinite(g).all()
+
+
 def test_bad_sphere_arguments_raise_input_error() -> None:
     q = ARM.pose("neutral")
     with pytest.raises(InputError, match="center"):

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.geometry import _kernels
 from baxter_redundancy.kinematics.chain import PoseFrame
 from baxter_redundancy.robots import baxter_data as _data
 from baxter_redundancy.robots.arm import Arm
@@ -57,8 +58,8 @@ _RADIUS.setflags(write=False)
 # Number of joints that move each end point: o_k moves with joints 1..k (joint k's axis
 # passes through o_k, so including it adds zero); w2 = o6 + c z7 with joints 1..6;
 # the tool point with all 7. Start points o0..o5, w2; end points o1..o5, w2, tool.
-_MOVED_BY_A = np.array([0, 1, 2, 3, 4, 5, 6])
-_MOVED_BY_B = np.array([1, 2, 3, 4, 5, 6, 7])
+_MOVED_BY_A = np.array([0, 1, 2, 3, 4, 5, 6], dtype=np.int64)
+_MOVED_BY_B = np.array([1, 2, 3, 4, 5, 6, 7], dtype=np.int64)
 # Hand-axis distance from w2 back from the hand frame origin o7 (URDF left_hand origin z).
 _W2_TO_HAND = _data.L6 - _data.W1_TO_W2
 
@@ -127,6 +128,11 @@ def _endpoints(arm: Arm, F: NDArray[np.float64]) -> tuple[NDArray[np.float64], N
     return a, b
 
 
+def _check_frame(frame: str) -> None:
+    if frame not in ("base", "body"):
+        raise InputError(f"unknown frame {frame!r}; expected 'base' or 'body'")
+
+
 def _check_arm(arm: Arm) -> None:
     if arm.n != 7:
         raise InputError(f"link capsules are defined for Baxter's 7-joint arm, got {arm.n} joints")
@@ -140,8 +146,12 @@ def link_capsules(arm: Arm, q: ArrayLike, frame: PoseFrame = "base", check_limit
     wrist (o5 -> w2 joint), hand (w2 -> tool point).
     """
     _check_arm(arm)
-    F = arm.frames(q, frame=frame, check_limits=check_limits)
+    _check_frame(frame)
+    F = arm.frames(q, check_limits=check_limits)  # (..., 8, 4, 4) in {0}
     a, b = _endpoints(arm, F)
+    if frame == "body":
+        R, t = arm.T_body_base[:3, :3], arm.T_body_base[:3, 3]
+        a, b = a @ R.T + t, b @ R.T + t
     return Capsules(a, b, _RADIUS.copy(), CAPSULE_NAMES)
 
 
@@ -155,28 +165,58 @@ def _sphere_args(center: ArrayLike, radius: float) -> tuple[NDArray[np.float64],
     return c, r
 
 
+def _prepare(
+    arm: Arm, q: ArrayLike, center: ArrayLike, radius: float, frame: PoseFrame, check_limits: bool
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float, tuple[int, ...]]:
+    """Frames (N, 8, 4, 4) in {0}, centers (N, 3) in {0}, radius and the batch shape."""
+    _check_arm(arm)
+    _check_frame(frame)
+    c, r = _sphere_args(center, radius)
+    if frame == "body":  # work in {0}: distances and their gradients do not depend on the frame
+        R, t = arm.T_body_base[:3, :3], arm.T_body_base[:3, 3]
+        c = (c - t) @ R
+    Q = arm.check(q, check_limits)
+    batch = np.broadcast_shapes(Q.shape[:-1], c.shape[:-1])
+    Q = np.broadcast_to(Q, batch + (arm.n,)).reshape(-1, arm.n)
+    C = np.ascontiguousarray(np.broadcast_to(c, batch + (3,)).reshape(-1, 3))
+    F = np.ascontiguousarray(arm.frames(Q, check_limits=False))  # (N, 8, 4, 4) in {0}
+    return F, C, r, batch
+
+
 def _distances(
     arm: Arm, q: ArrayLike, center: ArrayLike, radius: float, frame: PoseFrame, check_limits: bool, grad: bool
 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    _check_arm(arm)
-    c, r = _sphere_args(center, radius)
-    F = arm.frames(q, frame=frame, check_limits=check_limits)  # (..., 8, 4, 4)
-    a, b = _endpoints(arm, F)  # (..., K, 3)
-    cc = c[..., None, :]  # (..., 1, 3)
-    dist, t, p = segment_point_distance(a, b, cc)  # (..., K), (..., K), (..., K, 3)
+    """Distances (..., K) and (with ``grad``) gradients (..., K, 7): the compiled kernel."""
+    F, C, r, batch = _prepare(arm, q, center, radius, frame, check_limits)
+    N, K = F.shape[0], len(CAPSULE_NAMES)
+    D = np.empty((N, K))
+    G = np.empty((N, K, arm.n) if grad else (1, 1, 1))
+    tool = np.ascontiguousarray(arm.T_flange_tool)
+    _kernels.capsule_sphere_many(F, tool, _W2_TO_HAND, C, r, _RADIUS, _MOVED_BY_A, _MOVED_BY_B, grad, D, G)
+    return D.reshape(batch + (K,)), (G.reshape(batch + (K, arm.n)) if grad else None)
+
+
+def _distances_numpy(
+    arm: Arm, q: ArrayLike, center: ArrayLike, radius: float, frame: PoseFrame, check_limits: bool, grad: bool
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """Reference implementation of :func:`_distances` in plain numpy (for the tests)."""
+    F, C, r, batch = _prepare(arm, q, center, radius, frame, check_limits)
+    a, b = _endpoints(arm, F)  # (N, K, 3)
+    cc = C[:, None, :]  # (N, 1, 3)
+    dist, t, p = segment_point_distance(a, b, cc)  # (N, K), (N, K), (N, K, 3)
     d = dist - _RADIUS - r
     if not grad:
-        return d, None
-    Z = F[..., None, 1:, :3, 2]  # (..., 1, 7, 3) joint axes z_1..z_7
-    O = F[..., None, 1:, :3, 3]  # (..., 1, 7, 3) joint origins o_1..o_7
+        return d.reshape(batch + d.shape[-1:]), None
+    Z = F[:, None, 1:, :3, 2]  # (N, 1, 7, 3) joint axes z_1..z_7
+    O = F[:, None, 1:, :3, 3]  # (N, 1, 7, 3) joint origins o_1..o_7
     joints = np.arange(arm.n)[None, :]
-    Ja = np.cross(Z, a[..., :, None, :] - O) * (joints < _MOVED_BY_A[:, None])[..., None]  # (..., K, 7, 3)
+    Ja = np.cross(Z, a[..., :, None, :] - O) * (joints < _MOVED_BY_A[:, None])[..., None]  # (N, K, 7, 3)
     Jb = np.cross(Z, b[..., :, None, :] - O) * (joints < _MOVED_BY_B[:, None])[..., None]
     Jp = (1.0 - t)[..., None, None] * Ja + t[..., None, None] * Jb
     safe = np.where(dist > 0.0, dist, 1.0)
-    n = np.where((dist > 0.0)[..., None], (p - cc) / safe[..., None], 0.0)  # (..., K, 3)
+    n = np.where((dist > 0.0)[..., None], (p - cc) / safe[..., None], 0.0)  # (N, K, 3)
     g = np.einsum("...kij,...kj->...ki", Jp, n)
-    return d, g
+    return d.reshape(batch + d.shape[-1:]), g.reshape(batch + g.shape[-2:])
 
 
 def sphere_distance(
