@@ -373,3 +373,47 @@ def newton_project(
             q[k] += dq[k]
         _cost, dp, th = evaluate(q, Tt, dh, tool, F, T, e, position_only)
     return dp, th, it
+
+
+# Status codes of check_transforms.
+POSE_OK = 0
+POSE_NOT_FINITE = 1
+POSE_LAST_ROW = 2
+POSE_NOT_ROTATION = 3
+
+
+@njit(cache=True)
+def check_transforms(Ts, tol):  # pragma: no cover - compiled
+    """Return (status, index) of the first malformed 4x4 transform of ``Ts`` (N, 4, 4).
+
+    Checks: finite entries; last row [0, 0, 0, 1]; rotation block with
+    |R^T R - I| <= tol entry-wise and det R > 0.
+    """
+    for k in range(Ts.shape[0]):
+        for r in range(4):
+            for c in range(4):
+                if not np.isfinite(Ts[k, r, c]):
+                    return POSE_NOT_FINITE, k
+        if (
+            abs(Ts[k, 3, 0]) > 1e-9
+            or abs(Ts[k, 3, 1]) > 1e-9
+            or abs(Ts[k, 3, 2]) > 1e-9
+            or abs(Ts[k, 3, 3] - 1.0) > 1e-9
+        ):
+            return POSE_LAST_ROW, k
+        for a in range(3):
+            for b in range(a, 3):
+                s = 0.0
+                for r in range(3):
+                    s += Ts[k, r, a] * Ts[k, r, b]
+                if abs(s - (1.0 if a == b else 0.0)) > tol:
+                    return POSE_NOT_ROTATION, k
+        R = Ts[k]
+        det = (
+            R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
+            - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+            + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
+        )
+        if det <= 0.0:
+            return POSE_NOT_ROTATION, k
+    return POSE_OK, -1

@@ -25,8 +25,10 @@ Example:
 
 from __future__ import annotations
 
+import secrets
 import time
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -170,14 +172,17 @@ def check_pose(T: ArrayLike, name: str = "T_target", batch: bool = False) -> NDA
     if A.shape[-2:] != (4, 4) or (not batch and A.ndim != 2):
         want = "(..., 4, 4)" if batch else "(4, 4)"
         raise InputError(f"{name} must have shape {want}, got shape {A.shape}")
-    if not np.isfinite(A).all():
-        raise InputError(f"{name} contains NaN or infinite entries")
-    if not np.allclose(A[..., 3, :], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
-        raise InputError(f"{name} must have last row [0, 0, 0, 1]")
-    R = A[..., :3, :3]
-    orth = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
-    if np.any(orth > 1e-6) or np.any(np.linalg.det(R) < 0):
-        raise InputError(f"{name} rotation block is not a proper rotation (R^T R = I, det R = +1 to 1e-6)")
+    A = np.ascontiguousarray(A)
+    status, k = _K.check_transforms(A.reshape(-1, 4, 4), 1e-6)
+    where = f" (pose {k} of the batch)" if A.ndim > 2 else ""
+    if status == _K.POSE_NOT_FINITE:
+        raise InputError(f"{name} contains NaN or infinite entries{where}")
+    if status == _K.POSE_LAST_ROW:
+        raise InputError(f"{name} must have last row [0, 0, 0, 1]{where}")
+    if status == _K.POSE_NOT_ROTATION:
+        raise InputError(
+            f"{name} rotation block is not a proper rotation (R^T R = I, det R = +1 to 1e-6){where}"
+        )
     return np.ascontiguousarray(A)
 
 
@@ -191,6 +196,18 @@ def _to_base(arm: Arm, T: NDArray[np.float64], frame: str) -> NDArray[np.float64
 
 def _seed_config(arm: Arm, seed: ArrayLike | None, N: int | None = None) -> NDArray[np.float64]:
     """Initial guess(es): mid-range of the limits when None; clipped onto the limits."""
+    if N is None:  # the single-target fast path (the kernel clips onto the limits)
+        if seed is None:
+            return 0.5 * (arm.lower + arm.upper)
+        try:
+            q0 = np.array(seed, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"seed must be a numeric joint configuration, got {seed!r}") from exc
+        if q0.shape != (arm.n,):
+            raise InputError(f"seed must be one configuration of shape ({arm.n},), got shape {q0.shape}")
+        if not np.isfinite(q0.sum()):
+            raise InputError(f"seed must be finite, got {q0.tolist()}")
+        return q0
     if seed is None:
         q0 = 0.5 * (arm.lower + arm.upper)
     else:
@@ -208,17 +225,33 @@ def _seed_config(arm: Arm, seed: ArrayLike | None, N: int | None = None) -> NDAr
 
 
 def _seed_int(rng: RngLike) -> int:
+    """A 63-bit stream seed: drawn from a Generator, the int itself, or fresh entropy for None."""
     if isinstance(rng, np.random.Generator):
         return int(rng.integers(0, 2**63 - 1))
-    if rng is None or isinstance(rng, int | np.integer):
-        return int(np.random.default_rng(rng).integers(0, 2**63 - 1))
+    if rng is None:
+        return secrets.randbits(63)
+    if isinstance(rng, int | np.integer) and not isinstance(rng, bool):
+        return int(rng) & (2**63 - 1)
     raise InputError(f"rng must be an int, a numpy Generator or None, got {rng!r}")
 
 
-def _options(options: IKOptions | None, overrides: dict[str, object]) -> IKOptions:
-    base = options if options is not None else IKOptions()
+_DEFAULT = IKOptions()
+
+
+@lru_cache(maxsize=64)
+def _cached_options(items: tuple[tuple[str, object], ...]) -> IKOptions:
+    return _options(_DEFAULT, dict(items), cache=False)
+
+
+def _options(options: IKOptions | None, overrides: dict[str, object], cache: bool = True) -> IKOptions:
+    base = options if options is not None else _DEFAULT
     if not overrides:
         return base
+    if cache and options is None:
+        try:
+            return _cached_options(tuple(sorted(overrides.items())))
+        except TypeError:  # unhashable override values: validated below
+            pass
     known = set(IKOptions.__dataclass_fields__)
     bad = sorted(set(overrides) - known)
     if bad:
