@@ -10,6 +10,7 @@ from baxter_redundancy.cli._app import app
 from baxter_redundancy.cli import model as _model  # noqa: F401  (registers `model`)
 from baxter_redundancy.cli import search as _search  # noqa: F401  (registers `search`)
 from baxter_redundancy.cli import ik as _ik  # noqa: F401
+from baxter_redundancy.cli import demo as _demo  # noqa: F401  (registers `demo`, `track`)
 
 __all__ = ["app", "main"]
 

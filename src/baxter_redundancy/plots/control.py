@@ -50,7 +50,7 @@ def figure_path(results: Sequence[Result], title: str = "Desired vs actual tool 
     _check(results)
     fig = Figure(figsize=(8.0, 6.0), layout="constrained")
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
-    for j, axis in enumerate("xyz"):
+    for j in range(3):
         ax1.plot(results[0].t, results[0].T_des[:, j, 3], "k--", lw=1.0, label="desired" if j == 0 else None)
     for i, r in enumerate(results):
         for j in range(3):

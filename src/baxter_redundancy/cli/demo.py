@@ -1,0 +1,170 @@
+"""``baxter-redundancy demo`` and ``baxter-redundancy track``: closed-loop runs on the simulated Baxter."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from baxter_redundancy.cli._app import app, fail
+
+DEMO_OUT = Path("runs/demo")
+TRACK_OUT = Path("runs/track")
+
+
+def _table(entries: list[dict[str, Any]], title: str) -> Any:
+    from rich.table import Table
+
+    t = Table(title=title)
+    t.add_column("run", no_wrap=True)
+    for col in ("k1", "min w", "path err (mm)", "obstacle (mm)"):
+        t.add_column(col, justify="right")
+    t.add_column("events")
+    for e in entries:
+        d = e["min_obstacle_distance_m"]
+        # entering velocity mode is routine; show what the robot did on its own
+        ev = ", ".join(f"{k} {v}" for k, v in sorted(e["events"].items()) if k != "velocity_mode") or "-"
+        t.add_row(
+            e["name"],
+            f"{e['k1']:g}",
+            f"{e['min_w']:.4f}",
+            f"{e['max_path_error_m'] * 1e3:.3f}",
+            "-" if d is None else f"{d * 1e3:+.1f}",
+            ev,
+        )
+    return t
+
+
+def _progress() -> Any:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeElapsedColumn(),
+        transient=False,
+    )
+
+
+@app.command()
+def demo(
+    out: Annotated[
+        Path, typer.Option("--out", help="run folder to write (replaced if it exists)")
+    ] = DEMO_OUT,
+    quick: Annotated[
+        bool, typer.Option("--quick", help="fewer k1 values for the singularity experiment")
+    ] = False,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="write the PNG figures")] = True,
+) -> None:
+    """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter."""
+    from rich.console import Console
+
+    from baxter_redundancy.errors import BaxterRedundancyError
+    from baxter_redundancy.experiments import demo as _demo
+    from baxter_redundancy.experiments.thesis import geometry_available
+
+    con = Console()
+    names = _demo.planned_runs(quick)
+    with _progress() as bar:
+        total = bar.add_task("runs", total=len(names))
+        current = {"name": None}
+
+        def progress(name: str, k: int, n: int) -> None:
+            if current["name"] != name:
+                if current["name"] is not None:
+                    bar.advance(total)
+                current["name"] = name
+                bar.update(total, description=name)
+
+        try:
+            entries = _demo.run_demo(out, quick=quick, progress=progress, figures=figures)
+        except BaxterRedundancyError as exc:
+            raise fail(str(exc)) from exc
+        bar.update(total, completed=len(names), description="done")
+    con.print(_table(entries, "baxter-redundancy demo: simulated Baxter, left arm, hand frame"))
+    if not geometry_available():
+        con.print("[yellow]obstacle avoidance skipped: baxter_redundancy.geometry is not installed[/]")
+    con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
+
+
+@app.command()
+def track(
+    config: Annotated[
+        Path | None, typer.Option("--config", "-c", help="TOML experiment file (options below override it)")
+    ] = None,
+    out: Annotated[
+        Path, typer.Option("--out", help="run folder to write (replaced if it exists)")
+    ] = TRACK_OUT,
+    name: Annotated[str | None, typer.Option(help="run name")] = None,
+    arm: Annotated[str | None, typer.Option(help="left or right")] = None,
+    pose: Annotated[str | None, typer.Option(help="start pose: thesis_start, neutral, zeros")] = None,
+    axis: Annotated[str | None, typer.Option(help="line axis: x, y, z, -x, ...")] = None,
+    frame: Annotated[
+        str | None, typer.Option(help="frame of the axis: body ({B}, the URDF base) or base ({0})")
+    ] = None,
+    speed: Annotated[float | None, typer.Option(help="tool speed (m/s)")] = None,
+    duration: Annotated[float | None, typer.Option(help="duration (s)")] = None,
+    k1: Annotated[float | None, typer.Option(help="null-space gain k1 of (3.3)")] = None,
+    objective: Annotated[str | None, typer.Option(help="manipulability, posture, joint_limits, none")] = None,
+    method: Annotated[str | None, typer.Option(help="pinv or dls")] = None,
+    task: Annotated[str | None, typer.Option(help="pose (m = 6) or position (m = 3)")] = None,
+    dt: Annotated[float | None, typer.Option(help="control period (s)")] = None,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="write the PNG figures")] = True,
+) -> None:
+    """One closed-loop run from options or from a TOML experiment file."""
+    from rich.console import Console
+
+    from baxter_redundancy.errors import BaxterRedundancyError
+    from baxter_redundancy.experiments.config import load_toml, merged, validate
+    from baxter_redundancy.experiments.runner import RunFolder, run_config, write_results
+
+    try:
+        data: dict[str, Any] = load_toml(config) if config is not None else {}
+        overrides: dict[str, dict[str, Any]] = {"run": {}, "trajectory": {}, "controller": {}}
+        for table, key, value in (
+            ("run", "name", name),
+            ("run", "arm", arm),
+            ("run", "q0", pose),
+            ("run", "dt", dt),
+            ("trajectory", "axis", axis),
+            ("trajectory", "frame", frame),
+            ("trajectory", "speed", speed),
+            ("trajectory", "duration", duration),
+            ("controller", "k1", k1),
+            ("controller", "objective", objective),
+            ("controller", "method", method),
+            ("controller", "task", task),
+        ):
+            if value is not None:
+                overrides[table][key] = value
+        cfg = validate(merged(data, **overrides), str(config) if config else "options")
+        con = Console()
+        with _progress() as bar:
+            t = bar.add_task(cfg["run"]["name"], total=1)
+            with RunFolder(out) as folder:
+                res = run_config(cfg, progress=lambda k, n: bar.update(t, total=n, completed=k))
+                entries = write_results(folder.tmp, [res], {"config": cfg})
+                if figures:
+                    _track_figures(folder.tmp / "figures", res)
+    except BaxterRedundancyError as exc:
+        raise fail(str(exc)) from exc
+    con.print(_table(entries, "baxter-redundancy track"))
+    con.print(f"run folder: {out.resolve()}")
+
+
+def _track_figures(d: Path, res: Any) -> None:
+    from baxter_redundancy.plots.control import (
+        figure_joints,
+        figure_manipulability,
+        figure_obstacle_distance,
+        figure_path,
+    )
+
+    d.mkdir(parents=True, exist_ok=True)
+    figure_manipulability([res]).savefig(d / "w.png", dpi=110)
+    figure_path([res]).savefig(d / "path.png", dpi=110)
+    figure_joints(res).savefig(d / "joints.png", dpi=110)
+    if res.obstacle_distance is not None:
+        figure_obstacle_distance([res]).savefig(d / "obstacle_distance.png", dpi=110)
