@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -241,6 +242,44 @@ def test_teach_posture_reports_failure_when_no_self_motion_clears_the_sphere() -
     res = teach_posture(ARM, q, wrist, 0.05, clearance=0.02, max_steps=400)
     assert not res.success
     assert res.distance[-1] < 0.02
+    assert res.position_error < 1e-6 and res.orientation_error < 1e-6
+
+
+def test_teach_posture_sweeps_at_a_stationary_point_and_mirrors_with_the_sphere() -> None:
+    q = ARM.pose("thesis_start")  # the arm lies in the plane y_B = 0.259
+    above_elbow = link_capsules(ARM, q, frame="body").b[2] + np.array([0.0, 0.0, 0.08])
+    res = teach_posture(ARM, q, above_elbow, 0.05, clearance=0.05, frame="body")
+    # in the plane of the center the distance is stationary along the self-motion
+    assert res.method == "sweep" and res.success, res.message
+    assert res.distance[0] == pytest.approx(-0.03)
+    assert res.distance[-1] >= 0.05
+    _assert_null_space_path(res, ARM.fk(q))
+    # moved 1 cm off the plane to either side: gradient ascent, and mirrored answers
+    # (s0 mirrors about -pi/4, e0, w0 and w2 change sign)
+    off = [
+        teach_posture(ARM, q, above_elbow + [0.0, dy, 0.0], 0.05, clearance=0.05, frame="body")
+        for dy in (0.01, -0.01)
+    ]
+    assert [r.method for r in off] == ["gradient", "gradient"] and all(r.success for r in off)
+    a, b = off[0].theta_r, off[1].theta_r
+    assert a[0] + np.pi / 4 == pytest.approx(-(b[0] + np.pi / 4), abs=1e-6)
+    np.testing.assert_allclose(a[[1, 3, 5]], b[[1, 3, 5]], atol=1e-6)
+    np.testing.assert_allclose(a[[2, 4, 6]], -b[[2, 4, 6]], atol=1e-6)
+    assert abs(a[2]) > 0.3  # the elbow really swung
+
+
+def test_teach_posture_fails_cleanly_at_a_local_maximum_below_the_clearance() -> None:
+    s = replace(obstacle_scenarios()["body_z"], sign=-1.0, center=(0.337, 0.259, 0.409), radius=0.04)
+    Q, _ = _line_run(s)
+    d = min_sphere_distance(ARM, Q, s.center, s.radius, frame="body").distance
+    hit = int(np.argmax(d < 0))
+    assert d.min() < 0 and hit > 0
+    ok = teach_posture(ARM, Q[hit], s.center, s.radius, clearance=0.08, frame="body")
+    assert ok.success
+    res = teach_posture(ARM, Q[hit], s.center, s.radius, clearance=0.12, frame="body")
+    assert not res.success
+    assert "local maximum" in res.message and "sweep found no clear posture" in res.message
+    assert 0.08 < res.distance.max() < 0.12
     assert res.position_error < 1e-6 and res.orientation_error < 1e-6
 
 

@@ -157,6 +157,7 @@ def teach_posture(
     joint_margin: float = 0.02,
     pose_tol: float = 1e-9,
     sweep: bool = True,
+    grad_tol: float = 1e-6,
 ) -> TeachResult:
     """Move the arm from ``q_hit`` in the null space until it clears a sphere.
 
@@ -172,6 +173,9 @@ def teach_posture(
         joint_margin: keep every joint this far (rad) inside its limits.
         pose_tol: largest tool drift allowed after each step (m and rad).
         sweep: if gradient ascent stalls, sweep the self-motion both ways.
+        grad_tol: a projected gradient smaller than this (m/rad, largest entry) counts as
+            a stationary point, e.g. an arm in the plane of the sphere's center, where
+            either way round is as good: then the sweep decides.
 
     Returns:
         A :class:`TeachResult`; ``theta_r`` keeps the tool pose of ``q_hit``.
@@ -200,7 +204,7 @@ def teach_posture(
     path = [q0]
     dists = [float(dist(q0).distance)]
     q = q0
-    message = "stalled: step blocked by a joint limit or no null-space gradient"
+    message = "stalled"
     for _ in range(max_steps):
         if dists[-1] >= clearance:
             message = "clear"
@@ -208,8 +212,13 @@ def teach_posture(
         md = dist(q, gradient=True)
         assert md.gradient is not None
         J = arm.jacobian(q, check_limits=False)
-        q_new = walker.step(q, _null_step(J, md.gradient), step)
+        direction = _null_step(J, md.gradient)
+        if np.max(np.abs(direction)) < grad_tol:
+            message = "stalled: no null-space gradient (a stationary point of the distance)"
+            break
+        q_new = walker.step(q, direction, step)
         if q_new is None:
+            message = "stalled: step blocked by a joint limit or by the pose correction"
             break
         d_new = float(dist(q_new).distance)
         if d_new <= dists[-1] - 1e-12:
