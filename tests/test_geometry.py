@@ -375,7 +375,9 @@ def test_figure_compare_and_postures_draw_and_save(tmp_path: Path) -> None:
     assert axes[0].get_title().startswith("uncontrolled") and axes[1].get_title() == "controlled"
     assert axes[0].get_xlim() == axes[1].get_xlim() and axes[0].get_zlim() == axes[1].get_zlim()
     # the last tool point of the drawing is the tool position of the last configuration
-    tool_dots = axes[1].lines[5]
+    tool_dots = axes[1].lines[5]  # the last posture's tool dot (no mark on this side)
+    x, y, z = axes[0].lines[-3].get_data_3d()  # the uncontrolled last posture's tool dot
+    np.testing.assert_allclose([x[0], y[0], z[0]], ARM.fk(Q[-1], frame="body")[:3, 3])
     x, y, z = tool_dots.get_data_3d()
     np.testing.assert_allclose([x[0], y[0], z[0]], ARM.fk(Qc[-1], frame="body")[:3, 3])
     out = tmp_path / "compare.png"

@@ -233,11 +233,11 @@ def _draw_run(
     idx = np.unique(np.linspace(0, len(Q) - 1, max(ghosts, 2)).round().astype(int))
     for i in idx[:-1]:
         draw_arm(ax, arm, Q[i], color=color, frame=frame, alpha=0.25, linewidth=5.0, joints=False)
-    draw_arm(ax, arm, Q[-1], color=color, frame=frame, label="arm (last posture)")
     if mark is not None:
         if not -len(Q) <= mark < len(Q):
             raise InputError(f"mark index {mark} is outside the trajectory of {len(Q)} samples")
         draw_arm(ax, arm, Q[mark], color="C1", frame=frame, linewidth=5.0, label=mark_label)
+    draw_arm(ax, arm, Q[-1], color=color, frame=frame, label="arm (last posture)")
     tool = arm_points(arm, Q, frame)[:, -1, :]  # (M, 3)
     if desired is not None:
         draw_path(ax, desired, color="C0", linewidth=3.0, label="desired path")
