@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import baxter_redundancy as br
 from baxter_redundancy.errors import InputError
@@ -196,6 +198,34 @@ def test_compiled_kernel_matches_the_numpy_reference() -> None:
     on_axis = 0.5 * (caps.a[2] + caps.b[2])
     d, g = sphere_distance_gradient(arm, Q[0, 0], on_axis, 0.05)
     assert d[2] == pytest.approx(-(caps.radius[2] + 0.05)) and np.all(g[2] == 0.0) and np.isfinite(g).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    u=st.lists(st.floats(0.0, 1.0), min_size=7, max_size=7),
+    center=st.lists(st.floats(-1.2, 1.2), min_size=3, max_size=3),
+    radius=st.floats(0.0, 0.3),
+    straight=st.sampled_from([None, 3, 5]),
+)
+def test_property_distance_is_the_sampled_one_and_finite_everywhere(
+    u: list[float], center: list[float], radius: float, straight: int | None
+) -> None:
+    q = np.clip(ARM.lower + np.asarray(u) * (ARM.upper - ARM.lower), ARM.lower, ARM.upper)
+    if straight is not None:  # exact singularities: straight elbow (theta_4 = 0), wrist (theta_6 = 0)
+        q[straight] = 0.0
+    d, g = sphere_distance_gradient(ARM, q, center, radius)
+    assert np.isfinite(d).all() and np.isfinite(g).all()
+    caps = link_capsules(ARM, q)
+    for k in range(7):
+        brute = _brute_segment_distance(caps.a[k], caps.b[k], np.asarray(center), samples=4001)
+        brute -= caps.radius[k] + radius
+        # the exact distance is at most the sampled one, and less by at most a sample spacing
+        spacing = np.linalg.norm(caps.b[k] - caps.a[k]) / 4000
+        assert brute - spacing - 1e-12 <= d[k] <= brute + 1e-12
+        assert d[k] >= -(caps.radius[k] + radius) - 1e-12
+        # each gradient entry is bounded by the lever arm of the joint: |z_i x (p - o_i)| <= 1.2 m
+        assert np.all(np.abs(g[k]) <= 1.2)
+    assert abs(d.min() - min_sphere_distance(ARM, q, center, radius).distance) == 0.0
 
 
 def test_bad_sphere_arguments_raise_input_error() -> None:
