@@ -67,19 +67,22 @@ def pose_error(T, Tt, e):  # pragma: no cover - compiled
     """Fill ``e`` (6,) with [p_t - p; log(R_t R^T)]; return (|dp| (m), angle (rad))."""
     for r in range(3):
         e[r] = Tt[r, 3] - T[r, 3]
-    # R_err = R_t R^T
-    Re = np.empty((3, 3))
-    for r in range(3):
-        for c in range(3):
-            s = 0.0
-            for k in range(3):
-                s += Tt[r, k] * T[c, k]
-            Re[r, c] = s
-    vx = 0.5 * (Re[2, 1] - Re[1, 2])
-    vy = 0.5 * (Re[0, 2] - Re[2, 0])
-    vz = 0.5 * (Re[1, 0] - Re[0, 1])
+    # R_err = R_t R^T, entry (r, c) = sum_k Tt[r, k] T[c, k]; only the 3 diagonal
+    # entries, the skew part and (near pi) the symmetric part are needed.
+    r00 = Tt[0, 0] * T[0, 0] + Tt[0, 1] * T[0, 1] + Tt[0, 2] * T[0, 2]
+    r11 = Tt[1, 0] * T[1, 0] + Tt[1, 1] * T[1, 1] + Tt[1, 2] * T[1, 2]
+    r22 = Tt[2, 0] * T[2, 0] + Tt[2, 1] * T[2, 1] + Tt[2, 2] * T[2, 2]
+    r01 = Tt[0, 0] * T[1, 0] + Tt[0, 1] * T[1, 1] + Tt[0, 2] * T[1, 2]
+    r10 = Tt[1, 0] * T[0, 0] + Tt[1, 1] * T[0, 1] + Tt[1, 2] * T[0, 2]
+    r02 = Tt[0, 0] * T[2, 0] + Tt[0, 1] * T[2, 1] + Tt[0, 2] * T[2, 2]
+    r20 = Tt[2, 0] * T[0, 0] + Tt[2, 1] * T[0, 1] + Tt[2, 2] * T[0, 2]
+    r12 = Tt[1, 0] * T[2, 0] + Tt[1, 1] * T[2, 1] + Tt[1, 2] * T[2, 2]
+    r21 = Tt[2, 0] * T[1, 0] + Tt[2, 1] * T[1, 1] + Tt[2, 2] * T[1, 2]
+    vx = 0.5 * (r21 - r12)
+    vy = 0.5 * (r02 - r20)
+    vz = 0.5 * (r10 - r01)
     sn = np.sqrt(vx * vx + vy * vy + vz * vz)  # sin(theta)
-    cs = 0.5 * (Re[0, 0] + Re[1, 1] + Re[2, 2] - 1.0)  # cos(theta)
+    cs = 0.5 * (r00 + r11 + r22 - 1.0)  # cos(theta)
     th = np.arctan2(sn, cs)
     if cs > -0.9:  # theta < ~154 deg: the skew part gives the axis accurately
         f = th / sn if sn > 1e-300 else 1.0
@@ -87,17 +90,16 @@ def pose_error(T, Tt, e):  # pragma: no cover - compiled
         e[4] = f * vy
         e[5] = f * vz
     else:  # near pi: axis from the symmetric part (R + R^T)/2 - cos I = (1 - cos) a a^T
-        best = 0
-        bval = -1.0
-        for k in range(3):
-            d = Re[k, k] - cs
-            if d > bval:
-                bval = d
-                best = k
+        d0 = r00 - cs
+        d1 = r11 - cs
+        d2 = r22 - cs
+        if d0 >= d1 and d0 >= d2:
+            ax, ay, az, bval = d0, 0.5 * (r01 + r10), 0.5 * (r02 + r20), d0
+        elif d1 >= d2:
+            ax, ay, az, bval = 0.5 * (r01 + r10), d1, 0.5 * (r12 + r21), d1
+        else:
+            ax, ay, az, bval = 0.5 * (r02 + r20), 0.5 * (r12 + r21), d2, d2
         scale = 1.0 / np.sqrt(max(bval, 1e-300) * (1.0 - cs))
-        ax = 0.5 * (Re[0, best] + Re[best, 0]) - (cs if best == 0 else 0.0)
-        ay = 0.5 * (Re[1, best] + Re[best, 1]) - (cs if best == 1 else 0.0)
-        az = 0.5 * (Re[2, best] + Re[best, 2]) - (cs if best == 2 else 0.0)
         ax *= scale
         ay *= scale
         az *= scale

@@ -309,7 +309,9 @@ def ik(
         deadline = time.perf_counter() + opt.time_limit
         ok = _K.solve_one(T, q0, True, *args, 1, opt.max_step, state, qb, info)
         while not ok and info[_K.INFO_ATTEMPTS] < attempts and time.perf_counter() < deadline:
-            ok = _K.solve_one(T, q0, False, *args, 1, opt.max_step, state, qb, info)
+            # restarts in small chunks: a chunk is ~0.1 ms, the limit is checked between chunks
+            chunk = int(min(4, attempts - info[_K.INFO_ATTEMPTS]))
+            ok = _K.solve_one(T, q0, False, *args, chunk, opt.max_step, state, qb, info)
     return IKResult(
         bool(ok),
         qb,
