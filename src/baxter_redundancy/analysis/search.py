@@ -923,8 +923,8 @@ def run_search(
     sing = None
     t1 = time.perf_counter()
     if refine:
-        rmax = refine_max(arm, _distinct_starts(top_max, n_starts))
-        rmin = refine_min(arm, _distinct_starts(top_min, n_starts))
+        rmax = refine_max(arm, _distinct_starts(arm, spec, top_max, n_starts))
+        rmin = refine_min(arm, _distinct_starts(arm, spec, top_min, n_starts))
         sing = classify_singularity(arm, rmin.best.q)
         rmin.extra["singularity"] = sing.to_json()
     t_ref = time.perf_counter() - t1
@@ -953,8 +953,10 @@ def run_search(
     )
 
 
-def _distinct_starts(top: list[Extreme], n: int) -> NDArray[np.float64]:
-    """Up to n start points with distinct joints 2-6 (1 and 7 do not change w)."""
+def _distinct_starts(arm: Arm, spec: GridSpec, top: list[Extreme], n: int) -> NDArray[np.float64]:
+    """n start points: the best grid candidates with distinct joints 2-6, then (if the
+    top-k holds fewer, as in brute force where it repeats joints 1 and 7) seeded
+    random points within half a grid step of the best candidate."""
     seen: set[tuple[float, ...]] = set()
     out = []
     for e in top:
@@ -965,6 +967,9 @@ def _distinct_starts(top: list[Extreme], n: int) -> NDArray[np.float64]:
         out.append(e.q)
         if len(out) == n:
             break
+    rng = np.random.default_rng(20261212)
+    while len(out) < n:
+        out.append(np.clip(out[0] + rng.uniform(-0.5, 0.5, 7) * spec.step, arm.lower, arm.upper))
     return np.array(out)
 
 
@@ -1066,60 +1071,60 @@ def refine_max(arm: Arm, starts: NDArray[np.float64], rtol: float = 1e-9) -> Ref
     )
 
 
-def _sigma_min_step(arm: Arm, q: NDArray) -> tuple[float, NDArray, NDArray]:
-    """sigma_min, its gradient d sigma/dq = u^T (dJ/dq_i) v, and J's SVD right vector v."""
-    J = arm.jacobian(q, check_limits=False)
-    H = arm.hessian(q, check_limits=False)  # (7, 6, 7)
-    U, s, Vt = np.linalg.svd(J)
-    u, v = U[:, -1], Vt[5]
-    g = np.einsum("a,iab,b->i", u, H, v)
-    return float(s[-1]), g, v
+def refine_min(arm: Arm, starts: NDArray[np.float64], target: float = 1e-13) -> Refinement:
+    """Drive w to 0 within the limits from each start: a singular configuration.
 
-
-def refine_min(
-    arm: Arm, starts: NDArray[np.float64], target: float = 1e-13, max_iter: int = 60
-) -> Refinement:
-    """Drive w to 0 within the limits from each start: Newton steps on sigma_min.
-
-    Near a singularity sigma_min behaves like the distance to the singular set,
-    so the minimum-norm Newton step ``dq = -sigma g / |g|^2`` (g = d sigma/dq from
-    the analytic Hessian, joints on a limit frozen) converges quadratically to a
-    singular configuration. Reported w is evaluated by the general kernel.
+    Solves ``J(q)^T u = 0, |u| = 1`` for the joints q (bounded by the limits) and a
+    task-space direction u (the direction the singular arm cannot move in) by
+    bounded least squares (scipy ``least_squares``, trust-region reflective) with
+    the exact Jacobian of the residual, from the analytic Hessian dJ/dq. This is
+    smooth even where the two smallest singular values cross (where a Newton
+    iteration on sigma_min or on w stalls). u starts as the left singular vector
+    of the smallest singular value at the start.
     """
+    from scipy.optimize import least_squares
+
     t0 = time.perf_counter()
     lo, hi = np.array(arm.lower), np.array(arm.upper)
+    lb = np.concatenate([lo, np.full(6, -np.inf)])
+    ub = np.concatenate([hi, np.full(6, np.inf)])
+
+    def fun(x: NDArray) -> NDArray:
+        J = arm.jacobian(x[:7], check_limits=False)  # (6, 7)
+        u = x[7:]
+        return np.concatenate([J.T @ u, [u @ u - 1.0]])
+
+    def jac(x: NDArray) -> NDArray:
+        q, u = x[:7], x[7:]
+        J = arm.jacobian(q, check_limits=False)
+        H = arm.hessian(q, check_limits=False)  # (7, 6, 7): H[i] = dJ/dq_i
+        A = np.zeros((8, 13))
+        A[:7, :7] = np.einsum("iak,a->ki", H, u)  # d(J^T u)_k / dq_i
+        A[:7, 7:] = J.T
+        A[7, 7:] = 2.0 * u
+        return A
+
     finals, fw, sw, its = [], [], [], []
     for q0 in np.atleast_2d(starts):
-        q = q0.copy()
-        w0 = float(arm.state(q).w)
-        best_q, best_w = q.copy(), w0
-        it = 0
-        for it in range(1, max_iter + 1):  # noqa: B007
-            sig, g, _ = _sigma_min_step(arm, q)
-            free = ~(((q <= lo + 1e-12) & (g > 0)) | ((q >= hi - 1e-12) & (g < 0)))
-            gf = np.where(free, g, 0.0)
-            gg = float(gf @ gf)
-            if gg == 0.0:
-                break
-            step = -sig * gf / gg
-            nrm = float(np.linalg.norm(step))
-            if nrm > 0.3:
-                step *= 0.3 / nrm
-            q = np.clip(q + step, lo, hi)
-            w = float(arm.state(q).w)
-            if w < best_w:
-                best_q, best_w = q.copy(), w
-            if best_w < target:
-                break
-        finals.append(best_q)
-        fw.append(best_w)
+        w0 = float(arm.state(q0).w)
+        U = np.linalg.svd(arm.jacobian(q0))[0]
+        x0 = np.concatenate([np.clip(q0, lo, hi), U[:, -1]])
+        res = least_squares(
+            fun, x0, jac=jac, bounds=(lb, ub), method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=100
+        )
+        q = np.clip(res.x[:7], lo, hi)
+        w = float(arm.state(q).w)
+        if w > w0:  # never worse than the start
+            q, w = q0.copy(), w0
+        finals.append(q)
+        fw.append(w)
         sw.append(w0)
-        its.append(it)
+        its.append(int(res.nfev))
     b = int(np.argmin(fw))
     qb = finals[b]
     s = arm.state(qb, gradient=True)
     assert s.xi is not None
-    sig, g, _ = _sigma_min_step(arm, qb)
+    sig = float(np.linalg.svd(arm.jacobian(qb), compute_uv=False)[-1])
     return Refinement(
         best=Extreme(fw[b], qb),
         starts=np.atleast_2d(starts),
@@ -1127,7 +1132,7 @@ def refine_min(
         final_w=np.array(fw),
         agreement=int(sum(w < target for w in fw)),
         rtol=target,
-        method="Newton on sigma_min (analytic Hessian dJ/dq), joint-limit active set",
+        method="bounded least squares on J(q)^T u = 0, |u| = 1 (scipy trf), exact Jacobian from dJ/dq",
         projected_gradient=float(np.linalg.norm(s.xi)),
         active=_active(arm, qb),
         iterations=its,
@@ -1171,6 +1176,15 @@ def classify_singularity(arm: Arm, q: NDArray[np.float64], rel_tol: float = 1e-6
         kind = "coupled"
     else:
         kind = f"coupled {part}"
+    # Stretched arm: the lost linear direction is the shoulder -> tool line.
+    F = arm.frames(q)
+    p_tool = arm.fk(q)[:3, 3]
+    radial = p_tool - F[2, :3, 3]  # from the s1 joint (shoulder)
+    reach = float(np.linalg.norm(radial))
+    cos_radial = float(abs(radial @ u[:3]) / (reach * lin)) if reach > 0 and lin > 0 else 0.0
+    boundary = lin > 0.9 and cos_radial > 0.99
+    if boundary and not minimal:
+        kind = "boundary (stretched arm)"
     if minimal:
         deps = "; ".join("{" + ", ".join(n) + "}" for n in names)
         jtxt = f"the Jacobian columns of joints {deps} are linearly dependent"
@@ -1184,6 +1198,11 @@ def classify_singularity(arm: Arm, q: NDArray[np.float64], rel_tol: float = 1e-6
         f"linear part {lin:.3f}, angular part {ang:.3f}); elbow {arm.joint_names[3]} = {e1:.2f} deg, "
         f"wrist {arm.joint_names[5]} = {w1:.2f} deg"
     )
+    if boundary:
+        description += (
+            f"; the lost direction is the shoulder-tool line (|cos| = {cos_radial:.4f}, reach {reach:.3f} m "
+            "from the s1 joint): the arm is stretched to the boundary of its workspace"
+        )
     return Singularity(
         kind=kind,
         sigma=s,
