@@ -88,7 +88,7 @@ POSES = {
     "zeros": (0.0,) * 7,
 }
 
-# --- Link capsules (your source) -------------------------------------------------
+# --- Link capsules, from the URDF collision cylinders (baxter.urdf) -------------
 # Radii (m) of the capsules that model the arm's links in geometry/capsules.py, from
 # the <collision><cylinder radius length> elements of the URDF's left_* links (the
 # right arm's are the same). Segments run between the DH frame origins.
