@@ -2,6 +2,26 @@
 
 Sits on top of ``robots/`` and ``kinematics/`` (it calls :meth:`Arm.frames`) and
 below ``control/`` (which may use the distance gradient as a null-space objective).
+
+* :mod:`.capsules`: the links as 7 capsules (URDF collision radii), signed
+  link-sphere distances (negative = penetration) and their analytic gradients.
+* :mod:`.teach`: :func:`teach_posture`, theta_r for (4.1)-(4.2) by self-motion at a
+  fixed tool pose.
+* :mod:`.scenarios`: the obstacle scenarios of thesis Figures 3.2 and 3.3.
+
+Example (an arm whose elbow touches a ball; teach a posture 8 cm clear of it):
+    >>> import numpy as np, baxter_redundancy as br
+    >>> from baxter_redundancy.geometry import link_capsules, min_sphere_distance, teach_posture
+    >>> arm = br.baxter.left_arm()
+    >>> q = arm.pose("thesis_start")
+    >>> ball = link_capsules(arm, q, frame="body").b[3] + [0.0, 0.05, 0.05]  # beside the elbow
+    >>> bool(min_sphere_distance(arm, q, ball, 0.05, frame="body").distance < 0)
+    True
+    >>> res = teach_posture(arm, q, ball, 0.05, clearance=0.08, frame="body")
+    >>> res.success, bool(min_sphere_distance(arm, res.theta_r, ball, 0.05, frame="body").distance >= 0.08)
+    (True, True)
+    >>> bool(np.allclose(arm.fk(res.theta_r), arm.fk(q), atol=1e-9))  # the hand has not moved
+    True
 """
 
 from baxter_redundancy.geometry.capsules import (
