@@ -21,6 +21,7 @@ from baxter_redundancy.geometry import (
     obstacle_scenarios,
     pose_error,
     segment_point_distance,
+    soft_min_sphere_distance,
     sphere_distance,
     sphere_distance_gradient,
     teach_posture,
@@ -226,6 +227,29 @@ def test_property_distance_is_the_sampled_one_and_finite_everywhere(
         # each gradient entry is bounded by the lever arm of the joint: |z_i x (p - o_i)| <= 1.2 m
         assert np.all(np.abs(g[k]) <= 1.2)
     assert abs(d.min() - min_sphere_distance(ARM, q, center, radius).distance) == 0.0
+
+
+def test_soft_min_distance_bounds_and_gradient() -> None:
+    rng = np.random.default_rng(RNG_SEED + 5)
+    Q = _random_q(rng, 5)
+    center = np.array([0.45, 0.35, 0.25])
+    for beta in (30.0, 100.0):
+        s, g = soft_min_sphere_distance(ARM, Q, center, 0.05, beta=beta)
+        d = sphere_distance(ARM, Q, center, 0.05)
+        assert s.shape == (5,) and g.shape == (5, 7)
+        assert np.all(s <= d.min(axis=-1) + 1e-15)
+        assert np.all(s >= d.min(axis=-1) - np.log(7) / beta - 1e-15)
+        h = 1e-6
+        for i in range(7):
+            e = np.zeros(7)
+            e[i] = h
+            fd = (
+                soft_min_sphere_distance(ARM, Q + e, center, 0.05, beta=beta, check_limits=False)[0]
+                - soft_min_sphere_distance(ARM, Q - e, center, 0.05, beta=beta, check_limits=False)[0]
+            ) / (2 * h)
+            np.testing.assert_allclose(g[:, i], fd, atol=1e-7)
+    with pytest.raises(InputError, match="beta"):
+        soft_min_sphere_distance(ARM, Q, center, 0.05, beta=0.0)
 
 
 def test_bad_sphere_arguments_raise_input_error() -> None:

@@ -31,6 +31,7 @@ from baxter_redundancy.geometry.capsules import (
     link_capsules,
     min_sphere_distance,
     segment_point_distance,
+    soft_min_sphere_distance,
     sphere_distance,
     sphere_distance_gradient,
 )
@@ -48,6 +49,7 @@ __all__ = [
     "obstacle_scenarios",
     "pose_error",
     "segment_point_distance",
+    "soft_min_sphere_distance",
     "sphere_distance",
     "sphere_distance_gradient",
     "teach_posture",

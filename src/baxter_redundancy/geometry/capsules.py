@@ -48,6 +48,7 @@ __all__ = [
     "link_capsules",
     "min_sphere_distance",
     "segment_point_distance",
+    "soft_min_sphere_distance",
     "sphere_distance",
     "sphere_distance_gradient",
 ]
@@ -285,3 +286,37 @@ def min_sphere_distance(
     if g is not None:
         gmin = np.take_along_axis(g, idx[..., None, None], axis=-2)[..., 0, :]
     return MinDistance(dmin, idx, gmin, d)
+
+
+def soft_min_sphere_distance(
+    arm: Arm,
+    q: ArrayLike,
+    center: ArrayLike,
+    radius: float,
+    beta: float = 100.0,
+    frame: PoseFrame = "base",
+    check_limits: bool = True,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A smooth minimum of the link-sphere distances and its gradient.
+
+    ``s = -log(sum_k exp(-beta d_k)) / beta``, with ``min d - log(K) / beta <= s <= min d``;
+    its gradient ``sum_k softmax(-beta d)_k dd_k/dq`` does not jump when another link
+    becomes the closest, which suits a null-space objective xi = k grad s.
+
+    Args:
+        beta: sharpness (1/m); 100 /m gives s within log(7)/100 = 2 cm of the minimum.
+        (others): as :func:`sphere_distance`.
+
+    Returns:
+        (s (...), ds/dq (..., 7)).
+    """
+    if not (np.isfinite(beta) and beta > 0):
+        raise InputError(f"beta must be a positive number (1/m), got {beta!r}")
+    d, g = _distances(arm, q, center, radius, frame, check_limits, grad=True)
+    assert g is not None
+    m = d.min(axis=-1, keepdims=True)
+    e = np.exp(-beta * (d - m))  # (..., K), the largest term is 1: no overflow
+    total = e.sum(axis=-1, keepdims=True)
+    s = m[..., 0] - np.log(total[..., 0]) / beta
+    w = e / total
+    return s, np.einsum("...k,...ki->...i", w, g)
