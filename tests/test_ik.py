@@ -281,13 +281,22 @@ def test_trace_rejects_bad_start(left: br.Arm) -> None:
 
 def test_same_trajectory_two_postures(manifold) -> None:
     sm = manifold
-    runs = run_same_trajectory(sm.arm, [sm.best(), sm.worst()], displacement=(0.0, 0.0, 0.1), duration=2.0)
-    assert len(runs) == 2
+    starts = [sm.best(), sm.worst()]
+    runs = run_same_trajectory(sm.arm, starts, displacement=(0.0, 0.0, 0.1), duration=2.0, controller="sim")
+    assert len(runs) == 2 and "sim.SimulatedBaxter" in runs[0].controller
     for r in runs:
-        assert r.position_error.max() < 5e-3  # both track the same line
+        assert r.position_error.max() < 1e-4  # both track the same line
         np.testing.assert_allclose(r.p_desired, runs[0].p_desired)
+        np.testing.assert_allclose(r.p_desired[-1] - r.p_desired[0], [0.0, 0.0, 0.1], atol=1e-12)
         assert r.w.shape == r.t.shape
+        np.testing.assert_allclose(r.w, sm.arm.manipulability(r.q), rtol=1e-12)
     assert runs[0].w[0] > runs[1].w[0]
+    # the plain resolved-rate loop here and the package's controller + simulator agree
+    alt = run_same_trajectory(sm.arm, starts, displacement=(0.0, 0.0, 0.1), duration=2.0, controller="lstsq")
+    for a, b in zip(runs, alt, strict=True):
+        np.testing.assert_allclose(a.q, b.q, atol=1e-9)
+    with pytest.raises(br.InputError, match="displacement"):
+        run_same_trajectory(sm.arm, starts, displacement=(0.0, 0.0, 0.0))
 
 
 # ---- command line -----------------------------------------------------------------------
