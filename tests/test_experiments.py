@@ -1,0 +1,197 @@
+"""The thesis experiments' numeric claims, configs, run folders, the CLI, and a soak test."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import baxter_redundancy as br
+from baxter_redundancy.cli import app
+from baxter_redundancy.control import Controller, Manipulability
+from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.experiments import (
+    RunFolder,
+    load_toml,
+    obstacle_avoidance,
+    run_config,
+    singularity_avoidance,
+    validate,
+)
+from baxter_redundancy.experiments.runner import teach_from
+from baxter_redundancy.sim import Circle, SimulatedBaxter, run
+
+
+# ---- experiment 1: singularity avoidance (Figure 3.1) -------------------------------
+@pytest.fixture(scope="module")
+def singularity_runs():
+    return [run_config(c) for c in singularity_avoidance()]
+
+
+def test_min_w_grows_with_k1_while_the_path_error_stays_below_1mm(singularity_runs) -> None:
+    k1 = [r.meta["controller"]["k1"] for r in singularity_runs]
+    min_w = [r.min_w for r in singularity_runs]
+    assert k1 == sorted(k1) and k1[0] == 0.0 and len(k1) >= 4
+    assert all(b > a for a, b in zip(min_w, min_w[1:], strict=False)), min_w
+    assert min_w[-1] > 1.15 * min_w[0]
+    for r in singularity_runs:
+        assert r.max_position_error < 1e-3, r.name
+        assert r.max_orientation_error < 1e-3, r.name
+        assert r.event_counts() == {"velocity_mode": 1}, r.name  # no rejection, timeout, saturation
+
+
+def test_uncontrolled_run_heads_for_low_manipulability(singularity_runs) -> None:
+    r0 = singularity_runs[0]
+    assert r0.w[0] == pytest.approx(0.0887, abs=1e-4)
+    assert r0.min_w < 0.7 * r0.w[0]  # w falls by over 30 % at the end of the line
+    assert np.argmin(r0.w) == len(r0.w) - 1
+
+
+# ---- experiment 2: obstacle avoidance (Figures 3.2 and 3.3) ------------------------
+@pytest.mark.parametrize("index", [0, 1], ids=["body_y", "body_z"])
+def test_obstacle_avoidance_claims(index: int) -> None:
+    plain_cfg, ctl_cfg = obstacle_avoidance()[index]
+    assert plain_cfg["trajectory"]["frame"] == "body"
+    plain = run_config(plain_cfg)
+    assert plain.min_obstacle_distance < 0.0  # uncontrolled: a link hits the sphere
+    arm = br.baxter.arm(ctl_cfg["run"]["arm"])
+    taught = teach_from(plain, arm, ctl_cfg)
+    # theta_r keeps the tool pose of the contact configuration
+    assert np.allclose(arm.fk(taught["theta_r"]), arm.fk(taught["q_hit"]), atol=1e-8)
+    ctl = run_config(ctl_cfg, theta_r=taught["theta_r"])
+    assert ctl.min_obstacle_distance > 0.0  # controlled: clear all the way
+    assert ctl.max_position_error < 1e-3 and plain.max_position_error < 1e-3
+    assert ctl.event_counts() == {"velocity_mode": 1}
+
+
+# ---- configs ------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"controller": {"kk": 1}}, r"unknown key \[controller\]\.kk"),
+        ({"controler": {}}, r"unknown table \[controler\]"),
+        ({"controller": {"k1": "big"}}, r"\[controller\]\.k1 must be a number"),
+        ({"controller": {"k1": -1.0}}, r"\[controller\]\.k1 must be in"),
+        ({"trajectory": {"speed": 0}}, r"\[trajectory\]\.speed must be in"),
+        ({"trajectory": {"axis": "w"}}, r"\[trajectory\]\.axis must be one of"),
+        ({"run": {"q0_deg": [0, 0, 0]}}, r"\[run\]\.q0_deg must be a list of 7"),
+        ({"run": {"seed": 1.5}}, r"\[run\]\.seed must be an integer"),
+        ({"controller": {"teach": "yes"}}, r"\[controller\]\.teach must be true or false"),
+        ({"obstacle": {"radius": 0.1}}, r"\[obstacle\]\.center is required"),
+        ({"controller": {"objective": "posture"}}, r"\[controller\]\.theta_r_deg is required"),
+        ({"controller": {"kp": 200.0}}, r"\[controller\]\.kp and \.ko"),
+        ({"trajectory": {"kind": "point_to_point"}}, r"\[trajectory\]\.goal is required"),
+    ],
+)
+def test_config_errors_name_the_key(data: dict, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        validate(data)
+
+
+def test_config_defaults_and_toml(tmp_path) -> None:
+    cfg = validate({})
+    assert cfg["run"]["q0"] == "thesis_start" and cfg["controller"]["k1"] == 0.0 and "obstacle" not in cfg
+    p = tmp_path / "e.toml"
+    p.write_text('[run]\nname = "x"\n[controller]\nk1 = 2\n')
+    assert load_toml(p)["controller"]["k1"] == 2
+    p.write_text("[run\n")
+    with pytest.raises(ConfigError, match="invalid TOML"):
+        load_toml(p)
+    with pytest.raises(ConfigError, match="not found"):
+        load_toml(tmp_path / "missing.toml")
+    with pytest.raises(ConfigError, match=r"\[run\]\.q0"):
+        run_config({"run": {"q0": "nowhere"}})
+
+
+def test_shipped_toml_files_are_valid() -> None:
+    from importlib.resources import files
+
+    names = [f for f in files("baxter_redundancy.experiments").iterdir() if f.name.endswith(".toml")]
+    assert len(names) >= 2
+    for f in names:
+        validate(__import__("tomllib").loads(f.read_text()), f.name)
+
+
+def test_run_folder_is_atomic(tmp_path) -> None:
+    out = tmp_path / "runs"
+    with pytest.raises(RuntimeError), RunFolder(out) as folder:
+        (folder.tmp / "half.csv").write_text("x")
+        raise RuntimeError("interrupted")
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+    with RunFolder(out) as folder:
+        (folder.tmp / "a.txt").write_text("1")
+    with pytest.raises(RuntimeError), RunFolder(out) as folder:
+        (folder.tmp / "b.txt").write_text("2")
+        raise RuntimeError
+    assert [p.name for p in out.iterdir()] == ["a.txt"]  # the old complete folder is kept
+    with RunFolder(out) as folder:
+        (folder.tmp / "c.txt").write_text("3")
+    assert [p.name for p in out.iterdir()] == ["c.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
+
+
+# ---- command line ---------------------------------------------------------------
+def test_demo_writes_the_run_folder(tmp_path) -> None:
+    out = tmp_path / "demo"
+    t0 = time.perf_counter()
+    res = CliRunner().invoke(app, ["demo", "--out", str(out), "--quick"])
+    assert res.exit_code == 0, res.output
+    assert time.perf_counter() - t0 < 60
+    summary = json.loads((out / "summary.json").read_text())
+    names = [e["name"] for e in summary]
+    assert names[:3] == ["singularity_k1_0", "singularity_k1_20", "singularity_k1_100"]
+    assert any(n.startswith("obstacle_") for n in names)
+    for e in summary:
+        for key in ("name", "k1", "min_w", "max_path_error_m", "min_obstacle_distance_m", "events", "dir"):
+            assert key in e
+        assert (e["min_obstacle_distance_m"] is None) == e["name"].startswith("singularity")
+        header = (out / e["dir"] / "timeseries.csv").read_text().splitlines()[0].split(",")
+        assert {"t", "q1", "q7", "x", "y", "z", "w"} <= set(header)
+        assert e["max_path_error_m"] < 1e-3
+    assert (out / "figures" / "singularity_w.png").stat().st_size > 10_000
+    assert "singularity_k1_100" in res.output and "min w" in res.output
+
+
+def test_track_from_options_and_errors(tmp_path) -> None:
+    out = tmp_path / "t"
+    res = CliRunner().invoke(
+        app, ["track", "--out", str(out), "--k1", "20", "--duration", "1", "--no-figures"]
+    )
+    assert res.exit_code == 0, res.output
+    (entry,) = json.loads((out / "summary.json").read_text())
+    assert entry["k1"] == 20 and entry["max_path_error_m"] < 1e-3
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[controller]\nk1 = -5\n")
+    out2 = tmp_path / "t2"
+    res = CliRunner().invoke(app, ["track", "--config", str(bad), "--out", str(out2)])
+    assert res.exit_code == 2 and "[controller].k1" in res.output
+    assert not out2.exists()
+
+
+# ---- soak ---------------------------------------------------------------------------
+@pytest.mark.slow
+def test_soak_one_million_control_steps() -> None:
+    """10^6 steps at 1 kHz: 200 turns of a circle; bounded error, no drift, a settled cycle."""
+    arm = br.baxter.left_arm()
+    q0 = arm.pose("thesis_start")
+    period = 5.0
+    circ = Circle(arm.fk(q0), radius=0.1, normal=(0, 0, 1), speed=2 * np.pi * 0.1 / period, duration=1000.0)
+    ctl = Controller(arm, Manipulability(), k1=5.0, dt=0.001)
+    t0 = time.perf_counter()
+    res = run(SimulatedBaxter({"left": q0}), "left", ctl, circ, record_every=5000)  # one sample per turn
+    elapsed = time.perf_counter() - t0
+    assert res.stats["steps"] == 1_000_000 and len(res.t) == 201
+    assert elapsed < 60
+    assert res.max_position_error < 2e-5 and res.max_orientation_error < 2e-5  # over every step
+    assert res.stats["rejected_commands"] == 0 and res.event_counts() == {"velocity_mode": 1}
+    # no drift: back at the start point at every turn, the last turns as close as the first
+    start = res.T[0, :3, 3]
+    gap = np.linalg.norm(res.T[:, :3, 3] - start, axis=1)
+    assert gap.max() < 2e-5 and gap[-1] <= gap[1] + 1e-9
+    # the null-space motion settles into a periodic cycle (no slow wander of the posture)
+    dq = np.linalg.norm(np.diff(res.q, axis=0), axis=1)
+    assert dq[-1] < 1e-9 and dq[-1] < 1e-4 * dq[0]
+    assert res.min_w > 0.07 and np.all(res.q <= res.upper) and np.all(res.q >= res.lower)
