@@ -166,7 +166,12 @@ def figure_same_trajectory(arm: Arm, runs: Sequence[TrajectoryRun], snapshots: i
         ax.plot(r.t, r.w, color=f"C{i}", label=f"picture {i + 1}: {r.label}")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("manipulability w")
+    ax.yaxis.set_label_position("right")
+    ax.yaxis.tick_right()
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    ax.set_title(f"w(t); controller: {runs[0].controller}", fontsize=8)
+    ax.set_title("w(t) along the same tool trajectory", fontsize=10)
+    fig.suptitle(
+        f"Same tool line from {n} postures of one pose; controller: {runs[0].controller}", fontsize=10
+    )
     return fig
