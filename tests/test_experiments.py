@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 
@@ -35,7 +36,7 @@ def test_min_w_grows_with_k1_while_the_path_error_stays_below_1mm(singularity_ru
     k1 = [r.meta["controller"]["k1"] for r in singularity_runs]
     min_w = [r.min_w for r in singularity_runs]
     assert k1 == sorted(k1) and k1[0] == 0.0 and len(k1) >= 4
-    assert all(b > a for a, b in zip(min_w, min_w[1:], strict=False)), min_w
+    assert all(b > a for a, b in itertools.pairwise(min_w)), min_w
     assert min_w[-1] > 1.15 * min_w[0]
     for r in singularity_runs:
         assert r.max_position_error < 1e-3, r.name
