@@ -706,6 +706,8 @@ class SearchInterrupted(RuntimeError):
 def _checkpoint_dir(out_dir: Path, spec: GridSpec) -> Path:
     d = out_dir / "checkpoints" / spec.fingerprint()
     d.mkdir(parents=True, exist_ok=True)
+    for stale in d.glob(".chunk_*.tmp"):  # left by a run killed while writing
+        stale.unlink(missing_ok=True)
     manifest = d / "grid.json"
     if not manifest.exists():
         _atomic_write_text(manifest, json.dumps(spec.describe(), indent=1))
@@ -973,7 +975,7 @@ def _distinct_starts(arm: Arm, spec: GridSpec, top: list[Extreme], n: int) -> ND
     return np.array(out)
 
 
-def estimate(spec: GridSpec, sample_evaluations: int = 200_000) -> dict[str, float]:
+def estimate(spec: GridSpec, sample_evaluations: int = 2_000_000) -> dict[str, float]:
     """Measure a short sample (after compiling) and extrapolate the search time.
 
     Returns:
@@ -986,15 +988,18 @@ def estimate(spec: GridSpec, sample_evaluations: int = 200_000) -> dict[str, flo
     _, _, _, _, na, nb = spec.layout(c0.offset)
     L = na * nb
     evaluate_chunk(spec, Chunk(0, c0.offset, c0.plo, c0.plo + 1))  # compile / load the cache
-    n = max(1, min(c0.phi - c0.plo, sample_evaluations // L))
-    t = time.perf_counter()
-    r = evaluate_chunk(spec, Chunk(0, c0.offset, c0.plo, c0.plo + n))
-    dt = time.perf_counter() - t
-    rate = r.evaluated / dt
+    n = max(1, min(c0.phi - c0.plo, sample_evaluations // L // 2))
+    rate = 0.0
+    evaluated = 0
+    for _ in range(2):  # the faster of two samples (the first may pay thread start-up)
+        t = time.perf_counter()
+        r = evaluate_chunk(spec, Chunk(0, c0.offset, c0.plo, c0.plo + n))
+        rate = max(rate, r.evaluated / (time.perf_counter() - t))
+        evaluated += r.evaluated
     return {
         "cases": float(spec.cases),
         "evaluations": float(spec.evaluations),
-        "sample_evaluations": float(r.evaluated),
+        "sample_evaluations": float(evaluated),
         "rate": rate,
         "seconds": spec.evaluations / rate,
     }
