@@ -1,0 +1,167 @@
+"""Benchmark of the singularity-avoidance control step and of a closed-loop run.
+
+One step = FK, Jacobian, analytic xi (3.5), J+ (1.36), null-space projection (3.3),
+error feedback (4.3) and uniform speed scaling. Measured three ways in the same run:
+
+* ours, ``Controller.step_into`` from Python: one compiled numba kernel calling the
+  kinematics kernels of ``baxter_redundancy.kinematics._kernels``;
+* ours, the raw kernel ``control._kernels.control_step`` (no Python wrapper);
+* pinocchio (``pip install pin``): the same maths from the same DH numbers, built
+  with the ``pin.Model`` API, ``forwardKinematics`` + ``computeJointJacobians`` +
+  ``computeJointKinematicHessians``, and numpy for (3.5), ``np.linalg.pinv``,
+  the projector and the scaling. Both steps give the same command (checked here).
+
+And a 10 s closed-loop run at 1 kHz (10^4 steps) on the SimulatedBaxter.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_control.py [--repeat 20000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import subprocess
+import time
+
+import numpy as np
+
+import baxter_redundancy as br
+from baxter_redundancy.control import Controller, Manipulability, pack_reference
+from baxter_redundancy.control import _kernels as K
+from baxter_redundancy.sim import Line, SimulatedBaxter, run
+
+
+def machine() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        info = dict(line.split(":", 1) for line in out.splitlines() if ":" in line)
+        return (
+            f"{info['Model name'].strip()}, {info['CPU(s)'].strip()} CPUs, Python {platform.python_version()}"
+        )
+    except Exception:  # pragma: no cover - no lscpu
+        return f"{platform.processor()}, Python {platform.python_version()}"
+
+
+def median_ns(fn, repeat: int) -> float:
+    for _ in range(min(1000, repeat)):
+        fn()
+    ts = np.empty(repeat)
+    clock = time.perf_counter_ns
+    for i in range(repeat):
+        t0 = clock()
+        fn()
+        ts[i] = clock() - t0
+    return float(np.median(ts))
+
+
+def pinocchio_step_factory(arm: br.Arm, k1: float, kp: float, ko: float):
+    """The same control step on pinocchio: model from our DH numbers via pin.Model."""
+    import pinocchio as pin
+
+    model = pin.Model()
+    c = arm.chain
+    parent = 0
+    for i in range(arm.n):
+        ca, sa = np.cos(c.alpha[i]), np.sin(c.alpha[i])
+        RX = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+        co, so = np.cos(c.offset[i]), np.sin(c.offset[i])
+        RZ = np.array([[co, -so, 0], [so, co, 0], [0, 0, 1]])
+        # RotX(alpha) TransX(a) RotZ(offset) TransZ(d): the joint turns about its z after that
+        placement = pin.SE3(
+            RX @ RZ, RX @ np.array([c.a[i], 0.0, 0.0]) + RX @ RZ @ np.array([0.0, 0.0, c.d[i]])
+        )
+        parent = model.addJoint(parent, pin.JointModelRZ(), placement, arm.joint_names[i])
+        model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Identity())
+    tool = pin.SE3(c.T_flange_tool[:3, :3].copy(), c.T_flange_tool[:3, 3].copy())
+    fid = model.addFrame(pin.Frame("tool", parent, 0, tool, pin.FrameType.OP_FRAME))
+    data = model.createData()
+    LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    vmax = np.asarray(arm.velocity_limits)
+    jid = parent
+
+    def step(q: np.ndarray, ref: np.ndarray) -> np.ndarray:
+        pin.forwardKinematics(model, data, q)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacement(model, data, fid)
+        J = pin.getFrameJacobian(model, data, fid, LWA)  # (6, 7) [v; omega] at the tool, world axes
+        pin.computeJointKinematicHessians(model, data, q)
+        # (6, 7, 7); eigenpy hands the tensor over with its column-major layout: reorder so
+        # that A[a, j, l] = d J[a, j] / d q_l (checked against finite differences)
+        A = pin.getJointKinematicHessian(model, data, jid, LWA).ravel().reshape((6, 7, 7), order="F")
+        # (3.5): xi_l = w tr(G^-1 Jj dJj/dq_l^T), w is the same at the joint and the tool point
+        Jj = pin.getJointJacobian(model, data, jid, LWA)
+        G = Jj @ Jj.T
+        w = np.sqrt(np.linalg.det(G))
+        X = np.linalg.solve(G, Jj)
+        xi = w * np.einsum("ab,abl->l", X, A)
+        T = data.oMf[fid]
+        Rd = ref[3:12].reshape(3, 3)
+        e_o = pin.log3(Rd @ T.rotation.T)
+        rdot = np.concatenate([ref[12:15] + kp * (ref[:3] - T.translation), ref[15:18] + ko * e_o])
+        Jp = np.linalg.pinv(J)
+        qdot = Jp @ rdot + k1 * (xi - Jp @ (J @ xi))
+        s = min(1.0, float(np.min(vmax / np.maximum(np.abs(qdot), 1e-300))))
+        return qdot * s
+
+    return step
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=20000, help="timed calls per step variant")
+    ap.add_argument("--runs", type=int, default=5, help="repeats of the 10 s closed-loop run")
+    args = ap.parse_args()
+
+    arm = br.baxter.left_arm()
+    q = arm.pose("thesis_start") + np.array([0.1, -0.05, 0.2, -0.1, 0.15, 0.1, -0.2])  # a generic posture
+    T = arm.fk(q)
+    ref = pack_reference(T[:3, 3] + [0.001, -0.002, 0.001], T[:3, :3], [0.0, 0.1, 0.0], [0.0, 0.0, 0.05])
+    k1 = 20.0
+    ctl = Controller(arm, Manipulability(), k1=k1, dt=0.001)
+    out = np.empty(arm.n + K.N_DIAG)
+    dh, tool, cfg, extra = (
+        arm.chain.dh,
+        np.ascontiguousarray(arm.chain.T_flange_tool),
+        ctl.cfg,
+        np.zeros(arm.n),
+    )
+    q = np.ascontiguousarray(q)
+
+    print(f"machine: {machine()}")
+    print(f"one singularity-avoidance control step (k1 = {k1}, median of {args.repeat} calls):")
+    t_ours = median_ns(lambda: ctl.step_into(q, ref, out), args.repeat)
+    t_kern = median_ns(lambda: K.control_step(q, dh, tool, ref, cfg, extra, out), args.repeat)
+    print(f"  ours, Controller.step_into from Python   {t_ours / 1e3:8.2f} us   (target <= 10 us)")
+    print(f"  ours, raw numba kernel call              {t_kern / 1e3:8.2f} us")
+    try:
+        import pinocchio as pin
+
+        pstep = pinocchio_step_factory(arm, k1, ctl.kp, ctl.ko)
+        ctl.step_into(q, ref, out)
+        theirs = pstep(q, ref)
+        agree = np.max(np.abs(theirs - out[: arm.n]))
+        t_pin = median_ns(lambda: pstep(q, ref), max(2000, args.repeat // 5))
+        print(f"  pinocchio {pin.__version__} + numpy (same maths)      {t_pin / 1e3:8.2f} us")
+        print(f"  ratio pinocchio / ours: {t_pin / t_ours:.1f}x   (commands agree to {agree:.1e} rad/s)")
+    except ImportError:
+        print("  pinocchio not installed (pip install pin): comparison skipped")
+
+    q0 = arm.pose("thesis_start")
+    traj = Line.along(arm, q0, "y", "body", speed=0.04, duration=10.0)
+    run(SimulatedBaxter({"left": q0}), "left", ctl, traj, duration=0.1)  # warm up
+    times = []
+    for _ in range(args.runs):
+        t0 = time.perf_counter()
+        res = run(SimulatedBaxter({"left": q0}), "left", ctl, traj)
+        times.append(time.perf_counter() - t0)
+    per_step = np.median(times) / res.stats["steps"] * 1e6
+    print(
+        f"10 s closed-loop run at 1 kHz ({res.stats['steps']} steps, SimulatedBaxter, Result): "
+        f"median {np.median(times):.3f} s of {args.runs}   (target <= 0.5 s; {per_step:.1f} us per step)"
+    )
+
+
+if __name__ == "__main__":
+    main()
