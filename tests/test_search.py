@@ -97,6 +97,8 @@ def test_cli_bad_arguments_fail_before_work(tmp_path: Path) -> None:
         (["--arm", "middle"], "unknown arm"),
         (["--offsets", "a,b"], "--offsets"),
         (["--workers", "2", "--scheduler", "tcp://x:1"], "not both"),
+        (["--scheduler", "localhost"], "tcp://HOST:PORT"),
+        (["stray"], "unexpected arguments"),
     ]:
         out = tmp_path / "o"
         r = runner.invoke(app, ["search", "--out", str(out), *args])
@@ -265,10 +267,13 @@ def test_dask_local_cluster_gives_identical_results(left: br.Arm, tmp_path: Path
 def test_cli_search_writes_results_and_figures(tmp_path: Path) -> None:
     runner = CliRunner()
     out = tmp_path / "out"
-    r = runner.invoke(app, ["search", "--step", "40", "--offsets", "0,10", "--top", "3", "--out", str(out)])
+    r = runner.invoke(
+        app, ["search", "--step", "40", "--offsets", "0", "10", "--top", "3", "--out", str(out)]
+    )
     assert r.exit_code == 0, r.output
     d = json.loads((out / "search.json").read_text())
     assert {"cases", "max", "min", "refined_max", "refined_min", "seconds"} <= set(d)
+    assert d["offsets_deg"] == [0.0, 10.0] and d["step_deg"] == pytest.approx(40.0)
     assert d["refined_max"]["w"] >= d["max"]["w"]
     for name in ("histogram.png", "joint_maps.png", "postures.png"):
         assert (out / name).stat().st_size > 1000

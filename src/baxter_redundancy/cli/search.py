@@ -21,13 +21,14 @@ def _parse_offsets(text: str | None) -> list[float] | None:
         ) from None
 
 
-@app.command()
+@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
 def search(
+    ctx: typer.Context,
     step: float = typer.Option(20.0, "--step", help="grid step (degrees), > 0"),
     offsets: str = typer.Option(
         None,
         "--offsets",
-        help="grid offsets (degrees, each in [0, step)), e.g. '0 2.5 5' or '0,10'; default 8 offsets 0, step/8, ...",
+        help="grid offsets (degrees, each in [0, step)): --offsets 0 2.5 5, or '0,10'; default 8 offsets 0, step/8, ...",
     ),
     brute_force: bool = typer.Option(
         False, "--brute-force", help="enumerate all 7 joints (default: joints 2-6)"
@@ -72,6 +73,12 @@ def search(
 
     con = Console()
     t_start = time.perf_counter()
+    # `--offsets 0 2.5 5` (the values after the first arrive as extra arguments).
+    extra = list(ctx.args)
+    if extra and offsets is None:
+        raise fail(f"unexpected arguments {' '.join(extra)!r}")
+    if extra:
+        offsets = " ".join([offsets, *extra])
     offs = _parse_offsets(offsets)
     try:
         a = br.baxter.arm(arm, tool=tool)
