@@ -196,3 +196,19 @@ def test_soak_one_million_control_steps() -> None:
     dq = np.linalg.norm(np.diff(res.q, axis=0), axis=1)
     assert dq[-1] < 1e-9 and dq[-1] < 1e-4 * dq[0]
     assert res.min_w > 0.07 and np.all(res.q <= res.upper) and np.all(res.q >= res.lower)
+
+
+def test_track_obstacle_toml_teaches_and_clears(tmp_path) -> None:
+    from importlib.resources import files
+
+    toml = files("baxter_redundancy.experiments") / "obstacle_body_y.toml"
+    out = tmp_path / "obs"
+    res = CliRunner().invoke(app, ["track", "--config", str(toml), "--out", str(out), "--no-figures"])
+    assert res.exit_code == 0, res.output
+    (entry,) = json.loads((out / "summary.json").read_text())
+    assert entry["min_obstacle_distance_m"] > 0 and entry["max_path_error_m"] < 1e-3
+    meta = json.loads((out / entry["dir"] / "meta.json").read_text())
+    assert (
+        meta["controller"]["objective"]["kind"] == "posture"
+        and len(meta["controller"]["objective"]["theta_r"]) == 7
+    )
