@@ -58,7 +58,7 @@ def figure_histogram(result: SearchResult, bins: int = 120) -> Figure:
     a1.axvline(result.mean_w, color="tab:orange", lw=1, label=f"mean {result.mean_w:.4g}")
     a1.legend()
     cum = np.cumsum(c) / max(1, c.sum())
-    a2.plot(e[1:], cum, color="tab:blue")
+    a2.plot(e, np.concatenate([[0.0], cum]), color="tab:blue")
     a2.set_xlabel("manipulability w")
     a2.set_ylabel("share of configurations with w below")
     a2.grid(alpha=0.3)
