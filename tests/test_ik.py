@@ -225,12 +225,27 @@ def test_manifold_ends_at_limits_or_closes(manifold) -> None:
     sm = manifold
     arm = sm.arm
     if sm.closed:
-        assert np.linalg.norm(sm.q[0] - sm.q[-1]) < 1e-12
+        assert np.linalg.norm(sm.q[0] - sm.q[-1]) < 0.03
     else:
         for end, q in zip(sm.ends, (sm.q[0], sm.q[-1]), strict=True):
             assert end.startswith("limit")
             j = arm.joint_names.index(end.split()[1])
             assert min(q[j] - arm.lower[j], arm.upper[j] - q[j]) < 1e-3
+
+
+def test_manifold_closes_without_joint_limits() -> None:
+    """With joint limits of +-2 pi the self-motion is a closed loop (w0 and w2 turn a full circle)."""
+    from dataclasses import replace
+
+    arm = br.baxter.left_arm()
+    wide = replace(arm, chain=replace(arm.chain, lower=np.full(7, -2 * np.pi), upper=np.full(7, 2 * np.pi)))
+    sm = trace_self_motion(wide, wide.pose("thesis_start"))
+    assert sm.closed and sm.ends == ("closed", "closed")
+    wrapped = (sm.q[-1] - sm.q[0] + np.pi) % (2 * np.pi) - np.pi
+    assert np.linalg.norm(wrapped) < 0.03
+    assert np.abs(wide.fk(sm.q)[:, :3, 3] - sm.T_target[:3, 3]).max() < 1e-6
+    assert sm.length > 1.0
+    assert sm.best().w >= sm.w.max()
 
 
 def test_best_posture(manifold) -> None:

@@ -110,7 +110,8 @@ class SelfMotion:
         position_error: |p - p_target| of each posture (K,) (m), recomputed by FK.
         orientation_error: rotation angle to the target (K,) (rad), recomputed by FK.
         start_index: the index of the start posture.
-        closed: True when the curve came back to its start (a loop).
+        closed: True when the curve came back to its start (a loop; the last sample is then
+            within 1.5 steps of the first, joint angles compared modulo 2 pi).
         ends: why each end stopped: ``"closed"``, ``"limit <joint> (lower|upper)"``,
             ``"stalled"`` or ``"max_steps"`` (first end = the start of ``q``).
     """
@@ -238,6 +239,11 @@ def _project(arm: Arm, T: NDArray[np.float64], q: NDArray[np.float64], tol: floa
     return bool(dp <= tol and th <= tol)
 
 
+def _wrap(d: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angle differences wrapped into [-pi, pi) (revolute joints: q and q + 2 pi are one posture)."""
+    return (d + np.pi) % (2.0 * np.pi) - np.pi
+
+
 def _limit_name(arm: Arm, q: NDArray[np.float64]) -> str:
     lo = q - arm.lower
     hi = arm.upper - q
@@ -283,7 +289,7 @@ def _walk(
                 out.append(q)
                 travelled += jump
                 h = min(1.5 * h, step)
-                if close_check and travelled > 4.0 * step and np.linalg.norm(q - q0) < 1.5 * step:
+                if close_check and travelled > 4.0 * step and np.linalg.norm(_wrap(q - q0)) < 1.5 * step:
                     return out, "closed"
                 continue
         if h <= min_step:
@@ -343,7 +349,8 @@ def trace_self_motion(
         )
     fwd, why_f = _walk(arm, T, q, t0, step, min_step, max_steps, tol, True)
     if why_f == "closed":
-        Q = np.vstack([q[None], np.array(fwd).reshape(-1, arm.n), q[None]])  # the loop, closed explicitly
+        # the loop: the last sample is within 1.5 steps of the first (angles modulo 2 pi)
+        Q = np.vstack([q[None], np.array(fwd).reshape(-1, arm.n)])
         ends = ("closed", "closed")
         start, closed = 0, True
     else:
