@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import baxter_redundancy as br
@@ -44,6 +46,24 @@ def test_ik_reaches_random_poses_within_limits(arm: br.Arm, tool: str, rng: np.r
         res = a.ik(T, rng=1)
         assert_solution(a, res, T)
         assert res.iterations >= 1 and res.restarts >= 0
+
+
+_ARMS = {side: br.baxter.arm(side) for side in ("left", "right")}
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    u=st.lists(st.floats(0.0, 1.0), min_size=7, max_size=7),
+    side=st.sampled_from(["left", "right"]),
+    position_only=st.booleans(),
+)
+def test_ik_property_any_reachable_target(u: list[float], side: str, position_only: bool) -> None:
+    """Targets from any configuration in the limits, including configurations on the limits."""
+    arm = _ARMS[side]
+    q = np.clip(arm.lower + np.asarray(u) * (arm.upper - arm.lower), arm.lower, arm.upper)
+    T = arm.fk(q)
+    res = arm.ik(T, rng=0, position_only=position_only)
+    assert_solution(arm, res, T, position_only=position_only)
 
 
 def test_ik_body_frame_and_seed(left: br.Arm, rng: np.random.Generator) -> None:
