@@ -141,6 +141,11 @@ def search(
             )
         except br.BaxterRedundancyError as exc:
             raise fail(str(exc)) from exc
+        except KeyboardInterrupt:
+            con.print(
+                f"interrupted: finished chunks are kept in {out_dir / 'checkpoints'}; run the same command to resume"
+            )
+            raise typer.Exit(code=130) from None
         except OSError as exc:
             raise fail(f"cannot write to {out_dir}: {exc}") from exc
 
