@@ -48,11 +48,11 @@ def draw_arm_lines(
     ax.scatter(*T[:3, 3], color="k", s=20)
 
 
-def _draw(ax: Any, arm: Arm, q: NDArray[np.float64], color: str, label: str | None) -> None:
+def _draw(ax: Any, arm: Arm, q: NDArray[np.float64], color: Any, label: str | None) -> None:
     mod = _arm3d()
     if mod is not None:
         try:
-            mod.draw_arm(ax, arm, q, color=color, label=label)
+            mod.draw_arm(ax, arm, q, color=color, label=label, frame="body", linewidth=4.0)
             return
         except TypeError:
             try:
@@ -152,10 +152,8 @@ def figure_same_trajectory(arm: Arm, runs: Sequence[TrajectoryRun], snapshots: i
     for i, r in enumerate(runs):
         ax = fig.add_subplot(1, n + 1, i + 1, projection="3d")
         for j, k in enumerate(idx):
-            alpha_color = plt.get_cmap("Blues" if i == 0 else "Oranges")(
-                0.35 + 0.6 * j / max(len(idx) - 1, 1)
-            )
-            draw_arm_lines(ax, arm, r.q[k], color=alpha_color)  # type: ignore[arg-type]
+            shade = plt.get_cmap("Blues" if i == 0 else "Oranges")(0.35 + 0.6 * j / max(len(idx) - 1, 1))
+            _draw(ax, arm, r.q[k], shade, None)
         P = (arm.T_body_base[:3, :3] @ r.p_desired.T).T + arm.T_body_base[:3, 3]
         ax.plot(P[:, 0], P[:, 1], P[:, 2], "k--", lw=1.5)
         _equal_3d(ax, pts)
