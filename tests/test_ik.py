@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -12,6 +14,7 @@ import baxter_redundancy as br
 from baxter_redundancy.analysis import _ik_kernels as K
 from baxter_redundancy.analysis.ik import IKOptions, ik, ik_many, pose_errors
 from baxter_redundancy.analysis.selfmotion import (
+    best_posture,
     null_direction,
     run_same_trajectory,
     self_motion_family,
@@ -118,8 +121,11 @@ def test_ik_unreachable_returns_failure_and_closest(left: br.Arm) -> None:
 def test_ik_time_limit(left: br.Arm) -> None:
     T = left.fk(left.pose("neutral"))
     T[:3, 3] = [2.0, 0.3, 0.2]
-    res = left.ik(T, rng=0, time_limit=2e-3, max_restarts=100_000)
+    t0 = time.perf_counter()
+    res = left.ik(T, rng=0, time_limit=0.02, max_restarts=100_000)
+    elapsed = time.perf_counter() - t0
     assert not res.success and 0 < res.restarts < 100_000
+    assert elapsed < 0.02 + 0.05  # stops at the limit (one chunk of restarts late at most, plus noise)
 
 
 def test_ik_reproducible(left: br.Arm, rng: np.random.Generator) -> None:
@@ -302,6 +308,19 @@ def test_manifold_of_a_random_pose_and_family(rng: np.random.Generator) -> None:
     allq = np.vstack([c.q for c in fam])
     for qs in sols.q[sols.success]:
         assert np.min(np.linalg.norm(allq - qs, axis=1)) < 0.05
+
+
+def test_best_posture_over_all_components(left: br.Arm) -> None:
+    T = left.fk(left.pose("thesis_start"))
+    best, comp = best_posture(left, T, n_starts=32)
+    fam = self_motion_family(left, T, n_starts=32)
+    assert best.w >= max(c.w.max() for c in fam)
+    assert np.abs(left.fk(best.q) - T).max() < 1e-6
+    assert comp.best().w == best.w
+    far = T.copy()
+    far[:3, 3] = [3.0, 0.0, 0.0]
+    with pytest.raises(br.InputError, match="not reached"):
+        best_posture(left, far, n_starts=4)
 
 
 def test_trace_rejects_bad_start(left: br.Arm) -> None:

@@ -52,7 +52,9 @@ __all__ = [
     "Posture",
     "SelfMotion",
     "TrajectoryRun",
+    "best_posture",
     "joint_limit_margin",
+    "line_trajectory",
     "null_direction",
     "run_same_trajectory",
     "self_motion_family",
@@ -416,6 +418,34 @@ def self_motion_family(
             continue
     comps.sort(key=lambda c: -c.length)
     return comps
+
+
+def best_posture(
+    arm: Arm,
+    T_target: ArrayLike,
+    criterion: Criterion = "w",
+    frame: Literal["base", "body"] = "base",
+    n_starts: int = 64,
+    rng: RngLike = 0,
+) -> tuple[Posture, SelfMotion]:
+    """The best posture of a tool pose over all the self-motion components found.
+
+    Returns:
+        The best :class:`Posture` (by ``criterion``, refined) and the component it lies on.
+
+    Raises:
+        InputError: the pose was not reached from any of the ``n_starts`` IK starts.
+    """
+    comps = self_motion_family(arm, T_target, n_starts=n_starts, frame=frame, rng=rng)
+    if not comps:
+        raise InputError(f"the pose was not reached from {n_starts} IK starts: no posture to choose from")
+    cands = [c.best(criterion) for c in comps]
+    if callable(criterion):
+        scores = [float(c.scores(criterion)[p.index]) for c, p in zip(comps, cands, strict=True)]
+    else:
+        scores = [{"w": p.w, "sigma_min": p.sigma_min, "margin": p.margin}[criterion] for p in cands]
+    k = int(np.argmax(scores))
+    return cands[k], comps[k]
 
 
 @dataclass(frozen=True, eq=False)
