@@ -283,3 +283,10 @@ def test_cli_search_writes_results_and_figures(tmp_path: Path) -> None:
     assert r.exit_code == 0, r.output
     assert "325,766,700" in r.output and "estimated" in r.output
     assert not (tmp_path / "dry").exists()
+
+
+def test_docstring_example() -> None:
+    import doctest
+
+    result = doctest.testmod(S, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0 and result.failed == 0
