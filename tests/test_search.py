@@ -159,7 +159,7 @@ def test_resume_after_interruption_gives_identical_answer(left: br.Arm, tmp_path
     spec = S.make_grid(left, 25.0, [0.0, 5.0, 12.5], top_k=4, chunk_size=4000)
     n_chunks = len(spec.chunks())
     assert n_chunks > 10
-    ref = S.run_search(left, spec, out_dir=tmp_path / "ref", refine=False)
+    ref = S.run_search(left, spec, out_dir=tmp_path / "ref")
 
     seen = []
 
@@ -183,7 +183,7 @@ def test_resume_after_interruption_gives_identical_answer(left: br.Arm, tmp_path
 
     with pytest.raises(S.SearchInterrupted):
         S.run_search(left, spec, out_dir=out, refine=False, progress=stop_after_9)
-    res = S.run_search(left, spec, out_dir=out, refine=False)
+    res = S.run_search(left, spec, out_dir=out)
     assert res.chunks_resumed == 9
     assert stable(res.to_json()) == stable(ref.to_json())
     # Another grid (other arguments) does not reuse these checkpoints.
