@@ -69,7 +69,9 @@ def run(
     n = arm.n
     steps = round(T_run / dt)
     t_all = np.arange(steps + 1) * dt
-    ref = trajectory.sample(t_all).packed()  # (steps + 1, 18)
+    chunk = 4096  # the reference is sampled chunk by chunk: memory stays flat for long runs
+    ref = trajectory.sample(t_all[:chunk]).packed()  # (chunk, 18)
+    k0 = 0
     rec = np.arange(0, steps + 1, record_every)
     if rec[-1] != steps:
         rec = np.append(rec, steps)
@@ -92,7 +94,10 @@ def run(
     next_rec = rec[0]
     for k in range(steps + 1):
         q = positions(arm_name) if positions is not None else robot.joint_state(arm_name).position
-        step_into(q, ref[k], out)
+        if k - k0 == chunk:
+            k0 = k
+            ref = trajectory.sample(t_all[k0 : k0 + chunk]).packed()
+        step_into(q, ref[k - k0], out)
         if out[n + K.D_EP] > ep_max:
             ep_max = out[n + K.D_EP]
         if out[n + K.D_EO] > eo_max:
@@ -132,10 +137,7 @@ def run(
     obj = controller.objective
     objective = obj.value(arm, Q) if obj is not None else np.full(nrec, np.nan)
     dist = obstacle_distance(arm, Q) if obstacle_distance is not None else None
-    T_des = np.zeros((nrec, 4, 4))
-    T_des[:, :3, 3] = ref[rec, :3]
-    T_des[:, :3, :3] = ref[rec, 3:12].reshape(-1, 3, 3)
-    T_des[:, 3, 3] = 1.0
+    T_des = trajectory.sample(t_all[rec]).poses()
     events = [e for e in robot.events[n_events0:] if e.arm == arm_name]
     stats = {
         "steps": steps,
