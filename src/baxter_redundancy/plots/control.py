@@ -77,7 +77,10 @@ def figure_joints(result: Result, title: str | None = None) -> Figure:
     span = result.upper - result.lower
     for j, name in enumerate(result.joint_names):
         ax1.plot(result.t, (result.q[:, j] - result.lower[j]) / span[j], color=f"C{j}", label=name)
-        ax2.plot(result.t, np.abs(result.qdot[:, j]) / result.velocity_limits[j], color=f"C{j}", label=name)
+        # the last sample is measured, not commanded: leave it out of the speeds
+        ax2.plot(
+            result.t[:-1], np.abs(result.qdot[:-1, j]) / result.velocity_limits[j], color=f"C{j}", label=name
+        )
     for y in (0.0, 1.0):
         ax1.axhline(y, color="r", lw=0.8, ls=":")
     ax2.axhline(1.0, color="r", lw=0.8, ls=":", label="limit")
