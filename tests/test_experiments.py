@@ -212,3 +212,27 @@ def test_track_obstacle_toml_teaches_and_clears(tmp_path) -> None:
         meta["controller"]["objective"]["kind"] == "posture"
         and len(meta["controller"]["objective"]["theta_r"]) == 7
     )
+
+
+def test_figures_read_results(singularity_runs, tmp_path) -> None:
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.plots.control import (
+        figure_joints,
+        figure_manipulability,
+        figure_obstacle_distance,
+        figure_path,
+    )
+
+    fig = figure_manipulability(singularity_runs)
+    (ax,) = fig.axes
+    assert len(ax.lines) == len(singularity_runs)
+    assert np.array_equal(ax.lines[-1].get_ydata(), singularity_runs[-1].w)
+    assert len(figure_path(singularity_runs[:2]).axes) == 2
+    fig = figure_joints(singularity_runs[0])
+    assert len(fig.axes[0].lines) == 7 + 2  # joints + the two limits
+    fig.savefig(tmp_path / "j.png")
+    assert (tmp_path / "j.png").stat().st_size > 10_000
+    with pytest.raises(InputError, match="no obstacle"):
+        figure_obstacle_distance(singularity_runs[:1])
+    with pytest.raises(InputError, match="no results"):
+        figure_manipulability([])
