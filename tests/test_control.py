@@ -342,3 +342,23 @@ def test_objective_validation() -> None:
 def test_cfg_layout_is_complete() -> None:
     assert K.cfg_size(7) == K.HEADER + 35
     assert Controller(ARM).cfg.shape == (K.cfg_size(7),)
+
+
+@pytest.mark.parametrize(
+    "module",
+    [
+        "baxter_redundancy.control.controller",
+        "baxter_redundancy.control.resolver",
+        "baxter_redundancy.control.objectives",
+        "baxter_redundancy.control.so3",
+        "baxter_redundancy.sim.baxter",
+        "baxter_redundancy.sim.trajectory",
+        "baxter_redundancy.sim.runner",
+    ],
+)
+def test_docstring_examples(module: str) -> None:
+    import doctest
+    import importlib
+
+    res = doctest.testmod(importlib.import_module(module))
+    assert res.attempted > 0 and res.failed == 0
