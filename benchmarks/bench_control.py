@@ -135,6 +135,11 @@ def main() -> None:
     t_kern = median_ns(lambda: K.control_step(q, dh, tool, ref, cfg, extra, out), args.repeat)
     print(f"  ours, Controller.step_into from Python   {t_ours / 1e3:8.2f} us   (target <= 10 us)")
     print(f"  ours, raw numba kernel call              {t_kern / 1e3:8.2f} us")
+    dls = Controller(arm, Manipulability(), k1=k1, dt=0.001, method="dls", eps=0.2)  # damping active here
+    t_dls = median_ns(lambda: dls.step_into(q, ref, out), args.repeat)
+    print(
+        f"  ours, damped least squares (SVD) step    {t_dls / 1e3:8.2f} us   (lambda = {out[arm.n + K.D_LAM]:.3f})"
+    )
     try:
         import pinocchio as pin
 

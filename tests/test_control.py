@@ -195,8 +195,12 @@ joint_cfg = st.lists(angles, min_size=7, max_size=7)
     objective=st.sampled_from(["manipulability", "limits", "posture", "none"]),
     method=st.sampled_from(["pinv", "dls"]),
     dt=st.sampled_from([0.001, 0.01, 0.05]),
+    task=st.sampled_from(["pose", "position"]),
+    bound=st.booleans(),
 )
-def test_commands_respect_speed_and_joint_limits(u, singular, dp, dphi, v, k1, objective, method, dt) -> None:
+def test_commands_respect_speed_and_joint_limits(
+    u, singular, dp, dphi, v, k1, objective, method, dt, task, bound
+) -> None:
     q = LO + np.asarray(u) * (UP - LO)
     if singular == "at_limits":
         q = np.where(np.asarray(u) < 0.5, LO, UP)
@@ -208,7 +212,17 @@ def test_commands_respect_speed_and_joint_limits(u, singular, dp, dphi, v, k1, o
         "posture": Posture(np.zeros(7)),
         "none": None,
     }[objective]
-    ctl = Controller(ARM, obj, k1=k1, dt=dt, kp=min(10.0, 0.9 / dt), ko=min(10.0, 0.9 / dt), method=method)
+    ctl = Controller(
+        ARM,
+        obj,
+        k1=k1,
+        dt=dt,
+        kp=min(10.0, 0.9 / dt),
+        ko=min(10.0, 0.9 / dt),
+        method=method,
+        task=task,
+        gain_bound=(0.5, 2.0) if bound else None,
+    )
     T = ARM.fk(q)
     ref = pack_reference(T[:3, 3] + dp, so3_exp(dphi) @ T[:3, :3], v[:3], v[3:])
     cmd = ctl.step(q, ref)
