@@ -30,13 +30,18 @@ def matrices(m: int | None = None) -> st.SearchStrategy[np.ndarray]:
 
 
 def rel_close(
-    a: float | np.ndarray, b: float | np.ndarray, A: np.ndarray, c: float = 50.0, p: int = 1
+    a: float | np.ndarray,
+    b: float | np.ndarray,
+    A: np.ndarray,
+    c: float = 50.0,
+    p: int = 1,
+    floor_factor: float = 1e-14,
 ) -> None:
     """Agreement to c eps kappa(A)^p relative, or to the 1e-16 |A|^m rounding floor of w."""
     A = np.asarray(A)
     s = np.linalg.svd(A, compute_uv=False)
     kappa = np.minimum(s[..., 0] / np.maximum(s[..., -1], 1e-300), 1e100)
-    floor = 1e-14 * np.maximum(s[..., 0], 1.0) ** A.shape[-2]
+    floor = floor_factor * np.maximum(s[..., 0], 1.0) ** A.shape[-2]
     tol = np.minimum(c * EPS * kappa**p, 1.0) * np.abs(b) + floor
     assert np.all(np.abs(np.asarray(a) - np.asarray(b)) <= tol), (a, b, kappa)
 
@@ -114,7 +119,10 @@ def test_w_is_product_of_singular_values_and_sqrt_det(J: np.ndarray) -> None:
     w = br.manipulability(J)
     assert w >= 0 and not math.isnan(w)
     rel_close(np.prod(np.linalg.svd(J, compute_uv=False)), w, J)
-    rel_close(math.sqrt(max(np.linalg.det(J @ J.T), 0.0)), w, J, p=2)
+    # det(J J^T) carries an absolute rounding error ~ eps sigma_1^(2m), so its square
+    # root is only good to ~ sqrt(eps) sigma_1^m near rank loss (it is the reference
+    # that is inaccurate there, not w).
+    rel_close(math.sqrt(max(np.linalg.det(J @ J.T), 0.0)), w, J, p=2, floor_factor=1e-7)
 
 
 @prop
