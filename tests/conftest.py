@@ -7,8 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 import baxter_redundancy as br
+
+# CI runs a fixed, derandomised set of examples so that a run is reproducible; locally
+# hypothesis explores new examples on every run. No deadline: kernels compile on first use.
+settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True)
+settings.register_profile("dev", deadline=None)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 
 def reference_dir() -> Path:

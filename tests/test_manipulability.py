@@ -128,7 +128,8 @@ def test_w_is_product_of_singular_values_and_sqrt_det(J: np.ndarray) -> None:
 @prop
 @given(J=matrices(), c=st.floats(0.1, 10.0))
 def test_w_scales_as_c_to_the_m(J: np.ndarray, c: float) -> None:
-    rel_close(br.manipulability(c * J), c ** J.shape[0] * br.manipulability(J), J)
+    # the rounding floor of w scales with the larger of J and c J
+    rel_close(br.manipulability(c * J), c ** J.shape[0] * br.manipulability(J), max(c, 1.0) * J)
 
 
 @prop
