@@ -32,6 +32,19 @@ from baxter_redundancy.kinematics import (
 )
 from baxter_redundancy.robots import Arm, KinematicState, baxter
 
+# The upper layers load on first use (``br.sim``, ``br.control``, ...), so that
+# ``import baxter_redundancy`` stays fast.
+_LAZY = ("analysis", "control", "experiments", "geometry", "plots", "sim")
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        import importlib
+
+        return importlib.import_module(f"baxter_redundancy.{name}")
+    raise AttributeError(f"module 'baxter_redundancy' has no attribute {name!r}")
+
+
 try:
     __version__ = version("baxter-redundancy")
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
@@ -47,13 +60,19 @@ __all__ = [
     "KinematicState",
     "SingularityError",
     "__version__",
+    "analysis",
     "ball_volume",
     "baxter",
     "condition_number",
+    "control",
     "ellipsoid_axes",
     "ellipsoid_volume",
     "errors",
+    "experiments",
+    "geometry",
     "manipulability",
     "min_singular_value",
+    "plots",
+    "sim",
     "singular_values",
 ]

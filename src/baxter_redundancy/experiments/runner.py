@@ -227,12 +227,26 @@ class RunFolder:
 
     Inside the ``with`` block write into :attr:`tmp`; on success the temporary folder
     is renamed to ``path`` (an existing ``path`` is replaced); on error it is removed.
+    Only an empty folder or an earlier run folder (one holding ``summary.json`` or
+    ``meta.json``) is ever replaced: any other existing path is refused, so a mistyped
+    ``--out`` cannot delete unrelated files.
     """
 
     def __init__(self, path: str | Path, overwrite: bool = True) -> None:
         self.path = Path(path).resolve()
-        if self.path.exists() and not overwrite:
-            raise ConfigError(f"output folder {self.path} exists")
+        if self.path.exists():
+            if not overwrite:
+                raise ConfigError(f"output folder {self.path} exists")
+            is_run = self.path.is_dir() and (
+                not any(self.path.iterdir())
+                or (self.path / "summary.json").exists()
+                or (self.path / "meta.json").exists()
+            )
+            if not is_run:
+                raise ConfigError(
+                    f"output path {self.path} exists and is not a run folder of this tool "
+                    "(no summary.json or meta.json); choose another --out or remove it"
+                )
         self.tmp = Path("")
 
     def __enter__(self) -> RunFolder:

@@ -1,0 +1,62 @@
+"""Packaging promises: exported names exist, import is fast, the CLI starts, typed."""
+
+from __future__ import annotations
+
+import importlib
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import baxter_redundancy as br
+
+PACKAGES = [
+    "baxter_redundancy",
+    "baxter_redundancy.analysis",
+    "baxter_redundancy.control",
+    "baxter_redundancy.experiments",
+    "baxter_redundancy.geometry",
+    "baxter_redundancy.kinematics",
+    "baxter_redundancy.plots",
+    "baxter_redundancy.robots",
+    "baxter_redundancy.sim",
+]
+
+
+@pytest.mark.parametrize("name", PACKAGES)
+def test_every_exported_name_exists(name: str) -> None:
+    module = importlib.import_module(name)
+    missing = [n for n in getattr(module, "__all__", []) if not hasattr(module, n)]
+    assert missing == []
+
+
+def test_import_is_fast_and_light() -> None:
+    """``import baxter_redundancy`` stays under 1 s and loads neither matplotlib nor scipy."""
+    code = (
+        "import sys, time; t = time.perf_counter(); import baxter_redundancy; "
+        "dt = time.perf_counter() - t; "
+        "print(dt, 'matplotlib' in sys.modules, 'scipy.optimize' in sys.modules)"
+    )
+    times = []
+    for _ in range(3):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        dt, mpl, opt = out.stdout.split()
+        assert mpl == "False" and opt == "False"
+        times.append(float(dt))
+    assert min(times) < 1.0, times
+
+
+def test_console_script_help() -> None:
+    out = subprocess.run(
+        [sys.executable, "-c", "from baxter_redundancy.cli import main; main()", "--help"],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0
+    for command in ("model", "demo", "track", "search", "ik"):
+        assert command in out.stdout
+
+
+def test_typed_marker_is_installed() -> None:
+    assert (Path(br.__file__).parent / "py.typed").exists()
