@@ -123,15 +123,28 @@ def test_run_folder_is_atomic(tmp_path) -> None:
         raise RuntimeError("interrupted")
     assert not out.exists() and list(tmp_path.iterdir()) == []
     with RunFolder(out) as folder:
-        (folder.tmp / "a.txt").write_text("1")
+        (folder.tmp / "summary.json").write_text("[1]")
     with pytest.raises(RuntimeError), RunFolder(out) as folder:
         (folder.tmp / "b.txt").write_text("2")
         raise RuntimeError
-    assert [p.name for p in out.iterdir()] == ["a.txt"]  # the old complete folder is kept
+    assert [p.name for p in out.iterdir()] == ["summary.json"]  # the old complete folder is kept
     with RunFolder(out) as folder:
-        (folder.tmp / "c.txt").write_text("3")
-    assert [p.name for p in out.iterdir()] == ["c.txt"]
+        (folder.tmp / "summary.json").write_text("[3]")
+    assert (out / "summary.json").read_text() == "[3]"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]
+
+
+def test_run_folder_never_replaces_other_files(tmp_path) -> None:
+    """A mistyped --out pointing at a folder of other files is refused, and nothing is touched."""
+    other = tmp_path / "thesis"
+    other.mkdir()
+    (other / "chapter1.tex").write_text("keep me")
+    with pytest.raises(ConfigError, match="not a run folder"):
+        RunFolder(other)
+    assert (other / "chapter1.tex").read_text() == "keep me"
+    res = CliRunner().invoke(app, ["track", "--out", str(other), "--duration", "0.1"])
+    assert res.exit_code == 2 and "not a run folder" in res.output
+    assert [p.name for p in other.iterdir()] == ["chapter1.tex"]
 
 
 # ---- command line ---------------------------------------------------------------

@@ -36,6 +36,30 @@ def _table(entries: list[dict[str, Any]], title: str) -> Any:
     return t
 
 
+def show_figures(paths: list[Path], show: bool, con: Any) -> None:
+    """List the figures; with ``show`` and a display, open them in matplotlib windows."""
+    for p in paths:
+        con.print(f"  figure: {p}")
+    if not show or not paths:
+        return
+    import os
+
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY") or os.name == "nt"):
+        con.print("(no display: open the PNG files above; --no-show silences this)")
+        return
+    try:
+        import matplotlib.pyplot as plt
+
+        for p in paths:
+            fig = plt.figure(p.stem)
+            ax = fig.add_axes((0, 0, 1, 1))
+            ax.imshow(plt.imread(p))
+            ax.set_axis_off()
+        plt.show()
+    except Exception as exc:  # a missing GUI toolkit must not turn a finished run into a failure
+        con.print(f"(could not open a window: {exc}; open the PNG files above)")
+
+
 def _progress() -> Any:
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -51,19 +75,21 @@ def _progress() -> Any:
 @app.command()
 def demo(
     out: Annotated[
-        Path, typer.Option("--out", help="run folder to write (replaced if it exists)")
+        Path, typer.Option("--out", help="run folder to write (an earlier run folder there is replaced)")
     ] = DEMO_OUT,
     quick: Annotated[
         bool, typer.Option("--quick", help="fewer k1 values for the singularity experiment")
     ] = False,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="write the PNG figures")] = True,
+    show: Annotated[
+        bool, typer.Option("--show/--no-show", help="open the figures in windows when a display is available")
+    ] = True,
 ) -> None:
     """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter."""
     from rich.console import Console
 
     from baxter_redundancy.errors import BaxterRedundancyError
     from baxter_redundancy.experiments import demo as _demo
-    from baxter_redundancy.experiments.thesis import geometry_available
 
     con = Console()
     names = _demo.planned_runs(quick)
@@ -84,9 +110,9 @@ def demo(
             raise fail(str(exc)) from exc
         bar.update(total, completed=len(names), description="done")
     con.print(_table(entries, "baxter-redundancy demo: simulated Baxter, left arm, hand frame"))
-    if not geometry_available():
-        con.print("[yellow]obstacle avoidance skipped: baxter_redundancy.geometry is not installed[/]")
     con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
+    if figures:
+        show_figures(sorted((out / "figures").glob("*.png")), show, con)
 
 
 @app.command()
@@ -95,7 +121,7 @@ def track(
         Path | None, typer.Option("--config", "-c", help="TOML experiment file (options below override it)")
     ] = None,
     out: Annotated[
-        Path, typer.Option("--out", help="run folder to write (replaced if it exists)")
+        Path, typer.Option("--out", help="run folder to write (an earlier run folder there is replaced)")
     ] = TRACK_OUT,
     name: Annotated[str | None, typer.Option(help="run name")] = None,
     arm: Annotated[str | None, typer.Option(help="left or right")] = None,

@@ -31,19 +31,18 @@ from baxter_redundancy.sim.result import Result, versions
 DemoProgress = Callable[[str, int, int], None]  # (run name, step, steps)
 
 
-def planned_runs(quick: bool = False, obstacles: bool | None = None) -> list[str]:
+def planned_runs(quick: bool = False) -> list[str]:
     """Names of the runs :func:`run_demo` makes, in order."""
     names = [c["run"]["name"] for c in thesis.singularity_avoidance(quick)]
-    if thesis.geometry_available() if obstacles is None else obstacles:
-        for plain, ctl in thesis.obstacle_avoidance():
-            names += [plain["run"]["name"], ctl["run"]["name"]]
+    for plain, ctl in thesis.obstacle_avoidance():
+        names += [plain["run"]["name"], ctl["run"]["name"]]
     return names
 
 
 def run_demo(
     out: str | Path, quick: bool = False, progress: DemoProgress | None = None, figures: bool = True
 ) -> list[dict[str, Any]]:
-    """Run experiment 1 (and experiment 2 when the geometry layer is there) into ``out``.
+    """Run experiment 1 (singularity) and experiment 2 (obstacles) into ``out``.
 
     Returns the ``summary.json`` entries. The folder appears only when complete.
     """
@@ -62,27 +61,22 @@ def run_demo(
             "min_w": {r.name: r.min_w for r in sing},
         }
         pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]] = []
-        if thesis.geometry_available():
-            for plain_cfg, ctl_cfg in thesis.obstacle_avoidance():
-                plain = run_config(plain_cfg, cb(plain_cfg["run"]["name"]))
-                arm = baxter.arm(ctl_cfg["run"]["arm"], tool=ctl_cfg["run"]["tool"])
-                taught = teach_from(plain, arm, ctl_cfg)
-                ctl = run_config(ctl_cfg, cb(ctl_cfg["run"]["name"]), theta_r=taught["theta_r"])
-                results += [plain, ctl]
-                pairs.append((plain, ctl, ctl_cfg, taught))
-                extra["experiments"][ctl_cfg["run"]["name"]] = {
-                    "uncontrolled": plain.name,
-                    "controlled": ctl.name,
-                    "t_first_contact_s": taught["t_hit"],
-                    "q_hit": taught["q_hit"],
-                    "theta_r": taught["theta_r"],
-                    "teach_message": taught["teach"].message,
-                    "obstacle": ctl_cfg["obstacle"],
-                }
-        else:
-            extra["experiments"]["obstacle_avoidance"] = (
-                "skipped: baxter_redundancy.geometry is not installed"
-            )
+        for plain_cfg, ctl_cfg in thesis.obstacle_avoidance():
+            plain = run_config(plain_cfg, cb(plain_cfg["run"]["name"]))
+            arm = baxter.arm(ctl_cfg["run"]["arm"], tool=ctl_cfg["run"]["tool"])
+            taught = teach_from(plain, arm, ctl_cfg)
+            ctl = run_config(ctl_cfg, cb(ctl_cfg["run"]["name"]), theta_r=taught["theta_r"])
+            results += [plain, ctl]
+            pairs.append((plain, ctl, ctl_cfg, taught))
+            extra["experiments"][ctl_cfg["run"]["name"]] = {
+                "uncontrolled": plain.name,
+                "controlled": ctl.name,
+                "t_first_contact_s": taught["t_hit"],
+                "q_hit": taught["q_hit"],
+                "theta_r": taught["theta_r"],
+                "teach_message": taught["teach"].message,
+                "obstacle": ctl_cfg["obstacle"],
+            }
         entries = write_results(folder.tmp, results, extra)
         if figures:
             _figures(folder.tmp / "figures", sing, pairs)

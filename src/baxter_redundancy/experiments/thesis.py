@@ -92,13 +92,4 @@ def _deg(q: Any) -> list[float]:
     return [math.degrees(x) for x in q]
 
 
-def geometry_available() -> bool:
-    """Whether the obstacle part (capsules, teaching) is installed."""
-    try:
-        from baxter_redundancy.geometry import obstacle_scenarios, sphere_distance, teach_posture  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 ProgressFactory = Callable[[str, int], Callable[[int, int], None]]
