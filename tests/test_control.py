@@ -364,7 +364,7 @@ def test_cfg_layout_is_complete() -> None:
         "baxter_redundancy.control.controller",
         "baxter_redundancy.control.resolver",
         "baxter_redundancy.control.objectives",
-        "baxter_redundancy.control.so3",
+        "baxter_redundancy.kinematics.so3",
         "baxter_redundancy.sim.baxter",
         "baxter_redundancy.sim.trajectory",
         "baxter_redundancy.sim.runner",

@@ -19,13 +19,13 @@ from baxter_redundancy.geometry import (
     link_capsules,
     min_sphere_distance,
     obstacle_scenarios,
-    pose_error,
     segment_point_distance,
     soft_min_sphere_distance,
     sphere_distance,
     sphere_distance_gradient,
     teach_posture,
 )
+from baxter_redundancy.kinematics import pose_error
 from baxter_redundancy.robots import baxter_data
 
 ARM = br.baxter.left_arm()

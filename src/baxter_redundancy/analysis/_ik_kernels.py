@@ -29,6 +29,7 @@ import numpy as np
 from numba import njit, prange
 
 from baxter_redundancy.kinematics._kernels import frames_one, jacobian_one, tool_pose
+from baxter_redundancy.kinematics._so3 import pose_error
 
 # Indices into the ``info`` array of :func:`solve_one`.
 INFO_POS_ERR = 0  # position error of the best configuration (m)
@@ -60,56 +61,6 @@ def stream_state(seed, k, state):  # pragma: no cover - compiled
     """Set ``state`` to an independent stream number ``k`` of the integer ``seed``."""
     state[0] = np.uint64(seed) ^ (np.uint64(k + 1) * _STREAM)
     uniform01(state)
-
-
-@njit(cache=True)
-def pose_error(T, Tt, e):  # pragma: no cover - compiled
-    """Fill ``e`` (6,) with [p_t - p; log(R_t R^T)]; return (|dp| (m), angle (rad))."""
-    for r in range(3):
-        e[r] = Tt[r, 3] - T[r, 3]
-    # R_err = R_t R^T, entry (r, c) = sum_k Tt[r, k] T[c, k]; only the 3 diagonal
-    # entries, the skew part and (near pi) the symmetric part are needed.
-    r00 = Tt[0, 0] * T[0, 0] + Tt[0, 1] * T[0, 1] + Tt[0, 2] * T[0, 2]
-    r11 = Tt[1, 0] * T[1, 0] + Tt[1, 1] * T[1, 1] + Tt[1, 2] * T[1, 2]
-    r22 = Tt[2, 0] * T[2, 0] + Tt[2, 1] * T[2, 1] + Tt[2, 2] * T[2, 2]
-    r01 = Tt[0, 0] * T[1, 0] + Tt[0, 1] * T[1, 1] + Tt[0, 2] * T[1, 2]
-    r10 = Tt[1, 0] * T[0, 0] + Tt[1, 1] * T[0, 1] + Tt[1, 2] * T[0, 2]
-    r02 = Tt[0, 0] * T[2, 0] + Tt[0, 1] * T[2, 1] + Tt[0, 2] * T[2, 2]
-    r20 = Tt[2, 0] * T[0, 0] + Tt[2, 1] * T[0, 1] + Tt[2, 2] * T[0, 2]
-    r12 = Tt[1, 0] * T[2, 0] + Tt[1, 1] * T[2, 1] + Tt[1, 2] * T[2, 2]
-    r21 = Tt[2, 0] * T[1, 0] + Tt[2, 1] * T[1, 1] + Tt[2, 2] * T[1, 2]
-    vx = 0.5 * (r21 - r12)
-    vy = 0.5 * (r02 - r20)
-    vz = 0.5 * (r10 - r01)
-    sn = np.sqrt(vx * vx + vy * vy + vz * vz)  # sin(theta)
-    cs = 0.5 * (r00 + r11 + r22 - 1.0)  # cos(theta)
-    th = np.arctan2(sn, cs)
-    if cs > -0.9:  # theta < ~154 deg: the skew part gives the axis accurately
-        f = th / sn if sn > 1e-300 else 1.0
-        e[3] = f * vx
-        e[4] = f * vy
-        e[5] = f * vz
-    else:  # near pi: axis from the symmetric part (R + R^T)/2 - cos I = (1 - cos) a a^T
-        d0 = r00 - cs
-        d1 = r11 - cs
-        d2 = r22 - cs
-        if d0 >= d1 and d0 >= d2:
-            ax, ay, az, bval = d0, 0.5 * (r01 + r10), 0.5 * (r02 + r20), d0
-        elif d1 >= d2:
-            ax, ay, az, bval = 0.5 * (r01 + r10), d1, 0.5 * (r12 + r21), d1
-        else:
-            ax, ay, az, bval = 0.5 * (r02 + r20), 0.5 * (r12 + r21), d2, d2
-        scale = 1.0 / np.sqrt(max(bval, 1e-300) * (1.0 - cs))
-        ax *= scale
-        ay *= scale
-        az *= scale
-        if ax * vx + ay * vy + az * vz < 0.0:
-            ax, ay, az = -ax, -ay, -az
-        e[3] = th * ax
-        e[4] = th * ay
-        e[5] = th * az
-    dp = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
-    return dp, th
 
 
 @njit(cache=True)

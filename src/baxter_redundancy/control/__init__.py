@@ -16,7 +16,7 @@ from baxter_redundancy.control.resolver import (
     resolve,
     uniform_scale,
 )
-from baxter_redundancy.control.so3 import so3_exp, so3_log
+from baxter_redundancy.kinematics.so3 import so3_exp, so3_log
 
 __all__ = [
     "Command",

@@ -1,4 +1,4 @@
-"""Numba kernels of the controller: SO(3) log/exp and the fused control step.
+"""Numba kernels of the controller: the fused control step.
 
 The kinematics (frames, tool pose, Jacobian, Hessian, Gram factor, the analytic
 gradient (3.5)) come from :mod:`baxter_redundancy.kinematics._kernels`; this module
@@ -31,6 +31,7 @@ from baxter_redundancy.kinematics._kernels import (
     manipulability_gradient_one,
     tool_pose,
 )
+from baxter_redundancy.kinematics._so3 import so3_log
 
 # ---- cfg layout -------------------------------------------------------------------
 DT = 0  # control period (s): the command is held for dt
@@ -67,92 +68,6 @@ N_DIAG = 8
 def cfg_size(n: int) -> int:
     """Length of the ``cfg`` array for an n-joint chain."""
     return HEADER + 5 * n
-
-
-@njit(cache=True)
-def so3_log(R, out):  # pragma: no cover - compiled
-    """Rotation vector ``phi`` (3,) with ``exp([phi]x) = R`` (3, 3), |phi| in [0, pi].
-
-    Stable near 0 (series) and near pi (from the symmetric part of R).
-    """
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    c = 0.5 * (tr - 1.0)
-    if c > 1.0:
-        c = 1.0
-    if c < -1.0:
-        c = -1.0
-    wx = 0.5 * (R[2, 1] - R[1, 2])
-    wy = 0.5 * (R[0, 2] - R[2, 0])
-    wz = 0.5 * (R[1, 0] - R[0, 1])
-    s = np.sqrt(wx * wx + wy * wy + wz * wz)  # = sin(theta)
-    theta = np.arctan2(s, c)
-    if c > -0.99:
-        f = 1.0 + theta * theta / 6.0 if s < 1e-8 else theta / s
-        out[0] = f * wx
-        out[1] = f * wy
-        out[2] = f * wz
-        return
-    # Near pi: R + R^T = 2 cos(theta) I + 2 (1 - cos(theta)) a a^T.
-    d = 1.0 - c
-    ax = np.sqrt(max(0.0, (R[0, 0] - c) / d))
-    ay = np.sqrt(max(0.0, (R[1, 1] - c) / d))
-    az = np.sqrt(max(0.0, (R[2, 2] - c) / d))
-    # Signs from the largest component and the off-diagonal terms.
-    if ax >= ay and ax >= az:
-        ay = np.copysign(ay, R[0, 1] + R[1, 0])
-        az = np.copysign(az, R[0, 2] + R[2, 0])
-    elif ay >= az:
-        ax = np.copysign(ax, R[0, 1] + R[1, 0])
-        az = np.copysign(az, R[1, 2] + R[2, 1])
-    else:
-        ax = np.copysign(ax, R[0, 2] + R[2, 0])
-        ay = np.copysign(ay, R[1, 2] + R[2, 1])
-    nrm = np.sqrt(ax * ax + ay * ay + az * az)
-    ax /= nrm
-    ay /= nrm
-    az /= nrm
-    # Orient the axis with the skew part (sin(theta) a), when it is resolvable.
-    if ax * wx + ay * wy + az * wz < 0.0:
-        ax, ay, az = -ax, -ay, -az
-    out[0] = theta * ax
-    out[1] = theta * ay
-    out[2] = theta * az
-
-
-@njit(cache=True)
-def so3_exp(phi, R):  # pragma: no cover - compiled
-    """Rotation matrix R (3, 3) = exp([phi]x) of a rotation vector phi (3,) (Rodrigues)."""
-    th = np.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
-    if th < 1e-8:
-        a = 1.0 - th * th / 6.0
-        b = 0.5 - th * th / 24.0
-    else:
-        a = np.sin(th) / th
-        b = (1.0 - np.cos(th)) / (th * th)
-    x, y, z = phi[0], phi[1], phi[2]
-    R[0, 0] = 1.0 - b * (y * y + z * z)
-    R[1, 1] = 1.0 - b * (x * x + z * z)
-    R[2, 2] = 1.0 - b * (x * x + y * y)
-    R[0, 1] = -a * z + b * x * y
-    R[1, 0] = a * z + b * x * y
-    R[0, 2] = a * y + b * x * z
-    R[2, 0] = -a * y + b * x * z
-    R[1, 2] = -a * x + b * y * z
-    R[2, 1] = a * x + b * y * z
-
-
-@njit(cache=True)
-def so3_log_many(Rs, out):  # pragma: no cover - compiled
-    """Rotation vectors (N, 3) of rotations Rs (N, 3, 3)."""
-    for k in range(Rs.shape[0]):
-        so3_log(Rs[k], out[k])
-
-
-@njit(cache=True)
-def so3_exp_many(phis, out):  # pragma: no cover - compiled
-    """Rotations (N, 3, 3) of rotation vectors phis (N, 3)."""
-    for k in range(phis.shape[0]):
-        so3_exp(phis[k], out[k])
 
 
 @njit(cache=True)

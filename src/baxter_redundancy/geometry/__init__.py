@@ -36,7 +36,7 @@ from baxter_redundancy.geometry.capsules import (
     sphere_distance_gradient,
 )
 from baxter_redundancy.geometry.scenarios import Scenario, obstacle_scenarios
-from baxter_redundancy.geometry.teach import TeachResult, pose_error, teach_posture
+from baxter_redundancy.geometry.teach import TeachResult, teach_posture
 
 __all__ = [
     "CAPSULE_NAMES",
@@ -47,7 +47,6 @@ __all__ = [
     "link_capsules",
     "min_sphere_distance",
     "obstacle_scenarios",
-    "pose_error",
     "segment_point_distance",
     "soft_min_sphere_distance",
     "sphere_distance",

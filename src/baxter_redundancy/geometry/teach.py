@@ -29,9 +29,10 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry.capsules import MinDistance, min_sphere_distance
 from baxter_redundancy.kinematics.chain import PoseFrame
+from baxter_redundancy.kinematics.so3 import pose_error
 from baxter_redundancy.robots.arm import Arm
 
-__all__ = ["TeachResult", "pose_error", "teach_posture"]
+__all__ = ["TeachResult", "teach_posture"]
 
 
 class TeachResult(NamedTuple):
@@ -56,37 +57,6 @@ class TeachResult(NamedTuple):
     orientation_error: float
     method: str
     message: str
-
-
-def _log_rotation(R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotation vector (axis * angle, rad) of a 3x3 rotation matrix, (3,)."""
-    cos = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    angle = float(np.arccos(cos))
-    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if angle < 1e-6:
-        return v  # sin(angle) ~ angle
-    if np.pi - angle < 1e-6:
-        # near pi: axis from the largest diagonal of (R + I) / 2
-        B = 0.5 * (R + np.eye(3))
-        k = int(np.argmax(np.diag(B)))
-        axis = B[:, k] / np.sqrt(max(B[k, k], 1e-300))
-        return angle * axis / np.linalg.norm(axis)
-    return v * (angle / np.sin(angle))
-
-
-def pose_error(T_target: ArrayLike, T: ArrayLike) -> NDArray[np.float64]:
-    """6-vector [p* - p; log(R* R^T)] that carries pose T (4x4) to T_target (4x4).
-
-    The orientation part is the rotation vector in the frame of the poses' parent,
-    so that ``J @ dq = error`` (J with rows [v; omega] in the same frame) is the
-    Newton step.
-    """
-    Tt = np.asarray(T_target, dtype=np.float64)
-    Tc = np.asarray(T, dtype=np.float64)
-    e = np.empty(6)
-    e[:3] = Tt[:3, 3] - Tc[:3, 3]
-    e[3:] = _log_rotation(Tt[:3, :3] @ Tc[:3, :3].T)
-    return e
 
 
 def _null_step(J: NDArray[np.float64], g: NDArray[np.float64]) -> NDArray[np.float64]:

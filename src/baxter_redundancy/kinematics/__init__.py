@@ -24,6 +24,7 @@ from baxter_redundancy.kinematics.manipulability import (
     select_axes,
     singular_values,
 )
+from baxter_redundancy.kinematics.so3 import pose_error, so3_exp, so3_log
 from baxter_redundancy.kinematics.transforms import rot_x, rot_z, transform, translation
 
 __all__ = [
@@ -40,10 +41,13 @@ __all__ = [
     "manipulability_gradient",
     "manipulability_of_configurations",
     "min_singular_value",
+    "pose_error",
     "rot_x",
     "rot_z",
     "select_axes",
     "singular_values",
+    "so3_exp",
+    "so3_log",
     "state",
     "transform",
     "translation",

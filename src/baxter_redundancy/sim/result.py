@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baxter_redundancy.control.so3 import so3_log
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.kinematics.so3 import so3_log
 from baxter_redundancy.sim.robot import Event
 
 TIMESERIES = "timeseries.csv"
@@ -179,7 +179,7 @@ class Result:
     @classmethod
     def load(cls, directory: str | Path) -> Result:
         """Read a run folder written by :meth:`save` (poses rebuilt from the CSV)."""
-        from baxter_redundancy.control.so3 import so3_exp
+        from baxter_redundancy.kinematics.so3 import so3_exp
 
         d = Path(directory)
         if not (d / TIMESERIES).exists():

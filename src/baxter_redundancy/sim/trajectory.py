@@ -26,8 +26,8 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.control.so3 import so3_exp, so3_log
 from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.kinematics.so3 import so3_exp, so3_log
 from baxter_redundancy.robots.arm import Arm
 
 Orientation = Literal["hold", "slerp"]
