@@ -28,8 +28,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from baxter_redundancy import _numba_cache
+from baxter_redundancy.kinematics import _kernels, _so3
 from baxter_redundancy.kinematics._kernels import frames_one, jacobian_one, tool_pose
 from baxter_redundancy.kinematics._so3 import pose_error
+
+_numba_cache.drop_stale(__file__, _kernels, _so3)
 
 # Indices into the ``info`` array of :func:`solve_one`.
 INFO_POS_ERR = 0  # position error of the best configuration (m)

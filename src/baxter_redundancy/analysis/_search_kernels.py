@@ -27,31 +27,14 @@ are bit-identical on any machine and any number of threads or Dask workers):
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numba
 import numpy as np
 from numba import njit, prange
 
+from baxter_redundancy._numba_cache import drop_stale
 from baxter_redundancy.kinematics import _fastw
 
-
-def _drop_stale_cache() -> None:
-    """Delete this module's numba cache files if _fastw.py is newer than they are.
-
-    numba keys a cached function on its own source file only; these kernels inline
-    _fastw's functions, so a change of _fastw would otherwise leave stale machine code.
-    """
-    try:
-        t = Path(_fastw.__file__).stat().st_mtime
-        for f in (Path(__file__).parent / "__pycache__").glob(f"{Path(__file__).stem}.*.nb[ic]"):
-            if f.stat().st_mtime < t:
-                f.unlink(missing_ok=True)
-    except OSError:  # pragma: no cover - read-only install or a concurrent clean-up
-        pass
-
-
-_drop_stale_cache()
+drop_stale(__file__, _fastw)
 
 # Prefixes per block: fixed (never derived from the thread count) so that the
 # floating-point block sums are the same on every machine.

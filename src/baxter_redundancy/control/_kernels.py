@@ -23,6 +23,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from baxter_redundancy import _numba_cache
+from baxter_redundancy.kinematics import _kernels, _so3
 from baxter_redundancy.kinematics._kernels import (
     frames_one,
     gram_lower,
@@ -32,6 +34,8 @@ from baxter_redundancy.kinematics._kernels import (
     tool_pose,
 )
 from baxter_redundancy.kinematics._so3 import so3_log
+
+_numba_cache.drop_stale(__file__, _kernels, _so3)
 
 # ---- cfg layout -------------------------------------------------------------------
 DT = 0  # control period (s): the command is held for dt
