@@ -140,6 +140,8 @@ class Arm:
     ) -> NDArray[np.float64] | Any:
         """w of configurations (...,7); the vectorised batch kernel for ``axes="all"``."""
         if axes == "all":
+            if self.chain.is_single(q):  # one configuration: the fused one-call kernel
+                return float(_chain.state(self.chain, q, check_limits=check_limits).w)
             w = _chain.manipulability_of_configurations(self.chain, q, check_limits)
             return float(w) if w.ndim == 0 else w
         return manipulability(self.jacobian(q, axes=axes, check_limits=check_limits))
