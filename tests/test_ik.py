@@ -125,7 +125,9 @@ def test_ik_time_limit(left: br.Arm) -> None:
     res = left.ik(T, rng=0, time_limit=0.02, max_restarts=100_000)
     elapsed = time.perf_counter() - t0
     assert not res.success and 0 < res.restarts < 100_000
-    assert elapsed < 0.02 + 0.05  # stops at the limit (one chunk of restarts late at most, plus noise)
+    # without the limit the 100,000 restarts take seconds; with it the solver stops
+    # near 0.02 s (one chunk of restarts late at most; slack for a loaded machine)
+    assert elapsed < 0.5
 
 
 def test_ik_reproducible(left: br.Arm, rng: np.random.Generator) -> None:

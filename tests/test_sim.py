@@ -257,14 +257,11 @@ def test_runner_drives_any_robot_of_the_protocol() -> None:
     assert np.allclose(res.q, _run().q, atol=1e-12)
 
 
-def test_ten_seconds_at_one_kilohertz_is_fast() -> None:
-    import time
-
+def test_ten_seconds_at_one_kilohertz_runs_every_step() -> None:
+    """A 10 s run at 1 kHz takes all 10^4 steps and tracks the line (its speed is in
+    benchmarks/bench_control.py, not a timed test)."""
     ctl = Controller(ARM, Manipulability(), k1=5.0, dt=0.001)
     traj = Line.along(ARM, Q0, "y", "body", 0.04, 10.0)
-    run(SimulatedBaxter({"left": Q0}), "left", ctl, traj, duration=0.05)  # compile
-    t0 = time.perf_counter()
     res = run(SimulatedBaxter({"left": Q0}), "left", ctl, traj)
-    elapsed = time.perf_counter() - t0
     assert res.stats["steps"] == 10_000
-    assert elapsed < 1.5  # target 0.5 s (benchmarks/bench_control.py); slack for loaded CI machines
+    assert np.max(res.position_error) < 1e-3
