@@ -26,6 +26,12 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from baxter_redundancy import _numba_cache
+from baxter_redundancy.kinematics import _kernels
+from baxter_redundancy.kinematics._kernels import reduce_angle
+
+_numba_cache.drop_stale(__file__, _kernels)
+
 # Three-part Cody-Waite split of pi/2 (computed from 80 digits of pi): _PIO2_HI and
 # _PIO2_MID have at most 33 significant bits, so k * _PIO2_HI and k * _PIO2_MID are
 # exact for |k| < 2^20, and hi + mid + lo equals pi/2 to about 1e-37.
@@ -45,7 +51,11 @@ _C18 = -1 / 6402373705728000
 
 @njit(cache=True, inline="always")
 def sincos(x):  # pragma: no cover - compiled
-    """(sin x, cos x) to about 1 ulp for |x| < 1e5, branch-free (vectorisable)."""
+    """(sin x, cos x) to about 1 ulp for |x| < 1e5, branch-free (vectorisable).
+
+    Larger arguments must be reduced first (:func:`reduce_angle`): the three-part
+    Cody-Waite reduction is exact only while ``k * _PIO2_HI`` is.
+    """
     k = np.rint(x * _TWO_OVER_PI)
     r = ((x - k * _PIO2_HI) - k * _PIO2_MID) - k * _PIO2_LO
     r2 = r * r
@@ -246,7 +256,7 @@ def w7_many(Q, dh, tool_xyz, reduced, out):  # pragma: no cover - compiled
         for j in range(7):
             skip = reduced and (j == 0 or j == 6)
             for k in range(hi - lo):
-                C[j, k] = 0.0 if skip else Q[lo + k, j]
+                C[j, k] = 0.0 if skip else reduce_angle(Q[lo + k, j])
         w7_block(C, dh, tx, ty, tz, out[lo:hi])
 
 
@@ -261,10 +271,10 @@ def w7_columns(q2, q3, q4, q5, q6, dh, out):  # pragma: no cover - compiled
         C = np.empty((7, hi - lo))
         for k in range(hi - lo):
             C[0, k] = 0.0
-            C[1, k] = q2[lo + k]
-            C[2, k] = q3[lo + k]
-            C[3, k] = q4[lo + k]
-            C[4, k] = q5[lo + k]
-            C[5, k] = q6[lo + k]
+            C[1, k] = reduce_angle(q2[lo + k])
+            C[2, k] = reduce_angle(q3[lo + k])
+            C[3, k] = reduce_angle(q4[lo + k])
+            C[4, k] = reduce_angle(q5[lo + k])
+            C[5, k] = reduce_angle(q6[lo + k])
             C[6, k] = 0.0
         w7_block(C, dh, 0.0, 0.0, 0.0, out[lo:hi])

@@ -12,6 +12,8 @@ All kernels compile lazily on first call and are cached on disk (``cache=True``)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -19,6 +21,21 @@ from numba import njit
 OK = 0
 NOT_FINITE = 1
 OUT_OF_LIMITS = 2
+
+
+# Largest |joint angle| (rad) used as it is; beyond it an angle is first reduced to [-pi, pi].
+# The polynomial sincos of ._fastw is accurate to |x| ~ 1e5 only, and reducing here also
+# keeps ``q + offset`` from rounding away the offset for huge q.
+ANGLE_RANGE = 1e5
+
+
+@njit(cache=True, inline="always")
+def reduce_angle(x):  # pragma: no cover - compiled
+    """``x`` itself when |x| <= ANGLE_RANGE, else the angle in [-pi, pi] with the same sine and
+    cosine, from the C library's correctly reduced sin and cos (to an ulp, for any finite x)."""
+    if abs(x) <= ANGLE_RANGE:
+        return x
+    return math.atan2(math.sin(x), math.cos(x))
 
 
 @njit(cache=True)
@@ -46,7 +63,7 @@ def frames_one(q, dh, F):  # pragma: no cover - compiled
         sa = dh[i, 1]
         a = dh[i, 2]
         d = dh[i, 3]
-        th = q[i] + dh[i, 4]
+        th = reduce_angle(q[i]) + dh[i, 4]
         ct = np.cos(th)
         st = np.sin(th)
         # A_i = [[ct, -st, 0, a], [st ca, ct ca, -sa, -sa d], [st sa, ct sa, ca, ca d]]
