@@ -25,6 +25,8 @@ All kernels compile lazily on first call and are cached on disk (``cache=True``)
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
@@ -42,6 +44,9 @@ INFO_ITERS = 2  # LM iterations used (all attempts)
 INFO_ATTEMPTS = 3  # attempts made (1 + restarts)
 INFO_COST = 4  # best residual norm used for "closest configuration"
 INFO_SIZE = 5
+
+# Position error (m) above which the LM step uses the error scaled to this length.
+FAR = 1e3
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _MIX1 = np.uint64(0xBF58476D1CE4E5B9)
@@ -76,7 +81,9 @@ def evaluate(q, Tt, dh, tool, F, T, e, position_only):  # pragma: no cover - com
     dp, th = pose_error(T, Tt, e)
     if position_only:
         return dp, dp, th
-    return np.sqrt(dp * dp + th * th), dp, th
+    if dp < 1e150:
+        return np.sqrt(dp * dp + th * th), dp, th
+    return math.hypot(dp, th), dp, th  # dp * dp would overflow
 
 
 @njit(cache=True)
@@ -141,6 +148,7 @@ def lm_attempt(
     y = np.empty(6)
     dq = np.empty(n)
     qn = np.empty(n)
+    es = np.empty(6)
     cost, dp, th = evaluate(q, Tt, dh, tool, F, T, e, position_only)
     lam = 1e-3
     it = 0
@@ -150,7 +158,13 @@ def lm_attempt(
             return True, cost, dp, th, it
         it += 1
         jacobian_one(F, T[:3, 3], J)
-        if not dls_step(J, e, m, lam, A, y, dq):
+        # A target far beyond reach (|dp| > FAR m): only the direction of the step
+        # matters (the trust region caps its length), so the error is scaled down,
+        # which keeps the step finite for any finite target.
+        g = FAR / dp if dp > FAR else 1.0
+        for r in range(6):
+            es[r] = e[r] * g
+        if not dls_step(J, es, m, lam, A, y, dq):
             lam *= 10.0
             continue
         # Active set: a joint at a limit whose step points out of the range is locked
@@ -165,7 +179,7 @@ def lm_attempt(
                         locked = True
             if not locked:
                 break
-            if not dls_step(J, e, m, lam, A, y, dq):
+            if not dls_step(J, es, m, lam, A, y, dq):
                 break
         # Trust region in joint space: cap the step length (rad).
         s = 0.0
@@ -237,7 +251,8 @@ def solve_one(
         )
         info[INFO_ITERS] += it
         info[INFO_ATTEMPTS] += 1
-        if ok or cost < info[INFO_COST]:
+        # the first attempt is always recorded, so the residuals are never left unset
+        if ok or cost < info[INFO_COST] or info[INFO_ATTEMPTS] == 1:
             info[INFO_COST] = cost
             info[INFO_POS_ERR] = dp
             info[INFO_ROT_ERR] = th
@@ -297,6 +312,73 @@ def solve_many(
             Q_best[k],
             infos[k],
         )
+
+
+@njit(cache=True)
+def init_many(seed, states, infos, ok):  # pragma: no cover - compiled
+    """Prepare :func:`solve_many_chunk`: stream ``k`` of ``seed`` in ``states[k]``, empty infos."""
+    for k in range(states.shape[0]):
+        stream_state(seed, k, states[k : k + 1])
+        infos[k, :] = 0.0
+        infos[k, INFO_COST] = np.inf
+        ok[k] = False
+
+
+@njit(cache=True, parallel=True)
+def solve_many_chunk(
+    Tts,
+    Q0,
+    use_q0,
+    dh,
+    tool,
+    lower,
+    upper,
+    position_only,
+    tol_p,
+    tol_r,
+    max_iter,
+    chunk,
+    max_attempts,
+    max_step,
+    states,
+    Q_best,
+    infos,
+    ok,
+):  # pragma: no cover - compiled
+    """Up to ``chunk`` more attempts for each unsolved target of ``Tts`` (N, 4, 4), in parallel.
+
+    Called repeatedly (from Python, so that Ctrl-C is seen between calls) after
+    :func:`init_many`; target ``k`` continues its own stream ``states[k]``, so the answers
+    equal those of :func:`solve_many` and do not depend on the thread count.
+    Returns the number of targets still unsolved with attempts left.
+    """
+    N = Tts.shape[0]
+    left = np.zeros(N, dtype=np.int64)
+    for k in prange(N):
+        done = int(infos[k, INFO_ATTEMPTS])
+        if ok[k] or done >= max_attempts:
+            continue
+        ok[k] = solve_one(
+            Tts[k],
+            Q0[k],
+            use_q0 and done == 0,
+            dh,
+            tool,
+            lower,
+            upper,
+            position_only,
+            tol_p,
+            tol_r,
+            max_iter,
+            min(chunk, max_attempts - done),
+            max_step,
+            states[k : k + 1],
+            Q_best[k],
+            infos[k],
+        )
+        if not ok[k] and infos[k, INFO_ATTEMPTS] < max_attempts:
+            left[k] = 1
+    return left.sum()
 
 
 @njit(cache=True)

@@ -45,6 +45,16 @@ __all__ = ["IKOptions", "IKResult", "IKResults", "check_pose", "ik", "ik_many", 
 RngLike = int | np.random.Generator | None
 
 
+def _positive_number(v: object) -> bool:
+    """A real, finite, positive number (not a bool, a string or a complex)."""
+    return (
+        isinstance(v, int | float | np.integer | np.floating)
+        and not isinstance(v, bool | np.bool_)
+        and bool(np.isfinite(v))
+        and v > 0  # type: ignore[operator]
+    )
+
+
 @dataclass(frozen=True)
 class IKOptions:
     """Solver settings.
@@ -68,16 +78,24 @@ class IKOptions:
 
     def __post_init__(self) -> None:
         for name in ("tol", "tol_rot", "max_step"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
-                raise InputError(f"IK option {name} must be a positive number, got {v!r}")
+            if not _positive_number(getattr(self, name)):
+                raise InputError(
+                    f"IK option {name} must be a positive finite number, got {getattr(self, name)!r}"
+                )
         for name in ("max_iter", "max_restarts"):
             v = getattr(self, name)
-            if not isinstance(v, int | np.integer) or v < 0 or (name == "max_iter" and v == 0):
-                raise InputError(f"IK option {name} must be a non-negative integer, got {v!r}")
-        if self.time_limit is not None and not (np.isfinite(self.time_limit) and self.time_limit > 0):
+            if (
+                not isinstance(v, int | np.integer)
+                or isinstance(v, bool)
+                or v < 0
+                or (name == "max_iter" and v == 0)
+            ):
+                want = "a positive integer" if name == "max_iter" else "a non-negative integer"
+                raise InputError(f"IK option {name} must be {want}, got {v!r}")
+        if self.time_limit is not None and not _positive_number(self.time_limit):
             raise InputError(
-                f"IK option time_limit must be positive seconds or None, got {self.time_limit!r}"
+                f"IK option time_limit must be a positive finite number of seconds or None, "
+                f"got {self.time_limit!r}"
             )
 
 
@@ -237,6 +255,11 @@ def _seed_int(rng: RngLike) -> int:
 
 _DEFAULT = IKOptions()
 
+# Attempts per compiled call of a solve without a time limit (a chunk takes ~1 ms, so
+# Ctrl-C is seen promptly); ik_many bounds the attempts per parallel call by _MANY_WORK.
+_CHUNK = 32
+_MANY_WORK = 2048
+
 
 @lru_cache(maxsize=64)
 def _cached_options(items: tuple[tuple[str, object], ...]) -> IKOptions:
@@ -303,15 +326,18 @@ def ik(
     info[_K.INFO_COST] = np.inf
     args = (c.dh, c.T_flange_tool, c.lower, c.upper, bool(position_only), opt.tol, opt.tol_rot, opt.max_iter)
     attempts = 1 + opt.max_restarts
-    if opt.time_limit is None:
-        ok = _K.solve_one(T, q0, True, *args, attempts, opt.max_step, state, qb, info)
-    else:
-        deadline = time.perf_counter() + opt.time_limit
-        ok = _K.solve_one(T, q0, True, *args, 1, opt.max_step, state, qb, info)
-        while not ok and info[_K.INFO_ATTEMPTS] < attempts and time.perf_counter() < deadline:
-            # restarts in small chunks: a chunk is ~0.1 ms, the limit is checked between chunks
-            chunk = int(min(4, attempts - info[_K.INFO_ATTEMPTS]))
-            ok = _K.solve_one(T, q0, False, *args, chunk, opt.max_step, state, qb, info)
+    # Restarts run in chunks of compiled attempts (one attempt is at most max_iter LM
+    # iterations, ~30 us at the default): between chunks Python sees Ctrl-C
+    # (KeyboardInterrupt) and checks the time limit. The answer does not depend on the
+    # chunking (the random stream carries over).
+    deadline = None if opt.time_limit is None else time.perf_counter() + opt.time_limit
+    per_chunk = _CHUNK if deadline is None else 4
+    ok = _K.solve_one(T, q0, True, *args, 1, opt.max_step, state, qb, info)
+    while not ok and info[_K.INFO_ATTEMPTS] < attempts:
+        if deadline is not None and time.perf_counter() >= deadline:
+            break
+        chunk = int(min(per_chunk, attempts - info[_K.INFO_ATTEMPTS]))
+        ok = _K.solve_one(T, q0, False, *args, chunk, opt.max_step, state, qb, info)
     return IKResult(
         bool(ok),
         qb,
@@ -351,26 +377,37 @@ def ik_many(
     Qb = Q0.copy()
     infos = np.zeros((N, _K.INFO_SIZE))
     ok = np.zeros(N, dtype=np.bool_)
-    if N:
-        _K.solve_many(
-            Ts,
-            Q0,
-            True,
-            c.dh,
-            c.T_flange_tool,
-            c.lower,
-            c.upper,
-            bool(position_only),
-            opt.tol,
-            opt.tol_rot,
-            opt.max_iter,
-            1 + opt.max_restarts,
-            opt.max_step,
-            _seed_int(rng),
-            Qb,
-            infos,
-            ok,
-        )
+    states = np.empty(N, dtype=np.uint64)
+    _K.init_many(_seed_int(rng), states, infos, ok)
+    # Slices of targets and rounds of a few attempts each, so that one compiled call
+    # does at most ~_MANY_WORK attempts and Ctrl-C is seen between calls; the answers
+    # equal one call of solve_many (each target continues its own random stream).
+    step = max(1, min(N, _MANY_WORK))
+    for lo in range(0, N, step):
+        sl = slice(lo, min(N, lo + step))
+        chunk = max(1, _MANY_WORK // (sl.stop - sl.start))
+        left = 1
+        while left:
+            left = _K.solve_many_chunk(
+                Ts[sl],
+                Q0[sl],
+                True,
+                c.dh,
+                c.T_flange_tool,
+                c.lower,
+                c.upper,
+                bool(position_only),
+                opt.tol,
+                opt.tol_rot,
+                opt.max_iter,
+                chunk,
+                1 + opt.max_restarts,
+                opt.max_step,
+                states[sl],
+                Qb[sl],
+                infos[sl],
+                ok[sl],
+            )
     return IKResults(
         ok,
         Qb,
@@ -389,7 +426,8 @@ def pose_errors(
     target pose(s) (..., 4, 4), recomputed from the arm's FK (an independent check)."""
     T = arm.fk(q, frame=frame, check_limits=False)
     Tt = np.asarray(T_target, dtype=np.float64)
-    dp = np.linalg.norm(Tt[..., :3, 3] - T[..., :3, 3], axis=-1)
+    d = Tt[..., :3, 3] - T[..., :3, 3]
+    dp = np.hypot(np.hypot(d[..., 0], d[..., 1]), d[..., 2])  # no overflow for far targets
     Re = Tt[..., :3, :3] @ np.swapaxes(T[..., :3, :3], -1, -2)
     tr = np.trace(Re, axis1=-2, axis2=-1)
     v = np.stack(

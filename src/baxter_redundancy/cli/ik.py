@@ -58,7 +58,13 @@ def ik(
     ),
     out: str = typer.Option("ik-out", "--out", help="folder for --all-postures output"),
     rng: int = typer.Option(0, "--rng", help="seed of the random restarts (reproducible)"),
-    tol: float = typer.Option(1e-9, "--tol", help="tolerance (m and rad)"),
+    tol: float = typer.Option(1e-9, "--tol", help="tolerance (m and rad), > 0"),
+    max_restarts: int = typer.Option(
+        200, "--max-restarts", help="random restarts after the first attempt, >= 0"
+    ),
+    time_limit: float = typer.Option(
+        None, "--time-limit", help="wall-clock limit of the solve (s), > 0; default: none"
+    ),
 ) -> None:
     """Solve IK for a tool pose and print the solution with its manipulability w.
 
@@ -76,12 +82,26 @@ def ik(
         raise fail(f"--frame must be 'base' or 'body', got {frame!r}")
     if all_postures and position_only:
         raise fail("--all-postures traces the self-motion of a full 6D pose; drop --position-only")
+    import math
+
+    from baxter_redundancy.analysis.ik import IKOptions
+
+    if not (math.isfinite(tol) and tol > 0):
+        raise fail(f"--tol must be a positive finite number (m and rad), got {tol!r}")
+    if max_restarts < 0:
+        raise fail(f"--max-restarts must be >= 0, got {max_restarts}")
+    if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):
+        raise fail(f"--time-limit must be a positive finite number of seconds, got {time_limit!r}")
+    opts = IKOptions(tol=tol, tol_rot=tol, max_restarts=max_restarts, time_limit=time_limit)
     try:
         a = br.baxter.arm(arm, tool=tool)
         T = pose_matrix(pose)
-        res = a.ik(T, position_only=position_only, frame=frame, rng=rng, tol=tol, tol_rot=tol)  # type: ignore[arg-type]
+        res = a.ik(T, position_only=position_only, frame=frame, rng=rng, options=opts)  # type: ignore[arg-type]
     except br.BaxterRedundancyError as exc:
         raise fail(str(exc)) from exc
+    except KeyboardInterrupt:
+        typer.echo("interrupted: nothing written", err=True)
+        raise typer.Exit(code=130) from None
     con = Console()
     st = a.state(res.q)
     sv = np.linalg.svd(st.J, compute_uv=False)
@@ -99,7 +119,13 @@ def ik(
         raise typer.Exit(code=1)
     if not all_postures:
         return
-    _all_postures(a, T if frame == "base" else np.linalg.inv(a.T_body_base) @ T, res.q, Path(out), rng, con)
+    try:
+        _all_postures(
+            a, T if frame == "base" else np.linalg.inv(a.T_body_base) @ T, res.q, Path(out), rng, con
+        )
+    except KeyboardInterrupt:
+        typer.echo("interrupted", err=True)
+        raise typer.Exit(code=130) from None
 
 
 def _all_postures(a, T, q, out: Path, rng: int, con) -> None:

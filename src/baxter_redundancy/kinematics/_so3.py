@@ -6,6 +6,8 @@ solver, the self-motion tracer and the posture teaching.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -113,7 +115,11 @@ def pose_error(T, Tt, e):  # pragma: no cover - compiled
     e[3] = x
     e[4] = y
     e[5] = z
-    dp = np.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    s = e[0] * e[0] + e[1] * e[1] + e[2] * e[2]
+    if s < 1e300:
+        dp = np.sqrt(s)
+    else:  # |dp| beyond ~1e150 m: the squares overflow, hypot does not
+        dp = math.hypot(math.hypot(e[0], e[1]), e[2])
     return dp, th
 
 

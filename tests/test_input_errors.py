@@ -1,0 +1,225 @@
+"""Issue 8, items 10-13 (inputs): every bad input gets a clear, typed error; far targets and huge
+angles give true answers; long IK solves can be interrupted."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import baxter_redundancy as br
+from baxter_redundancy.analysis.ik import IKOptions, ik_many, pose_errors
+from baxter_redundancy.errors import InputError
+
+SRC = str(Path(__file__).resolve().parents[1] / "src")
+
+
+@pytest.fixture(scope="module")
+def left() -> br.Arm:
+    return br.baxter.left_arm()
+
+
+def _cli(*args: str):
+    from baxter_redundancy.cli import app
+
+    return CliRunner().invoke(app, list(args))
+
+
+def _one_error_line(r) -> str:
+    """The CLI's stderr (CliRunner mixes it into output): exactly one line, starting 'error: '."""
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert r.exit_code == 2, r.output
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
+    assert r.exception is None or isinstance(r.exception, SystemExit)
+    return lines[0]
+
+
+# ---- 10. IK: far targets, options, Ctrl-C -----------------------------------------------
+
+
+@pytest.mark.parametrize("distance", [1e3, 1e155, 1e300])
+@pytest.mark.parametrize("position_only", [False, True])
+def test_ik_far_target_reports_true_residual(left: br.Arm, distance: float, position_only: bool) -> None:
+    # old code: a target 1e155 m away gave position_error 0.0 (the squared cost overflowed to
+    # inf, so no attempt was ever recorded as the best)
+    T = np.eye(4)
+    T[0, 3] = distance
+    r = left.ik(T, rng=0, position_only=position_only, max_restarts=3)
+    assert not r.success
+    dp, th = pose_errors(left, r.q, T)
+    assert np.isfinite(r.position_error) and np.isfinite(r.orientation_error)
+    assert r.position_error == pytest.approx(float(dp), rel=1e-12)
+    assert r.position_error >= distance - 2.0  # the arm reaches ~1.1 m
+    assert r.orientation_error == pytest.approx(float(th), abs=1e-9)
+    assert np.all(r.q >= left.lower) and np.all(r.q <= left.upper)
+
+
+def test_ik_many_far_target_reports_true_residual(left: br.Arm) -> None:
+    T = np.broadcast_to(np.eye(4), (3, 4, 4)).copy()
+    T[:, 1, 3] = [1e10, 1e155, 1e300]
+    R = ik_many(left, T, rng=0, max_restarts=2)
+    assert not R.success.any()
+    np.testing.assert_allclose(R.position_error, [1e10, 1e155, 1e300], rtol=1e-9)
+
+
+def test_ik_refuses_non_finite_target(left: br.Arm) -> None:
+    T = np.eye(4)
+    T[2, 3] = np.inf
+    with pytest.raises(InputError, match="T_target contains NaN or infinite"):
+        left.ik(T)
+
+
+def test_ik_many_chunking_gives_the_same_answers(left: br.Arm) -> None:
+    """The Python-level rounds of ik_many (interruptible) equal one call of the old kernel."""
+    from baxter_redundancy.analysis import _ik_kernels as K
+
+    rng = np.random.default_rng(3)
+    Ts = left.fk(rng.uniform(left.lower, left.upper, (40, 7)))
+    Ts[:5, 0, 3] += 2.0  # unreachable: all restarts used
+    R = ik_many(left, Ts, rng=11, max_restarts=30)
+    c = left.chain
+    Q0 = np.ascontiguousarray(np.broadcast_to(0.5 * (left.lower + left.upper), (40, 7)))
+    Qb, infos, ok = Q0.copy(), np.zeros((40, K.INFO_SIZE)), np.zeros(40, dtype=bool)
+    from baxter_redundancy.analysis.ik import _seed_int
+
+    K.solve_many(
+        Ts, Q0, True, c.dh, c.T_flange_tool, c.lower, c.upper, False, 1e-6, 1e-6, 25, 31, 2.0,
+        _seed_int(11), Qb, infos, ok,
+    )  # fmt: skip
+    np.testing.assert_array_equal(R.success, ok)
+    np.testing.assert_array_equal(R.q, Qb)
+    np.testing.assert_array_equal(R.restarts, infos[:, K.INFO_ATTEMPTS] - 1)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "rule"),
+    [
+        ("time_limit", "1", "time_limit must be a positive finite number of seconds or None, got '1'"),
+        ("time_limit", float("nan"), "time_limit must be a positive finite number of seconds"),
+        ("time_limit", 1j, "time_limit must be a positive finite number of seconds or None, got 1j"),
+        ("tol", "1e-6", "tol must be a positive finite number, got '1e-6'"),
+        ("tol", True, "tol must be a positive finite number, got True"),
+        ("max_step", float("inf"), "max_step must be a positive finite number, got inf"),
+        ("max_restarts", 2.5, "max_restarts must be a non-negative integer, got 2.5"),
+        ("max_iter", 0, "max_iter must be a positive integer, got 0"),
+    ],
+)
+def test_ik_options_typed_errors(left: br.Arm, field: str, value: object, rule: str) -> None:
+    T = left.fk(left.pose("neutral"))
+    with pytest.raises(InputError) as ei:
+        left.ik(T, **{field: value})
+    assert rule in str(ei.value) and "\n" not in str(ei.value)
+    with pytest.raises(InputError):
+        IKOptions(**{field: value})  # type: ignore[arg-type]
+
+
+_SLOW_IK = """
+import sys, numpy as np, baxter_redundancy as br
+arm = br.baxter.left_arm()
+T = np.eye(4); T[0, 3] = 5.0  # unreachable: every restart is used
+arm.ik(T, rng=0, max_restarts=40)  # compile / load the kernels
+print("ready", flush=True)
+try:
+    arm.ik(T, rng=0, max_restarts=10**12)
+except KeyboardInterrupt:
+    print("KeyboardInterrupt", flush=True)
+    sys.exit(7)
+sys.exit(0)
+"""
+
+
+def _interrupt(cmd: list[str], ready_line: str | None, settle: float) -> tuple[int, str, str, float]:
+    env = {**os.environ, "PYTHONPATH": SRC + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        if ready_line is not None:
+            assert p.stdout is not None
+            assert p.stdout.readline().strip() == ready_line
+        time.sleep(settle)
+        assert p.poll() is None, "the solve ended before it was interrupted"
+        t0 = time.perf_counter()
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=10)
+        return p.returncode, out, err, time.perf_counter() - t0
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.wait()
+
+
+def test_ik_api_is_interruptible() -> None:
+    # old code: one compiled call ran all 10**12 attempts; SIGINT was never seen
+    rc, out, _err, dt = _interrupt([sys.executable, "-c", _SLOW_IK], "ready", 0.5)
+    assert rc == 7 and "KeyboardInterrupt" in out
+    assert dt < 2.0
+
+
+def test_ik_cli_is_interruptible_exit_130() -> None:
+    cmd = [
+        sys.executable,
+        "-c",
+        "import sys; from baxter_redundancy.cli import main; sys.argv[0] = 'baxter-redundancy'; main()",
+        "ik", "--pose", "5", "0", "0", "0", "0", "0", "1", "--max-restarts", str(10**12),
+    ]  # fmt: skip
+    rc, _out, err, dt = _interrupt(cmd, None, 4.0)
+    assert rc == 130, err
+    assert dt < 2.0
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("args", "text"),
+    [
+        (["--tol", "nan"], "--tol must be a positive finite number (m and rad), got nan"),
+        (["--tol", "0"], "--tol must be a positive finite number (m and rad), got 0.0"),
+        (["--max-restarts", "-1"], "--max-restarts must be >= 0, got -1"),
+        (["--time-limit", "inf"], "--time-limit must be a positive finite number of seconds, got inf"),
+    ],
+)
+def test_ik_cli_option_errors(args: list[str], text: str) -> None:
+    r = _cli("ik", "--pose", "0.5", "0", "0", "0", "0", "0", "1", *args)
+    assert text in _one_error_line(r)
+
+
+# ---- 11. batched manipulability of huge angles ------------------------------------------
+
+
+def _reference_w(arm: br.Arm, Q: np.ndarray) -> np.ndarray:
+    """w from the general kernel at the angles reduced by numpy's (correctly reduced) sin/cos."""
+    return arm.state(np.arctan2(np.sin(Q), np.cos(Q)), check_limits=False).w
+
+
+@pytest.mark.parametrize("scale", [1e6, 1e8, 1e11, 1e15, 1e100, 1e300, -1e300])
+def test_batched_w_of_huge_angles(left: br.Arm, scale: float) -> None:
+    # old code: relative error 1e-4 at 1e11 rad, 0.6 at 1e15, NaN at 1e300
+    rng = np.random.default_rng(5)
+    Q = rng.uniform(left.lower, left.upper, (64, 7)) + scale
+    Q[::2] *= -1.0
+    ref = _reference_w(left, Q)
+    wb = left.manipulability(Q, check_limits=False)
+    ws = np.array([left.manipulability(q, check_limits=False) for q in Q])
+    assert np.isfinite(wb).all()
+    np.testing.assert_allclose(wb, ref, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(ws, ref, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(wb, ws, rtol=1e-9, atol=1e-12)
+
+
+def test_batched_w_unchanged_in_range(left: br.Arm) -> None:
+    rng = np.random.default_rng(6)
+    Q = rng.uniform(left.lower, left.upper, (256, 7))
+    np.testing.assert_allclose(left.manipulability(Q), left.state(Q).w, rtol=1e-12, atol=1e-14)
+
+
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+def test_batched_w_refuses_non_finite(left: br.Arm, bad: float) -> None:
+    Q = np.tile(left.pose("neutral"), (4, 1))
+    Q[2, 3] = bad
+    with pytest.raises(InputError, match=rf"joint left_e1 is {bad!s}.*configuration 2 of the batch.*finite"):
+        left.manipulability(Q, check_limits=False)
