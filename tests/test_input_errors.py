@@ -3,6 +3,7 @@ angles give true answers; long IK solves can be interrupted."""
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -223,3 +224,78 @@ def test_batched_w_refuses_non_finite(left: br.Arm, bad: float) -> None:
     Q[2, 3] = bad
     with pytest.raises(InputError, match=rf"joint left_e1 is {bad!s}.*configuration 2 of the batch.*finite"):
         left.manipulability(Q, check_limits=False)
+
+
+# ---- 12. search grid: counted, not materialised; clear refusals -------------------------
+
+
+def test_grid_is_counted_without_materialising(left: br.Arm, monkeypatch: pytest.MonkeyPatch) -> None:
+    from baxter_redundancy.analysis import search as S
+
+    spec = S.make_grid(left, 2.0)
+    n = spec.n_chunks
+    assert n == len(spec.chunks()) and n > 10_000
+    monkeypatch.setattr(S.GridSpec, "chunks", lambda self: pytest.fail("chunks() materialised"))
+    assert spec.n_chunks == n
+    assert S.estimate(spec, sample_evaluations=20_000)["evaluations"] == spec.evaluations
+    # the counts are products of per-joint counts
+    c = [
+        math.floor((u - lo) / math.radians(2.0) + 1e-9) + 1
+        for lo, u in zip(left.lower, left.upper, strict=True)
+    ]
+    assert spec.counts(0).tolist() == c
+    assert spec.evaluations == sum(math.prod(spec.counts(o)[1:6].tolist()) for o in range(8))
+
+
+def test_search_dry_run_fine_step_is_fast_and_refused_cleanly() -> None:
+    # old code: over a minute and 7 GB, then MemoryError
+    t = time.perf_counter()
+    r = _cli("search", "--dry-run", "--step", "0.5")
+    line = _one_error_line(r)
+    assert time.perf_counter() - t < 10.0
+    assert "--chunk-size 4194304" in line and "1.85e+14 w evaluations" in line and "maximum 2,000,000" in line
+
+
+@pytest.mark.parametrize(
+    ("args", "text"),
+    [
+        (["--step", "1e-300"], "--step 1e-300 deg: the grid would need about 1e1512 w evaluations"),
+        (["--step", "0.01"], "above the maximum 1e+15; use a larger step"),
+        (["--step", "nan"], "--step must be a positive finite number of degrees, got nan"),
+        (["--step", "-1"], "--step must be a positive finite number of degrees, got -1.0"),
+        (["--top", "100000000"], "--top must be between 1 and 1,000"),
+        (["--top", "0"], "--top must be between 1 and 1,000 (best and worst configurations kept), got 0"),
+        (["--chunk-size", "0"], "--chunk-size must be >= 1, got 0"),
+    ],
+)
+def test_search_cli_refusals(args: list[str], text: str, tmp_path: Path) -> None:
+    r = _cli("search", "--dry-run", "--out", str(tmp_path / "s"), *args)
+    assert text in _one_error_line(r)
+    assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize(
+    ("kw", "text"),
+    [
+        ({"step_deg": 1e-300}, "step 1e-300 deg: the grid would need about 1e1512 w evaluations"),
+        ({"top_k": 10**8}, "top_k must be between 1 and 1,000, got 100000000"),
+        ({"top_k": "10"}, "top_k must be an integer >= 1, got '10'"),
+        ({"top_k": 2.5}, "top_k must be an integer >= 1, got 2.5"),
+        ({"nbins": 1 << 30}, "nbins must be between 1 and 16,777,216"),
+        ({"chunk_size": None}, "chunk_size must be an integer >= 1, got None"),
+    ],
+)
+def test_make_grid_refusals(left: br.Arm, kw: dict, text: str) -> None:
+    from baxter_redundancy.analysis.search import make_grid
+
+    with pytest.raises(br.ConfigError) as ei:
+        make_grid(left, **kw)
+    assert text in str(ei.value)
+
+
+def test_gridspec_direct_construction_refuses_absurd_step(left: br.Arm) -> None:
+    from baxter_redundancy.analysis.search import GridSpec
+
+    with pytest.raises(br.ConfigError, match="the grid would need about 1e"):
+        GridSpec("left", "hand", left.joint_names, left.lower, left.upper, left.chain.dh,
+                 np.zeros(3), 1e-300, (0.0,))  # fmt: skip

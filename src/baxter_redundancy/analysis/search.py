@@ -35,7 +35,7 @@ import os
 import tempfile
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -82,6 +82,41 @@ DEFAULT_NBINS = 1 << 16
 DEFAULT_CHUNK = 1 << 22  # configurations per chunk
 _FORMAT = 1  # bump when the chunk file layout or the maths changes
 
+# Bounds of a search (checked before anything is allocated):
+# - MAX_EVALUATIONS: 1e15 w evaluations is about a year at 30 M/s on one machine (a 0.5-degree
+#   grid is 1.9e14); beyond it a grid is a typo, not a plan.
+# - MAX_CHUNKS: the chunk list lives in memory (~100 B a chunk) and every chunk is one checkpoint
+#   file; two million chunks (a 1-degree grid at the default chunk size is 1.4 million) is the
+#   limit, a finer grid needs a larger chunk size.
+# - MAX_TOP_K: each chunk keeps top_k best and worst per block of prefixes; the refinement uses
+#   a handful of them, so a thousand is ample.
+# - MAX_NBINS: the histogram is one row of nbins counts per thread.
+MAX_EVALUATIONS = 10**15
+MAX_CHUNKS = 2_000_000
+MAX_TOP_K = 1000
+MAX_NBINS = 1 << 24
+
+
+def _joint_counts(
+    lower: NDArray[np.float64], upper: NDArray[np.float64], step: float, off: float
+) -> tuple[int, ...]:
+    """Number of grid values of each joint for one offset, by arithmetic (nothing allocated)."""
+    out = []
+    for lo, hi in zip(lower, upper, strict=True):
+        span = float(hi) - float(lo) - off
+        out.append(0 if span < 0 else math.floor(span / step + 1e-9) + 1)
+    return tuple(out)
+
+
+def _big(n: int) -> str:
+    """A huge integer in short scientific notation (also beyond the float range)."""
+    return f"{n:.3g}" if n < 10**300 else f"about 1e{len(str(n)) - 1}"
+
+
+def _grid_evaluations(counts: Sequence[Sequence[int]], brute_force: bool) -> int:
+    e = (0, 1, 2, 3, 4, 5, 6) if brute_force else (1, 2, 3, 4, 5)
+    return sum(math.prod(c[j] for j in e) for c in counts)
+
 
 # --------------------------------------------------------------------------- grid
 @dataclass(frozen=True, eq=False)
@@ -118,15 +153,23 @@ class GridSpec:
     w_bound: float = 1.0
     chunk_size: int = DEFAULT_CHUNK
     _values: tuple[tuple[NDArray[np.float64], ...], ...] = field(init=False, repr=False)
+    _counts: tuple[tuple[int, ...], ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        # count first (arithmetic), so that an absurd grid is refused before anything is allocated
+        counts = tuple(_joint_counts(self.lower, self.upper, self.step, off) for off in self.offsets)
+        n = _grid_evaluations(counts, self.brute_force)
+        if n > MAX_EVALUATIONS:
+            raise ConfigError(
+                f"step {math.degrees(self.step):g} deg: the grid would need {_big(n)} w evaluations, "
+                f"above the maximum {MAX_EVALUATIONS:.0e}; use a larger step"
+            )
+        object.__setattr__(self, "_counts", counts)
         vals = []
-        for off in self.offsets:
+        for off, cnt in zip(self.offsets, counts, strict=True):
             per = []
             for j in range(7):
-                span = self.upper[j] - self.lower[j] - off
-                n = 0 if span < 0 else math.floor(span / self.step + 1e-9) + 1
-                v = self.lower[j] + off + self.step * np.arange(n)
+                v = self.lower[j] + off + self.step * np.arange(cnt[j])
                 per.append(np.minimum(v, self.upper[j]))
             vals.append(tuple(per))
         object.__setattr__(self, "_values", tuple(vals))
@@ -138,12 +181,12 @@ class GridSpec:
 
     def counts(self, o: int) -> NDArray[np.int64]:
         """Number of grid values of each joint for offset ``o``, (7,)."""
-        return np.array([len(v) for v in self._values[o]], dtype=np.int64)
+        return np.array(self._counts[o], dtype=np.int64)
 
     @property
     def cases(self) -> int:
         """Exact number of 7-joint configurations of the grid (all offsets)."""
-        return int(sum(int(np.prod(self.counts(o), dtype=object)) for o in range(len(self.offsets))))
+        return sum(math.prod(c) for c in self._counts)
 
     @property
     def cases_offset0_estimate(self) -> int:
@@ -158,8 +201,7 @@ class GridSpec:
     @property
     def evaluations(self) -> int:
         """Number of w evaluations the search performs."""
-        e = list(self.enumerated)
-        return int(sum(int(np.prod(self.counts(o)[e], dtype=object)) for o in range(len(self.offsets))))
+        return _grid_evaluations(self._counts, self.brute_force)
 
     def weight(self, o: int) -> int:
         """Grid configurations each evaluation stands for (n_1 * n_7 when reduced)."""
@@ -176,19 +218,30 @@ class GridSpec:
         ja, jb = e[-2], e[-1]
         return pre, tuple(int(c[j]) for j in pre), ja, jb, int(c[ja]), int(c[jb])
 
+    def _chunking(self, o: int) -> tuple[int, int]:
+        """(prefixes, prefixes per chunk) of offset ``o``; (0, 1) when it is empty."""
+        _pre, pre_ns, _, _, na, nb = self.layout(o)
+        L = na * nb
+        nprefix = math.prod(pre_ns) if L else 0
+        return nprefix, max(1, self.chunk_size // L) if L else 1
+
+    @property
+    def n_chunks(self) -> int:
+        """Number of chunks, by arithmetic (``len(chunks())`` without building the list)."""
+        return sum(-(-npre // per) for npre, per in (self._chunking(o) for o in range(len(self.offsets))))
+
+    def iter_chunks(self) -> Iterator[Chunk]:
+        """The chunks of the search, in their fixed merge order, one at a time."""
+        i = 0
+        for o in range(len(self.offsets)):
+            nprefix, per = self._chunking(o)
+            for plo in range(0, nprefix, per):
+                yield Chunk(i, o, plo, min(nprefix, plo + per))
+                i += 1
+
     def chunks(self) -> list[Chunk]:
         """The chunks of the search, in their fixed merge order."""
-        out: list[Chunk] = []
-        for o in range(len(self.offsets)):
-            _pre, pre_ns, _, _, na, nb = self.layout(o)
-            L = na * nb
-            nprefix = int(np.prod(pre_ns, dtype=object)) if L else 0
-            if nprefix == 0 or L == 0:
-                continue
-            per = max(1, self.chunk_size // L)
-            for plo in range(0, nprefix, per):
-                out.append(Chunk(len(out), o, plo, min(nprefix, plo + per)))
-        return out
+        return list(self.iter_chunks())
 
     # ---- identity ---------------------------------------------------------
     def describe(self) -> dict[str, Any]:
@@ -293,12 +346,17 @@ def make_grid(
         raise ConfigError("offsets must hold at least one value")
     if len(set(offs)) != len(offs):
         raise ConfigError(f"offsets must be distinct, got {offs}")
-    if int(top_k) < 1:
-        raise ConfigError(f"top_k must be >= 1, got {top_k}")
-    if int(chunk_size) < 1:
-        raise ConfigError(f"chunk_size must be >= 1, got {chunk_size}")
-    if int(nbins) < 1:
-        raise ConfigError(f"nbins must be >= 1, got {nbins}")
+    top_k = _count_option("top_k", top_k, MAX_TOP_K)
+    chunk_size = _count_option("chunk_size", chunk_size, None)
+    nbins = _count_option("nbins", nbins, MAX_NBINS)
+    lower, upper, step = np.array(arm.lower), np.array(arm.upper), math.radians(step_deg)
+    counts = [_joint_counts(lower, upper, step, math.radians(v)) for v in offs]
+    n_eval = _grid_evaluations(counts, bool(brute_force))
+    if n_eval > MAX_EVALUATIONS:
+        raise ConfigError(
+            f"step {step_deg:g} deg: the grid would need {_big(n_eval)} w evaluations "
+            f"({len(offs)} offsets), above the maximum {MAX_EVALUATIONS:.0e}; use a larger step"
+        )
     spec = GridSpec(
         arm_name=arm.name,
         tool=arm.tool,
@@ -315,9 +373,25 @@ def make_grid(
         w_bound=w_bound(arm),
         chunk_size=int(chunk_size),
     )
-    if spec.evaluations > 10**15:
-        raise ConfigError(f"step {step_deg:g} deg gives {spec.evaluations:.3g} evaluations: too many")
+    if spec.n_chunks > MAX_CHUNKS:
+        need = -(-spec.evaluations // MAX_CHUNKS)
+        raise ConfigError(
+            f"chunk_size {chunk_size}: the grid of {spec.evaluations:.3g} w evaluations would be "
+            f"{spec.n_chunks:,} chunks, above the maximum {MAX_CHUNKS:,}; use a chunk size of at least {need:,}"
+        )
     return spec
+
+
+def _count_option(name: str, value: object, maximum: int | None) -> int:
+    """An integer option >= 1 (and <= maximum), or a ConfigError naming it."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        if not (isinstance(value, float) and value.is_integer()):
+            raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
+    v = int(value)
+    if v < 1 or (maximum is not None and v > maximum):
+        rule = ">= 1" if maximum is None else f"between 1 and {maximum:,}"
+        raise ConfigError(f"{name} must be {rule}, got {value!r}")
+    return v
 
 
 # --------------------------------------------------------------------------- chunks
@@ -869,10 +943,9 @@ def estimate(spec: GridSpec, sample_evaluations: int = 2_000_000) -> dict[str, f
     Returns:
         {"cases", "evaluations", "sample_evaluations", "rate" (evaluations/s), "seconds"}.
     """
-    chunks = spec.chunks()
-    if not chunks:
+    c0 = next(spec.iter_chunks(), None)  # the list of all chunks is not needed
+    if c0 is None:
         raise ConfigError("the grid is empty: no offset fits inside the joint limits")
-    c0 = chunks[0]
     _, _, _, _, na, nb = spec.layout(c0.offset)
     L = na * nb
     evaluate_chunk(spec, Chunk(0, c0.offset, c0.plo, c0.plo + 1))  # compile / load the cache

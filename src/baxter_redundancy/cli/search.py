@@ -21,6 +21,9 @@ def _parse_offsets(text: str | None) -> list[float] | None:
         ) from None
 
 
+_OPTION = {"step": "--step", "chunk_size": "--chunk-size", "top_k": "--top"}
+
+
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
 def search(
     ctx: typer.Context,
@@ -80,6 +83,16 @@ def search(
     if extra:
         offsets = " ".join([offsets, *extra])
     offs = _parse_offsets(offsets)
+    from baxter_redundancy.analysis.search import MAX_TOP_K
+
+    if not 1 <= top <= MAX_TOP_K:
+        raise fail(
+            f"--top must be between 1 and {MAX_TOP_K:,} (best and worst configurations kept), got {top}"
+        )
+    if chunk_size < 1:
+        raise fail(f"--chunk-size must be >= 1, got {chunk_size}")
+    if not (math.isfinite(step) and step > 0):
+        raise fail(f"--step must be a positive finite number of degrees, got {step!r}")
     try:
         a = br.baxter.arm(arm, tool=tool)
         spec = S.make_grid(a, step, offs, brute_force=brute_force, top_k=top, chunk_size=chunk_size)
@@ -90,7 +103,9 @@ def search(
         if scheduler is not None and "://" not in scheduler:
             raise br.ConfigError(f"--scheduler must be an address like tcp://HOST:PORT, got {scheduler!r}")
     except br.BaxterRedundancyError as exc:
-        raise fail(str(exc)) from exc
+        # name the command-line option of make_grid's argument
+        msg = re.sub(r"^(step|chunk_size|top_k)\b", lambda m: _OPTION[m.group(1)], str(exc))
+        raise fail(msg) from exc
 
     mode = (
         "brute force (all 7 joints)"
@@ -101,7 +116,7 @@ def search(
         f"grid: step {step:g} deg, offsets {[round(math.degrees(o), 6) for o in spec.offsets]} deg, {mode}\n"
         f"configurations: {spec.cases:,} exact (the thesis estimated {S.THESIS_CASES:,} = "
         f"{len(spec.offsets)} offsets x the offset-0 grid of {spec.cases_offset0_estimate // len(spec.offsets):,}); "
-        f"w evaluations: {spec.evaluations:,} in {len(spec.chunks())} chunks"
+        f"w evaluations: {spec.evaluations:,} in {spec.n_chunks:,} chunks"
     )
     if dry_run:
         est = S.estimate(spec)
