@@ -299,3 +299,122 @@ def test_gridspec_direct_construction_refuses_absurd_step(left: br.Arm) -> None:
     with pytest.raises(br.ConfigError, match="the grid would need about 1e"):
         GridSpec("left", "hand", left.joint_names, left.lower, left.upper, left.chain.dh,
                  np.zeros(3), 1e-300, (0.0,))  # fmt: skip
+
+
+# ---- 13. config ranges, q0 conflicts, degree edge, complex, typed errors ------------------
+
+
+@pytest.mark.parametrize(
+    ("table", "key", "value"),
+    [
+        ("trajectory", "goal", [1e300, 0.0, 0.0]),
+        ("trajectory", "goal", [0.0, 11.0, 0.0]),
+        ("trajectory", "goal_rpy_deg", [0.0, 1e300, 0.0]),
+        ("trajectory", "goal_rpy_deg", [0.0, 0.0, -400.0]),
+        ("trajectory", "points", [[0.5, 0.0, 0.0], [0.0, 0.0, 1e300]]),
+        ("trajectory", "normal", [0.0, 0.0, 1e300]),
+        ("controller", "theta_r_deg", [0.0, 0.0, 0.0, 1e300, 0.0, 0.0, 0.0]),
+        ("controller", "h2", [1.0, 1.0, 1.0, 1e300, 1.0, 1.0, 1.0]),
+        ("controller", "gain_bound", [0.5, 1e300]),
+        ("run", "q0_deg", [0.0, 0.0, 0.0, 1e300, 0.0, 0.0, 0.0]),
+        ("obstacle", "center", [1e300, 0.0, 0.0]),
+    ],
+)
+def test_config_range_checks(table: str, key: str, value: list) -> None:
+    from baxter_redundancy.experiments.config import validate
+
+    data: dict = {table: {key: value}}
+    if table == "trajectory" and key in ("goal_rpy_deg",):
+        data[table].update(kind="point_to_point", goal=[0.5, 0.2, 0.1])
+    with pytest.raises(br.ConfigError) as ei:
+        validate(data, "cfg")
+    msg = str(ei.value)
+    assert f"[{table}].{key} entry" in msg and "must be in [" in msg and "\n" not in msg
+
+
+def test_config_q0_and_q0_deg_conflict() -> None:
+    from baxter_redundancy.experiments.config import validate
+
+    with pytest.raises(br.ConfigError, match=r"\[run\].q0 = 'neutral' and \[run\].q0_deg are both given"):
+        validate({"run": {"q0": "neutral", "q0_deg": [0.0] * 7}}, "cfg")
+    assert validate({"run": {"q0_deg": [0.0] * 7}}, "cfg")["run"]["q0_deg"] == [0.0] * 7
+
+
+def test_start_exactly_at_a_limit_in_degrees_is_accepted(left: br.Arm) -> None:
+    from baxter_redundancy.experiments.runner import initial_configuration
+
+    q_deg = np.degrees(left.pose("neutral"))
+    q_deg[3] = np.degrees(left.lower[3])  # e1 lower limit -0.05 rad: radians(degrees(x)) < x
+    assert np.radians(q_deg[3]) < left.lower[3]  # the rounding the old code tripped over
+    q_deg[1] = np.degrees(left.upper[1]) + 5e-6  # a limit typed to 5 decimals, rounded up
+    q0 = initial_configuration(left, {"q0_deg": q_deg.tolist()})
+    assert q0[3] == left.lower[3] and q0[1] == left.upper[1]
+    # genuinely outside stays an error naming the joint and the limit
+    q_deg[3] = np.degrees(left.lower[3] - 1e-5)
+    with pytest.raises(br.ConfigError, match=r"joint left_e1 = -0.05001 rad is below the lower limit"):
+        initial_configuration(left, {"q0_deg": q_deg.tolist()})
+    with pytest.raises(br.JointLimitError):  # the library's check stays strict
+        left.check(np.where(np.arange(7) == 3, left.lower - 1e-12, left.pose("neutral")))
+
+
+@pytest.mark.parametrize("bad", [[0.1j] * 7, np.full(7, 0.5 + 0.0j), [0.0] * 6 + ["a"], [True] * 7])
+def test_joint_values_must_be_real_numbers(left: br.Arm, bad: object) -> None:
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # old code: a ComplexWarning and the imaginary part dropped
+        for call in (
+            lambda: left.fk(bad),
+            lambda: left.manipulability(bad),
+            lambda: left.jacobian(np.array([bad, bad], dtype=object) if isinstance(bad, list) else bad),
+            lambda: left.check(bad, check_limits=False),
+        ):
+            with pytest.raises(InputError, match=r"joint configuration must be (real|numeric), got"):
+                call()
+        T = left.fk(left.pose("neutral")).astype(complex)
+        with pytest.raises(InputError, match="T_target must be real, got complex"):
+            left.ik(T)
+        with pytest.raises(InputError, match="seed must be real"):
+            left.ik(T.real, seed=np.zeros(7, dtype=complex))
+        with pytest.raises(InputError, match="J must be real"):
+            br.manipulability(np.eye(6, 7, dtype=complex))
+
+
+def test_ellipsoid_volume_wrong_shape() -> None:
+    from baxter_redundancy.kinematics.manipulability import ellipsoid_volume
+
+    J = np.eye(6, 7)
+    with pytest.raises(InputError, match=r"J must have shape \(\.\.\., m, n\), got shape \(7,\)"):
+        ellipsoid_volume(J[0])
+    with pytest.raises(InputError, match="unknown axes 3"):
+        ellipsoid_volume(J, axes=3)  # type: ignore[arg-type]
+    assert ellipsoid_volume(J) == pytest.approx(math.pi**3 / 6)
+
+
+def test_controller_constructor_typed_errors(left: br.Arm) -> None:
+    from baxter_redundancy.control.controller import Controller
+    from baxter_redundancy.control.objectives import Manipulability, Posture, WeightedSum
+
+    cases = [
+        ({"gain_bound": (0.5,)}, "gain_bound must be a pair (k3, qdot_h) or None, got (0.5,)"),
+        ({"gain_bound": "ab"}, "gain_bound must be a pair (k3, qdot_h) or None, got 'ab'"),
+        ({"objective": "manip"}, "objective must be an Objective (e.g. Manipulability()"),
+        ({"k1": "5"}, "k1 must be a real number, got str '5'"),
+        ({"dt": None}, "dt must be a real number, got NoneType None"),
+        ({"speed_limits": ["a"] * 7}, "speed_limits must be numeric"),
+        ({"speed_limits": [1j] * 7}, "speed_limits must be real"),
+    ]
+    for kw, text in cases:
+        with pytest.raises(br.ConfigError) as ei:
+            Controller(left, **kw)
+        assert text in str(ei.value), (kw, str(ei.value))
+    with pytest.raises(br.ConfigError, match="arm must be an Arm"):
+        Controller("left")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="theta_r must be numeric, got 'abc'"):
+        Posture("abc")
+    with pytest.raises(InputError, match=r"h2 must be a number or 7 numbers, got shape \(3,\)"):
+        Posture(np.zeros(7), h2=[1.0, 2.0, 3.0])
+    with pytest.raises(InputError, match="objective weight must be a finite number, got 'x'"):
+        WeightedSum([("x", Manipulability())])
+    with pytest.raises(InputError, match=r"must be \(weight, Objective\) pairs"):
+        WeightedSum([Manipulability()])  # type: ignore[list-item]

@@ -36,6 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.analysis import _ik_kernels as _K
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.kinematics.chain import as_real
 
 if TYPE_CHECKING:
     from baxter_redundancy.robots.arm import Arm
@@ -183,10 +184,7 @@ def check_pose(T: ArrayLike, name: str = "T_target", batch: bool = False) -> NDA
     Raises:
         InputError: naming what is wrong.
     """
-    try:
-        A = np.asarray(T, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be a numeric 4x4 transform, got {T!r}") from exc
+    A = as_real(T, name)
     if A.shape[-2:] != (4, 4) or (not batch and A.ndim != 2):
         want = "(..., 4, 4)" if batch else "(4, 4)"
         raise InputError(f"{name} must have shape {want}, got shape {A.shape}")
@@ -217,10 +215,7 @@ def _seed_config(arm: Arm, seed: ArrayLike | None, N: int | None = None) -> NDAr
     if N is None:  # the single-target fast path (the kernel clips onto the limits)
         if seed is None:
             return 0.5 * (arm.lower + arm.upper)
-        try:
-            q0 = np.array(seed, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"seed must be a numeric joint configuration, got {seed!r}") from exc
+        q0 = np.array(as_real(seed, "seed"))
         if q0.shape != (arm.n,):
             raise InputError(f"seed must be one configuration of shape ({arm.n},), got shape {q0.shape}")
         if not np.isfinite(q0.sum()):
@@ -425,7 +420,7 @@ def pose_errors(
     """Position (m) and orientation (rad) residuals of configurations (..., 7) against
     target pose(s) (..., 4, 4), recomputed from the arm's FK (an independent check)."""
     T = arm.fk(q, frame=frame, check_limits=False)
-    Tt = np.asarray(T_target, dtype=np.float64)
+    Tt = as_real(T_target, "T_target")
     d = Tt[..., :3, 3] - T[..., :3, 3]
     dp = np.hypot(np.hypot(d[..., 0], d[..., 1]), d[..., 2])  # no overflow for far targets
     Re = Tt[..., :3, :3] @ np.swapaxes(T[..., :3, :3], -1, -2)

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.control import _kernels as K
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.errors import ConfigError, InputError
+from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots.arm import Arm
 
 Task = Literal["pose", "position"]
@@ -102,6 +103,10 @@ class Controller:
         def check(
             name: str, value: float, lo: float = 0.0, hi: float = np.inf, open_lo: bool = False
         ) -> float:
+            if isinstance(value, bool | np.bool_) or not isinstance(
+                value, int | float | np.integer | np.floating
+            ):
+                raise ConfigError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
             v = float(value)
             if not np.isfinite(v) or not (v > lo if open_lo else v >= lo) or v > hi:
                 raise ConfigError(
@@ -109,6 +114,15 @@ class Controller:
                 )
             return v
 
+        if not isinstance(arm, Arm):
+            raise ConfigError(
+                f"arm must be an Arm (e.g. baxter.left_arm()), got {type(arm).__name__} {arm!r}"
+            )
+        if objective is not None and not isinstance(objective, Objective):
+            raise ConfigError(
+                f"objective must be an Objective (e.g. Manipulability(), Posture(theta_r), JointLimits()) "
+                f"or None, got {type(objective).__name__} {objective!r}"
+            )
         self.arm = arm
         self.objective = objective
         self.k1 = check("k1", k1)
@@ -129,11 +143,16 @@ class Controller:
         self.margin = check("margin", margin)
         self.rcond = check("rcond", rcond, 0.0, 1.0, open_lo=True)
         if gain_bound is not None:
+            if isinstance(gain_bound, str) or not hasattr(gain_bound, "__len__") or len(gain_bound) != 2:
+                raise ConfigError(f"gain_bound must be a pair (k3, qdot_h) or None, got {gain_bound!r}")
             k3, qdh = gain_bound
             gain_bound = (check("k3", k3, 0.0, 1.0), check("qdot_h", qdh, 0.0, np.inf, open_lo=True))
         self.gain_bound = gain_bound
         n = arm.n
-        vmax = arm.velocity_limits if speed_limits is None else np.asarray(speed_limits, dtype=np.float64)
+        try:
+            vmax = arm.velocity_limits if speed_limits is None else as_real(speed_limits, "speed_limits")
+        except InputError as exc:
+            raise ConfigError(str(exc)) from None
         if vmax.shape != (n,) or not np.all(vmax > 0):
             raise ConfigError(f"speed_limits must be {n} positive numbers, got {speed_limits!r}")
         self.speed_limits = np.minimum(vmax, arm.velocity_limits)

@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.control.objective import KernelTerms, Objective
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots.arm import Arm
 
 __all__ = ["JointLimits", "Manipulability", "Posture", "WeightedSum"]
@@ -56,11 +57,14 @@ class Posture(Objective):
     name = "posture"
 
     def __init__(self, theta_r: ArrayLike, h2: ArrayLike = 1.0) -> None:
-        th = np.asarray(theta_r, dtype=np.float64)
+        th = as_real(theta_r, "theta_r")
         if th.ndim != 1 or not np.isfinite(th).all():
             raise InputError(f"theta_r must be a finite vector of joint angles, got {theta_r!r}")
-        h = np.broadcast_to(np.asarray(h2, dtype=np.float64), th.shape).copy()
-        if not np.all(h > 0):
+        h = as_real(h2, "h2")
+        if h.shape not in ((), th.shape):
+            raise InputError(f"h2 must be a number or {th.shape[0]} numbers, got shape {h.shape}")
+        h = np.broadcast_to(h, th.shape).copy()
+        if not (np.all(h > 0) and np.isfinite(h).all()):
             raise InputError(f"H2 diagonal entries must be > 0, got {h2!r}")
         self.theta_r = th
         self.h2 = h
@@ -108,11 +112,18 @@ class WeightedSum(Objective):
 
     def __init__(self, parts: Sequence[tuple[float, Objective]]) -> None:
         flat: list[tuple[float, Objective]] = []
-        for c, obj in parts:
+        for part in parts:
+            if not isinstance(part, tuple | list) or len(part) != 2:
+                raise InputError(f"weighted sum parts must be (weight, Objective) pairs, got {part!r}")
+            c, obj = part
             if not isinstance(obj, Objective):
                 raise InputError(f"weighted sum parts must be Objectives, got {obj!r}")
-            if not np.isfinite(c):
-                raise InputError(f"objective weight must be finite, got {c}")
+            if (
+                isinstance(c, bool)
+                or not isinstance(c, int | float | np.integer | np.floating)
+                or not np.isfinite(c)
+            ):
+                raise InputError(f"objective weight must be a finite number, got {c!r}")
             if isinstance(obj, WeightedSum):
                 flat.extend((c * c2, o2) for c2, o2 in obj.parts)
             else:

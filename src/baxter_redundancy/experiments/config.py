@@ -37,6 +37,14 @@ from baxter_redundancy.errors import ConfigError
 
 Check = Callable[[Any], str | None]  # returns an error message or None
 
+# Range of positions (m) in a config: Baxter's arm reaches about 1.1 m from its shoulder and
+# the shoulders sit 0.3 m from the body origin, so 10 m is generous and 1e300 is refused.
+REACH_M = 10.0
+# Range of angles (deg) in a config: one full turn either way. Every joint angle of Baxter
+# lies within +-176 deg and every orientation has roll-pitch-yaw angles within +-180 deg, so a
+# value beyond a turn is a mistake (the joint limits themselves are checked against the arm).
+ANGLE_DEG = 360.0
+
 
 def _num(lo: float = -math.inf, hi: float = math.inf, open_lo: bool = False) -> Check:
     def check(v: Any) -> str | None:
@@ -84,12 +92,12 @@ def _vec(n: int | None, lo: float = -math.inf, hi: float = math.inf) -> Check:
     return check
 
 
-def _vecs(n: int) -> Check:
+def _vecs(n: int, lo: float = -math.inf, hi: float = math.inf) -> Check:
     def check(v: Any) -> str | None:
         if not isinstance(v, list | tuple) or not v:
             return f"must be a non-empty list of {n}-vectors, got {v!r}"
         for i, x in enumerate(v):
-            msg = _vec(n)(x)
+            msg = _vec(n, lo, hi)(x)
             if msg:
                 return f"entry {i} {msg}"
         return None
@@ -112,7 +120,7 @@ SCHEMA: dict[str, dict[str, tuple[Check, Any]]] = {
         "arm": (_str("left", "right"), "left"),
         "tool": (_str("hand", "gripper", "null_gripper", "electric_gripper"), "hand"),
         "q0": (_q0, "thesis_start"),
-        "q0_deg": (_vec(7), None),
+        "q0_deg": (_vec(7, -ANGLE_DEG, ANGLE_DEG), None),
         "dt": (_num(0.0, 0.5, open_lo=True), 0.01),
         "duration": (_num(0.0, 3600.0, open_lo=True), None),
         "seed": (_int(0), 0),
@@ -124,13 +132,13 @@ SCHEMA: dict[str, dict[str, tuple[Check, Any]]] = {
         "frame": (_str("base", "body"), "body"),
         "speed": (_num(0.0, 2.0, open_lo=True), 0.1),
         "duration": (_num(0.0, 3600.0, open_lo=True), 4.4),
-        "goal": (_vec(3), None),  # point_to_point: goal position (m) in `frame`
-        "goal_rpy_deg": (_vec(3), None),  # point_to_point: goal orientation offset (deg)
+        "goal": (_vec(3, -REACH_M, REACH_M), None),  # point_to_point: goal position (m) in `frame`
+        "goal_rpy_deg": (_vec(3, -ANGLE_DEG, ANGLE_DEG), None),  # point_to_point: orientation offset (deg)
         "orientation": (_str("hold", "slerp"), "slerp"),
         "timing": (_str("quintic", "cubic", "linear"), "quintic"),
         "radius": (_num(0.0, 2.0, open_lo=True), 0.1),  # circle
-        "normal": (_vec(3), None),  # circle axis in `frame` (default z)
-        "points": (_vecs(3), None),  # waypoints: positions (m) in `frame`
+        "normal": (_vec(3, -REACH_M, REACH_M), None),  # circle axis in `frame` (default z)
+        "points": (_vecs(3, -REACH_M, REACH_M), None),  # waypoints: positions (m) in `frame`
     },
     "controller": {
         "k1": (_num(0.0, 1e6), 0.0),
@@ -141,15 +149,15 @@ SCHEMA: dict[str, dict[str, tuple[Check, Any]]] = {
         "lam_max": (_num(0.0, 10.0), 0.05),
         "eps": (_num(0.0, 10.0, open_lo=True), 0.05),
         "objective": (_str("manipulability", "posture", "joint_limits", "none"), "manipulability"),
-        "theta_r_deg": (_vec(7), None),
-        "h2": (_vec(7, 0.0), None),
+        "theta_r_deg": (_vec(7, -ANGLE_DEG, ANGLE_DEG), None),
+        "h2": (_vec(7, 0.0, 1e6), None),
         "limits_weight": (_num(0.0, 1e6), 0.0),  # adds joint-limit avoidance to the objective
-        "gain_bound": (_vec(2, 0.0), None),  # [k3, qdot_H (rad/s)] of (3.4)
+        "gain_bound": (_vec(2, 0.0, 1e6), None),  # [k3, qdot_H (rad/s)] of (3.4)
         "teach": (_bool, False),  # obstacle runs: teach theta_r by null-space motion
         "teach_clearance": (_num(0.0, 1.0), 0.12),  # clearance (m) asked of the taught posture
     },
     "obstacle": {
-        "center": (_vec(3), None),
+        "center": (_vec(3, -REACH_M, REACH_M), None),
         "frame": (_str("base", "body"), "body"),
         "radius": (_num(0.0, 2.0, open_lo=True), 0.1),
     },
@@ -198,6 +206,10 @@ def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[
             if key not in vals:
                 raise ConfigError(f"{source}: [{table}].{key} is required")
         out[table] = vals
+    if "q0" in data.get("run", {}) and "q0_deg" in data.get("run", {}):
+        raise ConfigError(
+            f"{source}: [run].q0 = {data['run']['q0']!r} and [run].q0_deg are both given; give one of them"
+        )
     c = out["controller"]
     if c["objective"] == "posture" and "theta_r_deg" not in c and not c["teach"]:
         raise ConfigError(

@@ -51,7 +51,7 @@ def _to_base(arm: Arm, x: Sequence[float], frame: str, point: bool) -> NDArray[n
 def initial_configuration(arm: Arm, run_cfg: dict[str, Any]) -> NDArray[np.float64]:
     """q0 (rad) of a run table: ``q0_deg`` if given, else the named pose ``q0``."""
     if "q0_deg" in run_cfg:
-        q0 = np.radians(run_cfg["q0_deg"])
+        q0 = arm.snap_to_limits(np.radians(run_cfg["q0_deg"]))  # a limit written in degrees
     else:
         try:
             q0 = arm.pose(run_cfg["q0"])

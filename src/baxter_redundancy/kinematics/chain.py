@@ -22,6 +22,34 @@ JacobianFrame = Literal["base", "body", "tool"]
 PoseFrame = Literal["base", "body"]
 
 
+def as_real(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    """``value`` as a float64 array, refusing what a float conversion would silently mangle.
+
+    Raises:
+        InputError: naming ``name`` and the value, for complex numbers (numpy would drop the
+            imaginary part with only a warning), strings, booleans, or anything non-numeric.
+    """
+    try:
+        A = np.asarray(value)
+    except (TypeError, ValueError) as exc:  # ragged nested lists
+        raise InputError(f"{name} must be numeric, got {value!r}") from exc
+    kind = A.dtype.kind
+    if kind in "iuf":
+        return A.astype(np.float64, copy=False)
+    if kind == "c":
+        raise InputError(f"{name} must be real, got complex values {value!r}")
+    if kind == "O":
+        try:
+            if any(isinstance(x, complex | np.complexfloating) for x in A.ravel()):
+                raise InputError(f"{name} must be real, got complex values {value!r}")
+            if any(isinstance(x, bool | np.bool_ | str | bytes) for x in A.ravel()):
+                raise TypeError
+            return A.astype(np.float64)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"{name} must be numeric, got {value!r}") from exc
+    raise InputError(f"{name} must be numeric, got {value!r}")
+
+
 def _snap(x: NDArray[np.float64]) -> NDArray[np.float64]:
     """Round cos/sin of multiples of 90 degrees to exact 0 and +-1."""
     x = np.where(np.abs(x) < 1e-15, 0.0, x)
@@ -55,7 +83,7 @@ class DHChain:
     def __post_init__(self) -> None:
         n = len(self.joint_names)
         for name in ("alpha", "a", "d", "offset", "lower", "upper"):
-            v = np.array(getattr(self, name), dtype=np.float64)
+            v = np.array(as_real(getattr(self, name), f"DH column {name!r}"))
             if v.shape != (n,) or not np.isfinite(v).all():
                 raise InputError(f"DH column {name!r} must be {n} finite numbers, got {v!r}")
             v.setflags(write=False)
@@ -64,7 +92,7 @@ class DHChain:
             j = int(np.argmax(self.lower > self.upper))
             raise InputError(f"joint {self.joint_names[j]}: lower limit exceeds upper limit")
         for name in ("T_body_base", "T_flange_tool"):
-            T = np.array(getattr(self, name), dtype=np.float64)
+            T = np.array(as_real(getattr(self, name), name))
             if T.shape != (4, 4) or not np.isfinite(T).all():
                 raise InputError(f"{name} must be a finite 4x4 transform, got shape {T.shape}")
             T.setflags(write=False)
@@ -87,10 +115,7 @@ class DHChain:
             InputError: wrong shape, NaN or infinite entries.
             JointLimitError: with ``check_limits``, a value outside [lower, upper].
         """
-        try:
-            Q = np.asarray(q, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise InputError(f"joint configuration must be numeric, got {q!r}") from exc
+        Q = as_real(q, "joint configuration")
         n = len(self.joint_names)
         if Q.ndim == 0 or Q.shape[-1] != n:
             raise InputError(f"joint configuration must have shape (..., {n}), got shape {Q.shape}")

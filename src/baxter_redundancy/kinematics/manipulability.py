@@ -13,13 +13,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics import _kernels
+from baxter_redundancy.kinematics.chain import as_real
 
 Axes = Literal["all", "trans", "rot"]
 _AXES_ROWS = {"all": slice(0, 6), "trans": slice(0, 3), "rot": slice(3, 6)}
 
 
 def _as_jacobian(J: ArrayLike, name: str = "J") -> NDArray[np.float64]:
-    A = np.asarray(J, dtype=np.float64)
+    A = as_real(J, name)
     if A.ndim < 2:
         raise InputError(f"{name} must have shape (..., m, n), got shape {A.shape}")
     m, n = A.shape[-2:]
@@ -32,9 +33,9 @@ def _as_jacobian(J: ArrayLike, name: str = "J") -> NDArray[np.float64]:
 
 def select_axes(J: ArrayLike, axes: Axes = "all") -> NDArray[np.float64]:
     """Rows of a 6-row Jacobian: ``"trans"`` (v, rows 0-2), ``"rot"`` (omega, 3-5), ``"all"``."""
-    if axes not in _AXES_ROWS:
+    if not isinstance(axes, str) or axes not in _AXES_ROWS:
         raise InputError(f"unknown axes {axes!r}; expected one of 'all', 'trans', 'rot'")
-    A = np.asarray(J, dtype=np.float64)
+    A = as_real(J, "J")
     if A.ndim < 2 or A.shape[-2] != 6:
         raise InputError(f"axes selection needs a (..., 6, n) Jacobian, got shape {A.shape}")
     return A[..., _AXES_ROWS[axes], :]
@@ -81,8 +82,8 @@ def ball_volume(m: int) -> float:
     The thesis's two formulas (m even: (2 pi)^(m/2) / (2 4 ... m); m odd:
     2 (2 pi)^((m-1)/2) / (1 3 ... m)) both equal pi^(m/2) / Gamma(m/2 + 1).
     """
-    if m < 1:
-        raise InputError(f"m must be >= 1, got {m}")
+    if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1:
+        raise InputError(f"m must be an integer >= 1, got {m!r}")
     if m % 2 == 0:
         return (2 * math.pi) ** (m // 2) / math.prod(range(2, m + 1, 2))
     return 2 * (2 * math.pi) ** ((m - 1) // 2) / math.prod(range(1, m + 1, 2))
@@ -90,7 +91,7 @@ def ball_volume(m: int) -> float:
 
 def ellipsoid_volume(J: ArrayLike, axes: Axes = "all") -> NDArray[np.float64] | float:
     """Volume d(m) * w of the manipulability ellipsoid, (2.6)-(2.7), any m."""
-    A = select_axes(J, axes) if axes != "all" else np.asarray(J, dtype=np.float64)
+    A = _as_jacobian(select_axes(J, axes) if axes != "all" else J)
     return ball_volume(A.shape[-2]) * manipulability(A)
 
 

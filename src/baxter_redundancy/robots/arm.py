@@ -16,10 +16,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics import chain as _chain
-from baxter_redundancy.kinematics.chain import DHChain, JacobianFrame, KinematicState, PoseFrame
+from baxter_redundancy.kinematics.chain import DHChain, JacobianFrame, KinematicState, PoseFrame, as_real
 from baxter_redundancy.kinematics.manipulability import Axes, manipulability, select_axes
 
 __all__ = ["Arm", "KinematicState"]
+
+# Snap tolerance of :meth:`Arm.snap_to_limits` (rad): 1e-7 rad (6e-6 deg) covers degrees written
+# to 5 decimals and float rounding, and is far below a joint encoder's resolution (~1e-4 rad).
+LIMIT_SNAP = 1e-7
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,14 +48,14 @@ class Arm:
 
     def __post_init__(self) -> None:
         for attr in ("velocity_limits", "torque_limits"):
-            v = np.array(getattr(self, attr), dtype=np.float64)
+            v = np.array(as_real(getattr(self, attr), attr))
             if v.shape != (self.chain.n,) or np.any(~(v > 0)):
                 raise InputError(f"{attr} must be {self.chain.n} positive numbers, got {v!r}")
             v.setflags(write=False)
             object.__setattr__(self, attr, v)
         poses = {}
         for key, q in self.poses.items():
-            arr = np.array(q, dtype=np.float64)
+            arr = np.array(as_real(q, f"pose {key!r}"))
             arr.setflags(write=False)
             poses[key] = arr
         object.__setattr__(self, "poses", MappingProxyType(poses))
@@ -102,6 +106,18 @@ class Arm:
         """Validate ``q`` (..., 7) and return it as a float array of the same shape."""
         Q, batch = self.chain.prepare(q, check_limits)
         return Q.reshape(batch + (self.n,))
+
+    def snap_to_limits(self, q: ArrayLike, tol: float = LIMIT_SNAP) -> NDArray[np.float64]:
+        """``q`` (..., 7) with values within ``tol`` (rad) outside a limit moved onto it.
+
+        For joint values converted from degrees at the config edge: a start posture written
+        exactly at a limit comes back a rounding error outside it. Values further outside are
+        left as they are (so :meth:`check` still refuses them); the limit check itself stays strict.
+        """
+        Q = self.check(q, check_limits=False).copy()
+        lo, hi = self.lower, self.upper
+        Q = np.where((Q < lo) & (Q >= lo - tol), lo, Q)
+        return np.where((Q > hi) & (Q <= hi + tol), hi, Q)
 
     # ---- kinematics ----------------------------------------------------------
     def fk(self, q: ArrayLike, frame: PoseFrame = "base", check_limits: bool = True) -> NDArray[np.float64]:
