@@ -200,8 +200,8 @@ def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[
                 if msg:
                     raise ConfigError(f"{source}: [{table}].{key} {msg}")
                 vals[key] = copy.deepcopy(given[key])
-            elif default is not None:
-                vals[key] = default
+            elif default is not None and not (table == "run" and key == "q0" and "q0_deg" in given):
+                vals[key] = default  # (q0's default stays out when q0_deg is given: one start)
         for key in REQUIRED.get(table, ()):
             if key not in vals:
                 raise ConfigError(f"{source}: [{table}].{key} is required")
