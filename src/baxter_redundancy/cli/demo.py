@@ -11,6 +11,12 @@ from baxter_redundancy.cli._app import app, fail
 
 DEMO_OUT = Path("runs/demo")
 TRACK_OUT = Path("runs/track")
+MISSED = 3  # exit status of `track` when the run completed (and was written) but missed its tolerance
+
+
+def _mark(e: dict[str, Any]) -> str:
+    """``ok``, or ``FAILED (reason)`` for a run that left its tracking tolerance."""
+    return "ok" if e.get("ok", True) else f"FAILED ({e.get('reason')})"
 
 
 def _table(entries: list[dict[str, Any]], title: str) -> Any:
@@ -20,6 +26,7 @@ def _table(entries: list[dict[str, Any]], title: str) -> Any:
     t.add_column("run", no_wrap=True)
     for col in ("k1", "min w", "path err (mm)", "obstacle (mm)"):
         t.add_column(col, justify="right")
+    t.add_column("tracking")
     t.add_column("events")
     for e in entries:
         d = e["min_obstacle_distance_m"]
@@ -31,6 +38,7 @@ def _table(entries: list[dict[str, Any]], title: str) -> Any:
             f"{e['min_w']:.4f}",
             f"{e['max_path_error_m'] * 1e3:.3f}",
             "-" if d is None else f"{d * 1e3:+.1f}",
+            _mark(e),
             ev,
         )
     return t
@@ -85,7 +93,11 @@ def demo(
         bool, typer.Option("--show/--no-show", help="open the figures in windows when a display is available")
     ] = True,
 ) -> None:
-    """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter."""
+    """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter.
+
+    Exits 0 when the experiments ran, also if a run is marked FAILED in the table (an
+    experiment may be meant to degrade); 2 on bad input or an unusable --out.
+    """
     from rich.console import Console
 
     from baxter_redundancy.errors import BaxterRedundancyError
@@ -137,9 +149,30 @@ def track(
     method: Annotated[str | None, typer.Option(help="pinv or dls")] = None,
     task: Annotated[str | None, typer.Option(help="pose (m = 6) or position (m = 3)")] = None,
     dt: Annotated[float | None, typer.Option(help="control period (s)")] = None,
+    record_every: Annotated[
+        int | None,
+        typer.Option(
+            "--record-every",
+            help="record every N-th control step (default: at most 100000 samples per run)",
+        ),
+    ] = None,
+    position_tolerance: Annotated[
+        float | None,
+        typer.Option("--position-tolerance", help="tool position error (m) that counts as lost [0.01]"),
+    ] = None,
+    orientation_tolerance: Annotated[
+        float | None,
+        typer.Option(
+            "--orientation-tolerance", help="tool orientation error (rad) that counts as lost [0.05]"
+        ),
+    ] = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="write the PNG figures")] = True,
 ) -> None:
-    """One closed-loop run from options or from a TOML experiment file."""
+    """One closed-loop run from options or from a TOML experiment file.
+
+    Exits 0 when the run stayed within its tracking tolerances, 3 when it completed and was
+    written but missed them (the reason is printed), 2 on bad input or an unusable --out.
+    """
     from rich.console import Console
 
     from baxter_redundancy.errors import BaxterRedundancyError
@@ -154,6 +187,9 @@ def track(
             ("run", "arm", arm),
             ("run", "q0", pose),
             ("run", "dt", dt),
+            ("run", "record_every", record_every),
+            ("run", "position_tolerance_m", position_tolerance),
+            ("run", "orientation_tolerance_rad", orientation_tolerance),
             ("trajectory", "axis", axis),
             ("trajectory", "frame", frame),
             ("trajectory", "speed", speed),
@@ -170,7 +206,11 @@ def track(
         with _progress() as bar:
             t = bar.add_task(cfg["run"]["name"], total=1)
             with RunFolder(out) as folder:
-                res = run_config(cfg, progress=lambda k, n: bar.update(t, total=n, completed=k))
+                res = run_config(
+                    cfg,
+                    progress=lambda k, n: bar.update(t, total=n, completed=k),
+                    stream_to=folder.tmp / cfg["run"]["name"],
+                )
                 entries = write_results(folder.tmp, [res], {"config": cfg})
                 if figures:
                     _track_figures(folder.tmp / "figures", res)
@@ -178,6 +218,14 @@ def track(
         raise fail(str(exc)) from exc
     con.print(_table(entries, "baxter-redundancy track"))
     con.print(f"run folder: {out.resolve()}")
+    if not res.ok:
+        lost = next((e for e in res.events if e.kind == "tracking_lost"), None)
+        typer.secho(
+            f"missed tolerance: tracking lost at t = {res.stats['t_tracking_lost_s']:g} s ({res.reason})"
+            + (f": {lost.detail}" if lost is not None else ""),
+            err=True,
+        )
+        raise typer.Exit(code=MISSED)
 
 
 def _track_figures(d: Path, res: Any) -> None:

@@ -37,6 +37,10 @@ from baxter_redundancy.errors import ConfigError
 
 Check = Callable[[Any], str | None]  # returns an error message or None
 
+MIN_DT = 1e-6  # s: the shortest control period accepted
+MAX_STEPS = 100_000_000  # control steps of one run (duration / dt)
+MAX_SAMPLES = 100_000  # recorded samples of a run when [run].record_every is not given
+
 
 def _num(lo: float = -math.inf, hi: float = math.inf, open_lo: bool = False) -> Check:
     def check(v: Any) -> str | None:
@@ -51,10 +55,12 @@ def _num(lo: float = -math.inf, hi: float = math.inf, open_lo: bool = False) -> 
     return check
 
 
-def _int(lo: int = 0) -> Check:
+def _int(lo: int = 0, hi: int | None = None) -> Check:
     def check(v: Any) -> str | None:
         if isinstance(v, bool) or not isinstance(v, int):
             return f"must be an integer, got {type(v).__name__} {v!r}"
+        if hi is not None and v > hi:
+            return f"must be <= {hi}, got {v!r}"
         return None if v >= lo else f"must be >= {lo}, got {v!r}"
 
     return check
@@ -116,7 +122,10 @@ SCHEMA: dict[str, dict[str, tuple[Check, Any]]] = {
         "dt": (_num(0.0, 0.5, open_lo=True), 0.01),
         "duration": (_num(0.0, 3600.0, open_lo=True), None),
         "seed": (_int(0), 0),
-        "record_every": (_int(1), 1),
+        # default: chosen by the runner so that at most MAX_SAMPLES samples are recorded
+        "record_every": (_int(1, MAX_STEPS), None),
+        "position_tolerance_m": (_num(0.0, 10.0, open_lo=True), 0.01),
+        "orientation_tolerance_rad": (_num(0.0, math.pi, open_lo=True), 0.05),
     },
     "trajectory": {
         "kind": (_str("line", "point_to_point", "circle", "waypoints"), "line"),
@@ -208,12 +217,43 @@ def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[
     dt = out["run"]["dt"]
     if c["kp"] * dt >= 1 or c["ko"] * dt >= 1:
         raise ConfigError(f"{source}: [controller].kp and .ko times [run].dt must be < 1 (dt = {dt})")
+    _run_rules(out, source)
     t = out["trajectory"]
     if t["kind"] == "point_to_point" and "goal" not in t:
         raise ConfigError(f"{source}: [trajectory].goal is required for kind 'point_to_point'")
     if t["kind"] == "waypoints" and "points" not in t:
         raise ConfigError(f"{source}: [trajectory].points is required for kind 'waypoints'")
     return out
+
+
+def _run_rules(cfg: dict[str, dict[str, Any]], source: str) -> None:
+    """The rules tying [run].dt to the duration: a sane control period, at least one step, at most
+    :data:`MAX_STEPS` steps."""
+    r = cfg["run"]
+    dt = r["dt"]
+    if dt < MIN_DT:
+        raise ConfigError(f"{source}: [run].dt must be >= {MIN_DT:g} s, got {dt!r}")
+    key = "[run].duration" if "duration" in r else "[trajectory].duration"
+    duration = r.get("duration", cfg["trajectory"]["duration"])
+    if duration < dt:
+        raise ConfigError(
+            f"{source}: {key} = {duration!r} s is shorter than [run].dt = {dt!r} s: the run would have no step"
+        )
+    steps = round(duration / dt)
+    if steps > MAX_STEPS:
+        raise ConfigError(
+            f"{source}: [run].dt = {dt!r} s makes {key} = {duration!r} s {steps} steps; "
+            f"at most {MAX_STEPS} allowed"
+        )
+
+
+def record_every(cfg: Mapping[str, Any]) -> int:
+    """[run].record_every of a validated config, or the default: ceil(steps / MAX_SAMPLES), at least 1."""
+    r = cfg["run"]
+    if "record_every" in r:
+        return int(r["record_every"])
+    steps = round(r.get("duration", cfg["trajectory"]["duration"]) / r["dt"])
+    return max(1, -(-steps // MAX_SAMPLES))
 
 
 def load_toml(path: str | Path) -> dict[str, dict[str, Any]]:

@@ -13,6 +13,7 @@ import os
 import shutil
 import tempfile
 from collections.abc import Callable, Iterable, Sequence
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +22,7 @@ from numpy.typing import NDArray
 
 from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
 from baxter_redundancy.errors import ConfigError
-from baxter_redundancy.experiments.config import validate
+from baxter_redundancy.experiments.config import MAX_SAMPLES, record_every, validate
 from baxter_redundancy.robots import baxter
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.sim import (
@@ -34,7 +35,7 @@ from baxter_redundancy.sim import (
     Waypoints,
     run,
 )
-from baxter_redundancy.sim.result import _json_default
+from baxter_redundancy.sim.result import TIMESERIES, TimeseriesWriter, _json_default
 
 Progress = Callable[[int, int], None]
 
@@ -125,9 +126,21 @@ def obstacle_function(
 
 
 def run_config(
-    data: dict[str, Any], progress: Progress | None = None, theta_r: NDArray[np.float64] | None = None
+    data: dict[str, Any],
+    progress: Progress | None = None,
+    theta_r: NDArray[np.float64] | None = None,
+    stream_to: str | Path | None = None,
 ) -> Result:
-    """One closed-loop run on a fresh SimulatedBaxter from a (validated or raw) config."""
+    """One closed-loop run on a fresh SimulatedBaxter from a (validated or raw) config.
+
+    Args:
+        data: the config (validated here).
+        progress: ``progress(step, steps)``.
+        theta_r: a taught posture (overrides ``[controller].theta_r_deg``).
+        stream_to: a run's folder: the recorded samples are streamed to its ``timeseries.csv``
+            as the run goes and the returned Result keeps at most ``MAX_SAMPLES`` of them
+            (:meth:`Result.save` into that folder keeps the streamed file).
+    """
     cfg = validate(data)
     r, c = cfg["run"], cfg["controller"]
     arm = baxter.arm(r["arm"], tool=r["tool"])
@@ -149,19 +162,27 @@ def run_config(
         gain_bound=tuple(c["gain_bound"]) if "gain_bound" in c else None,
     )
     robot = SimulatedBaxter({r["arm"]: q0})
-    return run(
-        robot,
-        r["arm"],
-        ctl,
-        traj,
-        r.get("duration"),
-        record_every=r["record_every"],
-        obstacle_distance=obstacle_function(cfg),
-        name=r["name"],
-        meta={"config": cfg},
-        seed=r["seed"],
-        progress=progress,
-    )
+    path = None if stream_to is None else Path(stream_to) / TIMESERIES
+    with TimeseriesWriter(path) if path is not None else nullcontext() as sink:
+        res = run(
+            robot,
+            r["arm"],
+            ctl,
+            traj,
+            r.get("duration"),
+            record_every=record_every(cfg),
+            obstacle_distance=obstacle_function(cfg),
+            name=r["name"],
+            meta={"config": cfg},
+            seed=r["seed"],
+            progress=progress,
+            position_tolerance=r["position_tolerance_m"],
+            orientation_tolerance=r["orientation_tolerance_rad"],
+            sink=sink,
+            keep=MAX_SAMPLES,
+        )
+    res.timeseries = path
+    return res
 
 
 def first_contact(result: Result) -> int | None:
@@ -218,6 +239,8 @@ def summary_entry(result: Result, directory: str) -> dict[str, Any]:
         "min_obstacle_distance_m": s["min_obstacle_distance_m"],
         "min_sigma": s["min_sigma"],
         "events": s["events"],
+        "ok": s["ok"],
+        "reason": s["reason"],
         "dir": directory,
     }
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 import platform
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,7 +42,11 @@ class Result:
         name: the run's name.
         t: times (N,) (s).
         q: joint angles (N, n) (rad).
-        qdot: joint-velocity commands sent at t (N, n) (rad/s); 0 in the last row.
+        qdot: joint velocities the robot executed from t (N, n) (rad/s), read from the robot's
+            joint state after the step: 0 where the command was rejected or timed out; 0 in the
+            last row. (Before the ``qdot_cmd`` field existed this held the commands.)
+        qdot_cmd: joint-velocity commands sent at t (N, n) (rad/s); 0 in the last row. When not
+            given, a copy of ``qdot``.
         T_des, T: desired and actual tool poses in {0} (N, 4, 4).
         position_error: |p* - p| (N,) (m). orientation_error: |log(R* R^T)| (N,) (rad).
         w: manipulability (N,). sigma_min: smallest singular value of J (N,).
@@ -50,7 +54,11 @@ class Result:
         obstacle_distance: minimum link-obstacle distance (N,) (m), or None.
         events: what the robot recorded during the run.
         joint_names, lower, upper, velocity_limits: facts of the arm (for figures).
-        stats: whole-run figures over every control step (not only the samples).
+        stats: whole-run figures over every control step (not only the samples), including
+            the outcome ``ok`` (bool) and ``reason`` (None or a string, see
+            :data:`baxter_redundancy.sim.runner.REASONS`).
+        timeseries: the ``timeseries.csv`` the samples were already streamed to (by a
+            :class:`TimeseriesWriter`), or None; :meth:`save` into that folder keeps it.
         meta: configuration, versions and seed (JSON-able).
     """
 
@@ -72,8 +80,57 @@ class Result:
     velocity_limits: NDArray[np.float64]
     obstacle_distance: NDArray[np.float64] | None = None
     events: list[Event] = field(default_factory=list)
-    stats: dict[str, float] = field(default_factory=dict)
+    stats: dict[str, Any] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
+    qdot_cmd: NDArray[np.float64] | None = None
+    timeseries: Path | None = None
+
+    def __post_init__(self) -> None:
+        if self.qdot_cmd is None:
+            self.qdot_cmd = self.qdot.copy()
+
+    _SAMPLED = (
+        "t",
+        "q",
+        "qdot",
+        "qdot_cmd",
+        "T_des",
+        "T",
+        "position_error",
+        "orientation_error",
+        "w",
+        "sigma_min",
+        "condition",
+        "objective",
+        "obstacle_distance",
+    )
+
+    def take(self, index: NDArray[np.intp]) -> Result:
+        """A Result of the samples ``index`` (same facts, events, stats and meta)."""
+        kw = {f.name: getattr(self, f.name) for f in fields(self)}
+        for k in self._SAMPLED:
+            if kw[k] is not None:
+                kw[k] = kw[k][index]
+        return Result(**kw)
+
+    @classmethod
+    def concatenate(cls, parts: list[Result]) -> Result:
+        """The samples of ``parts`` one after the other (facts, events, stats, meta of the first)."""
+        kw = {f.name: getattr(parts[0], f.name) for f in fields(parts[0])}
+        for k in cls._SAMPLED:
+            if kw[k] is not None:
+                kw[k] = np.concatenate([getattr(p, k) for p in parts])
+        return cls(**kw)
+
+    @property
+    def ok(self) -> bool:
+        """Whether the run stayed within its tracking tolerances at every step."""
+        return bool(self.stats.get("ok", True))
+
+    @property
+    def reason(self) -> str | None:
+        """Why tracking was first lost (``workspace``, ``singular``, ``limits``, ...), None when ok."""
+        return self.stats.get("reason")
 
     # ---- summary figures --------------------------------------------------------
     @property
@@ -112,16 +169,21 @@ class Result:
             "max_path_error_m": self.max_position_error,
             "max_orientation_error_rad": self.max_orientation_error,
             "min_obstacle_distance_m": self.min_obstacle_distance,
-            "min_sigma": float(np.min(self.sigma_min)),
-            "max_condition_number": float(np.max(self.condition)),
+            "min_sigma": float(self.stats.get("min_sigma", np.min(self.sigma_min))),
+            "max_condition_number": float(self.stats.get("max_condition_number", np.max(self.condition))),
             "events": self.event_counts(),
             "duration_s": float(self.t[-1] - self.t[0]),
             "steps": int(self.stats.get("steps", len(self.t) - 1)),
+            "ok": self.ok,
+            "reason": self.reason,
         }
 
     # ---- run folder -------------------------------------------------------------
     def columns(self) -> tuple[list[str], NDArray[np.float64]]:
-        """Column names and the (N, k) table written to ``timeseries.csv``."""
+        """Column names and the (N, k) table written to ``timeseries.csv``.
+
+        ``qd1..qd7`` are the executed joint velocities, ``qd_cmd1..qd_cmd7`` the commands.
+        """
         n = self.q.shape[1]
         rv = so3_log(self.T[:, :3, :3])
         rv_d = so3_log(self.T_des[:, :3, :3])
@@ -129,6 +191,7 @@ class Result:
             ["t"]
             + [f"q{i + 1}" for i in range(n)]
             + [f"qd{i + 1}" for i in range(n)]
+            + [f"qd_cmd{i + 1}" for i in range(n)]
             + ["x", "y", "z", "rx", "ry", "rz", "x_des", "y_des", "z_des", "rx_des", "ry_des", "rz_des"]
             + ["position_error_m", "orientation_error_rad", "w", "sigma_min", "condition_number", "objective"]
         )
@@ -136,6 +199,7 @@ class Result:
             self.t[:, None],
             self.q,
             self.qdot,
+            self.qdot_cmd,
             self.T[:, :3, 3],
             rv,
             self.T_des[:, :3, 3],
@@ -160,8 +224,10 @@ class Result:
         """Write ``timeseries.csv`` and ``meta.json`` into ``directory`` (created)."""
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
-        names, table = self.columns()
-        np.savetxt(d / TIMESERIES, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+        streamed = self.timeseries is not None and self.timeseries.resolve() == (d / TIMESERIES).resolve()
+        if not streamed:  # a streamed run's full series is already there (this Result may be thinned)
+            names, table = self.columns()
+            np.savetxt(d / TIMESERIES, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
         meta = {
             "name": self.name,
             "summary": self.summary(),
@@ -209,6 +275,7 @@ class Result:
             t=col["t"],
             q=np.column_stack([col[f"q{i + 1}"] for i in range(n)]),
             qdot=np.column_stack([col[f"qd{i + 1}"] for i in range(n)]),
+            qdot_cmd=np.column_stack([col[f"qd_cmd{i + 1}"] for i in range(n)]) if "qd_cmd1" in col else None,
             T_des=pose("_des", "_des"),
             T=pose("", ""),
             position_error=col["position_error_m"],
@@ -226,6 +293,43 @@ class Result:
             stats=meta["stats"],
             meta=extra,
         )
+
+
+class TimeseriesWriter:
+    """Append a run's recorded samples to a ``timeseries.csv`` block by block (a run ``sink``).
+
+    Pass it as ``sink=`` to :func:`baxter_redundancy.sim.run`: memory stays flat however many
+    samples are recorded. The file has the columns of :meth:`Result.columns`.
+
+    Args:
+        path: the CSV file to write (its folder is created).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.rows = 0
+        self._fh: IO[str] | None = None
+
+    def __call__(self, block: Result) -> None:
+        names, table = block.columns()
+        if self._fh is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = open(self.path, "w")
+            self._fh.write(",".join(names) + "\n")
+        np.savetxt(self._fh, table, delimiter=",", fmt="%.10g")
+        self.rows += len(table)
+
+    def close(self) -> None:
+        """Flush and close the file."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+    def __enter__(self) -> TimeseriesWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def _json_default(o: Any) -> Any:

@@ -1,5 +1,13 @@
 """The closed loop: read the joint state, compute the command, send it, step the robot.
 
+Besides the robot's own events, the loop watches the tracking error at every step: when the
+tool position error exceeds ``position_tolerance`` (or, for a pose task, the orientation
+error exceeds ``orientation_tolerance``) it records a ``tracking_lost`` event whose detail
+starts with the reason (see :data:`REASONS`), and ``tracking_recovered`` once both errors are
+back below :data:`RECOVER_FRACTION` of their tolerances. ``Result.stats["ok"]`` is whether the
+run stayed within its tolerances at every step, ``Result.stats["reason"]`` the reason of the
+first loss (None when ok).
+
 Example:
     >>> import baxter_redundancy as br
     >>> from baxter_redundancy.control import Controller, Manipulability
@@ -9,12 +17,13 @@ Example:
     >>> robot = SimulatedBaxter({"left": q0})
     >>> ctl = Controller(arm, Manipulability(), k1=2.0, dt=0.01)
     >>> res = run(robot, "left", ctl, Line.along(arm, q0, "y", speed=0.05, duration=1.0))
-    >>> res.max_position_error < 1e-3, len(res.t)
-    (True, 101)
+    >>> res.max_position_error < 1e-3, len(res.t), res.stats["ok"]
+    (True, 101, True)
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -26,10 +35,76 @@ from baxter_redundancy.control.controller import Controller
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.sim.result import Result, versions
-from baxter_redundancy.sim.robot import Robot
+from baxter_redundancy.sim.robot import Event, Robot
 from baxter_redundancy.sim.trajectory import Trajectory
 
 DistanceFn = Callable[[Arm, NDArray[np.float64]], NDArray[np.float64]]
+Sink = Callable[[Result], None]
+
+POSITION_TOLERANCE = 0.01  # m: the thesis runs stay below 0.3 mm (see the README)
+ORIENTATION_TOLERANCE = 0.05  # rad (about 2.9 deg), pose tasks only
+RECOVER_FRACTION = 0.8  # hysteresis: recovered when both errors are below 0.8 x their tolerances
+SIGMA_SINGULAR = 0.02  # smallest singular value of J below which a loss is put down to a singularity
+REACH_FRACTION = 0.85  # the tool beyond this fraction of the reach bound is at the workspace boundary
+MAX_STEPS = 100_000_000
+MIN_DT = 1e-6  # s
+REASONS = {
+    "workspace": "the target is beyond the arm's reach (or the stretched arm cannot follow it outward)",
+    "singular": "the arm is at or near a singular configuration (sigma_min of J small)",
+    "limits": "joint or speed limits scaled the command down",
+    "rejected": "the robot rejected the commands or timed out (executed 0 while commanded non-zero)",
+    "tracking": "none of the above: the error feedback did not keep up (gains or trajectory too fast)",
+}
+_BLOCK = 4096  # recorded samples post-processed (and streamed) at once: memory stays flat
+
+
+def reach(arm: Arm) -> tuple[NDArray[np.float64], float]:
+    """The shoulder point (origin of frame {1}, fixed in {0}) and an upper bound of the reach (m).
+
+    The bound is the sum of the distances between consecutive frame origins from {1} to {7}
+    plus the tool offset: no configuration puts the tool farther from the shoulder.
+    """
+    F = arm.frames(np.clip(np.zeros(arm.n), arm.lower, arm.upper))  # (8, 4, 4)
+    O = F[:, :3, 3]
+    p = arm.fk(np.clip(np.zeros(arm.n), arm.lower, arm.upper))[:3, 3]
+    return O[1].copy(), float(
+        np.linalg.norm(np.diff(O[1:], axis=0), axis=1).sum() + np.linalg.norm(p - O[-1])
+    )
+
+
+def diagnose(
+    arm: Arm,
+    q: NDArray[np.float64],
+    p_des: NDArray[np.float64],
+    scale: float,
+    svd_branch: bool,
+    rejected: bool,
+) -> tuple[str, str]:
+    """Why the task cannot be followed at ``q``: ``(reason, detail)``, the reason one of :data:`REASONS`.
+
+    Checked in this order: the robot did not execute the command (``rejected``); the target
+    beyond the reach bound, or the tool near the boundary with the error pointing outward
+    (``workspace``); sigma_min of J below :data:`SIGMA_SINGULAR` or the controller on its
+    SVD branch (``singular``); the command scaled below 1 (``limits``); else ``tracking``.
+    """
+    shoulder, R = reach(arm)
+    p = arm.fk(q, check_limits=False)[:3, 3]
+    e = p_des - p
+    r_tool = float(np.linalg.norm(p - shoulder))
+    r_des = float(np.linalg.norm(p_des - shoulder))
+    outward = float(e @ (p - shoulder)) / max(r_tool, 1e-12) > 0.5 * float(np.linalg.norm(e))
+    smin = float(np.linalg.svd(arm.jacobian(q, check_limits=False), compute_uv=False)[-1])
+    if rejected:
+        return "rejected", "the robot did not execute the last command"
+    if r_des > R or (r_tool > REACH_FRACTION * R and outward):
+        return "workspace", (
+            f"target {r_des:.3f} m from the shoulder, tool at {r_tool:.3f} m, reach bound {R:.3f} m"
+        )
+    if smin < SIGMA_SINGULAR or svd_branch:
+        return "singular", f"sigma_min of J = {smin:.3g} (singular below {SIGMA_SINGULAR:g})"
+    if scale < 1.0:
+        return "limits", f"command scaled by {scale:.3g} to respect the joint and speed limits"
+    return "tracking", "the error feedback does not keep up with the trajectory"
 
 
 def run(
@@ -45,6 +120,10 @@ def run(
     meta: dict[str, Any] | None = None,
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
+    position_tolerance: float = POSITION_TOLERANCE,
+    orientation_tolerance: float = ORIENTATION_TOLERANCE,
+    sink: Sink | None = None,
+    keep: int = 100_000,
 ) -> Result:
     """Run the loop for ``duration`` s (default: the trajectory's) at the controller's dt.
 
@@ -54,130 +133,280 @@ def run(
         controller: computes each command.
         trajectory: the desired tool trajectory in {0}.
         record_every: keep every k-th sample in the Result (the whole-run extrema in
-            ``Result.stats`` still cover every step).
+            ``Result.stats`` and the tracking check still cover every step).
         obstacle_distance: ``f(arm, Q (N, n)) -> (N,)`` minimum link-obstacle distance (m).
         name, meta, seed: stored in the Result's metadata (the loop itself is deterministic).
         progress: called as ``progress(step, steps)`` about a hundred times.
+        position_tolerance: tool position error (m) beyond which tracking is lost.
+        orientation_tolerance: tool orientation error (rad) beyond which tracking is lost
+            (pose tasks only).
+        sink: called with each block of recorded samples (a :class:`Result` of up to 4096
+            samples, e.g. a :class:`~baxter_redundancy.sim.result.TimeseriesWriter`) as the run
+            goes; the returned Result then keeps at most ``keep`` of the recorded samples
+            (evenly spaced, the last included), so memory stays flat however long the run.
+        keep: with a sink, the most samples the returned Result holds.
+
+    Raises:
+        InputError: a duration that is not positive or shorter than dt, more than
+            :data:`MAX_STEPS` steps, ``record_every`` below 1 or a tolerance not positive.
     """
     dt = controller.dt
     T_run = trajectory.duration if duration is None else float(duration)
     if not T_run > 0:
         raise InputError(f"duration must be > 0 s, got {duration}")
-    if record_every < 1:
-        raise InputError(f"record_every must be >= 1, got {record_every}")
+    if T_run < dt:
+        raise InputError(f"duration {T_run:g} s is shorter than dt {dt:g} s: the run would have no step")
+    if isinstance(record_every, bool) or not isinstance(record_every, int | np.integer) or record_every < 1:
+        raise InputError(f"record_every must be an integer >= 1, got {record_every!r}")
+    for key, tol in (
+        ("position_tolerance", position_tolerance),
+        ("orientation_tolerance", orientation_tolerance),
+    ):
+        if not tol > 0:
+            raise InputError(f"{key} must be > 0, got {tol}")
+    steps = round(T_run / dt)
+    if steps > MAX_STEPS:
+        raise InputError(f"duration / dt = {T_run:g} / {dt:g} = {steps} steps; at most {MAX_STEPS} allowed")
+    if not isinstance(keep, int) or keep < 2:
+        raise InputError(f"keep must be an integer >= 2, got {keep!r}")
+    record_every = int(record_every)
     arm = controller.arm
     n = arm.n
-    steps = round(T_run / dt)
-    t_all = np.arange(steps + 1) * dt
+    pose_task = controller.task == "pose"
+    tol_p, tol_o = float(position_tolerance), float(orientation_tolerance) if pose_task else math.inf
+    nrec = steps // record_every + 1 + (1 if steps % record_every else 0)
+    stride = 1 if sink is None else max(1, -(-nrec // keep))  # samples kept in memory: every stride-th
+
     chunk = 4096  # the reference is sampled chunk by chunk: memory stays flat for long runs
-    ref = trajectory.sample(t_all[:chunk]).packed()  # (chunk, 18)
+    ref = trajectory.sample(np.arange(0, min(chunk, steps + 1)) * dt).packed()  # (chunk, 18)
     k0 = 0
-    rec = np.arange(0, steps + 1, record_every)
-    if rec[-1] != steps:
-        rec = np.append(rec, steps)
-    nrec = len(rec)
-    Q = np.empty((nrec, n))
-    QD = np.zeros((nrec, n))
-    D = np.empty((nrec, K.N_DIAG))
+    B = min(_BLOCK, nrec)
+    Kb = np.empty(B, dtype=np.int64)  # step index of each buffered sample
+    Qb = np.empty((B, n))
+    QCb = np.zeros((B, n))  # commanded
+    QXb = np.zeros((B, n))  # executed
+    Db = np.empty((B, K.N_DIAG))
+    nb = 0  # samples in the buffer
+    i_rec = 0  # index of the next recorded sample
+    post = _Post(arm, controller, trajectory, obstacle_distance, name, sink, stride, nrec)
+
     out = np.empty(n + K.N_DIAG)
     n_events0 = len(robot.events)
+    own_events: list[Event] = []
     positions = getattr(robot, "joint_positions", None)
     send = robot.command_velocity
+    state = robot.joint_state
     kw = {"horizon": dt} if positions is not None else {}  # SimulatedBaxter: check one step ahead
     advance = robot.step
     step_into = controller.step_into
     ep_max = eo_max = 0.0
     w_min = np.inf
-    scaled = svd_steps = rejected = 0
+    scaled = svd_steps = rejected = lost_steps = 0
+    lost = False
+    reason: str | None = None
+    t_lost: float | None = None
+    last_reject = -(10**18)
+    recent = max(1, round(0.2 / dt))  # a rejection within the last 0.2 s explains a loss
     every = max(1, steps // 100)
-    r = 0  # index of the next recorded sample
-    next_rec = rec[0]
     for k in range(steps + 1):
-        q = positions(arm_name) if positions is not None else robot.joint_state(arm_name).position
+        q = positions(arm_name) if positions is not None else state(arm_name).position
         if k - k0 == chunk:
             k0 = k
-            ref = trajectory.sample(t_all[k0 : k0 + chunk]).packed()
+            ref = trajectory.sample(np.arange(k0, min(k0 + chunk, steps + 1)) * dt).packed()
         step_into(q, ref[k - k0], out)
-        if out[n + K.D_EP] > ep_max:
-            ep_max = out[n + K.D_EP]
-        if out[n + K.D_EO] > eo_max:
-            eo_max = out[n + K.D_EO]
+        ep = out[n + K.D_EP]
+        eo = out[n + K.D_EO]
+        if ep > ep_max:
+            ep_max = ep
+        if eo > eo_max:
+            eo_max = eo
         if out[n + K.D_W] < w_min:
             w_min = out[n + K.D_W]
+        if ep > tol_p or eo > tol_o:
+            lost_steps += 1
+            if not lost:
+                lost = True
+                why, detail = diagnose(
+                    arm,
+                    np.array(q),
+                    ref[k - k0, :3],
+                    out[n + K.D_SCALE],
+                    bool(out[n + K.D_SING]),
+                    k - last_reject <= recent,
+                )
+                if reason is None:
+                    reason, t_lost = why, k * dt
+                own_events.append(
+                    Event(
+                        k * dt,
+                        arm_name,
+                        "tracking_lost",
+                        -1,
+                        f"{why}: position error {ep:.4g} m (tolerance {tol_p:g} m), orientation error "
+                        f"{eo:.4g} rad (tolerance {tol_o:g} rad); {detail}",
+                    )
+                )
+        elif lost and ep < RECOVER_FRACTION * tol_p and eo < RECOVER_FRACTION * tol_o:
+            lost = False
+            own_events.append(
+                Event(
+                    k * dt,
+                    arm_name,
+                    "tracking_recovered",
+                    -1,
+                    f"position error {ep:.4g} m, orientation error {eo:.4g} rad: back within tolerance",
+                )
+            )
+        is_rec = k % record_every == 0 or k == steps
+        if is_rec:
+            Kb[nb] = k
+            Qb[nb] = q
+            Db[nb] = out[n:]
         if k == steps:  # the final sample: measured, not commanded
-            Q[r] = q
-            D[r] = out[n:]
+            QCb[nb] = 0.0
+            QXb[nb] = 0.0
+            nb += 1
             break
         if out[n + K.D_SCALE] < 1.0:
             scaled += 1
         if out[n + K.D_SING]:
             svd_steps += 1
-        if k == next_rec:
-            Q[r] = q
-            QD[r] = out[:n]
-            D[r] = out[n:]
-            r += 1
-            next_rec = rec[r]
         if not send(arm_name, out[:n], **kw):
             rejected += 1
+            last_reject = k
         advance(dt)
+        if is_rec:
+            QCb[nb] = out[:n]
+            QXb[nb] = state(arm_name).velocity  # what the robot executed (0 if rejected or timed out)
+            nb += 1
+            i_rec += 1
+            if nb == B:
+                post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb])
+                nb = 0
         if progress is not None and k % every == 0:
             progress(k, steps)
+    if nb:
+        post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb])
     if progress is not None:
         progress(steps, steps)
 
-    # ---- post-processing, batched over the recorded samples -----------------------
-    t = t_all[rec]
-    T = arm.fk(Q, check_limits=False)
-    J = arm.jacobian(Q, check_limits=False)
-    s = np.linalg.svd(J, compute_uv=False)  # (N, 6)
-    smin = s[:, -1]
-    with np.errstate(divide="ignore"):
-        cond = np.where(smin > 0, s[:, 0] / np.where(smin > 0, smin, 1.0), np.inf)
-    obj = controller.objective
-    objective = obj.value(arm, Q) if obj is not None else np.full(nrec, np.nan)
-    dist = obstacle_distance(arm, Q) if obstacle_distance is not None else None
-    T_des = trajectory.sample(t_all[rec]).poses()
-    events = [e for e in robot.events[n_events0:] if e.arm == arm_name]
-    stats = {
+    robot_events = [e for e in robot.events[n_events0:] if e.arm == arm_name]
+    events = sorted(robot_events + own_events, key=lambda e: e.t)  # stable: robot events first at a tie
+    stats: dict[str, Any] = {
         "steps": steps,
         "dt": dt,
         "max_position_error_m": float(ep_max),
         "max_orientation_error_rad": float(eo_max),
         "min_w": float(w_min),
+        "min_sigma": post.smin_min,
+        "max_condition_number": post.cond_max,
         "scaled_steps": scaled,
         "svd_branch_steps": svd_steps,
         "rejected_commands": rejected,
+        "ok": reason is None,
+        "reason": reason,
+        "t_tracking_lost_s": t_lost,
+        "lost_steps": lost_steps,
+        "position_tolerance_m": tol_p,
+        "orientation_tolerance_rad": float(orientation_tolerance) if pose_task else None,
+        "recorded_samples": nrec,
+        "samples_in_memory_every": stride,
     }
     info = {
         "controller": controller.describe(),
         "trajectory": trajectory.describe(),
         "arm": {"name": arm_name, "tool": arm.tool},
-        "q0": Q[0].tolist(),
+        "q0": post.q0.tolist(),
         "record_every": record_every,
         "seed": seed,
         "versions": versions(),
         **(meta or {}),
     }
-    return Result(
-        name=name,
-        t=t,
-        q=Q,
-        qdot=QD,
-        T_des=T_des,
-        T=T,
-        position_error=D[:, K.D_EP].copy(),
-        orientation_error=D[:, K.D_EO].copy() if controller.task == "pose" else np.zeros(nrec),
-        w=D[:, K.D_W].copy(),
-        sigma_min=smin,
-        condition=cond,
-        objective=np.asarray(objective, dtype=np.float64),
-        joint_names=arm.joint_names,
-        lower=np.asarray(arm.lower),
-        upper=np.asarray(arm.upper),
-        velocity_limits=controller.speed_limits.copy(),
-        obstacle_distance=None if dist is None else np.asarray(dist, dtype=np.float64),
-        events=events,
-        stats=stats,
-        meta=info,
-    )
+    res = post.result(events, stats, info)
+    return res
+
+
+class _Post:
+    """Post-processing of the recorded samples, block by block (batched kinematics)."""
+
+    def __init__(
+        self,
+        arm: Arm,
+        controller: Controller,
+        trajectory: Trajectory,
+        obstacle_distance: DistanceFn | None,
+        name: str,
+        sink: Sink | None,
+        stride: int,
+        nrec: int,
+    ) -> None:
+        self.arm, self.controller, self.trajectory = arm, controller, trajectory
+        self.obstacle_distance, self.name, self.sink, self.stride, self.nrec = (
+            obstacle_distance,
+            name,
+            sink,
+            stride,
+            nrec,
+        )
+        self.kept: list[Result] = []
+        self.i0 = 0  # index of the block's first sample among all recorded samples
+        self.smin_min = math.inf
+        self.cond_max = 0.0
+        self.q0 = np.zeros(arm.n)
+
+    def block(
+        self,
+        t: NDArray[np.float64],
+        Q: NDArray[np.float64],
+        QC: NDArray[np.float64],
+        QX: NDArray[np.float64],
+        D: NDArray[np.float64],
+    ) -> None:
+        arm, ctl = self.arm, self.controller
+        N = len(t)
+        if self.i0 == 0:
+            self.q0 = Q[0].copy()
+        T = arm.fk(Q, check_limits=False)
+        J = arm.jacobian(Q, check_limits=False)
+        s = np.linalg.svd(J, compute_uv=False)  # (N, 6)
+        smin = s[:, -1]
+        with np.errstate(divide="ignore"):
+            cond = np.where(smin > 0, s[:, 0] / np.where(smin > 0, smin, 1.0), np.inf)
+        obj = ctl.objective
+        objective = obj.value(arm, Q) if obj is not None else np.full(N, np.nan)
+        dist = self.obstacle_distance(arm, Q) if self.obstacle_distance is not None else None
+        res = Result(
+            name=self.name,
+            t=t.copy(),
+            q=Q.copy(),
+            qdot=QX.copy(),
+            qdot_cmd=QC.copy(),
+            T_des=self.trajectory.sample(t).poses(),
+            T=T,
+            position_error=D[:, K.D_EP].copy(),
+            orientation_error=D[:, K.D_EO].copy() if ctl.task == "pose" else np.zeros(N),
+            w=D[:, K.D_W].copy(),
+            sigma_min=smin,
+            condition=cond,
+            objective=np.asarray(objective, dtype=np.float64),
+            joint_names=arm.joint_names,
+            lower=np.asarray(arm.lower),
+            upper=np.asarray(arm.upper),
+            velocity_limits=ctl.speed_limits.copy(),
+            obstacle_distance=None if dist is None else np.asarray(dist, dtype=np.float64),
+        )
+        self.smin_min = min(self.smin_min, float(np.min(smin)))
+        self.cond_max = max(self.cond_max, float(np.max(cond)))
+        if self.sink is not None:
+            self.sink(res)
+            if self.stride > 1:
+                idx = np.arange(self.i0, self.i0 + N)
+                sel = (idx % self.stride == 0) | (idx == self.nrec - 1)
+                res = res.take(np.flatnonzero(sel))
+        self.kept.append(res)
+        self.i0 += N
+
+    def result(self, events: list[Event], stats: dict[str, Any], meta: dict[str, Any]) -> Result:
+        out = Result.concatenate(self.kept)
+        out.events, out.stats, out.meta = events, stats, meta
+        return out
