@@ -26,7 +26,7 @@ def _table(entries: list[dict[str, Any]], title: str) -> Any:
     t.add_column("run", no_wrap=True)
     for col in ("k1", "min w", "path err (mm)", "obstacle (mm)"):
         t.add_column(col, justify="right")
-    t.add_column("tracking")
+    t.add_column("ok")
     t.add_column("events")
     for e in entries:
         d = e["min_obstacle_distance_m"]
