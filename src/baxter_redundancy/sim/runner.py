@@ -271,13 +271,21 @@ def run(
             scaled += 1
         if out[n + K.D_SING]:
             svd_steps += 1
-        if not send(arm_name, out[:n], **kw):
+        n_ev = len(robot.events)
+        accepted = send(arm_name, out[:n], **kw)
+        if not accepted:
             rejected += 1
             last_reject = k
         advance(dt)
         if is_rec:
             QCb[nb] = out[:n]
-            QXb[nb] = state(arm_name).velocity  # what the robot executed (0 if rejected or timed out)
+            # what the robot executed (0 if rejected or timed out): its joint state after the step.
+            # SimulatedBaxter executes an accepted command exactly unless it records an event
+            # (capped, rejected, timed out), so there the state is read only when one was recorded.
+            if positions is None or not accepted or len(robot.events) != n_ev:
+                QXb[nb] = state(arm_name).velocity
+            else:
+                QXb[nb] = out[:n]
             nb += 1
             i_rec += 1
             if nb == B:
