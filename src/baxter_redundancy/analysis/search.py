@@ -28,11 +28,11 @@ Example:
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
 import os
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -44,6 +44,13 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from baxter_redundancy._io import (
+    FolderLock,
+    atomic_open,
+    atomic_write_text,
+    is_stale_temporary,
+    prepare_folder,
+)
 from baxter_redundancy.analysis.refine import (
     Extreme,
     Refinement,
@@ -363,20 +370,12 @@ class ChunkResult:
     _ARRAYS = ("top_max_w", "top_max_i", "top_min_w", "top_min_i", "hist", "jmax", "jmin")
 
     def save(self, path: Path) -> None:
-        """Write atomically (temp file in the same folder, fsync, rename)."""
+        """Write atomically (unique temporary in the same folder, fsync, rename)."""
         arrays = {name: getattr(self, name) for name in self._ARRAYS}
         meta = np.array([self.index, self.offset, self.evaluated], dtype=np.int64)
         floats = np.array([self.wsum, self.seconds])
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez_compressed(fh, meta=meta, floats=floats, **arrays)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_open(path, "wb") as fh:
+            np.savez_compressed(fh, meta=meta, floats=floats, **arrays)
 
     @classmethod
     def load(cls, path: Path) -> ChunkResult:
@@ -592,27 +591,23 @@ class SearchInterrupted(RuntimeError):
 
 
 def _checkpoint_dir(out_dir: Path, spec: GridSpec) -> Path:
+    """The checkpoint folder of ``spec`` in ``out_dir`` (created); call it holding the folder's lock.
+
+    Temporaries left by a search killed while writing are removed, but only those of a
+    process that no longer exists: under the lock no other search writes here.
+    """
     d = out_dir / "checkpoints" / spec.fingerprint()
     d.mkdir(parents=True, exist_ok=True)
-    for stale in d.glob(".chunk_*.tmp"):  # left by a run killed while writing
-        stale.unlink(missing_ok=True)
+    for stale in d.glob(".*.tmp-*"):
+        if is_stale_temporary(stale.name):
+            stale.unlink(missing_ok=True)
     manifest = d / "grid.json"
     if not manifest.exists():
         _atomic_write_text(manifest, json.dumps(spec.describe(), indent=1))
     return d
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+_atomic_write_text = atomic_write_text  # the search's writers (kept for callers of the old name)
 
 
 def _chunk_path(d: Path, c: Chunk) -> Path:
@@ -780,7 +775,9 @@ def run_search(
         arm: the arm the spec was made from (used by the refinement).
         spec: from :func:`make_grid`.
         out_dir: folder for checkpoints (``out_dir/checkpoints/<fingerprint>/``);
-            None: no checkpoints.
+            None: no checkpoints. It must be new, empty or an earlier search folder
+            (marked ``.baxter-redundancy-run``); it is locked while the chunks run, so a
+            second search into it fails at once.
         refine: refine the grid extremes with a bounded optimiser.
         progress: called with a :class:`Progress` after each chunk; it may raise
             (e.g. :class:`SearchInterrupted`) to stop the search, keeping checkpoints.
@@ -789,7 +786,8 @@ def run_search(
         n_starts: grid candidates refined (best distinct ones).
 
     Raises:
-        ConfigError: bad options (before any work).
+        ConfigError: bad options (before any work), an ``out_dir`` that is not ours,
+            or another search holding it.
     """
     if scheduler is not None and workers is not None:
         raise ConfigError("give either a scheduler address or a number of workers, not both")
@@ -803,8 +801,13 @@ def run_search(
     chunks = spec.chunks()
     if not chunks:
         raise ConfigError("the grid is empty: no offset fits inside the joint limits")
-    ckpt = _checkpoint_dir(Path(out_dir), spec) if out_dir is not None else None
-    done, resumed, backend = _run_chunks(spec, chunks, ckpt, progress, scheduler, workers)
+    with contextlib.ExitStack() as held:
+        ckpt = None
+        if out_dir is not None:  # our folder only, and one search at a time in it
+            folder = prepare_folder(out_dir, "search")
+            held.enter_context(FolderLock(folder, "search"))
+            ckpt = _checkpoint_dir(folder, spec)
+        done, resumed, backend = _run_chunks(spec, chunks, ckpt, progress, scheduler, workers)
     m = _merge(spec, chunks, done)
     t_grid = time.perf_counter() - t0
     top_max: list[Extreme] = m["top_max"]

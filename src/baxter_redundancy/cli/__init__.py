@@ -15,6 +15,24 @@ from baxter_redundancy.cli import demo as _demo  # noqa: F401  (registers `demo`
 __all__ = ["app", "main"]
 
 
+_terminated = False
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    """SIGTERM ends a command as Ctrl-C does: KeyboardInterrupt, so temporaries are removed.
+
+    A repeated SIGTERM while that clean-up runs is ignored (it must not be cut short).
+    """
+    global _terminated
+    if _terminated:
+        return
+    _terminated = True
+    raise KeyboardInterrupt
+
+
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point (exit status 130 on SIGINT or SIGTERM, after clean-up)."""
+    import signal
+
+    signal.signal(signal.SIGTERM, _on_sigterm)
     app()

@@ -88,11 +88,16 @@ def demo(
     """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter."""
     from rich.console import Console
 
+    from baxter_redundancy._io import check_output_place
     from baxter_redundancy.errors import BaxterRedundancyError
     from baxter_redundancy.experiments import demo as _demo
 
     con = Console()
     names = _demo.planned_runs(quick)
+    try:
+        check_output_place(out, "demo")  # before any work
+    except BaxterRedundancyError as exc:
+        raise fail(str(exc)) from exc
     with _progress() as bar:
         total = bar.add_task("runs", total=len(names))
         current = {"name": None}
@@ -108,6 +113,8 @@ def demo(
             entries = _demo.run_demo(out, quick=quick, progress=progress, figures=figures)
         except BaxterRedundancyError as exc:
             raise fail(str(exc)) from exc
+        except OSError as exc:
+            raise fail(f"cannot write {out}: {exc.strerror or exc}") from exc
         bar.update(total, completed=len(names), description="done")
     con.print(_table(entries, "baxter-redundancy demo: simulated Baxter, left arm, hand frame"))
     con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
@@ -167,15 +174,18 @@ def track(
                 overrides[table][key] = value
         cfg = validate(merged(data, **overrides), str(config) if config else "options")
         con = Console()
+        out_folder = RunFolder(out, kind="track")  # checks the output place before any work
         with _progress() as bar:
             t = bar.add_task(cfg["run"]["name"], total=1)
-            with RunFolder(out) as folder:
+            with out_folder as folder:
                 res = run_config(cfg, progress=lambda k, n: bar.update(t, total=n, completed=k))
                 entries = write_results(folder.tmp, [res], {"config": cfg})
                 if figures:
                     _track_figures(folder.tmp / "figures", res)
     except BaxterRedundancyError as exc:
         raise fail(str(exc)) from exc
+    except OSError as exc:
+        raise fail(f"cannot write {out}: {exc.strerror or exc}") from exc
     con.print(_table(entries, "baxter-redundancy track"))
     con.print(f"run folder: {out.resolve()}")
 

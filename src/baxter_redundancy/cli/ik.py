@@ -56,7 +56,9 @@ def ik(
     all_postures: bool = typer.Option(
         False, "--all-postures", help="trace every posture of the pose (self-motion); write CSV and figures"
     ),
-    out: str = typer.Option("ik-out", "--out", help="folder for --all-postures output"),
+    out: str = typer.Option(
+        "ik-out", "--out", help="folder for --all-postures output (an earlier one of ours there is replaced)"
+    ),
     rng: int = typer.Option(0, "--rng", help="seed of the random restarts (reproducible)"),
     tol: float = typer.Option(1e-9, "--tol", help="tolerance (m and rad)"),
 ) -> None:
@@ -76,7 +78,11 @@ def ik(
         raise fail(f"--frame must be 'base' or 'body', got {frame!r}")
     if all_postures and position_only:
         raise fail("--all-postures traces the self-motion of a full 6D pose; drop --position-only")
+    from baxter_redundancy._io import OutputFolder
+
     try:
+        # the output place is checked before any work; it is written whole at the end
+        folder = OutputFolder(out, kind="ik") if all_postures else None
         a = br.baxter.arm(arm, tool=tool)
         T = pose_matrix(pose)
         res = a.ik(T, position_only=position_only, frame=frame, rng=rng, tol=tol, tol_rot=tol)  # type: ignore[arg-type]
@@ -97,9 +103,18 @@ def ik(
     con.print(f"iterations = {res.iterations}   restarts = {res.restarts}")
     if not res.success:
         raise typer.Exit(code=1)
-    if not all_postures:
+    if folder is None:
         return
-    _all_postures(a, T if frame == "base" else np.linalg.inv(a.T_body_base) @ T, res.q, Path(out), rng, con)
+    try:
+        with folder:
+            _all_postures(
+                a, T if frame == "base" else np.linalg.inv(a.T_body_base) @ T, res.q, folder.tmp, rng, con
+            )
+    except br.BaxterRedundancyError as exc:
+        raise fail(str(exc)) from exc
+    except OSError as exc:
+        raise fail(f"cannot write {folder.path}: {exc.strerror or exc}") from exc
+    con.print(f"wrote {folder.path}: manifold.csv, manifold.png, postures.png, trajectory.png")
 
 
 def _all_postures(a, T, q, out: Path, rng: int, con) -> None:
@@ -108,6 +123,7 @@ def _all_postures(a, T, q, out: Path, rng: int, con) -> None:
     matplotlib.use("Agg")
     import numpy as np
 
+    from baxter_redundancy._io import atomic_open
     from baxter_redundancy.analysis.selfmotion import (
         run_same_trajectory,
         self_motion_family,
@@ -118,7 +134,6 @@ def _all_postures(a, T, q, out: Path, rng: int, con) -> None:
     comps = self_motion_family(a, T, rng=rng)
     if not any(np.min(np.linalg.norm(c.q - q, axis=1)) < 0.05 for c in comps):
         comps.insert(0, trace_self_motion(a, q, T))
-    out.mkdir(parents=True, exist_ok=True)
     rows = []
     for i, c in enumerate(comps):
         data = np.column_stack(
@@ -139,7 +154,8 @@ def _all_postures(a, T, q, out: Path, rng: int, con) -> None:
         + ",".join(a.joint_names)
         + ",w,sigma_min,margin_rad,position_error_m,orientation_error_rad"
     )
-    np.savetxt(out / "manifold.csv", np.vstack(rows), delimiter=",", header=header, comments="", fmt="%.12g")
+    with atomic_open(out / "manifold.csv", "wb") as fh:
+        np.savetxt(fh, np.vstack(rows), delimiter=",", header=header, comments="", fmt="%.12g")
     bests = [c.best() for c in comps]
     kb = int(np.argmax([b.w for b in bests]))
     best = bests[kb]
@@ -164,4 +180,3 @@ def _all_postures(a, T, q, out: Path, rng: int, con) -> None:
         a, [best, worst], labels=[f"best, w0 = {best.w:.4f}", f"worst, w0 = {worst.w:.4f}"]
     )
     figs.figure_same_trajectory(a, runs).savefig(out / "trajectory.png", dpi=130)
-    con.print(f"wrote {out / 'manifold.csv'}, manifold.png, postures.png, trajectory.png")

@@ -53,6 +53,7 @@ def search(
     figures: bool = typer.Option(True, "--figures/--no-figures", help="write the figures"),
 ) -> None:
     """Find Baxter's best and worst manipulability on a joint grid, exactly (resumable)."""
+    import contextlib
     import json
     import math
     import time
@@ -111,25 +112,37 @@ def search(
         )
         return
 
-    out_dir = Path(out)
-    with Progress(
-        TextColumn("[progress.description]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("chunks {task.fields[chunks]}"),
-        TimeElapsedColumn(),
-        TextColumn("ETA"),
-        TimeRemainingColumn(),
-        console=con,
-        transient=False,
-    ) as bar:
+    from baxter_redundancy._io import FolderLock, atomic_write_text, check_output_place, prepare_folder
+
+    try:  # the output place is checked before any work
+        out_dir = check_output_place(out, "search")
+    except br.BaxterRedundancyError as exc:
+        raise fail(str(exc)) from exc
+    paths: list[Path] = []
+    with (
+        contextlib.ExitStack() as held,
+        Progress(
+            TextColumn("[progress.description]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("chunks {task.fields[chunks]}"),
+            TimeElapsedColumn(),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            console=con,
+            transient=False,
+        ) as bar,
+    ):
         task = bar.add_task("evaluating w", total=spec.evaluations, chunks="0/0")
 
         def progress(p: S.Progress) -> None:
             bar.update(task, completed=p.evaluations_done, chunks=f"{p.chunks_done}/{p.chunks_total}")
 
         try:
-            out_dir.mkdir(parents=True, exist_ok=True)
+            out_dir = prepare_folder(out_dir, "search")
+            held.enter_context(
+                FolderLock(out_dir, "search")
+            )  # held until search.json and figures are written
             res = S.run_search(
                 a,
                 spec,
@@ -139,6 +152,11 @@ def search(
                 scheduler=scheduler,
                 workers=workers,
             )
+            atomic_write_text(out_dir / "search.json", json.dumps(res.to_json(), indent=1))
+            if figures:
+                from baxter_redundancy.plots.search import save_figures
+
+                paths = save_figures(res, a, out_dir)
         except br.BaxterRedundancyError as exc:
             raise fail(str(exc)) from exc
         except KeyboardInterrupt:
@@ -147,15 +165,7 @@ def search(
             )
             raise typer.Exit(code=130) from None
         except OSError as exc:
-            raise fail(f"cannot write to {out_dir}: {exc}") from exc
-
-    data = res.to_json()
-    S._atomic_write_text(out_dir / "search.json", json.dumps(data, indent=1))
-    paths = []
-    if figures:
-        from baxter_redundancy.plots.search import save_figures
-
-        paths = save_figures(res, a, out_dir)
+            raise fail(f"cannot write to {out_dir}: {exc.strerror or exc}") from exc
 
     def qd(q: object) -> str:
         import numpy as np

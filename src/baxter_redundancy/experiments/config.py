@@ -101,6 +101,17 @@ def _q0(v: Any) -> str | None:
     return _str()(v)
 
 
+def _name(v: Any) -> str | None:
+    """A run name: one safe folder name (it names the run's folder)."""
+    from baxter_redundancy._io import check_component
+
+    try:
+        check_component(v, "")
+    except ConfigError as exc:
+        return str(exc).strip()
+    return None
+
+
 def _bool(v: Any) -> str | None:
     return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
 
@@ -108,7 +119,7 @@ def _bool(v: Any) -> str | None:
 SCHEMA: dict[str, dict[str, tuple[Check, Any]]] = {
     # key: (check, default); default None = optional, absent
     "run": {
-        "name": (_str(), "run"),
+        "name": (_name, "run"),
         "arm": (_str("left", "right"), "left"),
         "tool": (_str("hand", "gripper", "null_gripper", "electric_gripper"), "hand"),
         "q0": (_q0, "thesis_start"),
@@ -220,9 +231,18 @@ def load_toml(path: str | Path) -> dict[str, dict[str, Any]]:
     """Read and validate an experiment file."""
     p = Path(path)
     try:
-        raw = tomllib.loads(p.read_text())
+        raw = tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"experiment file {p} not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"experiment file {p} is a folder; give a TOML file") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"experiment file {p} is not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset "
+            f"{exc.start}); give a TOML file"
+        ) from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read experiment file {p}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: invalid TOML: {exc}") from exc
     return validate(raw, str(p))

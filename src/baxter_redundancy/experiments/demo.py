@@ -52,7 +52,7 @@ def run_demo(
 
     results: list[Result] = []
     extra: dict[str, Any] = {"versions": versions(), "quick": quick, "experiments": {}}
-    with RunFolder(out) as folder:
+    with RunFolder(out, kind="demo") as folder:
         sing = [run_config(c, cb(c["run"]["name"])) for c in thesis.singularity_avoidance(quick)]
         results += sing
         extra["experiments"]["singularity_avoidance"] = {

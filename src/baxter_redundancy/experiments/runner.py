@@ -1,17 +1,17 @@
 """Run validated experiment configurations and write run folders.
 
 A run folder holds ``summary.json`` (one entry per run), one sub-folder per run
-with ``timeseries.csv`` and ``meta.json``, and the figures. It is written into a
+with ``timeseries.csv`` and ``meta.json``, the figures, and the marker
+``.baxter-redundancy-run`` by which the program recognises its own folders
+(:class:`RunFolder`, from :mod:`baxter_redundancy._io`). It is written into a
 temporary sibling folder and renamed at the end: an interrupted or failed
-experiment leaves nothing half-written.
+experiment leaves nothing half-written, and only a folder carrying the marker (or
+an empty one) is ever replaced.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import shutil
-import tempfile
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from baxter_redundancy._io import RunFolder, atomic_write_text, check_component  # noqa: F401 (RunFolder re-exported)
 from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
 from baxter_redundancy.errors import ConfigError
 from baxter_redundancy.experiments.config import validate
@@ -222,59 +223,33 @@ def summary_entry(result: Result, directory: str) -> dict[str, Any]:
     }
 
 
-class RunFolder:
-    """A run folder written atomically: use as a context manager.
-
-    Inside the ``with`` block write into :attr:`tmp`; on success the temporary folder
-    is renamed to ``path`` (an existing ``path`` is replaced); on error it is removed.
-    Only an empty folder or an earlier run folder (one holding ``summary.json`` or
-    ``meta.json``) is ever replaced: any other existing path is refused, so a mistyped
-    ``--out`` cannot delete unrelated files.
-    """
-
-    def __init__(self, path: str | Path, overwrite: bool = True) -> None:
-        self.path = Path(path).resolve()
-        if self.path.exists():
-            if not overwrite:
-                raise ConfigError(f"output folder {self.path} exists")
-            is_run = self.path.is_dir() and (
-                not any(self.path.iterdir())
-                or (self.path / "summary.json").exists()
-                or (self.path / "meta.json").exists()
-            )
-            if not is_run:
-                raise ConfigError(
-                    f"output path {self.path} exists and is not a run folder of this tool "
-                    "(no summary.json or meta.json); choose another --out or remove it"
-                )
-        self.tmp = Path("")
-
-    def __enter__(self) -> RunFolder:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.tmp-", dir=self.path.parent))
-        return self
-
-    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
-        if exc_type is not None:
-            shutil.rmtree(self.tmp, ignore_errors=True)
-            return
-        os.chmod(self.tmp, 0o755)
-        if self.path.exists():
-            old = self.path.with_name(f".{self.path.name}.old-{os.getpid()}")
-            os.replace(self.path, old)
-            os.replace(self.tmp, self.path)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(self.tmp, self.path)
+RESERVED_NAMES = frozenset({"summary.json", "experiment.json", "figures"})  # the run folder's own entries
 
 
 def write_results(folder: Path, results: Iterable[Result], extra: dict[str, Any] | None = None) -> list[dict]:
-    """Save each result in ``folder/<name>/`` and write ``folder/summary.json``."""
+    """Save each result in ``folder/<name>/`` and write ``folder/summary.json`` (atomically).
+
+    Raises:
+        ConfigError: a result's name is not one safe folder name, is one of the run
+            folder's own entries (``summary.json``, ``experiment.json``, ``figures``)
+            or repeats an earlier name; nothing is written then.
+    """
+    results = list(results)
+    seen: set[str] = set()
+    for res in results:
+        check_component(res.name, "[run].name")
+        if res.name in RESERVED_NAMES:
+            raise ConfigError(f"[run].name {res.name!r} is reserved for the run folder's own files")
+        if res.name in seen:
+            raise ConfigError(f"[run].name {res.name!r} is given to two runs of one folder")
+        seen.add(res.name)
     entries = []
     for res in results:
         res.save(folder / res.name)
         entries.append(summary_entry(res, res.name))
-    (folder / "summary.json").write_text(json.dumps(entries, indent=2, default=_json_default) + "\n")
+    atomic_write_text(folder / "summary.json", json.dumps(entries, indent=2, default=_json_default) + "\n")
     if extra:
-        (folder / "experiment.json").write_text(json.dumps(extra, indent=2, default=_json_default) + "\n")
+        atomic_write_text(
+            folder / "experiment.json", json.dumps(extra, indent=2, default=_json_default) + "\n"
+        )
     return entries

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from baxter_redundancy._io import atomic_open, atomic_write_text
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.so3 import so3_log
 from baxter_redundancy.sim.robot import Event
@@ -157,11 +158,12 @@ class Result:
         return names, np.hstack(cols)
 
     def save(self, directory: str | Path) -> Path:
-        """Write ``timeseries.csv`` and ``meta.json`` into ``directory`` (created)."""
+        """Write ``timeseries.csv`` and ``meta.json`` into ``directory`` (created), each atomically."""
         d = Path(directory)
         d.mkdir(parents=True, exist_ok=True)
         names, table = self.columns()
-        np.savetxt(d / TIMESERIES, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
+        with atomic_open(d / TIMESERIES, "wb") as fh:
+            np.savetxt(fh, table, delimiter=",", header=",".join(names), comments="", fmt="%.10g")
         meta = {
             "name": self.name,
             "summary": self.summary(),
@@ -173,7 +175,7 @@ class Result:
             "events": [e._asdict() for e in self.events],
             **self.meta,
         }
-        (d / METADATA).write_text(json.dumps(meta, indent=2, default=_json_default) + "\n")
+        atomic_write_text(d / METADATA, json.dumps(meta, indent=2, default=_json_default) + "\n")
         return d
 
     @classmethod

@@ -1,0 +1,492 @@
+"""Safe output: atomic files, marked output folders, and checks of an output place.
+
+Every file and folder this package writes goes through this module, under three rules:
+
+* **Only ever remove what this program wrote.** Each output folder carries a marker
+  file, :data:`MARKER`, holding a JSON object with a fixed magic string, the tool
+  name, the kind of folder (``"demo"``, ``"track"``, ``"ik"``, ``"search"``) and the
+  version. A folder is replaced or removed only when it carries that marker (or is
+  empty); anything else is refused, untouched.
+* **Write to a temporary and rename.** Files go through :func:`atomic_open`
+  (temporary sibling with a unique name, fsync, ``os.replace``); a whole run folder
+  through :class:`OutputFolder`. Temporaries are named
+  ``.<name>.tmp-<pid>-<random>`` so that two processes never share one.
+* **Check the place before computing.** :func:`check_output_place` refuses a file, a
+  foreign folder, an unwritable place (tested by creating and removing a probe file,
+  which also holds for root, unlike ``os.access``), a path inside one of our run
+  folders that a later run would replace, and the current folder or one of its
+  parents.
+
+Files are created with mode ``0o666`` and folders with ``0o777``, both less the
+user's umask (as ``open`` and ``mkdir`` do; ``tempfile`` would give 0600 / 0700).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import json
+import os
+import secrets
+import shutil
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+from baxter_redundancy.errors import ConfigError
+
+__all__ = [
+    "MAGIC",
+    "MARKER",
+    "REPLACEABLE",
+    "FolderLock",
+    "OutputFolder",
+    "RunFolder",
+    "atomic_open",
+    "atomic_write_bytes",
+    "atomic_write_text",
+    "check_component",
+    "check_output_place",
+    "folder_kind",
+    "prepare_folder",
+]
+
+MARKER = ".baxter-redundancy-run"
+MAGIC = "baxter-redundancy output folder 6f1d3c2a: written by the program, removed only by it"
+TOOL = "baxter-redundancy"
+KINDS = ("demo", "track", "ik", "search")
+REPLACEABLE = ("demo", "track", "ik")  # folders written whole, replaced by the next run
+LOCK = ".baxter-redundancy.lock"
+MAX_COMPONENT = 128  # characters of a run name
+_SUFFIX_LEN = 32  # ".tmp-<pid>-<12 hex>" and the leading dot, with room
+
+
+# --------------------------------------------------------------------------- names
+def check_component(name: object, key: str = "[run].name") -> str:
+    """Check that ``name`` is one safe path component (a file or folder name).
+
+    Refused: a non-string, empty, ``.`` and ``..``, a leading dot, ``/``, ``\\``, NUL
+    or another control character, more than :data:`MAX_COMPONENT` characters.
+
+    Raises:
+        ConfigError: naming ``key``, the value and the rule.
+    """
+    if not isinstance(name, str):
+        raise ConfigError(f"{key} must be a string, got {type(name).__name__} {name!r}")
+    rule = (
+        f"must be one folder name: 1 to {MAX_COMPONENT} characters, no '/', '\\' or control "
+        "characters, not starting with '.' nor starting or ending with a space"
+    )
+    bad = (
+        not name
+        or len(name) > MAX_COMPONENT
+        or name.startswith(".")
+        or any(c in name for c in "/\\")
+        or any(ord(c) < 32 or ord(c) == 127 for c in name)
+        or name.strip() != name
+    )
+    if bad:
+        shown = name if len(name) <= 60 else f"{name[:40]}... ({len(name)} characters)"
+        raise ConfigError(f"{key} {rule}, got {shown!r}")
+    return name
+
+
+def _tmp_name(name: str, tag: str) -> str:
+    """``.<name>.<tag>-<pid>-<12 hex>``: unique to this process and call."""
+    return f".{name}.{tag}-{os.getpid()}-{secrets.token_hex(6)}"
+
+
+def _umask() -> int:
+    """The process umask (read from /proc where possible: no change, thread-safe)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+# --------------------------------------------------------------------------- files
+@contextlib.contextmanager
+def atomic_open(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO[Any]]:
+    """Open a temporary sibling of ``path`` for writing; rename it to ``path`` on success.
+
+    The temporary (``.<name>.tmp-<pid>-<random>``, created exclusively with mode 0o666
+    less the umask) is fsynced and renamed over ``path``; on any error, including
+    KeyboardInterrupt, it is removed and ``path`` is left as it was.
+
+    Args:
+        path: the file to write.
+        mode: ``"w"`` (text, UTF-8) or ``"wb"``.
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"mode must be 'w' or 'wb', got {mode!r}")
+    p = Path(path)
+    tmp = p.with_name(_tmp_name(p.name, "tmp"))
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
+    try:
+        with os.fdopen(fd, mode, **({"encoding": "utf-8"} if mode == "w" else {})) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (see :func:`atomic_open`)."""
+    with atomic_open(path, "wb") as fh:
+        fh.write(data)
+
+
+def atomic_write_text(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_open`)."""
+    with atomic_open(path, "w") as fh:
+        fh.write(text)
+
+
+def is_stale_temporary(name: str) -> bool:
+    """True for a temporary name of :func:`atomic_open` whose process is gone."""
+    try:
+        pid = int(name.rsplit("-", 2)[-2])
+    except (ValueError, IndexError):
+        return False
+    if pid == os.getpid():
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except OSError:  # exists, owned by someone else
+        return False
+    return False
+
+
+# --------------------------------------------------------------------------- markers
+def _marker_text(kind: str) -> str:
+    from baxter_redundancy import __version__
+
+    return json.dumps({"magic": MAGIC, "tool": TOOL, "kind": kind, "version": __version__}, indent=1) + "\n"
+
+
+def folder_kind(path: str | os.PathLike[str]) -> str | None:
+    """The kind of our output folder at ``path`` (from its marker), or None if not ours."""
+    m = Path(path) / MARKER
+    try:
+        if not m.is_file() or m.is_symlink() or m.stat().st_size > 4096:
+            return None
+        d = json.loads(m.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(d, dict) or d.get("magic") != MAGIC or d.get("tool") != TOOL:
+        return None
+    kind = d.get("kind")
+    return kind if kind in KINDS else None
+
+
+def write_marker(folder: Path, kind: str) -> None:
+    """Mark ``folder`` as an output folder of ``kind``."""
+    atomic_write_text(folder / MARKER, _marker_text(kind))
+
+
+def _is_empty_dir(path: Path) -> bool:
+    try:
+        with os.scandir(path) as it:
+            return next(it, None) is None
+    except OSError:
+        return False
+
+
+def _err(path: Path, what: str, todo: str = "choose another --out") -> ConfigError:
+    return ConfigError(f"output {path}: {what}; {todo}")
+
+
+def _probe(folder: Path, target: Path) -> None:
+    """Create and remove a file in ``folder``: the one reliable writability test (also as root)."""
+    probe = folder / _tmp_name(target.name, "prb")
+    try:
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise _err(target, f"cannot write in {folder} ({exc.strerror or exc})") from None
+
+
+def check_output_place(path: str | os.PathLike[str], kind: str) -> Path:
+    """Check, before any computation, that ``path`` can receive an output folder of ``kind``.
+
+    Accepted: a path that does not exist under a writable folder (missing parents are
+    created later), an empty folder, or a folder marked as ours with a compatible kind
+    (a folder written whole, ``demo``/``track``/``ik``, may replace another such
+    folder; a ``search`` folder is updated in place and only by a search).
+
+    Refused (:class:`ConfigError`, one line naming the path and what to do): a file or
+    a file among the parents, a foreign folder, an unwritable place (probed by creating
+    a file), a name too long, a path inside one of our run folders that a later run
+    replaces, the current folder or one of its parents.
+
+    Returns:
+        The absolute path (symlinks resolved).
+    """
+    if kind not in KINDS:
+        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    try:
+        p = Path(os.path.abspath(os.fspath(path)))
+        p = p.resolve(strict=False)
+    except (OSError, RuntimeError, ValueError) as exc:
+        raise ConfigError(f"output {path}: not a usable path ({exc})") from None
+    if p == Path(p.anchor):
+        raise _err(p, "is the root of the file system")
+    name_max = 255
+    for part in p.parts[1:]:
+        if len(os.fsencode(part)) > name_max:
+            raise _err(p, f"the name {part[:30]!r}... is longer than {name_max} bytes")
+    if len(os.fsencode(p.name)) + _SUFFIX_LEN > name_max:
+        raise _err(p, f"the folder name is too long (at most {name_max - _SUFFIX_LEN} bytes)")
+    if len(os.fsencode(str(p))) + _SUFFIX_LEN > 4000:
+        raise _err(p, "the path is too long")
+    with contextlib.suppress(OSError):
+        cwd = Path.cwd().resolve()
+        if p == cwd or p in cwd.parents:
+            raise _err(p, "is the current folder or one of its parents, which a run must not replace")
+    # the nearest existing ancestor must be a folder we can write in
+    anc = p.parent
+    while not os.path.lexists(anc):
+        anc = anc.parent
+    if not anc.is_dir():
+        raise _err(p, f"{anc} is a file, not a folder")
+    for a in (anc, *anc.parents):
+        k = folder_kind(a)
+        if k in REPLACEABLE:
+            raise _err(
+                p,
+                f"is inside the {k} folder {a} of this program, which its next run replaces",
+                "choose a place outside it",
+            )
+    if os.path.lexists(p):
+        if not p.is_dir():
+            raise _err(p, "exists and is not a folder")
+        k = folder_kind(p)
+        if k is None and not _is_empty_dir(p):
+            raise _err(
+                p,
+                f"exists and is not a run folder of this program (no {MARKER} marker); nothing was changed",
+                "choose another --out, or empty or remove that folder yourself",
+            )
+        if k is not None and (k == "search") != (kind == "search"):
+            raise _err(p, f"is a {k} folder of this program, not a {kind} folder")
+        _probe(p if kind == "search" else p.parent, p)
+    else:
+        _probe(anc, p)
+    return p
+
+
+def _makedirs(path: Path) -> list[Path]:
+    """Create ``path`` and its missing parents (mode 0o777 less the umask); return those created."""
+    missing = []
+    a = path
+    while not os.path.lexists(a):
+        missing.append(a)
+        a = a.parent
+    made = []
+    try:
+        for d in reversed(missing):
+            os.mkdir(d, 0o777)
+            made.append(d)
+    except BaseException:
+        _remove_empty(made)
+        raise
+    return made
+
+
+def _remove_empty(dirs: list[Path]) -> None:
+    for d in reversed(dirs):
+        with contextlib.suppress(OSError):
+            os.rmdir(d)
+
+
+def prepare_folder(path: str | os.PathLike[str], kind: str = "search") -> Path:
+    """Check ``path`` (:func:`check_output_place`), create it if missing and mark it.
+
+    For folders updated in place (a search's, holding its checkpoints).
+    """
+    p = check_output_place(path, kind)
+    made = _makedirs(p)
+    try:
+        if folder_kind(p) != kind:
+            write_marker(p, kind)
+    except BaseException:
+        _remove_empty(made)
+        raise
+    return p
+
+
+# --------------------------------------------------------------------------- folders
+class OutputFolder:
+    """An output folder written whole and atomically: use as a context manager.
+
+    The place is checked on construction (:func:`check_output_place`), before any
+    work. Inside the ``with`` block write into :attr:`tmp`, a marked temporary sibling
+    ``.<name>.tmp-<pid>-<random>``; on success it is renamed to ``path``, replacing an
+    earlier folder of ours (moved aside first, renamed back if the rename fails,
+    deleted last, and only if it still carries our marker); on error or interrupt the
+    temporary and any parent folder created for it are removed.
+
+    Args:
+        path: the output folder.
+        overwrite: replace an earlier output folder of ours at ``path`` (else refuse).
+        kind: ``"demo"``, ``"track"`` or ``"ik"`` (recorded in the marker).
+    """
+
+    def __init__(self, path: str | os.PathLike[str], overwrite: bool = True, kind: str = "track") -> None:
+        if kind not in REPLACEABLE:
+            raise ValueError(f"kind must be one of {REPLACEABLE}, got {kind!r}")
+        self.kind = kind
+        self.path = check_output_place(path, kind)
+        if not overwrite and os.path.lexists(self.path):
+            raise _err(self.path, "exists", "choose another --out")
+        self.tmp = Path("")
+        self._made: list[Path] = []
+
+    def __enter__(self) -> OutputFolder:
+        self._made = _makedirs(self.path.parent)
+        tmp = self.path.with_name(_tmp_name(self.path.name, "tmp"))
+        try:
+            os.mkdir(tmp, 0o777)
+            self.tmp = tmp
+            write_marker(tmp, self.kind)
+        except BaseException:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+            _remove_empty(self._made)
+            raise
+        return self
+
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        if exc_type is not None:
+            self._discard()
+            return
+        try:
+            self._commit()
+        except BaseException:
+            self._discard()
+            raise
+
+    def _discard(self) -> None:
+        shutil.rmtree(self.tmp, ignore_errors=True)
+        _remove_empty(self._made)
+
+    def _commit(self) -> None:
+        p = self.path
+        if not os.path.lexists(p) or _is_empty_dir(p):
+            os.rename(self.tmp, p)  # POSIX rename replaces an empty folder atomically
+            return
+        # checked again now: the folder may have changed while we computed
+        if not p.is_dir() or folder_kind(p) not in REPLACEABLE:
+            raise _err(p, "changed while the run computed and is no longer ours; nothing was written")
+        if _exchange(self.tmp, p):  # atomic swap: p is never missing
+            old = self.tmp
+        else:
+            old = p.with_name(_tmp_name(p.name, "old"))
+            os.rename(p, old)
+            try:
+                os.rename(self.tmp, p)
+            except BaseException:
+                os.rename(old, p)
+                raise
+        if folder_kind(old) in REPLACEABLE:  # only ever remove a folder carrying our marker
+            shutil.rmtree(old, ignore_errors=True)
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Swap two paths atomically (Linux ``renameat2(RENAME_EXCHANGE)``); False if unsupported."""
+    import ctypes
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    at_fdcwd, rename_exchange = -100, 2
+    rc = fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange)
+    if rc == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+RunFolder = OutputFolder  # the name the experiments use
+
+
+# --------------------------------------------------------------------------- locks
+_HELD: dict[str, list[Any]] = {}  # realpath -> [fd, count]
+_HELD_LOCK = threading.Lock()
+
+
+class FolderLock:
+    """An exclusive, non-blocking lock of a folder (``fcntl.flock`` on its lock file).
+
+    Reentrant within a process (a command may hold it around a library call that takes
+    it again). The lock file holds the pid of its holder, for the error message; it is
+    left in place (removing a lock file is racy).
+
+    Raises:
+        ConfigError: another process holds the folder (names its pid and the folder).
+    """
+
+    def __init__(self, folder: str | os.PathLike[str], holder: str = "search") -> None:
+        self.folder = Path(folder)
+        self.holder = holder
+        self._key = ""
+
+    def __enter__(self) -> FolderLock:
+        import fcntl
+
+        lock = self.folder / LOCK
+        key = os.path.realpath(lock)
+        with _HELD_LOCK:
+            if key in _HELD:
+                _HELD[key][1] += 1
+                self._key = key
+                return self
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0), 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                other = ""
+                with contextlib.suppress(OSError, ValueError):
+                    other = os.pread(fd, 32, 0).decode().strip()
+                os.close(fd)
+                if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    who = f"pid {other}" if other.isdigit() else "another process"
+                    raise ConfigError(
+                        f"another {self.holder} ({who}) holds the folder {self.folder}; "
+                        "wait for it to finish or choose another --out"
+                    ) from None
+                raise
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            _HELD[key] = [fd, 1]
+            self._key = key
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        with _HELD_LOCK:
+            entry = _HELD[self._key]
+            entry[1] -= 1
+            if entry[1] == 0:
+                del _HELD[self._key]
+                os.close(entry[0])  # releases the flock
