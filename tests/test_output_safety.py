@@ -495,3 +495,29 @@ def test_config_file_that_is_a_folder_or_not_utf8(tmp_path: Path) -> None:
         err = one_error_line(r)
         assert match in err and str(path) in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["latin1.toml"]
+
+
+def test_stale_temporaries_of_a_killed_run_are_removed_only_when_provably_ours(tmp_path: Path) -> None:
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    ours_dead = tmp_path / f".run.tmp-{dead.pid}-aaaaaaaaaaaa"  # marked, its process gone: stale
+    foreign_dead = tmp_path / f".run.tmp-{dead.pid}-bbbbbbbbbbbb"  # no marker: not ours
+    ours_alive = tmp_path / f".run.old-{os.getppid()}-cccccccccccc"  # its process lives
+    for d in (ours_dead, foreign_dead, ours_alive):
+        d.mkdir()
+        (d / "x").write_text("x")
+    for d in (ours_dead, ours_alive):
+        _io.write_marker(d, "track")
+    with RunFolder(tmp_path / "run") as folder:
+        (folder.tmp / "summary.json").write_text("[]")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["run", foreign_dead.name, ours_alive.name])
+
+
+def test_search_resumes_in_the_current_folder(tmp_path: Path) -> None:
+    s = tmp_path / "s"
+    args = [a for a in COMMANDS["search"] if a != "--out"]
+    code, _, err = run_subprocess([*args, "--out", str(s)])
+    assert code == 0, err
+    code, _, err = run_subprocess([*args, "--out", "."], cwd=s)
+    assert code == 0, err
+    assert json.loads((s / "search.json").read_text())["chunks_resumed"] >= 1

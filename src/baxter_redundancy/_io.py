@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import json
 import os
 import secrets
@@ -95,20 +96,6 @@ def check_component(name: object, key: str = "[run].name") -> str:
 def _tmp_name(name: str, tag: str) -> str:
     """``.<name>.<tag>-<pid>-<12 hex>``: unique to this process and call."""
     return f".{name}.{tag}-{os.getpid()}-{secrets.token_hex(6)}"
-
-
-def _umask() -> int:
-    """The process umask (read from /proc where possible: no change, thread-safe)."""
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("Umask:"):
-                    return int(line.split()[1], 8)
-    except (OSError, ValueError, IndexError):
-        pass
-    old = os.umask(0o022)
-    os.umask(old)
-    return old
 
 
 # --------------------------------------------------------------------------- files
@@ -231,7 +218,8 @@ def check_output_place(path: str | os.PathLike[str], kind: str) -> Path:
     Refused (:class:`ConfigError`, one line naming the path and what to do): a file or
     a file among the parents, a foreign folder, an unwritable place (probed by creating
     a file), a name too long, a path inside one of our run folders that a later run
-    replaces, the current folder or one of its parents.
+    replaces, the current folder or one of its parents (for a folder written whole:
+    a search may resume in the current folder).
 
     Returns:
         The absolute path (symlinks resolved).
@@ -253,10 +241,11 @@ def check_output_place(path: str | os.PathLike[str], kind: str) -> Path:
         raise _err(p, f"the folder name is too long (at most {name_max - _SUFFIX_LEN} bytes)")
     if len(os.fsencode(str(p))) + _SUFFIX_LEN > 4000:
         raise _err(p, "the path is too long")
-    with contextlib.suppress(OSError):
-        cwd = Path.cwd().resolve()
-        if p == cwd or p in cwd.parents:
-            raise _err(p, "is the current folder or one of its parents, which a run must not replace")
+    if kind in REPLACEABLE:
+        with contextlib.suppress(OSError):
+            cwd = Path.cwd().resolve()
+            if p == cwd or p in cwd.parents:
+                raise _err(p, "is the current folder or one of its parents, which a run must not replace")
     # the nearest existing ancestor must be a folder we can write in
     anc = p.parent
     while not os.path.lexists(anc):
@@ -358,6 +347,7 @@ class OutputFolder:
 
     def __enter__(self) -> OutputFolder:
         self._made = _makedirs(self.path.parent)
+        _remove_stale_siblings(self.path)
         tmp = self.path.with_name(_tmp_name(self.path.name, "tmp"))
         try:
             os.mkdir(tmp, 0o777)
@@ -404,6 +394,15 @@ class OutputFolder:
                 raise
         if folder_kind(old) in REPLACEABLE:  # only ever remove a folder carrying our marker
             shutil.rmtree(old, ignore_errors=True)
+
+
+def _remove_stale_siblings(path: Path) -> None:
+    """Remove temporaries of ``path`` left by a killed run: marked as ours, their process gone."""
+    with contextlib.suppress(OSError):
+        for tag in ("tmp", "old"):
+            for d in path.parent.glob(f".{glob.escape(path.name)}.{tag}-*"):
+                if d.is_dir() and not d.is_symlink() and is_stale_temporary(d.name) and folder_kind(d):
+                    shutil.rmtree(d, ignore_errors=True)
 
 
 def _exchange(a: Path, b: Path) -> bool:
