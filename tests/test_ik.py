@@ -413,7 +413,7 @@ def test_cli_ik_malformed_pose(pose: list[str], match: str) -> None:
 
 def test_cli_ik_unreachable_and_bad_options() -> None:
     r = _cli("--pose", "3", "0", "0", "0", "0", "0", "1")
-    assert r.exit_code == 1 and "NOT REACHED" in r.output
+    assert r.exit_code == 3 and "NOT REACHED" in r.output
     r = _cli("--pose", "0.5", "0", "0", "0", "0", "0", "1", "--frame", "tool")
     assert r.exit_code == 2 and "--frame" in r.output
     r = _cli("--pose", "0.5", "0", "0", "0", "0", "0", "1", "--arm", "middle")

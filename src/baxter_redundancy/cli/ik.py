@@ -122,7 +122,7 @@ def ik(
     con.print(f"manipulability w = {st.w:.6g}   sigma_min = {sv[-1]:.6g}")
     con.print(f"iterations = {res.iterations}   restarts = {res.restarts}")
     if not res.success:
-        raise typer.Exit(code=1)
+        raise typer.Exit(code=3)  # completed, task missed (README: exit statuses)
     if folder is None:
         return
     try:
