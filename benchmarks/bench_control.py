@@ -128,11 +128,12 @@ def main() -> None:
         np.zeros(arm.n),
     )
     q = np.ascontiguousarray(q)
+    prev = np.zeros(arm.n)  # the previous command: it converges during the warm-up calls
 
     print(f"machine: {machine()}")
     print(f"one singularity-avoidance control step (k1 = {k1}, median of {args.repeat} calls):")
     t_ours = median_ns(lambda: ctl.step_into(q, ref, out), args.repeat)
-    t_kern = median_ns(lambda: K.control_step(q, dh, tool, ref, cfg, extra, out), args.repeat)
+    t_kern = median_ns(lambda: K.control_step(q, dh, tool, ref, cfg, extra, prev, out), args.repeat)
     print(f"  ours, Controller.step_into from Python   {t_ours / 1e3:8.2f} us   (target <= 10 us)")
     print(f"  ours, raw numba kernel call              {t_kern / 1e3:8.2f} us")
     dls = Controller(arm, Manipulability(), k1=k1, dt=0.001, method="dls", eps=0.2)  # damping active here

@@ -133,7 +133,16 @@ def test_kernel_matches_numpy_resolver(rng: np.random.Generator) -> None:
         st_ = ARM.state(q, gradient=True)
         v, om = rng.normal(size=3) * 0.05, rng.normal(size=3) * 0.1
         for method in ("pinv", "dls"):
-            ctl = Controller(ARM, Manipulability(), k1=3.0, dt=0.01, method=method, eps=0.2, lam_max=0.05)
+            ctl = Controller(
+                ARM,
+                Manipulability(),
+                k1=3.0,
+                dt=0.01,
+                method=method,
+                eps=0.2,
+                lam_max=0.05,
+                max_acceleration=np.inf,
+            )
             cmd = ctl.step(q, _hold_ref(q, v, om))
             ref = resolve(st_.J, np.r_[v, om], st_.xi, 3.0, method=method, eps=0.2, lam_max=0.05)
             want = ref.qdot * uniform_scale(ref.qdot, VMAX, q, LO, UP, 0.01, 1e-6)
@@ -143,7 +152,9 @@ def test_kernel_matches_numpy_resolver(rng: np.random.Generator) -> None:
 
 def test_position_task_tracks_position_and_frees_orientation(rng: np.random.Generator) -> None:
     for q in _random_q(rng, 10):
-        ctl = Controller(ARM, Manipulability(), k1=5.0, task="position", kp=0.0, dt=0.01)
+        ctl = Controller(
+            ARM, Manipulability(), k1=5.0, task="position", kp=0.0, dt=0.01, max_acceleration=np.inf
+        )
         v = np.array([0.02, -0.03, 0.01])
         T = ARM.fk(q)
         wrong_R = so3_exp([0.5, 0.0, 0.0]) @ T[:3, :3]  # ignored by a position task
@@ -162,7 +173,9 @@ def test_gain_bound_caps_the_null_space_speed(rng: np.random.Generator) -> None:
         r = resolve(st_.J, np.zeros(6), st_.xi, 1e4, k3=0.5, qdot_h=2.0)
         assert r.k1 == pytest.approx(min(1e4, kmax))
         assert np.linalg.norm(r.qdot_null) <= 0.5 * 2.0 * (1 + 1e-12)
-        ctl = Controller(ARM, Manipulability(), k1=1e4, gain_bound=(0.5, 2.0), kp=0, ko=0, dt=0.01)
+        ctl = Controller(
+            ARM, Manipulability(), k1=1e4, gain_bound=(0.5, 2.0), kp=0, ko=0, dt=0.01, max_acceleration=np.inf
+        )
         cmd = ctl.step(q, _hold_ref(q))
         assert cmd.k1 == pytest.approx(r.k1, rel=1e-9)
         assert np.linalg.norm(cmd.qdot) <= 1.0 * (1 + 1e-9)
@@ -170,7 +183,7 @@ def test_gain_bound_caps_the_null_space_speed(rng: np.random.Generator) -> None:
 
 def test_uniform_scaling_keeps_the_direction() -> None:
     q = ARM.pose("neutral")
-    ctl = Controller(ARM, None, dt=0.01)
+    ctl = Controller(ARM, None, dt=0.01, max_acceleration=np.inf)
     T = ARM.fk(q)
     cmd = ctl.step(q, pack_reference(T[:3, 3], T[:3, :3], [5.0, 0.0, 0.0], [0, 0, 0]))  # far too fast
     assert cmd.scale < 1.0
@@ -259,7 +272,7 @@ def test_orientation_error_is_the_log_map(rng: np.random.Generator) -> None:
     q = ARM.pose("neutral")
     T = ARM.fk(q)
     phi = np.array([0.02, -0.01, 0.03])
-    ctl = Controller(ARM, None, dt=0.01, kp=0.0, ko=5.0)
+    ctl = Controller(ARM, None, dt=0.01, kp=0.0, ko=5.0, max_acceleration=np.inf)
     cmd = ctl.step(q, pack_reference(T[:3, 3], so3_exp(phi) @ T[:3, :3], [0, 0, 0], [0, 0, 0]))
     J = ARM.jacobian(q)
     assert np.allclose(J @ cmd.qdot, np.r_[0, 0, 0, 5.0 * phi], atol=1e-12)
@@ -312,10 +325,11 @@ def test_objective_gradients_and_kernel_terms(obj: Objective, rng: np.random.Gen
         fd = np.array([(obj.value(ARM, q + h * e) - obj.value(ARM, q - h * e)) / (2 * h) for e in np.eye(7)])
         assert np.allclose(g, fd, atol=1e-7)
         # the compiled step climbs the same xi: its null-space part equals k1 N xi
-        ctl = Controller(ARM, obj, k1=1.0, kp=0, ko=0, dt=1e-3, speed_limits=np.full(7, 1e6).clip(max=VMAX))
+        ctl = Controller(ARM, obj, k1=1.0, kp=0, ko=0, dt=1e-3, speed_limits=VMAX, max_acceleration=np.inf)
         cmd = ctl.step(q, _hold_ref(q))
         want = null_projector(ARM.jacobian(q)) @ g
-        assert np.allclose(cmd.qdot / cmd.scale, want, atol=1e-9)
+        # (k1 is capped where k1 N xi alone would exceed a speed limit: cmd.k1 is the one used)
+        assert cmd.k1 <= 1.0 and np.allclose(cmd.qdot / cmd.k1, want, atol=1e-9)
 
 
 def test_posture_sign_pulls_towards_theta_r() -> None:
@@ -354,7 +368,7 @@ def test_objective_validation() -> None:
 
 
 def test_cfg_layout_is_complete() -> None:
-    assert K.cfg_size(7) == K.HEADER + 35
+    assert K.cfg_size(7) == K.HEADER + 42
     assert Controller(ARM).cfg.shape == (K.cfg_size(7),)
 
 

@@ -191,9 +191,12 @@ def test_runner_is_deterministic_and_tracks() -> None:
     a, b = _run(), _run()
     for name in ("q", "qdot", "T", "w", "position_error"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
-    assert a.max_position_error < 1e-4
+    # the line starts at 0.1 m/s with the arm at rest: the acceleration bound (8 rad/s^2)
+    # makes the tool lag about 0.27 mm while it speeds up, then it tracks to < 0.1 mm
+    assert a.max_position_error < 5e-4
+    assert np.all(a.position_error[a.t > 0.5] < 1e-4)
     assert a.q.shape == (201, 7) and a.t[-1] == pytest.approx(2.0)
-    assert np.allclose(a.T[:, :3, 3], a.T_des[:, :3, 3], atol=1e-4)
+    assert np.allclose(a.T[:, :3, 3], a.T_des[:, :3, 3], atol=5e-4)
     assert np.all(a.qdot[-1] == 0.0) and a.event_counts() == {"velocity_mode": 1}
     # recorded errors are the measured ones
     assert np.allclose(

@@ -16,6 +16,21 @@ operations, no inverse of ``J J^T``. When ``min diag(L) < rcond * max diag(L)``
 ``rcond * s_max`` truncated. The damped-least-squares method uses the SVD too:
 ``J+_lambda = sum_k s_k / (s_k^2 + lambda^2) v_k u_k^T`` with the adaptive damping
 ``lambda^2 = (1 - (s_min / eps)^2) lambda_max^2`` when ``s_min < eps`` (else 0).
+The exact method ('pinv') degrades the same way: its fast branch runs only while the
+lower bound ``1 / ||L^-1||_F`` of ``s_min`` is at least ``eps``; below, the SVD branch
+applies the same adaptive damping, which is 0 at ``s_min = eps`` and grows smoothly to
+``lambda_max`` at ``s_min = 0`` (no abrupt switch between branches).
+
+Joint constraints. Each joint's command is kept in a box ``[lo_j, hi_j]``: the speed
+limit, the acceleration bound ``|qdot - qdot_prev| <= a_max dt`` and the joint limits
+with braking (a joint moving towards a limit must be able to stop before it with the
+deceleration ``a_max``: ``v dt + v^2 / (2 a_max) <= room``). The box is enforced by
+saturation in the null space (Flacco, Khatib and De Luca 2012, "SNS"): the task velocity
+is scaled by the largest ``s`` in [0, 1] that fits; if ``s < 1``, the most critical
+joint is clamped at its bound, its column removed, and the task is resolved again with
+the others (at most n times). The best scaled solution is kept; the task direction
+``J qdot = s rdot`` is preserved whenever a solution exists, otherwise the command is
+clamped joint by joint (flagged in the diagnostics).
 """
 
 from __future__ import annotations
@@ -55,23 +70,26 @@ C_EXTRA = 13  # weight of an extra gradient given by the caller
 MARGIN = 14  # keep commands this far (rad) inside the joint limits
 RCOND = 15  # relative rank threshold of the pseudo-inverse
 HEADER = 16
-# then five blocks of n: lower, upper, velocity limits, theta_r, diag(H2)
+# then six blocks of n: lower, upper, velocity limits, theta_r, diag(H2), acceleration limits
 
 # ---- diagnostics layout of ``out`` after the n joint velocities ----------------------
 D_W = 0  # manipulability w (6D) at q
 D_P = 1  # objective value p(q)
 D_K1 = 2  # k1 used (after the bound (3.4))
-D_SCALE = 3  # uniform scale applied (speed and joint-limit scaling), in [0, 1]
+D_SCALE = 3  # task scale s in [0, 1]: J qdot = s rdot (1: the task velocity is realised)
 D_EP = 4  # |position error| (m)
 D_EO = 5  # |orientation error| (rad)
 D_LAM = 6  # damping lambda used
 D_SING = 7  # 1.0 if the SVD (near-singular or DLS) branch ran
-N_DIAG = 8
+D_CLAMPED = 8  # number of joints clamped at a bound of their box (saturation in the null space)
+D_FALLBACK = 9  # 1.0 if no scaled task solution fitted the boxes: clamped joint by joint
+D_ACCEL = 10  # 1.0 if the acceleration bound limited a joint (the command lags the resolved one)
+N_DIAG = 11
 
 
 def cfg_size(n: int) -> int:
     """Length of the ``cfg`` array for an n-joint chain."""
-    return HEADER + 5 * n
+    return HEADER + 6 * n
 
 
 @njit(cache=True)
@@ -162,7 +180,184 @@ def svd_solve(J, rdot, lam_max, eps, rcond, out):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def control_step(q, dh, tool, ref, cfg, xi_extra, out):  # pragma: no cover - compiled
+def svd_solve2(J, r1, r2, lam_max, eps, rcond, o1, o2):  # pragma: no cover - compiled
+    """o1 = J+_lambda r1 and o2 = J+_lambda r2 from one SVD of J (m, n), as :func:`svd_solve`.
+
+    Returns (lambda, s_min, s_max).
+    """
+    m, n = J.shape
+    U, s, Vt = np.linalg.svd(J)
+    smin = s[m - 1]
+    smax = s[0]
+    lam2 = 0.0
+    if lam_max > 0.0 and smin < eps:
+        r = smin / eps
+        lam2 = (1.0 - r * r) * lam_max * lam_max
+    for c in range(n):
+        o1[c] = 0.0
+        o2[c] = 0.0
+    for k in range(m):
+        sk = s[k]
+        if lam2 > 0.0:
+            g = sk / (sk * sk + lam2)
+        elif sk > rcond * smax and sk > 0.0:
+            g = 1.0 / sk
+        else:
+            g = 0.0
+        if g == 0.0:
+            continue
+        t1 = 0.0
+        t2 = 0.0
+        for a in range(m):
+            t1 += U[a, k] * r1[a]
+            t2 += U[a, k] * r2[a]
+        t1 *= g
+        t2 *= g
+        for c in range(n):
+            o1[c] += t1 * Vt[k, c]
+            o2[c] += t2 * Vt[k, c]
+    return np.sqrt(lam2), smin, smax
+
+
+@njit(cache=True)
+def joint_box(q, qd_prev, cfg, lo, hi):  # pragma: no cover - compiled
+    """The admissible command box [lo, hi] (n,) of each joint for the next dt.
+
+    Speed limit, joint limits with braking (``v dt + v^2 / (2 a) <= room``, so that a
+    joint can still stop before its limit with the deceleration ``a``) and the
+    acceleration bound ``|v - qd_prev| <= a dt``. Where the acceleration bound and the
+    others cannot both hold (only from an inconsistent previous command), the speed and
+    joint limits win. Returns the number of such conflicts.
+    """
+    n = q.shape[0]
+    o_lo = HEADER
+    o_up = HEADER + n
+    o_vm = HEADER + 2 * n
+    o_am = HEADER + 5 * n
+    dt = cfg[DT]
+    margin = cfg[MARGIN]
+    conflicts = 0
+    for c in range(n):
+        vm = cfg[o_vm + c]
+        a = cfg[o_am + c]
+        room_u = cfg[o_up + c] - margin - q[c]
+        room_l = q[c] - (cfg[o_lo + c] + margin)
+        # largest v >= 0 with v dt + v^2 / (2 a) <= room (stable form; a = inf gives room / dt)
+        vu = 2.0 * room_u / (dt + np.sqrt(dt * dt + 2.0 * room_u / a)) if room_u > 0.0 else 0.0
+        vl = 2.0 * room_l / (dt + np.sqrt(dt * dt + 2.0 * room_l / a)) if room_l > 0.0 else 0.0
+        hp = min(vm, vu)
+        lp = -min(vm, vl)
+        da = a * dt
+        ha = qd_prev[c] + da
+        la = qd_prev[c] - da
+        if la > hp:
+            lo[c] = hp
+            hi[c] = hp
+            conflicts += 1
+        elif ha < lp:
+            lo[c] = lp
+            hi[c] = lp
+            conflicts += 1
+        else:
+            lo[c] = max(lp, la)
+            hi[c] = min(hp, ha)
+    return conflicts
+
+
+@njit(cache=True)
+def sns(Jm, rdot, a0, qN, lo, hi, lam0, lam_max, eps, rcond, cmd):  # pragma: no cover - compiled
+    """Saturation in the null space: the command ``b + s a`` within [lo, hi] with the largest s.
+
+    ``a0`` (n,) is J+ rdot, ``qN`` (n,) the null-space motion (J qN = 0; modified: clamped
+    joints get their bound). Returns ``(s, clamped, lam, svd_ran)``; s < 0: no solution fits
+    (cmd then holds the last unscaled ``b + a``).
+    """
+    m, n = Jm.shape
+    av = a0.copy()
+    bv = qN.copy()
+    cv = np.empty(n)
+    free = np.ones(n, dtype=np.bool_)
+    Jw = np.empty((m, n))
+    rhs = np.empty(m)
+    nclamp = 0
+    best_clamp = 0
+    lam = lam0
+    sing = 0.0
+    best_s = -1.0
+    for it in range(n + 1):
+        if it > 0:  # resolve with the clamped columns removed
+            for r in range(m):
+                s = 0.0
+                for c in range(n):
+                    Jw[r, c] = Jm[r, c] if free[c] else 0.0
+                    s += Jm[r, c] * qN[c]
+                rhs[r] = s
+            # the reduced problem is damped only where the full one is (lam0 > 0);
+            # otherwise exact, and SNS stops where the clamped columns cost the task rank
+            lam_it, smin_w, smax_w = svd_solve2(
+                Jw, rdot, rhs, lam_max if lam0 > 0.0 else 0.0, eps, rcond, av, cv
+            )
+            if lam0 == 0.0 and not smin_w > 1e-8 * smax_w:
+                break
+            lam = lam_it
+            sing = 1.0
+            for c in range(n):
+                if free[c]:
+                    bv[c] = qN[c] - cv[c]
+                else:
+                    bv[c] = qN[c]
+                    av[c] = 0.0
+        s_up = 1.0
+        s_lo = 0.0
+        crit = -1
+        crit_hi = True
+        for c in range(n):
+            if not free[c]:
+                continue
+            ac = av[c]
+            bc = bv[c]
+            if ac > 0.0:
+                u = (hi[c] - bc) / ac
+                low = (lo[c] - bc) / ac
+            elif ac < 0.0:
+                u = (lo[c] - bc) / ac
+                low = (hi[c] - bc) / ac
+            elif lo[c] <= bc <= hi[c]:
+                u = np.inf
+                low = -np.inf
+            else:
+                u = -np.inf
+                low = -np.inf
+            if u < s_up:
+                s_up = u
+                crit = c
+                crit_hi = ac > 0.0 if ac != 0.0 else bc > hi[c]
+            if low > s_lo:
+                s_lo = low
+        if s_up >= 1.0 and s_lo <= 1.0:
+            best_s = 1.0
+            best_clamp = nclamp
+            for c in range(n):
+                cmd[c] = bv[c] + av[c]
+            break
+        if s_up >= s_lo and s_up > best_s:
+            best_s = s_up
+            best_clamp = nclamp
+            for c in range(n):
+                cmd[c] = bv[c] + s_up * av[c]
+        if crit < 0 or n - nclamp - 1 < m:
+            break
+        free[crit] = False  # clamp the most critical joint at the bound it reaches
+        qN[crit] = hi[crit] if crit_hi else lo[crit]
+        nclamp += 1
+    if best_s < 0.0:
+        for c in range(n):
+            cmd[c] = bv[c] + av[c]
+    return best_s, best_clamp, lam, sing
+
+
+@njit(cache=True)
+def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no cover - compiled
     """One control step of (3.3) with the error feedback (4.3); writes ``out``.
 
     Args:
@@ -172,6 +367,8 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, out):  # pragma: no cover - co
             v* (3, m/s), omega* (3, rad/s).
         cfg: parameters, layout in the module constants.
         xi_extra: an extra objective gradient (n,), weighted by cfg[C_EXTRA].
+        qd_prev: the previous command (n,) (rad/s), the reference of the acceleration
+            bound; overwritten with this step's command.
         out: (n + N_DIAG,): the joint-velocity command qdot (rad/s) then diagnostics.
     """
     n = q.shape[0]
@@ -260,33 +457,46 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, out):  # pragma: no cover - co
         Qm = np.empty((3, n))
         gram_lower(Jm, Lm, Qm)
 
-    # ---- J+ rdot, robust --------------------------------------------------------
+    # ---- J+ rdot, smooth near singular directions ----------------------------------
     rcond = cfg[RCOND]
+    eps = cfg[EPS]
+    lam_max = cfg[LAM_MAX]
     qdot = np.empty(n)
     lam = 0.0
     sing = 0.0
-    dmin = np.inf
-    dmax = 0.0
-    for k in range(m):
-        dmin = min(dmin, Lm[k, k])
-        dmax = max(dmax, Lm[k, k])
-    if cfg[METHOD] == 1.0 or not (dmin > rcond * dmax):
-        lam_max = cfg[LAM_MAX] if cfg[METHOD] == 1.0 else 0.0
-        lam, _ = svd_solve(Jm, rdot, lam_max, cfg[EPS], rcond, qdot)
-        sing = 1.0
-    else:
-        # J+ rdot = Qr^T L^-1 rdot (forward substitution)
+    fast = cfg[METHOD] != 1.0
+    if fast:
+        # Linv = L^-1 (lower triangular); 1 / ||L^-1||_F <= s_min(J) <= sqrt(m) / ||L^-1||_F
+        Linv = np.zeros((m, m))
+        fro = 0.0
+        for col in range(m):
+            for r in range(col, m):
+                s = 1.0 if r == col else 0.0
+                for t in range(col, r):
+                    s -= Lm[r, t] * Linv[t, col]
+                if Lm[r, r] > 0.0:
+                    s /= Lm[r, r]
+                else:
+                    s = np.inf
+                Linv[r, col] = s
+                fro += s * s
+        fast = np.isfinite(fro) and fro * eps * eps <= 1.0  # s_min >= eps: the exact J+, no damping
+    if fast:
+        # J+ rdot = Qr^T L^-1 rdot
         y = np.empty(m)
         for r in range(m):
-            s = rdot[r]
-            for t in range(r):
-                s -= Lm[r, t] * y[t]
-            y[r] = s / Lm[r, r]
+            s = 0.0
+            for t in range(r + 1):
+                s += Linv[r, t] * rdot[t]
+            y[r] = s
         for c in range(n):
             s = 0.0
             for r in range(m):
                 s += Qm[r, c] * y[r]
             qdot[c] = s
+    else:
+        lam, _ = svd_solve(Jm, rdot, lam_max, eps, rcond, qdot)
+        sing = 1.0
     # ---- null-space term (I - J+ J) k1 xi, with the bound (3.4) -------------------
     reorthonormalise(Qm, Lm, rcond)
     nul = np.empty(n)
@@ -301,34 +511,63 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, out):  # pragma: no cover - co
             kb = cfg[K3] * qdh / np.sqrt(s)
             if kb < k1:
                 k1 = kb
+    # realisable: the null-space motion alone stays within every joint's speed limit
     for c in range(n):
-        qdot[c] += k1 * nul[c]
-    # ---- uniform scaling: speed limits, then joint limits within the step ----------
-    scale = 1.0
+        a = abs(nul[c]) * k1
+        if a > cfg[o_vm + c]:
+            k1 = cfg[o_vm + c] / abs(nul[c])
     finite = True
     for c in range(n):
-        a = abs(qdot[c])
-        if not np.isfinite(a):
+        nul[c] *= k1
+        if not (np.isfinite(nul[c]) and np.isfinite(qdot[c])):
             finite = False
-        elif a * scale > cfg[o_vm + c]:
-            scale = cfg[o_vm + c] / a
-    dt = cfg[DT]
-    margin = cfg[MARGIN]
-    if finite and dt > 0.0:
+    # ---- joint boxes and saturation in the null space (SNS) -------------------------
+    lo = np.empty(n)
+    hi = np.empty(n)
+    joint_box(q, qd_prev, cfg, lo, hi)
+    cmd = np.empty(n)
+    scale = 0.0
+    nclamp = 0
+    fallback = 0.0
+    if finite:
+        # the null motion scaled (uniformly, beta in [0, 1]) into the boxes that contain 0
+        beta = 1.0
         for c in range(n):
-            v = qdot[c] * scale * dt
-            if v > 0.0:
-                room = cfg[o_up + c] - margin - q[c]
-                if v > room:
-                    scale *= max(0.0, room) / v
-            elif v < 0.0:
-                room = q[c] - (cfg[o_lo + c] + margin)
-                if -v > room:
-                    scale *= max(0.0, room) / (-v)
-    if not finite:
-        scale = 0.0
+            if lo[c] <= 0.0 <= hi[c]:
+                if nul[c] > 0.0 and nul[c] * beta > hi[c]:
+                    beta = hi[c] / nul[c]
+                elif nul[c] < 0.0 and nul[c] * beta < lo[c]:
+                    beta = lo[c] / nul[c]
+        for c in range(n):
+            nul[c] *= beta
+        k1 *= beta
+        best_s, nclamp, lam1, sing1 = sns(Jm, rdot, qdot, nul, lo, hi, lam, lam_max, eps, rcond, cmd)
+        if best_s < 0.0:  # no room for the null motion: the task alone
+            k1 = 0.0
+            for c in range(n):
+                nul[c] = 0.0
+            best_s, nclamp, lam1, sing1 = sns(Jm, rdot, qdot, nul, lo, hi, lam, lam_max, eps, rcond, cmd)
+        if sing1 > 0.0:
+            sing = 1.0
+            lam = lam1
+        if best_s >= 0.0:
+            scale = best_s
+        else:  # no scaled solution fits: clamp joint by joint (below)
+            fallback = 1.0
+            nclamp = 0
+    else:
+        fallback = 1.0
+        for c in range(n):
+            cmd[c] = 0.0  # brake as hard as allowed
+    o_am = HEADER + 5 * n
+    dt = cfg[DT]
+    accel = 0.0
     for c in range(n):
-        out[c] = qdot[c] * scale if finite else 0.0
+        x = min(max(cmd[c], lo[c]), hi[c])
+        if abs(x - qd_prev[c]) >= cfg[o_am + c] * dt * (1.0 - 1e-9):
+            accel = 1.0
+        out[c] = x
+        qd_prev[c] = x
     out[n + D_W] = w
     out[n + D_P] = pval
     out[n + D_K1] = k1
@@ -337,3 +576,6 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, out):  # pragma: no cover - co
     out[n + D_EO] = np.sqrt(eo)
     out[n + D_LAM] = lam
     out[n + D_SING] = sing
+    out[n + D_CLAMPED] = nclamp
+    out[n + D_FALLBACK] = fallback
+    out[n + D_ACCEL] = accel

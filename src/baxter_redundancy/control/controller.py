@@ -9,9 +9,10 @@ Example:
     >>> q = arm.pose("thesis_start")
     >>> T = arm.fk(q)
     >>> ref = pack_reference(T[:3, 3], T[:3, :3], [0.0, 0.1, 0.0], [0.0, 0.0, 0.0])
-    >>> cmd = ctl.step(q, ref)
-    >>> bool(np.allclose(arm.jacobian(q) @ cmd.qdot, [0, 0.1, 0, 0, 0, 0]))
+    >>> cmd = ctl.step(q, ref)  # from rest: the acceleration bound lets it reach s of the task
+    >>> bool(np.allclose(arm.jacobian(q) @ cmd.qdot, [0, 0.1 * cmd.scale, 0, 0, 0, 0]))
     True
+    >>> ctl.reset()  # the next step starts from rest again (a new run)
 """
 
 from __future__ import annotations
@@ -28,6 +29,9 @@ from baxter_redundancy.robots.arm import Arm
 
 Task = Literal["pose", "position"]
 
+COMMAND_TIMEOUT = 0.2  # s: Baxter leaves velocity mode when a command is not renewed within it (§1.3)
+ACCEL_TIME = 0.25  # s: default time for a joint to reach its full speed (see Controller, max_acceleration)
+
 
 class Command(NamedTuple):
     """One control step's output.
@@ -37,6 +41,10 @@ class Command(NamedTuple):
         w: manipulability at q. objective: p(q). k1: gain used. scale: uniform factor.
         position_error: |p* - p| (m). orientation_error: |log(R* R^T)| (rad).
         damping: lambda used. svd_branch: True if the SVD fallback / DLS ran.
+        clamped: joints clamped at a bound (saturation in the null space).
+        fallback: True if no scaled task solution fitted the joint boxes (clamped per joint,
+            the task direction is not kept: the task is infeasible within the limits).
+        accel_limited: True if the acceleration bound limited a joint this step.
     """
 
     qdot: NDArray[np.float64]
@@ -48,6 +56,9 @@ class Command(NamedTuple):
     orientation_error: float
     damping: float
     svd_branch: bool
+    clamped: int = 0
+    fallback: bool = False
+    accel_limited: bool = False
 
 
 def pack_reference(p: ArrayLike, R: ArrayLike, v: ArrayLike, omega: ArrayLike) -> NDArray[np.float64]:
@@ -69,7 +80,8 @@ class Controller:
         k1: null-space gain of (3.3).
         kp, ko: diagonal error-feedback gains H1 for position and orientation (1/s), (4.3).
         task: ``"pose"`` (m = 6) or ``"position"`` (m = 3, orientation free).
-        dt: control period (s); the joint-limit check looks one period ahead.
+        dt: control period (s), at most the 0.2 s command timeout of Baxter's velocity mode;
+            the joint-limit check looks one period ahead (with braking, below).
         method: ``"pinv"`` (exact pseudo-inverse, SVD fallback near rank loss) or
             ``"dls"`` (damped least squares, adaptive damping below ``eps``).
         lam_max, eps: damping parameters of ``"dls"``.
@@ -77,6 +89,18 @@ class Controller:
         speed_limits: joint speeds to scale into (default: the arm's, Table 1.4).
         margin: commands keep joints this far inside their limits (rad).
         rcond: relative rank threshold.
+        max_acceleration: the bound a_max (rad/s^2), one number or one per joint, on the change
+            of the command: ``|qdot[k+1] - qdot[k]| <= a_max dt``; ``np.inf`` switches it off.
+            Default: ``speed_limits / 0.25 s`` (8 rad/s^2 for s0-e1, 16 rad/s^2 for the wrist):
+            a joint reaches full speed in 0.25 s. Baxter publishes no acceleration limit (its
+            URDF has none; Rethink's MoveIt config plans with 1 rad/s^2, a planning value); for
+            s1 with the arm stretched (about 2.8 kg m^2 estimated from the URDF inertias, 50 Nm
+            peak effort) 8 rad/s^2 is about the peak torque left after gravity, so it is not
+            conservative to go higher on the shoulder. Joints moving towards a limit brake in
+            time with this deceleration (stopping distance ``v^2 / (2 a_max)``).
+
+    The controller keeps its previous command (the acceleration bound's reference);
+    :meth:`reset` sets it (to rest by default) before a new run.
 
     Raises:
         ConfigError: a parameter out of range (the message names it).
@@ -98,6 +122,7 @@ class Controller:
         speed_limits: ArrayLike | None = None,
         margin: float = 1e-6,
         rcond: float = 1e-10,
+        max_acceleration: ArrayLike | None = None,
     ) -> None:
         def check(
             name: str, value: float, lo: float = 0.0, hi: float = np.inf, open_lo: bool = False
@@ -114,7 +139,13 @@ class Controller:
         self.k1 = check("k1", k1)
         self.kp = check("kp", kp)
         self.ko = check("ko", ko)
-        self.dt = check("dt", dt, 0.0, 1.0, open_lo=True)
+        dt_ = float(dt)
+        if not np.isfinite(dt_) or not dt_ > 0 or dt_ >= COMMAND_TIMEOUT:
+            raise ConfigError(
+                f"dt = {dt!r} s must be > 0 and below Baxter's {COMMAND_TIMEOUT} s command timeout "
+                "(a command not renewed within 0.2 s stops the arm)"
+            )
+        self.dt = dt_
         if self.kp * self.dt >= 1.0 or self.ko * self.dt >= 1.0:
             raise ConfigError(
                 f"kp * dt and ko * dt must be < 1 for a stable loop (kp={kp}, ko={ko}, dt={dt})"
@@ -137,12 +168,46 @@ class Controller:
         if vmax.shape != (n,) or not np.all(vmax > 0):
             raise ConfigError(f"speed_limits must be {n} positive numbers, got {speed_limits!r}")
         self.speed_limits = np.minimum(vmax, arm.velocity_limits)
+        if max_acceleration is None:
+            amax = self.speed_limits / ACCEL_TIME
+        else:
+            try:
+                amax = np.broadcast_to(np.asarray(max_acceleration, dtype=np.float64), (n,)).copy()
+            except (ValueError, TypeError):
+                raise ConfigError(
+                    f"max_acceleration must be one number or {n} numbers (rad/s^2), got {max_acceleration!r}"
+                ) from None
+            if np.isnan(amax).any() or not np.all(amax > 0):
+                raise ConfigError(
+                    f"max_acceleration must be > 0 rad/s^2 (inf: off), got {max_acceleration!r}"
+                )
+        self.max_acceleration = amax
         self._python_parts: list[tuple[float, Objective]] = []
         self.cfg = self._build_cfg()
         self._dh = arm.chain.dh
         self._tool = np.ascontiguousarray(arm.chain.T_flange_tool)
         self._extra = np.zeros(n)
         self._out = np.empty(n + K.N_DIAG)
+        self._prev = np.zeros(n)  # the previous command (rad/s): the acceleration bound's reference
+
+    def reset(self, qdot: ArrayLike | None = None) -> None:
+        """Forget the previous command: the next step starts from ``qdot`` (default: at rest).
+
+        Call it before a new run, or with the robot's executed velocity when it differs from
+        the last command (a rejected command, a timeout).
+        """
+        if qdot is None:
+            self._prev[:] = 0.0
+            return
+        v = np.asarray(qdot, dtype=np.float64)
+        if v.shape != (self.arm.n,) or not np.isfinite(v).all():
+            raise InputError(f"reset takes a finite joint velocity ({self.arm.n},), got {qdot!r}")
+        self._prev[:] = v
+
+    @property
+    def previous_command(self) -> NDArray[np.float64]:
+        """The last command (n,) (rad/s), a copy."""
+        return self._prev.copy()
 
     def _build_cfg(self) -> NDArray[np.float64]:
         from baxter_redundancy.control.objectives import WeightedSum
@@ -161,6 +226,7 @@ class Controller:
         cfg[o + n : o + 2 * n] = arm.upper
         cfg[o + 2 * n : o + 3 * n] = self.speed_limits
         cfg[o + 4 * n : o + 5 * n] = 1.0
+        cfg[o + 5 * n : o + 6 * n] = self.max_acceleration
         obj = self.objective
         if obj is not None:
             t = obj.terms()
@@ -180,10 +246,13 @@ class Controller:
         return cfg
 
     def step_into(self, q: NDArray[np.float64], ref: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-        """The fast path: q (n,) and ref (18,) float64, contiguous; writes out (n + 8,)."""
+        """The fast path: q (n,) and ref (18,) float64, contiguous; writes out (n + N_DIAG,).
+
+        The command becomes the previous command of the next step (acceleration bound).
+        """
         if self._python_parts:
             self._extra[:] = sum(c * o.gradient(self.arm, q) for c, o in self._python_parts)
-        K.control_step(q, self._dh, self._tool, ref, self.cfg, self._extra, out)
+        K.control_step(q, self._dh, self._tool, ref, self.cfg, self._extra, self._prev, out)
 
     def step(self, q: ArrayLike, ref: ArrayLike) -> Command:
         """Validate q and ref and return the :class:`Command` of one step."""
@@ -207,6 +276,9 @@ class Controller:
             float(d[K.D_EO]),
             float(d[K.D_LAM]),
             bool(d[K.D_SING]),
+            int(d[K.D_CLAMPED]),
+            bool(d[K.D_FALLBACK]),
+            bool(d[K.D_ACCEL]),
         )
 
     def describe(self) -> dict:
@@ -223,5 +295,6 @@ class Controller:
             "gain_bound": list(self.gain_bound) if self.gain_bound else None,
             "speed_limits": self.speed_limits.tolist(),
             "margin": self.margin,
+            "max_acceleration": self.max_acceleration.tolist(),
             "objective": self.objective.describe() if self.objective is not None else None,
         }

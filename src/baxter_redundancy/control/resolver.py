@@ -173,7 +173,8 @@ def resolve(
         rdot: task velocity (m,) (e.g. rdot_M of (4.3)).
         xi: objective gradient (n,) (None: no null-space term).
         k1: null-space gain.
-        method: ``"pinv"`` (exact, truncated SVD) or ``"dls"`` (adaptive damping).
+        method: ``"pinv"`` or ``"dls"``: the exact J+ while sigma_min >= eps, below it the
+            adaptive damping of :func:`adaptive_damping` (smooth, no switch of branches).
         k3, qdot_h: when both given, k1 is capped by the bound (3.4).
         velocity_limits: when given, the command is scaled uniformly into them.
         q, lower, upper, dt, margin: when given, also no joint leaves its limits within dt.
@@ -185,15 +186,13 @@ def resolve(
     r = np.asarray(rdot, dtype=np.float64)
     if r.shape != (m,):
         raise InputError(f"task velocity must have shape ({m},), got {r.shape}")
-    lam = 0.0
-    if method == "dls":
-        smin = np.linalg.svd(A, compute_uv=False)[-1]
-        lam = float(adaptive_damping(smin, eps, lam_max))
-        Jp = pseudo_inverse(A, "svd", damping=lam) if lam > 0 else pseudo_inverse(A, "svd", rcond=rcond)
-    elif method == "pinv":
-        Jp = pseudo_inverse(A, "svd", rcond=rcond)
-    else:
+    if method not in ("pinv", "dls"):
         raise InputError(f"unknown method {method!r}; expected 'pinv' or 'dls'")
+    # both methods degrade smoothly below eps: the damping is 0 at s_min = eps, lam_max at 0
+    # ('pinv' is the exact J+ above eps, as 'dls'; the compiled step differs only in speed)
+    smin = np.linalg.svd(A, compute_uv=False)[-1]
+    lam = float(adaptive_damping(smin, eps, lam_max))
+    Jp = pseudo_inverse(A, "svd", damping=lam) if lam > 0 else pseudo_inverse(A, "svd", rcond=rcond)
     task = Jp @ r
     null = np.zeros(n)
     k1_used = float(k1)

@@ -41,12 +41,30 @@ def check_command(q, v, lower, upper, vmax, h, out):  # pragma: no cover - compi
 
 
 @njit(cache=True)
-def integrate(q, qdot, dt, lower, upper):  # pragma: no cover - compiled
-    """q += qdot dt in place, kept within [lower, upper]."""
+def integrate(q, qdot, dt, step, lower, upper, executed):  # pragma: no cover - compiled
+    """q += qdot dt in place, kept within [lower, upper].
+
+    ``executed`` (n,) gets the mean velocity over a step of ``step`` s (>= dt; the arm
+    holds still for the rest): ``qdot dt / step``, or the clipped motion over ``step``.
+
+    Returns ``(joint, value)``: the first joint whose integration would have passed a limit
+    (it is clipped at the limit and its ``qdot`` set to 0) and the angle it would have
+    reached, or ``(-1, 0.0)``.
+    """
+    clip = -1
+    value = 0.0
     for j in range(q.shape[0]):
         x = q[j] + qdot[j] * dt
-        if x > upper[j]:
-            x = upper[j]
-        elif x < lower[j]:
-            x = lower[j]
+        if x > upper[j] or x < lower[j]:
+            if clip < 0:
+                clip = j
+                value = x
+            x = upper[j] if x > upper[j] else lower[j]
+            qdot[j] = 0.0
+            executed[j] = (x - q[j]) / step
+        elif dt == step:
+            executed[j] = qdot[j]
+        else:
+            executed[j] = qdot[j] * dt / step
         q[j] = x
+    return clip, value

@@ -11,9 +11,14 @@ Rules kept from the real robot's motor controller:
   command is recorded as saturated (per joint, so the direction can change: the
   controller scales uniformly before sending so that this does not happen).
 * Both arms are independent: each has its own mode, timer and command.
+* A step longer than the command's look-ahead horizon can carry a joint to its limit:
+  the joint stops at the limit (its velocity set to 0) and a ``limit_clip`` event names
+  the joint, the angle it would have reached and the limit. Nothing is clipped silently.
 
-The joints follow the accepted command exactly over a step (ideal velocity
-tracking), so the arm stays within its limits by construction.
+The joints follow the accepted command exactly over a step (ideal velocity tracking).
+``joint_state(arm).velocity`` is the velocity executed over the last step (the mean of
+the step: the accepted command, less where the arm timed out or a joint stopped at a
+limit), not the command.
 
 Example:
     >>> import numpy as np
@@ -43,8 +48,29 @@ from baxter_redundancy.sim.robot import Event, JointState, Robot
 COMMAND_TIMEOUT = 0.2  # s, thesis §1.3 (5 Hz)
 
 
+def _check_horizon(value: float) -> float:
+    try:
+        h = float(value)
+    except (TypeError, ValueError):
+        raise InputError(f"horizon must be a number of seconds, got {value!r}") from None
+    if not (np.isfinite(h) and h > 0):
+        raise InputError(f"horizon must be a finite number of seconds > 0, got {value!r}")
+    return h
+
+
 class _ArmState:
-    __slots__ = ("arm", "last_command", "lower", "q", "q_view", "qdot", "upper", "velocity_mode", "vmax")
+    __slots__ = (
+        "arm",
+        "executed",
+        "last_command",
+        "lower",
+        "q",
+        "q_view",
+        "qdot",
+        "upper",
+        "velocity_mode",
+        "vmax",
+    )
 
     def __init__(self, arm: Arm, q: NDArray[np.float64]) -> None:
         self.arm = arm
@@ -52,6 +78,7 @@ class _ArmState:
         self.q_view = self.q.view()
         self.q_view.flags.writeable = False
         self.qdot = np.zeros(arm.n)
+        self.executed = np.zeros(arm.n)  # mean velocity over the last step (rad/s)
         self.lower = np.asarray(arm.lower)
         self.upper = np.asarray(arm.upper)
         self.vmax = np.asarray(arm.velocity_limits)
@@ -66,9 +93,13 @@ class SimulatedBaxter(Robot):
         q0: initial joint angles per arm, ``{"left": q, "right": q}`` (default: the
             ``neutral`` pose); must lie within the limits.
         arms: the Arm models (default: ``br.baxter.left_arm()`` and ``right_arm()``).
-        horizon: the look-ahead (s) of the joint-limit check of a command; None uses
-            the duration of the last :meth:`step` (0.01 s before the first).
+        horizon: the look-ahead (s) of the joint-limit check of a command, finite and > 0;
+            None uses the duration of the last :meth:`step` (0.01 s before the first).
         timeout: the command timeout (s), 0.2 on the real robot.
+
+    Raises:
+        InputError: an unknown arm, a non-positive timeout or an invalid horizon.
+        JointLimitError: a start posture outside the limits.
     """
 
     def __init__(
@@ -87,13 +118,22 @@ class SimulatedBaxter(Robot):
         for name, model in models.items():
             q = model.check(q0[name] if name in q0 else model.pose("neutral"))  # raises JointLimitError
             self._arms[name] = _ArmState(model, np.asarray(q, dtype=np.float64))
-        if not timeout > 0:
-            raise InputError(f"timeout must be > 0 s, got {timeout}")
+        if not (timeout > 0 and np.isfinite(timeout)):
+            raise InputError(f"timeout must be a finite number of seconds > 0, got {timeout}")
         self.timeout = float(timeout)
-        self.horizon = horizon
+        self.horizon = horizon  # validated by the setter
         self._t = 0.0
         self._events: list[Event] = []
         self._next_dt = 0.01
+
+    @property
+    def horizon(self) -> float | None:
+        """The look-ahead (s) of the joint-limit check of a command (None: the last step's dt)."""
+        return self._horizon
+
+    @horizon.setter
+    def horizon(self, value: float | None) -> None:
+        self._horizon = None if value is None else _check_horizon(value)
 
     # ---- protocol ---------------------------------------------------------------
     @property
@@ -119,8 +159,13 @@ class SimulatedBaxter(Robot):
         return self._get(arm).arm
 
     def joint_state(self, arm: str) -> JointState:
+        """Joint angles now and the velocity executed over the last step (not the command)."""
         s = self._get(arm)
-        return JointState(s.q.copy(), s.qdot.copy(), self._t)
+        return JointState(s.q.copy(), s.executed.copy(), self._t)
+
+    def commanded_velocity(self, arm: str) -> NDArray[np.float64]:
+        """The accepted command now running on ``arm`` (n,) (rad/s), after speed caps (0: none)."""
+        return self._get(arm).qdot.copy()
 
     def joint_positions(self, arm: str) -> NDArray[np.float64]:
         """Current joint angles (n,) (rad): a live read-only view (no copy: the fast path)."""
@@ -142,7 +187,10 @@ class SimulatedBaxter(Robot):
         if v.shape != s.q.shape:
             self._reject(s, arm, -1, f"command must have shape {s.q.shape}, got {v.shape}")
             return False
-        h = horizon if horizon is not None else (self.horizon if self.horizon is not None else self._next_dt)
+        if horizon is not None:
+            h = _check_horizon(horizon)
+        else:
+            h = self._horizon if self._horizon is not None else self._next_dt
         cmd = np.empty_like(s.q)
         status, j, sat = _k.check_command(s.q, v, s.lower, s.upper, s.vmax, float(h), cmd)
         if status == _k.NOT_FINITE:
@@ -180,24 +228,50 @@ class SimulatedBaxter(Robot):
         self._events.append(Event(self._t, arm, "rejected", joint, detail))
 
     def step(self, dt: float) -> None:
-        """Advance by ``dt`` s: integrate each arm's accepted command, apply the timeout."""
+        """Advance by ``dt`` s: integrate each arm's accepted command, apply the timeout.
+
+        Raises:
+            InputError: ``dt`` not a finite number of seconds > 0, or not below the command
+                timeout (a step that long would time the arm out every time).
+        """
         if not dt > 0 or not np.isfinite(dt):
             raise InputError(f"dt must be a positive number of seconds, got {dt}")
+        if dt >= self.timeout:
+            raise InputError(
+                f"dt = {dt} s is not below the {self.timeout} s command timeout: Baxter stops an arm "
+                "whose command is not renewed within the timeout, so every step would time out"
+            )
         self._next_dt = dt
         t_next = self._t + dt
         for name, s in self._arms.items():
             if not s.velocity_mode:
+                s.executed[:] = 0.0
                 continue
             t_out = s.last_command + self.timeout
             if t_out < t_next - 1e-12:
                 # the command runs until the timeout, then the arm holds its angles
                 run = max(0.0, t_out - self._t)
-                _k.integrate(s.q, s.qdot, run, s.lower, s.upper)
+                self._integrate(name, s, run, dt)
                 s.qdot = np.zeros_like(s.q)
                 s.velocity_mode = False
                 self._events.append(
                     Event(t_out, name, "timeout", -1, f"no command for {self.timeout} s: holding position")
                 )
             else:
-                _k.integrate(s.q, s.qdot, dt, s.lower, s.upper)  # in place; clipping only if dt > horizon
+                self._integrate(name, s, dt, dt)  # in place; a joint reaches a limit only if dt > horizon
         self._t = t_next
+
+    def _integrate(self, name: str, s: _ArmState, run: float, dt: float) -> None:
+        j, value = _k.integrate(s.q, s.qdot, run, dt, s.lower, s.upper, s.executed)
+        if j >= 0:
+            lim = s.upper[j] if value > s.upper[j] else s.lower[j]
+            self._events.append(
+                Event(
+                    self._t + run,
+                    name,
+                    "limit_clip",
+                    j,
+                    f"{s.arm.joint_names[j]} would reach {value:.6g} rad past its limit {lim:.6g} rad "
+                    f"within the {run:.3g} s step (longer than the command's look-ahead): stopped at the limit",
+                )
+            )

@@ -16,7 +16,10 @@ from numpy.typing import ArrayLike, NDArray
 
 
 class JointState(NamedTuple):
-    """Joint positions (rad) and velocities (rad/s), (n,), and the robot time (s)."""
+    """Joint positions (rad) and velocities (rad/s), (n,), and the robot time (s).
+
+    ``velocity`` is what the joints executed (measured), which can differ from the command.
+    """
 
     position: NDArray[np.float64]
     velocity: NDArray[np.float64]
@@ -28,7 +31,9 @@ class Event(NamedTuple):
 
     Attributes:
         t: robot time (s). arm: ``"left"`` or ``"right"``.
-        kind: ``"timeout"``, ``"rejected"``, ``"saturated"`` or ``"velocity_mode"``.
+        kind: ``"timeout"``, ``"rejected"``, ``"saturated"``, ``"velocity_mode"`` or
+            ``"limit_clip"`` (a joint stopped at its limit within a step longer than the
+            command's look-ahead; the detail names the joint, the angle and the limit).
         joint: index of the joint concerned, or -1.
         detail: a human-readable sentence.
     """
