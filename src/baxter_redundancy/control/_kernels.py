@@ -82,7 +82,7 @@ D_EO = 5  # |orientation error| (rad)
 D_LAM = 6  # damping lambda used
 D_SING = 7  # 1.0 if the SVD (near-singular or DLS) branch ran
 D_CLAMPED = 8  # number of joints clamped at a bound of their box (saturation in the null space)
-D_FALLBACK = 9  # 1.0 if no scaled task solution fitted the boxes: clamped joint by joint
+D_FALLBACK = 9  # 1.0 if the task direction could not be kept (infeasible within the joint boxes)
 D_ACCEL = 10  # 1.0 if the acceleration bound limited a joint (the command lags the resolved one)
 N_DIAG = 11
 
@@ -269,8 +269,9 @@ def sns(Jm, rdot, a0, qN, lo, hi, lam0, lam_max, eps, rcond, cmd):  # pragma: no
     """Saturation in the null space: the command ``b + s a`` within [lo, hi] with the largest s.
 
     ``a0`` (n,) is J+ rdot, ``qN`` (n,) the null-space motion (J qN = 0; modified: clamped
-    joints get their bound). Returns ``(s, clamped, lam, svd_ran)``; s < 0: no solution fits
-    (cmd then holds the last unscaled ``b + a``).
+    joints get their bound). Returns ``(s, clamped, lam, svd_ran, partial)``; s < 0: no
+    solution fits (cmd then holds the last unscaled ``b + a``); partial: a reduced problem
+    lost rank and was solved in the damped least-squares sense (J qdot != s rdot).
     """
     m, n = Jm.shape
     av = a0.copy()
@@ -283,6 +284,7 @@ def sns(Jm, rdot, a0, qN, lo, hi, lam0, lam_max, eps, rcond, cmd):  # pragma: no
     best_clamp = 0
     lam = lam0
     sing = 0.0
+    partial = 0.0
     best_s = -1.0
     for it in range(n + 1):
         if it > 0:  # resolve with the clamped columns removed
@@ -298,7 +300,12 @@ def sns(Jm, rdot, a0, qN, lo, hi, lam0, lam_max, eps, rcond, cmd):  # pragma: no
                 Jw, rdot, rhs, lam_max if lam0 > 0.0 else 0.0, eps, rcond, av, cv
             )
             if lam0 == 0.0 and not smin_w > 1e-8 * smax_w:
-                break
+                # the clamped columns cost the task rank: the damped least-squares
+                # solution realises what the free joints can (the task is infeasible)
+                if lam_max <= 0.0 or best_s > 0.0:  # keep a direction-preserving solution
+                    break
+                lam_it, smin_w, smax_w = svd_solve2(Jw, rdot, rhs, lam_max, eps, rcond, av, cv)
+                partial = 1.0
             lam = lam_it
             sing = 1.0
             for c in range(n):
@@ -353,7 +360,7 @@ def sns(Jm, rdot, a0, qN, lo, hi, lam0, lam_max, eps, rcond, cmd):  # pragma: no
     if best_s < 0.0:
         for c in range(n):
             cmd[c] = bv[c] + av[c]
-    return best_s, best_clamp, lam, sing
+    return best_s, best_clamp, lam, sing, partial
 
 
 @njit(cache=True)
@@ -541,17 +548,20 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
         for c in range(n):
             nul[c] *= beta
         k1 *= beta
-        best_s, nclamp, lam1, sing1 = sns(Jm, rdot, qdot, nul, lo, hi, lam, lam_max, eps, rcond, cmd)
+        best_s, nclamp, lam1, sing1, partial = sns(Jm, rdot, qdot, nul, lo, hi, lam, lam_max, eps, rcond, cmd)
         if best_s < 0.0:  # no room for the null motion: the task alone
             k1 = 0.0
             for c in range(n):
                 nul[c] = 0.0
-            best_s, nclamp, lam1, sing1 = sns(Jm, rdot, qdot, nul, lo, hi, lam, lam_max, eps, rcond, cmd)
+            best_s, nclamp, lam1, sing1, partial = sns(
+                Jm, rdot, qdot, nul, lo, hi, lam, lam_max, eps, rcond, cmd
+            )
         if sing1 > 0.0:
             sing = 1.0
             lam = lam1
         if best_s >= 0.0:
             scale = best_s
+            fallback = partial
         else:  # no scaled solution fits: clamp joint by joint (below)
             fallback = 1.0
             nclamp = 0
