@@ -571,7 +571,8 @@ def run_same_trajectory(
     for i, q0 in enumerate(qs):
         if controller == "sim":
             robot = SimulatedBaxter({arm.name: q0}, arms={arm.name: arm})
-            ctl = Controller(arm, objective=None, k1=0.0, kp=gain, ko=gain, dt=dt)
+            # no acceleration bound: the same kinematic resolution as the lstsq integration
+            ctl = Controller(arm, objective=None, k1=0.0, kp=gain, ko=gain, dt=dt, max_acceleration=np.inf)
             line = Line(arm.fk(q0), d, float(np.linalg.norm(d)) / duration, duration)
             res = run(robot, arm.name, ctl, line, name=f"selfmotion-{i}")
             t, Q, p_des = res.t, res.q, res.T_des[:, :3, 3].copy()

@@ -537,14 +537,16 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
     nclamp = 0
     fallback = 0.0
     if finite:
-        # the null motion scaled (uniformly, beta in [0, 1]) into the boxes that contain 0
+        # task first: the null motion is scaled (uniformly, beta in [0, 1]) into the room
+        # the task part leaves in each box that holds the task part
         beta = 1.0
         for c in range(n):
-            if lo[c] <= 0.0 <= hi[c]:
-                if nul[c] > 0.0 and nul[c] * beta > hi[c]:
-                    beta = hi[c] / nul[c]
-                elif nul[c] < 0.0 and nul[c] * beta < lo[c]:
-                    beta = lo[c] / nul[c]
+            tc = qdot[c]
+            if lo[c] <= tc <= hi[c]:
+                if nul[c] > 0.0 and tc + nul[c] * beta > hi[c]:
+                    beta = (hi[c] - tc) / nul[c]
+                elif nul[c] < 0.0 and tc + nul[c] * beta < lo[c]:
+                    beta = (lo[c] - tc) / nul[c]
         for c in range(n):
             nul[c] *= beta
         k1 *= beta
