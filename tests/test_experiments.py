@@ -204,7 +204,11 @@ def test_soak_one_million_control_steps() -> None:
     # acceleration bound (8 rad/s^2) lags the tool by 2.8 mm while it speeds up (t < 0.1 s)
     assert res.max_position_error < 5e-3 and res.max_orientation_error < 5e-3
     assert np.all(res.position_error[1:] < 2e-5) and np.all(res.orientation_error[1:] < 2e-5)
-    assert res.stats["rejected_commands"] == 0 and res.event_counts() == {"velocity_mode": 1}
+    assert res.stats["rejected_commands"] == 0
+    # the full-speed start cannot keep the task direction within the acceleration bound: the
+    # loop says so once, at the start, and never again over the million steps
+    assert res.event_counts() == {"velocity_mode": 1, "task_infeasible": 1, "task_feasible": 1}
+    assert all(e.t < 0.2 for e in res.events)
     # no drift: back at the start point at every turn, the last turns as close as the first
     start = res.T[0, :3, 3]
     gap = np.linalg.norm(res.T[:, :3, 3] - start, axis=1)

@@ -47,12 +47,16 @@ def test_track_leaving_the_workspace_exits_3_with_the_folder_written(tmp_path) -
     assert "missed tolerance" in res.stderr and "workspace" in res.stderr
     entry = json.loads((out / "summary.json").read_text())[0]
     assert entry["ok"] is False and entry["reason"] == "workspace"
-    assert entry["events"]["tracking_lost"] == 1 and entry["max_path_error_m"] > 1.0
+    assert entry["max_path_error_m"] > 1.0
     meta = json.loads((out / "run" / "meta.json").read_text())
     lost = [e for e in meta["events"] if e["kind"] == "tracking_lost"]
-    assert len(lost) == 1 and lost[0]["detail"].startswith("workspace:")
-    # lost when the error first exceeds the 10 mm default, not before (about t = 0.96 s)
-    assert 0.5 < lost[0]["t"] < 1.5 and meta["stats"]["t_tracking_lost_s"] == lost[0]["t"]
+    # 0.5 m/s from rest: the acceleration bound first lags the tool by > 10 mm (t ~ 0.03 s), it
+    # catches up, then the line leaves the workspace (about t = 0.96 s) and the run never recovers
+    assert [e["detail"].split(":")[0] for e in lost] == ["acceleration", "workspace"]
+    assert lost[0]["t"] < 0.1 and 0.5 < lost[1]["t"] < 1.5
+    assert meta["stats"]["t_tracking_lost_s"] == lost[0]["t"]
+    kinds = [e["kind"] for e in meta["events"] if e["kind"].startswith("tracking")]
+    assert kinds == ["tracking_lost", "tracking_recovered", "tracking_lost"]
     assert (out / "run" / "timeseries.csv").exists()
     assert "FAILED" in res.stdout
 
@@ -84,15 +88,24 @@ def test_the_tolerance_decides_and_recovery_is_an_event() -> None:
     assert run_config(cfg).ok
 
 
+_E1_AT_LIMIT = Q0.copy()
+_E1_AT_LIMIT[3] = ARM.upper[3]
+
+
 @pytest.mark.parametrize(
     ("cfg", "reason"),
     [
-        # 2 m/s along z needs joint speeds above Table 1.4: the command is scaled down
-        ({"trajectory": {"axis": "z", "speed": 2.0, "duration": 0.2}}, "limits"),
-        # from the stretched zeros posture (sigma_min 0.024) along y of {0}
+        # 2 m/s along z from rest within 0.2 s: the joints cannot accelerate that fast
+        ({"trajectory": {"axis": "z", "speed": 2.0, "duration": 0.2}}, "acceleration"),
+        # thesis_start (e0 = w0 = w2 = 0) with e1 at its upper limit cannot raise the tool
+        # along body z: e1 is clamped and the six others cannot carry the task
         (
-            {"run": {"q0": "zeros"}, "trajectory": {"axis": "y", "frame": "base", "duration": 2.0}},
-            "singular",
+            {
+                "run": {"q0_deg": np.degrees(_E1_AT_LIMIT).tolist()},
+                "trajectory": {"axis": "z", "frame": "body", "speed": 0.05, "duration": 1.0},
+                "controller": {"objective": "joint_limits"},
+            },
+            "limits",
         ),
         # the thesis line, ten seconds longer: beyond the reach
         ({"trajectory": {"duration": 12.0}}, "workspace"),
@@ -101,7 +114,32 @@ def test_the_tolerance_decides_and_recovery_is_an_event() -> None:
 def test_the_reason_names_what_stopped_the_task(cfg: dict, reason: str) -> None:
     res = run_config(cfg)
     assert not res.ok and res.reason == reason
-    assert _lost(res)[0].startswith(f"{reason}:")
+    assert _lost(res)[-1].startswith(f"{reason}:")
+    if reason == "limits":  # the controller said so when it happened, before the error grew
+        first = next(e for e in res.events if e.kind == "task_infeasible")
+        assert first.t == 0.0 and res.stats["infeasible_steps"] > 0
+        assert first.t < next(e.t for e in res.events if e.kind == "tracking_lost")
+
+
+def test_a_singular_arm_is_named_as_such() -> None:
+    """At an interior singular posture (sigma_min 5e-5, found by minimising sigma_min with the
+    tool within 0.75 of the reach bound) with the target beside the tool, the reason is the
+    singularity; at thesis_start (sigma_min 0.19) it is not."""
+    from baxter_redundancy.sim.runner import diagnose, reach
+
+    q = np.array([-0.322, 0.144, 3.054, 0.2, 2.094, 2.094, -3.059])
+    shoulder, _ = reach(ARM)
+    p = ARM.fk(q)[:3, 3]
+    radial = (p - shoulder) / np.linalg.norm(p - shoulder)
+    side = np.cross(radial, [0.0, 0.0, 1.0])
+    side /= np.linalg.norm(side)
+    why, detail = diagnose(ARM, q, p + 0.02 * side, 1.0, False)
+    assert why == "singular" and "sigma_min of J = 5.33e-05" in detail
+    p0 = ARM.fk(Q0)[:3, 3]
+    assert diagnose(ARM, Q0, p0 + 0.02 * side, 1.0, False)[0] == "tracking"
+    assert diagnose(ARM, Q0, p0 + 0.02 * side, 1.0, False, accel_limited=True)[0] == "acceleration"
+    assert diagnose(ARM, Q0, p0 + 0.02 * side, 1.0, False, infeasible=True)[0] == "limits"
+    assert diagnose(ARM, Q0, p0 + 0.02 * side, 1.0, True)[0] == "rejected"
 
 
 def test_pose_tasks_watch_the_orientation_too() -> None:
@@ -281,3 +319,12 @@ def test_track_record_every_option(tmp_path) -> None:
     res, out = _track(tmp_path, "--duration", "1", "--record-every", "10")
     assert res.exit_code == 0, res.output
     assert len((out / "run" / "timeseries.csv").read_text().splitlines()) == 1 + 11
+
+
+@pytest.mark.parametrize("dt", ["0.2", "0.3"])
+def test_track_refuses_a_period_at_or_above_the_command_timeout(tmp_path, dt: str) -> None:
+    res, out = _track(tmp_path, "--dt", dt, "--duration", "1")
+    assert res.exit_code == 2
+    line = res.stderr.strip()
+    assert "\n" not in line and "[run].dt" in line and "0.2 s command timeout" in line
+    assert not out.exists()

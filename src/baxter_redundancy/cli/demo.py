@@ -229,10 +229,13 @@ def track(
     con.print(_table(entries, "baxter-redundancy track"))
     con.print(f"run folder: {out.resolve()}")
     if not res.ok:
-        lost = next((e for e in res.events if e.kind == "tracking_lost"), None)
+        losses = [e for e in res.events if e.kind == "tracking_lost"]
+        lost = losses[-1] if losses else None  # the latest loss: the one that decided the reason
         typer.secho(
-            f"missed tolerance: tracking lost at t = {res.stats['t_tracking_lost_s']:g} s ({res.reason})"
-            + (f": {lost.detail}" if lost is not None else ""),
+            f"missed tolerance: tracking lost at t = {res.stats['t_tracking_lost_s']:g} s"
+            + (f", {len(losses)} times" if len(losses) > 1 else "")
+            + f" ({res.reason})"
+            + (f": at t = {lost.t:g} s, {lost.detail}" if lost is not None else ""),
             err=True,
         )
         raise typer.Exit(code=MISSED)

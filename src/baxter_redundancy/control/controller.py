@@ -27,10 +27,10 @@ from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT  # s, thesis §1.3
 
 Task = Literal["pose", "position"]
 
-COMMAND_TIMEOUT = 0.2  # s: Baxter leaves velocity mode when a command is not renewed within it (§1.3)
 ACCEL_TIME = 0.25  # s: default time for a joint to reach its full speed (see Controller, max_acceleration)
 
 
@@ -153,8 +153,8 @@ class Controller:
         self.k1 = check("k1", k1)
         self.kp = check("kp", kp)
         self.ko = check("ko", ko)
-        dt_ = float(dt)
-        if not np.isfinite(dt_) or not dt_ > 0 or dt_ >= COMMAND_TIMEOUT:
+        dt_ = check("dt", dt, 0.0, np.inf, open_lo=True)
+        if dt_ >= COMMAND_TIMEOUT:
             raise ConfigError(
                 f"dt = {dt!r} s must be > 0 and below Baxter's {COMMAND_TIMEOUT} s command timeout "
                 "(a command not renewed within 0.2 s stops the arm)"

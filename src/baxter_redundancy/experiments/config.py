@@ -34,6 +34,8 @@ from pathlib import Path
 from typing import Any
 
 from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT
+from baxter_redundancy.sim.runner import MAX_STEPS, MIN_DT
 
 Check = Callable[[Any], str | None]  # returns an error message or None
 
@@ -44,8 +46,6 @@ REACH_M = 10.0
 # lies within +-176 deg and every orientation has roll-pitch-yaw angles within +-180 deg, so a
 # value beyond a turn is a mistake (the joint limits themselves are checked against the arm).
 ANGLE_DEG = 360.0
-MIN_DT = 1e-6  # s: the shortest control period accepted
-MAX_STEPS = 100_000_000  # control steps of one run (duration / dt)
 MAX_SAMPLES = 100_000  # recorded samples of a run when [run].record_every is not given
 
 
@@ -237,9 +237,9 @@ def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[
     if c["teach"] and "obstacle" not in out:
         raise ConfigError(f"{source}: [controller].teach needs an [obstacle] table")
     dt = out["run"]["dt"]
+    _run_rules(out, source)
     if c["kp"] * dt >= 1 or c["ko"] * dt >= 1:
         raise ConfigError(f"{source}: [controller].kp and .ko times [run].dt must be < 1 (dt = {dt})")
-    _run_rules(out, source)
     t = out["trajectory"]
     if t["kind"] == "point_to_point" and "goal" not in t:
         raise ConfigError(f"{source}: [trajectory].goal is required for kind 'point_to_point'")
@@ -255,6 +255,11 @@ def _run_rules(cfg: dict[str, dict[str, Any]], source: str) -> None:
     dt = r["dt"]
     if dt < MIN_DT:
         raise ConfigError(f"{source}: [run].dt must be >= {MIN_DT:g} s, got {dt!r}")
+    if dt >= COMMAND_TIMEOUT:
+        raise ConfigError(
+            f"{source}: [run].dt = {dt!r} s must be below Baxter's {COMMAND_TIMEOUT} s command timeout "
+            "(a command not renewed within it stops the arm)"
+        )
     key = "[run].duration" if "duration" in r else "[trajectory].duration"
     duration = r.get("duration", cfg["trajectory"]["duration"])
     if duration < dt:

@@ -51,6 +51,11 @@ UPPER = np.array([1.7016, 1.047, 3.0541, 2.618, 3.059, 2.094, 3.059])
 VELOCITY_LIMITS = np.array([2.0, 2.0, 2.0, 2.0, 4.0, 4.0, 4.0])
 URDF_VELOCITY_LIMITS = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])
 
+# --- Velocity mode, thesis §1.3 ----------------------------------------------------
+# A joint-velocity command not renewed within 0.2 s (5 Hz) times the arm out: it leaves
+# velocity mode and holds its joint angles (Baxter's default joint_command_timeout).
+COMMAND_TIMEOUT = 0.2  # s
+
 # --- Peak torques, thesis Table 1.7 (N m) ------------------------------------------
 # (The URDF's <limit effort> gives 100 N m for s1; the thesis gives 50.)
 TORQUE_LIMITS = np.array([50.0, 50.0, 50.0, 50.0, 15.0, 15.0, 15.0])

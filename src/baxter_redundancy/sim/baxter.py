@@ -42,10 +42,9 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT  # s, thesis §1.3
 from baxter_redundancy.sim import _kernels as _k
 from baxter_redundancy.sim.robot import Event, JointState, Robot
-
-COMMAND_TIMEOUT = 0.2  # s, thesis §1.3 (5 Hz)
 
 
 def _check_horizon(value: float) -> float:

@@ -6,7 +6,9 @@ error exceeds ``orientation_tolerance``) it records a ``tracking_lost`` event wh
 starts with the reason (see :data:`REASONS`), and ``tracking_recovered`` once both errors are
 back below :data:`RECOVER_FRACTION` of their tolerances. ``Result.stats["ok"]`` is whether the
 run stayed within its tolerances at every step, ``Result.stats["reason"]`` the reason of the
-first loss (None when ok).
+latest loss, the one still in force at the end if any (None when ok). The loop also records
+``task_infeasible`` when the controller cannot keep the task direction within the joint
+boxes (a joint clamped at a limit costs the task its rank) and ``task_feasible`` when it can again.
 
 Example:
     >>> import baxter_redundancy as br
@@ -51,7 +53,8 @@ MIN_DT = 1e-6  # s
 REASONS = {
     "workspace": "the target is beyond the arm's reach (or the stretched arm cannot follow it outward)",
     "singular": "the arm is at or near a singular configuration (sigma_min of J small)",
-    "limits": "joint or speed limits scaled the command down",
+    "acceleration": "the acceleration bound held the joints back (the trajectory asks for a velocity jump)",
+    "limits": "joint or speed limits scaled the command down, or the task is infeasible within them",
     "rejected": "the robot rejected the commands or timed out (executed 0 while commanded non-zero)",
     "tracking": "none of the above: the error feedback did not keep up (gains or trajectory too fast)",
 }
@@ -77,15 +80,17 @@ def diagnose(
     q: NDArray[np.float64],
     p_des: NDArray[np.float64],
     scale: float,
-    svd_branch: bool,
     rejected: bool,
+    accel_limited: bool = False,
+    infeasible: bool = False,
 ) -> tuple[str, str]:
     """Why the task cannot be followed at ``q``: ``(reason, detail)``, the reason one of :data:`REASONS`.
 
     Checked in this order: the robot did not execute the command (``rejected``); the target
     beyond the reach bound, or the tool near the boundary with the error pointing outward
-    (``workspace``); sigma_min of J below :data:`SIGMA_SINGULAR` or the controller on its
-    SVD branch (``singular``); the command scaled below 1 (``limits``); else ``tracking``.
+    (``workspace``); sigma_min of J below :data:`SIGMA_SINGULAR` (``singular``); the
+    task infeasible within the joint boxes (``limits``); the controller's acceleration bound
+    active (``acceleration``); the task scaled below 1 (``limits``); else ``tracking``.
     """
     shoulder, R = reach(arm)
     p = arm.fk(q, check_limits=False)[:3, 3]
@@ -100,8 +105,12 @@ def diagnose(
         return "workspace", (
             f"target {r_des:.3f} m from the shoulder, tool at {r_tool:.3f} m, reach bound {R:.3f} m"
         )
-    if smin < SIGMA_SINGULAR or svd_branch:
+    if smin < SIGMA_SINGULAR:
         return "singular", f"sigma_min of J = {smin:.3g} (singular below {SIGMA_SINGULAR:g})"
+    if infeasible:
+        return "limits", "the task is infeasible within the joint, speed and acceleration limits"
+    if accel_limited:
+        return "acceleration", "the joint acceleration bound held the command back"
     if scale < 1.0:
         return "limits", f"command scaled by {scale:.3g} to respect the joint and speed limits"
     return "tracking", "the error feedback does not keep up with the trajectory"
@@ -202,6 +211,14 @@ def run(
     ep_max = eo_max = 0.0
     w_min = np.inf
     scaled = svd_steps = rejected = lost_steps = 0
+    clamped_steps = accel_steps = infeasible_steps = 0
+    infeasible = False
+    feasible_for = 0
+    settle = max(1, round(0.1 / dt))
+    i_lost = -1  # index in own_events of the current loss's event
+    reset = getattr(controller, "reset", None)
+    if reset is not None:  # the acceleration bound starts from the robot's executed velocity
+        reset(state(arm_name).velocity)
     lost = False
     reason: str | None = None
     t_lost: float | None = None
@@ -231,11 +248,14 @@ def run(
                     np.array(q),
                     ref[k - k0, :3],
                     out[n + K.D_SCALE],
-                    bool(out[n + K.D_SING]),
                     k - last_reject <= recent,
+                    bool(out[n + K.D_ACCEL]),
+                    bool(out[n + K.D_FALLBACK]),
                 )
-                if reason is None:
-                    reason, t_lost = why, k * dt
+                reason = why  # the latest loss: the one in force at the end, if any
+                if t_lost is None:
+                    t_lost = k * dt
+                i_lost = len(own_events)
                 own_events.append(
                     Event(
                         k * dt,
@@ -246,6 +266,23 @@ def run(
                         f"{eo:.4g} rad (tolerance {tol_o:g} rad); {detail}",
                     )
                 )
+            elif reason == "acceleration" and not out[n + K.D_ACCEL]:
+                # the start-up lag is over but the task is still missed: say what holds it now
+                why, detail = diagnose(
+                    arm,
+                    np.array(q),
+                    ref[k - k0, :3],
+                    out[n + K.D_SCALE],
+                    k - last_reject <= recent,
+                    False,
+                    bool(out[n + K.D_FALLBACK]),
+                )
+                if why != "tracking":
+                    reason = why
+                    e0 = own_events[i_lost]
+                    own_events[i_lost] = e0._replace(
+                        detail=f"{why}: {e0.detail.partition(': ')[2]}; at t = {k * dt:g} s still lost: {detail}"
+                    )
         elif lost and ep < RECOVER_FRACTION * tol_p and eo < RECOVER_FRACTION * tol_o:
             lost = False
             own_events.append(
@@ -271,12 +308,41 @@ def run(
             scaled += 1
         if out[n + K.D_SING]:
             svd_steps += 1
+        if out[n + K.D_CLAMPED] > 0:
+            clamped_steps += 1
+        if out[n + K.D_ACCEL]:
+            accel_steps += 1
+        if out[n + K.D_FALLBACK]:
+            infeasible_steps += 1
+            if not infeasible:
+                infeasible = True
+                own_events.append(
+                    Event(
+                        k * dt,
+                        arm_name,
+                        "task_infeasible",
+                        -1,
+                        "the task direction cannot be kept within the joint position, speed and "
+                        f"acceleration limits ({int(out[n + K.D_CLAMPED])} joint(s) clamped at a bound); "
+                        "the command realises what the free joints can",
+                    )
+                )
+            feasible_for = 0
+        elif infeasible:
+            feasible_for += 1
+            if feasible_for >= settle:  # hysteresis: feasible again for 0.1 s
+                infeasible = False
+                own_events.append(
+                    Event(k * dt, arm_name, "task_feasible", -1, "the task direction is kept again")
+                )
         n_ev = len(robot.events)
         accepted = send(arm_name, out[:n], **kw)
         if not accepted:
             rejected += 1
             last_reject = k
         advance(dt)
+        if reset is not None and (not accepted or len(robot.events) != n_ev):
+            reset(state(arm_name).velocity)  # the next change is bounded from what was executed
         if is_rec:
             QCb[nb] = out[:n]
             # what the robot executed (0 if rejected or timed out): its joint state after the step.
@@ -311,6 +377,9 @@ def run(
         "scaled_steps": scaled,
         "svd_branch_steps": svd_steps,
         "rejected_commands": rejected,
+        "clamped_steps": clamped_steps,
+        "acceleration_limited_steps": accel_steps,
+        "infeasible_steps": infeasible_steps,
         "ok": reason is None,
         "reason": reason,
         "t_tracking_lost_s": t_lost,
