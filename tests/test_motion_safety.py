@@ -157,3 +157,44 @@ def test_joint_state_velocity_is_the_executed_one() -> None:
         robot.step(0.01)
     assert np.all(robot.joint_state("left").velocity == 0.0)
     assert np.array_equal(robot.commanded_velocity("left"), np.zeros(7))
+
+
+def test_fast_path_gives_the_general_paths_command_on_random_states() -> None:
+    """The shortcut past sns (the unclamped command fits every box) changes no bit of the result."""
+    from baxter_redundancy.control import Posture, pack_reference
+    from baxter_redundancy.control import _kernels as K
+
+    rng = np.random.default_rng(8)
+    fast_taken = 0
+    for task, method, obj, k1 in [
+        ("pose", "pinv", Manipulability(), 20.0),
+        ("pose", "dls", JointLimits(), 1e4),
+        ("position", "pinv", Posture(ARM.pose("thesis_start")), 5.0),
+    ]:
+        fast = Controller(ARM, obj, k1=k1, dt=DT, task=task, method=method)
+        general = Controller(ARM, obj, k1=k1, dt=DT, task=task, method=method)
+        general.cfg[K.SNS_ALWAYS] = 1.0
+        free = Controller(ARM, obj, k1=k1, dt=DT, task=task, method=method, max_acceleration=np.inf)
+        for i in range(120):
+            q = LO + (UP - LO) * rng.uniform(0.0, 1.0, 7)
+            if i % 4 == 1:  # one joint next to a limit
+                j = rng.integers(7)
+                q[j] = UP[j] - rng.uniform(0.0, 1e-3)
+            T = ARM.fk(q)
+            ref = pack_reference(
+                T[:3, 3] + rng.normal(0.0, 0.003, 3),
+                T[:3, :3],
+                rng.normal(0.0, [0.02, 0.3, 1.0][i % 3], 3),
+                rng.normal(0.0, 0.2, 3),
+            )
+            if i % 2:  # from the resolved command (the common case: no bound active)
+                prev = free.step(q, ref).qdot * rng.choice([1.0, 1.0 - 1e-3])
+            else:
+                prev = rng.normal(0.0, 1.0, 7) * VMAX * rng.choice([0.0, 0.01, 0.3])
+            a, b = np.empty(7 + K.N_DIAG), np.empty(7 + K.N_DIAG)
+            for ctl, out in ((fast, a), (general, b)):
+                ctl.reset(prev)
+                ctl.step_into(q, ref, out)
+            np.testing.assert_array_equal(a, b)
+            fast_taken += a[7 + K.D_CLAMPED] == 0 and a[7 + K.D_SCALE] == 1.0
+    assert 60 <= fast_taken <= 300, fast_taken  # both paths ran on many of the 360 states

@@ -69,7 +69,8 @@ C_LIMITS = 12  # weight of the joint-limit objective
 C_EXTRA = 13  # weight of an extra gradient given by the caller
 MARGIN = 14  # keep commands this far (rad) inside the joint limits
 RCOND = 15  # relative rank threshold of the pseudo-inverse
-HEADER = 16
+SNS_ALWAYS = 16  # 1.0: run sns even where the unclamped command fits every box (a reference for tests)
+HEADER = 17
 # then six blocks of n: lower, upper, velocity limits, theta_r, diag(H2), acceleration limits
 
 # ---- diagnostics layout of ``out`` after the n joint velocities ----------------------
@@ -364,6 +365,28 @@ def sns(Jm, rdot, a0, qN, lo, hi, lam0, lam_max, eps, rcond, cmd):  # pragma: no
 
 
 @njit(cache=True)
+def fits_unscaled(a, b, lo, hi):  # pragma: no cover - compiled
+    """True if ``b + a`` lies in every box [lo, hi]: the first test of :func:`sns`, same arithmetic.
+
+    Written as :func:`sns` computes it (``(hi - b) / a >= 1`` and ``(lo - b) / a <= 1``), so that
+    the fast path takes exactly the cases where :func:`sns` returns ``s = 1`` at once.
+    """
+    n = a.shape[0]
+    for c in range(n):
+        ac = a[c]
+        bc = b[c]
+        if ac > 0.0:
+            if (hi[c] - bc) / ac < 1.0 or (lo[c] - bc) / ac > 1.0:
+                return False
+        elif ac < 0.0:
+            if (lo[c] - bc) / ac < 1.0 or (hi[c] - bc) / ac > 1.0:
+                return False
+        elif not (lo[c] <= bc <= hi[c]):
+            return False
+    return True
+
+
+@njit(cache=True)
 def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no cover - compiled
     """One control step of (3.3) with the error feedback (4.3); writes ``out``.
 
@@ -385,10 +408,22 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
     L = np.empty((6, 6))
     Qr = np.empty((6, n))
     X = np.empty((6, n))
-    xi = np.zeros(n)
+    vec = np.empty(7 * n + 18)  # the small vectors of the step, views of one allocation
+    xi = vec[0:n]
+    g = vec[n : 2 * n]
+    qdot = vec[2 * n : 3 * n]
+    nul = vec[3 * n : 4 * n]
+    lo = vec[4 * n : 5 * n]
+    hi = vec[5 * n : 6 * n]
+    cmd = vec[6 * n : 7 * n]
+    p = vec[7 * n : 7 * n + 3]
+    phi = vec[7 * n + 3 : 7 * n + 6]
+    rdot6 = vec[7 * n + 6 : 7 * n + 12]
+    y6 = vec[7 * n + 12 : 7 * n + 18]
+    for c in range(n):
+        xi[c] = 0.0
     frames_one(q, dh, F)
     tool_pose(F[n], tool, T)
-    p = np.empty(3)
     for r in range(3):
         p[r] = T[r, 3]
     jacobian_one(F, p, J)
@@ -403,7 +438,6 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
     c_manip = cfg[C_MANIP]
     if c_manip != 0.0:
         H = np.empty((n, 6, n))
-        g = np.empty(n)
         hessian_one(F, J, H)
         w = manipulability_gradient_one(J, H, L, Qr, X, g)
         for c in range(n):
@@ -432,7 +466,7 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
 
     # ---- task velocity with error feedback (4.3) ---------------------------------
     m = int(cfg[TASK_M])
-    rdot = np.empty(m)
+    rdot = rdot6[:m]
     ep2 = 0.0
     kp = cfg[KP]
     for r in range(3):
@@ -449,7 +483,6 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
                 for k in range(3):
                     s += ref[3 + 3 * r + k] * T[c, k]
                 Re[r, c] = s
-        phi = np.empty(3)
         so3_log(Re, phi)
         ko = cfg[KO]
         for r in range(3):
@@ -468,7 +501,6 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
     rcond = cfg[RCOND]
     eps = cfg[EPS]
     lam_max = cfg[LAM_MAX]
-    qdot = np.empty(n)
     lam = 0.0
     sing = 0.0
     fast = cfg[METHOD] != 1.0
@@ -490,7 +522,7 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
         fast = np.isfinite(fro) and fro * eps * eps <= 1.0  # s_min >= eps: the exact J+, no damping
     if fast:
         # J+ rdot = Qr^T L^-1 rdot
-        y = np.empty(m)
+        y = y6[:m]
         for r in range(m):
             s = 0.0
             for t in range(r + 1):
@@ -506,7 +538,6 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
         sing = 1.0
     # ---- null-space term (I - J+ J) k1 xi, with the bound (3.4) -------------------
     reorthonormalise(Qm, Lm, rcond)
-    nul = np.empty(n)
     project_null(Qm, xi, nul)
     k1 = cfg[K1]
     qdh = cfg[QDH]
@@ -529,10 +560,7 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
         if not (np.isfinite(nul[c]) and np.isfinite(qdot[c])):
             finite = False
     # ---- joint boxes and saturation in the null space (SNS) -------------------------
-    lo = np.empty(n)
-    hi = np.empty(n)
     joint_box(q, qd_prev, cfg, lo, hi)
-    cmd = np.empty(n)
     scale = 0.0
     nclamp = 0
     fallback = 0.0
@@ -550,7 +578,14 @@ def control_step(q, dh, tool, ref, cfg, xi_extra, qd_prev, out):  # pragma: no c
         for c in range(n):
             nul[c] *= beta
         k1 *= beta
-        best_s, nclamp, lam1, sing1, partial = sns(Jm, rdot, qdot, nul, lo, hi, lam, lam_max, eps, rcond, cmd)
+        if cfg[SNS_ALWAYS] == 0.0 and fits_unscaled(qdot, nul, lo, hi):  # common case: nothing clamped
+            for c in range(n):
+                cmd[c] = nul[c] + qdot[c]
+            best_s, nclamp, lam1, sing1, partial = 1.0, 0, lam, 0.0, 0.0
+        else:
+            best_s, nclamp, lam1, sing1, partial = sns(
+                Jm, rdot, qdot, nul, lo, hi, lam, lam_max, eps, rcond, cmd
+            )
         if best_s < 0.0:  # no room for the null motion: the task alone
             k1 = 0.0
             for c in range(n):
