@@ -48,7 +48,8 @@ def test_uncontrolled_run_heads_for_low_manipulability(singularity_runs) -> None
     r0 = singularity_runs[0]
     assert r0.w[0] == pytest.approx(0.0887, abs=1e-4)
     assert r0.min_w < 0.7 * r0.w[0]  # w falls by over 30 % at the end of the line
-    assert np.argmin(r0.w) == len(r0.w) - 1
+    # lowest at the end of the line (or while braking after it)
+    assert np.argmin(r0.w) >= len(r0.w) - 1 - r0.stats["stop_steps"]
 
 
 # ---- experiment 2: obstacle avoidance (Figures 3.2 and 3.3) ------------------------
@@ -196,7 +197,8 @@ def test_soak_one_million_control_steps() -> None:
     circ = Circle(arm.fk(q0), radius=0.1, normal=(0, 0, 1), speed=2 * np.pi * 0.1 / period, duration=1000.0)
     ctl = Controller(arm, Manipulability(), k1=5.0, dt=0.001)
     t0 = time.perf_counter()
-    res = run(SimulatedBaxter({"left": q0}), "left", ctl, circ, record_every=5000)  # one sample per turn
+    # one sample per turn; no braking tail, so that every sample is a turn (tested in test_sim)
+    res = run(SimulatedBaxter({"left": q0}), "left", ctl, circ, record_every=5000, stop=False)
     elapsed = time.perf_counter() - t0
     assert res.stats["steps"] == 1_000_000 and len(res.t) == 201
     assert elapsed < 60

@@ -295,6 +295,7 @@ def test_streamed_samples_go_to_disk_and_the_result_keeps_a_bounded_subset(tmp_p
             Line.along(ARM, Q0, "y", "body", 0.04, 10.0),
             sink=sink,
             keep=500,
+            stop=False,  # the streaming alone (the braking tail is tested in test_sim)
         )
     assert sink.rows == 10_001 and len(path.read_text().splitlines()) == 10_002
     assert (
@@ -318,7 +319,9 @@ def test_streamed_samples_go_to_disk_and_the_result_keeps_a_bounded_subset(tmp_p
 def test_track_record_every_option(tmp_path) -> None:
     res, out = _track(tmp_path, "--duration", "1", "--record-every", "10")
     assert res.exit_code == 0, res.output
-    assert len((out / "run" / "timeseries.csv").read_text().splitlines()) == 1 + 11
+    ns = json.loads((out / "run" / "meta.json").read_text())["stats"]["stop_steps"]
+    assert ns > 1  # the braking after the line is recorded step by step
+    assert len((out / "run" / "timeseries.csv").read_text().splitlines()) == 1 + 10 + ns + 1
 
 
 @pytest.mark.parametrize("dt", ["0.2", "0.3"])

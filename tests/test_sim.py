@@ -194,10 +194,18 @@ def test_runner_is_deterministic_and_tracks() -> None:
     # the line starts at 0.1 m/s with the arm at rest: the acceleration bound (8 rad/s^2)
     # makes the tool lag about 0.27 mm while it speeds up, then it tracks to < 0.1 mm
     assert a.max_position_error < 5e-4
-    assert np.all(a.position_error[a.t > 0.5] < 1e-4)
-    assert a.q.shape == (201, 7) and a.t[-1] == pytest.approx(2.0)
-    assert np.allclose(a.T[:, :3, 3], a.T_des[:, :3, 3], atol=5e-4)
+    assert np.all(a.position_error[(a.t > 0.5) & (a.t < 2.0 + 1e-9)] < 1e-4)  # the braking after: below
+    # 200 steps of the line, then the arm is braked to rest within the acceleration bound
+    ns = a.stats["stop_steps"]
+    assert 1 < ns <= 26 and a.q.shape == (201 + ns, 7) and a.t[200] == pytest.approx(2.0)
+    assert a.t[-1] == pytest.approx(2.0 + ns * 0.01)
+    assert np.allclose(a.T[:201, :3, 3], a.T_des[:201, :3, 3], atol=5e-4)
+    assert a.stats["stop_distance_m"] < 0.1 * 0.26  # at most 0.1 m/s for 0.26 s
     assert np.all(a.qdot[-1] == 0.0) and a.event_counts() == {"velocity_mode": 1}
+    # the braking steps change the command by at most the bound, and end at rest
+    dq = np.abs(np.diff(a.qdot_cmd[199:], axis=0))
+    amax = np.array([8.0, 8.0, 8.0, 8.0, 16.0, 16.0, 16.0])  # the default bound
+    assert np.all(dq <= amax * 0.01 * (1 + 1e-9) + 1e-15) and np.all(a.qdot_cmd[-2] == 0.0)
     # recorded errors are the measured ones
     assert np.allclose(
         np.linalg.norm(a.T[:, :3, 3] - a.T_des[:, :3, 3], axis=1), a.position_error, atol=1e-12
@@ -206,9 +214,11 @@ def test_runner_is_deterministic_and_tracks() -> None:
 
 def test_record_every_keeps_whole_run_extrema() -> None:
     full, thin = _run(), _run(record_every=7)
-    assert len(thin.t) == len(range(0, 201, 7)) + 1 and thin.t[-1] == full.t[-1]
+    ns = full.stats["stop_steps"]  # every braking step is recorded, whatever record_every
+    idx = np.r_[np.arange(0, 200, 7), np.arange(200, 201 + ns)]
+    assert len(thin.t) == len(idx) and thin.t[-1] == full.t[-1]
     assert thin.max_position_error == full.max_position_error
-    assert np.array_equal(thin.q, full.q[np.r_[np.arange(0, 201, 7), 200]])
+    assert np.array_equal(thin.q, full.q[idx])
 
 
 def test_result_save_and_load(tmp_path) -> None:

@@ -136,7 +136,7 @@ class Result:
     # ---- summary figures --------------------------------------------------------
     @property
     def min_w(self) -> float:
-        """Minimum manipulability over the run."""
+        """Minimum manipulability over the task (the braking after it is not scored)."""
         return float(self.stats.get("min_w", np.min(self.w)))
 
     @property

@@ -20,7 +20,7 @@ Example:
     >>> ctl = Controller(arm, Manipulability(), k1=2.0, dt=0.01)
     >>> res = run(robot, "left", ctl, Line.along(arm, q0, "y", speed=0.05, duration=1.0))
     >>> res.max_position_error < 1e-3, len(res.t), res.stats["ok"]
-    (True, 101, True)
+    (True, 103, True)
 """
 
 from __future__ import annotations
@@ -133,6 +133,7 @@ def run(
     orientation_tolerance: float = ORIENTATION_TOLERANCE,
     sink: Sink | None = None,
     keep: int = 100_000,
+    stop: bool = True,
 ) -> Result:
     """Run the loop for ``duration`` s (default: the trajectory's) at the controller's dt.
 
@@ -154,6 +155,13 @@ def run(
             goes; the returned Result then keeps at most ``keep`` of the recorded samples
             (evenly spaced, the last included), so memory stays flat however long the run.
         keep: with a sink, the most samples the returned Result holds.
+        stop: end at rest: after the duration the loop brakes the arm within the controller's
+            acceleration bound (each joint decelerating at its bound, the shortest stop, which
+            the joint boxes' braking rule keeps clear of the limits), recording every braking
+            step, and the final sample is at rest. The braking is not scored as tracking
+            (``stats["stop_time_s"]``, ``stats["stop_distance_m"]`` say how long and how far). Without
+            it (or with no acceleration bound) the run ends with the arm at speed, as a robot
+            that simply stops being commanded would (Baxter's timeout then holds it at once).
 
     Raises:
         InputError: a duration that is not positive or shorter than dt, more than
@@ -225,19 +233,47 @@ def run(
     last_reject = -(10**18)
     recent = max(1, round(0.2 / dt))  # a rejection within the last 0.2 s explains a loss
     every = max(1, steps // 100)
-    for k in range(steps + 1):
+    amax = getattr(controller, "max_acceleration", None)
+    k_end = steps  # the final, measured sample; a braking phase moves it later
+    v_stop = np.zeros(n)
+    n_stop = 0
+    k = -1
+    while True:
+        k += 1
         q = positions(arm_name) if positions is not None else state(arm_name).position
-        if k - k0 == chunk:
+        if k - k0 == len(ref):
             k0 = k
-            ref = trajectory.sample(np.arange(k0, min(k0 + chunk, steps + 1)) * dt).packed()
+            ref = trajectory.sample(np.arange(k0, k0 + chunk) * dt).packed()  # holds after the end
         step_into(q, ref[k - k0], out)
-        ep = out[n + K.D_EP]
-        eo = out[n + K.D_EO]
+        if k == steps:
+            q_task_end = np.array(q)
+        if k == steps and stop and amax is not None:
+            # brake from what the robot executed, each joint at its bound: n_stop steps
+            v_stop = np.array(state(arm_name).velocity, dtype=np.float64)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t_stop = float(np.max(np.where(v_stop != 0.0, np.abs(v_stop) / np.asarray(amax), 0.0)))
+            n_stop = math.ceil(t_stop / dt * (1.0 - 1e-12)) if math.isfinite(t_stop) else 0
+            if n_stop > 1:
+                k_end = steps + n_stop
+                post.nrec = nrec + n_stop
+            else:
+                n_stop = 0
+        if n_stop and k >= steps:
+            # each joint brakes at its own bound: the shortest stop, so a joint that the joint
+            # boxes let approach a limit still stops before it (a uniform scaling would not)
+            dv = np.asarray(amax) * dt * (k - steps + 1)
+            out[:n] = np.sign(v_stop) * np.maximum(np.abs(v_stop) - dv, 0.0)
+            if reset is not None:
+                reset(out[:n])
+        # the task ends at the duration: the braking after it is not scored as tracking
+        task_k = k <= steps
+        ep = out[n + K.D_EP] if task_k else 0.0
+        eo = out[n + K.D_EO] if task_k else 0.0
         if ep > ep_max:
             ep_max = ep
         if eo > eo_max:
             eo_max = eo
-        if out[n + K.D_W] < w_min:
+        if task_k and out[n + K.D_W] < w_min:
             w_min = out[n + K.D_W]
         if ep > tol_p or eo > tol_o:
             lost_steps += 1
@@ -283,7 +319,7 @@ def run(
                     own_events[i_lost] = e0._replace(
                         detail=f"{why}: {e0.detail.partition(': ')[2]}; at t = {k * dt:g} s still lost: {detail}"
                     )
-        elif lost and ep < RECOVER_FRACTION * tol_p and eo < RECOVER_FRACTION * tol_o:
+        elif lost and task_k and ep < RECOVER_FRACTION * tol_p and eo < RECOVER_FRACTION * tol_o:
             lost = False
             own_events.append(
                 Event(
@@ -294,25 +330,27 @@ def run(
                     f"position error {ep:.4g} m, orientation error {eo:.4g} rad: back within tolerance",
                 )
             )
-        is_rec = k % record_every == 0 or k == steps
+        is_rec = k % record_every == 0 or k >= steps  # every braking step is recorded
         if is_rec:
             Kb[nb] = k
             Qb[nb] = q
             Db[nb] = out[n:]
-        if k == steps:  # the final sample: measured, not commanded
+        if k == k_end:  # the final sample: measured, not commanded
+            q_final = np.array(q)
             QCb[nb] = 0.0
             QXb[nb] = 0.0
             nb += 1
             break
-        if out[n + K.D_SCALE] < 1.0:
-            scaled += 1
-        if out[n + K.D_SING]:
-            svd_steps += 1
-        if out[n + K.D_CLAMPED] > 0:
-            clamped_steps += 1
-        if out[n + K.D_ACCEL]:
-            accel_steps += 1
-        if out[n + K.D_FALLBACK]:
+        if k < steps:  # the controller's diagnostics of commanded task steps (not the braking)
+            if out[n + K.D_SCALE] < 1.0:
+                scaled += 1
+            if out[n + K.D_SING]:
+                svd_steps += 1
+            if out[n + K.D_CLAMPED] > 0:
+                clamped_steps += 1
+            if out[n + K.D_ACCEL]:
+                accel_steps += 1
+        if out[n + K.D_FALLBACK] and k < steps:
             infeasible_steps += 1
             if not infeasible:
                 infeasible = True
@@ -328,7 +366,7 @@ def run(
                     )
                 )
             feasible_for = 0
-        elif infeasible:
+        elif infeasible and k < steps:
             feasible_for += 1
             if feasible_for >= settle:  # hysteresis: feasible again for 0.1 s
                 infeasible = False
@@ -358,7 +396,7 @@ def run(
                 post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb])
                 nb = 0
         if progress is not None and k % every == 0:
-            progress(k, steps)
+            progress(min(k, steps), steps)
     if nb:
         post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb])
     if progress is not None:
@@ -368,6 +406,13 @@ def run(
     events = sorted(robot_events + own_events, key=lambda e: e.t)  # stable: robot events first at a tie
     stats: dict[str, Any] = {
         "steps": steps,
+        "stop_steps": n_stop,
+        "stop_time_s": n_stop * dt,
+        "stop_distance_m": float(
+            np.linalg.norm(
+                arm.fk(q_final, check_limits=False)[:3, 3] - arm.fk(q_task_end, check_limits=False)[:3, 3]
+            )
+        ),
         "dt": dt,
         "max_position_error_m": float(ep_max),
         "max_orientation_error_rad": float(eo_max),
@@ -386,7 +431,7 @@ def run(
         "lost_steps": lost_steps,
         "position_tolerance_m": tol_p,
         "orientation_tolerance_rad": float(orientation_tolerance) if pose_task else None,
-        "recorded_samples": nrec,
+        "recorded_samples": nrec + n_stop,
         "samples_in_memory_every": stride,
     }
     info = {
