@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -351,7 +352,9 @@ def test_start_exactly_at_a_limit_in_degrees_is_accepted(left: br.Arm) -> None:
     assert q0[3] == left.lower[3] and q0[1] == left.upper[1]
     # genuinely outside stays an error naming the joint and the limit
     q_deg[3] = np.degrees(left.lower[3] - 1e-5)
-    with pytest.raises(br.ConfigError, match=r"joint left_e1 = -0.05001 rad is below the lower limit"):
+    with pytest.raises(
+        br.ConfigError, match=r"joint left_e1 = -2.86536 deg \(-0.05001 rad\) is below the lower"
+    ):
         initial_configuration(left, {"q0_deg": q_deg.tolist()})
     with pytest.raises(br.JointLimitError):  # the library's check stays strict
         left.check(np.where(np.arange(7) == 3, left.lower - 1e-12, left.pose("neutral")))
@@ -418,3 +421,178 @@ def test_controller_constructor_typed_errors(left: br.Arm) -> None:
         WeightedSum([("x", Manipulability())])
     with pytest.raises(InputError, match=r"must be \(weight, Objective\) pairs"):
         WeightedSum([Manipulability()])  # type: ignore[list-item]
+
+
+# ---- round 2 (re-probe of main) ----------------------------------------------------------
+
+
+def _sim_cases():
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    z = np.zeros(7)
+    return [
+        (lambda: SimulatedBaxter().step("0.1"), "dt must be numeric, got '0.1'"),
+        (lambda: SimulatedBaxter().step(True), "dt must be numeric, got True"),
+        (lambda: SimulatedBaxter().step(0.01 + 0j), "dt must be real, got complex"),
+        (
+            lambda: SimulatedBaxter().step([0.01, 0.01]),
+            "dt must be one finite number > 0 (s), got [0.01, 0.01]",
+        ),
+        (lambda: SimulatedBaxter(timeout="1"), "timeout must be numeric, got '1'"),
+        (lambda: SimulatedBaxter(timeout=float("nan")), "timeout must be one finite number > 0 (s), got nan"),
+        (lambda: SimulatedBaxter(horizon="1"), "horizon must be numeric, got '1'"),
+        (lambda: SimulatedBaxter(horizon=True), "horizon must be numeric, got True"),
+        (lambda: SimulatedBaxter().command_velocity("left", "abc"), "qdot must be numeric, got 'abc'"),
+        (
+            lambda: SimulatedBaxter().command_velocity("left", z + 0.1j),
+            "qdot must be real, got complex values [0.1j,",
+        ),
+        (lambda: SimulatedBaxter().command_velocity("left", [True] * 7), "qdot must be numeric, got [True,"),
+        (lambda: SimulatedBaxter().command_velocity("left", z, horizon="0.1"), "horizon must be numeric"),
+        (lambda: SimulatedBaxter({"left": [0.1j] * 7}), "joint configuration must be real"),
+        (lambda: SimulatedBaxter({"left": ["0"] * 7}), "joint configuration must be numeric"),
+    ]
+
+
+@pytest.mark.parametrize("k", range(14))
+def test_simulated_baxter_numeric_arguments_typed(k: int) -> None:
+    # old code: raw TypeError / ValueError, or '1' and True accepted as 1.0, or a ComplexWarning
+    import warnings
+
+    call, text = _sim_cases()[k]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InputError) as ei:
+            call()
+    assert text in str(ei.value) and "\n" not in str(ei.value), str(ei.value)
+
+
+def test_simulated_baxter_valid_numbers_still_accepted() -> None:
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    r = SimulatedBaxter(timeout=np.float32(0.2), horizon=1)
+    assert r.timeout == pytest.approx(0.2) and r.horizon == 1.0
+    assert r.command_velocity("left", np.full(7, 1, dtype=np.int64) * 0) is True
+    r.step(np.float64(0.01))
+    assert r.time == pytest.approx(0.01)
+
+
+def test_trajectory_numeric_arguments_typed(left: br.Arm) -> None:
+    import warnings
+
+    from baxter_redundancy.sim import Circle, Line, PointToPoint, Waypoints, run
+
+    q0 = left.pose("neutral")
+    T0 = left.fk(q0)
+    cases = [
+        (lambda: Line.along(left, q0, speed="0.1"), "speed must be numeric, got '0.1'"),
+        (lambda: Line.along(left, q0, duration=True), "duration must be numeric, got True"),
+        (lambda: Line.along(left, q0, axis=1), "axis must be a string x, y or z"),
+        (
+            lambda: Line(T0, [0, 0, 0], 0.1, 1.0),
+            "direction must be a finite non-zero 3-vector, got [0.0, 0.0, 0.0]",
+        ),
+        (lambda: PointToPoint(T0, T0, "1"), "duration must be numeric, got '1'"),
+        (lambda: PointToPoint(T0.astype(complex), T0, 1.0), "start must be real, got complex"),
+        (lambda: Circle(T0, 1j), "radius must be real, got complex values 1j"),
+        (lambda: Circle(T0, 0.1, speed=float("inf")), "speed must be one finite number > 0 (m/s), got inf"),
+        (
+            lambda: Circle(T0, 0.1, normal=np.zeros(3)),
+            "normal must be a finite non-zero 3-vector, got [0.0, 0.0, 0.0]",
+        ),
+        (lambda: Circle(T0, 0.1, normal=["a", 0, 1]), "normal must be numeric"),
+        (
+            lambda: Circle(T0, 0.1, toward=[0, 0, 2]),
+            "toward must not be parallel to normal = [0.0, 0.0, 1.0]",
+        ),
+        (lambda: Waypoints(T0, [[0.5, 0, 0]], "1"), "durations must be numeric, got '1'"),
+        (lambda: Waypoints(T0, [[0.5, 0, 0]], [True]), "durations must be numeric, got [True]"),
+        (
+            lambda: Waypoints(T0, [[0.5, 0, 0]], [-1.0]),
+            "durations[0] must be one finite number > 0 (s), got -1.0",
+        ),
+        (lambda: Waypoints(T0, [[0.5, 0, 1j]], 1.0), "waypoints[0] must be real, got complex"),
+        (lambda: Waypoints(T0, [[0.5, 0, np.nan]], 1.0), "waypoints[0] must be finite, got [0.5, 0.0, nan]"),
+    ]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for call, text in cases:
+            with pytest.raises(br.ConfigError) as ei:
+                call()
+            assert text in str(ei.value) and "\n" not in str(ei.value), (text, str(ei.value))
+    # run(): duration and tolerances are real numbers too ('1' was accepted, '0.1' a raw TypeError)
+    from baxter_redundancy.control.controller import Controller
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    ctl = Controller(left)
+    line = Line.along(left, q0, duration=0.05)
+    for kw, text in [
+        ({"duration": "1"}, "duration must be numeric, got '1'"),
+        ({"position_tolerance": "0.1"}, "position_tolerance must be numeric, got '0.1'"),
+        ({"orientation_tolerance": 0.0}, "orientation_tolerance must be one number > 0 (inf allowed) (rad)"),
+    ]:
+        with pytest.raises(InputError, match=re.escape(text)):
+            run(SimulatedBaxter({"left": q0}), "left", ctl, line, **kw)
+    assert run(SimulatedBaxter({"left": q0}), "left", ctl, line, orientation_tolerance=math.inf).t[-1] > 0
+
+
+def test_ik_cli_refuses_non_unit_quaternion() -> None:
+    # old code: 0 0 0 2 normalised silently, exit 0
+    line = _one_error_line(_cli("ik", "--pose", "0.6", "0.2", "0.2", "0", "0", "0", "2"))
+    assert "--pose quaternion (QX QY QZ QW) = [0.0, 0.0, 0.0, 2.0] has norm 2, not 1 (within 0.001)" in line
+    r = _cli("ik", "--pose", "0.6", "0.2", "0.4", "0", "0.7071", "0", "0.7071")  # rounded: |q| = 0.99999
+    assert r.exit_code == 0 and "solved" in r.output, r.output
+    from baxter_redundancy.cli.ik import pose_matrix
+
+    assert np.allclose(pose_matrix((0, 0, 0, 0, 0, 0, 1.0009))[:3, :3], np.eye(3))
+    with pytest.raises(InputError, match=r"has norm 1\.0011, not 1"):
+        pose_matrix((0, 0, 0, 0, 0, 0, 1.0011))
+
+
+def test_ik_tolerance_floor(left: br.Arm) -> None:
+    # old code: --tol 1e-300 accepted, then NOT REACHED (exit 3)
+    line = _one_error_line(_cli("ik", "--pose", "0.6", "0.2", "0.4", "0", "1", "0", "0", "--tol", "1e-300"))
+    assert "--tol 1e-300 is below the smallest tolerance 1e-12 (m and rad): below double precision" in line
+    for field in ("tol", "tol_rot"):
+        with pytest.raises(InputError, match=rf"IK option {field} = 1e-13 is below 1e-12"):
+            IKOptions(**{field: 1e-13})
+    assert IKOptions(tol=1e-12, tol_rot=1e-12).tol == 1e-12
+
+
+def test_search_workers_bounded() -> None:
+    # old code: --workers 100000 --dry-run exited 0 (a real run would start 100000 processes)
+    from baxter_redundancy.cli.search import max_workers
+
+    assert max_workers() == 8 * (os.cpu_count() or 1)
+    line = _one_error_line(_cli("search", "--dry-run", "--workers", "100000"))
+    assert f"--workers must be between 1 and {max_workers()}" in line and "got 100000" in line
+    assert "got 0" in _one_error_line(_cli("search", "--dry-run", "--workers", "0"))
+    assert _cli("search", "--dry-run", "--workers", str(max_workers())).exit_code == 0
+
+
+def test_config_circle_normal_zero_names_the_key() -> None:
+    # old code: "normal must be a non-zero 3-vector, got array([0., 0., 0.])" (no key, numpy repr)
+    from baxter_redundancy.experiments.config import validate
+
+    with pytest.raises(br.ConfigError) as ei:
+        validate({"trajectory": {"kind": "circle", "radius": 0.05, "normal": [0, 0, 0]}}, "cfg")
+    assert str(ei.value) == (
+        "cfg: [trajectory].normal must be a non-zero 3-vector (the circle's axis), got [0.0, 0.0, 0.0]"
+    )
+    assert validate({"trajectory": {"kind": "circle", "radius": 0.05, "normal": [0, 0, 2]}}, "cfg")
+
+
+def test_config_q0_deg_outside_limits_in_file_units(left: br.Arm) -> None:
+    # old code: "... rad ...; pass check_limits=False to analyse configurations outside the limits"
+    from baxter_redundancy.experiments.runner import initial_configuration
+
+    with pytest.raises(br.ConfigError) as ei:
+        initial_configuration(left, {"q0_deg": [0, 0, 0, -2.87, 0, 0, 0]})
+    msg = str(ei.value)
+    assert msg == (
+        "[run].q0_deg: joint left_e1 = -2.87 deg (-0.0500909 rad) is below the lower limit; "
+        f"the limits are [{math.degrees(left.lower[3]):.6g}, {math.degrees(left.upper[3]):.6g}] deg"
+    )
+    assert "check_limits" not in msg and "-2.86479" in msg
+    with pytest.raises(br.ConfigError, match=r"\[run\].q0_deg: joint left_s0 = 100 deg .* above the upper"):
+        initial_configuration(left, {"q0_deg": [100, 0, 0, 0, 0, 0, 0]})

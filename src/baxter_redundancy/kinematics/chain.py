@@ -22,6 +22,12 @@ JacobianFrame = Literal["base", "body", "tool"]
 PoseFrame = Literal["base", "body"]
 
 
+def _shown(value: object, limit: int = 120) -> str:
+    """``value`` for a one-line message: arrays as lists (no multi-line numpy repr), cut at ``limit``."""
+    text = repr(value.tolist() if isinstance(value, np.ndarray) else value).replace("\n", " ")
+    return text if len(text) <= limit else text[: limit - 5] + " ...]"
+
+
 def as_real(value: ArrayLike, name: str) -> NDArray[np.float64]:
     """``value`` as a float64 array, refusing what a float conversion would silently mangle.
 
@@ -32,22 +38,22 @@ def as_real(value: ArrayLike, name: str) -> NDArray[np.float64]:
     try:
         A = np.asarray(value)
     except (TypeError, ValueError) as exc:  # ragged nested lists
-        raise InputError(f"{name} must be numeric, got {value!r}") from exc
+        raise InputError(f"{name} must be numeric, got {_shown(value)}") from exc
     kind = A.dtype.kind
     if kind in "iuf":
         return A.astype(np.float64, copy=False)
     if kind == "c":
-        raise InputError(f"{name} must be real, got complex values {value!r}")
+        raise InputError(f"{name} must be real, got complex values {_shown(value)}")
     if kind == "O":
         try:
             if any(isinstance(x, complex | np.complexfloating) for x in A.ravel()):
-                raise InputError(f"{name} must be real, got complex values {value!r}")
+                raise InputError(f"{name} must be real, got complex values {_shown(value)}")
             if any(isinstance(x, bool | np.bool_ | str | bytes) for x in A.ravel()):
                 raise TypeError
             return A.astype(np.float64)
         except (TypeError, ValueError) as exc:
-            raise InputError(f"{name} must be numeric, got {value!r}") from exc
-    raise InputError(f"{name} must be numeric, got {value!r}")
+            raise InputError(f"{name} must be numeric, got {_shown(value)}") from exc
+    raise InputError(f"{name} must be numeric, got {_shown(value)}")
 
 
 def _snap(x: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -40,21 +40,20 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT  # s, thesis §1.3
 from baxter_redundancy.sim import _kernels as _k
-from baxter_redundancy.sim.robot import Event, JointState, Robot
+from baxter_redundancy.sim.robot import Event, JointState, Robot, positive_real
+
+
+def _seconds(value: float, name: str) -> float:
+    return positive_real(value, name, "s")  # refuses str, bool, complex, non-finite, <= 0
 
 
 def _check_horizon(value: float) -> float:
-    try:
-        h = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"horizon must be a number of seconds, got {value!r}") from None
-    if not (np.isfinite(h) and h > 0):
-        raise InputError(f"horizon must be a finite number of seconds > 0, got {value!r}")
-    return h
+    return _seconds(value, "horizon")
 
 
 class _ArmState:
@@ -97,7 +96,8 @@ class SimulatedBaxter(Robot):
         timeout: the command timeout (s), 0.2 on the real robot.
 
     Raises:
-        InputError: an unknown arm, a non-positive timeout or an invalid horizon.
+        InputError: an unknown arm, a timeout or horizon that is not a finite real number of
+            seconds > 0 (strings, booleans, complex refused), or a q0 that is not 7 real numbers.
         JointLimitError: a start posture outside the limits.
     """
 
@@ -115,11 +115,9 @@ class SimulatedBaxter(Robot):
             raise InputError(f"unknown arm(s) {sorted(unknown)}; expected {sorted(models)}")
         self._arms: dict[str, _ArmState] = {}
         for name, model in models.items():
-            q = model.check(q0[name] if name in q0 else model.pose("neutral"))  # raises JointLimitError
+            q = model.check(q0[name] if name in q0 else model.pose("neutral"))  # InputError, JointLimitError
             self._arms[name] = _ArmState(model, np.asarray(q, dtype=np.float64))
-        if not (timeout > 0 and np.isfinite(timeout)):
-            raise InputError(f"timeout must be a finite number of seconds > 0, got {timeout}")
-        self.timeout = float(timeout)
+        self.timeout = _seconds(timeout, "timeout")
         self.horizon = horizon  # validated by the setter
         self._t = 0.0
         self._events: list[Event] = []
@@ -180,9 +178,13 @@ class SimulatedBaxter(Robot):
         A command is invalid when not finite, of the wrong shape, or when it would carry
         a joint past its limit within ``horizon`` s (default: the robot's horizon, else
         the last step's dt). An invalid command commands no joint: the arm holds still.
+
+        Raises:
+            InputError: ``qdot`` not real numbers (a string, a boolean, a complex value: numpy
+                would drop an imaginary part with only a warning), or an invalid ``horizon``.
         """
         s = self._get(arm)
-        v = np.asarray(qdot, dtype=np.float64)
+        v = as_real(qdot, "qdot")  # a programming error, not a robot rejection: str, bool, complex
         if v.shape != s.q.shape:
             self._reject(s, arm, -1, f"command must have shape {s.q.shape}, got {v.shape}")
             return False
@@ -230,11 +232,11 @@ class SimulatedBaxter(Robot):
         """Advance by ``dt`` s: integrate each arm's accepted command, apply the timeout.
 
         Raises:
-            InputError: ``dt`` not a finite number of seconds > 0, or not below the command
+            InputError: ``dt`` not a finite real number of seconds > 0 (strings, booleans and
+                complex numbers are refused), or not below the command
                 timeout (a step that long would time the arm out every time).
         """
-        if not dt > 0 or not np.isfinite(dt):
-            raise InputError(f"dt must be a positive number of seconds, got {dt}")
+        dt = _seconds(dt, "dt")
         if dt >= self.timeout:
             raise InputError(
                 f"dt = {dt} s is not below the {self.timeout} s command timeout: Baxter stops an arm "

@@ -14,6 +14,34 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from baxter_redundancy.errors import BaxterRedundancyError, InputError
+from baxter_redundancy.kinematics.chain import as_real
+
+
+def positive_real(
+    value: object,
+    name: str,
+    unit: str = "s",
+    error: type[BaxterRedundancyError] = InputError,
+    allow_inf: bool = False,
+) -> float:
+    """``value`` as one finite real number > 0 (in ``unit``), for the numeric arguments in sim/.
+
+    Strings, booleans and complex numbers are refused (``float('1')``, ``float(True)`` would
+    accept them; numpy would drop an imaginary part with only a warning).
+
+    Raises:
+        InputError (or ``error``, a subclass of the package's errors): naming ``name`` and the value.
+    """
+    try:
+        a = as_real(value, name)  # type: ignore[arg-type]
+    except InputError as exc:
+        raise error(str(exc)) from None
+    if a.shape != () or not (a > 0 and (allow_inf or np.isfinite(a))):
+        what = "number > 0 (inf allowed)" if allow_inf else "finite number > 0"
+        raise error(f"{name} must be one {what} ({unit}), got {value!r}")
+    return float(a)
+
 
 class JointState(NamedTuple):
     """Joint positions (rad) and velocities (rad/s), (n,), and the robot time (s).

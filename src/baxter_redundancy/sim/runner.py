@@ -37,7 +37,7 @@ from baxter_redundancy.control.controller import Controller
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.sim.result import Result, versions
-from baxter_redundancy.sim.robot import Event, Robot
+from baxter_redundancy.sim.robot import Event, Robot, positive_real
 from baxter_redundancy.sim.trajectory import Trajectory
 
 DistanceFn = Callable[[Arm, NDArray[np.float64]], NDArray[np.float64]]
@@ -160,23 +160,19 @@ def run(
             :data:`MAX_STEPS` steps, ``record_every`` below 1 or a tolerance not positive.
     """
     dt = controller.dt
-    T_run = trajectory.duration if duration is None else float(duration)
-    if not T_run > 0:
-        raise InputError(f"duration must be > 0 s, got {duration}")
+    T_run = trajectory.duration if duration is None else positive_real(duration, "duration", "s")
     if T_run < dt:
         raise InputError(f"duration {T_run:g} s is shorter than dt {dt:g} s: the run would have no step")
     if isinstance(record_every, bool) or not isinstance(record_every, int | np.integer) or record_every < 1:
         raise InputError(f"record_every must be an integer >= 1, got {record_every!r}")
-    for key, tol in (
-        ("position_tolerance", position_tolerance),
-        ("orientation_tolerance", orientation_tolerance),
-    ):
-        if not tol > 0:
-            raise InputError(f"{key} must be > 0, got {tol}")
+    position_tolerance = positive_real(position_tolerance, "position_tolerance", "m", allow_inf=True)
+    orientation_tolerance = positive_real(
+        orientation_tolerance, "orientation_tolerance", "rad", allow_inf=True
+    )
     steps = round(T_run / dt)
     if steps > MAX_STEPS:
         raise InputError(f"duration / dt = {T_run:g} / {dt:g} = {steps} steps; at most {MAX_STEPS} allowed")
-    if not isinstance(keep, int) or keep < 2:
+    if isinstance(keep, bool) or not isinstance(keep, int | np.integer) or keep < 2:
         raise InputError(f"keep must be an integer >= 2, got {keep!r}")
     record_every = int(record_every)
     arm = controller.arm

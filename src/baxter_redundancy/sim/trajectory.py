@@ -26,9 +26,11 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.errors import ConfigError, InputError
+from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.kinematics.so3 import so3_exp, so3_log
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.sim.robot import positive_real
 
 Orientation = Literal["hold", "slerp"]
 Timing = Literal["quintic", "cubic", "linear"]
@@ -65,18 +67,41 @@ class Reference(NamedTuple):
         return T
 
 
+def _real(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    """``value`` as a float array; ConfigError (naming ``name``) for str, bool, complex, ragged."""
+    try:
+        return as_real(value, name)
+    except InputError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def _listed(a: NDArray[np.float64]) -> object:
+    """An array as a plain list for messages (no numpy repr)."""
+    return a.tolist()
+
+
 def _pose(T: ArrayLike, name: str) -> NDArray[np.float64]:
-    A = np.asarray(T, dtype=np.float64)
+    A = _real(T, name)
     if A.shape != (4, 4) or not np.isfinite(A).all():
         raise ConfigError(f"{name} must be a finite 4x4 pose, got shape {A.shape}")
     return A
 
 
+def _vector3(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    """A finite non-zero 3-vector (a direction)."""
+    d = _real(value, name)
+    if d.shape != (3,) or not np.isfinite(d).all() or not np.linalg.norm(d) > 0:
+        shown = _listed(d) if d.ndim else d.item()
+        raise ConfigError(f"{name} must be a finite non-zero 3-vector, got {shown}")
+    return d
+
+
+_UNITS = {"speed": "m/s", "radius": "m"}
+
+
 def _positive(name: str, x: float) -> float:
-    v = float(x)
-    if not (np.isfinite(v) and v > 0):
-        raise ConfigError(f"{name} must be > 0, got {x!r}")
-    return v
+    """One finite real number > 0 (str, bool, complex refused), else ConfigError naming ``name``."""
+    return positive_real(x, name, _UNITS.get(name, "s"), error=ConfigError)
 
 
 def timing_law(tau: NDArray[np.float64], timing: Timing) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -116,9 +141,7 @@ class Line(Trajectory):
 
     def __init__(self, start: ArrayLike, direction: ArrayLike, speed: float, duration: float) -> None:
         self.start = _pose(start, "start")
-        d = np.asarray(direction, dtype=np.float64)
-        if d.shape != (3,) or not np.isfinite(d).all() or np.linalg.norm(d) == 0:
-            raise ConfigError(f"direction must be a non-zero 3-vector, got {direction!r}")
+        d = _vector3(direction, "direction")
         self.direction = d / np.linalg.norm(d)
         self.speed = _positive("speed", speed)
         self.duration = _positive("duration", duration)
@@ -135,6 +158,8 @@ class Line(Trajectory):
     ) -> Line:
         """A line from the tool pose at q0 along ``axis`` (``"x"``, ``"-y"``, ...) of the
         base frame {0} or the body frame {B}."""
+        if not isinstance(axis, str):
+            raise ConfigError(f"axis must be a string x, y or z, optionally signed, got {axis!r}")
         ax = axis.strip().lower()
         sign = -1.0 if ax.startswith("-") else 1.0
         key = ax.lstrip("+-")
@@ -238,17 +263,15 @@ class Circle(Trajectory):
         self.radius = _positive("radius", radius)
         self.speed = _positive("speed", speed)
         self.duration = _positive("duration", duration)
-        nvec = np.asarray(normal, dtype=np.float64)
-        if nvec.shape != (3,) or not np.linalg.norm(nvec) > 0:
-            raise ConfigError(f"normal must be a non-zero 3-vector, got {normal!r}")
+        nvec = _vector3(normal, "normal")
         nvec = nvec / np.linalg.norm(nvec)
         if toward is None:
             a = np.eye(3)[int(np.argmin(np.abs(nvec)))]
             toward = np.cross(nvec, a)
-        u = np.asarray(toward, dtype=np.float64)
+        u = _vector3(toward, "toward")
         u = u - (u @ nvec) * nvec
         if not np.linalg.norm(u) > 1e-9:
-            raise ConfigError("toward must not be parallel to normal")
+            raise ConfigError(f"toward must not be parallel to normal = {_listed(nvec)}")
         u = -u / np.linalg.norm(u)  # from the centre to the start
         self.normal, self._u, self._v = nvec, u, np.cross(nvec, u)
         self.center = self.start[:3, 3] - self.radius * u
@@ -294,13 +317,19 @@ class Waypoints(Trajectory):
         T0 = _pose(start, "start")
         if len(waypoints) == 0:
             raise ConfigError("waypoints must not be empty")
-        ds = [float(durations)] * len(waypoints) if np.isscalar(durations) else list(durations)  # type: ignore[arg-type]
+        dur = _real(durations, "durations")
+        if dur.ndim > 1:
+            raise ConfigError(f"durations must be a number or one number per waypoint, got shape {dur.shape}")
+        ds = [float(dur)] * len(waypoints) if dur.ndim == 0 else dur.tolist()
         if len(ds) != len(waypoints):
             raise ConfigError(f"durations has {len(ds)} entries for {len(waypoints)} waypoints")
+        ds = [_positive(f"durations[{k}]", d) for k, d in enumerate(ds)]
         self.segments: list[PointToPoint] = []
         prev = T0
         for k, (wp, d) in enumerate(zip(waypoints, ds, strict=True)):
-            a = np.asarray(wp, dtype=np.float64)
+            a = _real(wp, f"waypoints[{k}]")
+            if not np.isfinite(a).all():
+                raise ConfigError(f"waypoints[{k}] must be finite, got {_listed(a)}")
             if a.shape == (3,):
                 goal = prev.copy()
                 goal[:3, 3] = a
