@@ -398,7 +398,7 @@ def test_cli_ik_all_postures_writes_manifold(left: br.Arm, tmp_path) -> None:
 @pytest.mark.parametrize(
     "pose, match",
     [
-        (["0.6", "0.1", "0.2", "0", "0", "0", "0"], "zero norm"),
+        (["0.6", "0.1", "0.2", "0", "0", "0", "0"], "has norm 0, not 1"),
         (["0.6", "0.1", "0.2", "nan", "0", "0", "1"], "finite"),
         (["0.6", "0.1", "0.2", "0", "0", "1"], "7 arguments"),
         (["0.6", "0.1", "0.2", "x", "0", "0", "1"], "Invalid value for '--pose'"),
@@ -423,8 +423,10 @@ def test_cli_ik_unreachable_and_bad_options() -> None:
 def test_pose_matrix() -> None:
     from baxter_redundancy.cli.ik import pose_matrix
 
-    T = pose_matrix((0.1, 0.2, 0.3, 0.0, 0.0, 2.0, 0.0))  # not unit: normalised, 180 deg about z
+    T = pose_matrix((0.1, 0.2, 0.3, 0.0, 0.0, 1.0005, 0.0))  # nearly unit: normalised, 180 deg about z
     np.testing.assert_allclose(T[:3, :3], np.diag([-1.0, -1.0, 1.0]), atol=1e-15)
+    with pytest.raises(br.InputError, match="has norm 2, not 1"):  # not a unit quaternion: refused
+        pose_matrix((0.1, 0.2, 0.3, 0.0, 0.0, 2.0, 0.0))
     np.testing.assert_allclose(T[:3, 3], [0.1, 0.2, 0.3])
     with pytest.raises(br.InputError, match="7 numbers"):
         pose_matrix((1.0, 2.0))

@@ -56,13 +56,19 @@ def _positive_number(v: object) -> bool:
     )
 
 
+MIN_TOL = 1e-12
+"""Smallest ``tol`` / ``tol_rot`` (m, rad): forward kinematics of a ~1 m arm is exact to a few ulps
+of 1 (2.2e-16 each, times ~10 chained products), i.e. ~1e-15; a tolerance below 1e-12 is below what
+double precision resolves at the arm's scale and would only ever report NOT REACHED."""
+
+
 @dataclass(frozen=True)
 class IKOptions:
     """Solver settings.
 
     Attributes:
-        tol: position tolerance (m) on |p_target - p|.
-        tol_rot: orientation tolerance (rad) on the angle of R_target R^T.
+        tol: position tolerance (m) on |p_target - p|, >= :data:`MIN_TOL` (1e-12).
+        tol_rot: orientation tolerance (rad) on the angle of R_target R^T, >= :data:`MIN_TOL`.
         max_iter: LM iterations per attempt before a restart.
         max_restarts: random restarts after the first attempt.
         time_limit: wall-clock limit (s) of one :func:`ik` call; None for no limit
@@ -82,6 +88,12 @@ class IKOptions:
             if not _positive_number(getattr(self, name)):
                 raise InputError(
                     f"IK option {name} must be a positive finite number, got {getattr(self, name)!r}"
+                )
+            if name != "max_step" and getattr(self, name) < MIN_TOL:
+                raise InputError(
+                    f"IK option {name} = {getattr(self, name)!r} is below {MIN_TOL:g} "
+                    f"({'m' if name == 'tol' else 'rad'}): below double precision at the arm's scale, "
+                    "it could never be reached"
                 )
         for name in ("max_iter", "max_restarts"):
             v = getattr(self, name)

@@ -11,11 +11,19 @@ from baxter_redundancy.cli._app import app, fail
 _POSE_HELP = "tool pose: position X Y Z (m) and unit quaternion QX QY QZ QW (ROS order), 7 numbers"
 
 
+QUAT_NORM_TOL = 1e-3  # |norm - 1| accepted: 4 typed digits (0.7071) give ~1e-4
+
+
 def pose_matrix(values: tuple[float, ...] | list[float]):
-    """4x4 transform from (x, y, z, qx, qy, qz, qw); the quaternion is normalised.
+    """4x4 transform from (x, y, z, qx, qy, qz, qw); the unit quaternion is renormalised.
+
+    A quaternion typed with rounded digits (0.7071 for cos 45 deg) is within
+    :data:`QUAT_NORM_TOL` of norm 1 and is normalised silently; a quaternion further from a unit
+    one is refused, since a typo (say 2 for 1) would otherwise give a different rotation.
 
     Raises:
-        InputError: not 7 finite numbers, or a quaternion of (near) zero norm.
+        InputError: not 7 finite numbers, or a quaternion whose norm differs from 1 by more
+            than :data:`QUAT_NORM_TOL`.
     """
     import numpy as np
     from scipy.spatial.transform import Rotation
@@ -28,9 +36,10 @@ def pose_matrix(values: tuple[float, ...] | list[float]):
     if not np.isfinite(v).all():
         raise InputError(f"--pose values must be finite, got {v.tolist()}")
     nq = float(np.linalg.norm(v[3:]))
-    if nq < 1e-9:
+    if abs(nq - 1.0) > QUAT_NORM_TOL:
         raise InputError(
-            f"--pose quaternion (QX QY QZ QW) = {v[3:].tolist()} has zero norm; e.g. 0 0 0 1 is no rotation"
+            f"--pose quaternion (QX QY QZ QW) = {v[3:].tolist()} has norm {nq:.6g}, not 1 "
+            f"(within {QUAT_NORM_TOL:g}); give a unit quaternion, e.g. 0 0 0 1 is no rotation"
         )
     T = np.eye(4)
     T[:3, :3] = Rotation.from_quat(v[3:] / nq).as_matrix()  # scipy: (x, y, z, w)
@@ -60,7 +69,7 @@ def ik(
         "ik-out", "--out", help="folder for --all-postures output (an earlier one of ours there is replaced)"
     ),
     rng: int = typer.Option(0, "--rng", help="seed of the random restarts (reproducible)"),
-    tol: float = typer.Option(1e-9, "--tol", help="tolerance (m and rad), > 0"),
+    tol: float = typer.Option(1e-9, "--tol", help="tolerance (m and rad), >= 1e-12"),
     max_restarts: int = typer.Option(
         200, "--max-restarts", help="random restarts after the first attempt, >= 0"
     ),
@@ -86,10 +95,15 @@ def ik(
         raise fail("--all-postures traces the self-motion of a full 6D pose; drop --position-only")
     import math
 
-    from baxter_redundancy.analysis.ik import IKOptions
+    from baxter_redundancy.analysis.ik import MIN_TOL, IKOptions
 
     if not (math.isfinite(tol) and tol > 0):
         raise fail(f"--tol must be a positive finite number (m and rad), got {tol!r}")
+    if tol < MIN_TOL:
+        raise fail(
+            f"--tol {tol:g} is below the smallest tolerance {MIN_TOL:g} (m and rad): below double "
+            "precision at the arm's scale (1 m), no configuration could ever reach it"
+        )
     if max_restarts < 0:
         raise fail(f"--max-restarts must be >= 0, got {max_restarts}")
     if time_limit is not None and not (math.isfinite(time_limit) and time_limit > 0):

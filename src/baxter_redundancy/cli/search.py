@@ -24,6 +24,19 @@ def _parse_offsets(text: str | None) -> list[float] | None:
 _OPTION = {"step": "--step", "chunk_size": "--chunk-size", "top_k": "--top"}
 
 
+def max_workers() -> int:
+    """The most --workers of a local cluster: 8 x the CPU count.
+
+    --workers starts that many worker processes on this machine (each a Python with numba and
+    Dask loaded, ~150 MB), each running one CPU-bound kernel thread: beyond the CPU count they only
+    share the cores, so 8x leaves room for oversubscription while refusing a typo (100000) that
+    would exhaust memory and the process table. Larger clusters: --scheduler.
+    """
+    import os
+
+    return 8 * (os.cpu_count() or 1)
+
+
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
 def search(
     ctx: typer.Context,
@@ -42,7 +55,7 @@ def search(
     ),
     scheduler: str = typer.Option(None, "--scheduler", help="Dask scheduler address, tcp://HOST:PORT"),
     workers: int = typer.Option(
-        None, "--workers", help="run on a local Dask cluster with N worker processes"
+        None, "--workers", help="run on a local Dask cluster with N worker processes (1 to 8 x CPU count)"
     ),
     out: str = typer.Option("search-out", "--out", help="output folder (search.json, figures, checkpoints)"),
     dry_run: bool = typer.Option(
@@ -99,8 +112,11 @@ def search(
         spec = S.make_grid(a, step, offs, brute_force=brute_force, top_k=top, chunk_size=chunk_size)
         if scheduler is not None and workers is not None:
             raise br.ConfigError("give either --scheduler or --workers, not both")
-        if workers is not None and workers < 1:
-            raise br.ConfigError(f"--workers must be >= 1, got {workers}")
+        if workers is not None and not 1 <= workers <= max_workers():
+            raise br.ConfigError(
+                f"--workers must be between 1 and {max_workers()} (8 x this machine's CPU count: the "
+                f"workers are local processes; use --scheduler for a larger cluster), got {workers}"
+            )
         if scheduler is not None and "://" not in scheduler:
             raise br.ConfigError(f"--scheduler must be an address like tcp://HOST:PORT, got {scheduler!r}")
     except br.BaxterRedundancyError as exc:

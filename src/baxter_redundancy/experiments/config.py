@@ -245,6 +245,11 @@ def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[
         raise ConfigError(f"{source}: [trajectory].goal is required for kind 'point_to_point'")
     if t["kind"] == "waypoints" and "points" not in t:
         raise ConfigError(f"{source}: [trajectory].points is required for kind 'waypoints'")
+    if "normal" in t and not math.hypot(*t["normal"]) > 0:
+        raise ConfigError(
+            f"{source}: [trajectory].normal must be a non-zero 3-vector (the circle's axis), "
+            f"got {[float(x) for x in t['normal']]}"
+        )
     return out
 
 

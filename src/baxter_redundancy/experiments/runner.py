@@ -12,6 +12,7 @@ an empty one) is ever replaced.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Iterable, Sequence
 from contextlib import nullcontext
 from pathlib import Path
@@ -22,7 +23,7 @@ from numpy.typing import NDArray
 
 from baxter_redundancy._io import RunFolder, atomic_write_text, check_component  # noqa: F401 (RunFolder re-exported)
 from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
-from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.errors import BaxterRedundancyError, ConfigError, JointLimitError
 from baxter_redundancy.experiments.config import MAX_SAMPLES, record_every, validate
 from baxter_redundancy.robots import baxter
 from baxter_redundancy.robots.arm import Arm
@@ -52,17 +53,22 @@ def _to_base(arm: Arm, x: Sequence[float], frame: str, point: bool) -> NDArray[n
 
 def initial_configuration(arm: Arm, run_cfg: dict[str, Any]) -> NDArray[np.float64]:
     """q0 (rad) of a run table: ``q0_deg`` if given, else the named pose ``q0``."""
-    if "q0_deg" in run_cfg:
-        q0 = arm.snap_to_limits(np.radians(run_cfg["q0_deg"]))  # a limit written in degrees
-    else:
-        try:
-            q0 = arm.pose(run_cfg["q0"])
-        except Exception as exc:
-            raise ConfigError(f"[run].q0: {exc}") from None
+    key = "[run].q0_deg" if "q0_deg" in run_cfg else "[run].q0"
     try:
+        if "q0_deg" in run_cfg:
+            q0 = arm.snap_to_limits(np.radians(run_cfg["q0_deg"]))  # a limit written in degrees
+        else:
+            q0 = arm.pose(run_cfg["q0"])
         return arm.check(q0)
-    except Exception as exc:
-        raise ConfigError(f"[run].q0: {exc}") from None
+    except JointLimitError as exc:
+        # in the file's units, without the library's advice (check_limits=False is no TOML key)
+        side = "below the lower" if exc.value < exc.lower else "above the upper"
+        raise ConfigError(
+            f"{key}: joint {exc.joint} = {math.degrees(exc.value):.6g} deg ({exc.value:.6g} rad) is {side} "
+            f"limit; the limits are [{math.degrees(exc.lower):.6g}, {math.degrees(exc.upper):.6g}] deg"
+        ) from None
+    except (BaxterRedundancyError, TypeError, ValueError) as exc:
+        raise ConfigError(f"{key}: {exc}") from None
 
 
 def build_trajectory(arm: Arm, q0: NDArray[np.float64], t: dict[str, Any]) -> Trajectory:
