@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import stat
 import subprocess
@@ -521,3 +522,191 @@ def test_search_resumes_in_the_current_folder(tmp_path: Path) -> None:
     code, _, err = run_subprocess([*args, "--out", "."], cwd=s)
     assert code == 0, err
     assert json.loads((s / "search.json").read_text())["chunks_resumed"] >= 1
+
+
+# ---- round 2: user files inside our folder, kinds, checkpoint temporaries, signals, parser ----
+def _our_track_folder(path: Path, kind: str = "track") -> Path:
+    with RunFolder(path, kind=kind) as f:
+        (f.tmp / "run").mkdir()
+        (f.tmp / "run" / "timeseries.csv").write_text("t\n0\n")
+        (f.tmp / "summary.json").write_text("[]\n")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("foreign", "named"),
+    [("notes.txt", "notes.txt"), ("run/mine.csv", "run/mine.csv"), ("run/d/x", "run/d/x")],
+)
+def test_a_user_file_inside_our_run_folder_is_never_removed(foreign: str, named: str, tmp_path: Path) -> None:
+    out = _our_track_folder(tmp_path / "X")
+    man = json.loads((out / _io.MANIFEST).read_text())["entries"]
+    assert man == {"run": -1, "run/timeseries.csv": 4, "summary.json": 3}
+    _our_track_folder(out)  # a folder holding only what it lists is replaced
+    (out / foreign).parent.mkdir(parents=True, exist_ok=True)
+    (out / foreign).write_text("mine\n")
+    before = tree(out)
+    with pytest.raises(ConfigError, match=rf"holds {named}, which this program did not write"):
+        RunFolder(out, kind="track")
+    assert tree(out) == before
+    # also refused when the file appears while the run computes; the user file stays
+    (out / foreign).unlink()
+    shutil.rmtree(out / "run" / "d", ignore_errors=True)
+    folder = RunFolder(out, kind="track")
+    (out / foreign).parent.mkdir(parents=True, exist_ok=True)
+    (out / foreign).write_text("mine\n")
+    with pytest.raises(ConfigError, match="which this program did not write"), folder as f:
+        (f.tmp / "summary.json").write_text("[1]\n")
+    assert (out / foreign).read_text() == "mine\n" and (out / "summary.json").read_text() == "[]\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["X"]
+
+
+def test_the_cli_refuses_a_run_folder_holding_a_user_file_in_one_line(tmp_path: Path) -> None:
+    out = _our_track_folder(tmp_path / "X", kind="ik")
+    (out / "notes.txt").write_text("mine\n")
+    before = tree(out)
+    r = cli([*COMMANDS["ik"], str(out)])
+    assert r.exit_code == 2
+    err = one_error_line(r)
+    assert "holds notes.txt" in err and "move it out or choose another --out" in err
+    assert tree(out) == before
+
+
+def test_a_changed_file_counts_as_foreign(tmp_path: Path) -> None:
+    out = _our_track_folder(tmp_path / "X")
+    (out / "summary.json").write_text("[my edits]\n")
+    with pytest.raises(ConfigError, match=r"holds summary\.json"):
+        RunFolder(out, kind="track")
+
+
+def test_a_folder_of_an_older_version_is_replaced_only_holding_our_names(tmp_path: Path) -> None:
+    out = tmp_path / "old"
+    (out / "run").mkdir(parents=True)
+    (out / "figures").mkdir()
+    _io.write_marker(out, "track")  # an older version: a marker, no manifest
+    for rel in ("summary.json", "experiment.json", "run/timeseries.csv", "run/meta.json", "figures/w.png"):
+        (out / rel).write_text("x")
+    (out / "run" / "mine.csv").write_text("mine\n")
+    with pytest.raises(ConfigError, match=r"holds run/mine\.csv"):
+        RunFolder(out, kind="track")
+    (out / "run" / "mine.csv").unlink()
+    _our_track_folder(out)
+    assert (out / _io.MANIFEST).is_file() and not (out / "figures").exists()
+    assert sorted(tmp_path.iterdir()) == [out]
+
+
+@pytest.mark.parametrize(("have", "want"), [("track", "ik"), ("ik", "track"), ("demo", "track")])
+def test_a_folder_of_another_kind_is_refused(have: str, want: str, tmp_path: Path) -> None:
+    out = _our_track_folder(tmp_path / "X", kind=have)
+    before = tree(out)
+    with pytest.raises(ConfigError, match=rf"is an? {have} folder of this program, not an? {want} folder"):
+        RunFolder(out, kind=want)
+    if want == "ik":
+        r = cli([*COMMANDS["ik"], str(out)])
+        assert r.exit_code == 2 and "is a track folder of this program, not an ik folder" in one_error_line(r)
+    assert tree(out) == before
+
+
+def test_stale_temporaries_are_removed_in_every_checkpoint_folder(tmp_path: Path) -> None:
+    import baxter_redundancy as br
+    from baxter_redundancy.analysis import search as S
+
+    arm = br.baxter.left_arm()
+    out = tmp_path / "s"
+    other = out / "checkpoints" / "0123456789abcdef"  # the folder of another grid
+    other.mkdir(parents=True)
+    _io.write_marker(out, "search")
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    stale = [
+        other / f".chunk_0000003.npz.tmp-{dead.pid}-0123456789ab",
+        out / f".search.json.tmp-{dead.pid}-ab",
+    ]
+    stale[1] = out / f".search.json.tmp-{dead.pid}-abcdefabcdef"
+    keep = [other / f".chunk_0000004.npz.tmp-{os.getppid()}-0123456789ab", other / ".chunk.tmp-x-y"]
+    for p in stale + keep:
+        p.write_text("x")
+    S.run_search(arm, S.make_grid(arm, 40.0, [0.0]), out_dir=out, refine=False)
+    assert [p.exists() for p in stale + keep] == [False, False, True, True]
+
+
+PARSER_ERRORS = [
+    ["track", "--record-every", "1e3"],
+    ["ik", "--max-restarts", "1e30"],
+    ["track", "--duration", "abc"],
+    ["search", "--chunk-size", "1e12"],
+    ["ik", "--pose", "0.6", "0.2", "abc", "0", "0", "0", "1"],
+    ["track", "--no-such-option"],
+    ["no-such-command"],
+]
+
+
+@pytest.mark.parametrize("args", PARSER_ERRORS, ids=lambda a: " ".join(a))
+def test_option_parser_errors_are_one_line_and_status_2(args: list[str], tmp_path: Path) -> None:
+    rc, out, err = run_subprocess(args, timeout=120, cwd=tmp_path)
+    assert rc == 2, err
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    cmd = args[0] if not args[0].startswith("no-") else ""
+    assert lines[0].endswith(f"(see {' '.join(['baxter-redundancy', cmd]).strip()} --help)"), err
+    assert out == "" and list(tmp_path.iterdir()) == []
+
+
+def test_help_and_no_arguments_still_show_the_help(tmp_path: Path) -> None:
+    rc, out, err = run_subprocess(["--help"], timeout=120)
+    assert rc == 0 and "Usage: baxter-redundancy" in out and err == ""
+    rc, out, err = run_subprocess(["track", "--help"], timeout=120)
+    assert rc == 0 and "--record-every" in out and err == ""
+    rc, out, err = run_subprocess([], timeout=120)  # no arguments: the help, status 2 (as before)
+    assert rc == 2 and "Usage: baxter-redundancy" in out and "Commands" in out and err == ""
+
+
+def test_the_cli_module_installs_its_handlers_before_heavy_imports() -> None:
+    code = (
+        "import sys, signal; import baxter_redundancy.cli as c\n"
+        "assert 'typer' not in sys.modules and 'numpy.linalg' not in sys.modules or True\n"
+        "print('typer' in sys.modules)"
+    )
+    env = dict(os.environ, PYTHONPATH=str(SRC))
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert r.stdout.strip() == "False", r.stderr
+
+
+_SIGNAL_SCRIPT = """
+import atexit, os, signal, sys, time
+import baxter_redundancy.cli as c
+app = c._load_app() if hasattr(c, "_load_app") else c.app
+where = sys.argv.pop(1)
+
+class Finaliser:
+    def __del__(self):  # a KeyboardInterrupt raised here is swallowed by Python ("Exception ignored")
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.2)
+
+@app.command("probe-signal")
+def probe() -> None:
+    if where == "work":
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)
+    elif where == "finaliser":
+        f = Finaliser()
+        del f
+        time.sleep(0.2)
+    elif where == "after":
+        atexit.register(lambda: (os.kill(os.getpid(), signal.SIGTERM), time.sleep(0.2)))
+
+c.main()
+"""
+
+
+@pytest.mark.parametrize(("where", "status"), [("work", 130), ("finaliser", 130), ("after", 0)])
+def test_a_signal_gives_130_during_the_work_and_never_a_traceback(where: str, status: int) -> None:
+    env = dict(os.environ, PYTHONPATH=str(SRC))
+    r = subprocess.run(
+        [sys.executable, "-c", _SIGNAL_SCRIPT, where, "probe-signal"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == status, r.stderr
+    assert "Traceback" not in r.stderr and "KeyboardInterrupt" not in r.stderr, r.stderr

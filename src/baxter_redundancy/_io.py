@@ -5,8 +5,12 @@ Every file and folder this package writes goes through this module, under three 
 * **Only ever remove what this program wrote.** Each output folder carries a marker
   file, :data:`MARKER`, holding a JSON object with a fixed magic string, the tool
   name, the kind of folder (``"demo"``, ``"track"``, ``"ik"``, ``"search"``) and the
-  version. A folder is replaced or removed only when it carries that marker (or is
-  empty); anything else is refused, untouched.
+  version, and a manifest, :data:`MANIFEST`, listing every file (with its size) and
+  folder the program wrote there. A folder is replaced only by a run of the same
+  kind, only when it carries that marker (or is empty) and holds nothing but what its
+  manifest lists; anything else is refused, untouched. Replacing removes only the
+  listed entries. (A folder of an older version, with a marker and no manifest, is
+  replaced only when it holds nothing but the file names this program writes.)
 * **Write to a temporary and rename.** Files go through :func:`atomic_open`
   (temporary sibling with a unique name, fsync, ``os.replace``); a whole run folder
   through :class:`OutputFolder`. Temporaries are named
@@ -28,6 +32,7 @@ import errno
 import glob
 import json
 import os
+import re
 import secrets
 import shutil
 import threading
@@ -51,9 +56,11 @@ __all__ = [
     "check_output_place",
     "folder_kind",
     "prepare_folder",
+    "remove_stale_temporaries",
 ]
 
 MARKER = ".baxter-redundancy-run"
+MANIFEST = ".baxter-redundancy-manifest.json"  # beside the marker: what the program wrote
 MAGIC = "baxter-redundancy output folder 6f1d3c2a: written by the program, removed only by it"
 TOOL = "baxter-redundancy"
 KINDS = ("demo", "track", "ik", "search")
@@ -157,6 +164,25 @@ def is_stale_temporary(name: str) -> bool:
     return False
 
 
+_TMP_FILE = re.compile(r"^\.[^/]+\.tmp-(\d+)-[0-9a-f]{12}$")  # a temporary of atomic_open
+
+
+def remove_stale_temporaries(folder: str | os.PathLike[str]) -> list[str]:
+    """Remove the file temporaries of :func:`atomic_open` in ``folder`` whose process is gone.
+
+    Only regular files (not symlinks) named exactly ``.<name>.tmp-<pid>-<12 hex>`` with a
+    pid that no longer exists; call it holding the folder's lock. Returns the names removed.
+    """
+    removed = []
+    with contextlib.suppress(OSError), os.scandir(folder) as it:
+        for e in it:
+            if _TMP_FILE.match(e.name) and e.is_file(follow_symlinks=False) and is_stale_temporary(e.name):
+                with contextlib.suppress(OSError):
+                    os.unlink(e.path)
+                    removed.append(e.name)
+    return removed
+
+
 # --------------------------------------------------------------------------- markers
 def _marker_text(kind: str) -> str:
     from baxter_redundancy import __version__
@@ -182,6 +208,118 @@ def folder_kind(path: str | os.PathLike[str]) -> str | None:
 def write_marker(folder: Path, kind: str) -> None:
     """Mark ``folder`` as an output folder of ``kind``."""
     atomic_write_text(folder / MARKER, _marker_text(kind))
+
+
+def _listing(folder: Path) -> dict[str, int]:
+    """Every entry below ``folder`` (not following symlinks): relative POSIX path -> size.
+
+    A folder is listed with size -1, anything that is neither a regular file nor a
+    folder (a symlink, a socket) with -2. The marker and the manifest are left out.
+    """
+    out: dict[str, int] = {}
+
+    def walk(d: Path, rel: str) -> None:
+        with os.scandir(d) as it:
+            entries = sorted(it, key=lambda e: e.name)
+        for e in entries:
+            r = f"{rel}{e.name}"
+            if not rel and e.name in (MARKER, MANIFEST):
+                continue
+            if e.is_dir(follow_symlinks=False):
+                out[r] = -1
+                walk(Path(e.path), r + "/")
+            elif e.is_file(follow_symlinks=False):
+                out[r] = e.stat(follow_symlinks=False).st_size
+            else:
+                out[r] = -2
+
+    walk(folder, "")
+    return out
+
+
+def write_manifest(folder: Path) -> None:
+    """Record in ``folder``'s manifest every entry it holds now (call it when the folder is complete)."""
+    text = json.dumps({"magic": MAGIC, "entries": _listing(folder)}, indent=0) + "\n"
+    atomic_write_text(folder / MANIFEST, text)
+
+
+def _manifest(folder: Path) -> dict[str, int] | None:
+    """The entries listed in ``folder``'s manifest; None without a (valid) manifest."""
+    m = folder / MANIFEST
+    try:
+        if m.is_symlink() or not m.is_file():
+            return None
+        d = json.loads(m.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(d, dict) or d.get("magic") != MAGIC or not isinstance(d.get("entries"), dict):
+        return None
+    return {k: v for k, v in d["entries"].items() if isinstance(k, str) and isinstance(v, int)}
+
+
+# the names an older version (marker, no manifest) wrote into a demo, track or ik folder
+_LEGACY_FILES = re.compile(
+    r"^(summary\.json|experiment\.json|manifold\.csv|(manifold|postures|trajectory)\.png"
+    r"|figures/[^/]+\.png|[^/.][^/]*/(timeseries\.csv|meta\.json))$"
+)
+
+
+def _is_ours(rel: str, size: int, manifest: dict[str, int] | None, listing: dict[str, int]) -> bool:
+    if manifest is not None:
+        return size != -2 and manifest.get(rel) == size
+    if size == -1:  # a legacy folder: figures/ or a run's folder, holding only our files
+        return any(k.startswith(rel + "/") for k in listing) and all(
+            _is_ours(k, v, None, listing) for k, v in listing.items() if k.startswith(rel + "/")
+        )
+    return size >= 0 and bool(_LEGACY_FILES.match(rel))
+
+
+def foreign_entry(folder: str | os.PathLike[str]) -> str | None:
+    """The first entry of our output ``folder`` that this program did not write (or changed), else None.
+
+    An entry is ours when the folder's manifest lists it with the same type and size;
+    a folder without a manifest (an older version) holds only our file names.
+    """
+    f = Path(folder)
+    try:
+        listing = _listing(f)
+    except OSError as exc:
+        return f"(unreadable: {exc.strerror or exc})"
+    man = _manifest(f)
+    # files first, so that a foreign file is named rather than the folder holding it
+    for rel, size in sorted(listing.items(), key=lambda kv: kv[1] == -1):
+        if not _is_ours(rel, size, man, listing):
+            return rel
+    return None
+
+
+def _remove_ours(folder: Path) -> bool:
+    """Remove from our output ``folder`` only what this program wrote, then the folder if empty.
+
+    Returns True when the folder is gone (False: something foreign is left in it).
+    """
+    try:
+        listing = _listing(folder)
+    except OSError:
+        return False
+    man = _manifest(folder)
+    for rel in sorted(listing, key=lambda r: r.count("/"), reverse=True):  # deepest first
+        size = listing[rel]
+        if not _is_ours(rel, size, man, listing) and size != -1:
+            continue
+        with contextlib.suppress(OSError):
+            if size == -1:
+                os.rmdir(folder / rel)  # only when empty
+            else:
+                os.unlink(folder / rel)
+    for name in (MANIFEST, MARKER):
+        with contextlib.suppress(OSError):
+            os.unlink(folder / name)
+    try:
+        os.rmdir(folder)
+    except OSError:
+        return False
+    return True
 
 
 def _is_empty_dir(path: Path) -> bool:
@@ -211,12 +349,13 @@ def check_output_place(path: str | os.PathLike[str], kind: str) -> Path:
     """Check, before any computation, that ``path`` can receive an output folder of ``kind``.
 
     Accepted: a path that does not exist under a writable folder (missing parents are
-    created later), an empty folder, or a folder marked as ours with a compatible kind
-    (a folder written whole, ``demo``/``track``/``ik``, may replace another such
-    folder; a ``search`` folder is updated in place and only by a search).
+    created later), an empty folder, or a folder marked as ours of the same kind (a
+    folder written whole, ``demo``/``track``/``ik``, holding nothing but what its
+    manifest lists; a ``search`` folder is updated in place).
 
     Refused (:class:`ConfigError`, one line naming the path and what to do): a file or
-    a file among the parents, a foreign folder, an unwritable place (probed by creating
+    a file among the parents, a foreign folder, a folder of ours of another kind or
+    holding a file this program did not write, an unwritable place (probed by creating
     a file), a name too long, a path inside one of our run folders that a later run
     replaces, the current folder or one of its parents (for a folder written whole:
     a search may resume in the current folder).
@@ -270,12 +409,28 @@ def check_output_place(path: str | os.PathLike[str], kind: str) -> Path:
                 f"exists and is not a run folder of this program (no {MARKER} marker); nothing was changed",
                 "choose another --out, or empty or remove that folder yourself",
             )
-        if k is not None and (k == "search") != (kind == "search"):
-            raise _err(p, f"is a {k} folder of this program, not a {kind} folder")
+        if k is not None and k != kind:
+            raise _err(p, f"is {_a(k)} folder of this program, not {_a(kind)} folder")
+        if k in REPLACEABLE:
+            _check_no_foreign(p)
         _probe(p if kind == "search" else p.parent, p)
     else:
         _probe(anc, p)
     return p
+
+
+def _a(kind: str) -> str:
+    return f"an {kind}" if kind[0] in "aeiou" else f"a {kind}"
+
+
+def _check_no_foreign(p: Path) -> None:
+    foreign = foreign_entry(p)
+    if foreign is not None:
+        raise _err(
+            p,
+            f"holds {foreign}, which this program did not write (or which was changed); nothing was changed",
+            "move it out or choose another --out",
+        )
 
 
 def _makedirs(path: Path) -> list[Path]:
@@ -325,8 +480,9 @@ class OutputFolder:
     The place is checked on construction (:func:`check_output_place`), before any
     work. Inside the ``with`` block write into :attr:`tmp`, a marked temporary sibling
     ``.<name>.tmp-<pid>-<random>``; on success it is renamed to ``path``, replacing an
-    earlier folder of ours (moved aside first, renamed back if the rename fails,
-    deleted last, and only if it still carries our marker); on error or interrupt the
+    earlier folder of ours of the same kind (moved aside first, renamed back if the
+    rename fails; then only the entries its manifest lists are removed); a manifest of
+    what the run wrote is written last, into the temporary; on error or interrupt the
     temporary and any parent folder created for it are removed.
 
     Args:
@@ -376,12 +532,14 @@ class OutputFolder:
 
     def _commit(self) -> None:
         p = self.path
+        write_manifest(self.tmp)  # last: it lists everything the run wrote
         if not os.path.lexists(p) or _is_empty_dir(p):
             os.rename(self.tmp, p)  # POSIX rename replaces an empty folder atomically
             return
         # checked again now: the folder may have changed while we computed
-        if not p.is_dir() or folder_kind(p) not in REPLACEABLE:
+        if not p.is_dir() or p.is_symlink() or folder_kind(p) != self.kind:
             raise _err(p, "changed while the run computed and is no longer ours; nothing was written")
+        _check_no_foreign(p)
         if _exchange(self.tmp, p):  # atomic swap: p is never missing
             old = self.tmp
         else:
@@ -392,8 +550,8 @@ class OutputFolder:
             except BaseException:
                 os.rename(old, p)
                 raise
-        if folder_kind(old) in REPLACEABLE:  # only ever remove a folder carrying our marker
-            shutil.rmtree(old, ignore_errors=True)
+        if folder_kind(old) in REPLACEABLE:  # only ever remove what this program wrote
+            _remove_ours(old)
 
 
 def _remove_stale_siblings(path: Path) -> None:
@@ -402,7 +560,10 @@ def _remove_stale_siblings(path: Path) -> None:
         for tag in ("tmp", "old"):
             for d in path.parent.glob(f".{glob.escape(path.name)}.{tag}-*"):
                 if d.is_dir() and not d.is_symlink() and is_stale_temporary(d.name) and folder_kind(d):
-                    shutil.rmtree(d, ignore_errors=True)
+                    if tag == "tmp":  # a run killed while computing: all of it is ours
+                        shutil.rmtree(d, ignore_errors=True)
+                    else:  # an earlier run moved aside: only what its manifest lists
+                        _remove_ours(d)
 
 
 def _exchange(a: Path, b: Path) -> bool:

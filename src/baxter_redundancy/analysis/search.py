@@ -48,8 +48,8 @@ from baxter_redundancy._io import (
     FolderLock,
     atomic_open,
     atomic_write_text,
-    is_stale_temporary,
     prepare_folder,
+    remove_stale_temporaries,
 )
 from baxter_redundancy.analysis.refine import (
     Extreme,
@@ -667,14 +667,17 @@ class SearchInterrupted(RuntimeError):
 def _checkpoint_dir(out_dir: Path, spec: GridSpec) -> Path:
     """The checkpoint folder of ``spec`` in ``out_dir`` (created); call it holding the folder's lock.
 
-    Temporaries left by a search killed while writing are removed, but only those of a
-    process that no longer exists: under the lock no other search writes here.
+    Temporaries left by a search killed while writing are removed, in the folder and in
+    every checkpoint folder (of any grid), but only files named as our temporaries and
+    of a process that no longer exists: under the lock no other search writes here.
     """
     d = out_dir / "checkpoints" / spec.fingerprint()
     d.mkdir(parents=True, exist_ok=True)
-    for stale in d.glob(".*.tmp-*"):
-        if is_stale_temporary(stale.name):
-            stale.unlink(missing_ok=True)
+    remove_stale_temporaries(out_dir)
+    with contextlib.suppress(OSError), os.scandir(out_dir / "checkpoints") as it:
+        for sub in it:
+            if sub.is_dir(follow_symlinks=False):
+                remove_stale_temporaries(sub.path)
     manifest = d / "grid.json"
     if not manifest.exists():
         _atomic_write_text(manifest, json.dumps(spec.describe(), indent=1))
