@@ -127,8 +127,12 @@ def test_run_folder_is_atomic(tmp_path) -> None:
     with pytest.raises(RuntimeError), RunFolder(out) as folder:
         (folder.tmp / "b.txt").write_text("2")
         raise RuntimeError
-    # the old complete folder is kept (with the marker by which the program knows it as its own)
-    assert sorted(p.name for p in out.iterdir()) == [".baxter-redundancy-run", "summary.json"]
+    # the old complete folder is kept (with the marker and the manifest of what the program wrote)
+    assert sorted(p.name for p in out.iterdir()) == [
+        ".baxter-redundancy-manifest.json",
+        ".baxter-redundancy-run",
+        "summary.json",
+    ]
     with RunFolder(out) as folder:
         (folder.tmp / "summary.json").write_text("[3]")
     assert (out / "summary.json").read_text() == "[3]"

@@ -142,7 +142,15 @@ def test_our_folders_are_marked_and_replaced_whole(tmp_path: Path) -> None:
         assert r.exit_code == 0, r.output
         assert sorted(p.name for p in tmp_path.iterdir()) == ["t"]  # no temporary or old sibling left
     assert sorted(tree(out)) == sorted(
-        [_io.MARKER, "experiment.json", "summary.json", "line", "line/meta.json", "line/timeseries.csv"]
+        [
+            _io.MARKER,
+            _io.MANIFEST,
+            "experiment.json",
+            "summary.json",
+            "line",
+            "line/meta.json",
+            "line/timeseries.csv",
+        ]
     )
     marker = json.loads((out / _io.MARKER).read_text())
     assert marker == {
@@ -255,6 +263,7 @@ def test_run_folder_replacement_failure_keeps_the_old_run(tmp_path: Path, monkey
     assert tree(tmp_path) == {
         "out": None,
         f"out/{_io.MARKER}": (out / _io.MARKER).read_text(),
+        f"out/{_io.MANIFEST}": (out / _io.MANIFEST).read_text(),
         "out/summary.json": "[3]",
     }
 
@@ -319,6 +328,7 @@ def test_write_results_defends_the_name_again(tmp_path: Path) -> None:
         write_results(folder.tmp, [res])
     assert sorted(tree(tmp_path)) == [
         "out",
+        f"out/{_io.MANIFEST}",
         f"out/{_io.MARKER}",
         "out/ok",
         "out/ok/meta.json",
