@@ -701,6 +701,12 @@ def probe() -> None:
         f = Finaliser()
         del f
         time.sleep(0.2)
+    elif where == "wrapped":  # as numba's dispatcher does: the interrupt comes out as a SystemError
+        try:
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(5)
+        except KeyboardInterrupt as exc:
+            raise SystemError("CPUDispatcher returned a result with an exception set") from exc
     elif where == "after":
         atexit.register(lambda: (os.kill(os.getpid(), signal.SIGTERM), time.sleep(0.2)))
 
@@ -708,7 +714,9 @@ c.main()
 """
 
 
-@pytest.mark.parametrize(("where", "status"), [("work", 130), ("finaliser", 130), ("after", 0)])
+@pytest.mark.parametrize(
+    ("where", "status"), [("work", 130), ("finaliser", 130), ("wrapped", 130), ("after", 0)]
+)
 def test_a_signal_gives_130_during_the_work_and_never_a_traceback(where: str, status: int) -> None:
     env = dict(os.environ, PYTHONPATH=str(SRC))
     r = subprocess.run(

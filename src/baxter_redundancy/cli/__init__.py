@@ -114,6 +114,13 @@ def main(args: list[str] | None = None) -> None:
         interrupted = _terminated  # a KeyboardInterrupt swallowed somewhere still means: interrupted
     except KeyboardInterrupt:
         code, interrupted = INTERRUPTED, True
+    except Exception:
+        # the KeyboardInterrupt of a signal may come out of compiled code as another error
+        # (numba: "SystemError: CPUDispatcher(...) returned a result with an exception set");
+        # clean-up ran as for any exception; after a signal this is an interruption, not a bug
+        if not _terminated:
+            raise
+        code, interrupted = INTERRUPTED, True
     # done: from here a signal must neither print a traceback nor change the status (it would be
     # the default action during the interpreter's shutdown, which resets Python-level handlers)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
