@@ -30,7 +30,8 @@ import numpy as np
 import baxter_redundancy as br
 from baxter_redundancy.control import Controller, Manipulability, pack_reference
 from baxter_redundancy.control import _kernels as K
-from baxter_redundancy.sim import Line, SimulatedBaxter, run
+from baxter_redundancy.loop import Line, run
+from baxter_redundancy.sim import SimulatedBaxter
 
 
 def machine() -> str:

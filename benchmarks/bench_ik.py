@@ -36,7 +36,7 @@ import time
 import numpy as np
 
 import baxter_redundancy as br
-from baxter_redundancy.analysis.ik import ik, ik_many, pose_errors
+from baxter_redundancy.kinematics.ik import ik, ik_many, pose_errors
 
 TOL = 1e-5
 TIME_LIMIT = 5e-3

@@ -380,8 +380,8 @@ def test_cfg_layout_is_complete() -> None:
         "baxter_redundancy.control.objectives",
         "baxter_redundancy.kinematics.so3",
         "baxter_redundancy.sim.baxter",
-        "baxter_redundancy.sim.trajectory",
-        "baxter_redundancy.sim.runner",
+        "baxter_redundancy.loop.trajectory",
+        "baxter_redundancy.loop.runner",
     ],
 )
 def test_docstring_examples(module: str) -> None:

@@ -23,7 +23,8 @@ from baxter_redundancy.experiments import (
     validate,
 )
 from baxter_redundancy.experiments.runner import teach_from
-from baxter_redundancy.sim import Circle, SimulatedBaxter, run
+from baxter_redundancy.loop import Circle, run
+from baxter_redundancy.sim import SimulatedBaxter
 
 
 # ---- experiment 1: singularity avoidance (Figure 3.1) -------------------------------

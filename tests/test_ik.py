@@ -11,15 +11,15 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import baxter_redundancy as br
-from baxter_redundancy.analysis import _ik_kernels as K
-from baxter_redundancy.analysis.ik import IKOptions, ik, ik_many, pose_errors
 from baxter_redundancy.analysis.selfmotion import (
     best_posture,
     null_direction,
-    run_same_trajectory,
     self_motion_family,
     trace_self_motion,
 )
+from baxter_redundancy.experiments.selfmotion import run_same_trajectory
+from baxter_redundancy.kinematics import _ik_kernels as K
+from baxter_redundancy.kinematics.ik import IKOptions, ik, ik_many, pose_errors
 
 
 def random_q(arm: br.Arm, rng: np.random.Generator, n: int, margin: float = 0.0) -> np.ndarray:

@@ -17,8 +17,8 @@ import pytest
 from typer.testing import CliRunner
 
 import baxter_redundancy as br
-from baxter_redundancy.analysis.ik import IKOptions, ik_many, pose_errors
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.kinematics.ik import IKOptions, ik_many, pose_errors
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
@@ -80,7 +80,7 @@ def test_ik_refuses_non_finite_target(left: br.Arm) -> None:
 
 def test_ik_many_chunking_gives_the_same_answers(left: br.Arm) -> None:
     """The Python-level rounds of ik_many (interruptible) equal one call of the old kernel."""
-    from baxter_redundancy.analysis import _ik_kernels as K
+    from baxter_redundancy.kinematics import _ik_kernels as K
 
     rng = np.random.default_rng(3)
     Ts = left.fk(rng.uniform(left.lower, left.upper, (40, 7)))
@@ -89,7 +89,7 @@ def test_ik_many_chunking_gives_the_same_answers(left: br.Arm) -> None:
     c = left.chain
     Q0 = np.ascontiguousarray(np.broadcast_to(0.5 * (left.lower + left.upper), (40, 7)))
     Qb, infos, ok = Q0.copy(), np.zeros((40, K.INFO_SIZE)), np.zeros(40, dtype=bool)
-    from baxter_redundancy.analysis.ik import _seed_int
+    from baxter_redundancy.kinematics.ik import _seed_int
 
     K.solve_many(
         Ts, Q0, True, c.dh, c.T_flange_tool, c.lower, c.upper, False, 1e-6, 1e-6, 25, 31, 2.0,
@@ -480,7 +480,7 @@ def test_simulated_baxter_valid_numbers_still_accepted() -> None:
 def test_trajectory_numeric_arguments_typed(left: br.Arm) -> None:
     import warnings
 
-    from baxter_redundancy.sim import Circle, Line, PointToPoint, Waypoints, run
+    from baxter_redundancy.loop import Circle, Line, PointToPoint, Waypoints, run
 
     q0 = left.pose("neutral")
     T0 = left.fk(q0)

@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 import baxter_redundancy as br
 from baxter_redundancy.control import Controller, JointLimits, Manipulability
 from baxter_redundancy.errors import ConfigError, InputError
-from baxter_redundancy.sim import Line, SimulatedBaxter, run
+from baxter_redundancy.loop import Line, run
+from baxter_redundancy.sim import SimulatedBaxter
 
 ARM = br.baxter.left_arm()
 LO, UP, VMAX = np.asarray(ARM.lower), np.asarray(ARM.upper), np.asarray(ARM.velocity_limits)

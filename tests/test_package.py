@@ -18,6 +18,7 @@ PACKAGES = [
     "baxter_redundancy.experiments",
     "baxter_redundancy.geometry",
     "baxter_redundancy.kinematics",
+    "baxter_redundancy.loop",
     "baxter_redundancy.plots",
     "baxter_redundancy.robots",
     "baxter_redundancy.sim",

@@ -22,8 +22,9 @@ from baxter_redundancy.control import Controller, Manipulability
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.experiments.config import MAX_SAMPLES, validate
 from baxter_redundancy.experiments.runner import run_config
-from baxter_redundancy.sim import Line, Result, SimulatedBaxter, run
-from baxter_redundancy.sim.result import TimeseriesWriter
+from baxter_redundancy.loop import Line, Result, run
+from baxter_redundancy.loop.result import TimeseriesWriter
+from baxter_redundancy.sim import SimulatedBaxter
 
 ARM = br.baxter.left_arm()
 Q0 = ARM.pose("thesis_start")
@@ -125,7 +126,7 @@ def test_a_singular_arm_is_named_as_such() -> None:
     """At an interior singular posture (sigma_min 5e-5, found by minimising sigma_min with the
     tool within 0.75 of the reach bound) with the target beside the tool, the reason is the
     singularity; at thesis_start (sigma_min 0.19) it is not."""
-    from baxter_redundancy.sim.runner import diagnose, reach
+    from baxter_redundancy.loop.runner import diagnose, reach
 
     q = np.array([-0.322, 0.144, 3.054, 0.2, 2.094, 2.094, -3.059])
     shoulder, _ = reach(ARM)

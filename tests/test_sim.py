@@ -9,19 +9,9 @@ from numpy.typing import ArrayLike
 import baxter_redundancy as br
 from baxter_redundancy.control import Controller, Manipulability, so3_log
 from baxter_redundancy.errors import InputError, JointLimitError
-from baxter_redundancy.sim import (
-    COMMAND_TIMEOUT,
-    Circle,
-    Event,
-    JointState,
-    Line,
-    PointToPoint,
-    Result,
-    Robot,
-    SimulatedBaxter,
-    Waypoints,
-    run,
-)
+from baxter_redundancy.loop import Circle, Line, PointToPoint, Result, Waypoints, run
+from baxter_redundancy.robots import Event, JointState, Robot
+from baxter_redundancy.sim import COMMAND_TIMEOUT, SimulatedBaxter
 
 ARM = br.baxter.left_arm()
 Q0 = ARM.pose("thesis_start")

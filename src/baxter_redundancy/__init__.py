@@ -10,9 +10,8 @@ Example:
     True
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
 from baxter_redundancy import errors
+from baxter_redundancy._version import __version__
 from baxter_redundancy.errors import (
     BaxterRedundancyError,
     ConfigError,
@@ -32,9 +31,9 @@ from baxter_redundancy.kinematics import (
 )
 from baxter_redundancy.robots import Arm, KinematicState, baxter
 
-# The upper layers load on first use (``br.sim``, ``br.control``, ...), so that
+# The upper layers load on first use (``br.sim``, ``br.loop``, ``br.control``, ...), so that
 # ``import baxter_redundancy`` stays fast.
-_LAZY = ("analysis", "control", "experiments", "geometry", "plots", "sim")
+_LAZY = ("analysis", "control", "experiments", "geometry", "loop", "plots", "sim")
 
 
 def __getattr__(name: str) -> object:
@@ -44,11 +43,6 @@ def __getattr__(name: str) -> object:
         return importlib.import_module(f"baxter_redundancy.{name}")
     raise AttributeError(f"module 'baxter_redundancy' has no attribute {name!r}")
 
-
-try:
-    __version__ = version("baxter-redundancy")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
 
 __all__ = [
     "Arm",
@@ -70,6 +64,7 @@ __all__ = [
     "errors",
     "experiments",
     "geometry",
+    "loop",
     "manipulability",
     "min_singular_value",
     "plots",

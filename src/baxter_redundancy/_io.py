@@ -40,6 +40,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
+from baxter_redundancy._version import __version__
 from baxter_redundancy.errors import ConfigError
 
 __all__ = [
@@ -185,8 +186,6 @@ def remove_stale_temporaries(folder: str | os.PathLike[str]) -> list[str]:
 
 # --------------------------------------------------------------------------- markers
 def _marker_text(kind: str) -> str:
-    from baxter_redundancy import __version__
-
     return json.dumps({"magic": MAGIC, "tool": TOOL, "kind": kind, "version": __version__}, indent=1) + "\n"
 
 

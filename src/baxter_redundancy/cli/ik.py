@@ -95,7 +95,7 @@ def ik(
         raise fail("--all-postures traces the self-motion of a full 6D pose; drop --position-only")
     import math
 
-    from baxter_redundancy.analysis.ik import MIN_TOL, IKOptions
+    from baxter_redundancy.kinematics.ik import MIN_TOL, IKOptions
 
     if not (math.isfinite(tol) and tol > 0):
         raise fail(f"--tol must be a positive finite number (m and rad), got {tol!r}")
@@ -161,11 +161,8 @@ def _all_postures(a, T, q, out: Path, rng: int, con) -> None:
     import numpy as np
 
     from baxter_redundancy._io import atomic_open
-    from baxter_redundancy.analysis.selfmotion import (
-        run_same_trajectory,
-        self_motion_family,
-        trace_self_motion,
-    )
+    from baxter_redundancy.analysis.selfmotion import self_motion_family, trace_self_motion
+    from baxter_redundancy.experiments.selfmotion import run_same_trajectory
     from baxter_redundancy.plots import selfmotion as figs
 
     comps = self_motion_family(a, T, rng=rng)

@@ -34,8 +34,8 @@ from pathlib import Path
 from typing import Any
 
 from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.loop.runner import MAX_STEPS, MIN_DT
 from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT
-from baxter_redundancy.sim.runner import MAX_STEPS, MIN_DT
 
 Check = Callable[[Any], str | None]  # returns an error message or None
 

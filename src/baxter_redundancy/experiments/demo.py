@@ -25,8 +25,8 @@ from baxter_redundancy.experiments.runner import (
     teach_from,
     write_results,
 )
+from baxter_redundancy.loop.result import Result, versions
 from baxter_redundancy.robots import baxter
-from baxter_redundancy.sim.result import Result, versions
 
 DemoProgress = Callable[[str, int, int], None]  # (run name, step, steps)
 

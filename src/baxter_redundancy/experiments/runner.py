@@ -25,19 +25,11 @@ from baxter_redundancy._io import RunFolder, atomic_write_text, check_component 
 from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
 from baxter_redundancy.errors import BaxterRedundancyError, ConfigError, JointLimitError
 from baxter_redundancy.experiments.config import MAX_SAMPLES, record_every, validate
+from baxter_redundancy.loop import Circle, Line, PointToPoint, Result, Trajectory, Waypoints, run
+from baxter_redundancy.loop.result import TIMESERIES, TimeseriesWriter, _json_default
 from baxter_redundancy.robots import baxter
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.sim import (
-    Circle,
-    Line,
-    PointToPoint,
-    Result,
-    SimulatedBaxter,
-    Trajectory,
-    Waypoints,
-    run,
-)
-from baxter_redundancy.sim.result import TIMESERIES, TimeseriesWriter, _json_default
+from baxter_redundancy.sim import SimulatedBaxter
 
 Progress = Callable[[int, int], None]
 

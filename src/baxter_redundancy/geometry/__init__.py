@@ -1,7 +1,9 @@
 """geometry layer: the arm's links as capsules, distances to obstacles, taught postures.
 
-Sits on top of ``robots/`` and ``kinematics/`` (it calls :meth:`Arm.frames`) and
-below ``control/`` (which may use the distance gradient as a null-space objective).
+Its place in the layers (README, "Developing"; the import-linter contract in
+``pyproject.toml``): above ``robots/`` and ``kinematics/`` (it calls :meth:`Arm.frames`), below
+``control/`` (which may use the distance gradient as a null-space objective), ``analysis/``
+and everything above them.
 
 * :mod:`.capsules`: the links as 7 capsules (URDF collision radii), signed
   link-sphere distances (negative = penetration) and their analytic gradients.

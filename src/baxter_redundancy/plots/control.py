@@ -17,7 +17,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from baxter_redundancy.errors import InputError
-from baxter_redundancy.sim.result import Result
+from baxter_redundancy.loop.result import Result
 
 
 def _label(res: Result) -> str:

@@ -178,9 +178,9 @@ class Arm:
 
         ``seed`` is the initial joint guess (7,) (None: mid-range of the limits); other
         keywords (``rng``, ``tol``, ``tol_rot``, ``max_restarts``, ``time_limit``, ...)
-        go to :func:`baxter_redundancy.analysis.ik.ik`.
+        go to :func:`baxter_redundancy.kinematics.ik.ik`.
         """
-        from baxter_redundancy.analysis.ik import ik as _ik
+        from baxter_redundancy.kinematics.ik import ik as _ik
 
         return _ik(self, T_target, seed=seed, position_only=position_only, frame=frame, **options)
 

@@ -44,8 +44,8 @@ from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT  # s, thesis §1.3
+from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
 from baxter_redundancy.sim import _kernels as _k
-from baxter_redundancy.sim.robot import Event, JointState, Robot, positive_real
 
 
 def _seconds(value: float, name: str) -> float:

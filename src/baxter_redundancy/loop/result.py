@@ -12,9 +12,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baxter_redundancy._io import atomic_open, atomic_write_text
+from baxter_redundancy._version import __version__
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.so3 import so3_log
-from baxter_redundancy.sim.robot import Event
+from baxter_redundancy.robots.robot import Event
 
 TIMESERIES = "timeseries.csv"
 METADATA = "meta.json"
@@ -24,13 +25,11 @@ def versions() -> dict[str, str]:
     """Versions of the interpreter and the libraries a run depends on."""
     import numba
 
-    import baxter_redundancy
-
     return {
         "python": platform.python_version(),
         "numpy": np.__version__,
         "numba": numba.__version__,
-        "baxter_redundancy": baxter_redundancy.__version__,
+        "baxter_redundancy": __version__,
         "platform": platform.platform(),
     }
 
@@ -57,7 +56,7 @@ class Result:
         joint_names, lower, upper, velocity_limits: facts of the arm (for figures).
         stats: whole-run figures over every control step (not only the samples), including
             the outcome ``ok`` (bool) and ``reason`` (None or a string, see
-            :data:`baxter_redundancy.sim.runner.REASONS`).
+            :data:`baxter_redundancy.loop.runner.REASONS`).
         timeseries: the ``timeseries.csv`` the samples were already streamed to (by a
             :class:`TimeseriesWriter`), or None; :meth:`save` into that folder keeps it.
         meta: configuration, versions and seed (JSON-able).
@@ -300,7 +299,7 @@ class Result:
 class TimeseriesWriter:
     """Append a run's recorded samples to a ``timeseries.csv`` block by block (a run ``sink``).
 
-    Pass it as ``sink=`` to :func:`baxter_redundancy.sim.run`: memory stays flat however many
+    Pass it as ``sink=`` to :func:`baxter_redundancy.loop.run`: memory stays flat however many
     samples are recorded. The file has the columns of :meth:`Result.columns`.
 
     Args:

@@ -9,7 +9,7 @@ or slerped (geodesic on SO(3)) where a goal orientation is given.
 Example:
     >>> import numpy as np
     >>> import baxter_redundancy as br
-    >>> from baxter_redundancy.sim import Line
+    >>> from baxter_redundancy.loop import Line
     >>> arm = br.baxter.left_arm()
     >>> line = Line.along(arm, arm.pose("thesis_start"), axis="y", frame="base", speed=0.05, duration=2.0)
     >>> ref = line.sample(np.array([0.0, 1.0]))
@@ -30,7 +30,7 @@ from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.kinematics.so3 import so3_exp, so3_log
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.sim.robot import positive_real
+from baxter_redundancy.robots.robot import positive_real
 
 Orientation = Literal["hold", "slerp"]
 Timing = Literal["quintic", "cubic", "linear"]

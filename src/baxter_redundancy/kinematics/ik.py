@@ -29,17 +29,41 @@ import secrets
 import time
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import TYPE_CHECKING, Literal
+from typing import Literal, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.analysis import _ik_kernels as _K
 from baxter_redundancy.errors import InputError
-from baxter_redundancy.kinematics.chain import as_real
+from baxter_redundancy.kinematics import _ik_kernels as _K
+from baxter_redundancy.kinematics.chain import DHChain, PoseFrame, as_real
 
-if TYPE_CHECKING:
-    from baxter_redundancy.robots.arm import Arm
+
+class Arm(Protocol):
+    """What IK needs of an arm (:class:`baxter_redundancy.robots.Arm` has it): kinematics sits
+    below ``robots/`` and does not import it."""
+
+    @property
+    def chain(self) -> DHChain: ...
+
+    @property
+    def n(self) -> int: ...
+
+    @property
+    def lower(self) -> NDArray[np.float64]: ...
+
+    @property
+    def upper(self) -> NDArray[np.float64]: ...
+
+    @property
+    def T_body_base(self) -> NDArray[np.float64]: ...
+
+    def check(self, q: ArrayLike, check_limits: bool = True) -> NDArray[np.float64]: ...
+
+    def fk(
+        self, q: ArrayLike, frame: PoseFrame = "base", check_limits: bool = True
+    ) -> NDArray[np.float64]: ...
+
 
 __all__ = ["IKOptions", "IKResult", "IKResults", "check_pose", "ik", "ik_many", "pose_errors"]
 

@@ -13,7 +13,8 @@ boxes (a joint clamped at a limit costs the task its rank) and ``task_feasible``
 Example:
     >>> import baxter_redundancy as br
     >>> from baxter_redundancy.control import Controller, Manipulability
-    >>> from baxter_redundancy.sim import Line, SimulatedBaxter, run
+    >>> from baxter_redundancy.loop import Line, run
+    >>> from baxter_redundancy.sim import SimulatedBaxter
     >>> arm = br.baxter.left_arm()
     >>> q0 = arm.pose("thesis_start")
     >>> robot = SimulatedBaxter({"left": q0})
@@ -35,10 +36,10 @@ from numpy.typing import NDArray
 from baxter_redundancy.control import _kernels as K
 from baxter_redundancy.control.controller import Controller
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.loop.result import Result, versions
+from baxter_redundancy.loop.trajectory import Trajectory
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.sim.result import Result, versions
-from baxter_redundancy.sim.robot import Event, Robot, positive_real
-from baxter_redundancy.sim.trajectory import Trajectory
+from baxter_redundancy.robots.robot import Event, Robot, positive_real
 
 DistanceFn = Callable[[Arm, NDArray[np.float64]], NDArray[np.float64]]
 Sink = Callable[[Result], None]
@@ -151,7 +152,7 @@ def run(
         orientation_tolerance: tool orientation error (rad) beyond which tracking is lost
             (pose tasks only).
         sink: called with each block of recorded samples (a :class:`Result` of up to 4096
-            samples, e.g. a :class:`~baxter_redundancy.sim.result.TimeseriesWriter`) as the run
+            samples, e.g. a :class:`~baxter_redundancy.loop.result.TimeseriesWriter`) as the run
             goes; the returned Result then keeps at most ``keep`` of the recorded samples
             (evenly spaced, the last included), so memory stays flat however long the run.
         keep: with a sink, the most samples the returned Result holds.
