@@ -27,6 +27,7 @@ from baxter_redundancy.control import (
 )
 from baxter_redundancy.control import _kernels as K
 from baxter_redundancy.errors import ConfigError, InputError
+from baxter_redundancy.testing import check_objective
 
 ARM = br.baxter.left_arm()
 # Baxter's offsets (L3, L5) keep theta_4 = 0 or theta_6 = 0 alone just off rank loss;
@@ -319,11 +320,13 @@ class Custom(Objective):
     ],
 )
 def test_objective_gradients_and_kernel_terms(obj: Objective, rng: np.random.Generator) -> None:
-    h = 1e-6
-    for q in _random_q(rng, 5):
+    Q = _random_q(rng, 5)
+    # the contract (gradient = central differences of the value, to 1e-7 + 1e-6 |fd|; batch =
+    # one at a time; finite at singular and at-limit configurations)
+    report = check_objective(obj, ARM, Q, rtol=1e-6, atol=1e-7)
+    assert report.configurations == 5 and report.max_gradient > 1e-3
+    for q in Q:
         g = obj.gradient(ARM, q)
-        fd = np.array([(obj.value(ARM, q + h * e) - obj.value(ARM, q - h * e)) / (2 * h) for e in np.eye(7)])
-        assert np.allclose(g, fd, atol=1e-7)
         # the compiled step climbs the same xi: its null-space part equals k1 N xi
         ctl = Controller(ARM, obj, k1=1.0, kp=0, ko=0, dt=1e-3, speed_limits=VMAX, max_acceleration=np.inf)
         cmd = ctl.step(q, _hold_ref(q))

@@ -1,8 +1,8 @@
-"""Every analytic derivative against central finite differences.
+"""Every analytic derivative against central finite differences (``baxter_redundancy.testing``).
 
 Jacobian vs FK, Hessian vs Jacobian (frames base, body and tool), and the
 manipulability gradient (3.5) vs w, at 50 random non-singular configurations per
-arm and tool, fixed seed. Step h = 1e-6 rad: the central-difference truncation error
+arm and tool, fixed seed. Step h = 1e-6 max(1, |q_i|) rad: the central-difference truncation error
 is O(h^2) ~ 1e-12 and the rounding error O(eps / h) ~ 1e-10, so an absolute
 tolerance of 1e-7 on quantities of order 1 leaves a 1000x margin and still catches
 any wrong term.
@@ -15,8 +15,9 @@ import pytest
 from tests.conftest import random_q
 
 import baxter_redundancy as br
+from baxter_redundancy.testing import numjac, numjac_pose
 
-H = 1e-6  # finite-difference step (rad)
+H = 1e-6  # finite-difference step (relative: the step is H max(1, |q_i|) rad)
 TOL = 1e-7  # absolute tolerance on J (m/rad, 1/rad-ish entries of order 1) and H
 N = 50  # configurations per case
 FRAMES = ("base", "body", "tool")
@@ -26,13 +27,6 @@ _c, _s = np.cos(0.7), np.sin(0.7)
 T_ODD_TOOL = np.array(
     [[_c, 0.0, _s, 0.03], [0.0, 1.0, 0.0, -0.05], [-_s, 0.0, _c, 0.12], [0.0, 0.0, 0.0, 1.0]]
 ) @ np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
-
-
-def vee(S: np.ndarray) -> np.ndarray:
-    """Axial vector of the skew part of S (..., 3, 3) -> (..., 3)."""
-    return 0.5 * np.stack(
-        [S[..., 2, 1] - S[..., 1, 2], S[..., 0, 2] - S[..., 2, 0], S[..., 1, 0] - S[..., 0, 1]], -1
-    )
 
 
 @pytest.fixture(params=["hand", "gripper", "odd_tool"])
@@ -52,31 +46,12 @@ def Q(arm: br.Arm, rng: np.random.Generator) -> np.ndarray:
     return good[:N]
 
 
-def steps(Q: np.ndarray, i: int) -> tuple[np.ndarray, np.ndarray]:
-    E = np.zeros(Q.shape[-1])
-    E[i] = H
-    return Q + E, Q - E
-
-
 def fd_jacobian(arm: br.Arm, Q: np.ndarray, frame: str) -> np.ndarray:
-    """Geometric Jacobian (N, 6, 7) from FK alone, by central differences."""
-    J = np.empty(Q.shape[:-1] + (6, 7))
+    """Geometric Jacobian (N, 6, 7) from FK alone, by central differences (tool frame: moving axes)."""
     pose_frame = "base" if frame == "tool" else frame
-    R0 = arm.fk(Q, frame=pose_frame)[..., :3, :3]
-    for i in range(7):
-        Qp, Qm = steps(Q, i)
-        Tp, Tm = arm.fk(Qp, frame=pose_frame), arm.fk(Qm, frame=pose_frame)
-        dp = (Tp[..., :3, 3] - Tm[..., :3, 3]) / (2 * H)
-        Rp, Rm = Tp[..., :3, :3], Tm[..., :3, :3]
-        if frame == "tool":
-            # velocity and body angular velocity in tool axes: R^T dp, vee(R(q-h)^T R(q+h)) / 2h
-            J[..., :3, i] = np.einsum("...ji,...j->...i", R0, dp)
-            J[..., 3:, i] = vee(np.swapaxes(Rm, -1, -2) @ Rp) / (2 * H)
-        else:
-            # spatial angular velocity in the pose frame: vee(R(q+h) R(q-h)^T) / 2h
-            J[..., :3, i] = dp
-            J[..., 3:, i] = vee(Rp @ np.swapaxes(Rm, -1, -2)) / (2 * H)
-    return J
+    return numjac_pose(
+        lambda x: arm.fk(x, frame=pose_frame, check_limits=False), Q, body=frame == "tool", eps=H
+    )
 
 
 @pytest.mark.parametrize("frame", FRAMES)
@@ -92,10 +67,8 @@ def test_jacobian_is_derivative_of_fk(tooled: br.Arm, Q: np.ndarray, frame: str)
 def test_hessian_is_derivative_of_jacobian(tooled: br.Arm, Q: np.ndarray, frame: str) -> None:
     Hs = tooled.hessian(Q, frame=frame)  # (N, 7, 6, 7)
     assert Hs.shape == (N, 7, 6, 7)
-    H_fd = np.empty_like(Hs)
-    for i in range(7):
-        Qp, Qm = steps(Q, i)
-        H_fd[:, i] = (tooled.jacobian(Qp, frame=frame) - tooled.jacobian(Qm, frame=frame)) / (2 * H)
+    # numjac gives dJ/dq as the last axis (N, 6, 7, 7); the Hessian's is axis 1
+    H_fd = np.moveaxis(numjac(lambda x: tooled.jacobian(x, frame=frame, check_limits=False), Q, eps=H), -1, 1)
     assert np.abs(Hs).max() > 0.1
     err = np.abs(Hs - H_fd).max()
     assert err < TOL, f"max |H - H_fd| = {err:.3g} ({frame} frame, tool {tooled.tool})"
@@ -110,12 +83,7 @@ def test_single_configuration_hessian_matches_batch(tooled: br.Arm, Q: np.ndarra
 
 def test_gradient_is_derivative_of_w(tooled: br.Arm, Q: np.ndarray) -> None:
     xi = tooled.manipulability_gradient(Q)  # (N, 7)
-    xi_fd = np.empty_like(xi)
-    for i in range(7):
-        Qp, Qm = steps(Q, i)
-        xi_fd[:, i] = (br.manipulability(tooled.jacobian(Qp)) - br.manipulability(tooled.jacobian(Qm))) / (
-            2 * H
-        )
+    xi_fd = numjac(lambda x: br.manipulability(tooled.jacobian(x, check_limits=False)), Q, eps=H)
     assert np.abs(xi).max() > 1e-2
     err = np.abs(xi - xi_fd).max()
     assert err < 1e-9, f"max |xi - xi_fd| = {err:.3g} (tool {tooled.tool})"

@@ -11,6 +11,7 @@ MODULES = [
     "baxter_redundancy",
     "baxter_redundancy.robots.baxter",
     "baxter_redundancy.kinematics.manipulability",
+    "baxter_redundancy.testing",
 ]
 
 

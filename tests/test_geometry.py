@@ -27,6 +27,7 @@ from baxter_redundancy.geometry import (
 )
 from baxter_redundancy.kinematics import pose_error
 from baxter_redundancy.robots import baxter_data
+from baxter_redundancy.testing import numjac
 
 ARM = br.baxter.left_arm()
 RNG_SEED = 20261212
@@ -166,13 +167,9 @@ def test_distance_gradient_matches_finite_differences(frame: str) -> None:
         caps = link_capsules(arm, q, frame=frame)
         center = caps.b[rng.integers(1, 7)] + rng.normal(scale=0.2, size=3)
         _, g = sphere_distance_gradient(arm, q, center, 0.05, frame=frame, check_limits=False)
-        fd = np.empty_like(g)
-        for i in range(7):
-            e = np.zeros(7)
-            e[i] = h
-            plus = sphere_distance(arm, q + e, center, 0.05, frame=frame, check_limits=False)
-            minus = sphere_distance(arm, q - e, center, 0.05, frame=frame, check_limits=False)
-            fd[:, i] = (plus - minus) / (2 * h)
+        fd = numjac(
+            lambda x, c=center: sphere_distance(arm, x, c, 0.05, frame=frame, check_limits=False), q, eps=h
+        )
         np.testing.assert_allclose(g, fd, atol=1e-7)
         md = min_sphere_distance(arm, q, center, 0.05, frame=frame, gradient=True, check_limits=False)
         np.testing.assert_allclose(md.gradient, g[md.index])
@@ -239,15 +236,12 @@ def test_soft_min_distance_bounds_and_gradient() -> None:
         assert s.shape == (5,) and g.shape == (5, 7)
         assert np.all(s <= d.min(axis=-1) + 1e-15)
         assert np.all(s >= d.min(axis=-1) - np.log(7) / beta - 1e-15)
-        h = 1e-6
-        for i in range(7):
-            e = np.zeros(7)
-            e[i] = h
-            fd = (
-                soft_min_sphere_distance(ARM, Q + e, center, 0.05, beta=beta, check_limits=False)[0]
-                - soft_min_sphere_distance(ARM, Q - e, center, 0.05, beta=beta, check_limits=False)[0]
-            ) / (2 * h)
-            np.testing.assert_allclose(g[:, i], fd, atol=1e-7)
+        fd = numjac(
+            lambda x, b=beta: soft_min_sphere_distance(ARM, x, center, 0.05, beta=b, check_limits=False)[0],
+            Q,
+            eps=1e-6,
+        )
+        np.testing.assert_allclose(g, fd, atol=1e-7)
     with pytest.raises(InputError, match="beta"):
         soft_min_sphere_distance(ARM, Q, center, 0.05, beta=0.0)
 

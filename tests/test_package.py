@@ -21,6 +21,7 @@ PACKAGES = [
     "baxter_redundancy.plots",
     "baxter_redundancy.robots",
     "baxter_redundancy.sim",
+    "baxter_redundancy.testing",
 ]
 
 
