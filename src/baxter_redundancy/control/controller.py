@@ -23,7 +23,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.control import _kernels as K
+from baxter_redundancy.control.limits import AccelerationLimit, JointPositionLimit, VelocityLimit
 from baxter_redundancy.control.objective import Objective
+from baxter_redundancy.control.resolvers import ClosedFormResolver
+from baxter_redundancy.control.resolvers import buffer as B
+from baxter_redundancy.control.resolvers.buffer import N_DIAG
+from baxter_redundancy.control.tasks import PoseTask, PositionTask
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots.arm import Arm
@@ -201,13 +206,36 @@ class Controller:
                     f"max_acceleration must be > 0 rad/s^2 (inf: off), got {max_acceleration!r}"
                 )
         self.max_acceleration = amax
-        self._python_parts: list[tuple[float, Objective]] = []
         self.cfg = self._build_cfg()
-        self._dh = arm.chain.dh
-        self._tool = np.ascontiguousarray(arm.chain.T_flange_tool)
-        self._extra = np.zeros(n)
-        self._out = np.empty(n + K.N_DIAG)
-        self._prev = np.zeros(n)  # the previous command (rad/s): the acceleration bound's reference
+        limits = [
+            VelocityLimit(self.speed_limits),
+            AccelerationLimit(amax),
+            JointPositionLimit(arm.lower, arm.upper, self.margin, deceleration=amax),
+        ]
+        primary = PoseTask(self.kp, self.ko) if task == "pose" else PositionTask(self.kp)
+        self.resolver = ClosedFormResolver(
+            arm,
+            primary,
+            objective,
+            limits,
+            k1=self.k1,
+            method=method,
+            lam_max=self.lam_max,
+            eps=self.eps,
+            rcond=self.rcond,
+            gain_bound=gain_bound,
+            dt=self.dt,
+        )
+        self._prev = self.resolver.params.prev  # the previous command (rad/s): the acceleration bound's
+
+    def step_into(self, q: NDArray[np.float64], ref: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+        """The fast path: q (n,) and ref (18,) float64, contiguous; writes out (n + N_DIAG,).
+
+        ``out[:n]`` is the command, ``out[n + slot]`` the diagnostics (the public slots of
+        :mod:`baxter_redundancy.control.resolvers.buffer`; :class:`CommandBuffer` names them).
+        The command becomes the previous command of the next step (acceleration bound).
+        """
+        self.resolver.step_into(q, ref, out)
 
     def reset(self, qdot: ArrayLike | None = None) -> None:
         """Forget the previous command: the next step starts from ``qdot`` (default: at rest).
@@ -215,13 +243,7 @@ class Controller:
         Call it before a new run, or with the robot's executed velocity when it differs from
         the last command (a rejected command, a timeout).
         """
-        if qdot is None:
-            self._prev[:] = 0.0
-            return
-        v = np.asarray(qdot, dtype=np.float64)
-        if v.shape != (self.arm.n,) or not np.isfinite(v).all():
-            raise InputError(f"reset takes a finite joint velocity ({self.arm.n},), got {qdot!r}")
-        self._prev[:] = v
+        self.resolver.reset(qdot)
 
     @property
     def previous_command(self) -> NDArray[np.float64]:
@@ -229,8 +251,7 @@ class Controller:
         return self._prev.copy()
 
     def _build_cfg(self) -> NDArray[np.float64]:
-        from baxter_redundancy.control.objectives import WeightedSum
-
+        """The parameters of the reference kernel ``_kernels.control_step`` (tests compare against it)."""
         arm, n = self.arm, self.arm.n
         cfg = np.zeros(K.cfg_size(n))
         cfg[K.DT], cfg[K.KP], cfg[K.KO], cfg[K.K1] = self.dt, self.kp, self.ko, self.k1
@@ -260,18 +281,7 @@ class Controller:
                     raise ConfigError(f"theta_r must have {n} joint angles, got shape {t.theta_r.shape}")
                 cfg[o + 3 * n : o + 4 * n] = t.theta_r
                 cfg[o + 4 * n : o + 5 * n] = t.h2
-            if t.extra:
-                self._python_parts = obj.python_parts() if isinstance(obj, WeightedSum) else [(1.0, obj)]
         return cfg
-
-    def step_into(self, q: NDArray[np.float64], ref: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-        """The fast path: q (n,) and ref (18,) float64, contiguous; writes out (n + N_DIAG,).
-
-        The command becomes the previous command of the next step (acceleration bound).
-        """
-        if self._python_parts:
-            self._extra[:] = sum(c * o.gradient(self.arm, q) for c, o in self._python_parts)
-        K.control_step(q, self._dh, self._tool, ref, self.cfg, self._extra, self._prev, out)
 
     def step(self, q: ArrayLike, ref: ArrayLike) -> Command:
         """Validate q and ref and return the :class:`Command` of one step."""
@@ -281,23 +291,23 @@ class Controller:
             raise InputError(
                 f"step takes q ({self.arm.n},) and a finite reference (18,); got {qq.shape}, {r.shape}"
             )
-        out = np.empty(self.arm.n + K.N_DIAG)
+        out = np.empty(self.arm.n + N_DIAG)
         self.step_into(qq, r, out)
         n = self.arm.n
         d = out[n:]
         return Command(
             out[:n].copy(),
-            float(d[K.D_W]),
-            float(d[K.D_P]),
-            float(d[K.D_K1]),
-            float(d[K.D_SCALE]),
-            float(d[K.D_EP]),
-            float(d[K.D_EO]),
-            float(d[K.D_LAM]),
-            bool(d[K.D_SING]),
-            int(d[K.D_CLAMPED]),
-            bool(d[K.D_FALLBACK]),
-            bool(d[K.D_ACCEL]),
+            float(d[B.W]),
+            float(d[B.P]),
+            float(d[B.K1]),
+            float(d[B.SCALE]),
+            float(d[B.EP]),
+            float(d[B.EO]),
+            float(d[B.LAM]),
+            bool(d[B.SING]),
+            int(d[B.CLAMPED]),
+            bool(d[B.FALLBACK]),
+            bool(d[B.ACCEL]),
         )
 
     def describe(self) -> dict:
