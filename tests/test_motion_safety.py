@@ -163,7 +163,7 @@ def test_joint_state_velocity_is_the_executed_one() -> None:
 def test_fast_path_gives_the_general_paths_command_on_random_states() -> None:
     """The shortcut past sns (the unclamped command fits every box) changes no bit of the result."""
     from baxter_redundancy.control import Posture, pack_reference
-    from baxter_redundancy.control import _kernels as K
+    from baxter_redundancy.control.resolvers import buffer as S
 
     rng = np.random.default_rng(8)
     fast_taken = 0
@@ -174,7 +174,7 @@ def test_fast_path_gives_the_general_paths_command_on_random_states() -> None:
     ]:
         fast = Controller(ARM, obj, k1=k1, dt=DT, task=task, method=method)
         general = Controller(ARM, obj, k1=k1, dt=DT, task=task, method=method)
-        general.cfg[K.SNS_ALWAYS] = 1.0
+        general.resolver.params = general.resolver.params._replace(sns_always=True)
         free = Controller(ARM, obj, k1=k1, dt=DT, task=task, method=method, max_acceleration=np.inf)
         for i in range(120):
             q = LO + (UP - LO) * rng.uniform(0.0, 1.0, 7)
@@ -192,10 +192,10 @@ def test_fast_path_gives_the_general_paths_command_on_random_states() -> None:
                 prev = free.step(q, ref).qdot * rng.choice([1.0, 1.0 - 1e-3])
             else:
                 prev = rng.normal(0.0, 1.0, 7) * VMAX * rng.choice([0.0, 0.01, 0.3])
-            a, b = np.empty(7 + K.N_DIAG), np.empty(7 + K.N_DIAG)
+            a, b = np.empty(7 + S.N_DIAG), np.empty(7 + S.N_DIAG)
             for ctl, out in ((fast, a), (general, b)):
                 ctl.reset(prev)
                 ctl.step_into(q, ref, out)
             np.testing.assert_array_equal(a, b)
-            fast_taken += a[7 + K.D_CLAMPED] == 0 and a[7 + K.D_SCALE] == 1.0
+            fast_taken += a[7 + S.CLAMPED] == 0 and a[7 + S.SCALE] == 1.0
     assert 60 <= fast_taken <= 300, fast_taken  # both paths ran on many of the 360 states

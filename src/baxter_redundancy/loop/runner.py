@@ -33,8 +33,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baxter_redundancy.control import _kernels as K
 from baxter_redundancy.control.controller import Controller
+from baxter_redundancy.control.resolvers import buffer as S  # the public diagnostic slots
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.loop.result import Result, versions
 from baxter_redundancy.loop.trajectory import Trajectory
@@ -199,12 +199,12 @@ def run(
     Qb = np.empty((B, n))
     QCb = np.zeros((B, n))  # commanded
     QXb = np.zeros((B, n))  # executed
-    Db = np.empty((B, K.N_DIAG))
+    Db = np.empty((B, S.N_DIAG))
     nb = 0  # samples in the buffer
     i_rec = 0  # index of the next recorded sample
     post = _Post(arm, controller, trajectory, obstacle_distance, name, sink, stride, nrec)
 
-    out = np.empty(n + K.N_DIAG)
+    out = np.empty(n + S.N_DIAG)
     n_events0 = len(robot.events)
     own_events: list[Event] = []
     positions = getattr(robot, "joint_positions", None)
@@ -264,14 +264,14 @@ def run(
                 reset(out[:n])
         # the task ends at the duration: the braking after it is not scored as tracking
         task_k = k <= steps
-        ep = out[n + K.D_EP] if task_k else 0.0
-        eo = out[n + K.D_EO] if task_k else 0.0
+        ep = out[n + S.EP] if task_k else 0.0
+        eo = out[n + S.EO] if task_k else 0.0
         if ep > ep_max:
             ep_max = ep
         if eo > eo_max:
             eo_max = eo
-        if task_k and out[n + K.D_W] < w_min:
-            w_min = out[n + K.D_W]
+        if task_k and out[n + S.W] < w_min:
+            w_min = out[n + S.W]
         if ep > tol_p or eo > tol_o:
             lost_steps += 1
             if not lost:
@@ -280,10 +280,10 @@ def run(
                     arm,
                     np.array(q),
                     ref[k - k0, :3],
-                    out[n + K.D_SCALE],
+                    out[n + S.SCALE],
                     k - last_reject <= recent,
-                    bool(out[n + K.D_ACCEL]),
-                    bool(out[n + K.D_FALLBACK]),
+                    bool(out[n + S.ACCEL]),
+                    bool(out[n + S.FALLBACK]),
                 )
                 reason = why  # the latest loss: the one in force at the end, if any
                 if t_lost is None:
@@ -299,16 +299,16 @@ def run(
                         f"{eo:.4g} rad (tolerance {tol_o:g} rad); {detail}",
                     )
                 )
-            elif reason == "acceleration" and not out[n + K.D_ACCEL]:
+            elif reason == "acceleration" and not out[n + S.ACCEL]:
                 # the start-up lag is over but the task is still missed: say what holds it now
                 why, detail = diagnose(
                     arm,
                     np.array(q),
                     ref[k - k0, :3],
-                    out[n + K.D_SCALE],
+                    out[n + S.SCALE],
                     k - last_reject <= recent,
                     False,
-                    bool(out[n + K.D_FALLBACK]),
+                    bool(out[n + S.FALLBACK]),
                 )
                 if why != "tracking":
                     reason = why
@@ -339,15 +339,15 @@ def run(
             nb += 1
             break
         if k < steps:  # the controller's diagnostics of commanded task steps (not the braking)
-            if out[n + K.D_SCALE] < 1.0:
+            if out[n + S.SCALE] < 1.0:
                 scaled += 1
-            if out[n + K.D_SING]:
+            if out[n + S.SING]:
                 svd_steps += 1
-            if out[n + K.D_CLAMPED] > 0:
+            if out[n + S.CLAMPED] > 0:
                 clamped_steps += 1
-            if out[n + K.D_ACCEL]:
+            if out[n + S.ACCEL]:
                 accel_steps += 1
-        if out[n + K.D_FALLBACK] and k < steps:
+        if out[n + S.FALLBACK] and k < steps:
             infeasible_steps += 1
             if not infeasible:
                 infeasible = True
@@ -358,7 +358,7 @@ def run(
                         "task_infeasible",
                         -1,
                         "the task direction cannot be kept within the joint position, speed and "
-                        f"acceleration limits ({int(out[n + K.D_CLAMPED])} joint(s) clamped at a bound); "
+                        f"acceleration limits ({int(out[n + S.CLAMPED])} joint(s) clamped at a bound); "
                         "the command realises what the free joints can",
                     )
                 )
@@ -502,9 +502,9 @@ class _Post:
             qdot_cmd=QC.copy(),
             T_des=self.trajectory.sample(t).poses(),
             T=T,
-            position_error=D[:, K.D_EP].copy(),
-            orientation_error=D[:, K.D_EO].copy() if ctl.task == "pose" else np.zeros(N),
-            w=D[:, K.D_W].copy(),
+            position_error=D[:, S.EP].copy(),
+            orientation_error=D[:, S.EO].copy() if ctl.task == "pose" else np.zeros(N),
+            w=D[:, S.W].copy(),
             sigma_min=smin,
             condition=cond,
             objective=np.asarray(objective, dtype=np.float64),
