@@ -75,7 +75,7 @@ def test_obstacle_avoidance_claims(index: int) -> None:
     [
         ({"controller": {"kk": 1}}, r"unknown key \[controller\]\.kk"),
         ({"controler": {}}, r"unknown table \[controler\]"),
-        ({"controller": {"k1": "big"}}, r"\[controller\]\.k1 must be a number"),
+        ({"controller": {"k1": "big"}}, r"\[controller\]\.k1 must be a real number"),
         ({"controller": {"k1": -1.0}}, r"\[controller\]\.k1 must be in"),
         ({"trajectory": {"speed": 0}}, r"\[trajectory\]\.speed must be in"),
         ({"trajectory": {"axis": "w"}}, r"\[trajectory\]\.axis must be one of"),

@@ -330,7 +330,8 @@ def test_config_range_checks(table: str, key: str, value: list) -> None:
     with pytest.raises(br.ConfigError) as ei:
         validate(data, "cfg")
     msg = str(ei.value)
-    assert f"[{table}].{key} entry" in msg and "must be in [" in msg and "\n" not in msg
+    # (gain_bound's qdot_h is > 0, an open end: 0 would switch the bound (3.4) off silently)
+    assert f"[{table}].{key} entry" in msg and re.search(r"must be in [\[(]", msg) and "\n" not in msg
 
 
 def test_config_q0_and_q0_deg_conflict() -> None:

@@ -240,9 +240,13 @@ def _one_error_line(res, *words: str) -> None:
     ("toml", "args", "words"),
     [
         ("[run]\nrecord_every = 1e26\n", [], ["[run].record_every", "integer"]),
-        ("[run]\nrecord_every = 100000000000000000000\n", [], ["[run].record_every", "<= 100000000"]),
-        (None, ["--record-every", "0"], ["[run].record_every", ">= 1"]),
-        (None, ["--dt", "1e-300"], ["[run].dt", ">= 1e-06"]),
+        (
+            "[run]\nrecord_every = 100000000000000000000\n",
+            [],
+            ["[run].record_every", "between 1 and 100,000,000"],
+        ),
+        (None, ["--record-every", "0"], ["[run].record_every", "between 1 and"]),
+        (None, ["--dt", "1e-300"], ["[run].dt", "must be in [1e-06, 0.2)"]),
         (None, ["--dt", "1e-5", "--duration", "3600"], ["[run].dt", "360000000 steps", "100000000"]),
         (None, ["--duration", "0.005"], ["[trajectory].duration", "[run].dt", "shorter"]),
         ("[run]\nduration = 0.001\n", [], ["[run].duration", "[run].dt", "shorter"]),

@@ -41,6 +41,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.validate import MAX_NAME, SafeName
 
 __all__ = [
     "MAGIC",
@@ -66,7 +67,7 @@ TOOL = "baxter-redundancy"
 KINDS = ("demo", "track", "ik", "search")
 REPLACEABLE = ("demo", "track", "ik")  # folders written whole, replaced by the next run
 LOCK = ".baxter-redundancy.lock"
-MAX_COMPONENT = 128  # characters of a run name
+MAX_COMPONENT = MAX_NAME  # characters of a run name
 _SUFFIX_LEN = 32  # ".tmp-<pid>-<12 hex>" and the leading dot, with room
 
 
@@ -80,24 +81,7 @@ def check_component(name: object, key: str = "[run].name") -> str:
     Raises:
         ConfigError: naming ``key``, the value and the rule.
     """
-    if not isinstance(name, str):
-        raise ConfigError(f"{key} must be a string, got {type(name).__name__} {name!r}")
-    rule = (
-        f"must be one folder name: 1 to {MAX_COMPONENT} characters, no '/', '\\' or control "
-        "characters, not starting with '.' nor starting or ending with a space"
-    )
-    bad = (
-        not name
-        or len(name) > MAX_COMPONENT
-        or name.startswith(".")
-        or any(c in name for c in "/\\")
-        or any(ord(c) < 32 or ord(c) == 127 for c in name)
-        or name.strip() != name
-    )
-    if bad:
-        shown = name if len(name) <= 60 else f"{name[:40]}... ({len(name)} characters)"
-        raise ConfigError(f"{key} {rule}, got {shown!r}")
-    return name
+    return SafeName().check(name, key, ConfigError)
 
 
 def _tmp_name(name: str, tag: str) -> str:

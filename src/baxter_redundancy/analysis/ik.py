@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.analysis import _ik_kernels as _K
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.chain import as_real
+from baxter_redundancy.validate import Int, Real
 
 if TYPE_CHECKING:
     from baxter_redundancy.robots.arm import Arm
@@ -46,14 +47,8 @@ __all__ = ["IKOptions", "IKResult", "IKResults", "check_pose", "ik", "ik_many", 
 RngLike = int | np.random.Generator | None
 
 
-def _positive_number(v: object) -> bool:
-    """A real, finite, positive number (not a bool, a string or a complex)."""
-    return (
-        isinstance(v, int | float | np.integer | np.floating)
-        and not isinstance(v, bool | np.bool_)
-        and bool(np.isfinite(v))
-        and v > 0  # type: ignore[operator]
-    )
+_POSITIVE = Real(0.0, open_lo=True, what="a positive finite number")  # refuses str, bool, complex
+_SECONDS = Real(0.0, open_lo=True, what="a positive finite number of seconds")
 
 
 MIN_TOL = 1e-12
@@ -85,31 +80,16 @@ class IKOptions:
 
     def __post_init__(self) -> None:
         for name in ("tol", "tol_rot", "max_step"):
-            if not _positive_number(getattr(self, name)):
-                raise InputError(
-                    f"IK option {name} must be a positive finite number, got {getattr(self, name)!r}"
-                )
+            _POSITIVE.check(getattr(self, name), f"IK option {name}", InputError)
             if name != "max_step" and getattr(self, name) < MIN_TOL:
                 raise InputError(
                     f"IK option {name} = {getattr(self, name)!r} is below {MIN_TOL:g} "
                     f"({'m' if name == 'tol' else 'rad'}): below double precision at the arm's scale, "
                     "it could never be reached"
                 )
-        for name in ("max_iter", "max_restarts"):
-            v = getattr(self, name)
-            if (
-                not isinstance(v, int | np.integer)
-                or isinstance(v, bool)
-                or v < 0
-                or (name == "max_iter" and v == 0)
-            ):
-                want = "a positive integer" if name == "max_iter" else "a non-negative integer"
-                raise InputError(f"IK option {name} must be {want}, got {v!r}")
-        if self.time_limit is not None and not _positive_number(self.time_limit):
-            raise InputError(
-                f"IK option time_limit must be a positive finite number of seconds or None, "
-                f"got {self.time_limit!r}"
-            )
+        Int(1, what="a positive integer").check(self.max_iter, "IK option max_iter", InputError)
+        Int(0, what="a non-negative integer").check(self.max_restarts, "IK option max_restarts", InputError)
+        _SECONDS.check(self.time_limit, "IK option time_limit", InputError, allow_none=True)
 
 
 @dataclass(frozen=True, eq=False)

@@ -61,6 +61,7 @@ from baxter_redundancy.analysis.refine import (
 )
 from baxter_redundancy.errors import ConfigError
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.validate import Int, Real
 
 __all__ = [
     "THESIS_CASES",
@@ -332,12 +333,9 @@ def make_grid(
         raise ConfigError(f"arm must be an Arm, got {type(arm).__name__}")
     if arm.n != 7:
         raise ConfigError(f"the search needs a 7-joint arm, got {arm.n} joints")
-    try:
-        step_deg = float(step_deg)
-    except (TypeError, ValueError):
-        raise ConfigError(f"step must be a number of degrees, got {step_deg!r}") from None
-    if not math.isfinite(step_deg) or step_deg <= 0:
-        raise ConfigError(f"step must be a positive number of degrees, got {step_deg}")
+    step_deg = Real(0.0, open_lo=True, what="a positive finite number of degrees").check(
+        step_deg, "step", ConfigError
+    )
     if offsets_deg is None:
         offsets_deg = [step_deg * i / 8 for i in range(8)]
     offs = []
@@ -390,15 +388,9 @@ def make_grid(
 
 
 def _count_option(name: str, value: object, maximum: int | None) -> int:
-    """An integer option >= 1 (and <= maximum), or a ConfigError naming it."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        if not (isinstance(value, float) and value.is_integer()):
-            raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
-    v = int(value)
-    if v < 1 or (maximum is not None and v > maximum):
-        rule = ">= 1" if maximum is None else f"between 1 and {maximum:,}"
-        raise ConfigError(f"{name} must be {rule}, got {value!r}")
-    return v
+    """An integer option >= 1 (and <= maximum; 3.0 counts as 3), or a ConfigError naming it."""
+    Int(-(2**63), integral_float=True, what="an integer >= 1").check(value, name, ConfigError)  # the type
+    return Int(1, maximum, integral_float=True).check(value, name, ConfigError)  # the range
 
 
 # --------------------------------------------------------------------------- chunks

@@ -24,10 +24,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.control import _kernels as K
 from baxter_redundancy.control.objective import Objective
+from baxter_redundancy.control.params import DT, ControllerParams
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT  # s, thesis §1.3
+from baxter_redundancy.validate import Real, from_mapping
 
 Task = Literal["pose", "position"]
 
@@ -125,20 +126,6 @@ class Controller:
         rcond: float = 1e-10,
         max_acceleration: ArrayLike | None = None,
     ) -> None:
-        def check(
-            name: str, value: float, lo: float = 0.0, hi: float = np.inf, open_lo: bool = False
-        ) -> float:
-            if isinstance(value, bool | np.bool_) or not isinstance(
-                value, int | float | np.integer | np.floating
-            ):
-                raise ConfigError(f"{name} must be a real number, got {type(value).__name__} {value!r}")
-            v = float(value)
-            if not np.isfinite(v) or not (v > lo if open_lo else v >= lo) or v > hi:
-                raise ConfigError(
-                    f"{name} = {value!r} is out of range ({'(' if open_lo else '['}{lo}, {hi}])"
-                )
-            return v
-
         if not isinstance(arm, Arm):
             raise ConfigError(
                 f"arm must be an Arm (e.g. baxter.left_arm()), got {type(arm).__name__} {arm!r}"
@@ -150,35 +137,20 @@ class Controller:
             )
         self.arm = arm
         self.objective = objective
-        self.k1 = check("k1", k1)
-        self.kp = check("kp", kp)
-        self.ko = check("ko", ko)
-        dt_ = check("dt", dt, 0.0, np.inf, open_lo=True)
-        if dt_ >= COMMAND_TIMEOUT:
-            raise ConfigError(
-                f"dt = {dt!r} s must be > 0 and below Baxter's {COMMAND_TIMEOUT} s command timeout "
-                "(a command not renewed within 0.2 s stops the arm)"
-            )
-        self.dt = dt_
-        if self.kp * self.dt >= 1.0 or self.ko * self.dt >= 1.0:
-            raise ConfigError(
-                f"kp * dt and ko * dt must be < 1 for a stable loop (kp={kp}, ko={ko}, dt={dt})"
-            )
-        if task not in ("pose", "position"):
-            raise ConfigError(f"task = {task!r}; expected 'pose' or 'position'")
-        if method not in ("pinv", "dls"):
-            raise ConfigError(f"method = {method!r}; expected 'pinv' or 'dls'")
-        self.task, self.method = task, method
-        self.lam_max = check("lam_max", lam_max)
-        self.eps = check("eps", eps, 0.0, np.inf, open_lo=True)
-        self.margin = check("margin", margin)
-        self.rcond = check("rcond", rcond, 0.0, 1.0, open_lo=True)
-        if gain_bound is not None:
-            if isinstance(gain_bound, str) or not hasattr(gain_bound, "__len__") or len(gain_bound) != 2:
-                raise ConfigError(f"gain_bound must be a pair (k3, qdot_h) or None, got {gain_bound!r}")
-            k3, qdh = gain_bound
-            gain_bound = (check("k3", k3, 0.0, 1.0), check("qdot_h", qdh, 0.0, np.inf, open_lo=True))
-        self.gain_bound = gain_bound
+        p = from_mapping(
+            ControllerParams,
+            {
+                "k1": k1, "kp": kp, "ko": ko, "task": task, "method": method, "lam_max": lam_max,
+                "eps": eps, "gain_bound": gain_bound, "max_acceleration": max_acceleration,
+            },
+            error=ConfigError,
+        )  # fmt: skip
+        self.dt = DT.check(dt, "dt", ConfigError)
+        p.check_stable(self.dt, ConfigError)
+        self.k1, self.kp, self.ko, self.lam_max, self.eps = p.k1, p.kp, p.ko, p.lam_max, p.eps
+        self.task, self.method, self.gain_bound = p.task, p.method, p.gain_bound  # type: ignore[assignment]
+        self.margin = Real(0.0).check(margin, "margin", ConfigError)
+        self.rcond = Real(0.0, 1.0, open_lo=True).check(rcond, "rcond", ConfigError)
         n = arm.n
         try:
             vmax = arm.velocity_limits if speed_limits is None else as_real(speed_limits, "speed_limits")
@@ -191,15 +163,11 @@ class Controller:
             amax = self.speed_limits / ACCEL_TIME
         else:
             try:
-                amax = np.broadcast_to(np.asarray(max_acceleration, dtype=np.float64), (n,)).copy()
-            except (ValueError, TypeError):
+                amax = np.broadcast_to(np.asarray(p.max_acceleration, dtype=np.float64), (n,)).copy()
+            except ValueError:
                 raise ConfigError(
                     f"max_acceleration must be one number or {n} numbers (rad/s^2), got {max_acceleration!r}"
                 ) from None
-            if np.isnan(amax).any() or not np.all(amax > 0):
-                raise ConfigError(
-                    f"max_acceleration must be > 0 rad/s^2 (inf: off), got {max_acceleration!r}"
-                )
         self.max_acceleration = amax
         self._python_parts: list[tuple[float, Objective]] = []
         self.cfg = self._build_cfg()

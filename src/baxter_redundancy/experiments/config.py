@@ -30,14 +30,26 @@ import copy
 import math
 import tomllib
 from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from baxter_redundancy.control.params import DT, ControllerParams
 from baxter_redundancy.errors import ConfigError
-from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT
-from baxter_redundancy.sim.runner import MAX_STEPS, MIN_DT
-
-Check = Callable[[Any], str | None]  # returns an error message or None
+from baxter_redundancy.sim.runner import MAX_STEPS
+from baxter_redundancy.validate import (
+    Bool,
+    Choice,
+    Error,
+    Int,
+    Real,
+    SafeName,
+    Vector,
+    Vectors,
+    fields_table,
+    from_mapping,
+    spec,
+)
 
 # Range of positions (m) in a config: Baxter's arm reaches about 1.1 m from its shoulder and
 # the shoulders sit 0.3 m from the body origin, so 10 m is generous and 1e300 is refused.
@@ -48,223 +60,200 @@ REACH_M = 10.0
 ANGLE_DEG = 360.0
 MAX_SAMPLES = 100_000  # recorded samples of a run when [run].record_every is not given
 
-
-def _num(lo: float = -math.inf, hi: float = math.inf, open_lo: bool = False) -> Check:
-    def check(v: Any) -> str | None:
-        if isinstance(v, bool) or not isinstance(v, int | float):
-            return f"must be a number, got {type(v).__name__} {v!r}"
-        if not math.isfinite(v):
-            return f"must be finite, got {v!r}"
-        if (v <= lo if open_lo else v < lo) or v > hi:
-            return f"must be in {'(' if open_lo else '['}{lo}, {hi}], got {v!r}"
-        return None
-
-    return check
+_POSITION = Vector(3, Real(-REACH_M, REACH_M))
+_ANGLES7 = Vector(7, Real(-ANGLE_DEG, ANGLE_DEG))
+_FRAME = Choice(("base", "body"))
+_DURATION = Real(0.0, 3600.0, open_lo=True)
 
 
-def _int(lo: int = 0, hi: int | None = None) -> Check:
-    def check(v: Any) -> str | None:
-        if isinstance(v, bool) or not isinstance(v, int):
-            return f"must be an integer, got {type(v).__name__} {v!r}"
-        if hi is not None and v > hi:
-            return f"must be <= {hi}, got {v!r}"
-        return None if v >= lo else f"must be >= {lo}, got {v!r}"
+@dataclass
+class RunTable:
+    """``[run]``: which arm, where it starts, the control period and the run's tolerances."""
 
-    return check
+    name: str = field(default="run", metadata=spec(SafeName(), "", "names the run's folder"))
+    arm: str = field(default="left", metadata=spec(Choice(("left", "right"))))
+    tool: str = field(
+        default="hand", metadata=spec(Choice(("hand", "gripper", "null_gripper", "electric_gripper")))
+    )
+    q0: str | None = field(
+        default="thesis_start", metadata=spec(Choice(()), "", "named start pose (or give q0_deg)")
+    )
+    q0_deg: list[float] | None = field(default=None, metadata=spec(_ANGLES7, "deg", "start configuration"))
+    dt: float = field(default=0.01, metadata=spec(DT, "s", "control period"))
+    duration: float | None = field(
+        default=None, metadata=spec(_DURATION, "s", "run length (default: the trajectory's)")
+    )
+    seed: int = field(default=0, metadata=spec(Int(0)))
+    record_every: int | None = field(
+        default=None, metadata=spec(Int(1, MAX_STEPS), "steps", f"default: at most {MAX_SAMPLES} samples")
+    )
+    position_tolerance_m: float = field(
+        default=0.01, metadata=spec(Real(0.0, 10.0, open_lo=True), "m", "tracking tolerance")
+    )
+    orientation_tolerance_rad: float = field(
+        default=0.05, metadata=spec(Real(0.0, math.pi, open_lo=True), "rad", "tracking tolerance (pose task)")
+    )
 
-
-def _str(*choices: str) -> Check:
-    def check(v: Any) -> str | None:
-        if not isinstance(v, str):
-            return f"must be a string, got {type(v).__name__} {v!r}"
-        if choices and v not in choices:
-            return f"must be one of {', '.join(map(repr, choices))}, got {v!r}"
-        return None
-
-    return check
-
-
-def _vec(n: int | None, lo: float = -math.inf, hi: float = math.inf) -> Check:
-    def check(v: Any) -> str | None:
-        if not isinstance(v, list | tuple) or (n is not None and len(v) != n):
-            return f"must be a list of {n if n is not None else 'some'} numbers, got {v!r}"
-        for i, x in enumerate(v):
-            msg = _num(lo, hi)(x)
-            if msg:
-                return f"entry {i} {msg}"
-        return None
-
-    return check
-
-
-def _vecs(n: int, lo: float = -math.inf, hi: float = math.inf) -> Check:
-    def check(v: Any) -> str | None:
-        if not isinstance(v, list | tuple) or not v:
-            return f"must be a non-empty list of {n}-vectors, got {v!r}"
-        for i, x in enumerate(v):
-            msg = _vec(n, lo, hi)(x)
-            if msg:
-                return f"entry {i} {msg}"
-        return None
-
-    return check
+    def check(self, name: Callable[[str], str], error: Error, given: set[str]) -> None:
+        """One start: q0 or q0_deg (q0's default stays out when q0_deg is given)."""
+        if "q0" in given and "q0_deg" in given:
+            raise error(f"{name('q0')} = {self.q0!r} and [run].q0_deg are both given; give one of them")
+        if "q0_deg" in given:
+            self.q0 = None
 
 
-def _q0(v: Any) -> str | None:
-    return _str()(v)
+@dataclass
+class TrajectoryTable:
+    """``[trajectory]``: the tool's path."""
+
+    kind: str = field(
+        default="line", metadata=spec(Choice(("line", "point_to_point", "circle", "waypoints")))
+    )
+    axis: str = field(
+        default="y",
+        metadata=spec(Choice(("x", "y", "z", "-x", "-y", "-z", "+x", "+y", "+z")), "", "line direction"),
+    )
+    frame: str = field(
+        default="body", metadata=spec(_FRAME, "", "body {B} (= the URDF's `base` link) or base {0}")
+    )
+    speed: float = field(default=0.1, metadata=spec(Real(0.0, 2.0, open_lo=True), "m/s"))
+    duration: float = field(default=4.4, metadata=spec(_DURATION, "s"))
+    goal: list[float] | None = field(
+        default=None, metadata=spec(_POSITION, "m", "point_to_point: goal position in `frame`")
+    )
+    goal_rpy_deg: list[float] | None = field(
+        default=None,
+        metadata=spec(Vector(3, Real(-ANGLE_DEG, ANGLE_DEG)), "deg", "point_to_point: orientation offset"),
+    )
+    orientation: str = field(default="slerp", metadata=spec(Choice(("hold", "slerp"))))
+    timing: str = field(default="quintic", metadata=spec(Choice(("quintic", "cubic", "linear"))))
+    radius: float = field(default=0.1, metadata=spec(Real(0.0, 2.0, open_lo=True), "m", "circle"))
+    normal: list[float] | None = field(
+        default=None,
+        metadata=spec(
+            Vector(3, Real(-REACH_M, REACH_M), nonzero=True, why=" (the circle's axis)"),
+            "1",
+            "circle axis in `frame` (default z)",
+        ),
+    )
+    points: list[list[float]] | None = field(
+        default=None, metadata=spec(Vectors(_POSITION), "m", "waypoints: positions in `frame`")
+    )
+
+    def check(self, name: Callable[[str], str], error: Error, given: set[str]) -> None:
+        """The keys a kind needs."""
+        for kind, key in (("point_to_point", "goal"), ("waypoints", "points")):
+            if self.kind == kind and getattr(self, key) is None:
+                raise error(f"{name(key)} is required for kind {kind!r}")
 
 
-def _name(v: Any) -> str | None:
-    """A run name: one safe folder name (it names the run's folder)."""
-    from baxter_redundancy._io import check_component
+@dataclass
+class ControllerTable(ControllerParams):
+    """``[controller]``: the Controller's parameters (same rules) and the objective."""
 
-    try:
-        check_component(v, "")
-    except ConfigError as exc:
-        return str(exc).strip()
-    return None
+    objective: str = field(
+        default="manipulability", metadata=spec(Choice(("manipulability", "posture", "joint_limits", "none")))
+    )
+    theta_r_deg: list[float] | None = field(
+        default=None, metadata=spec(_ANGLES7, "deg", "posture objective: theta_r")
+    )
+    h2: list[float] | None = field(
+        default=None, metadata=spec(Vector(7, Real(0.0, 1e6)), "1", "posture objective: weights")
+    )
+    limits_weight: float = field(
+        default=0.0, metadata=spec(Real(0.0, 1e6), "1", "adds joint-limit avoidance to the objective")
+    )
+    teach: bool = field(
+        default=False, metadata=spec(Bool(), "", "obstacle runs: teach theta_r by null-space motion")
+    )
+    teach_clearance: float = field(
+        default=0.12, metadata=spec(Real(0.0, 1.0), "m", "clearance asked of the taught posture")
+    )
+
+    def check(self, name: Callable[[str], str], error: Error, given: set[str] | None = None) -> None:
+        """theta_r_deg is required for the posture objective (unless taught)."""
+        if self.objective == "posture" and self.theta_r_deg is None and not self.teach:
+            raise error(f"{name('theta_r_deg')} is required for objective 'posture' (or teach = true)")
 
 
-def _bool(v: Any) -> str | None:
-    return None if isinstance(v, bool) else f"must be true or false, got {v!r}"
+@dataclass
+class ObstacleTable:
+    """``[obstacle]`` (optional): a sphere."""
+
+    center: list[float] | None = field(default=None, metadata=spec(_POSITION, "m", "required"))
+    frame: str = field(default="body", metadata=spec(_FRAME))
+    radius: float = field(default=0.1, metadata=spec(Real(0.0, 2.0, open_lo=True), "m"))
+
+    def check(self, name: Callable[[str], str], error: Error, given: set[str]) -> None:
+        """The centre is required."""
+        if self.center is None:
+            raise error(f"{name('center')} is required")
 
 
-SCHEMA: dict[str, dict[str, tuple[Check, Any]]] = {
-    # key: (check, default); default None = optional, absent
-    "run": {
-        "name": (_name, "run"),
-        "arm": (_str("left", "right"), "left"),
-        "tool": (_str("hand", "gripper", "null_gripper", "electric_gripper"), "hand"),
-        "q0": (_q0, "thesis_start"),
-        "q0_deg": (_vec(7, -ANGLE_DEG, ANGLE_DEG), None),
-        "dt": (_num(0.0, 0.5, open_lo=True), 0.01),
-        "duration": (_num(0.0, 3600.0, open_lo=True), None),
-        "seed": (_int(0), 0),
-        # default: chosen by the runner so that at most MAX_SAMPLES samples are recorded
-        "record_every": (_int(1, MAX_STEPS), None),
-        "position_tolerance_m": (_num(0.0, 10.0, open_lo=True), 0.01),
-        "orientation_tolerance_rad": (_num(0.0, math.pi, open_lo=True), 0.05),
-    },
-    "trajectory": {
-        "kind": (_str("line", "point_to_point", "circle", "waypoints"), "line"),
-        "axis": (_str("x", "y", "z", "-x", "-y", "-z", "+x", "+y", "+z"), "y"),
-        "frame": (_str("base", "body"), "body"),
-        "speed": (_num(0.0, 2.0, open_lo=True), 0.1),
-        "duration": (_num(0.0, 3600.0, open_lo=True), 4.4),
-        "goal": (_vec(3, -REACH_M, REACH_M), None),  # point_to_point: goal position (m) in `frame`
-        "goal_rpy_deg": (_vec(3, -ANGLE_DEG, ANGLE_DEG), None),  # point_to_point: orientation offset (deg)
-        "orientation": (_str("hold", "slerp"), "slerp"),
-        "timing": (_str("quintic", "cubic", "linear"), "quintic"),
-        "radius": (_num(0.0, 2.0, open_lo=True), 0.1),  # circle
-        "normal": (_vec(3, -REACH_M, REACH_M), None),  # circle axis in `frame` (default z)
-        "points": (_vecs(3, -REACH_M, REACH_M), None),  # waypoints: positions (m) in `frame`
-    },
-    "controller": {
-        "k1": (_num(0.0, 1e6), 0.0),
-        "kp": (_num(0.0, 1e3), 10.0),
-        "ko": (_num(0.0, 1e3), 10.0),
-        "task": (_str("pose", "position"), "pose"),
-        "method": (_str("pinv", "dls"), "pinv"),
-        "lam_max": (_num(0.0, 10.0), 0.05),
-        "eps": (_num(0.0, 10.0, open_lo=True), 0.05),
-        "objective": (_str("manipulability", "posture", "joint_limits", "none"), "manipulability"),
-        "theta_r_deg": (_vec(7, -ANGLE_DEG, ANGLE_DEG), None),
-        "h2": (_vec(7, 0.0, 1e6), None),
-        "limits_weight": (_num(0.0, 1e6), 0.0),  # adds joint-limit avoidance to the objective
-        "gain_bound": (_vec(2, 0.0, 1e6), None),  # [k3, qdot_H (rad/s)] of (3.4)
-        "teach": (_bool, False),  # obstacle runs: teach theta_r by null-space motion
-        "teach_clearance": (_num(0.0, 1.0), 0.12),  # clearance (m) asked of the taught posture
-    },
-    "obstacle": {
-        "center": (_vec(3, -REACH_M, REACH_M), None),
-        "frame": (_str("base", "body"), "body"),
-        "radius": (_num(0.0, 2.0, open_lo=True), 0.1),
-    },
+TABLES: dict[str, type] = {
+    "run": RunTable,
+    "trajectory": TrajectoryTable,
+    "controller": ControllerTable,
+    "obstacle": ObstacleTable,
 }
-REQUIRED = {"obstacle": ("center",)}
+OPTIONAL_TABLES = ("obstacle",)
+# key -> field of each table (its rule: SCHEMA[table][key].metadata["rule"]), generated from TABLES
+SCHEMA: dict[str, dict[str, Any]] = {t: {f.name: f for f in fields(c)} for t, c in TABLES.items()}
 
 
 def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[str, Any]]:
-    """Check ``data`` against :data:`SCHEMA`; return it with the defaults filled in.
+    """Check ``data`` against the tables of :data:`TABLES`; return it with the defaults filled in.
+
+    The result is plain tables (dicts) built from the checked dataclass instances; an optional
+    key that is not given (default None) is absent.
 
     Raises:
         ConfigError: an unknown table or key, a wrong type or a value out of range;
-            the message names the key as ``[table].key``.
+            the message names the key as ``[table].key``, the value and the rule.
     """
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{source}: expected tables {', '.join(SCHEMA)}, got {type(data).__name__}")
-    unknown = set(data) - set(SCHEMA)
+        raise ConfigError(f"{source}: expected tables {', '.join(TABLES)}, got {type(data).__name__}")
+    unknown = set(data) - set(TABLES)
     if unknown:
         raise ConfigError(
-            f"{source}: unknown table [{sorted(unknown)[0]}]; expected one of {', '.join(SCHEMA)}"
+            f"{source}: unknown table [{sorted(unknown)[0]}]; expected one of {', '.join(TABLES)}"
         )
-    out: dict[str, dict[str, Any]] = {}
-    for table, keys in SCHEMA.items():
+    objs: dict[str, Any] = {}
+    for table, cls in TABLES.items():
         given = data.get(table)
         if given is None:
-            if table == "obstacle":
+            if table in OPTIONAL_TABLES:
                 continue
             given = {}
         if not isinstance(given, Mapping):
             raise ConfigError(f"{source}: [{table}] must be a table, got {given!r}")
-        bad = set(given) - set(keys)
-        if bad:
-            raise ConfigError(
-                f"{source}: unknown key [{table}].{sorted(bad)[0]}; expected one of {', '.join(keys)}"
-            )
-        vals: dict[str, Any] = {}
-        for key, (check, default) in keys.items():
-            if key in given:
-                msg = check(given[key])
-                if msg:
-                    raise ConfigError(f"{source}: [{table}].{key} {msg}")
-                vals[key] = copy.deepcopy(given[key])
-            elif default is not None and not (table == "run" and key == "q0" and "q0_deg" in given):
-                vals[key] = default  # (q0's default stays out when q0_deg is given: one start)
-        for key in REQUIRED.get(table, ()):
-            if key not in vals:
-                raise ConfigError(f"{source}: [{table}].{key} is required")
-        out[table] = vals
-    if "q0" in data.get("run", {}) and "q0_deg" in data.get("run", {}):
-        raise ConfigError(
-            f"{source}: [run].q0 = {data['run']['q0']!r} and [run].q0_deg are both given; give one of them"
+        objs[table] = from_mapping(
+            cls, given, lambda k, t=table: f"[{t}].{k}", ConfigError, prefix=f"{source}: ", allow_none=False
         )
+    out = {t: {k: v for k, v in asdict(o).items() if v is not None} for t, o in objs.items()}
     c = out["controller"]
-    if c["objective"] == "posture" and "theta_r_deg" not in c and not c["teach"]:
-        raise ConfigError(
-            f"{source}: [controller].theta_r_deg is required for objective 'posture' (or teach = true)"
-        )
     if c["teach"] and "obstacle" not in out:
         raise ConfigError(f"{source}: [controller].teach needs an [obstacle] table")
-    dt = out["run"]["dt"]
     _run_rules(out, source)
-    if c["kp"] * dt >= 1 or c["ko"] * dt >= 1:
-        raise ConfigError(f"{source}: [controller].kp and .ko times [run].dt must be < 1 (dt = {dt})")
-    t = out["trajectory"]
-    if t["kind"] == "point_to_point" and "goal" not in t:
-        raise ConfigError(f"{source}: [trajectory].goal is required for kind 'point_to_point'")
-    if t["kind"] == "waypoints" and "points" not in t:
-        raise ConfigError(f"{source}: [trajectory].points is required for kind 'waypoints'")
-    if "normal" in t and not math.hypot(*t["normal"]) > 0:
-        raise ConfigError(
-            f"{source}: [trajectory].normal must be a non-zero 3-vector (the circle's axis), "
-            f"got {[float(x) for x in t['normal']]}"
-        )
+    objs["controller"].check_stable(
+        out["run"]["dt"], ConfigError, f"{source}: [controller].kp", ".ko", "[run].dt"
+    )
     return out
 
 
+def config_keys_markdown() -> str:
+    """The README's table of the config keys, generated from :data:`TABLES`."""
+    lines = ["| key | default | unit | rule | meaning |", "| --- | --- | --- | --- | --- |"]
+    for table, cls in TABLES.items():
+        for row in fields_table(cls, f"[{table}]."):
+            lines.append("| " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
 def _run_rules(cfg: dict[str, dict[str, Any]], source: str) -> None:
-    """The rules tying [run].dt to the duration: a sane control period, at least one step, at most
-    :data:`MAX_STEPS` steps."""
+    """The rules tying [run].dt to the duration: at least one step, at most :data:`MAX_STEPS` steps."""
     r = cfg["run"]
-    dt = r["dt"]
-    if dt < MIN_DT:
-        raise ConfigError(f"{source}: [run].dt must be >= {MIN_DT:g} s, got {dt!r}")
-    if dt >= COMMAND_TIMEOUT:
-        raise ConfigError(
-            f"{source}: [run].dt = {dt!r} s must be below Baxter's {COMMAND_TIMEOUT} s command timeout "
-            "(a command not renewed within it stops the arm)"
-        )
+    dt = r["dt"]  # (its range, [MIN_DT, the command timeout), is the rule DT of [run].dt)
     key = "[run].duration" if "duration" in r else "[trajectory].duration"
     duration = r.get("duration", cfg["trajectory"]["duration"])
     if duration < dt:

@@ -167,6 +167,7 @@ def run_config(
         lam_max=c["lam_max"],
         eps=c["eps"],
         gain_bound=tuple(c["gain_bound"]) if "gain_bound" in c else None,
+        max_acceleration=c.get("max_acceleration"),
     )
     robot = SimulatedBaxter({r["arm"]: q0})
     path = None if stream_to is None else Path(stream_to) / TIMESERIES

@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import BaxterRedundancyError, InputError
 from baxter_redundancy.kinematics.chain import as_real
+from baxter_redundancy.validate import Real
 
 
 def positive_real(
@@ -37,10 +38,9 @@ def positive_real(
         a = as_real(value, name)  # type: ignore[arg-type]
     except InputError as exc:
         raise error(str(exc)) from None
-    if a.shape != () or not (a > 0 and (allow_inf or np.isfinite(a))):
-        what = "number > 0 (inf allowed)" if allow_inf else "finite number > 0"
-        raise error(f"{name} must be one {what} ({unit}), got {value!r}")
-    return float(a)
+    what = "number > 0 (inf allowed)" if allow_inf else "finite number > 0"
+    rule = Real(0.0, open_lo=True, allow_inf=allow_inf, what=f"one {what} ({unit})")
+    return rule.check(a.item() if a.shape == () else value, name, error)  # type: ignore[no-any-return]
 
 
 class JointState(NamedTuple):

@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 
 from baxter_redundancy.control import _kernels as K
 from baxter_redundancy.control.controller import Controller
+from baxter_redundancy.control.params import MIN_DT  # noqa: F401 (s; re-exported, defined with the rule of dt)
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.sim.result import Result, versions
@@ -49,7 +50,6 @@ RECOVER_FRACTION = 0.8  # hysteresis: recovered when both errors are below 0.8 x
 SIGMA_SINGULAR = 0.02  # smallest singular value of J below which a loss is put down to a singularity
 REACH_FRACTION = 0.85  # the tool beyond this fraction of the reach bound is at the workspace boundary
 MAX_STEPS = 100_000_000
-MIN_DT = 1e-6  # s
 REASONS = {
     "workspace": "the target is beyond the arm's reach (or the stretched arm cannot follow it outward)",
     "singular": "the arm is at or near a singular configuration (sigma_min of J small)",
