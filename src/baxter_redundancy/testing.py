@@ -536,6 +536,10 @@ def check_limit(
     - ``inequalities(q) -> (G, h)``: G (k, n) and h (k,) with ``G qdot <= h`` the
       allowed velocities, for a QP (k may be 0).
 
+    A :class:`baxter_redundancy.control.limits.Limit` (``box(arm, q, qdot_prev, dt)`` and
+    ``inequalities(arm, q, qdot_prev, dt)``) is checked at rest (``qdot_prev = 0``) with
+    dt = 10 ms.
+
     Checked at random configurations (seeded) and at :func:`singular_configurations`:
     shapes, no NaN, ``lower <= 0 <= upper`` (stopping is always allowed), ``h >= 0``
     within ``atol``; every velocity in the box satisfies ``G qdot <= h`` (exactly: the
@@ -560,7 +564,16 @@ def check_limit(
         ContractError: naming the limit, the configuration and what failed.
     """
     what = "limit"
-    bounds, ineq = _bind(limit.bounds, arm), _bind(limit.inequalities, arm)
+    if hasattr(limit, "box"):  # the package's Limit: box(arm, q, qdot_prev, dt), at rest, dt 10 ms
+        rest = np.zeros(arm.n)
+
+        def bounds(qk: NDArray[np.float64]) -> Any:
+            return limit.box(arm, qk, rest, 0.01)
+
+        def ineq(qk: NDArray[np.float64]) -> Any:
+            return limit.inequalities(arm, qk, rest, 0.01)
+    else:
+        bounds, ineq = _bind(limit.bounds, arm), _bind(limit.inequalities, arm)
     gen = np.random.default_rng(rng)
     Q = _configs(arm, q, n, rng)
     if q is None:

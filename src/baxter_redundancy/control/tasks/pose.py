@@ -51,12 +51,13 @@ class PoseTask(Task):
         return np.array([self.kp] * 3 + [self.ko] * 3)
 
     def error(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
-        T = arm.fk(q, check_limits=False)
+        T = arm.fk(q, check_limits=False)  # (..., 4, 4)
         Rd = self.reference[3:12].reshape(3, 3)
-        return np.concatenate([self.reference[:3] - T[:3, 3], so3_log(Rd @ T[:3, :3].T)])
+        R_err = Rd @ np.swapaxes(T[..., :3, :3], -1, -2)
+        return np.concatenate([self.reference[:3] - T[..., :3, 3], so3_log(R_err)], axis=-1)
 
     def jacobian(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
-        return arm.jacobian(q, check_limits=False)
+        return arm.jacobian(q, check_limits=False)  # (..., 6, n)
 
     def feedforward(self) -> NDArray[np.float64]:
         return self.reference[12:18].copy()
@@ -82,10 +83,10 @@ class PositionTask(Task):
         return np.full(3, self.kp)
 
     def error(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
-        return self.reference[:3] - arm.fk(q, check_limits=False)[:3, 3]
+        return self.reference[:3] - arm.fk(q, check_limits=False)[..., :3, 3]
 
     def jacobian(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
-        return arm.jacobian(q, check_limits=False)[:3]
+        return arm.jacobian(q, check_limits=False)[..., :3, :]  # (..., 3, n)
 
     def feedforward(self) -> NDArray[np.float64]:
         return self.reference[12:15].copy()

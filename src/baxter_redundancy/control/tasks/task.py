@@ -51,17 +51,22 @@ class Task(ABC):
         self.reference[:] = r
 
     @property
+    def dimension(self) -> int:
+        """m, the number of task coordinates."""
+        return int(self.m)
+
+    @property
     @abstractmethod
     def gains(self) -> NDArray[np.float64]:
         """diag(H1) (m,) (1/s) of the error feedback (4.3)."""
 
     @abstractmethod
     def error(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
-        """e = r* - r (m,) at q (n,)."""
+        """e = r* - r (..., m) at q (..., n) (batched)."""
 
     @abstractmethod
     def jacobian(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
-        """The task Jacobian (m, n) at q: ``rdot = J qdot`` (``de/dq = -J`` where e = 0)."""
+        """The task Jacobian (..., m, n) at q (..., n): ``rdot = J qdot`` (``de/dq = -J`` where e = 0)."""
 
     @abstractmethod
     def feedforward(self) -> NDArray[np.float64]:

@@ -1,0 +1,84 @@
+"""The harness's contracts over every objective, task and limit the package ships.
+
+A new Objective, Task or Limit subclass in ``baxter_redundancy.control`` must be listed here
+(the completeness test fails otherwise), so the contract cannot silently skip one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import baxter_redundancy as br
+from baxter_redundancy import testing
+from baxter_redundancy.control import JointLimits, Manipulability, Posture, WeightedSum
+from baxter_redundancy.control.limits import AccelerationLimit, JointPositionLimit, Limit, VelocityLimit
+from baxter_redundancy.control.objective import Objective
+from baxter_redundancy.control.tasks import PoseTask, PositionTask, Task
+
+ARM = br.baxter.left_arm()
+
+
+def _objectives() -> list[Objective]:
+    theta = ARM.pose("thesis_start")
+    return [
+        Manipulability(),
+        Posture(theta),
+        Posture(theta, h2=np.linspace(0.5, 2.0, 7)),
+        JointLimits(),
+        WeightedSum([(1.0, Manipulability()), (0.3, JointLimits()), (0.1, Posture(theta))]),
+    ]
+
+
+def _tasks() -> list[Task]:
+    return [PoseTask(kp=5.0, ko=4.0), PositionTask(kp=5.0)]
+
+
+def _limits() -> list[Limit]:
+    return [
+        VelocityLimit(ARM.velocity_limits),
+        AccelerationLimit(np.asarray(ARM.velocity_limits) / 0.25),
+        JointPositionLimit(ARM.lower, ARM.upper, 1e-6, np.asarray(ARM.velocity_limits) / 0.25),
+    ]
+
+
+def _concrete(base: type) -> set[type]:
+    out, todo = set(), [base]
+    while todo:
+        c = todo.pop()
+        for s in c.__subclasses__():
+            todo.append(s)
+            if not getattr(s, "__abstractmethods__", None) and s.__module__.startswith("baxter_redundancy."):
+                out.add(s)
+    return out
+
+
+def test_every_shipped_objective_task_and_limit_is_covered() -> None:
+    assert {type(o) for o in _objectives()} == _concrete(Objective)
+    assert {type(t) for t in _tasks()} == _concrete(Task)
+    assert {type(x) for x in _limits()} == _concrete(Limit)
+
+
+@pytest.mark.parametrize("objective", _objectives(), ids=lambda o: type(o).__name__)
+def test_objective_contract(objective: Objective) -> None:
+    rep = testing.check_objective(objective, ARM, rng=3)
+    assert rep.configurations >= 20 and rep.max_gradient_error <= 1e-7 + 1e-6 * rep.max_gradient
+
+
+@pytest.mark.parametrize("task", _tasks(), ids=lambda t: type(t).__name__)
+def test_task_contract(task: Task) -> None:
+    """de/dq = -J where the target is the current pose (the error is zero there)."""
+    Q = testing.sample_configurations(ARM, n=12, rng=4)
+    worst = 0.0
+    for q in Q:
+        T = ARM.fk(q)
+        task.set_target(T[:3, 3], T[:3, :3])
+        rep = testing.check_task(task, ARM, q=q[None], sign=-1.0, rtol=1e-6, atol=1e-7)
+        worst = max(worst, rep.max_jacobian_error)
+    assert worst < 1e-6
+
+
+@pytest.mark.parametrize("limit", _limits(), ids=lambda x: type(x).__name__)
+def test_limit_contract(limit: Limit) -> None:
+    rep = testing.check_limit(limit, ARM, rng=5)
+    assert rep.configurations >= 20 and rep.max_box_violation <= 1e-9
