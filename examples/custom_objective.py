@@ -18,6 +18,7 @@ import baxter_redundancy as br
 from baxter_redundancy.control import Controller, Objective
 from baxter_redundancy.loop import Line, run
 from baxter_redundancy.sim import SimulatedBaxter
+from baxter_redundancy.testing import check_objective
 
 ELBOW = 4  # frame {4}: its origin lies on the e1 (elbow) axis
 
@@ -43,26 +44,16 @@ class ElbowHeight(Objective):
         return xi
 
 
-def check_gradient(
-    objective: Objective, arm: br.Arm, samples: int = 5, h: float = 1e-6, seed: int = 0
-) -> None:
-    """Check the gradient against numpy central differences at random configurations."""
-    rng = np.random.default_rng(seed)
-    worst = 0.0
-    for q in rng.uniform(arm.lower + 0.1, arm.upper - 0.1, size=(samples, arm.n)):
-        E = np.eye(arm.n) * h  # row j: a step h in joint j
-        fd = (objective.value(arm, q + E) - objective.value(arm, q - E)) / (2 * h)  # (7,)
-        err = float(np.abs(fd - objective.gradient(arm, q)).max())
-        assert err < 1e-8, f"gradient differs from finite differences by {err:.3g} at q = {q}"
-        worst = max(worst, err)
-    print(f"gradient check: |xi - finite differences| <= {worst:.1e} at {samples} configurations")
-
-
 arm = br.baxter.left_arm()
 elbow = ElbowHeight()
-# TESTING HARNESS: when baxter_redundancy.testing lands, the next line becomes
-# br.testing.check_objective(elbow, arm)
-check_gradient(elbow, arm)
+# The contract every objective must pass (baxter_redundancy.testing): the gradient against
+# finite differences at random configurations, batched = one at a time, finite at singular
+# and at-limit configurations. It raises ContractError naming what failed.
+report = check_objective(elbow, arm)
+print(
+    f"gradient check: |xi - finite differences| <= {report.max_gradient_error:.1e} "
+    f"at {report.configurations} configurations"
+)
 
 # The thesis line, 0.2 m along Y of {B} at 0.05 m/s, from a posture with the elbow rolled
 # down: the hand (to 1 mm) where the thesis start posture puts it, found on its self-motion
