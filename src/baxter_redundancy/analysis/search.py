@@ -546,13 +546,11 @@ def _merge_top(
     idx: NDArray[np.int64],
     k: int,
     largest: bool,
-    key2: NDArray[np.int64] | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """The k best of (w, idx) in the total order (w, [key2,] idx); drops empty (-1) slots."""
+    """The k best of (w, idx) in the total order (w, idx); drops empty (-1) slots."""
     keep = idx >= 0
     w, idx = w[keep], idx[keep]
-    k2 = np.zeros_like(idx) if key2 is None else key2[keep]
-    order = np.lexsort((idx, k2, -w if largest else w))[:k]
+    order = np.lexsort((idx, -w if largest else w))[:k]
     return w[order], idx[order]
 
 

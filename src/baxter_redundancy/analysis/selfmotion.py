@@ -44,6 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError, SingularityError
 from baxter_redundancy.kinematics import _ik_kernels as _K
 from baxter_redundancy.kinematics.ik import RngLike, check_pose, ik_many
+from baxter_redundancy.kinematics.transforms import to_base
 
 if TYPE_CHECKING:
     from baxter_redundancy.robots.arm import Arm
@@ -399,7 +400,7 @@ def self_motion_family(
     """
     T = check_pose(T_target)
     if frame == "body":
-        T = np.linalg.inv(arm.T_body_base) @ T
+        T = to_base(arm.T_body_base, T)
     elif frame != "base":
         raise InputError(f"unknown frame {frame!r}; expected 'base' or 'body'")
     g = np.random.default_rng(rng) if not isinstance(rng, np.random.Generator) else rng

@@ -96,6 +96,7 @@ def ik(
     import math
 
     from baxter_redundancy.kinematics.ik import MIN_TOL, IKOptions
+    from baxter_redundancy.kinematics.transforms import to_base
 
     if not (math.isfinite(tol) and tol > 0):
         raise fail(f"--tol must be a positive finite number (m and rad), got {tol!r}")
@@ -141,9 +142,7 @@ def ik(
         return
     try:
         with folder:
-            _all_postures(
-                a, T if frame == "base" else np.linalg.inv(a.T_body_base) @ T, res.q, folder.tmp, rng, con
-            )
+            _all_postures(a, T if frame == "base" else to_base(a.T_body_base, T), res.q, folder.tmp, rng, con)
     except KeyboardInterrupt:
         typer.echo("interrupted: nothing written", err=True)
         raise typer.Exit(code=130) from None

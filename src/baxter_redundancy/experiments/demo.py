@@ -25,6 +25,7 @@ from baxter_redundancy.experiments.runner import (
     teach_from,
     write_results,
 )
+from baxter_redundancy.kinematics.transforms import to_body
 from baxter_redundancy.loop.result import Result, versions
 from baxter_redundancy.robots import baxter
 
@@ -86,6 +87,7 @@ def run_demo(
 def _figures(
     d: Path, sing: list[Result], pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]]
 ) -> None:
+    from baxter_redundancy.plots.arm3d import figure_compare
     from baxter_redundancy.plots.control import (
         figure_joints,
         figure_manipulability,
@@ -109,16 +111,9 @@ def _figures(
         )
         figs[f"obstacle_{key}_path.png"] = figure_path([plain, ctl], f"Obstacle avoidance ({key}): tool path")
         figs[f"obstacle_{key}_joints.png"] = figure_joints(ctl)
-        try:
-            from baxter_redundancy.plots.arm3d import figure_compare
-        except ImportError:  # pragma: no cover - the geometry plots are optional
-            continue
         arm = baxter.arm(cfg["run"]["arm"], tool=cfg["run"]["tool"])
         ob = cfg["obstacle"]
-        T_body_base = arm.T_body_base
-        path = (T_body_base[:3, :3] @ ctl.T_des[:, :3, 3].T).T + T_body_base[:3, 3]
-        if ob["frame"] == "base":
-            path = ctl.T_des[:, :3, 3]
+        path = ctl.T_des[:, :3, 3] if ob["frame"] == "base" else to_body(arm.T_body_base, ctl.T_des[:, :3, 3])
         k = first_contact(plain)
         figs[f"obstacle_{key}_3d.png"] = figure_compare(
             arm,

@@ -25,6 +25,7 @@ from baxter_redundancy._io import RunFolder, atomic_write_text, check_component 
 from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
 from baxter_redundancy.errors import BaxterRedundancyError, ConfigError, JointLimitError
 from baxter_redundancy.experiments.config import MAX_SAMPLES, record_every, validate
+from baxter_redundancy.kinematics.transforms import to_base
 from baxter_redundancy.loop import Circle, Line, PointToPoint, Result, Trajectory, Waypoints, run
 from baxter_redundancy.loop.result import TIMESERIES, TimeseriesWriter, _json_default
 from baxter_redundancy.robots import baxter
@@ -37,10 +38,7 @@ Progress = Callable[[int, int], None]
 def _to_base(arm: Arm, x: Sequence[float], frame: str, point: bool) -> NDArray[np.float64]:
     """A point (or direction) given in {B} or {0}, expressed in {0}."""
     v = np.asarray(x, dtype=np.float64)
-    if frame == "base":
-        return v
-    Tinv = np.linalg.inv(arm.T_body_base)
-    return Tinv[:3, :3] @ v + (Tinv[:3, 3] if point else 0.0)
+    return v if frame == "base" else to_base(arm.T_body_base, v, point=point)
 
 
 def initial_configuration(arm: Arm, run_cfg: dict[str, Any]) -> NDArray[np.float64]:

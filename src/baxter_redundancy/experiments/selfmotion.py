@@ -15,8 +15,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.analysis.selfmotion import Posture, TrajectoryRun, joint_limit_margin
+from baxter_redundancy.control import Controller
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.kinematics.so3 import pose_error
+from baxter_redundancy.loop import Line, run
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.sim import SimulatedBaxter
 
 __all__ = ["line_trajectory", "run_same_trajectory"]
 
@@ -55,10 +59,7 @@ def _run_lstsq(
     for k in range(len(t)):
         Q[k] = q
         st = arm.state(q, check_limits=False)
-        e = np.zeros(6)
-        e[:3] = Ts[k, :3, 3] - st.T[:3, 3]
-        Re = Ts[k, :3, :3] @ st.T[:3, :3].T
-        e[3:] = 0.5 * np.array([Re[2, 1] - Re[1, 2], Re[0, 2] - Re[2, 0], Re[1, 0] - Re[0, 1]])
+        e = pose_error(Ts[k], st.T)
         qd = np.linalg.lstsq(st.J, V[k] + gain * e, rcond=None)[0]
         scale = np.max(np.abs(qd) / arm.velocity_limits)
         if scale > 1.0:
@@ -94,7 +95,7 @@ def run_same_trajectory(
             :class:`~baxter_redundancy.sim.SimulatedBaxter` through ``loop.run``;
             ``"lstsq"``: a plain resolved-rate loop here, ``qdot = J^+ (V_d + gain e)``
             by ``np.linalg.lstsq``, speeds scaled into the limits, joints clipped;
-            ``"auto"``: ``"sim"`` when the control and sim layers import, else ``"lstsq"``.
+            ``"auto"``: ``"sim"`` (the control, loop and sim layers are always installed).
     """
     if controller not in ("auto", "sim", "lstsq"):
         raise InputError(f"controller must be 'auto', 'sim' or 'lstsq', got {controller!r}")
@@ -104,17 +105,8 @@ def run_same_trajectory(
     if not (duration > 0 and dt > 0):
         raise InputError("duration and dt must be > 0 s")
     qs = [arm.check(p.q if isinstance(p, Posture) else p) for p in starts]
-    if controller != "lstsq":
-        try:
-            from baxter_redundancy.control import Controller
-            from baxter_redundancy.loop import Line, run
-            from baxter_redundancy.sim import SimulatedBaxter
-        except ImportError:
-            if controller == "sim":
-                raise
-            controller = "lstsq"
-        else:
-            controller = "sim"
+    if controller == "auto":
+        controller = "sim"
     runs: list[TrajectoryRun] = []
     for i, q0 in enumerate(qs):
         if controller == "sim":

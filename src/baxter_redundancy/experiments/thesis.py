@@ -15,7 +15,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 from baxter_redundancy.experiments.config import merged, validate
@@ -90,6 +89,3 @@ def _deg(q: Any) -> list[float]:
     import math
 
     return [math.degrees(x) for x in q]
-
-
-ProgressFactory = Callable[[str, int], Callable[[int, int], None]]

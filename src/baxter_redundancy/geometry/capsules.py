@@ -38,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry import _kernels
 from baxter_redundancy.kinematics.chain import PoseFrame
+from baxter_redundancy.kinematics.transforms import to_base, to_body
 from baxter_redundancy.robots import baxter_data as _data
 from baxter_redundancy.robots.arm import Arm
 
@@ -151,8 +152,7 @@ def link_capsules(arm: Arm, q: ArrayLike, frame: PoseFrame = "base", check_limit
     F = arm.frames(q, check_limits=check_limits)  # (..., 8, 4, 4) in {0}
     a, b = _endpoints(arm, F)
     if frame == "body":
-        R, t = arm.T_body_base[:3, :3], arm.T_body_base[:3, 3]
-        a, b = a @ R.T + t, b @ R.T + t
+        a, b = to_body(arm.T_body_base, a), to_body(arm.T_body_base, b)
     return Capsules(a, b, _RADIUS.copy(), CAPSULE_NAMES)
 
 
@@ -174,8 +174,7 @@ def _prepare(
     _check_frame(frame)
     c, r = _sphere_args(center, radius)
     if frame == "body":  # work in {0}: distances and their gradients do not depend on the frame
-        R, t = arm.T_body_base[:3, :3], arm.T_body_base[:3, 3]
-        c = (c - t) @ R
+        c = to_base(arm.T_body_base, c)
     Q = arm.check(q, check_limits)
     batch = np.broadcast_shapes(Q.shape[:-1], c.shape[:-1])
     Q = np.broadcast_to(Q, batch + (arm.n,)).reshape(-1, arm.n)

@@ -25,7 +25,7 @@ from baxter_redundancy.kinematics.manipulability import (
     singular_values,
 )
 from baxter_redundancy.kinematics.so3 import pose_error, so3_exp, so3_log
-from baxter_redundancy.kinematics.transforms import rot_x, rot_z, transform, translation
+from baxter_redundancy.kinematics.transforms import rot_x, rot_z, to_base, to_body, transform, translation
 
 __all__ = [
     "DHChain",
@@ -49,6 +49,8 @@ __all__ = [
     "so3_exp",
     "so3_log",
     "state",
+    "to_base",
+    "to_body",
     "transform",
     "translation",
 ]

@@ -258,23 +258,3 @@ def w7_many(Q, dh, tool_xyz, reduced, out):  # pragma: no cover - compiled
             for k in range(hi - lo):
                 C[j, k] = 0.0 if skip else reduce_angle(Q[lo + k, j])
         w7_block(C, dh, tx, ty, tz, out[lo:hi])
-
-
-@njit(cache=True, parallel=True)
-def w7_columns(q2, q3, q4, q5, q6, dh, out):  # pragma: no cover - compiled
-    """Reduced w for joints 2-6 given as five contiguous (N,) arrays."""
-    N = q2.shape[0]
-    nblocks = (N + _BLOCK - 1) // _BLOCK
-    for blk in prange(nblocks):
-        lo = blk * _BLOCK
-        hi = min(N, lo + _BLOCK)
-        C = np.empty((7, hi - lo))
-        for k in range(hi - lo):
-            C[0, k] = 0.0
-            C[1, k] = reduce_angle(q2[lo + k])
-            C[2, k] = reduce_angle(q3[lo + k])
-            C[3, k] = reduce_angle(q4[lo + k])
-            C[4, k] = reduce_angle(q5[lo + k])
-            C[5, k] = reduce_angle(q6[lo + k])
-            C[6, k] = 0.0
-        w7_block(C, dh, 0.0, 0.0, 0.0, out[lo:hi])

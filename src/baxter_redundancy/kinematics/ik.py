@@ -37,6 +37,8 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics import _ik_kernels as _K
 from baxter_redundancy.kinematics.chain import DHChain, PoseFrame, as_real
+from baxter_redundancy.kinematics.so3 import pose_error
+from baxter_redundancy.kinematics.transforms import to_base
 
 
 class Arm(Protocol):
@@ -242,7 +244,7 @@ def _to_base(arm: Arm, T: NDArray[np.float64], frame: str) -> NDArray[np.float64
     if frame == "base":
         return T
     if frame == "body":
-        return np.ascontiguousarray(np.linalg.inv(arm.T_body_base) @ T)
+        return to_base(arm.T_body_base, T)
     raise InputError(f"unknown frame {frame!r}; expected 'base' or 'body'")
 
 
@@ -262,10 +264,6 @@ def _seed_config(arm: Arm, seed: ArrayLike | None, N: int | None = None) -> NDAr
     else:
         q0 = arm.check(seed, check_limits=False)
         q0 = np.clip(q0, arm.lower, arm.upper)
-    if N is None:
-        if q0.shape != (arm.n,):
-            raise InputError(f"seed must be one configuration of shape ({arm.n},), got shape {q0.shape}")
-        return np.ascontiguousarray(q0)
     if q0.shape == (arm.n,):
         q0 = np.broadcast_to(q0, (N, arm.n))
     if q0.shape != (N, arm.n):
@@ -454,15 +452,9 @@ def pose_errors(
     arm: Arm, q: ArrayLike, T_target: ArrayLike, frame: Literal["base", "body"] = "base"
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Position (m) and orientation (rad) residuals of configurations (..., 7) against
-    target pose(s) (..., 4, 4), recomputed from the arm's FK (an independent check)."""
+    target pose(s) (..., 4, 4), recomputed from the arm's FK (an independent check of the
+    kernel's FK) with :func:`~baxter_redundancy.kinematics.so3.pose_error`."""
     T = arm.fk(q, frame=frame, check_limits=False)
-    Tt = as_real(T_target, "T_target")
-    d = Tt[..., :3, 3] - T[..., :3, 3]
-    dp = np.hypot(np.hypot(d[..., 0], d[..., 1]), d[..., 2])  # no overflow for far targets
-    Re = Tt[..., :3, :3] @ np.swapaxes(T[..., :3, :3], -1, -2)
-    tr = np.trace(Re, axis1=-2, axis2=-1)
-    v = np.stack(
-        [Re[..., 2, 1] - Re[..., 1, 2], Re[..., 0, 2] - Re[..., 2, 0], Re[..., 1, 0] - Re[..., 0, 1]], -1
-    )
-    ang = np.arctan2(0.5 * np.linalg.norm(v, axis=-1), 0.5 * (tr - 1.0))
-    return dp, ang
+    E = pose_error(as_real(T_target, "T_target"), T)  # (..., 6)
+    dp = np.hypot(np.hypot(E[..., 0], E[..., 1]), E[..., 2])  # no overflow for far targets
+    return dp, np.linalg.norm(E[..., 3:], axis=-1)

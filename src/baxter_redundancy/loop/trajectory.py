@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.kinematics.so3 import so3_exp, so3_log
+from baxter_redundancy.kinematics.transforms import to_base
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.robot import positive_real
 
@@ -169,7 +170,7 @@ class Line(Trajectory):
             raise ConfigError(f"frame = {frame!r}; expected 'base' or 'body'")
         e = np.zeros(3)
         e[AXES[key]] = sign
-        d = e if frame == "base" else arm.T_body_base[:3, :3].T @ e  # {B} axis expressed in {0}
+        d = e if frame == "base" else to_base(arm.T_body_base, e, point=False)  # {B} axis expressed in {0}
         return cls(arm.fk(q0), d, speed, duration)
 
     def sample(self, t: ArrayLike) -> Reference:

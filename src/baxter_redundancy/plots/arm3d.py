@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry.capsules import link_capsules
+from baxter_redundancy.kinematics.transforms import to_body
 from baxter_redundancy.robots import baxter_data as _data
 from baxter_redundancy.robots.arm import Arm
 
@@ -71,8 +72,7 @@ def arm_points(arm: Arm, q: ArrayLike, frame: Frame = "base") -> NDArray[np.floa
     # URDF joint <side>_s0: arm_mount -> o0 is S0_ORIGIN_XYZ, so the mount is at -S0_ORIGIN_XYZ in {0}
     mount = -np.asarray(_data.S0_ORIGIN_XYZ, dtype=np.float64)
     if frame == "body":
-        T = arm.T_body_base
-        mount = T[:3, :3] @ mount + T[:3, 3]
+        mount = to_body(arm.T_body_base, mount)
     first = np.broadcast_to(mount, caps.a.shape[:-2] + (1, 3))
     return np.concatenate([first, caps.a, caps.b[..., -1:, :]], axis=-2)
 

@@ -97,19 +97,10 @@ def figure_joint_maps(result: SearchResult) -> Figure:
     return fig
 
 
-def _draw_simple(ax: Any, arm: Arm, q: np.ndarray, color: str) -> None:
-    F = arm.frames(q, frame="body")  # (8, 4, 4)
-    P = np.vstack([arm.T_body_base[:3, 3], F[:, :3, 3], arm.fk(q, frame="body")[:3, 3]])
-    ax.plot(P[:, 0], P[:, 1], P[:, 2], "-o", color=color, lw=3, ms=4)
-
-
 def _posture_panel(ax: Any, arm: Arm, q: np.ndarray, title: str, color: str) -> None:
-    try:
-        from baxter_redundancy.plots import arm3d  # a colleague's module (optional)
+    from baxter_redundancy.plots import arm3d
 
-        arm3d.draw_arm(ax, arm, q, color=color, frame="body")
-    except (ImportError, AttributeError, TypeError):
-        _draw_simple(ax, arm, q, color)
+    arm3d.draw_arm(ax, arm, q, color=color, frame="body")
     ax.set_title(title, fontsize=9)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")

@@ -7,9 +7,8 @@
   manifold, drawn in 3D, and w(t) of both runs (Figures 2.2 and 2.3).
 
 The functions read :mod:`baxter_redundancy.analysis.selfmotion` results and return
-matplotlib figures; they never show them. Arms are drawn with
-``plots.arm3d.draw_arm`` when that module exists, else as lines through the joint
-frames.
+matplotlib figures; they never show them. Arms are drawn by the one arm drawer,
+:func:`baxter_redundancy.plots.arm3d.draw_arm`.
 """
 
 from __future__ import annotations
@@ -20,47 +19,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from baxter_redundancy.kinematics.transforms import to_body
+from baxter_redundancy.plots import arm3d
+from baxter_redundancy.plots.arm3d import draw_arm
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from baxter_redundancy.analysis.selfmotion import Posture, SelfMotion, TrajectoryRun
     from baxter_redundancy.robots.arm import Arm
 
-__all__ = ["draw_arm_lines", "figure_manifold", "figure_postures", "figure_same_trajectory"]
-
-
-def _arm3d() -> Any | None:
-    try:
-        from baxter_redundancy.plots import arm3d  # a colleague's module, optional
-    except ImportError:
-        return None
-    return arm3d if hasattr(arm3d, "draw_arm") else None
-
-
-def draw_arm_lines(
-    ax: Any, arm: Arm, q: NDArray[np.float64], color: str = "C0", label: str | None = None
-) -> None:
-    """Draw the arm as a polyline through the origins of frames {0}..{7} and the tool, in {B}."""
-    F = arm.frames(q, frame="body", check_limits=False)
-    T = arm.fk(q, frame="body", check_limits=False)
-    P = np.vstack([arm.T_body_base[:3, 3], F[1:, :3, 3], T[:3, 3]])
-    ax.plot(P[:, 0], P[:, 1], P[:, 2], "-o", color=color, lw=2.5, ms=3, label=label)
-    ax.scatter(*T[:3, 3], color="k", s=20)
+__all__ = ["figure_manifold", "figure_postures", "figure_same_trajectory"]
 
 
 def _draw(ax: Any, arm: Arm, q: NDArray[np.float64], color: Any, label: str | None) -> None:
-    mod = _arm3d()
-    if mod is not None:
-        try:
-            mod.draw_arm(ax, arm, q, color=color, label=label, frame="body", linewidth=4.0)
-            return
-        except TypeError:
-            try:
-                mod.draw_arm(ax, arm, q)
-                return
-            except Exception:  # fall back to the line drawing below
-                pass
-    draw_arm_lines(ax, arm, q, color, label)
+    draw_arm(ax, arm, q, color=color, label=label, frame="body", linewidth=4.0)
 
 
 def _equal_3d(ax: Any, pts: NDArray[np.float64]) -> None:
@@ -117,28 +90,11 @@ def figure_manifold(manifolds: SelfMotion | Sequence[SelfMotion], best: Posture 
 
 def figure_postures(arm: Arm, postures: Sequence[Posture], labels: Sequence[str] | None = None) -> Figure:
     """Postures of one tool pose side by side in 3D, in {B} (Figure 2.1: W1 > W2 > ...)."""
-    import matplotlib.pyplot as plt
 
     qs = [p.q for p in postures]
     if labels is None:
         labels = [f"W{i + 1} = {p.w:.4f}" for i, p in enumerate(postures)]
-    mod = _arm3d()
-    if mod is not None and hasattr(mod, "figure_postures"):
-        try:
-            return mod.figure_postures(arm, qs, list(labels))
-        except Exception:  # fall back to our own drawing
-            pass
-    n = len(qs)
-    fig = plt.figure(figsize=(3.6 * n, 4.2), layout="constrained")
-    pts = _points(arm, qs)
-    for i, (q, lab) in enumerate(zip(qs, labels, strict=True)):
-        ax = fig.add_subplot(1, n, i + 1, projection="3d")
-        _draw(ax, arm, q, f"C{i}", None)
-        _equal_3d(ax, pts)
-        ax.set_title(lab, fontsize=10)
-        ax.view_init(elev=20, azim=-60)
-    fig.suptitle(f"Baxter {arm.name} arm: the same tool pose, different postures")
-    return fig
+    return arm3d.figure_postures(arm, qs, list(labels))
 
 
 def figure_same_trajectory(arm: Arm, runs: Sequence[TrajectoryRun], snapshots: int = 4) -> Figure:
@@ -154,7 +110,7 @@ def figure_same_trajectory(arm: Arm, runs: Sequence[TrajectoryRun], snapshots: i
         for j, k in enumerate(idx):
             shade = plt.get_cmap("Blues" if i == 0 else "Oranges")(0.35 + 0.6 * j / max(len(idx) - 1, 1))
             _draw(ax, arm, r.q[k], shade, None)
-        P = (arm.T_body_base[:3, :3] @ r.p_desired.T).T + arm.T_body_base[:3, 3]
+        P = to_body(arm.T_body_base, r.p_desired)
         ax.plot(P[:, 0], P[:, 1], P[:, 2], "k--", lw=1.5)
         _equal_3d(ax, pts)
         ax.set_title(f"picture {i + 1}: {r.label}", fontsize=9)

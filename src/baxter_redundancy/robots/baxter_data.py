@@ -46,10 +46,10 @@ LOWER = np.array([-1.7016, -2.147, -3.0541, -0.05, -3.059, -1.5707, -3.059])
 UPPER = np.array([1.7016, 1.047, 3.0541, 2.618, 3.059, 2.094, 3.059])
 
 # --- Maximum joint speeds, thesis Table 1.4 (rad/s) --------------------------------
-# The URDF's <limit velocity> says 1.5 for s0, s1, e0, e1; the thesis says 2.0. We
-# keep the thesis value (w0, w1, w2 agree at 4.0).
+# The URDF's <limit velocity> (baxter_description/urdf/baxter.urdf, joints <side>_s0 .. _w2)
+# says [1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0]: 1.5 for s0, s1, e0, e1 where the thesis says 2.0.
+# We keep the thesis value on purpose (w0, w1, w2 agree at 4.0).
 VELOCITY_LIMITS = np.array([2.0, 2.0, 2.0, 2.0, 4.0, 4.0, 4.0])
-URDF_VELOCITY_LIMITS = np.array([1.5, 1.5, 1.5, 1.5, 4.0, 4.0, 4.0])
 
 # --- Velocity mode, thesis §1.3 ----------------------------------------------------
 # A joint-velocity command not renewed within 0.2 s (5 Hz) times the arm out: it leaves
