@@ -12,6 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -156,6 +157,36 @@ def _active(arm: Arm, q: NDArray, tol: float = 1e-9) -> list[str]:
     ]
 
 
+def _multi_start(
+    arm: Arm, starts: NDArray[np.float64], solve: Callable[[NDArray], tuple[NDArray, int]], largest: bool
+) -> tuple[list[NDArray], list[float], list[float], list[int]]:
+    """Run ``solve(q0) -> (q, iterations)`` from each start, never ending worse than the start.
+
+    Each result is clipped onto the limits; when its w is worse than the start's (lower
+    with ``largest``, higher without), the start is kept.
+
+    Returns:
+        final configurations, their w, the starts' w and the iteration counts (one per start).
+    """
+    lo, hi = np.array(arm.lower), np.array(arm.upper)
+    finals: list[NDArray] = []
+    fw: list[float] = []
+    sw: list[float] = []
+    its: list[int] = []
+    for q0 in np.atleast_2d(starts):
+        w0 = float(arm.state(q0).w)
+        x, n = solve(q0)
+        q = np.clip(x, lo, hi)
+        w = float(arm.state(q).w)
+        if (w < w0) if largest else (w > w0):  # never worse than the start
+            q, w = q0.copy(), w0
+        finals.append(q)
+        fw.append(w)
+        sw.append(w0)
+        its.append(n)
+    return finals, fw, sw, its
+
+
 def refine_max(arm: Arm, starts: NDArray[np.float64], rtol: float = 1e-9) -> Refinement:
     """Maximise w within the joint limits from each start (L-BFGS-B, analytic gradient (3.5)).
 
@@ -173,9 +204,7 @@ def refine_max(arm: Arm, starts: NDArray[np.float64], rtol: float = 1e-9) -> Ref
         assert s.xi is not None
         return -float(s.w), -np.asarray(s.xi)
 
-    finals, fw, sw, its = [], [], [], []
-    for q0 in np.atleast_2d(starts):
-        w0 = float(arm.state(q0).w)
+    def solve(q0: NDArray) -> tuple[NDArray, int]:
         res = minimize(
             f,
             q0,
@@ -184,14 +213,9 @@ def refine_max(arm: Arm, starts: NDArray[np.float64], rtol: float = 1e-9) -> Ref
             bounds=bounds,
             options={"ftol": 1e-15, "gtol": 1e-11, "maxiter": 1000},
         )
-        q = np.clip(res.x, lo, hi)
-        w = float(arm.state(q).w)
-        if w < w0:  # never worse than the start
-            q, w = q0.copy(), w0
-        finals.append(q)
-        fw.append(w)
-        sw.append(w0)
-        its.append(int(res.nit))
+        return res.x, int(res.nit)
+
+    finals, fw, sw, its = _multi_start(arm, starts, solve, largest=True)
     b = int(np.argmax(fw))
     qb = finals[b]
     s = arm.state(qb, gradient=True)
@@ -246,22 +270,15 @@ def refine_min(arm: Arm, starts: NDArray[np.float64], target: float = 1e-13) -> 
         A[7, 7:] = 2.0 * u
         return A
 
-    finals, fw, sw, its = [], [], [], []
-    for q0 in np.atleast_2d(starts):
-        w0 = float(arm.state(q0).w)
+    def solve(q0: NDArray) -> tuple[NDArray, int]:
         U = np.linalg.svd(arm.jacobian(q0))[0]
         x0 = np.concatenate([np.clip(q0, lo, hi), U[:, -1]])
         res = least_squares(
             fun, x0, jac=jac, bounds=(lb, ub), method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=100
         )
-        q = np.clip(res.x[:7], lo, hi)
-        w = float(arm.state(q).w)
-        if w > w0:  # never worse than the start
-            q, w = q0.copy(), w0
-        finals.append(q)
-        fw.append(w)
-        sw.append(w0)
-        its.append(int(res.nfev))
+        return res.x[:7], int(res.nfev)
+
+    finals, fw, sw, its = _multi_start(arm, starts, solve, largest=False)
     b = int(np.argmin(fw))
     qb = finals[b]
     s = arm.state(qb, gradient=True)

@@ -44,6 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError, SingularityError
 from baxter_redundancy.kinematics import _ik_kernels as _K
 from baxter_redundancy.kinematics.ik import RngLike, check_pose, ik_many
+from baxter_redundancy.kinematics.manipulability import null_direction
 from baxter_redundancy.kinematics.transforms import to_base
 
 if TYPE_CHECKING:
@@ -67,12 +68,6 @@ def joint_limit_margin(arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
     """Distance (rad) of each configuration (..., 7) to its nearest joint limit, (...)."""
     Q = np.asarray(q, dtype=np.float64)
     return np.minimum(Q - arm.lower, arm.upper - Q).min(axis=-1)
-
-
-def null_direction(J: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Unit null direction (7,) of J (6, 7): the last right singular vector; and the singular values."""
-    _, s, Vt = np.linalg.svd(J)
-    return Vt[-1], s
 
 
 @dataclass(frozen=True)

@@ -24,16 +24,17 @@ hand line passes 0.46 m and 0.71 m from the center:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from baxter_redundancy.robots.baxter_data import POSES
+
 __all__ = ["Scenario", "obstacle_scenarios"]
 
-THESIS_START = (-math.pi / 4, -math.pi / 4, 0.0, math.pi / 2, 0.0, -math.pi / 4, 0.0)
+THESIS_START = POSES["thesis_start"]  # the one copy: robots/baxter_data.py
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry.capsules import MinDistance, min_sphere_distance
 from baxter_redundancy.kinematics.chain import PoseFrame
+from baxter_redundancy.kinematics.manipulability import null_direction
 from baxter_redundancy.kinematics.so3 import pose_error
 from baxter_redundancy.robots.arm import Arm
 
@@ -108,11 +109,6 @@ class _Walker:
         if np.linalg.norm(e[:3]) > self.pose_tol or np.linalg.norm(e[3:]) > self.pose_tol:
             return None
         return q_new
-
-
-def _null_vector(J: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Unit vector spanning (the last direction of) the null space of J (6, 7)."""
-    return np.linalg.svd(J)[2][-1]
 
 
 def teach_posture(
@@ -206,13 +202,13 @@ def teach_posture(
         best: tuple[list[NDArray[np.float64]], list[float]] | None = None
         J0 = arm.jacobian(q0, check_limits=False)
         for sign in (1.0, -1.0):
-            v = sign * _null_vector(J0)
+            v = sign * null_direction(J0)[0]
             sp, sd = [q0], [dists[0]]
             qs = q0
             for _ in range(max_steps):
                 if sd[-1] >= clearance:
                     break
-                n = _null_vector(arm.jacobian(qs, check_limits=False))
+                n = null_direction(arm.jacobian(qs, check_limits=False))[0]
                 v = n if n @ v >= 0 else -n  # keep the direction of travel
                 q_new = walker.step(qs, v, step)
                 if q_new is None:

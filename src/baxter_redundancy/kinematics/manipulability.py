@@ -125,3 +125,13 @@ def min_singular_value(J: ArrayLike, axes: Axes = "all") -> NDArray[np.float64] 
     """sigma_min, shape (...): distance to the nearest singular Jacobian (2-norm)."""
     s = singular_values(J, axes)[..., -1]
     return float(s) if s.ndim == 0 else s
+
+
+def null_direction(J: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Unit null direction (7,) of J (6, 7): the last right singular vector; and the singular values.
+
+    The self-motion tangent at a configuration (up to sign), shared by the self-motion
+    tracer (analysis/selfmotion.py) and the posture teacher (geometry/teach.py).
+    """
+    _, s, Vt = np.linalg.svd(J)
+    return Vt[-1], s
