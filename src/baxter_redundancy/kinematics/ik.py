@@ -37,7 +37,6 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics import _ik_kernels as _K
 from baxter_redundancy.kinematics.chain import DHChain, PoseFrame, as_real
-from baxter_redundancy.kinematics.so3 import pose_error
 from baxter_redundancy.kinematics.transforms import to_base
 
 
@@ -452,9 +451,20 @@ def pose_errors(
     arm: Arm, q: ArrayLike, T_target: ArrayLike, frame: Literal["base", "body"] = "base"
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Position (m) and orientation (rad) residuals of configurations (..., 7) against
-    target pose(s) (..., 4, 4), recomputed from the arm's FK (an independent check of the
-    kernel's FK) with :func:`~baxter_redundancy.kinematics.so3.pose_error`."""
+    target pose(s) (..., 4, 4), recomputed from the arm's FK (an independent check).
+
+    Kept on purpose as a numpy reference independent of the compiled pose error
+    (:func:`baxter_redundancy.kinematics.so3.pose_error`, which the IK kernels use): the
+    tests check IK results with it, and the self-motion CSV reports its residuals.
+    """
     T = arm.fk(q, frame=frame, check_limits=False)
-    E = pose_error(as_real(T_target, "T_target"), T)  # (..., 6)
-    dp = np.hypot(np.hypot(E[..., 0], E[..., 1]), E[..., 2])  # no overflow for far targets
-    return dp, np.linalg.norm(E[..., 3:], axis=-1)
+    Tt = as_real(T_target, "T_target")
+    d = Tt[..., :3, 3] - T[..., :3, 3]
+    dp = np.hypot(np.hypot(d[..., 0], d[..., 1]), d[..., 2])  # no overflow for far targets
+    Re = Tt[..., :3, :3] @ np.swapaxes(T[..., :3, :3], -1, -2)
+    tr = np.trace(Re, axis1=-2, axis2=-1)
+    v = np.stack(
+        [Re[..., 2, 1] - Re[..., 1, 2], Re[..., 0, 2] - Re[..., 2, 0], Re[..., 1, 0] - Re[..., 0, 1]], -1
+    )
+    ang = np.arctan2(0.5 * np.linalg.norm(v, axis=-1), 0.5 * (tr - 1.0))
+    return dp, ang
