@@ -99,8 +99,9 @@ def to_body(T_body_base: ArrayLike, x: ArrayLike, point: bool = True) -> NDArray
 def to_base(T_body_base: ArrayLike, x: ArrayLike, point: bool = True) -> NDArray[np.float64]:
     """Points (``point=True``) or directions (..., 3), or poses (..., 4, 4), given in {B}, expressed in {0}.
 
-    The inverse of :func:`to_body`, by ``np.linalg.inv(T_body_base)`` (the numbers every
-    caller used before this was one function, so results are unchanged to the last bit).
+    The inverse of :func:`to_body`: vectors by the rigid inverse ``R^T (x - t)``, poses by
+    ``np.linalg.inv(T_body_base) @ x`` (bit for bit what the callers did before this was one
+    function; the obstacle demo is sensitive to the last bit of the sphere center).
 
     Args:
         T_body_base: the chain's mount, pose of {0} in {B} (4, 4).
@@ -112,9 +113,8 @@ def to_base(T_body_base: ArrayLike, x: ArrayLike, point: bool = True) -> NDArray
         The same shape as ``x``: ``R^T (x - t)`` for points, ``R^T x`` for directions,
         ``T_body_base^-1 @ x`` for poses (C-contiguous).
     """
-    _parts(T_body_base)
+    R, t = _parts(T_body_base)
     v, pose = _data(x)
-    Tinv = np.linalg.inv(np.asarray(T_body_base, dtype=np.float64))
     if pose:
-        return np.ascontiguousarray(Tinv @ v)
-    return v @ Tinv[:3, :3].T + Tinv[:3, 3] if point else v @ Tinv[:3, :3].T
+        return np.ascontiguousarray(np.linalg.inv(np.asarray(T_body_base, dtype=np.float64)) @ v)
+    return (v - t) @ R if point else v @ R
