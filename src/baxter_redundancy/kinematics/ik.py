@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics import _ik_kernels as _K
 from baxter_redundancy.kinematics.chain import DHChain, PoseFrame, as_real
+from baxter_redundancy.kinematics.transforms import to_base
 from baxter_redundancy.validate import Int, Real
 
 
@@ -222,7 +223,7 @@ def _to_base(arm: Arm, T: NDArray[np.float64], frame: str) -> NDArray[np.float64
     if frame == "base":
         return T
     if frame == "body":
-        return np.ascontiguousarray(np.linalg.inv(arm.T_body_base) @ T)
+        return to_base(arm.T_body_base, T)
     raise InputError(f"unknown frame {frame!r}; expected 'base' or 'body'")
 
 
@@ -242,10 +243,6 @@ def _seed_config(arm: Arm, seed: ArrayLike | None, N: int | None = None) -> NDAr
     else:
         q0 = arm.check(seed, check_limits=False)
         q0 = np.clip(q0, arm.lower, arm.upper)
-    if N is None:
-        if q0.shape != (arm.n,):
-            raise InputError(f"seed must be one configuration of shape ({arm.n},), got shape {q0.shape}")
-        return np.ascontiguousarray(q0)
     if q0.shape == (arm.n,):
         q0 = np.broadcast_to(q0, (N, arm.n))
     if q0.shape != (N, arm.n):
@@ -434,7 +431,12 @@ def pose_errors(
     arm: Arm, q: ArrayLike, T_target: ArrayLike, frame: Literal["base", "body"] = "base"
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Position (m) and orientation (rad) residuals of configurations (..., 7) against
-    target pose(s) (..., 4, 4), recomputed from the arm's FK (an independent check)."""
+    target pose(s) (..., 4, 4), recomputed from the arm's FK (an independent check).
+
+    Kept on purpose as a numpy reference independent of the compiled pose error
+    (:func:`baxter_redundancy.kinematics.so3.pose_error`, which the IK kernels use): the
+    tests check IK results with it, and the self-motion CSV reports its residuals.
+    """
     T = arm.fk(q, frame=frame, check_limits=False)
     Tt = as_real(T_target, "T_target")
     d = Tt[..., :3, 3] - T[..., :3, 3]
