@@ -3,9 +3,12 @@
 One step = FK, Jacobian, analytic xi (3.5), J+ (1.36), null-space projection (3.3),
 error feedback (4.3) and uniform speed scaling. Measured three ways in the same run:
 
-* ours, ``Controller.step_into`` from Python: one compiled numba kernel calling the
-  kinematics kernels of ``baxter_redundancy.kinematics._kernels``;
-* ours, the raw kernel ``control._kernels.control_step`` (no Python wrapper);
+* ours, ``Controller.step_into`` from Python: the compiled closed-form step of
+  ``control.resolvers._step`` (small kernels calling those of ``kinematics._kernels``);
+* ours, that step's compiled entry called directly (no Python wrapper), with its parameters
+  packed in one structref;
+* ours, the reference kernel ``control._kernels.control_step`` (the fused kernel the tests
+  compare against, fed by its float ``cfg`` array), called directly: the same arithmetic;
 * pinocchio (``pip install pin``): the same maths from the same DH numbers, built
   with the ``pin.Model`` API, ``forwardKinematics`` + ``computeJointJacobians`` +
   ``computeJointKinematicHessians``, and numpy for (3.5), ``np.linalg.pinv``,
@@ -15,7 +18,7 @@ And a 10 s closed-loop run at 1 kHz (10^4 steps) on the SimulatedBaxter.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_control.py [--repeat 20000]
+    .venv/bin/python benchmarks/bench_control.py [--repeat 20000] [--rounds 5] [--runs 5]
 """
 
 from __future__ import annotations
@@ -112,6 +115,7 @@ def pinocchio_step_factory(arm: br.Arm, k1: float, kp: float, ko: float):
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=20000, help="timed calls per step variant")
+    ap.add_argument("--rounds", type=int, default=5, help="alternated rounds of the step variants")
     ap.add_argument("--runs", type=int, default=5, help="repeats of the 10 s closed-loop run")
     args = ap.parse_args()
 
@@ -132,16 +136,31 @@ def main() -> None:
     prev = np.zeros(arm.n)  # the previous command: it converges during the warm-up calls
 
     print(f"machine: {machine()}")
-    print(f"one singularity-avoidance control step (k1 = {k1}, median of {args.repeat} calls):")
-    t_ours = median_ns(lambda: ctl.step_into(q, ref, out), args.repeat)
-    t_kern = median_ns(lambda: K.control_step(q, dh, tool, ref, cfg, extra, prev, out), args.repeat)
-    print(f"  ours, Controller.step_into from Python   {t_ours / 1e3:8.2f} us   (target <= 10 us)")
-    print(f"  ours, raw numba kernel call              {t_kern / 1e3:8.2f} us")
+    print(
+        f"one singularity-avoidance control step (k1 = {k1}, median of {args.rounds} alternated "
+        f"medians of {args.repeat} calls):"
+    )
+    entry, data = ctl.resolver._entry, ctl.resolver._data  # the compiled specialisation, its structref
+    variants = {
+        "ours": lambda: ctl.step_into(q, ref, out),
+        "raw": lambda: entry(q, ref, data, out),
+        "reference": lambda: K.control_step(q, dh, tool, ref, cfg, extra, prev, out),
+    }
+    rounds: dict[str, list[float]] = {k: [] for k in variants}
+    for _ in range(args.rounds):  # alternated, so that a burst of load on a shared machine hits all three
+        for k, fn in variants.items():
+            rounds[k].append(median_ns(fn, args.repeat))
+    t_ours, t_kern, t_ref = (float(np.median(rounds[k])) for k in variants)
+    print(f"  ours, Controller.step_into from Python   {t_ours / 1e3:8.2f} us   (target <= 3 us)")
+    print(f"  ours, raw compiled step call             {t_kern / 1e3:8.2f} us")
+    print(
+        f"  reference kernel control_step (cfg)      {t_ref / 1e3:8.2f} us   "
+        f"(step_into / reference: {t_ours / t_ref:.3f})"
+    )
     dls = Controller(arm, Manipulability(), k1=k1, dt=0.001, method="dls", eps=0.2)  # damping active here
     t_dls = median_ns(lambda: dls.step_into(q, ref, out), args.repeat)
-    print(
-        f"  ours, damped least squares (SVD) step    {t_dls / 1e3:8.2f} us   (lambda = {out[arm.n + K.D_LAM]:.3f})"
-    )
+    lam = out[arm.n + K.D_LAM]
+    print(f"  ours, damped least squares (SVD) step    {t_dls / 1e3:8.2f} us   (lambda = {lam:.3f})")
     try:
         import pinocchio as pin
 
@@ -166,7 +185,7 @@ def main() -> None:
     per_step = np.median(times) / res.stats["steps"] * 1e6
     print(
         f"10 s closed-loop run at 1 kHz ({res.stats['steps']} steps, SimulatedBaxter, Result): "
-        f"median {np.median(times):.3f} s of {args.runs}   (target <= 0.5 s; {per_step:.1f} us per step)"
+        f"median {np.median(times):.3f} s of {args.runs}   (target <= 0.2 s; {per_step:.1f} us per step)"
     )
 
 

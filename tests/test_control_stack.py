@@ -170,3 +170,24 @@ def test_user_objective_and_limit_give_the_compiled_command() -> None:
             r.reset()  # from rest: the acceleration and joint boxes never conflict
             r.step_into(q, ref, buf.array)
         np.testing.assert_allclose(b.array, a.array, rtol=0, atol=1e-12)
+
+
+def test_setting_params_packs_them_again_for_the_compiled_step() -> None:
+    """The step reads a structref packed from ``params``: a new StepParams takes effect."""
+    from baxter_redundancy.errors import ConfigError
+
+    r = ClosedFormResolver(ARM, PoseTask(), Manipulability(), [VelocityLimit(VMAX)], k1=20.0, dt=0.01)
+    q = ARM.pose("thesis_start") + np.array([0.1, -0.05, 0.2, -0.1, 0.15, 0.1, -0.2])  # xi not in J's rows
+    T = ARM.fk(q)
+    ref = pack_reference(T[:3, 3], T[:3, :3], [0.0, 0.05, 0.0], [0.0, 0.0, 0.0])
+    a, b = CommandBuffer(7), CommandBuffer(7)
+    r.step_into(q, ref, a.array)
+    assert a.k1 == 20.0
+    r.params = r.params._replace(k1=0.0)  # no null-space motion: the command is J+ rdot alone
+    r.reset()
+    r.step_into(q, ref, b.array)
+    assert b.k1 == 0.0
+    assert np.max(np.abs(a.qdot - b.qdot)) > 1e-6
+    np.testing.assert_allclose(ARM.jacobian(q) @ b.qdot, [0.0, 0.05, 0.0, 0.0, 0.0, 0.0], atol=1e-12)
+    with pytest.raises(ConfigError, match="params must be a StepParams, got tuple"):
+        r.params = tuple(r.params)  # type: ignore[assignment]

@@ -1,19 +1,23 @@
 """The compiled closed-form step (3.3): typed parameters and small kernels.
 
-:class:`StepParams` is a NamedTuple of floats and arrays (numba takes it as one typed argument);
-:func:`closed_form_step` runs, in order, :func:`objective_gradient`, :func:`task_velocity`
-(error feedback (4.3)), :func:`task_solve` (J+ rdot, robust), :func:`null_motion` ((I - J+ J) k1 xi
-with the bound (3.4)), :func:`joint_box` (the limits' boxes) and :func:`saturate` (saturation in
-the null space). The maths of each piece is described in :mod:`baxter_redundancy.control._kernels`,
-whose fused ``control_step`` is kept as the reference the tests compare against (same arithmetic).
+:class:`StepParams` is a NamedTuple of floats and arrays, the parameters as Python sees them;
+:func:`pack` copies its fields once into a :class:`StepData`, a numba structref with the same typed
+fields (the arrays shared, not copied), which the step takes: one pointer to unbox per call, where
+unboxing the NamedTuple's 32 fields cost about 0.9 us of a 3.6 us step. :func:`closed_form_step`
+runs, in order, :func:`objective_gradient`, :func:`task_velocity` (error feedback (4.3)),
+:func:`task_solve` (J+ rdot, robust), :func:`null_motion` ((I - J+ J) k1 xi with the bound (3.4)),
+:func:`joint_box` (the limits' boxes) and :func:`saturate` (saturation in the null space). The
+maths of each piece is described in :mod:`baxter_redundancy.control._kernels`, whose fused
+``control_step`` is kept as the reference the tests compare against (same arithmetic).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, get_type_hints
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.experimental import structref
 
 from baxter_redundancy import _numba_cache
 from baxter_redundancy.control import _kernels as _ref
@@ -86,6 +90,76 @@ class StepParams(NamedTuple):
     xi_extra: np.ndarray
     box_lo: np.ndarray
     box_hi: np.ndarray
+
+
+_2D = ("dh", "tool")  # the (n, 5) and (4, 4) tables; every other array field is a vector (n,) or (n + 1,)
+_NUMBA_TYPE = {int: types.int64, float: types.float64, bool: types.boolean}
+
+
+@structref.register
+class StepDataType(types.StructRef):
+    """The numba type of :class:`StepData`: the fields of :class:`StepParams`, typed."""
+
+    def preprocess_fields(self, fields):
+        """numba's hook: the fields' types without literal values."""
+        return tuple((name, types.unliteral(t)) for name, t in fields)
+
+
+class StepData(structref.StructRefProxy):
+    """The compiled step's parameters: a structref built by :func:`pack` (opaque from Python)."""
+
+
+STEP_DATA = StepDataType(
+    [
+        (
+            name,
+            (types.float64[:, ::1] if name in _2D else types.float64[::1])
+            if ann is np.ndarray
+            else _NUMBA_TYPE[ann],
+        )
+        for name, ann in get_type_hints(StepParams).items()
+    ]
+)
+structref.define_boxing(StepDataType, StepData)
+
+
+@njit(cache=True)
+def pack(P):  # pragma: no cover - compiled
+    """The :class:`StepData` of a :class:`StepParams` (its arrays shared: writes to ``P.prev`` are seen)."""
+    d = structref.new(STEP_DATA)
+    d.dh = P.dh
+    d.tool = P.tool
+    d.m = P.m
+    d.kp = P.kp
+    d.ko = P.ko
+    d.k1 = P.k1
+    d.k3 = P.k3
+    d.qdot_h = P.qdot_h
+    d.dls = P.dls
+    d.lam_max = P.lam_max
+    d.eps = P.eps
+    d.rcond = P.rcond
+    d.c_manip = P.c_manip
+    d.c_posture = P.c_posture
+    d.c_limits = P.c_limits
+    d.c_extra = P.c_extra
+    d.theta_r = P.theta_r
+    d.h2 = P.h2
+    d.obj_lower = P.obj_lower
+    d.obj_upper = P.obj_upper
+    d.dt = P.dt
+    d.vmax = P.vmax
+    d.amax = P.amax
+    d.lower = P.lower
+    d.upper = P.upper
+    d.margin = P.margin
+    d.brake = P.brake
+    d.sns_always = P.sns_always
+    d.prev = P.prev
+    d.xi_extra = P.xi_extra
+    d.box_lo = P.box_lo
+    d.box_hi = P.box_hi
+    return d
 
 
 @njit(cache=True, inline="always")
@@ -329,7 +403,7 @@ def closed_form_step(q, ref, P, out):  # pragma: no cover - compiled
 
     Args:
         q: joint angles (n,) (rad). ref: the packed reference (18,).
-        P: :class:`StepParams` (``P.prev`` becomes this step's command).
+        P: the :class:`StepData` of a :class:`StepParams` (``P.prev`` becomes this step's command).
         out: the command buffer, slots in :mod:`~baxter_redundancy.control.resolvers.buffer`.
     """
     P_amax = P.amax

@@ -3,7 +3,8 @@
 The built-in task (:class:`PoseTask`, :class:`PositionTask`), objectives (manipulability,
 posture, joint limits and their weighted sums) and limits (:class:`VelocityLimit`,
 :class:`AccelerationLimit`, :class:`JointPositionLimit`) are compiled into the typed
-:class:`~._step.StepParams` of one numba step: the fast path. A user :class:`Objective`
+:class:`~._step.StepParams` of one numba step (packed once into a structref, which the step
+takes as one argument): the fast path. A user :class:`Objective`
 (its :meth:`~Objective.gradient` and :meth:`~Objective.value`) or a user :class:`Limit` (its
 :meth:`~Limit.box`) is evaluated in Python before each step and handed to the same compiled
 step (the gradient added with its weight, the box intersected with the compiled ones): the
@@ -21,8 +22,7 @@ from numpy.typing import NDArray
 
 from baxter_redundancy.control.limits import AccelerationLimit, JointPositionLimit, Limit, VelocityLimit
 from baxter_redundancy.control.objective import Objective
-from baxter_redundancy.control.resolvers._step import StepParams, closed_form_step
-from baxter_redundancy.control.resolvers.buffer import N_DIAG
+from baxter_redundancy.control.resolvers._step import STEP_DATA, StepParams, closed_form_step, pack
 from baxter_redundancy.control.resolvers.resolver import Resolver
 from baxter_redundancy.control.tasks import PoseTask, PositionTask, Task
 from baxter_redundancy.errors import ConfigError, InputError
@@ -143,12 +143,22 @@ class ClosedFormResolver(Resolver):
             box_lo=-inf,
             box_hi=inf.copy(),
         )
-        q0, out0 = np.zeros(n), np.zeros(n + N_DIAG)
+        vec = typeof(np.zeros(n))
         # the compiled specialisation, called directly (no type dispatch per step)
-        self._entry = closed_form_step.compile(
-            (typeof(q0), typeof(np.zeros(18)), typeof(self.params), typeof(out0))
-        )
+        self._entry = closed_form_step.compile((vec, vec, STEP_DATA, vec))
         self.python_path = bool(self._python_parts or self._python_limits)
+
+    @property
+    def params(self) -> StepParams:
+        """The compiled step's parameters (setting them packs them again for the step)."""
+        return self._params
+
+    @params.setter
+    def params(self, value: StepParams) -> None:
+        if type(value) is not StepParams:
+            raise ConfigError(f"params must be a StepParams, got {type(value).__name__}")
+        self._params = value
+        self._data = pack(value)  # the structref the step takes: its arrays are those of value
 
     def reset(self, qdot: NDArray[np.float64] | None = None) -> None:
         if qdot is None:
@@ -179,4 +189,4 @@ class ClosedFormResolver(Resolver):
         """
         if self.python_path:
             self._python_inputs(q)
-        self._entry(q, ref, self.params, out)
+        self._entry(q, ref, self._data, out)
