@@ -34,6 +34,7 @@ Example:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -49,6 +50,8 @@ from baxter_redundancy.sim import _kernels as _k
 
 
 def _seconds(value: float, name: str) -> float:
+    if type(value) is float and 0.0 < value < math.inf:  # the per-step case, without the checks' cost
+        return value
     return positive_real(value, name, "s")  # refuses str, bool, complex, non-finite, <= 0
 
 
@@ -184,7 +187,10 @@ class SimulatedBaxter(Robot):
                 would drop an imaginary part with only a warning), or an invalid ``horizon``.
         """
         s = self._get(arm)
-        v = as_real(qdot, "qdot")  # a programming error, not a robot rejection: str, bool, complex
+        if type(qdot) is np.ndarray and qdot.dtype == np.float64:  # the loop's case, already real
+            v = qdot
+        else:
+            v = as_real(qdot, "qdot")  # a programming error, not a robot rejection: str, bool, complex
         if v.shape != s.q.shape:
             self._reject(s, arm, -1, f"command must have shape {s.q.shape}, got {v.shape}")
             return False
