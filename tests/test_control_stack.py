@@ -1,9 +1,10 @@
-"""The control stack: tasks, limits, resolvers; the compiled step against the reference kernel."""
+"""The control stack: tasks, limits, resolvers; the compiled step against the numpy reference."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from tests._reference_step import reference_step
 
 import baxter_redundancy as br
 from baxter_redundancy.control import (
@@ -14,9 +15,9 @@ from baxter_redundancy.control import (
     Posture,
     pack_reference,
 )
-from baxter_redundancy.control import _kernels as K
 from baxter_redundancy.control.limits import AccelerationLimit, JointPositionLimit, Limit, VelocityLimit
 from baxter_redundancy.control.resolvers import N_DIAG, ClosedFormResolver, CommandBuffer
+from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.tasks import PoseTask, PositionTask
 
 ARM = br.baxter.left_arm()
@@ -40,26 +41,99 @@ def _states(rng: np.random.Generator, count: int):
         yield q, ref, prev
 
 
-@pytest.mark.parametrize(
-    ("task", "method", "obj", "k1"),
-    [
-        ("pose", "pinv", Manipulability(), 20.0),
-        ("pose", "dls", JointLimits(), 1e4),
-        ("position", "pinv", Posture(ARM.pose("thesis_start")), 5.0),
-        ("pose", "pinv", Manipulability() + 0.5 * JointLimits(), 50.0),
-    ],
-)
-def test_new_step_equals_the_reference_kernel_bit_for_bit(task, method, obj, k1) -> None:
-    ctl = Controller(ARM, obj, k1=k1, dt=0.01, task=task, method=method)
-    tool = np.ascontiguousarray(ARM.chain.T_flange_tool)
-    a, b = np.empty(7 + N_DIAG), np.empty(7 + K.N_DIAG)
-    for q, ref, prev in _states(np.random.default_rng(3), 150):
-        ctl.reset(prev)
-        ctl.step_into(q, ref, a)
-        p2 = prev.copy()
-        K.control_step(q, ARM.chain.dh, tool, ref, ctl.cfg, np.zeros(7), p2, b)
-        np.testing.assert_array_equal(a, b)
-        np.testing.assert_array_equal(ctl.previous_command, p2)
+def _hard_states(rng: np.random.Generator, count: int):
+    """Random states with a fifth each near a joint limit, near the wrist and the elbow singularity."""
+    for i in range(count):
+        q = LO + (UP - LO) * rng.uniform(0.0, 1.0, 7)
+        if i % 5 == 1:
+            j = rng.integers(7)
+            q[j] = UP[j] - rng.uniform(0.0, 1e-3) if rng.random() < 0.5 else LO[j] + rng.uniform(0.0, 1e-3)
+        elif i % 5 == 2:
+            q[5] = rng.choice([-1.0, 1.0]) * 10 ** rng.uniform(-4.0, -1.0)  # wrist: s_min ~ |q[5]|
+        elif i % 5 == 3:
+            q[3] = 10 ** rng.uniform(-3.0, -0.5)  # elbow stretched
+        T = ARM.fk(q)
+        k = rng.normal(size=3)
+        K = np.cross(np.eye(3), k / np.linalg.norm(k))  # [k]x
+        th = rng.uniform(0.0, 0.05)
+        R_err = np.eye(3) + np.sin(th) * K + (1.0 - np.cos(th)) * K @ K  # Rodrigues: orientation error th
+        ref = pack_reference(
+            T[:3, 3] + rng.normal(0.0, 0.003, 3),
+            R_err @ T[:3, :3],
+            rng.normal(0.0, [0.02, 0.3, 1.0][i % 3], 3),
+            rng.normal(0.0, 0.2, 3),
+        )
+        prev = rng.normal(0.0, 1.0, 7) * VMAX * rng.choice([0.0, 0.01, 0.3, 1.0])
+        yield q, ref, prev
+
+
+def _setups():
+    amax = VMAX / 0.25
+    for task, method, obj, k1, bound in [
+        ("pose", "pinv", Manipulability(), 20.0, None),
+        ("pose", "dls", JointLimits(), 1e4, None),
+        ("position", "pinv", Posture(ARM.pose("thesis_start")), 5.0, None),
+        ("pose", "pinv", Manipulability() + 0.5 * JointLimits(), 1e6, None),
+        ("position", "dls", Manipulability(), 1e6, (0.5, 0.3)),
+        ("pose", "pinv", Manipulability(), 50.0, (0.9, 1.0)),
+    ]:
+        yield Controller(ARM, obj, k1=k1, dt=0.01, task=task, method=method, gain_bound=bound).resolver
+    limits = [VelocityLimit(VMAX), AccelerationLimit(amax), JointPositionLimit(LO, UP, 1e-3, amax)]
+    yield ClosedFormResolver(ARM, PoseTask(), Manipulability(), limits, k1=100.0, sns_always=True)
+    yield ClosedFormResolver(  # a Python objective and limit: xi_extra and the box from Python
+        ARM, PoseTask(), PyManipulability(), [*limits[:2], PyJointPosition()], k1=30.0, method="dls"
+    )
+
+
+def _matches(a: np.ndarray, ref, P, n: int = 7) -> bool:
+    """The compiled output a equals the numpy reference to rounding (1e-12 relative).
+
+    The command's rounding grows with the condition of the task matrices solved (J and the reduced
+    ones of the saturation); the task scale ``(hi - b) / a`` and the null factor beta
+    ``(hi - t) / nul`` carry errors d in a, b and t as d (1 + s) / |a| and d / |nul| (with the
+    null motion's rounding, that of k1 xi); the errors' norms are
+    known to 1e-15 absolute (a difference of poses).
+    """
+    eps = np.finfo(float).eps
+    out, tol, d_nul = ref.out, max(1e-12, 4.0 * eps * ref.cond) * ref.size, 4.0 * eps * ref.k1_xi
+    d = a[n:] - out[n:]
+    return bool(
+        np.all(np.abs(a[:n] - out[:n]) <= tol)
+        and all(abs(d[k]) <= 1e-12 * abs(out[n + k]) for k in (B.W, B.P, B.LAM))
+        and all(abs(d[k]) <= 1e-12 * abs(out[n + k]) + 1e-15 for k in (B.EP, B.EO))  # |p* - p|, |log(R* R^T)|
+        and abs(d[B.K1]) <= 1e-12 * ref.k1_capped + (tol + d_nul) * ref.k1_capped / ref.nul_crit
+        and abs(d[B.SCALE]) <= 1e-12 + (tol + d_nul) * (1.0 + out[n + B.SCALE]) / ref.a_crit
+        and all(d[k] == 0.0 for k in (B.SING, B.CLAMPED, B.FALLBACK, B.ACCEL))
+    )
+
+
+@pytest.mark.parametrize("setup", range(8))
+def test_the_compiled_step_equals_the_numpy_reference(setup: int) -> None:
+    """The compiled step against tests/_reference_step.py: the command and every diagnostic.
+
+    Where a decision is within rounding of its threshold, the compiled step may take either
+    branch: the command on a bound of its box (the null motion scaled into the room the task
+    leaves puts it there), a task scale at 1; the reference gives both (``slack = +-1e-9``) and
+    the compiled step must equal one. States with other near-ties (two joints equally critical,
+    equal scales, the exact/damped switch) are left out: they must be rare.
+    """
+    resolver = list(_setups())[setup]
+    a = np.empty(7 + N_DIAG)
+    compared, branches = 0, {True: 0, False: 0}
+    states = list(_hard_states(np.random.default_rng(40 + setup), 100))
+    for q, ref, prev in states:
+        resolver.reset(prev)
+        resolver.step_into(q, ref, a)
+        refs = [reference_step(resolver.params, ARM, q, ref, prev, slack) for slack in (0.0, 1e-9, -1e-9)]
+        if refs[0].ties:
+            continue
+        compared += 1
+        ok = [_matches(a, r, resolver.params) for r in refs]
+        assert any(ok), (q, prev, a, refs[0].out)
+        branches[ok[0]] += 1
+    assert compared >= 95, compared
+    assert branches[True] >= 80, branches  # most states are far from any tie
+    np.testing.assert_array_equal(resolver.params.prev, a[:7])  # the command is the next previous
 
 
 def test_sns_always_gives_the_fast_paths_command() -> None:
