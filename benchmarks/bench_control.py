@@ -1,14 +1,12 @@
 """Benchmark of the singularity-avoidance control step and of a closed-loop run.
 
 One step = FK, Jacobian, analytic xi (3.5), J+ (1.36), null-space projection (3.3),
-error feedback (4.3) and uniform speed scaling. Measured three ways in the same run:
+error feedback (4.3) and uniform speed scaling. Measured in the same run:
 
 * ours, ``Controller.step_into`` from Python: the compiled closed-form step of
   ``control.resolvers._step`` (small kernels calling those of ``kinematics._kernels``);
 * ours, that step's compiled entry called directly (no Python wrapper), with its parameters
   packed in one structref;
-* ours, the reference kernel ``control._kernels.control_step`` (the fused kernel the tests
-  compare against, fed by its float ``cfg`` array), called directly: the same arithmetic;
 * pinocchio (``pip install pin``): the same maths from the same DH numbers, built
   with the ``pin.Model`` API, ``forwardKinematics`` + ``computeJointJacobians`` +
   ``computeJointKinematicHessians``, and numpy for (3.5), ``np.linalg.pinv``,
@@ -32,7 +30,7 @@ import numpy as np
 
 import baxter_redundancy as br
 from baxter_redundancy.control import Controller, Manipulability, pack_reference
-from baxter_redundancy.control import _kernels as K
+from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.loop import Line, run
 from baxter_redundancy.sim import SimulatedBaxter
 
@@ -125,15 +123,8 @@ def main() -> None:
     ref = pack_reference(T[:3, 3] + [0.001, -0.002, 0.001], T[:3, :3], [0.0, 0.1, 0.0], [0.0, 0.0, 0.05])
     k1 = 20.0
     ctl = Controller(arm, Manipulability(), k1=k1, dt=0.001)
-    out = np.empty(arm.n + K.N_DIAG)
-    dh, tool, cfg, extra = (
-        arm.chain.dh,
-        np.ascontiguousarray(arm.chain.T_flange_tool),
-        ctl.cfg,
-        np.zeros(arm.n),
-    )
+    out = np.empty(arm.n + B.N_DIAG)
     q = np.ascontiguousarray(q)
-    prev = np.zeros(arm.n)  # the previous command: it converges during the warm-up calls
 
     print(f"machine: {machine()}")
     print(
@@ -144,22 +135,17 @@ def main() -> None:
     variants = {
         "ours": lambda: ctl.step_into(q, ref, out),
         "raw": lambda: entry(q, ref, data, out),
-        "reference": lambda: K.control_step(q, dh, tool, ref, cfg, extra, prev, out),
     }
     rounds: dict[str, list[float]] = {k: [] for k in variants}
-    for _ in range(args.rounds):  # alternated, so that a burst of load on a shared machine hits all three
+    for _ in range(args.rounds):  # alternated, so that a burst of load on a shared machine hits both
         for k, fn in variants.items():
             rounds[k].append(median_ns(fn, args.repeat))
-    t_ours, t_kern, t_ref = (float(np.median(rounds[k])) for k in variants)
+    t_ours, t_kern = (float(np.median(rounds[k])) for k in variants)
     print(f"  ours, Controller.step_into from Python   {t_ours / 1e3:8.2f} us   (target <= 3 us)")
     print(f"  ours, raw compiled step call             {t_kern / 1e3:8.2f} us")
-    print(
-        f"  reference kernel control_step (cfg)      {t_ref / 1e3:8.2f} us   "
-        f"(step_into / reference: {t_ours / t_ref:.3f})"
-    )
     dls = Controller(arm, Manipulability(), k1=k1, dt=0.001, method="dls", eps=0.2)  # damping active here
     t_dls = median_ns(lambda: dls.step_into(q, ref, out), args.repeat)
-    lam = out[arm.n + K.D_LAM]
+    lam = out[arm.n + B.LAM]
     print(f"  ours, damped least squares (SVD) step    {t_dls / 1e3:8.2f} us   (lambda = {lam:.3f})")
     try:
         import pinocchio as pin

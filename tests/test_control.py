@@ -25,7 +25,6 @@ from baxter_redundancy.control import (
     so3_log,
     uniform_scale,
 )
-from baxter_redundancy.control import _kernels as K
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.testing import check_objective
 
@@ -368,11 +367,6 @@ def test_objective_validation() -> None:
         Controller(ARM, Posture(np.zeros(3)))
     with pytest.raises(InputError):
         WeightedSum([(1.0, "manipulability")])  # type: ignore[list-item]
-
-
-def test_cfg_layout_is_complete() -> None:
-    assert K.cfg_size(7) == K.HEADER + 42
-    assert Controller(ARM).cfg.shape == (K.cfg_size(7),)
 
 
 @pytest.mark.parametrize(

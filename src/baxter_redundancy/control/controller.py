@@ -22,7 +22,6 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.control import _kernels as K
 from baxter_redundancy.control.limits import AccelerationLimit, JointPositionLimit, VelocityLimit
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.params import DT, ControllerParams
@@ -174,7 +173,6 @@ class Controller:
                     f"max_acceleration must be one number or {n} numbers (rad/s^2), got {max_acceleration!r}"
                 ) from None
         self.max_acceleration = amax
-        self.cfg = self._build_cfg()
         limits = [
             VelocityLimit(self.speed_limits),
             AccelerationLimit(amax),
@@ -217,39 +215,6 @@ class Controller:
     def previous_command(self) -> NDArray[np.float64]:
         """The last command (n,) (rad/s), a copy."""
         return self._prev.copy()
-
-    def _build_cfg(self) -> NDArray[np.float64]:
-        """The parameters of the reference kernel ``_kernels.control_step`` (tests compare against it)."""
-        arm, n = self.arm, self.arm.n
-        cfg = np.zeros(K.cfg_size(n))
-        cfg[K.DT], cfg[K.KP], cfg[K.KO], cfg[K.K1] = self.dt, self.kp, self.ko, self.k1
-        if self.gain_bound is not None:
-            cfg[K.K3], cfg[K.QDH] = self.gain_bound
-        cfg[K.METHOD] = 1.0 if self.method == "dls" else 0.0
-        cfg[K.LAM_MAX], cfg[K.EPS] = self.lam_max, self.eps
-        cfg[K.TASK_M] = 6.0 if self.task == "pose" else 3.0
-        cfg[K.MARGIN], cfg[K.RCOND] = self.margin, self.rcond
-        o = K.HEADER
-        cfg[o : o + n] = arm.lower
-        cfg[o + n : o + 2 * n] = arm.upper
-        cfg[o + 2 * n : o + 3 * n] = self.speed_limits
-        cfg[o + 4 * n : o + 5 * n] = 1.0
-        cfg[o + 5 * n : o + 6 * n] = self.max_acceleration
-        obj = self.objective
-        if obj is not None:
-            t = obj.terms()
-            cfg[K.C_MANIP], cfg[K.C_POSTURE], cfg[K.C_LIMITS], cfg[K.C_EXTRA] = (
-                t.manipulability,
-                t.posture,
-                t.limits,
-                t.extra,
-            )
-            if t.theta_r is not None:
-                if t.theta_r.shape != (n,):
-                    raise ConfigError(f"theta_r must have {n} joint angles, got shape {t.theta_r.shape}")
-                cfg[o + 3 * n : o + 4 * n] = t.theta_r
-                cfg[o + 4 * n : o + 5 * n] = t.h2
-        return cfg
 
     def step(self, q: ArrayLike, ref: ArrayLike) -> Command:
         """Validate q and ref and return the :class:`Command` of one step."""

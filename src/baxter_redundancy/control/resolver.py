@@ -1,8 +1,8 @@
 """Velocity-level redundancy resolution in numpy: thesis (1.36), (3.3), (3.4).
 
 These are the readable reference functions (any task dimension m <= n, batched
-where noted). The controller runs the same maths fused into one compiled step
-(:mod:`._kernels`); the tests check one against the other.
+where noted). The controller runs the same maths in one compiled step
+(:mod:`.resolvers._step`); the tests check the step against a numpy reference of it.
 
 Example:
     >>> import numpy as np

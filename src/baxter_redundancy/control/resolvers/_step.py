@@ -7,8 +7,8 @@ unboxing the NamedTuple's 32 fields cost about 0.9 us of a 3.6 us step. :func:`c
 runs, in order, :func:`objective_gradient`, :func:`task_velocity` (error feedback (4.3)),
 :func:`task_solve` (J+ rdot, robust), :func:`null_motion` ((I - J+ J) k1 xi with the bound (3.4)),
 :func:`joint_box` (the limits' boxes) and :func:`saturate` (saturation in the null space). The
-maths of each piece is described in :mod:`baxter_redundancy.control._kernels`, whose fused
-``control_step`` is kept as the reference the tests compare against (same arithmetic).
+maths of each piece is described in :mod:`._linalg` (the small shared kernels); the tests
+compare the whole step with a numpy reference (``tests/_reference_step.py``).
 """
 
 from __future__ import annotations
@@ -20,9 +20,15 @@ from numba import njit, types
 from numba.experimental import structref
 
 from baxter_redundancy import _numba_cache
-from baxter_redundancy.control import _kernels as _ref
-from baxter_redundancy.control._kernels import fits_unscaled, project_null, reorthonormalise, sns, svd_solve
+from baxter_redundancy.control.resolvers import _linalg
 from baxter_redundancy.control.resolvers import buffer as B
+from baxter_redundancy.control.resolvers._linalg import (
+    fits_unscaled,
+    project_null,
+    reorthonormalise,
+    sns,
+    svd_solve,
+)
 from baxter_redundancy.kinematics import _kernels, _so3
 from baxter_redundancy.kinematics._kernels import (
     frames_one,
@@ -34,7 +40,7 @@ from baxter_redundancy.kinematics._kernels import (
 )
 from baxter_redundancy.kinematics._so3 import so3_log
 
-_numba_cache.drop_stale(__file__, _kernels, _so3, _ref)
+_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg)
 
 
 class StepParams(NamedTuple):
