@@ -78,26 +78,31 @@ def test_ik_refuses_non_finite_target(left: br.Arm) -> None:
         left.ik(T)
 
 
-def test_ik_many_chunking_gives_the_same_answers(left: br.Arm) -> None:
-    """The Python-level rounds of ik_many (interruptible) equal one call of the old kernel."""
+def test_ik_many_chunking_gives_the_same_answers(left: br.Arm, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The Python-level rounds of ik_many (interruptible) equal one round with every attempt."""
     from baxter_redundancy.kinematics import _ik_kernels as K
+    from baxter_redundancy.kinematics import ik as ik_module
+    from baxter_redundancy.kinematics.ik import _seed_int
 
     rng = np.random.default_rng(3)
     Ts = left.fk(rng.uniform(left.lower, left.upper, (40, 7)))
     Ts[:5, 0, 3] += 2.0  # unreachable: all restarts used
+    monkeypatch.setattr(ik_module, "_MANY_WORK", 25)  # slices of 25 targets, one attempt a round
     R = ik_many(left, Ts, rng=11, max_restarts=30)
     c = left.chain
     Q0 = np.ascontiguousarray(np.broadcast_to(0.5 * (left.lower + left.upper), (40, 7)))
     Qb, infos, ok = Q0.copy(), np.zeros((40, K.INFO_SIZE)), np.zeros(40, dtype=bool)
-    from baxter_redundancy.kinematics.ik import _seed_int
-
-    K.solve_many(
-        Ts, Q0, True, c.dh, c.T_flange_tool, c.lower, c.upper, False, 1e-6, 1e-6, 25, 31, 2.0,
-        _seed_int(11), Qb, infos, ok,
+    states = np.empty(40, dtype=np.uint64)
+    K.init_many(_seed_int(11), states, infos, ok)
+    left_over = K.solve_many_chunk(
+        Ts, Q0, True, c.dh, c.T_flange_tool, c.lower, c.upper, False, 1e-6, 1e-6, 25, 31, 31, 2.0,
+        states, Qb, infos, ok,
     )  # fmt: skip
+    assert left_over == 0
     np.testing.assert_array_equal(R.success, ok)
     np.testing.assert_array_equal(R.q, Qb)
     np.testing.assert_array_equal(R.restarts, infos[:, K.INFO_ATTEMPTS] - 1)
+    assert not R.success[:5].any() and np.all(R.restarts[:5] == 30)
 
 
 @pytest.mark.parametrize(

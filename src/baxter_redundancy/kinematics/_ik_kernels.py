@@ -263,57 +263,6 @@ def solve_one(
     return False
 
 
-@njit(cache=True, parallel=True)
-def solve_many(
-    Tts,
-    Q0,
-    use_q0,
-    dh,
-    tool,
-    lower,
-    upper,
-    position_only,
-    tol_p,
-    tol_r,
-    max_iter,
-    max_attempts,
-    max_step,
-    seed,
-    Q_best,
-    infos,
-    ok,
-):  # pragma: no cover - compiled
-    """:func:`solve_one` for targets ``Tts`` (N, 4, 4) from seeds ``Q0`` (N, n), in parallel.
-
-    Target ``k`` draws its restarts from stream ``k`` of ``seed``, so the result
-    does not depend on the number of threads.
-    """
-    N = Tts.shape[0]
-    for k in prange(N):
-        state = np.empty(1, dtype=np.uint64)
-        stream_state(seed, k, state)
-        infos[k, :] = 0.0
-        infos[k, INFO_COST] = np.inf
-        ok[k] = solve_one(
-            Tts[k],
-            Q0[k],
-            use_q0,
-            dh,
-            tool,
-            lower,
-            upper,
-            position_only,
-            tol_p,
-            tol_r,
-            max_iter,
-            max_attempts,
-            max_step,
-            state,
-            Q_best[k],
-            infos[k],
-        )
-
-
 @njit(cache=True)
 def init_many(seed, states, infos, ok):  # pragma: no cover - compiled
     """Prepare :func:`solve_many_chunk`: stream ``k`` of ``seed`` in ``states[k]``, empty infos."""
@@ -348,8 +297,8 @@ def solve_many_chunk(
     """Up to ``chunk`` more attempts for each unsolved target of ``Tts`` (N, 4, 4), in parallel.
 
     Called repeatedly (from Python, so that Ctrl-C is seen between calls) after
-    :func:`init_many`; target ``k`` continues its own stream ``states[k]``, so the answers
-    equal those of :func:`solve_many` and do not depend on the thread count.
+    :func:`init_many`; target ``k`` continues its own stream ``states[k]`` (stream ``k`` of
+    the seed), so the answers do not depend on the chunk size nor on the thread count.
     Returns the number of targets still unsolved with attempts left.
     """
     N = Tts.shape[0]

@@ -389,7 +389,7 @@ def ik_many(
     _K.init_many(_seed_int(rng), states, infos, ok)
     # Slices of targets and rounds of a few attempts each, so that one compiled call
     # does at most ~_MANY_WORK attempts and Ctrl-C is seen between calls; the answers
-    # equal one call of solve_many (each target continues its own random stream).
+    # equal one round with every attempt (each target continues its own random stream).
     step = max(1, min(N, _MANY_WORK))
     for lo in range(0, N, step):
         sl = slice(lo, min(N, lo + step))
