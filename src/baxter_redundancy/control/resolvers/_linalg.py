@@ -86,6 +86,27 @@ def project_null(Qr, x, out):  # pragma: no cover - compiled
             out[c] -= s * Qr[k, c]
 
 
+@njit(cache=True, inline="always")
+def damping2(smin, lam_max, eps):  # pragma: no cover - compiled
+    """lambda^2 of the adaptive damping: 0 while s_min >= eps (or lam_max <= 0), then
+    (1 - (s_min / eps)^2) lam_max^2."""
+    if lam_max > 0.0 and smin < eps:
+        r = smin / eps
+        return (1.0 - r * r) * lam_max * lam_max
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def inverse_gain(sk, lam2, smax, rcond):  # pragma: no cover - compiled
+    """The factor of singular value ``sk`` in J+_lambda: sk / (sk^2 + lambda^2) when damped,
+    else 1 / sk, or 0 for a value below rcond s_max (truncated pseudo-inverse)."""
+    if lam2 > 0.0:
+        return sk / (sk * sk + lam2)
+    if sk > rcond * smax and sk > 0.0:
+        return 1.0 / sk
+    return 0.0
+
+
 @njit(cache=True)
 def svd_solve(J, rdot, lam_max, eps, rcond, out):  # pragma: no cover - compiled
     """out = J+_lambda rdot from the SVD of J (m, n), m <= n. Returns (lambda, s_min).
@@ -97,20 +118,11 @@ def svd_solve(J, rdot, lam_max, eps, rcond, out):  # pragma: no cover - compiled
     U, s, Vt = np.linalg.svd(J)
     smin = s[m - 1]
     smax = s[0]
-    lam2 = 0.0
-    if lam_max > 0.0 and smin < eps:
-        r = smin / eps
-        lam2 = (1.0 - r * r) * lam_max * lam_max
+    lam2 = damping2(smin, lam_max, eps)
     for c in range(n):
         out[c] = 0.0
     for k in range(m):
-        sk = s[k]
-        if lam2 > 0.0:
-            g = sk / (sk * sk + lam2)
-        elif sk > rcond * smax and sk > 0.0:
-            g = 1.0 / sk
-        else:
-            g = 0.0
+        g = inverse_gain(s[k], lam2, smax, rcond)
         if g == 0.0:
             continue
         t = 0.0
@@ -132,21 +144,12 @@ def svd_solve2(J, r1, r2, lam_max, eps, rcond, o1, o2):  # pragma: no cover - co
     U, s, Vt = np.linalg.svd(J)
     smin = s[m - 1]
     smax = s[0]
-    lam2 = 0.0
-    if lam_max > 0.0 and smin < eps:
-        r = smin / eps
-        lam2 = (1.0 - r * r) * lam_max * lam_max
+    lam2 = damping2(smin, lam_max, eps)
     for c in range(n):
         o1[c] = 0.0
         o2[c] = 0.0
     for k in range(m):
-        sk = s[k]
-        if lam2 > 0.0:
-            g = sk / (sk * sk + lam2)
-        elif sk > rcond * smax and sk > 0.0:
-            g = 1.0 / sk
-        else:
-            g = 0.0
+        g = inverse_gain(s[k], lam2, smax, rcond)
         if g == 0.0:
             continue
         t1 = 0.0
