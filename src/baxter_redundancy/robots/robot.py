@@ -8,6 +8,7 @@ can implement the same three methods.
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import NamedTuple
 
@@ -34,6 +35,8 @@ def positive_real(
     Raises:
         InputError (or ``error``, a subclass of the package's errors): naming ``name`` and the value.
     """
+    if type(value) is float and 0.0 < value < math.inf:  # the common, per-step case: nothing to refuse
+        return value
     try:
         a = as_real(value, name)  # type: ignore[arg-type]
     except InputError as exc:

@@ -34,7 +34,6 @@ Example:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 import numpy as np
@@ -50,8 +49,6 @@ from baxter_redundancy.sim import _kernels as _k
 
 
 def _seconds(value: float, name: str) -> float:
-    if type(value) is float and 0.0 < value < math.inf:  # the per-step case, without the checks' cost
-        return value
     return positive_real(value, name, "s")  # refuses str, bool, complex, non-finite, <= 0
 
 
