@@ -27,7 +27,7 @@ Example:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -168,281 +168,348 @@ def run(
         InputError: a duration that is not positive or shorter than dt, more than
             :data:`MAX_STEPS` steps, ``record_every`` below 1 or a tolerance not positive.
     """
-    dt = controller.dt
-    T_run = trajectory.duration if duration is None else positive_real(duration, "duration", "s")
-    if T_run < dt:
-        raise InputError(f"duration {T_run:g} s is shorter than dt {dt:g} s: the run would have no step")
-    if isinstance(record_every, bool) or not isinstance(record_every, int | np.integer) or record_every < 1:
-        raise InputError(f"record_every must be an integer >= 1, got {record_every!r}")
-    position_tolerance = positive_real(position_tolerance, "position_tolerance", "m", allow_inf=True)
-    orientation_tolerance = positive_real(
-        orientation_tolerance, "orientation_tolerance", "rad", allow_inf=True
-    )
-    steps = round(T_run / dt)
-    if steps > MAX_STEPS:
-        raise InputError(f"duration / dt = {T_run:g} / {dt:g} = {steps} steps; at most {MAX_STEPS} allowed")
-    if isinstance(keep, bool) or not isinstance(keep, int | np.integer) or keep < 2:
-        raise InputError(f"keep must be an integer >= 2, got {keep!r}")
-    record_every = int(record_every)
-    arm = controller.arm
-    n = arm.n
-    pose_task = controller.task == "pose"
-    tol_p, tol_o = float(position_tolerance), float(orientation_tolerance) if pose_task else math.inf
-    nrec = steps // record_every + 1 + (1 if steps % record_every else 0)
-    stride = 1 if sink is None else max(1, -(-nrec // keep))  # samples kept in memory: every stride-th
-
-    chunk = 4096  # the reference is sampled chunk by chunk: memory stays flat for long runs
-    ref = trajectory.sample(np.arange(0, min(chunk, steps + 1)) * dt).packed()  # (chunk, 18)
-    k0 = 0
-    B = min(_BLOCK, nrec)
-    Kb = np.empty(B, dtype=np.int64)  # step index of each buffered sample
-    Qb = np.empty((B, n))
-    QCb = np.zeros((B, n))  # commanded
-    QXb = np.zeros((B, n))  # executed
-    Db = np.empty((B, S.N_DIAG))
-    nb = 0  # samples in the buffer
-    i_rec = 0  # index of the next recorded sample
-    post = _Post(arm, controller, trajectory, obstacle_distance, name, sink, stride, nrec)
-
-    out = np.empty(n + S.N_DIAG)
-    n_events0 = len(robot.events)
-    own_events: list[Event] = []
-    positions = getattr(robot, "joint_positions", None)
-    send = robot.command_velocity
-    state = robot.joint_state
-    kw = {"horizon": dt} if positions is not None else {}  # SimulatedBaxter: check one step ahead
-    advance = robot.step
-    step_into = controller.step_into
-    ep_max = eo_max = 0.0
-    w_min = np.inf
-    scaled = svd_steps = rejected = lost_steps = 0
-    clamped_steps = accel_steps = infeasible_steps = 0
-    infeasible = False
-    feasible_for = 0
-    settle = max(1, round(0.1 / dt))
-    i_lost = -1  # index in own_events of the current loss's event
-    reset = getattr(controller, "reset", None)
-    if reset is not None:  # the acceleration bound starts from the robot's executed velocity
-        reset(state(arm_name).velocity)
-    lost = False
-    reason: str | None = None
-    t_lost: float | None = None
-    last_reject = -(10**18)
-    recent = max(1, round(0.2 / dt))  # a rejection within the last 0.2 s explains a loss
-    every = max(1, steps // 100)
-    amax = getattr(controller, "max_acceleration", None)
-    k_end = steps  # the final, measured sample; a braking phase moves it later
-    v_stop = np.zeros(n)
-    n_stop = 0
-    k = -1
-    while True:
-        k += 1
-        q = positions(arm_name) if positions is not None else state(arm_name).position
-        if k - k0 == len(ref):
-            k0 = k
-            ref = trajectory.sample(np.arange(k0, k0 + chunk) * dt).packed()  # holds after the end
-        step_into(q, ref[k - k0], out)
-        if k == steps:
-            q_task_end = np.array(q)
-        if k == steps and stop and amax is not None:
-            # brake from what the robot executed, each joint at its bound: n_stop steps
-            v_stop = np.array(state(arm_name).velocity, dtype=np.float64)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                t_stop = float(np.max(np.where(v_stop != 0.0, np.abs(v_stop) / np.asarray(amax), 0.0)))
-            n_stop = math.ceil(t_stop / dt * (1.0 - 1e-12)) if math.isfinite(t_stop) else 0
-            if n_stop > 1:
-                k_end = steps + n_stop
-                post.nrec = nrec + n_stop
-            else:
-                n_stop = 0
-        if n_stop and k >= steps:
-            # each joint brakes at its own bound: the shortest stop, so a joint that the joint
-            # boxes let approach a limit still stops before it (a uniform scaling would not)
-            dv = np.asarray(amax) * dt * (k - steps + 1)
-            out[:n] = np.sign(v_stop) * np.maximum(np.abs(v_stop) - dv, 0.0)
-            if reset is not None:
-                reset(out[:n])
-        # the task ends at the duration: the braking after it is not scored as tracking
-        task_k = k <= steps
-        ep = out[n + S.EP] if task_k else 0.0
-        eo = out[n + S.EO] if task_k else 0.0
-        if ep > ep_max:
-            ep_max = ep
-        if eo > eo_max:
-            eo_max = eo
-        if task_k and out[n + S.W] < w_min:
-            w_min = out[n + S.W]
-        if ep > tol_p or eo > tol_o:
-            lost_steps += 1
-            if not lost:
-                lost = True
-                why, detail = diagnose(
-                    arm,
-                    np.array(q),
-                    ref[k - k0, :3],
-                    out[n + S.SCALE],
-                    k - last_reject <= recent,
-                    bool(out[n + S.ACCEL]),
-                    bool(out[n + S.FALLBACK]),
-                )
-                reason = why  # the latest loss: the one in force at the end, if any
-                if t_lost is None:
-                    t_lost = k * dt
-                i_lost = len(own_events)
-                own_events.append(
-                    Event(
-                        k * dt,
-                        arm_name,
-                        "tracking_lost",
-                        -1,
-                        f"{why}: position error {ep:.4g} m (tolerance {tol_p:g} m), orientation error "
-                        f"{eo:.4g} rad (tolerance {tol_o:g} rad); {detail}",
-                    )
-                )
-            elif reason == "acceleration" and not out[n + S.ACCEL]:
-                # the start-up lag is over but the task is still missed: say what holds it now
-                why, detail = diagnose(
-                    arm,
-                    np.array(q),
-                    ref[k - k0, :3],
-                    out[n + S.SCALE],
-                    k - last_reject <= recent,
-                    False,
-                    bool(out[n + S.FALLBACK]),
-                )
-                if why != "tracking":
-                    reason = why
-                    e0 = own_events[i_lost]
-                    own_events[i_lost] = e0._replace(
-                        detail=f"{why}: {e0.detail.partition(': ')[2]}; at t = {k * dt:g} s still lost: {detail}"
-                    )
-        elif lost and task_k and ep < RECOVER_FRACTION * tol_p and eo < RECOVER_FRACTION * tol_o:
-            lost = False
-            own_events.append(
-                Event(
-                    k * dt,
-                    arm_name,
-                    "tracking_recovered",
-                    -1,
-                    f"position error {ep:.4g} m, orientation error {eo:.4g} rad: back within tolerance",
-                )
-            )
-        is_rec = k % record_every == 0 or k >= steps  # every braking step is recorded
-        if is_rec:
-            Kb[nb] = k
-            Qb[nb] = q
-            Db[nb] = out[n:]
-        if k == k_end:  # the final sample: measured, not commanded
-            q_final = np.array(q)
-            QCb[nb] = 0.0
-            QXb[nb] = 0.0
-            nb += 1
-            break
-        if k < steps:  # the controller's diagnostics of commanded task steps (not the braking)
-            if out[n + S.SCALE] < 1.0:
-                scaled += 1
-            if out[n + S.SING]:
-                svd_steps += 1
-            if out[n + S.CLAMPED] > 0:
-                clamped_steps += 1
-            if out[n + S.ACCEL]:
-                accel_steps += 1
-        if out[n + S.FALLBACK] and k < steps:
-            infeasible_steps += 1
-            if not infeasible:
-                infeasible = True
-                own_events.append(
-                    Event(
-                        k * dt,
-                        arm_name,
-                        "task_infeasible",
-                        -1,
-                        "the task direction cannot be kept within the joint position, speed and "
-                        f"acceleration limits ({int(out[n + S.CLAMPED])} joint(s) clamped at a bound); "
-                        "the command realises what the free joints can",
-                    )
-                )
-            feasible_for = 0
-        elif infeasible and k < steps:
-            feasible_for += 1
-            if feasible_for >= settle:  # hysteresis: feasible again for 0.1 s
-                infeasible = False
-                own_events.append(
-                    Event(k * dt, arm_name, "task_feasible", -1, "the task direction is kept again")
-                )
-        n_ev = len(robot.events)
-        accepted = send(arm_name, out[:n], **kw)
-        if not accepted:
-            rejected += 1
-            last_reject = k
+    loop = _ArmLoop(
+        robot, arm_name, controller, trajectory, duration, record_every, obstacle_distance, name, meta,
+        seed, progress, position_tolerance, orientation_tolerance, sink, keep, stop,
+    )  # fmt: skip
+    advance, dt = robot.step, loop.dt
+    for _ in loop.steps():  # each step's command has been sent: let the robot execute it
         advance(dt)
-        if reset is not None and (not accepted or len(robot.events) != n_ev):
-            reset(state(arm_name).velocity)  # the next change is bounded from what was executed
-        if is_rec:
-            QCb[nb] = out[:n]
-            # what the robot executed (0 if rejected or timed out): its joint state after the step.
-            # SimulatedBaxter executes an accepted command exactly unless it records an event
-            # (capped, rejected, timed out), so there the state is read only when one was recorded.
-            if positions is None or not accepted or len(robot.events) != n_ev:
-                QXb[nb] = state(arm_name).velocity
-            else:
-                QXb[nb] = out[:n]
-            nb += 1
-            i_rec += 1
-            if nb == B:
-                post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb])
-                nb = 0
-        if progress is not None and k % every == 0:
-            progress(min(k, steps), steps)
-    if nb:
-        post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb])
-    if progress is not None:
-        progress(steps, steps)
+    assert loop.result is not None
+    return loop.result
 
-    robot_events = [e for e in robot.events[n_events0:] if e.arm == arm_name]
-    events = sorted(robot_events + own_events, key=lambda e: e.t)  # stable: robot events first at a tie
-    stats: dict[str, Any] = {
-        "steps": steps,
-        "stop_steps": n_stop,
-        "stop_time_s": n_stop * dt,
-        "stop_distance_m": float(
-            np.linalg.norm(
-                arm.fk(q_final, check_limits=False)[:3, 3] - arm.fk(q_task_end, check_limits=False)[:3, 3]
+
+class _ArmLoop:
+    """One arm's share of the loop: the checked arguments, then :meth:`steps`, a generator.
+
+    The generator reads the state, computes and sends the command, and yields: the caller then
+    advances the robot (once for all the arms it drives) and resumes it, which records what was
+    executed. Its locals stay fast locals, so one arm costs what the single loop always did.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        arm_name: str,
+        controller: Controller,
+        trajectory: Trajectory,
+        duration: float | None,
+        record_every: int,
+        obstacle_distance: DistanceFn | None,
+        name: str,
+        meta: dict[str, Any] | None,
+        seed: int,
+        progress: Callable[[int, int], None] | None,
+        position_tolerance: float,
+        orientation_tolerance: float,
+        sink: Sink | None,
+        keep: int,
+        stop: bool,
+        other: str | None = None,
+        live_reference: Callable[[int], NDArray[np.float64]] | None = None,
+    ) -> None:
+        dt = controller.dt
+        T_run = trajectory.duration if duration is None else positive_real(duration, "duration", "s")
+        if T_run < dt:
+            raise InputError(f"duration {T_run:g} s is shorter than dt {dt:g} s: the run would have no step")
+        if (
+            isinstance(record_every, bool)
+            or not isinstance(record_every, int | np.integer)
+            or record_every < 1
+        ):
+            raise InputError(f"record_every must be an integer >= 1, got {record_every!r}")
+        position_tolerance = positive_real(position_tolerance, "position_tolerance", "m", allow_inf=True)
+        orientation_tolerance = positive_real(
+            orientation_tolerance, "orientation_tolerance", "rad", allow_inf=True
+        )
+        steps = round(T_run / dt)
+        if steps > MAX_STEPS:
+            raise InputError(
+                f"duration / dt = {T_run:g} / {dt:g} = {steps} steps; at most {MAX_STEPS} allowed"
             )
-        ),
-        "dt": dt,
-        "max_position_error_m": float(ep_max),
-        "max_orientation_error_rad": float(eo_max),
-        "min_w": float(w_min),
-        "min_sigma": post.smin_min,
-        "max_condition_number": post.cond_max,
-        "scaled_steps": scaled,
-        "svd_branch_steps": svd_steps,
-        "rejected_commands": rejected,
-        "clamped_steps": clamped_steps,
-        "acceleration_limited_steps": accel_steps,
-        "infeasible_steps": infeasible_steps,
-        "ok": reason is None,
-        "reason": reason,
-        "t_tracking_lost_s": t_lost,
-        "lost_steps": lost_steps,
-        "position_tolerance_m": tol_p,
-        "orientation_tolerance_rad": float(orientation_tolerance) if pose_task else None,
-        "recorded_samples": nrec + n_stop,
-        "samples_in_memory_every": stride,
-    }
-    info = {
-        "controller": controller.describe(),
-        "trajectory": trajectory.describe(),
-        "arm": {"name": arm_name, "tool": arm.tool},
-        "q0": post.q0.tolist(),
-        "record_every": record_every,
-        "seed": seed,
-        "versions": versions(),
-        **(meta or {}),
-    }
-    res = post.result(events, stats, info)
-    return res
+        if isinstance(keep, bool) or not isinstance(keep, int | np.integer) or keep < 2:
+            raise InputError(f"keep must be an integer >= 2, got {keep!r}")
+        record_every = int(record_every)
+        arm = controller.arm
+        pose_task = controller.task == "pose"
+        tol_p, tol_o = float(position_tolerance), float(orientation_tolerance) if pose_task else math.inf
+        nrec = steps // record_every + 1 + (1 if steps % record_every else 0)
+        stride = 1 if sink is None else max(1, -(-nrec // keep))  # samples kept in memory: every stride-th
+
+        post = _Post(arm, controller, trajectory, obstacle_distance, name, sink, stride, nrec)
+        self.robot, self.arm_name, self.controller, self.trajectory = robot, arm_name, controller, trajectory
+        self.dt, self.T_run, self.steps_n, self.record_every, self.nrec, self.stride = (
+            dt,
+            T_run,
+            steps,
+            record_every,
+            nrec,
+            stride,
+        )
+        self.tol = (tol_p, tol_o, float(orientation_tolerance), pose_task)
+        self.post, self.meta, self.seed, self.progress = post, meta, seed, progress
+        self.other, self.live_reference, self.stop, self.stride = other, live_reference, stop, stride
+        self.result: Result | None = None
+        self.done = False
+
+    def steps(self) -> Iterator[None]:
+        """Run the arm's steps; yields after each command is sent (the caller advances the robot)."""
+        robot, arm_name, controller, trajectory = self.robot, self.arm_name, self.controller, self.trajectory
+        dt, steps, record_every, nrec, post = self.dt, self.steps_n, self.record_every, self.nrec, self.post
+        tol_p, tol_o, orientation_tolerance, pose_task = self.tol
+        meta, seed, progress, stop, stride = self.meta, self.seed, self.progress, self.stop, self.stride
+        arm = controller.arm
+        n = arm.n
+        chunk = 4096  # the reference is sampled chunk by chunk: memory stays flat for long runs
+        ref = trajectory.sample(np.arange(0, min(chunk, steps + 1)) * dt).packed()  # (chunk, 18)
+        k0 = 0
+        B = min(_BLOCK, nrec)
+        Kb = np.empty(B, dtype=np.int64)  # step index of each buffered sample
+        Qb = np.empty((B, n))
+        QCb = np.zeros((B, n))  # commanded
+        QXb = np.zeros((B, n))  # executed
+        Db = np.empty((B, S.N_DIAG))
+        nb = 0  # samples in the buffer
+        i_rec = 0  # index of the next recorded sample
+
+        out = np.empty(n + S.N_DIAG)
+        n_events0 = len(robot.events)
+        own_events: list[Event] = []
+        positions = getattr(robot, "joint_positions", None)
+        send = robot.command_velocity
+        state = robot.joint_state
+        kw = {"horizon": dt} if positions is not None else {}  # SimulatedBaxter: check one step ahead
+        step_into = controller.step_into
+        ep_max = eo_max = 0.0
+        w_min = np.inf
+        scaled = svd_steps = rejected = lost_steps = 0
+        clamped_steps = accel_steps = infeasible_steps = 0
+        infeasible = False
+        feasible_for = 0
+        settle = max(1, round(0.1 / dt))
+        i_lost = -1  # index in own_events of the current loss's event
+        reset = getattr(controller, "reset", None)
+        if reset is not None:  # the acceleration bound starts from the robot's executed velocity
+            reset(state(arm_name).velocity)
+        lost = False
+        reason: str | None = None
+        t_lost: float | None = None
+        last_reject = -(10**18)
+        recent = max(1, round(0.2 / dt))  # a rejection within the last 0.2 s explains a loss
+        every = max(1, steps // 100)
+        amax = getattr(controller, "max_acceleration", None)
+        k_end = steps  # the final, measured sample; a braking phase moves it later
+        v_stop = np.zeros(n)
+        n_stop = 0
+        k = -1
+        while True:
+            k += 1
+            q = positions(arm_name) if positions is not None else state(arm_name).position
+            if k - k0 == len(ref):
+                k0 = k
+                ref = trajectory.sample(np.arange(k0, k0 + chunk) * dt).packed()  # holds after the end
+            step_into(q, ref[k - k0], out)
+            if k == steps:
+                q_task_end = np.array(q)
+            if k == steps and stop and amax is not None:
+                # brake from what the robot executed, each joint at its bound: n_stop steps
+                v_stop = np.array(state(arm_name).velocity, dtype=np.float64)
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t_stop = float(np.max(np.where(v_stop != 0.0, np.abs(v_stop) / np.asarray(amax), 0.0)))
+                n_stop = math.ceil(t_stop / dt * (1.0 - 1e-12)) if math.isfinite(t_stop) else 0
+                if n_stop > 1:
+                    k_end = steps + n_stop
+                    post.nrec = nrec + n_stop
+                else:
+                    n_stop = 0
+            if n_stop and k >= steps:
+                # each joint brakes at its own bound: the shortest stop, so a joint that the joint
+                # boxes let approach a limit still stops before it (a uniform scaling would not)
+                dv = np.asarray(amax) * dt * (k - steps + 1)
+                out[:n] = np.sign(v_stop) * np.maximum(np.abs(v_stop) - dv, 0.0)
+                if reset is not None:
+                    reset(out[:n])
+            # the task ends at the duration: the braking after it is not scored as tracking
+            task_k = k <= steps
+            ep = out[n + S.EP] if task_k else 0.0
+            eo = out[n + S.EO] if task_k else 0.0
+            if ep > ep_max:
+                ep_max = ep
+            if eo > eo_max:
+                eo_max = eo
+            if task_k and out[n + S.W] < w_min:
+                w_min = out[n + S.W]
+            if ep > tol_p or eo > tol_o:
+                lost_steps += 1
+                if not lost:
+                    lost = True
+                    why, detail = diagnose(
+                        arm,
+                        np.array(q),
+                        ref[k - k0, :3],
+                        out[n + S.SCALE],
+                        k - last_reject <= recent,
+                        bool(out[n + S.ACCEL]),
+                        bool(out[n + S.FALLBACK]),
+                    )
+                    reason = why  # the latest loss: the one in force at the end, if any
+                    if t_lost is None:
+                        t_lost = k * dt
+                    i_lost = len(own_events)
+                    own_events.append(
+                        Event(
+                            k * dt,
+                            arm_name,
+                            "tracking_lost",
+                            -1,
+                            f"{why}: position error {ep:.4g} m (tolerance {tol_p:g} m), orientation error "
+                            f"{eo:.4g} rad (tolerance {tol_o:g} rad); {detail}",
+                        )
+                    )
+                elif reason == "acceleration" and not out[n + S.ACCEL]:
+                    # the start-up lag is over but the task is still missed: say what holds it now
+                    why, detail = diagnose(
+                        arm,
+                        np.array(q),
+                        ref[k - k0, :3],
+                        out[n + S.SCALE],
+                        k - last_reject <= recent,
+                        False,
+                        bool(out[n + S.FALLBACK]),
+                    )
+                    if why != "tracking":
+                        reason = why
+                        e0 = own_events[i_lost]
+                        own_events[i_lost] = e0._replace(
+                            detail=f"{why}: {e0.detail.partition(': ')[2]}; at t = {k * dt:g} s still lost: {detail}"
+                        )
+            elif lost and task_k and ep < RECOVER_FRACTION * tol_p and eo < RECOVER_FRACTION * tol_o:
+                lost = False
+                own_events.append(
+                    Event(
+                        k * dt,
+                        arm_name,
+                        "tracking_recovered",
+                        -1,
+                        f"position error {ep:.4g} m, orientation error {eo:.4g} rad: back within tolerance",
+                    )
+                )
+            is_rec = k % record_every == 0 or k >= steps  # every braking step is recorded
+            if is_rec:
+                Kb[nb] = k
+                Qb[nb] = q
+                Db[nb] = out[n:]
+            if k == k_end:  # the final sample: measured, not commanded
+                q_final = np.array(q)
+                QCb[nb] = 0.0
+                QXb[nb] = 0.0
+                nb += 1
+                break
+            if k < steps:  # the controller's diagnostics of commanded task steps (not the braking)
+                if out[n + S.SCALE] < 1.0:
+                    scaled += 1
+                if out[n + S.SING]:
+                    svd_steps += 1
+                if out[n + S.CLAMPED] > 0:
+                    clamped_steps += 1
+                if out[n + S.ACCEL]:
+                    accel_steps += 1
+            if out[n + S.FALLBACK] and k < steps:
+                infeasible_steps += 1
+                if not infeasible:
+                    infeasible = True
+                    own_events.append(
+                        Event(
+                            k * dt,
+                            arm_name,
+                            "task_infeasible",
+                            -1,
+                            "the task direction cannot be kept within the joint position, speed and "
+                            f"acceleration limits ({int(out[n + S.CLAMPED])} joint(s) clamped at a bound); "
+                            "the command realises what the free joints can",
+                        )
+                    )
+                feasible_for = 0
+            elif infeasible and k < steps:
+                feasible_for += 1
+                if feasible_for >= settle:  # hysteresis: feasible again for 0.1 s
+                    infeasible = False
+                    own_events.append(
+                        Event(k * dt, arm_name, "task_feasible", -1, "the task direction is kept again")
+                    )
+            n_ev = len(robot.events)
+            accepted = send(arm_name, out[:n], **kw)
+            if not accepted:
+                rejected += 1
+                last_reject = k
+            yield
+            if reset is not None and (not accepted or len(robot.events) != n_ev):
+                reset(state(arm_name).velocity)  # the next change is bounded from what was executed
+            if is_rec:
+                QCb[nb] = out[:n]
+                # what the robot executed (0 if rejected or timed out): its joint state after the step.
+                # SimulatedBaxter executes an accepted command exactly unless it records an event
+                # (capped, rejected, timed out), so there the state is read only when one was recorded.
+                if positions is None or not accepted or len(robot.events) != n_ev:
+                    QXb[nb] = state(arm_name).velocity
+                else:
+                    QXb[nb] = out[:n]
+                nb += 1
+                i_rec += 1
+                if nb == B:
+                    post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb])
+                    nb = 0
+            if progress is not None and k % every == 0:
+                progress(min(k, steps), steps)
+        if nb:
+            post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb])
+        if progress is not None:
+            progress(steps, steps)
+
+        robot_events = [e for e in robot.events[n_events0:] if e.arm == arm_name]
+        events = sorted(robot_events + own_events, key=lambda e: e.t)  # stable: robot events first at a tie
+        stats: dict[str, Any] = {
+            "steps": steps,
+            "stop_steps": n_stop,
+            "stop_time_s": n_stop * dt,
+            "stop_distance_m": float(
+                np.linalg.norm(
+                    arm.fk(q_final, check_limits=False)[:3, 3] - arm.fk(q_task_end, check_limits=False)[:3, 3]
+                )
+            ),
+            "dt": dt,
+            "max_position_error_m": float(ep_max),
+            "max_orientation_error_rad": float(eo_max),
+            "min_w": float(w_min),
+            "min_sigma": post.smin_min,
+            "max_condition_number": post.cond_max,
+            "scaled_steps": scaled,
+            "svd_branch_steps": svd_steps,
+            "rejected_commands": rejected,
+            "clamped_steps": clamped_steps,
+            "acceleration_limited_steps": accel_steps,
+            "infeasible_steps": infeasible_steps,
+            "ok": reason is None,
+            "reason": reason,
+            "t_tracking_lost_s": t_lost,
+            "lost_steps": lost_steps,
+            "position_tolerance_m": tol_p,
+            "orientation_tolerance_rad": float(orientation_tolerance) if pose_task else None,
+            "recorded_samples": nrec + n_stop,
+            "samples_in_memory_every": stride,
+        }
+        info = {
+            "controller": controller.describe(),
+            "trajectory": trajectory.describe(),
+            "arm": {"name": arm_name, "tool": arm.tool},
+            "q0": post.q0.tolist(),
+            "record_every": record_every,
+            "seed": seed,
+            "versions": versions(),
+            **(meta or {}),
+        }
+        self.result = post.result(events, stats, info)
+        self.done = True
 
 
 class _Post:
