@@ -2,10 +2,11 @@
 
 It sits above both the robots it drives (``sim/`` and later backends) and the controllers
 it calls (``control/``): read the state, resolve, command, step, record a :class:`Result`.
-Modules: :mod:`.runner` (:func:`run`), :mod:`.result` (:class:`Result`, :class:`TimeseriesWriter`),
+Modules: :mod:`.runner` (:func:`run`), :mod:`.dual` (:func:`run_arms`: both arms, a relative task), :mod:`.result` (:class:`Result`, :class:`TimeseriesWriter`),
 :mod:`.trajectory` (the references the tool follows).
 """
 
+from baxter_redundancy.loop.dual import ArmPlan, Relative, run_arms
 from baxter_redundancy.loop.result import Result, TimeseriesWriter
 from baxter_redundancy.loop.runner import (
     MAX_STEPS,
@@ -25,10 +26,12 @@ __all__ = [
     "ORIENTATION_TOLERANCE",
     "POSITION_TOLERANCE",
     "REASONS",
+    "ArmPlan",
     "Circle",
     "Line",
     "PointToPoint",
     "Reference",
+    "Relative",
     "Result",
     "TimeseriesWriter",
     "Trajectory",
@@ -36,4 +39,5 @@ __all__ = [
     "diagnose",
     "reach",
     "run",
+    "run_arms",
 ]

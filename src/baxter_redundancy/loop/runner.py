@@ -261,7 +261,11 @@ class _ArmLoop:
         arm = controller.arm
         n = arm.n
         chunk = 4096  # the reference is sampled chunk by chunk: memory stays flat for long runs
-        ref = trajectory.sample(np.arange(0, min(chunk, steps + 1)) * dt).packed()  # (chunk, 18)
+        live = self.live_reference  # or computed at each step (a relative task: from the other arm)
+        if live is None:
+            ref = trajectory.sample(np.arange(0, min(chunk, steps + 1)) * dt).packed()  # (chunk, 18)
+        else:
+            ref = np.empty((0, 18))  # not used: the live reference replaces the chunks
         k0 = 0
         B = min(_BLOCK, nrec)
         Kb = np.empty(B, dtype=np.int64)  # step index of each buffered sample
@@ -269,6 +273,7 @@ class _ArmLoop:
         QCb = np.zeros((B, n))  # commanded
         QXb = np.zeros((B, n))  # executed
         Db = np.empty((B, S.N_DIAG))
+        Rb = np.empty((B, 18)) if live is not None else None  # the live references, recorded
         nb = 0  # samples in the buffer
         i_rec = 0  # index of the next recorded sample
 
@@ -280,6 +285,10 @@ class _ArmLoop:
         state = robot.joint_state
         kw = {"horizon": dt} if positions is not None else {}  # SimulatedBaxter: check one step ahead
         step_into = controller.step_into
+        other = self.other
+        observe = getattr(controller, "observe", None)
+        if observe is not None and other is None and not getattr(controller, "needs_time", True):
+            observe = None  # nothing of the controller's moves with time: skip the call
         ep_max = eo_max = 0.0
         w_min = np.inf
         scaled = svd_steps = rejected = lost_steps = 0
@@ -305,10 +314,16 @@ class _ArmLoop:
         while True:
             k += 1
             q = positions(arm_name) if positions is not None else state(arm_name).position
-            if k - k0 == len(ref):
-                k0 = k
-                ref = trajectory.sample(np.arange(k0, k0 + chunk) * dt).packed()  # holds after the end
-            step_into(q, ref[k - k0], out)
+            if live is None:
+                if k - k0 == len(ref):
+                    k0 = k
+                    ref = trajectory.sample(np.arange(k0, k0 + chunk) * dt).packed()  # holds after the end
+                ref_k = ref[k - k0]
+            else:
+                ref_k = live(k)
+            if observe is not None:  # the time, and the other arm's state, for moving obstacles
+                observe(k * dt, None if other is None else _other_state(state(other)))
+            step_into(q, ref_k, out)
             if k == steps:
                 q_task_end = np.array(q)
             if k == steps and stop and amax is not None:
@@ -346,7 +361,7 @@ class _ArmLoop:
                     why, detail = diagnose(
                         arm,
                         np.array(q),
-                        ref[k - k0, :3],
+                        ref_k[:3],
                         out[n + S.SCALE],
                         k - last_reject <= recent,
                         bool(out[n + S.ACCEL]),
@@ -371,7 +386,7 @@ class _ArmLoop:
                     why, detail = diagnose(
                         arm,
                         np.array(q),
-                        ref[k - k0, :3],
+                        ref_k[:3],
                         out[n + S.SCALE],
                         k - last_reject <= recent,
                         False,
@@ -399,6 +414,8 @@ class _ArmLoop:
                 Kb[nb] = k
                 Qb[nb] = q
                 Db[nb] = out[n:]
+                if Rb is not None:
+                    Rb[nb] = ref_k
             if k == k_end:  # the final sample: measured, not commanded
                 q_final = np.array(q)
                 QCb[nb] = 0.0
@@ -457,12 +474,14 @@ class _ArmLoop:
                 nb += 1
                 i_rec += 1
                 if nb == B:
-                    post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb])
+                    post.block(
+                        Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb], None if Rb is None else Rb[:nb]
+                    )
                     nb = 0
             if progress is not None and k % every == 0:
                 progress(min(k, steps), steps)
         if nb:
-            post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb])
+            post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb], None if Rb is None else Rb[:nb])
         if progress is not None:
             progress(steps, steps)
 
@@ -512,6 +531,20 @@ class _ArmLoop:
         self.done = True
 
 
+def _other_state(js: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(q, qdot) of the other arm from its joint state: positions and executed velocities."""
+    return np.asarray(js.position, dtype=np.float64), np.asarray(js.velocity, dtype=np.float64)
+
+
+def _poses(refs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Poses (N, 4, 4) of packed references (N, 18)."""
+    T = np.zeros((len(refs), 4, 4))
+    T[:, :3, 3] = refs[:, :3]
+    T[:, :3, :3] = refs[:, 3:12].reshape(-1, 3, 3)
+    T[:, 3, 3] = 1.0
+    return T
+
+
 class _Post:
     """Post-processing of the recorded samples, block by block (batched kinematics)."""
 
@@ -547,6 +580,7 @@ class _Post:
         QC: NDArray[np.float64],
         QX: NDArray[np.float64],
         D: NDArray[np.float64],
+        refs: NDArray[np.float64] | None = None,
     ) -> None:
         arm, ctl = self.arm, self.controller
         N = len(t)
@@ -567,7 +601,7 @@ class _Post:
             q=Q.copy(),
             qdot=QX.copy(),
             qdot_cmd=QC.copy(),
-            T_des=self.trajectory.sample(t).poses(),
+            T_des=self.trajectory.sample(t).poses() if refs is None else _poses(refs),
             T=T,
             position_error=D[:, S.EP].copy(),
             orientation_error=D[:, S.EO].copy() if ctl.task == "pose" else np.zeros(N),
