@@ -111,3 +111,58 @@ CAPSULE_RADIUS = {
 }
 # Distance from frame {6} (w1) to the w2 joint along the hand axis: URDF left_w2 origin x.
 W1_TO_W2 = 0.115975
+
+# --- Baxter's body as collision primitives, in {B} (the URDF `base` link = `torso`) -------------
+# The URDF gives the head's collision as primitives; the torso's and the pedestal's collision are
+# meshes (meshes/torso/base_link_collision.DAE, meshes/base/pedestal_link_collision.DAE) that are not
+# shipped with the description here. Their boxes below are derived from what the URDF does give:
+#   * the equivalent uniform box of a link's <inertial>: for a solid box of mass m and sides (a, b, c),
+#     I_xx = m (b^2 + c^2) / 12, ..., so a = sqrt(6 (I_yy + I_zz - I_xx) / m), and so on;
+#   * joint origins: the arm mounts (<side>_torso_arm_mount z 0.118588: the plane the arms stand on),
+#     the navigators on the torso's side faces (<side>_torso_itb_fixed: x -0.08897, y +-0.15593,
+#     z 0.389125; their z axes point out along +-y), the head pan (head_pan: x 0.06, z 0.686).
+# They are coarse keep-out volumes, not the real surfaces.
+TORSO_INERTIA = (35.336455, 1.849155, 1.662671, 0.802239)  # URDF torso <inertial>: mass, ixx, iyy, izz
+PEDESTAL_INERTIA = (60.86397744, 5.0635929, 6.08689388, 4.96191932)  # URDF pedestal <inertial>
+
+
+def inertia_box(mass: float, ixx: float, iyy: float, izz: float) -> tuple[float, float, float]:
+    """Side lengths (m) of the solid uniform box with this mass (kg) and principal inertias (kg m^2)."""
+    return (
+        math.sqrt(6.0 * (iyy + izz - ixx) / mass),
+        math.sqrt(6.0 * (ixx + izz - iyy) / mass),
+        math.sqrt(6.0 * (ixx + iyy - izz) / mass),
+    )
+
+
+ARM_MOUNT_Z = 0.118588  # URDF <side>_torso_arm_mount origin z: the torso's top, where the arms stand
+_TORSO_SIDES = inertia_box(*TORSO_INERTIA)  # (0.3233, 0.4097, 0.6783) m
+_PEDESTAL_SIDES = inertia_box(*PEDESTAL_INERTIA)  # (0.7681, 0.6231, 0.7811) m
+ITB_XYZ = (-0.08897, 0.15593, 0.389125)  # URDF left_torso_itb_fixed origin (right: y negative)
+HEAD_PAN_XYZ = (0.06, 0.0, 0.686)  # URDF head_pan origin
+
+# Boxes: (centre (3,), half extents (3,)), axis-aligned in {B}.
+BODY_BOXES = {
+    # The torso's inertia box, centred on its inertial origin (x = y = 0), its top at the arm mounts.
+    "torso": (
+        (0.0, 0.0, ARM_MOUNT_Z - _TORSO_SIDES[2] / 2),
+        (_TORSO_SIDES[0] / 2, _TORSO_SIDES[1] / 2, _TORSO_SIDES[2] / 2),
+    ),
+    # Between the shoulder columns, from the mount plane up to the navigators' height: sides at the
+    # navigators' faces (y +-0.15593), back flush with the torso box, front at the head pan axis (x 0.06).
+    "upper_torso": (
+        ((HEAD_PAN_XYZ[0] - _TORSO_SIDES[0] / 2) / 2, 0.0, (ARM_MOUNT_Z + ITB_XYZ[2]) / 2),
+        ((HEAD_PAN_XYZ[0] + _TORSO_SIDES[0] / 2) / 2, ITB_XYZ[1], (ITB_XYZ[2] - ARM_MOUNT_Z) / 2),
+    ),
+    # The pedestal's inertia box, centred under the torso (x = y = 0), its top at the torso box's bottom.
+    "pedestal": (
+        (0.0, 0.0, ARM_MOUNT_Z - _TORSO_SIDES[2] - _PEDESTAL_SIDES[2] / 2),
+        (_PEDESTAL_SIDES[0] / 2, _PEDESTAL_SIDES[1] / 2, _PEDESTAL_SIDES[2] / 2),
+    ),
+}
+# Spheres: (centre (3,), radius). URDF joints collision_head_1/2 (base -> xyz 0.11 0 0.75) with the
+# links' <collision> origins (-0.07, -+0.04, 0) and <sphere radius="0.22">.
+BODY_SPHERES = {
+    "head_1": ((0.11 - 0.07, -0.04, 0.75), 0.22),
+    "head_2": ((0.11 - 0.07, 0.04, 0.75), 0.22),
+}

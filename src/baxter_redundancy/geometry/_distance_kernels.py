@@ -1,0 +1,567 @@
+"""Numba kernels of the signed distances between capsules, spheres and oriented boxes, and the fused
+proximity kernel of :class:`~baxter_redundancy.geometry.proximity.ProximityModel`.
+
+Conventions: a capsule is a segment ``a -> b`` swept by a ball of radius r (a sphere: ``a == b``). The
+signed distance of two convex shapes is their distance when apart and minus the penetration depth (the
+shortest translation that separates them) when they overlap. Sweeping by a ball adds its radius to
+every support function, so ``sd(capsule, X) = sd(segment, X) - r`` exactly, in both cases; the kernels
+work on segments and subtract the radii.
+
+* segment-segment: the closest points of Ericson, *Real-Time Collision Detection* (2005), 5.1.9.
+* segment-box: in the box frame the squared distance of ``p(t) = a + t u`` to the box is convex and
+  piecewise quadratic in t, with breakpoints where ``p(t)`` crosses a face plane; each piece is minimised
+  in closed form (exact). When the segment meets the box, the penetration depth is the distance from the
+  origin to the boundary of the Minkowski difference box - segment, a zonotope whose face normals are
+  the box axes ``e_i`` and ``e_i x u``: the least of its support function over these 12 unit normals.
+
+Every kernel returns (or writes) the closest points and the unit ``normal`` with
+``p_1 - p_2 = d * normal`` (surface points): the direction in which moving shape 1 increases d.
+Compiled lazily on first call and cached on disk (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from baxter_redundancy import _numba_cache
+from baxter_redundancy.kinematics import _kernels as _kin
+
+_numba_cache.drop_stale(__file__, _kin)
+
+CAPSULE = 0  # geo[:, 0] shape codes of the proximity kernel
+BOX = 1
+FIXED = 0  # motion codes
+VELOCITY = 1
+WAYPOINTS = 2
+KIND_OBSTACLE = 0  # Proximity.kind
+KIND_BODY = 1
+KIND_SELF = 2
+KIND_OTHER_ARM = 3
+NCOL = 18  # float columns of a proximity row: d, grad (7), ddt, normal (3), p_link (3), p_other (3)
+
+
+@njit(cache=True, inline="always")
+def _clamp01(x):  # pragma: no cover - compiled
+    return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
+
+
+@njit(cache=True)
+def seg_seg(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):  # pragma: no cover - compiled
+    """Closest points of segments p -> q and r -> s: (t on the first, u on the second, distance)."""
+    d10 = q0 - p0
+    d11 = q1 - p1
+    d12 = q2 - p2
+    d20 = s0 - r0
+    d21 = s1 - r1
+    d22 = s2 - r2
+    w0 = p0 - r0
+    w1 = p1 - r1
+    w2 = p2 - r2
+    a = d10 * d10 + d11 * d11 + d12 * d12
+    e = d20 * d20 + d21 * d21 + d22 * d22
+    f = d20 * w0 + d21 * w1 + d22 * w2
+    tiny = 1e-24
+    if a <= tiny and e <= tiny:
+        t = 0.0
+        u = 0.0
+    elif a <= tiny:
+        t = 0.0
+        u = _clamp01(f / e)
+    else:
+        c = d10 * w0 + d11 * w1 + d12 * w2
+        if e <= tiny:
+            u = 0.0
+            t = _clamp01(-c / a)
+        else:
+            b = d10 * d20 + d11 * d21 + d12 * d22
+            den = a * e - b * b
+            t = _clamp01((b * f - c * e) / den) if den > 1e-14 * a * e else 0.0
+            u = (b * t + f) / e
+            if u < 0.0:
+                u = 0.0
+                t = _clamp01(-c / a)
+            elif u > 1.0:
+                u = 1.0
+                t = _clamp01((b - c) / a)
+    x0 = p0 + t * d10 - r0 - u * d20
+    x1 = p1 + t * d11 - r1 - u * d21
+    x2 = p2 + t * d12 - r2 - u * d22
+    return t, u, math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+
+
+@njit(cache=True)
+def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover - compiled
+    """Segment ``a + t u`` (t in [0, 1]) against the box |x_i| <= h_i, all in the box frame.
+
+    Args:
+        bp: scratch (8,).
+
+    Returns:
+        (sd, t, q0, q1, q2, n0, n1, n2): signed distance of the segment (minus depth when it meets the
+        box), its witness parameter t, the witness point q on the box and the unit normal n with
+        ``a + t u - q = sd n`` (n: the direction moving the segment increases sd).
+    """
+    # ---- breakpoints where p(t) crosses a face plane, sorted
+    nb = 0
+    bp[nb] = 0.0
+    nb += 1
+    for i in range(3):
+        ai = a0 if i == 0 else (a1 if i == 1 else a2)
+        ui = u0 if i == 0 else (u1 if i == 1 else u2)
+        hi = h0 if i == 0 else (h1 if i == 1 else h2)
+        if ui != 0.0:
+            for sgn in (-1.0, 1.0):
+                tb = (sgn * hi - ai) / ui
+                if 0.0 < tb < 1.0:
+                    bp[nb] = tb
+                    nb += 1
+    bp[nb] = 1.0
+    nb += 1
+    for i in range(1, nb):  # insertion sort
+        x = bp[i]
+        j = i - 1
+        while j >= 0 and bp[j] > x:
+            bp[j + 1] = bp[j]
+            j -= 1
+        bp[j + 1] = x
+    best = np.inf
+    tbest = 0.0
+    inside = False
+    tin = 0.0
+    for k in range(nb - 1):
+        t0 = bp[k]
+        t1 = bp[k + 1]
+        tm = 0.5 * (t0 + t1)
+        A = 0.0
+        B = 0.0
+        for i in range(3):
+            ai = a0 if i == 0 else (a1 if i == 1 else a2)
+            ui = u0 if i == 0 else (u1 if i == 1 else u2)
+            hi = h0 if i == 0 else (h1 if i == 1 else h2)
+            x = ai + tm * ui
+            if x > hi:
+                A += ui * ui
+                B += (ai - hi) * ui
+            elif x < -hi:
+                A += ui * ui
+                B += (ai + hi) * ui
+        if A == 0.0 and t1 > t0:  # the piece lies inside the box (or on a face): they meet
+            inside = True
+            tin = tm
+            break
+        ts = t0 if A == 0.0 else min(t1, max(t0, -B / A))
+        f = 0.0
+        for i in range(3):
+            ai = a0 if i == 0 else (a1 if i == 1 else a2)
+            ui = u0 if i == 0 else (u1 if i == 1 else u2)
+            hi = h0 if i == 0 else (h1 if i == 1 else h2)
+            x = ai + ts * ui
+            e = x - min(hi, max(-hi, x))
+            f += e * e
+        if f < best:
+            best = f
+            tbest = ts
+    if not inside and best > 1e-30:
+        t = tbest
+        p0 = a0 + t * u0
+        p1 = a1 + t * u1
+        p2 = a2 + t * u2
+        q0 = min(h0, max(-h0, p0))
+        q1 = min(h1, max(-h1, p1))
+        q2 = min(h2, max(-h2, p2))
+        dist = math.sqrt(best)
+        return dist, t, q0, q1, q2, (p0 - q0) / dist, (p1 - q1) / dist, (p2 - q2) / dist
+    if not inside:
+        tin = tbest
+    # ---- penetration: least support of the zonotope box - segment over its 12 face normals
+    b0 = a0 + u0
+    b1 = a1 + u1
+    b2 = a2 + u2
+    un = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    depth = np.inf
+    m0 = 0.0
+    m1 = 0.0
+    m2 = 1.0
+    for c in range(6):
+        if c < 3:
+            n0 = 1.0 if c == 0 else 0.0
+            n1 = 1.0 if c == 1 else 0.0
+            n2 = 1.0 if c == 2 else 0.0
+        else:  # e_i x u
+            i = c - 3
+            if i == 0:
+                n0, n1, n2 = 0.0, -u2, u1
+            elif i == 1:
+                n0, n1, n2 = u2, 0.0, -u0
+            else:
+                n0, n1, n2 = -u1, u0, 0.0
+            nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+            if nn <= 1e-9 * un or nn == 0.0:
+                continue
+            n0 /= nn
+            n1 /= nn
+            n2 /= nn
+        for sgn in (1.0, -1.0):
+            s0 = sgn * n0
+            s1 = sgn * n1
+            s2 = sgn * n2
+            hb = h0 * abs(s0) + h1 * abs(s1) + h2 * abs(s2)
+            na = s0 * a0 + s1 * a1 + s2 * a2
+            nb_ = s0 * b0 + s1 * b1 + s2 * b2
+            dep = hb - min(na, nb_)
+            if dep < depth:
+                depth = dep
+                m0 = s0
+                m1 = s1
+                m2 = s2
+    na = m0 * a0 + m1 * a1 + m2 * a2
+    nbv = m0 * b0 + m1 * b1 + m2 * b2
+    if abs(nbv - na) <= 1e-12 * (1.0 + abs(na)):
+        t = tin  # the segment is parallel to the face: its point inside the box
+    else:
+        t = 0.0 if na < nbv else 1.0
+    p0 = a0 + t * u0
+    p1 = a1 + t * u1
+    p2 = a2 + t * u2
+    return -depth, t, p0 + depth * m0, p1 + depth * m1, p2 + depth * m2, m0, m1, m2
+
+
+@njit(cache=True)
+def capsule_capsule_many(A1, B1, r1, A2, B2, r2, out):  # pragma: no cover - compiled
+    """Signed distances of N capsule pairs: out (N, 11) = d, p1 (3), p2 (3), normal (3), t1.
+
+    Args:
+        A1, B1, A2, B2: segment end points (N, 3); r1, r2: radii (N,).
+        out: (N, 11): d, surface points p1, p2 with ``p1 - p2 = d n``, the normal n, t on segment 1.
+    """
+    for k in range(A1.shape[0]):
+        t, u, dist = seg_seg(
+            A1[k, 0], A1[k, 1], A1[k, 2], B1[k, 0], B1[k, 1], B1[k, 2],
+            A2[k, 0], A2[k, 1], A2[k, 2], B2[k, 0], B2[k, 1], B2[k, 2],
+        )  # fmt: skip
+        _finish_capsule(A1[k], B1[k], r1[k], A2[k], B2[k], r2[k], t, u, dist, out[k])
+
+
+@njit(cache=True)
+def _finish_capsule(a, b, r, c, e, rr, t, u, dist, row):  # pragma: no cover - compiled
+    """Row d, p1, p2, n, t of two capsules from their segments' closest parameters."""
+    x0 = a[0] + t * (b[0] - a[0])
+    x1 = a[1] + t * (b[1] - a[1])
+    x2 = a[2] + t * (b[2] - a[2])
+    y0 = c[0] + u * (e[0] - c[0])
+    y1 = c[1] + u * (e[1] - c[1])
+    y2 = c[2] + u * (e[2] - c[2])
+    if dist > 0.0:
+        n0 = (x0 - y0) / dist
+        n1 = (x1 - y1) / dist
+        n2 = (x2 - y2) / dist
+    else:  # the axes meet: any direction normal to both
+        n0, n1, n2 = _perpendicular(
+            b[0] - a[0], b[1] - a[1], b[2] - a[2], e[0] - c[0], e[1] - c[1], e[2] - c[2]
+        )
+    row[0] = dist - r - rr
+    row[1] = x0 - r * n0
+    row[2] = x1 - r * n1
+    row[3] = x2 - r * n2
+    row[4] = y0 + rr * n0
+    row[5] = y1 + rr * n1
+    row[6] = y2 + rr * n2
+    row[7] = n0
+    row[8] = n1
+    row[9] = n2
+    row[10] = t
+
+
+@njit(cache=True)
+def _perpendicular(x0, x1, x2, y0, y1, y2):  # pragma: no cover - compiled
+    """A unit vector normal to x and y (to x alone when they are parallel; z when x = 0)."""
+    c0 = x1 * y2 - x2 * y1
+    c1 = x2 * y0 - x0 * y2
+    c2 = x0 * y1 - x1 * y0
+    nc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    nx = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    if nc > 1e-12 * (1.0 + nx):
+        return c0 / nc, c1 / nc, c2 / nc
+    if nx == 0.0:
+        return 0.0, 0.0, 1.0
+    # x times the axis it is least aligned with
+    if abs(x0) <= abs(x1) and abs(x0) <= abs(x2):
+        c0, c1, c2 = 0.0, x2, -x1
+    elif abs(x1) <= abs(x2):
+        c0, c1, c2 = -x2, 0.0, x0
+    else:
+        c0, c1, c2 = x1, -x0, 0.0
+    nc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    return c0 / nc, c1 / nc, c2 / nc
+
+
+@njit(cache=True)
+def _capsule_box(a, b, r, c, R, h, bp, row):  # pragma: no cover - compiled
+    """Row d, p1, p2, n, t of capsule (a, b, r) against the box (centre c, rotation R (3, 3), half h)."""
+    # into the box frame: x_local = R^T (x - c)
+    d0 = a[0] - c[0]
+    d1 = a[1] - c[1]
+    d2 = a[2] - c[2]
+    w0 = b[0] - a[0]
+    w1 = b[1] - a[1]
+    w2 = b[2] - a[2]
+    la0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
+    la1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
+    la2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
+    lu0 = R[0, 0] * w0 + R[1, 0] * w1 + R[2, 0] * w2
+    lu1 = R[0, 1] * w0 + R[1, 1] * w1 + R[2, 1] * w2
+    lu2 = R[0, 2] * w0 + R[1, 2] * w1 + R[2, 2] * w2
+    sd, t, q0, q1, q2, n0, n1, n2 = seg_box_local(la0, la1, la2, lu0, lu1, lu2, h[0], h[1], h[2], bp)
+    d = sd - r
+    for i in range(3):
+        n = R[i, 0] * n0 + R[i, 1] * n1 + R[i, 2] * n2
+        q = c[i] + R[i, 0] * q0 + R[i, 1] * q1 + R[i, 2] * q2
+        row[1 + i] = a[i] + t * (b[i] - a[i]) - r * n
+        row[4 + i] = q
+        row[7 + i] = n
+    row[0] = d
+    row[10] = t
+
+
+@njit(cache=True)
+def capsule_box_many(A, B, r, C, R, H, out):  # pragma: no cover - compiled
+    """Signed distances of N capsule-box pairs: out (N, 11) as :func:`capsule_capsule_many`.
+
+    Args:
+        A, B: capsule segments (N, 3); r: radii (N,); C: box centres (N, 3); R: rotations (N, 3, 3);
+        H: half extents (N, 3).
+    """
+    bp = np.empty(8)
+    for k in range(A.shape[0]):
+        _capsule_box(A[k], B[k], r[k], C[k], R[k], H[k], bp, out[k])
+
+
+# ------------------------------------------------------------------------------ the fused kernel
+@njit(cache=True)
+def arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B):  # pragma: no cover - compiled
+    """Joint axes Z (n, 3), origins O (n, 3) of joints 1..n and capsule ends A, B (7, 3), all in {B}.
+
+    Args:
+        q: (n,); dh: the chain table; T: T_body_base (4, 4); tool: T_flange_tool (4, 4);
+        w2_back: the w2 point's distance back from o_n along z_n (m); F: scratch (n+1, 4, 4).
+    """
+    _kin.frames_one(q, dh, F)
+    n = dh.shape[0]
+    for i in range(n + 1):
+        for r in range(3):
+            pr = T[r, 3]
+            for c in range(3):
+                pr += T[r, c] * F[i, c, 3]
+            if i >= 1:
+                O[i - 1, r] = pr
+                zr = 0.0
+                for c in range(3):
+                    zr += T[r, c] * F[i, c, 2]
+                Z[i - 1, r] = zr
+            if i < n - 1:
+                A[i, r] = pr
+            if 1 <= i <= n - 1:
+                B[i - 1, r] = pr
+    for r in range(3):
+        w2 = O[n - 1, r] - w2_back * Z[n - 1, r]
+        A[n - 1, r] = w2
+        B[n - 2, r] = w2
+        # tool point: o_n + R_n tool[:3, 3], in {B}
+        tp = 0.0
+        for c in range(3):
+            v = F[n, c, 0] * tool[0, 3] + F[n, c, 1] * tool[1, 3] + F[n, c, 2] * tool[2, 3]  # {0}, row c
+            tp += T[r, c] * v
+        B[n - 1, r] = O[n - 1, r] + tp
+
+
+@njit(cache=True)
+def point_gradient(Z, O, A, B, k, t, ma, mb, n0, n1, n2, sign, g):  # pragma: no cover - compiled
+    """g_i += sign * n . (z_i x v_i): the derivative along n of the point (1 - t) A_k + t B_k."""
+    for i in range(max(ma[k], mb[k])):
+        v0 = 0.0
+        v1 = 0.0
+        v2 = 0.0
+        if i < ma[k]:
+            v0 += (1.0 - t) * (A[k, 0] - O[i, 0])
+            v1 += (1.0 - t) * (A[k, 1] - O[i, 1])
+            v2 += (1.0 - t) * (A[k, 2] - O[i, 2])
+        if i < mb[k]:
+            v0 += t * (B[k, 0] - O[i, 0])
+            v1 += t * (B[k, 1] - O[i, 1])
+            v2 += t * (B[k, 2] - O[i, 2])
+        z0 = Z[i, 0]
+        z1 = Z[i, 1]
+        z2 = Z[i, 2]
+        g[i] += sign * (n0 * (z1 * v2 - z2 * v1) + n1 * (z2 * v0 - z0 * v2) + n2 * (z0 * v1 - z1 * v0))
+
+
+@njit(cache=True)
+def motion_offset(m, t, mkind, vel, ref, wp_start, wp_count, wp, off):  # pragma: no cover - compiled
+    """off[0:3] = translation of shape m at time t, off[3:6] = its velocity."""
+    for i in range(6):
+        off[i] = 0.0
+    if mkind[m] == VELOCITY:
+        for i in range(3):
+            off[i] = vel[m, i] * t
+            off[3 + i] = vel[m, i]
+    elif mkind[m] == WAYPOINTS:
+        s = wp_start[m]
+        c = wp_count[m]
+        if t <= wp[s, 0]:
+            for i in range(3):
+                off[i] = wp[s, 1 + i] - ref[m, i]
+        elif t >= wp[s + c - 1, 0]:
+            for i in range(3):
+                off[i] = wp[s + c - 1, 1 + i] - ref[m, i]
+        else:
+            k = s
+            while wp[k + 1, 0] <= t:
+                k += 1
+            dt = wp[k + 1, 0] - wp[k, 0]
+            for i in range(3):
+                v = (wp[k + 1, 1 + i] - wp[k, 1 + i]) / dt
+                off[i] = wp[k, 1 + i] + (t - wp[k, 0]) * v - ref[m, i]
+                off[3 + i] = v
+
+
+@njit(cache=True)
+def _store(row, out_f, out_i, count, link, other, kind, ddt):  # pragma: no cover - compiled
+    """Copy d, p_link, p_other, n of ``row`` (capsule layout) into proximity row ``count``."""
+    out_f[count, 0] = row[0]
+    out_f[count, 8] = ddt
+    for i in range(3):
+        out_f[count, 9 + i] = row[7 + i]
+        out_f[count, 12 + i] = row[1 + i]
+        out_f[count, 15 + i] = row[4 + i]
+    for i in range(7):
+        out_f[count, 1 + i] = 0.0
+    out_i[count, 0] = link
+    out_i[count, 1] = other
+    out_i[count, 2] = kind
+
+
+@njit(cache=True)
+def proximity(
+    q, dh, T, tool, w2_back, radii, ma, mb, env_links, mask,
+    geo, mkind, vel, ref, wp_start, wp_count, wp, group, index, t,
+    own_pairs,
+    have_other, q_o, qd_o, dh_o, T_o, tool_o,
+    influence, out_f, out_i,
+):  # pragma: no cover - compiled  # fmt: skip
+    """Every pair of the driven arm's capsules closer than ``influence``: rows of out_f (P, 18), out_i (P, 3).
+
+    Args:
+        q: the driven arm (n,); dh, T, tool: its chain table, T_body_base, T_flange_tool.
+        w2_back, radii (7,), ma, mb (7,): the capsule model (see :mod:`.capsules`).
+        env_links: the driven capsules tested against the other arm (int array).
+        mask: (M, 7) uint8: test shape m against driven capsule k.
+        geo: shapes (M, 17): code, radius, p (3), e (3), R (9) (capsule: a, b; box: centre, half extents).
+        mkind, vel (M, 3), ref (M, 3), wp_start, wp_count, wp (W, 4): the motion of each shape.
+        group (M,): KIND_OBSTACLE or KIND_BODY; index (M,): the shape's index within its group.
+        t: the time (s).
+        own_pairs: (Po, 2) own capsule pairs (link, other).
+        have_other: the other arm is given: q_o, qd_o (n,), its dh_o, T_o, tool_o.
+        influence: keep the pairs with d < influence (m).
+
+    Returns:
+        The number of rows written.
+    """
+    n = dh.shape[0]
+    K = radii.shape[0]
+    F = np.empty((n + 1, 4, 4))
+    Z = np.empty((n, 3))
+    O = np.empty((n, 3))
+    A = np.empty((K, 3))
+    B = np.empty((K, 3))
+    arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B)
+    row = np.empty(11)
+    bp = np.empty(8)
+    off = np.empty(6)
+    c = np.empty(3)
+    e = np.empty(3)
+    R = np.empty((3, 3))
+    count = 0
+    M = geo.shape[0]
+    for m in range(M):
+        motion_offset(m, t, mkind, vel, ref, wp_start, wp_count, wp, off)
+        for i in range(3):
+            c[i] = geo[m, 2 + i] + off[i]
+            e[i] = geo[m, 5 + i] + (off[i] if geo[m, 0] == CAPSULE else 0.0)
+        if geo[m, 0] == BOX:
+            for i in range(3):
+                for j in range(3):
+                    R[i, j] = geo[m, 8 + 3 * i + j]
+        for k in range(K):
+            if mask[m, k] == 0:
+                continue
+            if geo[m, 0] == CAPSULE:
+                tt, u, dist = seg_seg(
+                    A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], c[0], c[1], c[2], e[0], e[1], e[2]
+                )
+                if dist - radii[k] - geo[m, 1] >= influence:
+                    continue
+                _finish_capsule(A[k], B[k], radii[k], c, e, geo[m, 1], tt, u, dist, row)
+            else:
+                _capsule_box(A[k], B[k], radii[k], c, R, e, bp, row)
+                if row[0] >= influence:
+                    continue
+            ddt = -(row[7] * off[3] + row[8] * off[4] + row[9] * off[5])
+            _store(row, out_f, out_i, count, k, index[m], group[m], ddt)
+            point_gradient(Z, O, A, B, k, row[10], ma, mb, row[7], row[8], row[9], 1.0, out_f[count, 1:8])
+            count += 1
+    for p in range(own_pairs.shape[0]):
+        k = own_pairs[p, 0]
+        j = own_pairs[p, 1]
+        tt, u, dist = seg_seg(
+            A[k, 0],
+            A[k, 1],
+            A[k, 2],
+            B[k, 0],
+            B[k, 1],
+            B[k, 2],
+            A[j, 0],
+            A[j, 1],
+            A[j, 2],
+            B[j, 0],
+            B[j, 1],
+            B[j, 2],
+        )
+        if dist - radii[k] - radii[j] >= influence:
+            continue
+        _finish_capsule(A[k], B[k], radii[k], A[j], B[j], radii[j], tt, u, dist, row)
+        _store(row, out_f, out_i, count, k, j, KIND_SELF, 0.0)
+        g = out_f[count, 1:8]
+        point_gradient(Z, O, A, B, k, tt, ma, mb, row[7], row[8], row[9], 1.0, g)
+        point_gradient(Z, O, A, B, j, u, ma, mb, row[7], row[8], row[9], -1.0, g)
+        count += 1
+    if have_other:
+        Fo = np.empty((n + 1, 4, 4))
+        Zo = np.empty((n, 3))
+        Oo = np.empty((n, 3))
+        Ao = np.empty((K, 3))
+        Bo = np.empty((K, 3))
+        go = np.empty(n)
+        arm_geometry(q_o, dh_o, T_o, tool_o, w2_back, Fo, Zo, Oo, Ao, Bo)
+        for kk in range(env_links.shape[0]):
+            k = env_links[kk]
+            for j in range(K):
+                tt, u, dist = seg_seg(
+                    A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2],
+                    Ao[j, 0], Ao[j, 1], Ao[j, 2], Bo[j, 0], Bo[j, 1], Bo[j, 2],
+                )  # fmt: skip
+                if dist - radii[k] - radii[j] >= influence:
+                    continue
+                _finish_capsule(A[k], B[k], radii[k], Ao[j], Bo[j], radii[j], tt, u, dist, row)
+                for i in range(n):
+                    go[i] = 0.0
+                point_gradient(Zo, Oo, Ao, Bo, j, u, ma, mb, row[7], row[8], row[9], 1.0, go)
+                ddt = 0.0
+                for i in range(n):
+                    ddt -= go[i] * qd_o[i]
+                _store(row, out_f, out_i, count, k, j, KIND_OTHER_ARM, ddt)
+                point_gradient(Z, O, A, B, k, tt, ma, mb, row[7], row[8], row[9], 1.0, out_f[count, 1:8])
+                count += 1
+    return count

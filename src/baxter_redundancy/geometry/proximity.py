@@ -1,0 +1,291 @@
+"""Every near pair of the driven arm: its link capsules against the scene, Baxter's body, its own links
+and the other arm, with signed distances, closest points and their Jacobians, in one compiled call.
+
+For a pair with signed distance d (:mod:`.distance`), closest points ``p_link`` (on the driven arm's
+capsule) and ``p_other``, and unit normal n (``p_link - p_other = d n``; moving the link along n increases
+d), the derivatives are first-order exact wherever the closest points are unique:
+
+* ``grad = n^T J_p`` (P, 7): ``J_p`` the linear Jacobian of the link's axis point ``(1 - t) a + t b``
+  (columns ``z_i x (p - o_i)`` of the joints that move it); for an own-link pair ``n^T (J_p - J_p')``;
+* ``ddt = -n^T v_other``: v_other the velocity of the other side's closest point: the obstacle's velocity
+  at time t, or ``J_p'(q_other) qdot_other`` on the other arm; 0 for the body and own links.
+
+So ``d(t + dt) ~ d + (grad . qdot + ddt) dt``: NEO's velocity damper (Haviland & Corke, RA-L 2021)
+``grad . qdot + ddt >= -xi (d - d_s) / (d_i - d_s)``.
+
+Pairs left out (documented here, checked by tests/test_scene_proximity.py):
+
+* the s0 column (capsule 0, ``shoulder``) as the driven side against the scene, the body and the other arm:
+  no joint moves it (grad = 0), so such a row could not be acted on;
+* own pairs that touch by construction (:data:`EXCLUDED_OWN_PAIRS`): adjacent capsules (they share an end),
+  and the pairs one short link apart whose capsules overlap at a named pose (neutral, thesis start):
+  shoulder-upper_arm and upper_arm-forearm (through the 0.069 m offsets of s1 and e1, overlap 0.051 m at
+  every posture), forearm-hand (through the 0.116 m wrist, overlap 0.011 m at the thesis start);
+* the shoulder_offset capsule against the body: s0 alone moves it, at a fixed height beside the upper
+  torso, where it stays 7.6 mm to 0.23 m clear over the whole s0 range.
+
+Example (the thesis start is clear of everything by 6.7 cm, the upper arm beside the upper torso):
+    >>> import numpy as np, baxter_redundancy as br
+    >>> from baxter_redundancy.geometry import ProximityModel
+    >>> left, right = br.baxter.left_arm(), br.baxter.right_arm()
+    >>> model = ProximityModel(left, other_arm=right)
+    >>> prox = model.compute(left.pose("thesis_start"), q_other=right.pose("thesis_start"))
+    >>> i = int(np.argmin(prox.d))
+    >>> model.pair_name(prox, i), round(float(prox.d[i]), 3), prox.grad.shape[1]
+    ('upper_arm / body upper_torso', 0.067, 7)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.errors import InputError
+from baxter_redundancy.geometry import _distance_kernels as _dk
+from baxter_redundancy.geometry.body import BODY_NAMES, body_obstacles
+from baxter_redundancy.geometry.capsules import _MOVED_BY_A, _MOVED_BY_B, _RADIUS, _W2_TO_HAND, CAPSULE_NAMES
+from baxter_redundancy.geometry.scene import Obstacle, Scene
+from baxter_redundancy.geometry.shapes import Box, Capsule, Sphere
+from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.validate import Real
+
+__all__ = [
+    "EXCLUDED_OWN_PAIRS",
+    "KIND_BODY",
+    "KIND_NAMES",
+    "KIND_OBSTACLE",
+    "KIND_OTHER_ARM",
+    "KIND_SELF",
+    "OWN_PAIRS",
+    "Proximity",
+    "ProximityModel",
+]
+
+KIND_OBSTACLE = _dk.KIND_OBSTACLE  # 0: an obstacle of the scene
+KIND_BODY = _dk.KIND_BODY  # 1: a shape of Baxter's body (geometry.BODY_NAMES)
+KIND_SELF = _dk.KIND_SELF  # 2: another capsule of the driven arm
+KIND_OTHER_ARM = _dk.KIND_OTHER_ARM  # 3: a capsule of the other arm
+KIND_NAMES = ("obstacle", "body", "self", "other_arm")
+
+_K = len(CAPSULE_NAMES)
+_ADJACENT = tuple((k, k + 1) for k in range(_K - 1))
+# (other, link) index pairs, link > other; see the module docstring.
+EXCLUDED_OWN_PAIRS: tuple[tuple[int, int], ...] = (*_ADJACENT, (0, 2), (2, 4), (4, 6))
+OWN_PAIRS: tuple[tuple[int, int], ...] = tuple(
+    (i, j) for i in range(_K) for j in range(i + 1, _K) if (i, j) not in EXCLUDED_OWN_PAIRS
+)
+_ENV_LINKS = np.arange(1, _K, dtype=np.int64)  # the s0 column (0) is never the driven side
+_BODY_LINKS = np.arange(2, _K, dtype=np.int64)  # nor the shoulder_offset against the body
+
+
+class Proximity(NamedTuple):
+    """The near pairs of one arm at one instant (P pairs, P may be 0), all in {B}.
+
+    Attributes:
+        d: signed distance of each pair (m), (P,); negative = penetration.
+        grad: dd/dq of the driven arm (m/rad), (P, n); for an own-link pair both links' terms.
+        ddt: dd/dt from the other side's motion (m/s), (P,): an obstacle's velocity or the other arm's
+            qdot; 0 for fixed shapes and own links.
+        normal: unit vector (P, 3) from the other side's closest point to the link's (``p_link - p_other
+            = d normal``; when they overlap, the direction that separates them).
+        p_link: closest point on the driven arm's capsule surface (m), (P, 3).
+        p_other: closest point on the other side's surface (m), (P, 3).
+        link: capsule index of the driven arm (:data:`CAPSULE_NAMES`), (P,) int.
+        other: index of the obstacle (scene order) / body shape (:data:`BODY_NAMES`) / own link / other
+            arm's capsule, (P,) int.
+        kind: (P,) int: 0 obstacle of the scene, 1 Baxter's body, 2 own link, 3 other arm.
+    """
+
+    d: NDArray[np.float64]
+    grad: NDArray[np.float64]
+    ddt: NDArray[np.float64]
+    normal: NDArray[np.float64]
+    p_link: NDArray[np.float64]
+    p_other: NDArray[np.float64]
+    link: NDArray[np.int64]
+    other: NDArray[np.int64]
+    kind: NDArray[np.int64]
+
+
+def _geo_row(shape: Sphere | Capsule | Box) -> NDArray[np.float64]:
+    row = np.zeros(17)
+    if isinstance(shape, Box):
+        row[0] = _dk.BOX
+        row[2:5] = shape.center
+        row[5:8] = shape.half_extents
+        row[8:17] = np.asarray(shape.rotation).ravel()
+    else:
+        row[0] = _dk.CAPSULE
+        a, b = (shape.center, shape.center) if isinstance(shape, Sphere) else (shape.a, shape.b)
+        row[1] = shape.radius
+        row[2:5] = a
+        row[5:8] = b
+    return row
+
+
+def _check_arm(arm: object, what: str) -> Arm:
+    if not isinstance(arm, Arm) or arm.n != _K:
+        raise InputError(f"{what} must be a 7-joint Arm (Baxter's), got {arm!r}")
+    return arm
+
+
+class ProximityModel:
+    """The driven arm's link capsules against the scene, Baxter's body, its own links and the other arm.
+
+    Args:
+        arm: the driven arm.
+        scene: the obstacles (a :class:`Scene`, or a sequence of :class:`Obstacle`); None: none.
+        body: include Baxter's body (:func:`body_obstacles`).
+        self_collision: include the own-link pairs :data:`OWN_PAIRS`.
+        other_arm: the other arm (its capsules are moving obstacles); then :meth:`compute` needs
+            ``q_other``.
+        influence: only pairs with d < influence (m) are returned; > 0.
+
+    Raises:
+        InputError: a bad argument (named).
+    """
+
+    def __init__(
+        self,
+        arm: Arm,
+        scene: Scene | None = None,
+        *,
+        body: bool = True,
+        self_collision: bool = True,
+        other_arm: Arm | None = None,
+        influence: float = 0.3,
+    ) -> None:
+        self.arm = _check_arm(arm, "arm")
+        if scene is None:
+            scene = Scene()
+        elif not isinstance(scene, Scene):
+            scene = Scene(scene)
+        self.scene = scene
+        self.other_arm = None if other_arm is None else _check_arm(other_arm, "other_arm")
+        if self.other_arm is self.arm:
+            raise InputError("other_arm must be another arm than arm")
+        self.influence = Real(0.0, 10.0, open_lo=True).check(influence, "influence")
+        self.body = bool(body)
+        self.self_collision = bool(self_collision)
+        shapes: list[Obstacle] = list(scene.obstacles) + (list(body_obstacles()) if body else [])
+        M = len(shapes)
+        self._geo = np.array([_geo_row(o.shape) for o in shapes]).reshape(M, 17)
+        self._mkind = np.zeros(M, dtype=np.int64)
+        self._vel = np.zeros((M, 3))
+        self._ref = np.zeros((M, 3))
+        self._wp_start = np.zeros(M, dtype=np.int64)
+        self._wp_count = np.zeros(M, dtype=np.int64)
+        wps = [np.zeros((1, 4))]
+        start = 1
+        for m, o in enumerate(shapes):
+            self._ref[m] = o.shape.center
+            if o.velocity is not None:
+                self._mkind[m] = _dk.VELOCITY
+                self._vel[m] = o.velocity
+            elif o.waypoints is not None:
+                self._mkind[m] = _dk.WAYPOINTS
+                self._wp_start[m], self._wp_count[m] = start, len(o.waypoints)
+                wps.append(np.asarray(o.waypoints))
+                start += len(o.waypoints)
+        self._wp = np.ascontiguousarray(np.concatenate(wps))
+        n_scene = len(scene)
+        self._group = np.array(
+            [_dk.KIND_OBSTACLE] * n_scene + [_dk.KIND_BODY] * (M - n_scene), dtype=np.int64
+        )
+        self._index = np.array(list(range(n_scene)) + list(range(M - n_scene)), dtype=np.int64)
+        self._mask = np.zeros((M, _K), dtype=np.uint8)
+        self._mask[:n_scene, _ENV_LINKS] = 1
+        self._mask[n_scene:, _BODY_LINKS] = 1
+        # own pairs as (link, other) = (distal, proximal)
+        self._own = np.array(
+            [(j, i) for i, j in OWN_PAIRS] if self_collision else [], dtype=np.int64
+        ).reshape(-1, 2)
+        n_other = len(_ENV_LINKS) * _K if self.other_arm is not None else 0
+        self._pmax = max(1, int(self._mask.sum()) + len(self._own) + n_other)
+        self._dh = self.arm.chain.dh
+        self._T = np.ascontiguousarray(self.arm.T_body_base)
+        self._tool = np.ascontiguousarray(self.arm.T_flange_tool)
+        oa = self.other_arm if self.other_arm is not None else self.arm
+        self._dh_o = oa.chain.dh
+        self._T_o = np.ascontiguousarray(oa.T_body_base)
+        self._tool_o = np.ascontiguousarray(oa.T_flange_tool)
+        self._zero = np.zeros(_K)
+        self.obstacle_names: tuple[str, ...] = scene.names
+        self.body_names: tuple[str, ...] = BODY_NAMES if body else ()
+
+    @staticmethod
+    def _joints(x: ArrayLike, name: str) -> NDArray[np.float64]:
+        v = np.asarray(x, dtype=np.float64)
+        if v.shape != (_K,):
+            raise InputError(f"{name} must be {_K} joint values, got shape {v.shape}")
+        if not math.isfinite(float(v @ v)):
+            raise InputError(f"{name} must be finite, got {v.tolist()}")
+        return v
+
+    def compute(
+        self,
+        q: ArrayLike,
+        t: float = 0.0,
+        q_other: ArrayLike | None = None,
+        qdot_other: ArrayLike | None = None,
+    ) -> Proximity:
+        """The pairs with d < influence at configuration ``q`` (rad, (7,)) and time ``t`` (s).
+
+        Args:
+            q: the driven arm's joints (rad), (7,) (joint limits are not checked here).
+            t: time (s) at which the scene's moving obstacles are placed.
+            q_other: the other arm's joints (rad), (7,): required when the model has ``other_arm``.
+            qdot_other: the other arm's joint speeds (rad/s), (7,); None: at rest.
+
+        Returns:
+            :class:`Proximity`, pairs in the order scene, body, own links, other arm.
+
+        Raises:
+            InputError: a bad shape or a non-finite value, or q_other missing.
+        """
+        qa = self._joints(q, "q")
+        tt = float(t)
+        if not math.isfinite(tt):
+            raise InputError(f"t must be a finite time (s), got {t!r}")
+        have = self.other_arm is not None
+        if have:
+            if q_other is None:
+                raise InputError("q_other is required: the model has other_arm")
+            qo = self._joints(q_other, "q_other")
+            qdo = self._zero if qdot_other is None else self._joints(qdot_other, "qdot_other")
+        else:
+            qo = qdo = self._zero
+        out_f = np.empty((self._pmax, _dk.NCOL))
+        out_i = np.empty((self._pmax, 3), dtype=np.int64)
+        c = _dk.proximity(
+            qa, self._dh, self._T, self._tool, _W2_TO_HAND, _RADIUS, _MOVED_BY_A, _MOVED_BY_B, _ENV_LINKS,
+            self._mask, self._geo, self._mkind, self._vel, self._ref, self._wp_start, self._wp_count, self._wp,
+            self._group, self._index, tt, self._own, have, qo, qdo, self._dh_o, self._T_o, self._tool_o,
+            self.influence, out_f, out_i,
+        )  # fmt: skip
+        f, i = out_f[:c], out_i[:c]
+        return Proximity(
+            f[:, 0], f[:, 1:8], f[:, 8], f[:, 9:12], f[:, 12:15], f[:, 15:18], i[:, 0], i[:, 1], i[:, 2]
+        )
+
+    def pair_name(self, prox: Proximity, i: int) -> str:
+        """A readable name of pair ``i`` of ``prox``, e.g. ``"forearm / obstacle ball"``."""
+        link = CAPSULE_NAMES[int(prox.link[i])]
+        kind, other = int(prox.kind[i]), int(prox.other[i])
+        if kind == KIND_OBSTACLE:
+            return f"{link} / obstacle {self.obstacle_names[other]}"
+        if kind == KIND_BODY:
+            return f"{link} / body {self.body_names[other]}"
+        if kind == KIND_SELF:
+            return f"{link} / own {CAPSULE_NAMES[other]}"
+        return f"{link} / other arm {CAPSULE_NAMES[other]}"
+
+    def __repr__(self) -> str:
+        return (
+            f"ProximityModel(arm={self.arm.name!r}, obstacles={len(self.scene)}, body={self.body}, "
+            f"self_collision={self.self_collision}, other_arm={None if self.other_arm is None else self.other_arm.name!r}, "
+            f"influence={self.influence})"
+        )
