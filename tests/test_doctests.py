@@ -12,6 +12,12 @@ MODULES = [
     "baxter_redundancy.robots.baxter",
     "baxter_redundancy.kinematics.manipulability",
     "baxter_redundancy.testing",
+    "baxter_redundancy.geometry",
+    "baxter_redundancy.geometry.shapes",
+    "baxter_redundancy.geometry.scene",
+    "baxter_redundancy.geometry.body",
+    "baxter_redundancy.geometry.distance",
+    "baxter_redundancy.geometry.proximity",
 ]
 
 

@@ -185,6 +185,7 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
     m0 = 0.0
     m1 = 0.0
     m2 = 1.0
+    best_c = 0
     for c in range(6):
         if c < 3:
             n0 = 1.0 if c == 0 else 0.0
@@ -217,9 +218,26 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
                 m0 = s0
                 m1 = s1
                 m2 = s2
+                best_c = c
     na = m0 * a0 + m1 * a1 + m2 * a2
     nbv = m0 * b0 + m1 * b1 + m2 * b2
-    if abs(nbv - na) <= 1e-12 * (1.0 + abs(na)):
+    tie = 1e-12 * (1.0 + abs(na))
+    if best_c >= 3:
+        # a facet e_i x u: the witness pair is the closest pair of the box edge along e_i that supports
+        # the direction m, and the segment (unique unless m also lies along a box axis)
+        i = best_c - 3
+        mj = m1 if i == 0 else m0
+        mk = m2 if i != 2 else m1
+        t = tin
+        if abs(mj) > 1e-12 and abs(mk) > 1e-12:
+            e0 = -h0 if i == 0 else (h0 if m0 > 0.0 else -h0)
+            e1 = -h1 if i == 1 else (h1 if m1 > 0.0 else -h1)
+            e2 = -h2 if i == 2 else (h2 if m2 > 0.0 else -h2)
+            f0 = -e0 if i == 0 else e0
+            f1 = -e1 if i == 1 else e1
+            f2 = -e2 if i == 2 else e2
+            t, _, _ = seg_seg(a0, a1, a2, b0, b1, b2, e0, e1, e2, f0, f1, f2)
+    elif abs(nbv - na) <= tie:
         t = tin  # the segment is parallel to the face: its point inside the box
     else:
         t = 0.0 if na < nbv else 1.0

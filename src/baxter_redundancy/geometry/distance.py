@@ -16,8 +16,8 @@ Example:
     >>> r = shape_distance(link, Sphere((0.5, 0.0, 0.5), 0.1))
     >>> round(float(r.d), 12), r.p1.tolist(), r.normal.tolist()
     (0.3, [0.1, 0.0, 0.5], [-1.0, 0.0, 0.0])
-    >>> round(float(shape_distance(link, Box((0.15, 0.0, 0.5), (0.1, 0.1, 0.1))).d), 12)  # 0.15 deep
-    -0.15
+    >>> round(float(shape_distance(link, Box((0.15, 0.0, 0.5), (0.1, 0.1, 0.1))).d), 12)  # 5 cm overlap
+    -0.05
 """
 
 from __future__ import annotations
@@ -101,7 +101,13 @@ def capsule_sphere(
     a: ArrayLike, b: ArrayLike, r: ArrayLike, center: ArrayLike, radius: ArrayLike
 ) -> PairDistance:
     """Capsule (a -> b, r) against the sphere (center, radius)."""
-    return capsule_capsule(a, b, r, center, center, radius)
+    batch, (A, B, R, C, RC) = _arrays(
+        ("a", "b", "r", "center", "radius"), (a, b, r, center, radius), ((3,), (3,), (), (3,), ())
+    )
+    _radii(("r", R), ("radius", RC))
+    out = np.empty((A.shape[0], 11))
+    _dk.capsule_capsule_many(A, B, R, C, C, RC, out)
+    return _result(out, batch)
 
 
 def capsule_box(

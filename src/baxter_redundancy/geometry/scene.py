@@ -258,9 +258,9 @@ class ObstacleTable:
             if getattr(self, k) is None:
                 raise error(f"{name(k)} is required for a {self.shape}")
         if self.rpy_deg is not None and self.quat_wxyz is not None:
-            raise error(f"{name('rpy_deg')} and {name('quat_wxyz')} are both given; give one orientation")
+            raise error(f"{name('rpy_deg')} and quat_wxyz are both given; give one orientation")
         if self.velocity is not None and self.waypoints is not None:
-            raise error(f"{name('velocity')} and {name('waypoints')} are both given; give one motion")
+            raise error(f"{name('velocity')} and waypoints are both given; give one motion")
         if self.waypoints is not None:
             if len(self.waypoints) < 2:
                 raise error(

@@ -163,6 +163,6 @@ BODY_BOXES = {
 # Spheres: (centre (3,), radius). URDF joints collision_head_1/2 (base -> xyz 0.11 0 0.75) with the
 # links' <collision> origins (-0.07, -+0.04, 0) and <sphere radius="0.22">.
 BODY_SPHERES = {
-    "head_1": ((0.11 - 0.07, -0.04, 0.75), 0.22),
-    "head_2": ((0.11 - 0.07, 0.04, 0.75), 0.22),
+    "head_1": ((0.04, -0.04, 0.75), 0.22),  # x: 0.11 - 0.07
+    "head_2": ((0.04, 0.04, 0.75), 0.22),
 }
