@@ -298,6 +298,7 @@ def reference_step(
     out[n + B.EP], out[n + B.EO] = np.linalg.norm(e_p), np.linalg.norm(phi)
     out[n + B.LAM], out[n + B.SING], out[n + B.CLAMPED] = lam, svd_ran, nclamp
     out[n + B.FALLBACK], out[n + B.ACCEL] = fallback, float(np.any(moved >= thr))
+    out[n + B.SOLVER], out[n + B.CLEARANCE] = 0.0, np.inf
     return Reference(
         out,
         ties,

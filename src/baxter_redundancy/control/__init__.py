@@ -6,7 +6,7 @@ the gain bound (3.4) and uniform scaling into Baxter's joint speeds (Table 1.4).
 
 from baxter_redundancy.control.controller import Command, Controller, pack_reference
 from baxter_redundancy.control.objective import KernelTerms, Objective
-from baxter_redundancy.control.objectives import JointLimits, Manipulability, Posture, WeightedSum
+from baxter_redundancy.control.objectives import Clearance, JointLimits, Manipulability, Posture, WeightedSum
 from baxter_redundancy.control.resolver import (
     Resolution,
     adaptive_damping,
@@ -19,6 +19,7 @@ from baxter_redundancy.control.resolver import (
 from baxter_redundancy.kinematics.so3 import so3_exp, so3_log
 
 __all__ = [
+    "Clearance",
     "Command",
     "Controller",
     "JointLimits",

@@ -17,15 +17,24 @@ Example:
 
 from __future__ import annotations
 
-from typing import Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.control.limits import AccelerationLimit, JointPositionLimit, VelocityLimit
+from baxter_redundancy.control.limits import (
+    AccelerationLimit,
+    JointDamper,
+    JointPositionLimit,
+    Limit,
+    ObstacleDamper,
+    SelfCollisionDamper,
+    VelocityLimit,
+)
+from baxter_redundancy.control.limits.dampers import damper_parameters
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.params import DT, ControllerParams
-from baxter_redundancy.control.resolvers import ClosedFormResolver
+from baxter_redundancy.control.resolvers import ClosedFormResolver, MaciejewskiKleinResolver, QPResolver
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers.buffer import N_DIAG
 from baxter_redundancy.control.tasks import PoseTask, PositionTask
@@ -35,6 +44,8 @@ from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.validate import Real, from_mapping
 
 Task = Literal["pose", "position"]
+ResolverKind = Literal["closed_form", "qp", "mk"]
+RESOLVERS = ("closed_form", "qp", "mk")
 
 ACCEL_TIME = 0.25  # s: default time for a joint to reach its full speed (see Controller, max_acceleration)
 
@@ -104,6 +115,18 @@ class Controller:
             peak effort) 8 rad/s^2 is about the peak torque left after gravity, so it is not
             conservative to go higher on the shoulder. Joints moving towards a limit brake in
             time with this deceleration (stopping distance ``v^2 / (2 a_max)``).
+        resolver: ``"closed_form"`` (default: (3.3), :class:`ClosedFormResolver`), ``"qp"``
+            (:class:`QPResolver`, NEO's QP) or ``"mk"`` (:class:`MaciejewskiKleinResolver`).
+        proximity: a ``ProximityModel`` (``geometry.proximity``) or None; with it the
+            ``"qp"`` and ``"mk"`` resolvers get an :class:`ObstacleDamper` and a
+            :class:`SelfCollisionDamper` with ``d_i``, ``d_s``, ``xi`` (the closed form refuses
+            it: use ``objective=Clearance(proximity)`` there).
+        d_i, d_s, xi: the dampers' influence distance (m), stopping distance (m, ``0 <= d_s < d_i``)
+            and approach speed at d_i (m/s); NEO's defaults (0.3, 0.05, 1.0).
+        joint_damper: ``(rho_i, rho_s, gain)`` to add NEO's :class:`JointDamper` (rad, rad, rad/s),
+            or None (default).
+        slack_weight, manipulability, qp_solver: the QP's task-slack penalty rho, the weight c_m of
+            its ``-J_m^T qdot`` term and its solver (:class:`QPResolver`).
 
     The controller keeps its previous command (the acceleration bound's reference);
     :meth:`reset` sets it (to rest by default) before a new run.
@@ -129,6 +152,15 @@ class Controller:
         margin: float = 1e-6,
         rcond: float = 1e-10,
         max_acceleration: ArrayLike | None = None,
+        resolver: ResolverKind = "closed_form",
+        proximity: Any = None,
+        d_i: float = 0.3,
+        d_s: float = 0.05,
+        xi: float = 1.0,
+        joint_damper: tuple[float, float, float] | None = None,
+        slack_weight: float = 1e5,
+        manipulability: float = 0.0,
+        qp_solver: Literal["daqp", "proxsuite", "quadprog"] = "daqp",
     ) -> None:
         if not isinstance(arm, Arm):
             raise ConfigError(
@@ -173,25 +205,54 @@ class Controller:
                     f"max_acceleration must be one number or {n} numbers (rad/s^2), got {max_acceleration!r}"
                 ) from None
         self.max_acceleration = amax
-        limits = [
+        limits: list[Limit] = [
             VelocityLimit(self.speed_limits),
             AccelerationLimit(amax),
             JointPositionLimit(arm.lower, arm.upper, self.margin, deceleration=amax),
         ]
+        if resolver not in RESOLVERS:
+            raise ConfigError(f"resolver = {resolver!r} is not one of {', '.join(RESOLVERS)}")
+        self.resolver_kind: str = resolver
+        self.proximity = proximity
+        self.dampers = damper_parameters(d_i, d_s, xi)  # (d_i, d_s, xi), validated even if unused
+        if proximity is not None:
+            if resolver == "closed_form":
+                raise ConfigError(
+                    "proximity needs resolver='qp' or resolver='mk': the closed form cannot enforce "
+                    "collision dampers (with the closed form, use objective=Clearance(proximity))"
+                )
+            limits += [
+                ObstacleDamper(proximity, *self.dampers),
+                SelfCollisionDamper(proximity, *self.dampers),
+            ]
+        self.joint_damper: tuple[float, float, float] | None = None
+        if joint_damper is not None:
+            try:
+                rho_i, rho_s, gain = joint_damper
+            except (TypeError, ValueError):
+                raise ConfigError(
+                    f"joint_damper must be (rho_i, rho_s, gain) or None, got {joint_damper!r}"
+                ) from None
+            jd = JointDamper(arm.lower, arm.upper, rho_i, rho_s, gain)
+            self.joint_damper = (jd.rho_i, jd.rho_s, jd.gain)
+            limits.append(jd)
         primary = PoseTask(self.kp, self.ko) if task == "pose" else PositionTask(self.kp)
-        self.resolver = ClosedFormResolver(
-            arm,
-            primary,
-            objective,
-            limits,
-            k1=self.k1,
-            method=method,
-            lam_max=self.lam_max,
-            eps=self.eps,
-            rcond=self.rcond,
-            gain_bound=gain_bound,
-            dt=self.dt,
-        )
+        common = dict(
+            k1=self.k1, method=method, lam_max=self.lam_max, eps=self.eps, rcond=self.rcond,
+            gain_bound=gain_bound, dt=self.dt,
+        )  # fmt: skip
+        self.qp: dict[str, Any] | None = None
+        if resolver == "qp":
+            self.resolver: ClosedFormResolver | QPResolver | MaciejewskiKleinResolver = QPResolver(
+                arm, primary, objective, limits, slack_weight=slack_weight, manipulability=manipulability,
+                solver=qp_solver, **common,
+            )  # fmt: skip
+            self.qp = {"slack_weight": self.resolver.slack_weight, "manipulability": self.resolver.manipulability,
+                       "solver": qp_solver}  # fmt: skip
+        elif resolver == "mk":
+            self.resolver = MaciejewskiKleinResolver(arm, primary, objective, limits, **common)
+        else:
+            self.resolver = ClosedFormResolver(arm, primary, objective, limits, **common)
         self._prev = self.resolver.params.prev  # the previous command (rad/s): the acceleration bound's
 
     def step_into(self, q: NDArray[np.float64], ref: NDArray[np.float64], out: NDArray[np.float64]) -> None:
@@ -202,6 +263,17 @@ class Controller:
         The command becomes the previous command of the next step (acceleration bound).
         """
         self.resolver.step_into(q, ref, out)
+
+    def observe(self, t: float, other: tuple[ArrayLike, ArrayLike] | None = None) -> None:
+        """Before a step: the time t (s) and the other arm's (q (n,), qdot (n,)) or None.
+
+        Forwarded to the resolver's limits (:meth:`Limit.observe`: moving obstacles, the other
+        arm) and to an objective that has ``observe`` (:class:`Clearance`).
+        """
+        self.resolver.observe(t, other)  # type: ignore[arg-type]
+        obs = getattr(self.objective, "observe", None)
+        if obs is not None:
+            obs(t, other)
 
     def reset(self, qdot: ArrayLike | None = None) -> None:
         """Forget the previous command: the next step starts from ``qdot`` (default: at rest).
@@ -259,4 +331,16 @@ class Controller:
             "margin": self.margin,
             "max_acceleration": self.max_acceleration.tolist(),
             "objective": self.objective.describe() if self.objective is not None else None,
+            "resolver": self.resolver_kind,
+            "dampers": (
+                dict(zip(("d_i", "d_s", "xi"), self.dampers, strict=True))
+                if self.proximity is not None
+                else None
+            ),
+            "joint_damper": (
+                dict(zip(("rho_i", "rho_s", "gain"), self.joint_damper, strict=True))
+                if self.joint_damper is not None
+                else None
+            ),
+            "qp": self.qp,
         }

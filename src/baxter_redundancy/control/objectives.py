@@ -15,16 +15,17 @@ Example:
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.control.objective import KernelTerms, Objective
-from baxter_redundancy.errors import InputError
+from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots.arm import Arm
 
-__all__ = ["JointLimits", "Manipulability", "Posture", "WeightedSum"]
+__all__ = ["Clearance", "JointLimits", "Manipulability", "Posture", "WeightedSum"]
 
 
 class Manipulability(Objective):
@@ -163,3 +164,83 @@ class WeightedSum(Objective):
 
     def describe(self) -> dict:
         return {"kind": self.name, "parts": [{"weight": c, **o.describe()} for c, o in self.parts]}
+
+
+class Clearance(Objective):
+    """Clearance: a smooth minimum of the distances of a proximity model's pairs (m), to maximise.
+
+    With ``D`` the model's influence distance and ``u_k = beta (D - d_k)`` for the P pairs it
+    returns (those with d_k < D):
+
+        p = D - log(S) / beta,   S = 1 + sum_k (exp(u_k) - 1 - u_k),
+        xi = dp/dq = sum_k (exp(u_k) - 1) / S * grad_k.
+
+    Each pair's term and its derivative vanish at ``d_k = D``, so p is continuously
+    differentiable as pairs enter or leave the model's list; well inside D, p is the usual
+    soft-min ``-log(sum_k exp(-beta d_k)) / beta`` (within ``log(P) / beta`` of the minimum).
+    Gradient projection of it with the closed form ((3.3) with ``k1 xi``) pushes the arm away from
+    the closest things without a taught posture. Evaluated in Python (the closed form's Python
+    objective path).
+
+    Args:
+        proximity: a ``ProximityModel`` (``geometry.proximity``), with ``influence`` (m).
+        beta: sharpness (1/m), in (0, 500].
+        kinds: pair kinds to take (0 obstacle, 1 body, 2 own link, 3 other arm); None: all.
+    """
+
+    name = "clearance"
+
+    def __init__(self, proximity: Any, beta: float = 50.0, kinds: Sequence[int] | None = None) -> None:
+        if not callable(getattr(proximity, "compute", None)):
+            raise ConfigError(f"proximity must be a ProximityModel, got {type(proximity).__name__}")
+        D = getattr(proximity, "influence", None)
+        if D is None or not (np.isfinite(float(D)) and float(D) > 0):
+            raise ConfigError(f"proximity.influence must be a finite distance > 0 (m), got {D!r}")
+        if isinstance(beta, bool) or not isinstance(beta, int | float) or not (0.0 < beta <= 500.0):
+            raise ConfigError(f"beta = {beta!r} is out of range ((0.0, 500.0], 1/m)")
+        self.proximity, self.beta, self.influence = proximity, float(beta), float(D)
+        self.kinds = None if kinds is None else tuple(int(k) for k in kinds)
+        self.t = 0.0
+        self.other: Any = None
+        self._key: Any = None
+        self._val: tuple[float, NDArray[np.float64]] = (0.0, np.zeros(0))
+
+    def observe(self, t: float, other: Any = None) -> None:
+        """The time (s) and the other arm's (q, qdot) for the next evaluations."""
+        self.t, self.other = float(t), other
+
+    def _one(self, arm: Arm, q: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        key = (q.tobytes(), self.t, id(self.other))
+        if key == self._key:
+            return self._val
+        o = self.other
+        p = self.proximity.compute(q, self.t) if o is None else self.proximity.compute(q, self.t, o[0], o[1])
+        d = np.asarray(p.d, dtype=np.float64)
+        g = np.asarray(p.grad, dtype=np.float64).reshape(d.shape[0], arm.n)
+        if self.kinds is not None and d.shape[0]:
+            sel = np.isin(np.asarray(p.kind), self.kinds)
+            d, g = d[sel], g[sel]
+        u = np.minimum(self.beta * (self.influence - d), 700.0)
+        e = np.expm1(u)
+        S = 1.0 + float(np.sum(e - u))
+        val = (self.influence - np.log(S) / self.beta, (e / S) @ g if d.shape[0] else np.zeros(arm.n))
+        self._key, self._val = key, val
+        return val
+
+    def _batch(self, arm: Arm, q: ArrayLike, k: int) -> NDArray[np.float64]:
+        Q = np.asarray(q, dtype=np.float64)
+        if Q.ndim == 1:
+            r = self._one(arm, np.ascontiguousarray(Q))[k]
+            return np.asarray(r)
+        flat = Q.reshape(-1, Q.shape[-1])
+        rows = [np.asarray(self._one(arm, np.ascontiguousarray(x))[k]) for x in flat]
+        return np.array(rows).reshape(Q.shape[:-1] + rows[0].shape)
+
+    def value(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
+        return self._batch(arm, q, 0)
+
+    def gradient(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
+        return self._batch(arm, q, 1)
+
+    def describe(self) -> dict:
+        return {"kind": self.name, "beta": self.beta, "influence": self.influence, "kinds": self.kinds}

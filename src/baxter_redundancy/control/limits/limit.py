@@ -38,6 +38,15 @@ class Limit(ABC):
     """A bound on qdot (n,) at the current state."""
 
     name: str = "limit"
+    is_box: bool = True  # False: inequalities beyond the box (the closed form refuses such a limit)
+
+    def observe(self, t: float, other: tuple[ArrayLike, ArrayLike] | None = None) -> None:
+        """The time t (s) and the other arm's (q (n,), qdot (n,)) before a step (default: ignored).
+
+        The closed loop calls it once per step through ``Controller.observe`` and
+        ``Resolver.observe``; limits on moving things (obstacles, the other arm) read it.
+        """
+        return None
 
     @abstractmethod
     def box(

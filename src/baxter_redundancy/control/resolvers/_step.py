@@ -494,3 +494,5 @@ def closed_form_step(q, ref, P, out):  # pragma: no cover - compiled
     out[n + B.CLAMPED] = nclamp
     out[n + B.FALLBACK] = fallback
     out[n + B.ACCEL] = accel
+    out[n + B.SOLVER] = 0.0
+    out[n + B.CLEARANCE] = np.inf

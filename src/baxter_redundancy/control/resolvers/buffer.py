@@ -10,7 +10,7 @@ Example:
     >>> buf = CommandBuffer(7)
     >>> buf.array[7 + SCALE] = 0.5
     >>> buf.scale, buf.qdot.shape, buf.diagnostics.shape
-    (0.5, (7,), (11,))
+    (0.5, (7,), (13,))
 """
 
 from __future__ import annotations
@@ -31,7 +31,9 @@ SING = 7  # 1.0 if the SVD (near-singular or DLS) branch ran
 CLAMPED = 8  # number of joints clamped at a bound of their box (saturation in the null space)
 FALLBACK = 9  # 1.0 if the task direction could not be kept (infeasible within the joint boxes)
 ACCEL = 10  # 1.0 if the acceleration bound limited a joint (the command lags the resolved one)
-N_DIAG = 11
+SOLVER = 11  # 0 solved (closed forms: always), 1 QP infeasible -> fallback, 2 QP solver failure -> fallback
+CLEARANCE = 12  # min signed distance d (m) of the pairs the limits saw this step, inf if none
+N_DIAG = 13
 
 
 class Slot(IntEnum):
@@ -48,6 +50,8 @@ class Slot(IntEnum):
     CLAMPED = CLAMPED
     FALLBACK = FALLBACK
     ACCEL = ACCEL
+    SOLVER = SOLVER
+    CLEARANCE = CLEARANCE
 
 
 class CommandBuffer:
@@ -123,3 +127,13 @@ class CommandBuffer:
     def accel_limited(self) -> bool:
         """True if the acceleration bound limited a joint."""
         return bool(self.diagnostics[ACCEL])
+
+    @property
+    def solver(self) -> int:
+        """0 solved, 1 infeasible (fallback), 2 solver failure (fallback)."""
+        return int(self.diagnostics[SOLVER])
+
+    @property
+    def clearance(self) -> float:
+        """The smallest signed distance (m) the limits saw (inf: no pair)."""
+        return float(self.diagnostics[CLEARANCE])

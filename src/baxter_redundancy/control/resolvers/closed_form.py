@@ -81,6 +81,12 @@ class ClosedFormResolver(Resolver):
         for lim in self.limits:
             if not isinstance(lim, Limit):
                 raise ConfigError(f"limits must be Limits, got {type(lim).__name__} {lim!r}")
+            if not lim.is_box:
+                raise ConfigError(
+                    f"limits: {type(lim).__name__} ({lim.name}) has inequality rows that the closed form "
+                    f"cannot enforce; use the QP resolver (QPResolver, Controller(resolver='qp')) or the "
+                    f"Maciejewski-Klein resolver (resolver='mk'), or the Clearance objective"
+                )
             kind = type(lim)
             if kind is VelocityLimit and lim.vmax.shape == (n,):
                 vmax = np.minimum(vmax, lim.vmax)

@@ -33,6 +33,11 @@ class Resolver(ABC):
         """One step for the task's own reference (:meth:`Task.set_target`)."""
         self.step_into(q, self.task.reference, out)
 
+    def observe(self, t: float, other: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> None:
+        """Time t (s) and the other arm's (q, qdot) (or None) before a step: passed to every limit."""
+        for lim in self.limits:
+            lim.observe(t, other)
+
     @abstractmethod
     def reset(self, qdot: NDArray[np.float64] | None = None) -> None:
         """Set the previous command (default: at rest)."""

@@ -1,0 +1,247 @@
+"""Velocity dampers (Haviland & Corke, "NEO", RA-L 2021): joint limits, obstacles, self-collision.
+
+A damper lets a distance ``d`` shrink no faster than ``xi (d - d_s) / (d_i - d_s)`` once it is
+inside the influence distance ``d_i``: the allowed approach speed falls linearly to 0 at the
+stopping distance ``d_s``. For a pair with the distance gradient ``g = dd/dq`` (n,) and the rate
+``ddt`` that the other side's own motion adds (contract of ``geometry.proximity``):
+
+    ddot = g . qdot + ddt >= -xi (d - d_s) / (d_i - d_s)
+    i.e. the row  -g qdot <= xi (d - d_s) / (d_i - d_s) + ddt       for every pair with d < d_i.
+
+One choice differs from NEO: inside ``d_s`` (and in penetration) the term ``d - d_s`` is taken
+as 0, so the damper forbids any further approach but does not demand a retreat. Stopping
+(``qdot = 0``) then always satisfies the rows of fixed shapes (the package's Limit contract,
+:func:`baxter_redundancy.testing.check_limit`), so a QP with the dampers is infeasible only where
+the acceleration bound forbids stopping in time or a moving obstacle pushes in (``ddt < 0``);
+the QP resolver then falls back to a safe command (flagged).
+
+Defaults are NEO's: obstacles ``d_i = 0.3 m, d_s = 0.05 m, xi = 1.0`` (Robotics Toolbox
+``link_collision_damper``); joints ``rho_i = 0.9 rad, rho_s = 0.05 rad, gain 1.0`` (the NEO
+example of the Robotics Toolbox, ``examples/neo.py``).
+
+The joint damper is a box (per joint). The obstacle and self-collision dampers are general
+inequalities: :meth:`CollisionDamper.box` is only a conservative inner box (every velocity in it
+satisfies the rows), so the closed-form resolver refuses them (``is_box = False``); the QP and
+the Maciejewski-Klein resolvers consume them.
+"""
+
+from __future__ import annotations
+
+import weakref
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.control.limits.limit import Limit
+from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.validate import Real
+
+OBSTACLE, BODY, OWN_LINK, OTHER_ARM = 0, 1, 2, 3  # Proximity.kind (geometry.proximity contract)
+
+
+def damper_parameters(d_i: float, d_s: float, xi: float, what: str = "") -> tuple[float, float, float]:
+    """Validated (d_i, d_s, xi): ``0 <= d_s < d_i`` finite, ``xi > 0`` finite; ConfigError names them."""
+    p = f"{what}." if what else ""
+    d_i = Real(0.0, open_lo=True).check(d_i, f"{p}d_i", ConfigError)
+    d_s = Real(0.0).check(d_s, f"{p}d_s", ConfigError)
+    xi = Real(0.0, open_lo=True).check(xi, f"{p}xi", ConfigError)
+    if not d_s < d_i:
+        raise ConfigError(f"{p}d_s = {d_s!r} must be smaller than {p}d_i = {d_i!r}")
+    return float(d_i), float(d_s), float(xi)
+
+
+class JointDamper(Limit):
+    """NEO's joint-position damper: ``qdot_j <= xi (rho - rho_s) / (rho_i - rho_s)`` per side.
+
+    ``rho = upper_j - q_j`` (the lower side: ``q_j - lower_j`` and ``-qdot_j``); active for
+    ``rho < rho_i``, no motion towards the limit for ``rho <= rho_s`` (clipped at 0: see the module).
+
+    Args:
+        lower, upper: joint limits (n,) (rad).
+        rho_i: influence distance (rad). rho_s: stopping distance (rad), ``0 <= rho_s < rho_i``.
+        gain: xi, the speed allowed at rho_i (rad/s).
+    """
+
+    name = "joint_damper"
+
+    def __init__(
+        self, lower: ArrayLike, upper: ArrayLike, rho_i: float = 0.9, rho_s: float = 0.05, gain: float = 1.0
+    ) -> None:
+        lo, up = np.asarray(lower, dtype=np.float64).copy(), np.asarray(upper, dtype=np.float64).copy()
+        if lo.shape != up.shape or lo.ndim != 1 or not np.all(lo < up):
+            raise ConfigError(f"joint limits must be (n,) with lower < upper, got {lower!r}, {upper!r}")
+        self.lower, self.upper = lo, up
+        self.rho_i, self.rho_s, self.gain = damper_parameters(rho_i, rho_s, gain, "joint_damper")
+
+    def _side(self, rho: NDArray[np.float64]) -> NDArray[np.float64]:
+        v = self.gain * np.maximum(rho - self.rho_s, 0.0) / (self.rho_i - self.rho_s)
+        return np.where(rho < self.rho_i, v, np.inf)
+
+    def box(
+        self, arm: Arm, q: NDArray[np.float64], qdot_prev: NDArray[np.float64], dt: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        qq = np.asarray(q, dtype=np.float64)
+        return -self._side(qq - self.lower), self._side(self.upper - qq)
+
+    def describe(self) -> dict:
+        return {"kind": self.name, "rho_i": self.rho_i, "rho_s": self.rho_s, "gain": self.gain}
+
+
+class _Cache:
+    """The last proximity of one model, shared by the dampers on it (one geometry call per step)."""
+
+    __slots__ = ("key", "value")
+
+    def __init__(self) -> None:
+        self.key: Any = None
+        self.value: Any = None
+
+
+_CACHES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _cache_of(model: Any) -> _Cache:
+    try:
+        c = _CACHES.get(model)
+        if c is None:
+            c = _CACHES[model] = _Cache()
+        return c
+    except TypeError:  # not weak-referenceable: a cache of its own
+        return _Cache()
+
+
+class CollisionDamper(Limit):
+    """Velocity dampers on the pairs of a proximity model: ``-g qdot <= xi (d - d_s)/(d_i - d_s) + ddt``.
+
+    Args:
+        proximity: a ``ProximityModel`` (``geometry.proximity``): ``compute(q, t, q_other,
+            qdot_other)`` returns the pairs with their signed distance ``d`` (P,) (m), gradient
+            ``grad`` (P, n) (m/rad), rate ``ddt`` (P,) (m/s) and ``kind`` (P,).
+        d_i: influence distance (m), at most the model's ``influence``. d_s: stopping distance (m).
+        xi: the approach speed allowed at d_i (m/s).
+        kinds: the pair kinds this damper takes (0 obstacle, 1 body, 2 own link, 3 other arm).
+
+    Attributes:
+        clearance: the smallest d (m) among this damper's pairs at the last evaluation (inf: none).
+    """
+
+    name = "collision_damper"
+    is_box = False
+    kinds: tuple[int, ...] = (OBSTACLE, BODY, OWN_LINK, OTHER_ARM)
+
+    def __init__(
+        self,
+        proximity: Any,
+        d_i: float = 0.3,
+        d_s: float = 0.05,
+        xi: float = 1.0,
+        kinds: tuple[int, ...] | None = None,
+    ) -> None:
+        if not callable(getattr(proximity, "compute", None)):
+            raise ConfigError(
+                f"proximity must be a ProximityModel (with compute(q, t, q_other, qdot_other)), "
+                f"got {type(proximity).__name__}"
+            )
+        self.proximity = proximity
+        self.d_i, self.d_s, self.xi = damper_parameters(d_i, d_s, xi, self.name)
+        influence = getattr(proximity, "influence", None)
+        if influence is not None and self.d_i > float(influence) + 1e-12:
+            raise ConfigError(
+                f"{self.name}.d_i = {self.d_i!r} exceeds the proximity model's influence = {influence!r} "
+                f"(pairs beyond it are not computed)"
+            )
+        if kinds is not None:
+            if not kinds or any(isinstance(k, bool) or k not in (0, 1, 2, 3) for k in kinds):
+                raise ConfigError(f"{self.name}.kinds must be pair kinds in 0..3, got {kinds!r}")
+            self.kinds = tuple(int(k) for k in kinds)
+        self._take = np.zeros(16, dtype=bool)  # kind -> taken by this damper
+        self._take[list(self.kinds)] = True
+        self._cache = _cache_of(proximity)
+        self.t = 0.0
+        self.other: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        self.clearance = np.inf
+
+    def observe(self, t: float, other: tuple[ArrayLike, ArrayLike] | None = None) -> None:
+        self.t = float(t)
+        if other is None:
+            self.other = None
+        else:
+            qo, vo = (np.asarray(x, dtype=np.float64) for x in other)
+            self.other = (qo, vo)
+
+    def _proximity(self, q: NDArray[np.float64]) -> Any:
+        qq = np.asarray(q, dtype=np.float64)
+        o = self.other
+        key = (qq.tobytes(), self.t, None if o is None else (o[0].tobytes(), o[1].tobytes()))
+        c = self._cache
+        if c.key != key:
+            if o is None:
+                c.value = self.proximity.compute(qq, self.t)
+            else:
+                c.value = self.proximity.compute(qq, self.t, o[0], o[1])
+            c.key = key
+        return c.value
+
+    def pairs(
+        self, arm: Arm, q: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The active pairs (d < d_i) of this damper's kinds: d (k,), grad (k, n), ddt (k,).
+
+        Also sets :attr:`clearance` (the smallest d of this damper's kinds, active or not).
+        """
+        p = self._proximity(q)
+        d = np.asarray(p.d, dtype=np.float64)
+        if d.shape[0] == 0:
+            self.clearance = np.inf
+            return d, np.asarray(p.grad, dtype=np.float64).reshape(0, arm.n), d
+        mine = self._take[np.asarray(p.kind)]
+        dm = d[mine]
+        self.clearance = float(dm.min()) if dm.shape[0] else np.inf
+        sel = mine & (d < self.d_i)
+        return d[sel], np.asarray(p.grad, dtype=np.float64)[sel], np.asarray(p.ddt, dtype=np.float64)[sel]
+
+    def inequalities(
+        self, arm: Arm, q: NDArray[np.float64], qdot_prev: NDArray[np.float64], dt: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        d, g, ddt = self.pairs(arm, q)
+        if g.shape[0] == 0:
+            return np.zeros((0, arm.n)), np.zeros(0)
+        h = self.xi * np.maximum(d - self.d_s, 0.0) / (self.d_i - self.d_s) + ddt
+        return -g, h
+
+    def box(
+        self, arm: Arm, q: NDArray[np.float64], qdot_prev: NDArray[np.float64], dt: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """A conservative inner box: ``|qdot_j| <= min over rows r with G_rj != 0 of h_r / |G_r|_1``.
+
+        Every velocity in it satisfies the rows (``G_r qdot <= sum_j |G_rj| b_j <= h_r``); it is
+        not the damper itself (the closed form refuses a damper for that reason).
+        """
+        G, h = self.inequalities(arm, q, qdot_prev, dt)
+        n = arm.n
+        b = np.full(n, np.inf)
+        for r in range(G.shape[0]):
+            norm1 = float(np.abs(G[r]).sum())
+            if norm1 > 0.0:
+                cap = max(float(h[r]), 0.0) / norm1
+                b = np.where(G[r] != 0.0, np.minimum(b, cap), b)
+        return -b, b
+
+    def describe(self) -> dict:
+        return {"kind": self.name, "d_i": self.d_i, "d_s": self.d_s, "xi": self.xi, "pairs": list(self.kinds)}
+
+
+class ObstacleDamper(CollisionDamper):
+    """The velocity damper on the arm's pairs with the scene's obstacles (kind 0), NEO's (5)."""
+
+    name = "obstacle_damper"
+    kinds = (OBSTACLE,)
+
+
+class SelfCollisionDamper(CollisionDamper):
+    """The velocity damper against Baxter's body, the arm's own links and the other arm (kinds 1-3)."""
+
+    name = "self_collision_damper"
+    kinds = (BODY, OWN_LINK, OTHER_ARM)

@@ -1,0 +1,259 @@
+"""Compiled pieces of the QP and Maciejewski-Klein resolvers, from the closed-form step's kernels.
+
+:func:`step_terms` evaluates, at q, what every resolver shares: the task Jacobian and velocity
+(4.3), the objective gradient, the manipulability gradient (if asked) and the joint box of the
+limits (:func:`~._step.joint_box`). :func:`mk_step` is the Maciejewski-Klein step (1985): (3.3)
+plus the avoidance term along ``N g`` of the closest pair, saturated like the closed form.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from baxter_redundancy import _numba_cache
+from baxter_redundancy.control.resolvers import _linalg, _step
+from baxter_redundancy.control.resolvers import buffer as B
+from baxter_redundancy.control.resolvers._linalg import project_null, reorthonormalise
+from baxter_redundancy.control.resolvers._step import (
+    joint_box,
+    objective_gradient,
+    saturate,
+    task_solve,
+    task_velocity,
+)
+from baxter_redundancy.kinematics import _kernels, _so3
+from baxter_redundancy.kinematics._kernels import (
+    frames_one,
+    gram_lower,
+    hessian_one,
+    jacobian_one,
+    manipulability_gradient_one,
+    tool_pose,
+)
+
+_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step)
+
+
+@njit(cache=True)
+def step_terms(q, ref, P, want_gw, J, rdot, xi, gw, lo, hi, diag):  # pragma: no cover - compiled
+    """The shared terms at q (n,) for the reference ref (18,), parameters P (a StepData).
+
+    Writes J (6, n) (rows ``[v; omega]``, the first m used), rdot (6,) = rdot_M of (4.3), xi (n,)
+    the objective gradient (weights of P, without k1), gw (n,) the manipulability gradient when
+    ``want_gw``, the joint box lo, hi (n,), and diag (4,) = (w, p, |e_p|, |e_o|).
+    """
+    n = q.shape[0]
+    F = np.empty((n + 1, 4, 4))
+    T = np.empty((4, 4))
+    L = np.empty((6, 6))
+    Qr = np.empty((6, n))
+    X = np.empty((6, n))
+    p = np.empty(3)
+    phi = np.empty(3)
+    frames_one(q, P.dh, F)
+    tool_pose(F[n], P.tool, T)
+    for r in range(3):
+        p[r] = T[r, 3]
+    jacobian_one(F, p, J)
+    w, pval = objective_gradient(P, q, F, J, L, Qr, X, gw, xi)
+    if want_gw and P.c_manip == 0.0:
+        H = np.empty((n, 6, n))
+        hessian_one(F, J, H)
+        manipulability_gradient_one(J, H, L, Qr, X, gw)
+    m = P.m
+    ep2, eo = task_velocity(P, ref, T, p, phi, rdot[:m])
+    joint_box(P, q, lo, hi)
+    diag[0] = w
+    diag[1] = pval
+    diag[2] = np.sqrt(ep2)
+    diag[3] = np.sqrt(eo)
+
+
+@njit(cache=True)
+def mk_step(q, ref, P, g, coef, out):  # pragma: no cover - compiled
+    """One Maciejewski-Klein step; writes ``out`` (n + N_DIAG,) as the closed-form step does.
+
+    ``qdot = J+ rdot_M + a_h (g^T N)+ (v_o - g^T J+ rdot_M) + k1 [N - (g^T N)+ (g^T N)] xi``
+    (Maciejewski & Klein 1985, eq. (10) with the closest point's Jacobian row ``g^T = dd/dq``;
+    the pseudo-inverse of the row damped by ``lam_o``), then the joint box by saturation in
+    the null space (:func:`~._step.saturate`).
+
+    Args:
+        g: dd/dq (n,) of the closest pair (m/rad).
+        coef: (3,) = (a_h activation in [0, 1], v_o - ddt: the wanted rate of the pair's
+            distance from the arm's own motion (m/s), lam_o^2 (m^2/rad^2)).
+    """
+    n = q.shape[0]
+    F = np.empty((n + 1, 4, 4))
+    T = np.empty((4, 4))
+    J = np.empty((6, n))
+    L = np.empty((6, 6))
+    Qr = np.empty((6, n))
+    X = np.empty((6, n))
+    xi = np.empty(n)
+    gg = np.empty(n)
+    qdot = np.empty(n)
+    nul = np.empty(n)
+    ng = np.empty(n)
+    lo = np.empty(n)
+    hi = np.empty(n)
+    cmd = np.empty(n)
+    p = np.empty(3)
+    phi = np.empty(3)
+    rdot6 = np.empty(6)
+    y6 = np.empty(6)
+    frames_one(q, P.dh, F)
+    tool_pose(F[n], P.tool, T)
+    for r in range(3):
+        p[r] = T[r, 3]
+    jacobian_one(F, p, J)
+    w, pval = objective_gradient(P, q, F, J, L, Qr, X, gg, xi)
+    m = P.m
+    rdot = rdot6[:m]
+    ep2, eo = task_velocity(P, ref, T, p, phi, rdot)
+    if m == 6:
+        Lm = L
+        Qm = Qr
+        Jm = J
+    else:
+        Jm = np.ascontiguousarray(J[:3, :])
+        Lm = np.empty((3, 3))
+        Qm = np.empty((3, n))
+        gram_lower(Jm, Lm, Qm)
+    lam, sing = task_solve(P, Jm, Lm, Qm, rdot, y6, qdot)
+    reorthonormalise(Qm, Lm, P.rcond)
+    project_null(Qm, g, ng)  # N g
+    gng = 0.0
+    gq = 0.0
+    gxi = 0.0
+    for c in range(n):
+        gng += g[c] * ng[c]
+        gq += g[c] * qdot[c]
+    project_null(Qm, xi, nul)  # N xi
+    for c in range(n):
+        gxi += ng[c] * xi[c]
+    a_h = coef[0]
+    den = gng + coef[2]
+    corr = a_h * (coef[1] - gq) / den if den > 0.0 else 0.0
+    hom = a_h * gxi / den if den > 0.0 else 0.0  # remove the part of N xi along N g (a_h = 1: all)
+    k1 = P.k1
+    for c in range(n):
+        nul[c] -= hom * ng[c]
+    for c in range(n):  # the objective's motion alone within every joint's speed cap
+        a = abs(nul[c]) * k1
+        if a > P.vmax[c]:
+            k1 = P.vmax[c] / abs(nul[c])
+    for c in range(n):
+        nul[c] = k1 * nul[c] + corr * ng[c]
+    finite = True
+    for c in range(n):
+        if not (np.isfinite(nul[c]) and np.isfinite(qdot[c])):
+            finite = False
+    joint_box(P, q, lo, hi)
+    scale = 0.0
+    nclamp = 0
+    if finite:
+        scale, nclamp, lam1, sing1, fallback, beta = saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd)
+        k1 *= beta
+        if sing1 > 0.0:
+            sing = 1.0
+            lam = lam1
+    else:
+        fallback = 1.0
+        for c in range(n):
+            cmd[c] = 0.0
+    accel = 0.0
+    prev = P.prev
+    for c in range(n):
+        x = min(max(cmd[c], lo[c]), hi[c])
+        if abs(x - prev[c]) >= P.amax[c] * P.dt * (1.0 - 1e-9):
+            accel = 1.0
+        out[c] = x
+        prev[c] = x
+    out[n + B.W] = w
+    out[n + B.P] = pval
+    out[n + B.K1] = k1
+    out[n + B.SCALE] = scale
+    out[n + B.EP] = np.sqrt(ep2)
+    out[n + B.EO] = np.sqrt(eo)
+    out[n + B.LAM] = lam
+    out[n + B.SING] = sing
+    out[n + B.CLAMPED] = nclamp
+    out[n + B.FALLBACK] = fallback
+    out[n + B.ACCEL] = accel
+    out[n + B.SOLVER] = 0.0
+    out[n + B.CLEARANCE] = np.inf
+
+
+@njit(cache=True)
+def qp_setup(q, ref, P, cfg, W, want_gw, J, rdot, xi, gw, H, f, lo, hi, diag):  # pragma: no cover - compiled
+    """The QP's cost at q: ``H = diag(W) + rho J^T J`` (n, n), ``f = -(W k1 xi + c_m J_m + rho J^T v)``.
+
+    ``cfg`` (3,) = (rho, k1, c_m); the other arrays as :func:`step_terms` (which runs first).
+    """
+    step_terms(q, ref, P, want_gw, J, rdot, xi, gw, lo, hi, diag)
+    n = q.shape[0]
+    m = P.m
+    rho = cfg[0]
+    k1 = cfg[1]
+    cm = cfg[2]
+    for a in range(n):
+        for b in range(a, n):
+            s = 0.0
+            for r in range(m):
+                s += J[r, a] * J[r, b]
+            H[a, b] = rho * s
+            H[b, a] = rho * s
+        H[a, a] += W[a]
+        s = 0.0
+        for r in range(m):
+            s += J[r, a] * rdot[r]
+        f[a] = -(W[a] * k1 * xi[a] + rho * s)
+        if want_gw:
+            f[a] -= cm * gw[a]
+
+
+@njit(cache=True)
+def qp_finish(x, G, h, lo, hi, tol, P, J, rdot, out):  # pragma: no cover - compiled
+    """Check a QP solution x (n,) and write it to out; returns False (out untouched) if it is not
+    finite, leaves the box by more than ``tol`` or misses a row ``G x <= h`` by more than
+    ``tol max(1, |h|)``. Otherwise x is clipped into the box, becomes ``P.prev``, and the slots
+    SCALE, CLAMPED, ACCEL (FALLBACK = 0) are written.
+    """
+    n = x.shape[0]
+    for c in range(n):
+        if not (np.isfinite(x[c]) and x[c] >= lo[c] - tol and x[c] <= hi[c] + tol):
+            return False
+    for r in range(G.shape[0]):
+        s = 0.0
+        for c in range(n):
+            s += G[r, c] * x[c]
+        if not s <= h[r] + tol * max(1.0, abs(h[r])):
+            return False
+    accel = 0.0
+    nclamp = 0
+    prev = P.prev
+    for c in range(n):
+        v = min(max(x[c], lo[c]), hi[c])
+        if v <= lo[c] or v >= hi[c]:
+            nclamp += 1
+        if abs(v - prev[c]) >= P.amax[c] * P.dt * (1.0 - 1e-9):
+            accel = 1.0
+        out[c] = v
+        prev[c] = v
+    m = P.m
+    vv = 0.0
+    rv = 0.0
+    for r in range(m):
+        s = 0.0
+        for c in range(n):
+            s += J[r, c] * out[c]
+        rv += s * rdot[r]
+        vv += rdot[r] * rdot[r]
+    out[n + B.SCALE] = min(1.0, max(0.0, rv / vv)) if vv > 0.0 else 1.0
+    out[n + B.CLAMPED] = nclamp
+    out[n + B.ACCEL] = accel
+    out[n + B.FALLBACK] = 0.0
+    out[n + B.SING] = 0.0
+    return True
