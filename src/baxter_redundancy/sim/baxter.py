@@ -46,6 +46,7 @@ from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT  # s, thesis §1.3
 from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
 from baxter_redundancy.sim import _kernels as _k
+from baxter_redundancy.sim.velocity_mode import ArmMode, VelocityMode
 
 
 def _seconds(value: float, name: str) -> float:
@@ -56,32 +57,15 @@ def _check_horizon(value: float) -> float:
     return _seconds(value, "horizon")
 
 
-class _ArmState:
-    __slots__ = (
-        "arm",
-        "executed",
-        "last_command",
-        "lower",
-        "q",
-        "q_view",
-        "qdot",
-        "upper",
-        "velocity_mode",
-        "vmax",
-    )
+class _ArmState(ArmMode):
+    __slots__ = ("executed", "q", "q_view")
 
     def __init__(self, arm: Arm, q: NDArray[np.float64]) -> None:
-        self.arm = arm
+        super().__init__(arm)
         self.q = q.copy()  # updated in place, never rebound
         self.q_view = self.q.view()
         self.q_view.flags.writeable = False
-        self.qdot = np.zeros(arm.n)
         self.executed = np.zeros(arm.n)  # mean velocity over the last step (rad/s)
-        self.lower = np.asarray(arm.lower)
-        self.upper = np.asarray(arm.upper)
-        self.vmax = np.asarray(arm.velocity_limits)
-        self.velocity_mode = False
-        self.last_command = -np.inf
 
 
 class SimulatedBaxter(Robot):
@@ -117,11 +101,20 @@ class SimulatedBaxter(Robot):
         for name, model in models.items():
             q = model.check(q0[name] if name in q0 else model.pose("neutral"))  # InputError, JointLimitError
             self._arms[name] = _ArmState(model, np.asarray(q, dtype=np.float64))
-        self.timeout = _seconds(timeout, "timeout")
-        self.horizon = horizon  # validated by the setter
         self._t = 0.0
         self._events: list[Event] = []
+        self._mode = VelocityMode(_seconds(timeout, "timeout"), self._events)  # the shared rules
+        self.horizon = horizon  # validated by the setter
         self._next_dt = 0.01
+
+    @property
+    def timeout(self) -> float:
+        """The command timeout (s): 0.2 on the real robot."""
+        return self._mode.timeout
+
+    @timeout.setter
+    def timeout(self, value: float) -> None:
+        self._mode.timeout = _seconds(value, "timeout")
 
     @property
     def horizon(self) -> float | None:
@@ -195,41 +188,10 @@ class SimulatedBaxter(Robot):
             h = _check_horizon(horizon)
         else:
             h = self._horizon if self._horizon is not None else self._next_dt
-        cmd = np.empty_like(s.q)
-        status, j, sat = _k.check_command(s.q, v, s.lower, s.upper, s.vmax, float(h), cmd)
-        if status == _k.NOT_FINITE:
-            self._reject(s, arm, j, f"{s.arm.joint_names[j]} velocity is {v[j]}: commands must be finite")
-            return False
-        if sat >= 0:
-            self._events.append(
-                Event(
-                    self._t,
-                    arm,
-                    "saturated",
-                    sat,
-                    f"{s.arm.joint_names[sat]} speed capped at {s.vmax[sat]} rad/s",
-                )
-            )
-        if status == _k.PAST_LIMIT:
-            qn = s.q[j] + cmd[j] * h
-            self._reject(
-                s,
-                arm,
-                j,
-                f"{s.arm.joint_names[j]} would reach {qn:.6g} rad outside "
-                f"[{s.lower[j]:.6g}, {s.upper[j]:.6g}] within {h:.3g} s",
-            )
-            return False
-        if not s.velocity_mode:
-            s.velocity_mode = True
-            self._events.append(Event(self._t, arm, "velocity_mode", -1, "entered joint-velocity mode"))
-        s.qdot = cmd
-        s.last_command = self._t
-        return True
+        return self._mode.command(s, arm, s.q, v, float(h), self._t)
 
     def _reject(self, s: _ArmState, arm: str, joint: int, detail: str) -> None:
-        s.qdot = np.zeros_like(s.q)
-        self._events.append(Event(self._t, arm, "rejected", joint, detail))
+        self._mode.reject(s, arm, joint, detail, self._t)
 
     def step(self, dt: float) -> None:
         """Advance by ``dt`` s: integrate each arm's accepted command, apply the timeout.
@@ -251,16 +213,12 @@ class SimulatedBaxter(Robot):
             if not s.velocity_mode:
                 s.executed[:] = 0.0
                 continue
-            t_out = s.last_command + self.timeout
-            if t_out < t_next - 1e-12:
+            t_out = self._mode.expiry(s, t_next)
+            if t_out is not None:
                 # the command runs until the timeout, then the arm holds its angles
                 run = max(0.0, t_out - self._t)
                 self._integrate(name, s, run, dt)
-                s.qdot = np.zeros_like(s.q)
-                s.velocity_mode = False
-                self._events.append(
-                    Event(t_out, name, "timeout", -1, f"no command for {self.timeout} s: holding position")
-                )
+                self._mode.time_out(s, name, t_out)
             else:
                 self._integrate(name, s, dt, dt)  # in place; a joint reaches a limit only if dt > horizon
         self._t = t_next
