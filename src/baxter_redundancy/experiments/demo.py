@@ -41,10 +41,18 @@ def planned_runs(quick: bool = False) -> list[str]:
 
 
 def run_demo(
-    out: str | Path, quick: bool = False, progress: DemoProgress | None = None, figures: bool = True
+    out: str | Path,
+    quick: bool = False,
+    progress: DemoProgress | None = None,
+    figures: bool = True,
+    backend: str = "kinematic",
+    video: bool = False,
+    viewer: bool = False,
 ) -> list[dict[str, Any]]:
     """Run experiment 1 (singularity) and experiment 2 (obstacles) into ``out``.
 
+    ``backend`` is the robot (:data:`~baxter_redundancy.experiments.backends.BACKENDS`); with
+    ``video`` each run also writes ``<run>/video.mp4`` (mujoco), with ``viewer`` the live viewer.
     Returns the ``summary.json`` entries. The folder appears only when complete.
     """
 
@@ -53,8 +61,19 @@ def run_demo(
 
     results: list[Result] = []
     extra: dict[str, Any] = {"versions": versions(), "quick": quick, "experiments": {}}
+    if backend != "kinematic":
+        extra["backend"] = backend
     with RunFolder(out, kind="demo") as folder:
-        sing = [run_config(c, cb(c["run"]["name"])) for c in thesis.singularity_avoidance(quick)]
+
+        def one(c: dict[str, Any], theta_r: Any = None) -> Result:
+            name = c["run"]["name"]
+            mp4 = None
+            if video:
+                (folder.tmp / name).mkdir(parents=True, exist_ok=True)
+                mp4 = folder.tmp / name / "video.mp4"
+            return run_config(c, cb(name), theta_r=theta_r, backend=backend, video=mp4, viewer=viewer)
+
+        sing = [one(c) for c in thesis.singularity_avoidance(quick)]
         results += sing
         extra["experiments"]["singularity_avoidance"] = {
             "runs": [r.name for r in sing],
@@ -63,10 +82,10 @@ def run_demo(
         }
         pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]] = []
         for plain_cfg, ctl_cfg in thesis.obstacle_avoidance():
-            plain = run_config(plain_cfg, cb(plain_cfg["run"]["name"]))
+            plain = one(plain_cfg)
             arm = baxter.arm(ctl_cfg["run"]["arm"], tool=ctl_cfg["run"]["tool"])
             taught = teach_from(plain, arm, ctl_cfg)
-            ctl = run_config(ctl_cfg, cb(ctl_cfg["run"]["name"]), theta_r=taught["theta_r"])
+            ctl = one(ctl_cfg, taught["theta_r"])
             results += [plain, ctl]
             pairs.append((plain, ctl, ctl_cfg, taught))
             extra["experiments"][ctl_cfg["run"]["name"]] = {

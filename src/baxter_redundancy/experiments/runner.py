@@ -24,13 +24,13 @@ from numpy.typing import NDArray
 from baxter_redundancy._io import RunFolder, atomic_write_text, check_component  # noqa: F401 (RunFolder re-exported)
 from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
 from baxter_redundancy.errors import BaxterRedundancyError, ConfigError, JointLimitError
+from baxter_redundancy.experiments.backends import close_robot, make_robot
 from baxter_redundancy.experiments.config import MAX_SAMPLES, record_every, validate
 from baxter_redundancy.kinematics.transforms import to_base
 from baxter_redundancy.loop import Circle, Line, PointToPoint, Result, Trajectory, Waypoints, run
 from baxter_redundancy.loop.result import TIMESERIES, TimeseriesWriter, _json_default
 from baxter_redundancy.robots import baxter
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.sim import SimulatedBaxter
 
 Progress = Callable[[int, int], None]
 
@@ -127,8 +127,11 @@ def run_config(
     progress: Progress | None = None,
     theta_r: NDArray[np.float64] | None = None,
     stream_to: str | Path | None = None,
+    backend: str = "kinematic",
+    video: str | Path | None = None,
+    viewer: bool = False,
 ) -> Result:
-    """One closed-loop run on a fresh SimulatedBaxter from a (validated or raw) config.
+    """One closed-loop run on a fresh robot (SimulatedBaxter by default) from a (validated or raw) config.
 
     Args:
         data: the config (validated here).
@@ -137,6 +140,8 @@ def run_config(
         stream_to: a run's folder: the recorded samples are streamed to its ``timeseries.csv``
             as the run goes and the returned Result keeps at most ``MAX_SAMPLES`` of them
             (:meth:`Result.save` into that folder keeps the streamed file).
+        backend, video, viewer: the robot (:func:`~baxter_redundancy.experiments.backends.make_robot`):
+            ``"kinematic"`` or ``"mujoco"``, an MP4 to record, the live viewer.
     """
     cfg = validate(data)
     r, c = cfg["run"], cfg["controller"]
@@ -159,28 +164,46 @@ def run_config(
         gain_bound=tuple(c["gain_bound"]) if "gain_bound" in c else None,
         max_acceleration=c.get("max_acceleration"),
     )
-    robot = SimulatedBaxter({r["arm"]: q0})
+    robot = make_robot(backend, {r["arm"]: q0}, spheres=obstacle_spheres(cfg), video=video, viewer=viewer)
     path = None if stream_to is None else Path(stream_to) / TIMESERIES
-    with TimeseriesWriter(path) if path is not None else nullcontext() as sink:
-        res = run(
-            robot,
-            r["arm"],
-            ctl,
-            traj,
-            r.get("duration"),
-            record_every=record_every(cfg),
-            obstacle_distance=obstacle_function(cfg),
-            name=r["name"],
-            meta={"config": cfg},
-            seed=r["seed"],
-            progress=progress,
-            position_tolerance=r["position_tolerance_m"],
-            orientation_tolerance=r["orientation_tolerance_rad"],
-            sink=sink,
-            keep=MAX_SAMPLES,
-        )
+    try:
+        with TimeseriesWriter(path) if path is not None else nullcontext() as sink:
+            res = run(
+                robot,
+                r["arm"],
+                ctl,
+                traj,
+                r.get("duration"),
+                record_every=record_every(cfg),
+                obstacle_distance=obstacle_function(cfg),
+                name=r["name"],
+                meta={"config": cfg},
+                seed=r["seed"],
+                progress=progress,
+                position_tolerance=r["position_tolerance_m"],
+                orientation_tolerance=r["orientation_tolerance_rad"],
+                sink=sink,
+                keep=MAX_SAMPLES,
+            )
+    finally:
+        close_robot(robot)  # finishes a video
     res.timeseries = path
+    if backend != "kinematic":
+        res.meta["backend"] = backend
     return res
+
+
+def obstacle_spheres(cfg: dict[str, Any]) -> list[tuple[list[float], float]]:
+    """The ``[obstacle]`` sphere of a validated config as ``[(center in {B} (m), radius (m))]``."""
+    ob = cfg.get("obstacle")
+    if ob is None:
+        return []
+    c = np.asarray(ob["center"], dtype=np.float64)
+    if ob["frame"] == "base":
+        from baxter_redundancy.kinematics.transforms import to_body
+
+        c = to_body(baxter.arm(cfg["run"]["arm"], tool=cfg["run"]["tool"]).T_body_base, c)
+    return [(c.tolist(), float(ob["radius"]))]
 
 
 def first_contact(result: Result) -> int | None:

@@ -111,3 +111,70 @@ CAPSULE_RADIUS = {
 }
 # Distance from frame {6} (w1) to the w2 joint along the hand axis: URDF left_w2 origin x.
 W1_TO_W2 = 0.115975
+
+# --- Link inertials, the URDF (baxter.urdf, <link name="left_*"><inertial>) ---------
+# Per moving link: mass (kg), centre of mass (m) and inertia about it (kg m^2: ixx, ixy, ixz,
+# iyy, iyz, izz), all in the URDF link frame (every <inertial><origin rpy="0 0 0">). The
+# right arm's links carry the same numbers. The links of mass 0.0001 kg (the *_visual
+# cylinders, arm_itb, hand_camera, hand_range, hand_accelerometer, gripper_base, gripper)
+# are left out: together 0.0008 kg. Used by the MuJoCo model (baxter_redundancy.mujoco).
+LINK_INERTIALS = {
+    "upper_shoulder": (
+        5.70044,
+        (0.01783, 0.00086, 0.19127),
+        (0.04709102262, 0.00012787556, 0.00614870039, 0.03766976455, 0.00078086899, 0.03595988478),
+    ),
+    "lower_shoulder": (
+        3.22698,
+        (0.06845, 0.00269, -0.00529),
+        (0.01175209419, -0.00030096398, 0.00207675762, 0.0278859752, -0.00018821993, 0.02078749298),
+    ),
+    "upper_elbow": (
+        4.31272,
+        (-0.00276, 0.00132, 0.18086),
+        (0.02661733557, 0.00029270634, 0.00392189887, 0.02844355207, 0.0010838933, 0.01248008322),
+    ),
+    "lower_elbow": (
+        2.07206,
+        (0.02611, 0.00159, -0.01117),
+        (0.00711582686, 0.00036036173, 0.0007459496, 0.01318227876, -0.00019663418, 0.00926852064),
+    ),
+    "upper_forearm": (
+        2.24665,
+        (-0.00168, 0.0046, 0.13952),
+        (0.01667742825, 0.00018403705, 0.00018657629, 0.01675457264, -0.00064732352, 0.0037463115),
+    ),
+    "lower_forearm": (
+        1.60979,
+        (0.06041, 0.00697, 0.006),
+        (0.00387607152, -0.00044384784, -0.00021115038, 0.00700537914, 0.00015348067, 0.0055275524),
+    ),
+    "wrist": (
+        0.35093,
+        (0.00198, 0.00125, 0.01855),
+        (0.00025289155, 0.00000575311, -0.00000159345, 0.0002688601, -0.00000519818, 0.0003074118),
+    ),
+    "hand": (
+        0.19125,
+        (0.01093, 0.00042, -0.01532),
+        (0.00017588, 0.00000147073, 0.0000243633, 0.00021166377, 0.00000172689, 0.00023745397),
+    ),
+}
+# Where each URDF link frame sits in our modified-DH frames: (DH frame index i, gamma, z) with
+# T_{i, link} = RotZ(gamma) TransZ(z). Derived from the URDF joint origins (both z axes are the
+# joint axis; checked against yourdfpy's scene graph in tests/test_mujoco.py to 0.1 mm, the L2
+# difference above): upper_shoulder sits at s0, L0 below o1; upper_elbow at e0, 0.102 m (URDF
+# left_e0 origin x) past o2 along the upper arm; upper_forearm at w0, 0.10359 m (left_w0 origin x)
+# past o4; wrist at w2, W1_TO_W2 past o6; the hand frame is {7} itself.
+URDF_LINK_IN_DH = {
+    "upper_shoulder": (1, 0.0, -L0),
+    "lower_shoulder": (2, -HALF_PI, 0.0),
+    "upper_elbow": (3, 0.0, -(L2 - 0.102)),
+    "lower_elbow": (4, -HALF_PI, 0.0),
+    "upper_forearm": (5, 0.0, -(L4 - 0.10359)),
+    "lower_forearm": (6, -HALF_PI, 0.0),
+    "wrist": (7, 0.0, -(L6 - W1_TO_W2)),
+    "hand": (7, 0.0, 0.0),
+}
+# Joint damping (N m s/rad), the URDF's <dynamics damping="0.7"> of <side>_s0 .. <side>_w2.
+JOINT_DAMPING = np.full(7, 0.7)

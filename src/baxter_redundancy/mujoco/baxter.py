@@ -1,0 +1,395 @@
+"""Baxter in the MuJoCo physics engine, in joint-velocity mode: :class:`MujocoBaxter`.
+
+It implements :class:`~baxter_redundancy.robots.Robot` with the same velocity-mode rules as
+:class:`~baxter_redundancy.sim.SimulatedBaxter` (:mod:`baxter_redundancy.sim.velocity_mode`: the
+0.2 s timeout, whole-command rejection past a limit, speed caps, events), but the joints are
+driven by actuators under gravity, inertia, damping and contact instead of following the
+command exactly (the model: :mod:`.model`).
+
+* An accepted command becomes the velocity of each joint's servo reference (MuJoCo integrates
+  it into the ``intvelocity`` activation) and its velocity feed-forward.
+* Zero command, a rejected command and a timeout hold: the reference is set to the measured
+  angles and the feed-forward to zero (the arm holds where it is, against gravity via gravcomp).
+* ``joint_state(arm).velocity`` is the measured joint velocity (MuJoCo's qvel) after the step.
+* Contacts (arm with obstacle, with the other arm, with its own non-adjacent links, with the
+  body) are events: ``contact`` when a pair of geoms starts touching (its detail updated with
+  the deepest penetration while it lasts) and ``contact_end`` when it separates, with the
+  depth; :attr:`MujocoBaxter.contacts` lists them as :class:`Contact` records.
+
+Example:
+    >>> import numpy as np
+    >>> from baxter_redundancy.mujoco import MujocoBaxter
+    >>> robot = MujocoBaxter()
+    >>> robot.command_velocity("left", np.full(7, 0.1))
+    True
+    >>> for _ in range(30):
+    ...     robot.step(0.01)
+    >>> [e.kind for e in robot.events]
+    ['velocity_mode', 'timeout']
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.errors import InputError
+from baxter_redundancy.kinematics.chain import as_real
+from baxter_redundancy.mujoco.model import TIMESTEP, BaxterModel, Servo, Sphere, build_model
+from baxter_redundancy.robots import baxter as _baxter
+from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT
+from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
+from baxter_redundancy.sim.velocity_mode import ArmMode, VelocityMode
+
+__all__ = ["Contact", "MujocoBaxter"]
+
+
+@dataclass
+class Contact:
+    """A contact between two geoms, from its first to its last physics step.
+
+    Attributes:
+        t_start, t_end: robot time (s) (``t_end`` None while it lasts).
+        a, b: ``(owner, part)`` of the two geoms, e.g. ``("left", "forearm")``, ``("obstacle", "sphere 0")``.
+        depth: the deepest penetration (m) so far, >= 0.
+    """
+
+    t_start: float
+    t_end: float | None
+    a: tuple[str, str]
+    b: tuple[str, str]
+    depth: float
+
+
+class _MjArm(ArmMode):
+    __slots__ = ("act", "dof", "feed", "feed_gain", "qpos", "servo")
+
+    def __init__(self, arm: Arm, bm: BaxterModel, name: str) -> None:
+        super().__init__(arm)
+        m = bm.model
+        self.qpos = bm.qpos[name]
+        self.dof = bm.dof[name]
+        self.servo = bm.servo[name]
+        self.act = m.actuator_actadr[self.servo].astype(np.intp)
+        self.feed = bm.feed[name]
+        # the feed-forward velocity: v (1 + b / kv) also cancels the joint damping b at speed v
+        kv = m.actuator_gainprm[self.feed, 0] if self.feed.size else np.ones(arm.n)
+        self.feed_gain = 1.0 + bm.damping / kv
+
+
+def _seconds(value: float, name: str) -> float:
+    return positive_real(value, name, "s")
+
+
+class MujocoBaxter(Robot):
+    """Both arms of a Baxter in the MuJoCo physics engine, in joint-velocity mode.
+
+    Args:
+        q0: initial joint angles per arm (default: the ``neutral`` pose); within the limits.
+        arms: the Arm models (default: both of Baxter's, hand tool); names ``"left"``/``"right"``.
+        spheres: sphere obstacles in {B} (:class:`~baxter_redundancy.mujoco.model.Sphere` or
+            ``(center, radius[, velocity])``); a moving one follows its velocity (a mocap body).
+        servo: the actuator gains (:class:`~baxter_redundancy.mujoco.model.Servo`).
+        timestep: the physics step (s); every :meth:`step` must be a whole number of them.
+        horizon: the look-ahead (s) of the limit check (None: the last step's dt, 0.01 s at first).
+        timeout: the command timeout (s), 0.2 on the real robot.
+        video: an MP4 file to record the run to (rendered off-screen, ``video_fps`` frames per
+            second of robot time); finished by :meth:`close`.
+        video_fps: frames per second of the video.
+        viewer: open MuJoCo's passive viewer (needs a display) and update it as the run goes.
+
+    Raises:
+        InputError: an unknown arm, bad obstacles, a bad timeout, horizon or timestep, or a q0
+            that is not 7 real numbers.
+        JointLimitError: a start posture outside the limits.
+    """
+
+    def __init__(
+        self,
+        q0: Mapping[str, ArrayLike] | None = None,
+        arms: Mapping[str, Arm] | None = None,
+        spheres: Sequence[Sphere | tuple] = (),
+        *,
+        servo: Servo | None = None,
+        timestep: float = TIMESTEP,
+        horizon: float | None = None,
+        timeout: float = COMMAND_TIMEOUT,
+        video: str | Path | None = None,
+        video_fps: float = 30.0,
+        viewer: bool = False,
+    ) -> None:
+        models = dict(arms) if arms is not None else {s: _baxter.arm(s) for s in _baxter.SIDES}
+        q0 = dict(q0 or {})
+        unknown = set(q0) - set(models)
+        if unknown:
+            raise InputError(f"unknown arm(s) {sorted(unknown)}; expected {sorted(models)}")
+        start = {n: a.check(q0[n] if n in q0 else a.pose("neutral")) for n, a in models.items()}
+        self._bm = build_model(models, spheres, servo, timestep)
+        self.mj_model = self._bm.model
+        self.mj_data = mujoco.MjData(self.mj_model)
+        self._ts = float(self.mj_model.opt.timestep)
+        self._events: list[Event] = []
+        self._mode = VelocityMode(_seconds(timeout, "timeout"), self._events)
+        self.horizon = horizon
+        self._arms: dict[str, _MjArm] = {}
+        for name, arm in models.items():
+            s = _MjArm(arm, self._bm, name)
+            self.mj_data.qpos[s.qpos] = start[name]
+            self.mj_data.act[s.act] = start[name]
+            self._arms[name] = s
+        mujoco.mj_forward(self.mj_model, self.mj_data)
+        self._t = 0.0
+        self._k = 0  # physics steps done
+        self._next_dt = 0.01
+        self._active: dict[tuple[int, int], tuple[Contact, list[int]]] = {}
+        self.contacts: list[Contact] = []
+        self._mocap = [(mid, np.asarray(self._bm.spheres[k].velocity)) for k, mid in self._bm.mocap.items()]
+        self._video = None
+        self._frame_every = 0
+        if video is not None:
+            from baxter_redundancy.mujoco.render import VideoRecorder
+
+            fps = positive_real(video_fps, "video_fps", "1/s")
+            self._video = VideoRecorder(video, fps)
+            self._frame_every = max(1, round(1.0 / (fps * self._ts)))
+            self._video.frame(self.mj_model, self.mj_data)
+        self._viewer: Any = None
+        if viewer:
+            from baxter_redundancy.mujoco.viewer import open_viewer
+
+            self._viewer = open_viewer(self.mj_model, self.mj_data)
+
+    # ---- protocol ---------------------------------------------------------------
+    @property
+    def arms(self) -> tuple[str, ...]:
+        return tuple(self._arms)
+
+    @property
+    def time(self) -> float:
+        return self._t
+
+    @property
+    def events(self) -> list[Event]:
+        return self._events
+
+    @property
+    def timeout(self) -> float:
+        """The command timeout (s)."""
+        return self._mode.timeout
+
+    @property
+    def horizon(self) -> float | None:
+        """The look-ahead (s) of the limit check of a command (None: the last step's dt)."""
+        return self._horizon
+
+    @horizon.setter
+    def horizon(self, value: float | None) -> None:
+        self._horizon = None if value is None else _seconds(value, "horizon")
+
+    @property
+    def timestep(self) -> float:
+        """The physics step (s)."""
+        return self._ts
+
+    @property
+    def spheres(self) -> tuple[Sphere, ...]:
+        """The obstacles (their start positions)."""
+        return self._bm.spheres
+
+    def _get(self, arm: str) -> _MjArm:
+        try:
+            return self._arms[arm]
+        except KeyError:
+            raise InputError(f"unknown arm {arm!r}; expected one of {', '.join(self._arms)}") from None
+
+    def model(self, arm: str) -> Arm:
+        """The kinematic model of ``arm``."""
+        return self._get(arm).arm
+
+    def joint_state(self, arm: str) -> JointState:
+        """Measured joint angles (rad) and velocities (rad/s) (n,) after the last step."""
+        s = self._get(arm)
+        return JointState(self.mj_data.qpos[s.qpos], self.mj_data.qvel[s.dof], self._t)
+
+    def commanded_velocity(self, arm: str) -> NDArray[np.float64]:
+        """The accepted command now running on ``arm`` (n,) (rad/s), after speed caps (0: none)."""
+        return self._get(arm).qdot.copy()
+
+    def in_velocity_mode(self, arm: str) -> bool:
+        """Whether ``arm`` is in velocity mode (False before the first command and after a timeout)."""
+        return self._get(arm).velocity_mode
+
+    def tool_pose(self, arm: str) -> NDArray[np.float64]:
+        """MuJoCo's pose of the tool site in {B} (4, 4)."""
+        sid = self._bm.site[arm]
+        T = np.eye(4)
+        T[:3, :3] = self.mj_data.site_xmat[sid].reshape(3, 3)
+        T[:3, 3] = self.mj_data.site_xpos[sid]
+        return T
+
+    def command_velocity(self, arm: str, qdot: ArrayLike, horizon: float | None = None) -> bool:
+        """Send a joint-velocity command; False (and a ``rejected`` event) if invalid (see SimulatedBaxter).
+
+        Raises:
+            InputError: ``qdot`` not real numbers, or an invalid ``horizon``.
+        """
+        s = self._get(arm)
+        v = qdot if type(qdot) is np.ndarray and qdot.dtype == np.float64 else as_real(qdot, "qdot")
+        if horizon is not None:
+            h = _seconds(horizon, "horizon")
+        else:
+            h = self._horizon if self._horizon is not None else self._next_dt
+        q = self.mj_data.qpos[s.qpos]
+        ok = self._mode.command(s, arm, q, v, float(h), self._t)
+        self._apply(s, hold=not ok)
+        return ok
+
+    def _apply(self, s: _MjArm, hold: bool) -> None:
+        """Write the arm's accepted command into the actuators (or hold where it is)."""
+        d = self.mj_data
+        if hold:
+            d.act[s.act] = d.qpos[s.qpos]
+        d.ctrl[s.servo] = s.qdot
+        if s.feed.size:
+            d.ctrl[s.feed] = s.qdot * s.feed_gain
+
+    def step(self, dt: float) -> None:
+        """Advance by ``dt`` s (a whole number of physics steps), applying the timeout and recording contacts.
+
+        Raises:
+            InputError: ``dt`` not a finite number of seconds > 0, not below the timeout, or not a
+                whole number of physics steps.
+        """
+        dt = _seconds(dt, "dt")
+        if dt >= self._mode.timeout:
+            raise InputError(
+                f"dt = {dt} s is not below the {self._mode.timeout} s command timeout: every step would time out"
+            )
+        n = round(dt / self._ts)
+        if n < 1 or abs(n * self._ts - dt) > 1e-9 * max(1.0, dt):
+            raise InputError(f"dt = {dt} s is not a whole number of {self._ts} s physics steps")
+        self._next_dt = dt
+        m, d = self.mj_model, self.mj_data
+        t_next = self._t + dt
+        expiring = []
+        for name, s in self._arms.items():
+            if s.velocity_mode:
+                t_out = self._mode.expiry(s, t_next)
+                if t_out is not None:
+                    expiring.append((t_out, name, s))
+        for i in range(n):
+            t = self._t + i * self._ts
+            for t_out, name, s in expiring:
+                if s.velocity_mode and t_out <= t + 1e-12:
+                    self._mode.time_out(s, name, t_out)
+                    self._apply(s, hold=True)
+            for mid, v in self._mocap:
+                d.mocap_pos[mid] += v * self._ts
+            mujoco.mj_step(m, d)
+            self._k += 1
+            if d.ncon or self._active:
+                self._contacts(t + self._ts)
+            if self._video is not None and self._k % self._frame_every == 0:
+                self._video.frame(m, d)
+        for t_out, name, s in expiring:  # a timeout at the very end of the step
+            if s.velocity_mode and t_out <= t_next + 1e-12:
+                self._mode.time_out(s, name, t_out)
+                self._apply(s, hold=True)
+        self._t = t_next
+        if self._viewer is not None:
+            if self._viewer.is_running():
+                self._viewer.sync()
+
+    def _contacts(self, t: float) -> None:
+        d, owner = self.mj_data, self._bm.geom_owner
+        now: dict[tuple[int, int], float] = {}
+        for c in d.contact[: d.ncon]:
+            key = (min(c.geom1, c.geom2), max(c.geom1, c.geom2))
+            depth = max(0.0, -float(c.dist))
+            now[key] = max(now.get(key, 0.0), depth)
+        for key, depth in now.items():
+            if key in self._active:
+                rec, idx = self._active[key]
+                if depth > rec.depth:
+                    rec.depth = depth
+                    for i in idx:
+                        e = self._events[i]
+                        self._events[i] = e._replace(detail=_describe(rec, e.arm))
+                continue
+            a, b = owner.get(key[0], ("world", "?")), owner.get(key[1], ("world", "?"))
+            rec = Contact(t, None, a, b, depth)
+            self.contacts.append(rec)
+            idx = []
+            for who, part in {a[0]: a[1], b[0]: b[1]}.items():
+                if who in self._arms:
+                    idx.append(len(self._events))
+                    self._events.append(Event(t, who, "contact", _joint_of(part), _describe(rec, who)))
+            self._active[key] = (rec, idx)
+        for key in [k for k in self._active if k not in now]:
+            rec, idx = self._active.pop(key)
+            rec.t_end = t
+            for i in idx:
+                arm = self._events[i].arm
+                part = rec.a[1] if rec.a[0] == arm else rec.b[1]
+                self._events.append(Event(t, arm, "contact_end", _joint_of(part), _describe(rec, arm)))
+
+    @property
+    def max_contact_depth(self) -> float:
+        """The deepest penetration (m) of any contact so far (0 without contact)."""
+        return max((c.depth for c in self.contacts), default=0.0)
+
+    def render(
+        self, path: str | Path | None = None, width: int = 640, height: int = 480
+    ) -> NDArray[np.uint8]:
+        """A still of the current state (height, width, 3) from the ``front`` camera; PNG to ``path`` if given."""
+        from baxter_redundancy.mujoco.render import render_still
+
+        return render_still(self.mj_model, self.mj_data, path, width, height)
+
+    def close(self) -> Path | None:
+        """Finish the video (if any) and close the viewer; returns the video's path."""
+        out = None
+        if self._video is not None:
+            out = self._video.close()
+            self._video = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+        return out
+
+    def __enter__(self) -> MujocoBaxter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if exc[0] is not None and self._video is not None:
+            self._video.abort()
+            self._video = None
+        self.close()
+
+
+_PART_JOINT = {"shoulder": 0, "shoulder_offset": 0, "upper_arm": 1, "elbow": 2, "forearm": 3}
+_PART_JOINT.update({"wrist_a": 4, "wrist_b": 5, "hand": 6})
+
+
+def _joint_of(part: str) -> int:
+    """The joint whose motion carries an arm part (the body's own hinge), or -1."""
+    return _PART_JOINT.get(part, -1)
+
+
+def _describe(rec: Contact, arm: str) -> str:
+    mine, other = (rec.a, rec.b) if rec.a[0] == arm else (rec.b, rec.a)
+    who = other[1] if other[0] in ("obstacle", "body") else f"the {other[0]} arm's {other[1]}"
+    if other[0] == arm:
+        who = f"its own {other[1]}"
+    end = "" if rec.t_end is None else f", ended at t = {rec.t_end:.4g} s"
+    return (
+        f"{mine[1]} touches {who} at t = {rec.t_start:.4g} s: depth {rec.depth * 1e3:.3g} mm "
+        f"(deepest so far){end}"
+    ).replace(" (deepest so far), ended", " (deepest), ended")

@@ -1,0 +1,473 @@
+"""Baxter's MuJoCo model, built in code (``mujoco.MjSpec``) from the package's own data.
+
+The world frame is the body frame {B} (the URDF's ``base``/``torso``). Each arm is a chain of
+bodies, one per modified-DH frame {1}..{7}: body i sits at ``RotX(alpha) TransX(a) RotZ(offset)
+TransZ(d)`` in body i-1, its hinge turns about its own z axis through its origin, so MuJoCo's
+pose of body i is exactly our frame {i} (thesis (1.17)-(1.19)); body ``<side>_base`` is the
+fixed frame {0} at ``T_body_base``. The tool frame is the site ``<side>_tool``.
+
+* Joint limits and speeds: :mod:`baxter_redundancy.robots` (thesis Tables 1.3, 1.4); the limits
+  are hard stops (``limited``), the peak torques (Table 1.7) bound the sum of the joint's
+  actuator forces (``actuatorfrcrange``).
+* Inertials: the URDF's link inertials and joint damping
+  (:data:`~baxter_redundancy.robots.baxter_data.LINK_INERTIALS`, ``JOINT_DAMPING``), moved into
+  the DH frames by ``URDF_LINK_IN_DH``; the hand's inertial is merged into body 7.
+* Gravity compensation: every arm body has ``gravcomp = 1`` (Baxter's controller compensates
+  gravity from its own model; MuJoCo's body gravcomp applies the same model's weight back).
+* Collision geometry: the link capsules of :mod:`baxter_redundancy.geometry.capsules`
+  (URDF radii, segments between the DH frame origins). The wrist capsule o5 -> w2 spans joint w1,
+  so it is two capsules here, o5 -> o6 in body 5 and o6 -> w2 in body 6 (|o5 o6| = L5 = 1 cm: the
+  union differs from the one capsule by less than 1 cm at the w1 end).
+* Contacts: every pair of geoms of different bodies collides (MuJoCo's parent filter is off),
+  except the adjacent links that overlap (:func:`excluded_pairs`).
+* Obstacles: spheres in {B}; a moving one is a mocap body.
+* Actuators (see :class:`Servo`): per joint an integrated-velocity position servo
+  (``intvelocity``: the activation integrates the commanded velocity, the force is
+  ``kp (act - q)``) plus a velocity servo ``kv (v_ff - qdot)`` with the commanded velocity as
+  feed-forward (the joint damping added to it). The gains give every joint the same natural
+  frequency from its own inertia (see the README, "MuJoCo backend", for the measured step).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.errors import InputError
+from baxter_redundancy.geometry.capsules import CAPSULE_NAMES, link_capsules
+from baxter_redundancy.kinematics.transforms import rot_x, rot_z, translation
+from baxter_redundancy.robots import baxter as _baxter
+from baxter_redundancy.robots import baxter_data as _data
+from baxter_redundancy.robots.arm import Arm
+
+__all__ = [
+    "TIMESTEP",
+    "BaxterModel",
+    "Servo",
+    "Sphere",
+    "build_model",
+    "excluded_pairs",
+]
+
+TIMESTEP = 0.001  # s: the physics step (1 kHz, Baxter's joint-controller rate in velocity mode)
+
+# Which capsule of geometry.capsules goes into which DH body (see the module docstring).
+# name -> (body index, capsule index into CAPSULE_NAMES, start, end), start/end ``None`` = the
+# capsule's own end point, else the frame origin index that replaces it.
+_GEOMS: tuple[tuple[str, int, int, int | None, int | None], ...] = (
+    ("shoulder", 1, 0, None, None),
+    ("shoulder_offset", 1, 1, None, None),
+    ("upper_arm", 2, 2, None, None),
+    ("elbow", 3, 3, None, None),
+    ("forearm", 4, 4, None, None),
+    ("wrist_a", 5, 5, None, 6),  # o5 -> o6
+    ("wrist_b", 6, 5, 6, None),  # o6 -> w2
+    ("hand", 7, 6, None, None),
+)
+_RADIUS = np.array([_data.CAPSULE_RADIUS[name] for name in CAPSULE_NAMES])  # geometry.capsules' radii
+_GROUP_ARM, _GROUP_OBSTACLE, _GROUP_BODY = 1, 2, 3  # geom groups (for the viewer's toggles)
+
+
+class Sphere(NamedTuple):
+    """A sphere obstacle in the body frame {B}.
+
+    Attributes:
+        center: centre (m), (3,). radius: radius (m), > 0.
+        velocity: (m/s), (3,): a non-zero velocity makes it a moving (mocap) obstacle.
+    """
+
+    center: tuple[float, float, float]
+    radius: float
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Servo:
+    """The velocity-mode actuators of every joint.
+
+    Attributes:
+        omega: natural frequency (rad/s) of each joint's position servo about the integrated
+            command: ``kp = I omega^2`` with I the joint's inertia (M_jj at the neutral pose).
+        zeta: damping ratio: ``kv = 2 zeta I omega``.
+        feedforward: add the commanded velocity (plus the joint damping) as a velocity
+            feed-forward; False gives MuJoCo's plain ``intvelocity`` (kp, kv on qdot).
+    """
+
+    omega: float = 60.0
+    zeta: float = 1.0
+    feedforward: bool = True
+
+    def __post_init__(self) -> None:
+        for key in ("omega", "zeta"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v > 0):
+                raise InputError(f"Servo.{key} must be a finite number > 0, got {v!r}")
+
+
+class BaxterModel(NamedTuple):
+    """The compiled model and the indices a backend needs.
+
+    Attributes:
+        model: the ``mujoco.MjModel``.
+        arms: the Arm models by name.
+        qpos: per arm, the qpos addresses of its 7 joints, (7,) int.
+        dof: per arm, the dof addresses, (7,) int.
+        servo: per arm, the ids of the 7 position-servo actuators (their activation is the
+            integrated command).
+        feed: per arm, the ids of the 7 velocity actuators (or empty without feed-forward).
+        site: per arm, the id of the tool site.
+        bodies: per arm, the ids of the bodies {1}..{7}.
+        geom_owner: geom id -> ``(owner, part)``: (``"left"``, ``"forearm"``), (``"obstacle"``,
+            ``"sphere 0"``), (``"body"``, ``"torso"``).
+        mocap: per moving obstacle index, its mocap id.
+        spheres: the obstacles.
+        damping: the joint damping (N m s/rad), (7,).
+        excluded: the excluded body-name pairs.
+    """
+
+    model: mujoco.MjModel
+    arms: dict[str, Arm]
+    qpos: dict[str, NDArray[np.intp]]
+    dof: dict[str, NDArray[np.intp]]
+    servo: dict[str, NDArray[np.intp]]
+    feed: dict[str, NDArray[np.intp]]
+    site: dict[str, int]
+    bodies: dict[str, NDArray[np.intp]]
+    geom_owner: dict[int, tuple[str, str]]
+    mocap: dict[int, int]
+    spheres: tuple[Sphere, ...]
+    damping: NDArray[np.float64]
+    excluded: tuple[tuple[str, str], ...]
+
+
+def _quat(R: NDArray[np.float64]) -> NDArray[np.float64]:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=np.float64).ravel())
+    return q
+
+
+def _dh_local(chain: object, i: int) -> NDArray[np.float64]:
+    """T_{i-1,i} at theta_i = 0 (4, 4), the pose of body i in body i-1 (i = 1..7)."""
+    k = i - 1
+    return (
+        rot_x(chain.alpha[k])  # type: ignore[attr-defined]
+        @ translation((chain.a[k], 0.0, 0.0))  # type: ignore[attr-defined]
+        @ rot_z(chain.offset[k])  # type: ignore[attr-defined]
+        @ translation((0.0, 0.0, chain.d[k]))  # type: ignore[attr-defined]
+    )
+
+
+def link_inertials() -> dict[int, tuple[float, NDArray[np.float64], NDArray[np.float64]]]:
+    """The inertial of each DH body {1}..{7}: ``{i: (mass (kg), com (3,) (m), inertia (3, 3) (kg m^2))}``.
+
+    From :data:`~baxter_redundancy.robots.baxter_data.LINK_INERTIALS` (the URDF), each moved into
+    its DH frame by ``URDF_LINK_IN_DH``; links sharing a frame are merged (parallel axes).
+    """
+    parts: dict[int, list[tuple[float, NDArray[np.float64], NDArray[np.float64]]]] = {}
+    for name, (m, com, I6) in _data.LINK_INERTIALS.items():
+        i, gamma, z = _data.URDF_LINK_IN_DH[name]
+        R = rot_z(gamma)[:3, :3]
+        ixx, ixy, ixz, iyy, iyz, izz = I6
+        I = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        parts.setdefault(i, []).append((m, R @ np.asarray(com) + [0.0, 0.0, z], R @ I @ R.T))
+    out = {}
+    for i, ps in parts.items():
+        M = sum(p[0] for p in ps)
+        c = sum(p[0] * p[1] for p in ps) / M
+        I = np.zeros((3, 3))
+        for m, ci, Ii in ps:
+            r = ci - c
+            I += Ii + m * (r @ r * np.eye(3) - np.outer(r, r))
+        out[i] = (float(M), c, I)
+    return out
+
+
+def _capsule_points(arm: Arm) -> dict[str, tuple[int, NDArray[np.float64], NDArray[np.float64]]]:
+    """Capsule end points in their own body's frame: ``{name: (body, a (3,), b (3,))}``."""
+    q = np.clip(np.zeros(arm.n), arm.lower, arm.upper)
+    F = arm.frames(q)  # (8, 4, 4) in {0}
+    caps = link_capsules(arm, q)
+    out = {}
+    for name, body, k, start, end in _GEOMS:
+        a = F[start, :3, 3] if start is not None else caps.a[k]
+        b = F[end, :3, 3] if end is not None else caps.b[k]
+        Rt, t = F[body, :3, :3].T, F[body, :3, 3]
+        out[name] = (body, Rt @ (a - t), Rt @ (b - t))
+    return out
+
+
+def excluded_pairs(arm: Arm, samples: int = 2000, seed: int = 0) -> tuple[tuple[int, int], ...]:
+    """The pairs of DH bodies (i < j, 1..7) of one arm excluded from contact: adjacent links that overlap.
+
+    Two links are adjacent when their capsules of :mod:`baxter_redundancy.geometry.capsules` are
+    at most two apart along the chain (they meet at a joint, or across one short link such as the
+    69 mm offsets L1 and L3 that are shorter than two radii); such a pair is excluded when its
+    capsules overlap in any posture (``samples`` uniform random configurations within the limits,
+    seeded, plus the named poses): the overlap is at the joint they share, not a collision. The
+    forearm and the hand are such a pair: their 6 cm capsules overlap by up to 14 mm when w1 bends
+    (in 59 % of postures, Baxter's neutral pose included). Pairs three or more capsules apart are
+    never excluded.
+    """
+    pts = _capsule_points(arm)
+    rng = np.random.default_rng(seed)
+    Q = np.vstack([rng.uniform(arm.lower, arm.upper, (samples, arm.n)), *[arm.pose(p) for p in arm.poses]])
+    Q = np.clip(Q, arm.lower, arm.upper)
+    F = arm.frames(Q)  # (N, 8, 4, 4)
+    radius = {name: float(_RADIUS[k]) for name, _, k, _, _ in _GEOMS}
+    index = {name: k for name, _, k, _, _ in _GEOMS}
+    world: dict[str, tuple[int, NDArray[np.float64], NDArray[np.float64]]] = {}
+    for name, (body, a, b) in pts.items():
+        R, t = F[:, body, :3, :3], F[:, body, :3, 3]
+        world[name] = (body, np.einsum("nij,j->ni", R, a) + t, np.einsum("nij,j->ni", R, b) + t)
+    out: set[tuple[int, int]] = set()
+    names = list(world)
+    for x in range(len(names)):
+        for y in range(x + 1, len(names)):
+            bi, a1, b1 = world[names[x]]
+            bj, a2, b2 = world[names[y]]
+            if bi == bj or abs(index[names[x]] - index[names[y]]) > 2:
+                continue
+            d = _segment_distance(a1, b1, a2, b2)
+            if np.any(d < radius[names[x]] + radius[names[y]]):
+                out.add((min(bi, bj), max(bi, bj)))
+    return tuple(sorted(out))
+
+
+def _segment_distance(
+    p1: NDArray[np.float64], q1: NDArray[np.float64], p2: NDArray[np.float64], q2: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Distance between segments p1 q1 and p2 q2, batched over the leading axis (N,)."""
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a = np.einsum("ni,ni->n", d1, d1)
+    e = np.einsum("ni,ni->n", d2, d2)
+    f = np.einsum("ni,ni->n", d2, r)
+    c = np.einsum("ni,ni->n", d1, r)
+    b = np.einsum("ni,ni->n", d1, d2)
+    den = a * e - b * b
+    s = np.where(den > 1e-12, np.clip((b * f - c * e) / np.where(den > 1e-12, den, 1.0), 0.0, 1.0), 0.0)
+    t = (b * s + f) / np.where(e > 0, e, 1.0)
+    t_c = np.clip(t, 0.0, 1.0)
+    s = np.where(t != t_c, np.clip((b * t_c - c) / np.where(a > 0, a, 1.0), 0.0, 1.0), s)
+    diff = (p1 + s[:, None] * d1) - (p2 + t_c[:, None] * d2)
+    return np.linalg.norm(diff, axis=1)
+
+
+def _check_spheres(spheres: Sequence[Sphere | tuple]) -> tuple[Sphere, ...]:
+    out = []
+    for k, s in enumerate(spheres):
+        sp = s if isinstance(s, Sphere) else Sphere(*s)
+        c = np.asarray(sp.center, dtype=np.float64)
+        v = np.asarray(sp.velocity, dtype=np.float64)
+        if c.shape != (3,) or not np.isfinite(c).all():
+            raise InputError(f"spheres[{k}].center must be 3 finite numbers (m), got {sp.center!r}")
+        if v.shape != (3,) or not np.isfinite(v).all():
+            raise InputError(f"spheres[{k}].velocity must be 3 finite numbers (m/s), got {sp.velocity!r}")
+        r = sp.radius
+        if isinstance(r, bool) or not isinstance(r, int | float) or not (math.isfinite(r) and r > 0):
+            raise InputError(f"spheres[{k}].radius must be a finite number > 0 (m), got {r!r}")
+        out.append(Sphere(tuple(c.tolist()), float(r), tuple(v.tolist())))
+    return tuple(out)
+
+
+def build_model(
+    arms: Mapping[str, Arm] | None = None,
+    spheres: Sequence[Sphere | tuple] = (),
+    servo: Servo | None = None,
+    timestep: float = TIMESTEP,
+) -> BaxterModel:
+    """Build and compile Baxter's MuJoCo model.
+
+    Args:
+        arms: the arm models by name (default both of Baxter's, hand tool); each must be one of
+            Baxter's sides (``"left"``, ``"right"``; its tool may differ).
+        spheres: sphere obstacles in {B}: :class:`Sphere` or ``(center, radius[, velocity])``.
+        servo: the actuator gains (default :class:`Servo`).
+        timestep: the physics step (s).
+
+    Raises:
+        InputError: an arm name that is not a side of Baxter, a bad sphere or timestep.
+    """
+    models = dict(arms) if arms is not None else {s: _baxter.arm(s) for s in _baxter.SIDES}
+    for name in models:
+        if name not in _baxter.SIDES:
+            raise InputError(f"unknown arm {name!r}; expected 'left' and/or 'right'")
+    servo = servo or Servo()
+    if isinstance(timestep, bool) or not isinstance(timestep, int | float) or not (0 < timestep <= 0.01):
+        raise InputError(f"timestep must be a number in (0, 0.01] s, got {timestep!r}")
+    obstacles = _check_spheres(spheres)
+
+    spec = mujoco.MjSpec()
+    spec.modelname = "baxter"
+    spec.option.timestep = float(timestep)
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # damping and kv implicit
+    spec.option.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)  # exclusions are explicit
+    spec.compiler.degree = False  # joint ranges in radians
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 960
+    _scenery(spec)
+
+    inertials = link_inertials()
+    excluded: list[tuple[str, str]] = []
+    for side, arm in models.items():
+        pts = _capsule_points(arm)
+        base = spec.worldbody.add_body(name=f"{side}_base")
+        base.pos = arm.T_body_base[:3, 3]
+        base.quat = _quat(arm.T_body_base[:3, :3])
+        parent = base
+        for i in range(1, 8):
+            T = _dh_local(arm.chain, i)
+            b = parent.add_body(name=f"{side}_{i}")
+            b.pos, b.quat = T[:3, 3], _quat(T[:3, :3])
+            m, c, I = inertials[i]
+            b.mass, b.ipos = m, c
+            b.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+            b.explicitinertial = True
+            b.gravcomp = 1.0
+            j = b.add_joint(name=arm.joint_names[i - 1])
+            j.type = mujoco.mjtJoint.mjJNT_HINGE
+            j.axis = [0.0, 0.0, 1.0]
+            j.range = [arm.lower[i - 1], arm.upper[i - 1]]
+            j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+            j.damping = [float(_data.JOINT_DAMPING[i - 1]), 0.0, 0.0]  # MuJoCo 4: (linear, 2 higher orders)
+            j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            tau = float(arm.torque_limits[i - 1])
+            j.actfrcrange = [-tau, tau]
+            for name, (body, a, bb) in pts.items():
+                if body == i:
+                    k = next(g[2] for g in _GEOMS if g[0] == name)
+                    g = b.add_geom(name=f"{side}_{name}")
+                    g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+                    g.fromto = [*a, *bb]
+                    g.size = [float(_RADIUS[k]), 0.0, 0.0]
+                    g.rgba = [0.55, 0.12, 0.12, 1.0] if side == "left" else [0.12, 0.2, 0.55, 1.0]
+                    g.group = _GROUP_ARM
+            parent = b
+        site = parent.add_site(name=f"{side}_tool")
+        site.pos = arm.T_flange_tool[:3, 3]
+        site.quat = _quat(arm.T_flange_tool[:3, :3])
+        site.size = [0.01, 0.0, 0.0]
+        for i, j in excluded_pairs(arm):
+            excluded.append((f"{side}_{i}", f"{side}_{j}"))
+    for b1, b2 in excluded:
+        e = spec.add_exclude()
+        e.bodyname1, e.bodyname2 = b1, b2
+
+    moving: list[int] = []
+    for k, sp in enumerate(obstacles):
+        is_moving = any(v != 0.0 for v in sp.velocity)
+        holder = spec.worldbody.add_body(name=f"obstacle_{k}", mocap=True) if is_moving else spec.worldbody
+        g = holder.add_geom(name=f"sphere_{k}")
+        g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+        g.size = [sp.radius, 0.0, 0.0]
+        if is_moving:
+            holder.pos = sp.center
+            moving.append(k)
+        else:
+            g.pos = sp.center
+        g.rgba = [0.08, 0.08, 0.08, 1.0]
+        g.group = _GROUP_OBSTACLE
+
+    # actuators: compiled once to read each joint's inertia, then the gains set
+    for arm in models.values():
+        for k, jn in enumerate(arm.joint_names):
+            a = spec.add_actuator(name=f"{jn}_servo", target=jn)
+            a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+            a.set_to_intvelocity(kp=1.0)
+            # the activation (the integrated command) is kept within the joint range
+            a.actlimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            a.actrange = [arm.lower[k], arm.upper[k]]
+        if servo.feedforward:
+            for jn in arm.joint_names:
+                a = spec.add_actuator(name=f"{jn}_feed", target=jn)
+                a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+                a.set_to_velocity(kv=1.0)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    ids = {s: np.array([model.joint(jn).id for jn in arm.joint_names]) for s, arm in models.items()}
+    qpos = {s: model.jnt_qposadr[i].astype(np.intp) for s, i in ids.items()}
+    dof = {s: model.jnt_dofadr[i].astype(np.intp) for s, i in ids.items()}
+    for s, arm in models.items():
+        data.qpos[qpos[s]] = np.clip(arm.pose("neutral"), arm.lower, arm.upper)
+    mujoco.mj_forward(model, data)
+    M = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, M)
+    servo_ids: dict[str, NDArray[np.intp]] = {}
+    feed_ids: dict[str, NDArray[np.intp]] = {}
+    for s, arm in models.items():
+        servo_ids[s] = np.array([model.actuator(f"{jn}_servo").id for jn in arm.joint_names], dtype=np.intp)
+        feed_ids[s] = (
+            np.array([model.actuator(f"{jn}_feed").id for jn in arm.joint_names], dtype=np.intp)
+            if servo.feedforward
+            else np.zeros(0, dtype=np.intp)
+        )
+        I = np.diag(M)[dof[s]]
+        kp = I * servo.omega**2
+        kv = 2.0 * servo.zeta * I * servo.omega
+        for k in range(arm.n):
+            a = servo_ids[s][k]
+            model.actuator_gainprm[a, 0] = kp[k]
+            model.actuator_biasprm[a, 1] = -kp[k]
+            if servo.feedforward:
+                f = feed_ids[s][k]
+                model.actuator_gainprm[f, 0] = kv[k]
+                model.actuator_biasprm[f, 2] = -kv[k]
+            else:
+                model.actuator_biasprm[a, 2] = -kv[k]
+    owner: dict[int, tuple[str, str]] = {}
+    for gid in range(model.ngeom):
+        nm = model.geom(gid).name
+        if nm.startswith("sphere_"):
+            owner[gid] = ("obstacle", f"sphere {nm.removeprefix('sphere_')}")
+        elif nm.startswith("body_"):
+            owner[gid] = ("body", nm.removeprefix("body_"))
+        else:
+            for s in models:
+                if nm.startswith(f"{s}_"):
+                    owner[gid] = (s, nm.removeprefix(f"{s}_"))
+    mocap = {k: int(model.body_mocapid[model.body(f"obstacle_{k}").id]) for k in moving}
+    return BaxterModel(
+        model=model,
+        arms=models,
+        qpos=qpos,
+        dof=dof,
+        servo=servo_ids,
+        feed=feed_ids,
+        site={s: model.site(f"{s}_tool").id for s in models},
+        bodies={s: np.array([model.body(f"{s}_{i}").id for i in range(1, 8)], dtype=np.intp) for s in models},
+        geom_owner=owner,
+        mocap=mocap,
+        spheres=obstacles,
+        damping=np.asarray(_data.JOINT_DAMPING, dtype=np.float64).copy(),
+        excluded=tuple(excluded),
+    )
+
+
+def _scenery(spec: mujoco.MjSpec) -> None:
+    """Light, a floor (visual only: below the pedestal) and a camera for the stills."""
+    spec.worldbody.add_light(pos=[0.5, 0.0, 2.5], dir=[0.0, 0.0, -1.0], diffuse=[0.8, 0.8, 0.8])
+    floor = spec.worldbody.add_geom(name="floor")
+    floor.type = mujoco.mjtGeom.mjGEOM_PLANE
+    floor.size = [3.0, 3.0, 0.05]
+    floor.pos = [0.0, 0.0, -0.93]
+    floor.rgba = [0.85, 0.85, 0.82, 1.0]
+    floor.contype = 0
+    floor.conaffinity = 0
+    cam = spec.worldbody.add_camera(name="front")
+    eye, target = np.array([2.6, 1.2, 1.1]), np.array([0.45, 0.15, 0.2])
+    cam.pos = eye
+    z = (eye - target) / np.linalg.norm(eye - target)
+    x = np.cross([0.0, 0.0, 1.0], z)
+    x /= np.linalg.norm(x)
+    cam.quat = _quat(np.column_stack([x, np.cross(z, x), z]))
+
+
+def quat_of(R: ArrayLike) -> NDArray[np.float64]:
+    """MuJoCo's quaternion (w, x, y, z) of a rotation matrix (3, 3)."""
+    return _quat(np.asarray(R, dtype=np.float64))

@@ -1,0 +1,197 @@
+"""Off-screen rendering of the MuJoCo model (EGL or OSMesa, no display needed): stills and MP4 video.
+
+MuJoCo picks its OpenGL platform from ``MUJOCO_GL`` when ``mujoco`` is first imported.
+:func:`configure_gl` (called by this package before it imports ``mujoco``) sets it when it is not
+set and there is no display: ``egl`` when libEGL and libOpenGL are found, else ``osmesa`` when
+libOSMesa is. :func:`check_gl` names the Debian package that is missing (``libegl1`` and
+``libgl1`` for EGL, ``libosmesa6`` for OSMesa).
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from baxter_redundancy.errors import BaxterRedundancyError
+
+__all__ = ["LIBRARIES", "RenderingUnavailable", "VideoRecorder", "check_gl", "configure_gl", "render_still"]
+
+# library -> the Debian 12 package that ships it
+LIBRARIES = {
+    "egl": (("EGL", "libegl1"), ("OpenGL", "libopengl0"), ("GL", "libgl1")),
+    "osmesa": (("OSMesa", "libosmesa6"),),
+}
+
+
+class RenderingUnavailable(BaxterRedundancyError, RuntimeError):
+    """Off-screen rendering cannot start: a system library is missing (the message names its package)."""
+
+
+def _display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def missing(platform: str) -> list[str]:
+    """The Debian packages of ``platform``'s libraries that are not found (empty: all there)."""
+    return [pkg for lib, pkg in LIBRARIES.get(platform, ()) if ctypes.util.find_library(lib) is None]
+
+
+def configure_gl() -> str | None:
+    """Set ``MUJOCO_GL`` for off-screen rendering if it is unset and there is no display.
+
+    Returns the platform in force (``"egl"``, ``"osmesa"``, another value the user set, or None:
+    a display's default, or nothing usable found). Call before ``mujoco`` is imported.
+    """
+    gl = os.environ.get("MUJOCO_GL")
+    if gl:
+        return gl.lower()
+    if _display():
+        return None
+    for platform in ("egl", "osmesa"):
+        if not missing(platform):
+            os.environ["MUJOCO_GL"] = platform
+            return platform
+    return None
+
+
+def check_gl() -> str:
+    """The platform off-screen rendering will use; raises when it cannot work.
+
+    Raises:
+        RenderingUnavailable: no display and neither EGL nor OSMesa found, or ``MUJOCO_GL``
+            names a platform whose libraries are missing; the message names the Debian packages.
+    """
+    gl = (os.environ.get("MUJOCO_GL") or "").lower()
+    if gl in LIBRARIES:
+        need = missing(gl)
+        if need:
+            raise RenderingUnavailable(
+                f"MUJOCO_GL={gl}: missing system libraries; install the Debian package(s) {' '.join(need)} "
+                f"(apt-get install {' '.join(need)})"
+            )
+        return gl
+    if gl or _display():
+        return gl or "glfw"
+    raise RenderingUnavailable(
+        "no display and no off-screen OpenGL found: install libegl1 libgl1 (EGL) or libosmesa6 (OSMesa) "
+        "(apt-get install libegl1 libgl1 libosmesa6), or set MUJOCO_GL"
+    )
+
+
+class _Renderer:
+    """A mujoco.Renderer with the scene options of this package (no shadows or reflections: faster)."""
+
+    def __init__(self, model: Any, width: int, height: int) -> None:
+        import mujoco
+
+        check_gl()
+        self._mujoco = mujoco
+        self.renderer = mujoco.Renderer(model, height, width)
+        self.option = mujoco.MjvOption()
+        flags = self.renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        self.option.geomgroup[:] = 1
+
+    def render(self, data: Any, camera: str | int = "front") -> NDArray[np.uint8]:
+        self.renderer.update_scene(data, camera=camera, scene_option=self.option)
+        return self.renderer.render()
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def render_still(
+    model: Any, data: Any, path: str | os.PathLike[str] | None = None, width: int = 640, height: int = 480
+) -> NDArray[np.uint8]:
+    """Render the state ``data`` from the ``front`` camera; write a PNG to ``path`` (atomically) if given.
+
+    Returns the image (height, width, 3) uint8.
+
+    Raises:
+        RenderingUnavailable: see :func:`check_gl`.
+    """
+    r = _Renderer(model, width, height)
+    try:
+        img = r.render(data)
+    finally:
+        r.close()
+    if path is not None:
+        import imageio.v3 as iio
+
+        from baxter_redundancy._io import atomic_write_bytes
+
+        atomic_write_bytes(Path(path), iio.imwrite("<bytes>", img, extension=".png"))
+    return img
+
+
+class VideoRecorder:
+    """Frames of a run into an MP4 (H.264 by the ffmpeg of the imageio-ffmpeg wheel).
+
+    Written to a temporary beside ``path`` and renamed by :meth:`close`, so an interrupted run
+    leaves no half-written video.
+
+    Args:
+        path: the MP4 file.
+        fps: frames per second of robot time.
+        width, height: the frame size (pixels).
+    """
+
+    def __init__(
+        self, path: str | os.PathLike[str], fps: float = 30.0, width: int = 640, height: int = 480
+    ) -> None:
+        from baxter_redundancy._io import _tmp_name
+
+        self.path = Path(path)
+        self.fps = float(fps)
+        self.width, self.height = int(width), int(height)
+        self._tmp = self.path.with_name(_tmp_name(self.path.name, "tmp"))
+        self._renderer: _Renderer | None = None
+        self._writer: Any = None
+        self.frames = 0
+        self.render_seconds = 0.0  # wall time spent rendering
+
+    def frame(self, model: Any, data: Any) -> None:
+        """Render and append one frame of ``data``."""
+        import time
+
+        if self._renderer is None:
+            import imageio.v2 as iio
+
+            self._renderer = _Renderer(model, self.width, self.height)
+            self._writer = iio.get_writer(
+                str(self._tmp), format="FFMPEG", fps=self.fps, codec="libx264", macro_block_size=16,
+                output_params=["-pix_fmt", "yuv420p", "-f", "mp4"],
+            )  # fmt: skip
+        t0 = time.perf_counter()
+        img = self._renderer.render(data)
+        self.render_seconds += time.perf_counter() - t0
+        self._writer.append_data(img)
+        self.frames += 1
+
+    def close(self) -> Path | None:
+        """Finish the file (renamed into place); None when no frame was recorded."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._writer is None:
+            return None
+        self._writer.close()
+        self._writer = None
+        os.replace(self._tmp, self.path)
+        return self.path
+
+    def abort(self) -> None:
+        """Drop the partial video."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+        self._tmp.unlink(missing_ok=True)
