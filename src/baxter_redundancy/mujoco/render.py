@@ -60,13 +60,19 @@ def configure_gl() -> str | None:
 
 
 def check_gl() -> str:
-    """The platform off-screen rendering will use; raises when it cannot work.
+    """The OpenGL platform off-screen rendering will use (``"egl"``, ``"osmesa"`` or ``"glfw"``).
+
+    ``MUJOCO_GL`` if set; else ``glfw`` with a display; else EGL, or OSMesa if EGL is missing.
 
     Raises:
-        RenderingUnavailable: no display and neither EGL nor OSMesa found, or ``MUJOCO_GL``
-            names a platform whose libraries are missing; the message names the Debian packages.
+        RenderingUnavailable: the platform's system libraries are missing (the message names the
+            Debian packages), or no display and neither EGL nor OSMesa is found.
     """
     gl = (os.environ.get("MUJOCO_GL") or "").lower()
+    if not gl:
+        if _display():
+            return "glfw"
+        gl = next((p for p in ("egl", "osmesa") if not missing(p)), "")
     if gl in LIBRARIES:
         need = missing(gl)
         if need:
@@ -75,35 +81,70 @@ def check_gl() -> str:
                 f"(apt-get install {' '.join(need)})"
             )
         return gl
-    if gl or _display():
-        return gl or "glfw"
+    if gl:
+        return gl
     raise RenderingUnavailable(
         "no display and no off-screen OpenGL found: install libegl1 libgl1 (EGL) or libosmesa6 (OSMesa) "
         "(apt-get install libegl1 libgl1 libosmesa6), or set MUJOCO_GL"
     )
 
 
-class _Renderer:
-    """A mujoco.Renderer with the scene options of this package (no shadows or reflections: faster)."""
+def _context_class(platform: str) -> Any:
+    """MuJoCo's GLContext class of ``platform`` (independent of the one ``import mujoco`` chose)."""
+    if platform == "egl":
+        from mujoco.egl import GLContext
+    elif platform == "osmesa":
+        from mujoco.osmesa import GLContext
+    else:
+        from mujoco.glfw import GLContext
+    return GLContext
 
-    def __init__(self, model: Any, width: int, height: int) -> None:
+
+class _Renderer:
+    """Off-screen rendering of a model from its ``front`` camera (no shadows or reflections: faster).
+
+    Its own OpenGL context of the platform :func:`check_gl` picks, so it works whichever platform
+    ``import mujoco`` chose.
+    """
+
+    def __init__(self, model: Any, width: int, height: int, camera: str = "front") -> None:
         import mujoco
 
-        check_gl()
-        self._mujoco = mujoco
-        self.renderer = mujoco.Renderer(model, height, width)
+        self._mj = mujoco
+        self.model = model
+        if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
+            raise RenderingUnavailable(
+                f"frame {width}x{height} is larger than the model's off-screen buffer "
+                f"{model.vis.global_.offwidth}x{model.vis.global_.offheight}"
+            )
+        self.ctx = _context_class(check_gl())(width, height)
+        self.ctx.make_current()
+        self.mjr = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
+        mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self.mjr)
+        self.scene = mujoco.MjvScene(model, maxgeom=2000)
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        self.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
+        self.cam = mujoco.MjvCamera()
+        self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
+        self.cam.fixedcamid = model.camera(camera).id
         self.option = mujoco.MjvOption()
-        flags = self.renderer.scene.flags
-        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = False
-        self.option.geomgroup[:] = 1
+        self.pert = mujoco.MjvPerturb()
+        self.rect = mujoco.MjrRect(0, 0, width, height)
+        self.buf = np.empty((height, width, 3), dtype=np.uint8)
 
-    def render(self, data: Any, camera: str | int = "front") -> NDArray[np.uint8]:
-        self.renderer.update_scene(data, camera=camera, scene_option=self.option)
-        return self.renderer.render()
+    def render(self, data: Any) -> NDArray[np.uint8]:
+        mj = self._mj
+        self.ctx.make_current()
+        mj.mjv_updateScene(
+            self.model, data, self.option, self.pert, self.cam, mj.mjtCatBit.mjCAT_ALL, self.scene
+        )
+        mj.mjr_render(self.rect, self.scene, self.mjr)
+        mj.mjr_readPixels(self.buf, None, self.rect, self.mjr)
+        return np.flipud(self.buf).copy()
 
     def close(self) -> None:
-        self.renderer.close()
+        self.mjr.free()
+        self.ctx.free()
 
 
 def render_still(
@@ -161,17 +202,23 @@ class VideoRecorder:
         import time
 
         if self._renderer is None:
-            import imageio.v2 as iio
+            import imageio_ffmpeg
 
             self._renderer = _Renderer(model, self.width, self.height)
-            self._writer = iio.get_writer(
-                str(self._tmp), format="FFMPEG", fps=self.fps, codec="libx264", macro_block_size=16,
-                output_params=["-pix_fmt", "yuv420p", "-f", "mp4"],
-            )  # fmt: skip
+            self._writer = imageio_ffmpeg.write_frames(
+                str(self._tmp),
+                (self.width, self.height),
+                fps=self.fps,
+                codec="libx264",
+                pix_fmt_out="yuv420p",
+                macro_block_size=16,
+                output_params=["-f", "mp4"],  # the temporary's name has no .mp4 suffix
+            )
+            self._writer.send(None)  # start ffmpeg
         t0 = time.perf_counter()
         img = self._renderer.render(data)
         self.render_seconds += time.perf_counter() - t0
-        self._writer.append_data(img)
+        self._writer.send(np.ascontiguousarray(img))
         self.frames += 1
 
     def close(self) -> Path | None:
