@@ -68,6 +68,26 @@ def show_figures(paths: list[Path], show: bool, con: Any) -> None:
         con.print(f"(could not open a window: {exc}; open the PNG files above)")
 
 
+def check_backend(backend: str, video: bool, viewer: bool) -> None:
+    """Refuse an unknown --backend, and --video/--viewer without mujoco or its rendering, before any work."""
+    from baxter_redundancy.errors import ConfigError
+    from baxter_redundancy.experiments.backends import BACKENDS
+
+    if backend not in BACKENDS:
+        raise ConfigError(f"--backend {backend!r} is unknown; expected one of {', '.join(BACKENDS)}")
+    if (video or viewer) and backend != "mujoco":
+        raise ConfigError("--video and --viewer need --backend mujoco")
+    if video:
+        from baxter_redundancy.mujoco.render import check_gl
+
+        check_gl()
+    if viewer:
+        import os
+
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            raise ConfigError("--viewer needs a display (DISPLAY is unset); use --video instead")
+
+
 def _progress() -> Any:
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -92,6 +112,15 @@ def demo(
     show: Annotated[
         bool, typer.Option("--show/--no-show", help="open the figures in windows when a display is available")
     ] = True,
+    backend: Annotated[
+        str, typer.Option("--backend", help="robot: kinematic (ideal velocity tracking) or mujoco (physics)")
+    ] = "kinematic",
+    video: Annotated[
+        bool, typer.Option("--video", help="write <run>/video.mp4 per run (--backend mujoco, off-screen)")
+    ] = False,
+    viewer: Annotated[
+        bool, typer.Option("--viewer", help="MuJoCo's live viewer (--backend mujoco, needs a display)")
+    ] = False,
 ) -> None:
     """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter.
 
@@ -107,6 +136,7 @@ def demo(
     con = Console()
     names = _demo.planned_runs(quick)
     try:
+        check_backend(backend, video, viewer)
         check_output_place(out, "demo")  # before any work
     except BaxterRedundancyError as exc:
         raise fail(str(exc)) from exc
@@ -122,7 +152,15 @@ def demo(
                 bar.update(total, description=name)
 
         try:
-            entries = _demo.run_demo(out, quick=quick, progress=progress, figures=figures)
+            entries = _demo.run_demo(
+                out,
+                quick=quick,
+                progress=progress,
+                figures=figures,
+                backend=backend,
+                video=video,
+                viewer=viewer,
+            )
         except BaxterRedundancyError as exc:
             raise fail(str(exc)) from exc
         except OSError as exc:
@@ -174,6 +212,15 @@ def track(
         ),
     ] = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="write the PNG figures")] = True,
+    backend: Annotated[
+        str, typer.Option("--backend", help="robot: kinematic (ideal velocity tracking) or mujoco (physics)")
+    ] = "kinematic",
+    video: Annotated[
+        bool, typer.Option("--video", help="write <run>/video.mp4 per run (--backend mujoco, off-screen)")
+    ] = False,
+    viewer: Annotated[
+        bool, typer.Option("--viewer", help="MuJoCo's live viewer (--backend mujoco, needs a display)")
+    ] = False,
 ) -> None:
     """One closed-loop run from options or from a TOML experiment file.
 
@@ -209,15 +256,22 @@ def track(
             if value is not None:
                 overrides[table][key] = value
         cfg = validate(merged(data, **overrides), str(config) if config else "options")
+        check_backend(backend, video, viewer)
         con = Console()
         out_folder = RunFolder(out, kind="track")  # checks the output place before any work
         with _progress() as bar:
             t = bar.add_task(cfg["run"]["name"], total=1)
             with out_folder as folder:
+                run_dir = folder.tmp / cfg["run"]["name"]
+                if video:
+                    run_dir.mkdir(parents=True, exist_ok=True)
                 res = run_config(
                     cfg,
                     progress=lambda k, n: bar.update(t, total=n, completed=k),
-                    stream_to=folder.tmp / cfg["run"]["name"],
+                    stream_to=run_dir,
+                    backend=backend,
+                    video=run_dir / "video.mp4" if video else None,
+                    viewer=viewer,
                 )
                 entries = write_results(folder.tmp, [res], {"config": cfg})
                 if figures:

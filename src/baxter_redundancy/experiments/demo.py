@@ -100,7 +100,27 @@ def run_demo(
         entries = write_results(folder.tmp, results, extra)
         if figures:
             _figures(folder.tmp / "figures", sing, pairs)
+            if backend == "mujoco":
+                _stills(folder.tmp / "figures", pairs)
     return entries
+
+
+def _stills(d: Path, pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]]) -> None:
+    """MuJoCo renders of the obstacle postures (beside thesis Figures 3.2 / 3.3): at the first contact
+    of the uncontrolled run, and the controlled run at the same time."""
+    from baxter_redundancy.experiments.runner import obstacle_spheres
+    from baxter_redundancy.mujoco import MujocoBaxter
+
+    d.mkdir(parents=True, exist_ok=True)
+    for plain, ctl, cfg, _ in pairs:
+        key = ctl.name.removeprefix("obstacle_").split("_k1_")[0]
+        k = first_contact(plain)
+        k = len(plain.t) - 1 if k is None else k
+        side = cfg["run"]["arm"]
+        for tag, res in (("uncontrolled", plain), ("controlled", ctl)):
+            i = min(k, len(res.q) - 1)
+            robot = MujocoBaxter({side: res.q[i]}, spheres=obstacle_spheres(cfg))
+            robot.render(d / f"obstacle_{key}_mujoco_{tag}.png")
 
 
 def _figures(

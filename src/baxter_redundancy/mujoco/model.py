@@ -311,6 +311,7 @@ def build_model(
     spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     spec.visual.global_.offwidth = 1280
     spec.visual.global_.offheight = 960
+    spec.visual.quality.offsamples = 0  # no multisampling: software OpenGL renders faster
     _scenery(spec)
 
     inertials = link_inertials()
@@ -460,7 +461,7 @@ def _scenery(spec: mujoco.MjSpec) -> None:
     floor.contype = 0
     floor.conaffinity = 0
     cam = spec.worldbody.add_camera(name="front")
-    eye, target = np.array([2.6, 1.2, 1.1]), np.array([0.45, 0.15, 0.2])
+    eye, target = np.array([2.2, 1.0, 0.6]), np.array([0.3, 0.05, 0.15])
     cam.pos = eye
     z = (eye - target) / np.linalg.norm(eye - target)
     x = np.cross([0.0, 0.0, 1.0], z)
