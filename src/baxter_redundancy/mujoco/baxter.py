@@ -68,8 +68,17 @@ class Contact:
     depth: float
 
 
+def _span(idx: NDArray[np.intp]) -> slice | NDArray[np.intp]:
+    """A slice for consecutive indices (numpy views, no copy), else the index array."""
+    return (
+        slice(int(idx[0]), int(idx[-1]) + 1)
+        if np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size))
+        else idx
+    )
+
+
 class _MjArm(ArmMode):
-    __slots__ = ("act", "dof", "feed", "feed_gain", "qpos", "servo")
+    __slots__ = ("act", "dof", "feed", "feed_gain", "q_view", "qpos", "servo")
 
     def __init__(self, arm: Arm, bm: BaxterModel, name: str) -> None:
         super().__init__(arm)
@@ -82,6 +91,10 @@ class _MjArm(ArmMode):
         # the feed-forward velocity: v (1 + b / kv) also cancels the joint damping b at speed v
         kv = m.actuator_gainprm[self.feed, 0] if self.feed.size else np.ones(arm.n)
         self.feed_gain = 1.0 + bm.damping / kv
+        self.qpos, self.dof, self.act = _span(self.qpos), _span(self.dof), _span(self.act)
+        self.servo = _span(self.servo)
+        self.feed = _span(self.feed) if self.feed.size else self.feed
+        self.q_view = None
 
 
 def _seconds(value: float, name: str) -> float:
@@ -139,12 +152,18 @@ class MujocoBaxter(Robot):
         self._mode = VelocityMode(_seconds(timeout, "timeout"), self._events)
         self.horizon = horizon
         self._arms: dict[str, _MjArm] = {}
+        self._feed = bool(self._bm.feed[next(iter(models))].size)
         for name, arm in models.items():
             s = _MjArm(arm, self._bm, name)
             self.mj_data.qpos[s.qpos] = start[name]
             self.mj_data.act[s.act] = start[name]
             self._arms[name] = s
         mujoco.mj_forward(self.mj_model, self.mj_data)
+        for s in self._arms.values():
+            v = self.mj_data.qpos[s.qpos]
+            if isinstance(s.qpos, slice):
+                v.flags.writeable = False
+                s.q_view = v
         self._t = 0.0
         self._k = 0  # physics steps done
         self._next_dt = 0.01
@@ -218,6 +237,15 @@ class MujocoBaxter(Robot):
         s = self._get(arm)
         return JointState(self.mj_data.qpos[s.qpos], self.mj_data.qvel[s.dof], self._t)
 
+    def positions(self, arm: str) -> NDArray[np.float64]:
+        """Measured joint angles (n,) (rad): a live read-only view when possible (the fast path).
+
+        (Not named ``joint_positions``: the loop takes that name for a robot that executes its
+        commands exactly, and this one does not.)
+        """
+        s = self._get(arm)
+        return s.q_view if s.q_view is not None else self.mj_data.qpos[s.qpos]
+
     def commanded_velocity(self, arm: str) -> NDArray[np.float64]:
         """The accepted command now running on ``arm`` (n,) (rad/s), after speed caps (0: none)."""
         return self._get(arm).qdot.copy()
@@ -257,7 +285,7 @@ class MujocoBaxter(Robot):
         if hold:
             d.act[s.act] = d.qpos[s.qpos]
         d.ctrl[s.servo] = s.qdot
-        if s.feed.size:
+        if self._feed:
             d.ctrl[s.feed] = s.qdot * s.feed_gain
 
     def step(self, dt: float) -> None:

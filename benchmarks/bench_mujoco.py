@@ -1,0 +1,162 @@
+"""Benchmark of the MuJoCo backend beside the kinematic one.
+
+1. The thesis experiments on both backends (``kinematic``: SimulatedBaxter, ideal velocity
+   tracking; ``mujoco``: MujocoBaxter, physics at 1 kHz): per run the path error, min w, min
+   link-sphere clearance and the robot's events (contacts included).
+2. The step response of the velocity-mode servo (each joint alone, 0.5 rad/s from rest at the
+   thesis start pose): the time to 90 % of the commanded speed and the overshoot.
+3. The real-time factor of a closed-loop run of both arms at 1 kHz with control: per 1 ms step,
+   both arms' joint states read, both controllers' closed-form steps (3.3)+(3.5), both commands
+   checked and sent, one physics step (goal >= 50x real time).
+4. The render time per frame at 640x480 (off-screen, the platform of MUJOCO_GL).
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_mujoco.py [--seconds 10] [--frames 100] [--skip-thesis]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import time
+
+import numpy as np
+
+import baxter_redundancy as br
+from baxter_redundancy.control import Controller, Manipulability
+from baxter_redundancy.control.resolvers import buffer as B
+from baxter_redundancy.loop import Line
+from baxter_redundancy.mujoco import MujocoBaxter
+
+
+def machine() -> str:
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        info = dict(line.split(":", 1) for line in out.splitlines() if ":" in line)
+        return (
+            f"{info['Model name'].strip()}, {info['CPU(s)'].strip()} CPUs, Python {platform.python_version()}"
+        )
+    except Exception:  # pragma: no cover - no lscpu
+        return f"{platform.processor()}, Python {platform.python_version()}"
+
+
+def thesis_table() -> None:
+    from baxter_redundancy.experiments import thesis
+    from baxter_redundancy.experiments.runner import run_config, teach_from
+
+    print("\n## The thesis experiments on both backends\n")
+    print("| run | backend | path error (mm) | min w | min clearance (mm) | events |")
+    print("|---|---|---:|---:|---:|---|")
+    rows = []
+    for cfg in thesis.singularity_avoidance(quick=True):
+        for be in ("kinematic", "mujoco"):
+            rows.append((cfg["run"]["name"], be, run_config(cfg, backend=be)))
+    for plain_cfg, ctl_cfg in thesis.obstacle_avoidance():
+        for be in ("kinematic", "mujoco"):
+            plain = run_config(plain_cfg, backend=be)
+            taught = teach_from(plain, br.baxter.arm(ctl_cfg["run"]["arm"]), ctl_cfg)
+            ctl = run_config(ctl_cfg, theta_r=taught["theta_r"], backend=be)
+            rows += [(plain.name, be, plain), (ctl.name, be, ctl)]
+    for name, be, res in sorted(rows, key=lambda r: (r[0], r[1])):
+        s = res.summary()
+        d = s["min_obstacle_distance_m"]
+        ev = ", ".join(f"{k} {v}" for k, v in sorted(s["events"].items()) if k != "velocity_mode") or "-"
+        print(
+            f"| {name} | {be} | {s['max_path_error_m'] * 1e3:.3f} | {s['min_w']:.4f} | "
+            f"{'-' if d is None else f'{d * 1e3:+.1f}'} | {ev} |"
+        )
+
+
+def step_response() -> None:
+    arm = br.baxter.left_arm()
+    q0 = arm.pose("thesis_start")
+    t90, over = [], []
+    for j in range(7):
+        robot = MujocoBaxter({"left": q0})
+        v = np.zeros(7)
+        v[j] = 0.5
+        t, vs = None, []
+        for _ in range(300):
+            robot.command_velocity("left", v, horizon=0.001)
+            robot.step(0.001)
+            x = robot.joint_state("left").velocity[j]
+            vs.append(x)
+            if t is None and x >= 0.45:
+                t = robot.time
+        t90.append(t * 1e3)
+        over.append((max(vs) / 0.5 - 1.0) * 100)
+    print("\n## Step response (0.5 rad/s, each joint alone, from thesis_start)\n")
+    print("| joint | " + " | ".join(arm.joint_names) + " |")
+    print("|---|" + "---:|" * 7)
+    print("| t to 90 % (ms) | " + " | ".join(f"{x:.0f}" for x in t90) + " |")
+    print("| overshoot (%) | " + " | ".join(f"{x:.1f}" for x in over) + " |")
+
+
+def real_time_factor(seconds: float) -> None:
+    dt = 0.001
+    arms = {s: br.baxter.arm(s) for s in ("left", "right")}
+    q0 = {s: a.pose("thesis_start") if s == "left" else a.pose("neutral") for s, a in arms.items()}
+    robot = MujocoBaxter(q0)
+    ctl = {s: Controller(a, Manipulability(), k1=5.0, dt=dt) for s, a in arms.items()}
+    traj = {s: Line.along(a, q0[s], "z", "body", speed=0.02, duration=seconds) for s, a in arms.items()}
+    steps = round(seconds / dt)
+    refs = {s: traj[s].sample(np.arange(steps + 1) * dt).packed() for s in arms}
+    out = {s: np.empty(7 + B.N_DIAG) for s in arms}
+    err = 0.0
+    t0 = time.perf_counter()
+    for k in range(steps):
+        for s in arms:
+            q = robot.positions(s)
+            c = ctl[s]
+            c.step_into(q, refs[s][k], out[s])
+            robot.command_velocity(s, out[s][:7], dt)
+        robot.step(dt)
+    wall = time.perf_counter() - t0
+    for s, a in arms.items():
+        err = max(err, float(np.linalg.norm(a.fk(robot.positions(s))[:3, 3] - refs[s][steps][:3])))
+    print(f"\n## Real-time factor: both arms, control at 1 kHz, {seconds:g} s of robot time\n")
+    print(
+        f"wall {wall:.2f} s for {seconds:g} s: {seconds / wall:.1f}x real time "
+        f"({wall / steps * 1e6:.1f} us per 1 ms step); final tool error {err * 1e3:.2f} mm; "
+        f"events {len(robot.events)}"
+    )
+
+
+def render_time(frames: int) -> None:
+    from baxter_redundancy.mujoco.render import _Renderer, check_gl
+
+    robot = MujocoBaxter(
+        {"left": br.baxter.left_arm().pose("thesis_start")}, spheres=[((0.5, 0.45, 0.52), 0.05)]
+    )
+    r = _Renderer(robot.mj_model, 640, 480)
+    r.render(robot.mj_data)
+    t0 = time.perf_counter()
+    for _ in range(frames):
+        r.render(robot.mj_data)
+    dt = (time.perf_counter() - t0) / frames
+    r.close()
+    print(f"\n## Render time per frame, 640x480, {check_gl()} (MUJOCO_GL={os.environ.get('MUJOCO_GL')})\n")
+    print(f"{dt * 1e3:.1f} ms per frame ({frames} frames)")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--seconds", type=float, default=10.0)
+    p.add_argument("--frames", type=int, default=100)
+    p.add_argument("--skip-thesis", action="store_true")
+    a = p.parse_args()
+    import mujoco
+
+    print(f"# bench_mujoco: {machine()}, mujoco {mujoco.__version__}")
+    if not a.skip_thesis:
+        thesis_table()
+    step_response()
+    real_time_factor(a.seconds)
+    render_time(a.frames)
+
+
+if __name__ == "__main__":
+    main()
