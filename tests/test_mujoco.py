@@ -259,3 +259,54 @@ def _decode(path: Path) -> np.ndarray:
     meta = next(gen)
     w, h = meta["size"]
     return np.stack([np.frombuffer(f, dtype=np.uint8).reshape(h, w, 3) for f in gen])
+
+
+# ---- the shared rules and the command line --------------------------------------------
+def test_both_backends_apply_the_same_velocity_mode_rules() -> None:
+    """The same command sequence gives the same events (kinds, times, joints, details) on both."""
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    q = Q0.copy()
+    q[3] = LEFT.upper[3] - 0.01
+    script = [
+        np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        np.full(7, 9.0),  # capped, then past e1's limit within the horizon: rejected
+        np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, np.nan]),
+        np.ones(3),
+        np.array([0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0]),
+    ]
+    logs = []
+    for robot in (SimulatedBaxter({"left": q}), MujocoBaxter({"left": q})):
+        for v in script:
+            robot.command_velocity("left", v, horizon=0.01)
+            robot.step(0.01)
+        for _ in range(30):  # then the timeout
+            robot.step(0.01)
+        # the angle a rejected command would reach is the measured one: equal to 5 digits
+        logs.append([(e.kind, round(e.t, 9), e.joint, e.detail[:40]) for e in robot.events if e.arm == "left"])
+    assert logs[0] == logs[1]
+    assert [k for k, *_ in logs[0]] == ["velocity_mode", "saturated", "rejected", "rejected", "rejected", "timeout"]
+
+
+def test_cli_track_and_demo_on_mujoco(tmp_path: Path) -> None:
+    import json
+
+    from typer.testing import CliRunner
+
+    from baxter_redundancy.cli import app
+
+    out = tmp_path / "t"
+    res = CliRunner().invoke(
+        app,
+        ["track", "--out", str(out), "--duration", "0.5", "--no-figures", "--backend", "mujoco", "--video"],
+    )
+    assert res.exit_code == 0, res.output
+    (entry,) = json.loads((out / "summary.json").read_text())
+    assert entry["max_path_error_m"] < 2e-3
+    assert (out / entry["dir"] / "video.mp4").stat().st_size > 1000
+    assert len(_decode(out / entry["dir"] / "video.mp4")) == 16  # 0.5 s at 30 frames/s, and the first
+    res = CliRunner().invoke(app, ["track", "--out", str(tmp_path / "x"), "--backend", "gazebo"])
+    assert res.exit_code == 2 and "--backend 'gazebo'" in res.output
+    res = CliRunner().invoke(app, ["demo", "--out", str(tmp_path / "y"), "--video"])
+    assert res.exit_code == 2 and "--backend mujoco" in res.output
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()

@@ -235,7 +235,7 @@ class MujocoBaxter(Robot):
     def joint_state(self, arm: str) -> JointState:
         """Measured joint angles (rad) and velocities (rad/s) (n,) after the last step."""
         s = self._get(arm)
-        return JointState(self.mj_data.qpos[s.qpos], self.mj_data.qvel[s.dof], self._t)
+        return JointState(self.mj_data.qpos[s.qpos].copy(), self.mj_data.qvel[s.dof].copy(), self._t)
 
     def positions(self, arm: str) -> NDArray[np.float64]:
         """Measured joint angles (n,) (rad): a live read-only view when possible (the fast path).
