@@ -40,12 +40,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
-from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT  # s, thesis §1.3
 from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
 from baxter_redundancy.sim import _kernels as _k
+from baxter_redundancy.sim.velocity_mode import as_command, check_velocity_command
 
 
 def _seconds(value: float, name: str) -> float:
@@ -184,41 +184,16 @@ class SimulatedBaxter(Robot):
                 would drop an imaginary part with only a warning), or an invalid ``horizon``.
         """
         s = self._get(arm)
-        if type(qdot) is np.ndarray and qdot.dtype == np.float64:  # the loop's case, already real
-            v = qdot
-        else:
-            v = as_real(qdot, "qdot")  # a programming error, not a robot rejection: str, bool, complex
-        if v.shape != s.q.shape:
-            self._reject(s, arm, -1, f"command must have shape {s.q.shape}, got {v.shape}")
-            return False
+        v = as_command(qdot)  # InputError for str, bool, complex
         if horizon is not None:
             h = _check_horizon(horizon)
         else:
             h = self._horizon if self._horizon is not None else self._next_dt
-        cmd = np.empty_like(s.q)
-        status, j, sat = _k.check_command(s.q, v, s.lower, s.upper, s.vmax, float(h), cmd)
-        if status == _k.NOT_FINITE:
-            self._reject(s, arm, j, f"{s.arm.joint_names[j]} velocity is {v[j]}: commands must be finite")
-            return False
-        if sat >= 0:
-            self._events.append(
-                Event(
-                    self._t,
-                    arm,
-                    "saturated",
-                    sat,
-                    f"{s.arm.joint_names[sat]} speed capped at {s.vmax[sat]} rad/s",
-                )
-            )
-        if status == _k.PAST_LIMIT:
-            qn = s.q[j] + cmd[j] * h
-            self._reject(
-                s,
-                arm,
-                j,
-                f"{s.arm.joint_names[j]} would reach {qn:.6g} rad outside "
-                f"[{s.lower[j]:.6g}, {s.upper[j]:.6g}] within {h:.3g} s",
-            )
+        cmd = check_velocity_command(
+            v, s.q, s.lower, s.upper, s.vmax, h, s.arm.joint_names, self._t, arm, self._events
+        )
+        if cmd is None:  # rejected whole: no joint is commanded, the arm holds still
+            s.qdot = np.zeros_like(s.q)
             return False
         if not s.velocity_mode:
             s.velocity_mode = True
@@ -226,10 +201,6 @@ class SimulatedBaxter(Robot):
         s.qdot = cmd
         s.last_command = self._t
         return True
-
-    def _reject(self, s: _ArmState, arm: str, joint: int, detail: str) -> None:
-        s.qdot = np.zeros_like(s.q)
-        self._events.append(Event(self._t, arm, "rejected", joint, detail))
 
     def step(self, dt: float) -> None:
         """Advance by ``dt`` s: integrate each arm's accepted command, apply the timeout.
