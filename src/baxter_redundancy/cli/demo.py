@@ -8,6 +8,7 @@ from typing import Annotated, Any
 import typer
 
 from baxter_redundancy.cli._app import app, fail
+from baxter_redundancy.cli.ros import BACKEND_HELP, ROBOT_STOPPED, backend_options
 
 DEMO_OUT = Path("runs/demo")
 TRACK_OUT = Path("runs/track")
@@ -92,8 +93,21 @@ def demo(
     show: Annotated[
         bool, typer.Option("--show/--no-show", help="open the figures in windows when a display is available")
     ] = True,
+    backend: Annotated[str, typer.Option("--backend", help=BACKEND_HELP)] = "kinematic",
+    ros_master_uri: Annotated[
+        str | None, typer.Option("--ros-master-uri", help="ROS master of --backend ros [$ROS_MASTER_URI]")
+    ] = None,
+    dry_run: Annotated[
+        bool, typer.Option("--dry-run", help="--backend ros: print what would be sent, send nothing")
+    ] = False,
+    enable: Annotated[
+        bool, typer.Option("--enable", help="--backend ros: enable the robot if it is not")
+    ] = False,
+    move_to_start: Annotated[
+        bool, typer.Option("--move-to-start", help="--backend ros: drive the arm to the start posture first")
+    ] = False,
 ) -> None:
-    """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter.
+    """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter (or --backend).
 
     Exits 0 when the experiments ran, also if a run is marked FAILED in the table (an
     experiment may be meant to degrade); 2 on bad input or an unusable --out.
@@ -103,9 +117,11 @@ def demo(
     from baxter_redundancy._io import check_output_place
     from baxter_redundancy.errors import BaxterRedundancyError
     from baxter_redundancy.experiments import demo as _demo
+    from baxter_redundancy.ros.baxter import RobotStoppedError
 
     con = Console()
     names = _demo.planned_runs(quick)
+    bk, printer = backend_options(backend, ros_master_uri, dry_run, enable, move_to_start)
     try:
         check_output_place(out, "demo")  # before any work
     except BaxterRedundancyError as exc:
@@ -122,12 +138,19 @@ def demo(
                 bar.update(total, description=name)
 
         try:
-            entries = _demo.run_demo(out, quick=quick, progress=progress, figures=figures)
+            entries = _demo.run_demo(
+                out, quick=quick, progress=progress, figures=figures, backend=backend, backend_options=bk
+            )
+        except RobotStoppedError as exc:
+            typer.secho(f"error: {exc}", err=True, fg="red")
+            raise typer.Exit(code=ROBOT_STOPPED) from exc
         except BaxterRedundancyError as exc:
             raise fail(str(exc)) from exc
         except OSError as exc:
             raise fail(f"cannot write {out}: {exc.strerror or exc}") from exc
         bar.update(total, completed=len(names), description="done")
+    if printer is not None:
+        printer.finish()
     con.print(_table(entries, "baxter-redundancy demo: simulated Baxter, left arm, hand frame"))
     con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
     if figures:
@@ -174,17 +197,32 @@ def track(
         ),
     ] = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="write the PNG figures")] = True,
+    backend: Annotated[str, typer.Option("--backend", help=BACKEND_HELP)] = "kinematic",
+    ros_master_uri: Annotated[
+        str | None, typer.Option("--ros-master-uri", help="ROS master of --backend ros [$ROS_MASTER_URI]")
+    ] = None,
+    dry_run: Annotated[
+        bool, typer.Option("--dry-run", help="--backend ros: print what would be sent, send nothing")
+    ] = False,
+    enable: Annotated[
+        bool, typer.Option("--enable", help="--backend ros: enable the robot if it is not")
+    ] = False,
+    move_to_start: Annotated[
+        bool, typer.Option("--move-to-start", help="--backend ros: drive the arm to the start posture first")
+    ] = False,
 ) -> None:
     """One closed-loop run from options or from a TOML experiment file.
 
     Exits 0 when the run stayed within its tracking tolerances, 3 when it completed and was
-    written but missed them (the reason is printed), 2 on bad input or an unusable --out.
+    written but missed them (the reason is printed), 2 on bad input or an unusable --out,
+    4 when the robot stopped the run (--backend ros: stale joint state, disabled, e-stop).
     """
     from rich.console import Console
 
     from baxter_redundancy.errors import BaxterRedundancyError
     from baxter_redundancy.experiments.config import load_toml, merged, validate
     from baxter_redundancy.experiments.runner import RunFolder, run_config, write_results
+    from baxter_redundancy.ros.baxter import RobotStoppedError
 
     try:
         data: dict[str, Any] = load_toml(config) if config is not None else {}
@@ -209,6 +247,7 @@ def track(
             if value is not None:
                 overrides[table][key] = value
         cfg = validate(merged(data, **overrides), str(config) if config else "options")
+        bk, printer = backend_options(backend, ros_master_uri, dry_run, enable, move_to_start)
         con = Console()
         out_folder = RunFolder(out, kind="track")  # checks the output place before any work
         with _progress() as bar:
@@ -218,10 +257,17 @@ def track(
                     cfg,
                     progress=lambda k, n: bar.update(t, total=n, completed=k),
                     stream_to=folder.tmp / cfg["run"]["name"],
+                    backend=backend,
+                    backend_options=bk,
                 )
                 entries = write_results(folder.tmp, [res], {"config": cfg})
                 if figures:
                     _track_figures(folder.tmp / "figures", res)
+        if printer is not None:
+            printer.finish()
+    except RobotStoppedError as exc:
+        typer.secho(f"error: {exc}", err=True, fg="red")
+        raise typer.Exit(code=ROBOT_STOPPED) from exc
     except BaxterRedundancyError as exc:
         raise fail(str(exc)) from exc
     except OSError as exc:

@@ -41,9 +41,16 @@ def planned_runs(quick: bool = False) -> list[str]:
 
 
 def run_demo(
-    out: str | Path, quick: bool = False, progress: DemoProgress | None = None, figures: bool = True
+    out: str | Path,
+    quick: bool = False,
+    progress: DemoProgress | None = None,
+    figures: bool = True,
+    backend: str = "kinematic",
+    backend_options: dict[str, Any] | None = None,
 ) -> list[dict[str, Any]]:
-    """Run experiment 1 (singularity) and experiment 2 (obstacles) into ``out``.
+    """Run experiment 1 (singularity) and experiment 2 (obstacles) into ``out``, on ``backend``.
+
+    ``backend``, ``backend_options``: see :func:`baxter_redundancy.experiments.backends.open_robot`.
 
     Returns the ``summary.json`` entries. The folder appears only when complete.
     """
@@ -51,10 +58,12 @@ def run_demo(
     def cb(name: str) -> Callable[[int, int], None] | None:
         return None if progress is None else (lambda k, n: progress(name, k, n))
 
+    bk = {"backend": backend, "backend_options": backend_options}
+
     results: list[Result] = []
     extra: dict[str, Any] = {"versions": versions(), "quick": quick, "experiments": {}}
     with RunFolder(out, kind="demo") as folder:
-        sing = [run_config(c, cb(c["run"]["name"])) for c in thesis.singularity_avoidance(quick)]
+        sing = [run_config(c, cb(c["run"]["name"]), **bk) for c in thesis.singularity_avoidance(quick)]
         results += sing
         extra["experiments"]["singularity_avoidance"] = {
             "runs": [r.name for r in sing],
@@ -63,10 +72,10 @@ def run_demo(
         }
         pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]] = []
         for plain_cfg, ctl_cfg in thesis.obstacle_avoidance():
-            plain = run_config(plain_cfg, cb(plain_cfg["run"]["name"]))
+            plain = run_config(plain_cfg, cb(plain_cfg["run"]["name"]), **bk)
             arm = baxter.arm(ctl_cfg["run"]["arm"], tool=ctl_cfg["run"]["tool"])
             taught = teach_from(plain, arm, ctl_cfg)
-            ctl = run_config(ctl_cfg, cb(ctl_cfg["run"]["name"]), theta_r=taught["theta_r"])
+            ctl = run_config(ctl_cfg, cb(ctl_cfg["run"]["name"]), theta_r=taught["theta_r"], **bk)
             results += [plain, ctl]
             pairs.append((plain, ctl, ctl_cfg, taught))
             extra["experiments"][ctl_cfg["run"]["name"]] = {

@@ -24,13 +24,13 @@ from numpy.typing import NDArray
 from baxter_redundancy._io import RunFolder, atomic_write_text, check_component  # noqa: F401 (RunFolder re-exported)
 from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
 from baxter_redundancy.errors import BaxterRedundancyError, ConfigError, JointLimitError
+from baxter_redundancy.experiments.backends import open_robot
 from baxter_redundancy.experiments.config import MAX_SAMPLES, record_every, validate
 from baxter_redundancy.kinematics.transforms import to_base
 from baxter_redundancy.loop import Circle, Line, PointToPoint, Result, Trajectory, Waypoints, run
 from baxter_redundancy.loop.result import TIMESERIES, TimeseriesWriter, _json_default
 from baxter_redundancy.robots import baxter
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.sim import SimulatedBaxter
 
 Progress = Callable[[int, int], None]
 
@@ -127,8 +127,10 @@ def run_config(
     progress: Progress | None = None,
     theta_r: NDArray[np.float64] | None = None,
     stream_to: str | Path | None = None,
+    backend: str = "kinematic",
+    backend_options: dict[str, Any] | None = None,
 ) -> Result:
-    """One closed-loop run on a fresh SimulatedBaxter from a (validated or raw) config.
+    """One closed-loop run on a fresh robot of ``backend`` (a SimulatedBaxter by default) from a config.
 
     Args:
         data: the config (validated here).
@@ -137,6 +139,7 @@ def run_config(
         stream_to: a run's folder: the recorded samples are streamed to its ``timeseries.csv``
             as the run goes and the returned Result keeps at most ``MAX_SAMPLES`` of them
             (:meth:`Result.save` into that folder keeps the streamed file).
+        backend, backend_options: the robot (:func:`baxter_redundancy.experiments.backends.open_robot`).
     """
     cfg = validate(data)
     r, c = cfg["run"], cfg["controller"]
@@ -159,9 +162,11 @@ def run_config(
         gain_bound=tuple(c["gain_bound"]) if "gain_bound" in c else None,
         max_acceleration=c.get("max_acceleration"),
     )
-    robot = SimulatedBaxter({r["arm"]: q0})
     path = None if stream_to is None else Path(stream_to) / TIMESERIES
-    with TimeseriesWriter(path) if path is not None else nullcontext() as sink:
+    with (
+        open_robot(backend, arm, q0, backend_options) as robot,
+        TimeseriesWriter(path) if path is not None else nullcontext() as sink,
+    ):
         res = run(
             robot,
             r["arm"],

@@ -1,0 +1,119 @@
+"""``baxter-redundancy sim-node``: the simulated Baxter served on Baxter's ROS topics; and the
+ROS options shared by ``track`` and ``demo`` (``--backend ros``)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import typer
+
+from baxter_redundancy.cli._app import app, fail
+
+ROBOT_STOPPED = 4  # exit status: the robot stopped the run (stale state, disabled, e-stop)
+BACKEND_HELP = "the robot: kinematic (in-process simulator), ros (Baxter's ROS topics: a Baxter or sim-node)"
+SHOWN_COMMANDS = 3  # --dry-run prints the first and last few joint commands, and every other message
+
+
+class DryRunPrinter:
+    """Prints what a dry run would send: every message but the joint commands, of which the first few."""
+
+    def __init__(self) -> None:
+        self.commands = 0
+        self.last: list[str] = []
+
+    def __call__(self, topic: str, type_name: str, fields: dict[str, Any]) -> None:
+        line = f"would publish {topic} [{type_name}] {_fmt(fields)}"
+        if not topic.endswith("/joint_command"):
+            typer.echo(line)
+            return
+        self.commands += 1
+        if self.commands <= SHOWN_COMMANDS or fields.get("mode") != 2:
+            typer.echo(line)
+        else:
+            self.last = [*self.last[-(SHOWN_COMMANDS - 1) :], line]
+
+    def finish(self) -> None:
+        for line in self.last:
+            typer.echo(line)
+        typer.echo(f"dry run: {self.commands} joint commands would have been sent; nothing was sent")
+
+
+def _fmt(fields: dict[str, Any]) -> str:
+    parts = []
+    for k, v in fields.items():
+        if isinstance(v, list) and v and isinstance(v[0], float):
+            v = "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+        parts.append(f"{k}={v}")
+    return " ".join(parts)
+
+
+def backend_options(
+    backend: str, master_uri: str | None, dry_run: bool, enable: bool, move_to_start: bool
+) -> tuple[dict[str, Any] | None, DryRunPrinter | None]:
+    """The ``backend_options`` of :func:`~baxter_redundancy.experiments.backends.open_robot` from the options."""
+    from baxter_redundancy.experiments.backends import BACKENDS
+
+    if backend not in BACKENDS:
+        raise fail(f"--backend {backend!r} is unknown; expected one of {', '.join(BACKENDS)}")
+    if backend != "ros":
+        if master_uri or dry_run or enable or move_to_start:
+            raise fail("--ros-master-uri, --dry-run, --enable and --move-to-start need --backend ros")
+        return None, None
+    printer = DryRunPrinter() if dry_run else None
+    opts = {
+        "master_uri": master_uri,
+        "dry_run": dry_run,
+        "on_message": printer,
+        "enable": enable,
+        "move_to_start": move_to_start,
+    }
+    return opts, printer
+
+
+@app.command("sim-node")
+def sim_node(
+    ros_master_uri: Annotated[
+        str | None, typer.Option("--ros-master-uri", help="ROS master (default: $ROS_MASTER_URI)")
+    ] = None,
+    rate: Annotated[float, typer.Option(help="joint-state rate (Hz)")] = 100.0,
+    pose: Annotated[
+        str, typer.Option(help="start pose of both arms: neutral, thesis_start, zeros")
+    ] = "neutral",
+    enabled: Annotated[
+        bool, typer.Option("--enabled/--disabled", help="start enabled (the real robot starts disabled)")
+    ] = True,
+    backend: Annotated[str, typer.Option(help="the simulator served: kinematic")] = "kinematic",
+    duration: Annotated[
+        float | None, typer.Option(help="serve for this many seconds (default: until Ctrl-C)")
+    ] = None,
+    name: Annotated[str, typer.Option(help="ROS node name")] = "baxter_sim",
+    quiet: Annotated[bool, typer.Option("--quiet", help="do not print the robot's events")] = False,
+) -> None:
+    """Serve a simulated Baxter on Baxter's ROS topics (joint states, joint commands, timeout, enable, state).
+
+    Test ROS code against it as against the robot. Exits 0 at the end of --duration, 130 on
+    Ctrl-C, 2 on bad input or when no ROS master answers.
+    """
+    from baxter_redundancy.errors import BaxterRedundancyError
+    from baxter_redundancy.robots import baxter
+    from baxter_redundancy.ros import RospyTransport, SimNode, SimNodeCore
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    def show(e: Any) -> None:
+        if not quiet and e.kind != "velocity_mode":
+            typer.echo(f"t = {e.t:.3f} s {e.arm or 'robot'}: {e.kind}: {e.detail}")
+
+    try:
+        if backend != "kinematic":
+            raise fail(f"--backend {backend!r} is unknown for sim-node; expected kinematic")
+        q0 = {s: baxter.arm(s).pose(pose) for s in baxter.SIDES}
+        core = SimNodeCore(SimulatedBaxter(q0), rate=rate, enabled=enabled, on_event=show)
+        transport = RospyTransport(ros_master_uri, node_name=name)
+        node = SimNode(transport, core)
+    except BaxterRedundancyError as exc:
+        raise fail(str(exc)) from exc
+    typer.echo(f"sim-node: serving a simulated Baxter on {transport.where} ({rate:g} Hz joint states)")
+    try:
+        node.spin(duration)
+    finally:
+        transport.close()
