@@ -283,9 +283,18 @@ def test_both_backends_apply_the_same_velocity_mode_rules() -> None:
         for _ in range(30):  # then the timeout
             robot.step(0.01)
         # the angle a rejected command would reach is the measured one: equal to 5 digits
-        logs.append([(e.kind, round(e.t, 9), e.joint, e.detail[:40]) for e in robot.events if e.arm == "left"])
+        logs.append(
+            [(e.kind, round(e.t, 9), e.joint, e.detail[:40]) for e in robot.events if e.arm == "left"]
+        )
     assert logs[0] == logs[1]
-    assert [k for k, *_ in logs[0]] == ["velocity_mode", "saturated", "rejected", "rejected", "rejected", "timeout"]
+    assert [k for k, *_ in logs[0]] == [
+        "velocity_mode",
+        "saturated",
+        "rejected",
+        "rejected",
+        "rejected",
+        "timeout",
+    ]
 
 
 def test_cli_track_and_demo_on_mujoco(tmp_path: Path) -> None:

@@ -1,8 +1,18 @@
-"""Where a run's robot is created: one factory for every backend (``--backend`` of ``demo`` and ``track``)."""
+"""The robot a run drives: one factory for every backend (``--backend`` of ``track`` and ``demo``).
+
+* ``kinematic`` (default): :class:`~baxter_redundancy.sim.SimulatedBaxter`, in process, ideal
+  velocity tracking.
+* ``mujoco``: :class:`~baxter_redundancy.mujoco.MujocoBaxter`, physics; options ``video`` (an MP4
+  path) and ``viewer`` (the live viewer); the scene's spheres go into its model.
+* ``ros``: :class:`~baxter_redundancy.ros.BaxterROS` on Baxter's topics (a real Baxter, or
+  ``baxter-redundancy sim-node``), over rospy on the master ``master_uri``; with ``dry_run`` nothing is
+  sent: the messages go to ``on_message`` and an in-process simulated Baxter answers.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -10,53 +20,102 @@ import numpy as np
 from numpy.typing import NDArray
 
 from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.robot import Robot
+from baxter_redundancy.sim import SimulatedBaxter
 
-__all__ = ["BACKENDS", "make_robot"]
+__all__ = ["BACKENDS", "START_TOLERANCE", "open_robot"]
 
-BACKENDS = ("kinematic", "mujoco")  # the kinematic SimulatedBaxter stays the default
+BACKENDS = ("kinematic", "mujoco", "ros")  # the kinematic SimulatedBaxter stays the default
+START_TOLERANCE = 0.01  # rad: a ROS run starts only with every joint this close to the run's q0
+_OPTIONS = {
+    "kinematic": (),
+    "mujoco": ("video", "viewer"),
+    "ros": ("master_uri", "dry_run", "on_message", "enable", "move_to_start"),
+}
 
 
-def make_robot(
+def open_robot(
     backend: str,
+    arms: Mapping[str, Arm],
     q0: Mapping[str, NDArray[np.float64]],
+    options: Mapping[str, Any] | None = None,
     *,
     spheres: Sequence[tuple[Sequence[float], float]] = (),
-    video: str | Path | None = None,
-    viewer: bool = False,
-) -> Robot:
-    """The robot of a run.
+) -> AbstractContextManager[Robot]:
+    """A context manager giving the robot of ``backend`` with ``arms`` (name -> model) at ``q0`` (rad).
 
-    Args:
-        backend: ``"kinematic"`` (:class:`~baxter_redundancy.sim.SimulatedBaxter`, ideal velocity
-            tracking) or ``"mujoco"`` (:class:`~baxter_redundancy.mujoco.MujocoBaxter`, physics).
-        q0: start angles per arm (rad).
-        spheres: obstacles ``(center in {B} (m), radius (m))`` (the MuJoCo backend puts them in
-            its model; the kinematic one has no contacts).
-        video: an MP4 to record (mujoco only). viewer: open the live viewer (mujoco only).
+    Options (a mapping; None values are left out): mujoco ``video`` (path of an MP4), ``viewer``
+    (bool); ros ``master_uri`` (str or None: $ROS_MASTER_URI), ``dry_run`` (bool), ``on_message``
+    (``f(topic, type, fields)``, dry run), ``enable`` (bool), ``move_to_start`` (bool: drive the arms
+    to q0 first, else refuse to start away from it). ``spheres``: obstacles ``(center in {B} (m),
+    radius (m))`` for the MuJoCo model (the other backends have no contacts).
 
     Raises:
-        ConfigError: an unknown backend, or video/viewer asked of the kinematic backend.
+        ConfigError: an unknown backend, or an option the backend does not take (e.g. a video of
+            the kinematic backend).
     """
-    if backend == "kinematic":
-        if video is not None or viewer:
+    if backend not in BACKENDS:
+        raise ConfigError(f"--backend {backend!r} is unknown; expected one of {', '.join(BACKENDS)}")
+    opts = {k: v for k, v in dict(options or {}).items() if v is not None and v is not False}
+    for key in opts:
+        if key not in _OPTIONS[backend]:
+            owner = next((b for b, keys in _OPTIONS.items() if key in keys), None)
             raise ConfigError(
-                "--video and --viewer need --backend mujoco (the kinematic backend renders nothing)"
+                f"--{key.replace('_', '-')} needs --backend {owner}"
+                if owner
+                else f"unknown backend option {key!r}"
             )
-        from baxter_redundancy.sim import SimulatedBaxter
-
-        return SimulatedBaxter(q0)
+    if backend == "kinematic":
+        return nullcontext(SimulatedBaxter(dict(q0)))
     if backend == "mujoco":
-        from baxter_redundancy.mujoco import MujocoBaxter
-
-        return MujocoBaxter(
-            q0, spheres=[(tuple(c), float(r)) for c, r in spheres], video=video, viewer=viewer
-        )
-    raise ConfigError(f"--backend {backend!r} is unknown; expected one of {', '.join(BACKENDS)}")
+        return _mujoco(q0, spheres, **opts)
+    return _ros(arms, q0, **opts)
 
 
-def close_robot(robot: Any) -> None:
-    """Finish what the robot writes (a video) and close its viewer, if it has them."""
-    close = getattr(robot, "close", None)
-    if close is not None:
-        close()
+@contextmanager
+def _mujoco(
+    q0: Mapping[str, NDArray[np.float64]],
+    spheres: Sequence[tuple[Sequence[float], float]],
+    video: str | Path | None = None,
+    viewer: bool = False,
+) -> Iterator[Robot]:
+    from baxter_redundancy.mujoco import MujocoBaxter
+
+    robot = MujocoBaxter(
+        dict(q0), spheres=[(tuple(c), float(r)) for c, r in spheres], video=video, viewer=viewer
+    )
+    try:
+        yield robot
+    finally:
+        robot.close()  # finishes a video, closes the viewer
+
+
+@contextmanager
+def _ros(
+    arms: Mapping[str, Arm],
+    q0: Mapping[str, NDArray[np.float64]],
+    master_uri: str | None = None,
+    dry_run: bool = False,
+    on_message: Callable[[str, str, dict[str, Any]], None] | None = None,
+    enable: bool = False,
+    move_to_start: bool = False,
+) -> Iterator[Robot]:
+    from baxter_redundancy.ros import BaxterROS, DryRunTransport, RospyTransport, SimNodeCore
+
+    if dry_run:
+        transport: Any = DryRunTransport(SimNodeCore(SimulatedBaxter(dict(q0))), on_message)
+    else:
+        transport = RospyTransport(master_uri)
+    with BaxterROS(transport, dict(arms), enable=enable, own_transport=True) as robot:
+        for name, qs in q0.items():
+            q = robot.joint_state(name).position
+            far = float(np.max(np.abs(q - qs)))
+            if far > START_TOLERANCE:
+                if not move_to_start:
+                    raise ConfigError(
+                        f"the {name} arm is {far:.3g} rad from the run's start posture (tolerance "
+                        f"{START_TOLERANCE:g} rad): pass --move-to-start to drive it there first"
+                    )
+                robot.move_to(name, qs)
+        yield robot

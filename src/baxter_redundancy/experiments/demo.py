@@ -46,13 +46,13 @@ def run_demo(
     progress: DemoProgress | None = None,
     figures: bool = True,
     backend: str = "kinematic",
+    backend_options: dict[str, Any] | None = None,
     video: bool = False,
-    viewer: bool = False,
 ) -> list[dict[str, Any]]:
-    """Run experiment 1 (singularity) and experiment 2 (obstacles) into ``out``.
+    """Run experiment 1 (singularity) and experiment 2 (obstacles) into ``out``, on ``backend``.
 
-    ``backend`` is the robot (:data:`~baxter_redundancy.experiments.backends.BACKENDS`); with
-    ``video`` each run also writes ``<run>/video.mp4`` (mujoco), with ``viewer`` the live viewer.
+    ``backend``, ``backend_options``: see :func:`baxter_redundancy.experiments.backends.open_robot`;
+    with ``video`` each run also writes ``<run>/video.mp4`` (mujoco).
     Returns the ``summary.json`` entries. The folder appears only when complete.
     """
 
@@ -67,11 +67,11 @@ def run_demo(
 
         def one(c: dict[str, Any], theta_r: Any = None) -> Result:
             name = c["run"]["name"]
-            mp4 = None
+            opts = dict(backend_options or {})
             if video:
                 (folder.tmp / name).mkdir(parents=True, exist_ok=True)
-                mp4 = folder.tmp / name / "video.mp4"
-            return run_config(c, cb(name), theta_r=theta_r, backend=backend, video=mp4, viewer=viewer)
+                opts["video"] = folder.tmp / name / "video.mp4"
+            return run_config(c, cb(name), theta_r=theta_r, backend=backend, backend_options=opts)
 
         sing = [one(c) for c in thesis.singularity_avoidance(quick)]
         results += sing

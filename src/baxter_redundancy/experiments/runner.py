@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from baxter_redundancy._io import RunFolder, atomic_write_text, check_component  # noqa: F401 (RunFolder re-exported)
 from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
 from baxter_redundancy.errors import BaxterRedundancyError, ConfigError, JointLimitError
-from baxter_redundancy.experiments.backends import close_robot, make_robot
+from baxter_redundancy.experiments.backends import open_robot
 from baxter_redundancy.experiments.config import MAX_SAMPLES, record_every, validate
 from baxter_redundancy.kinematics.transforms import to_base
 from baxter_redundancy.loop import Circle, Line, PointToPoint, Result, Trajectory, Waypoints, run
@@ -128,10 +128,9 @@ def run_config(
     theta_r: NDArray[np.float64] | None = None,
     stream_to: str | Path | None = None,
     backend: str = "kinematic",
-    video: str | Path | None = None,
-    viewer: bool = False,
+    backend_options: dict[str, Any] | None = None,
 ) -> Result:
-    """One closed-loop run on a fresh robot (SimulatedBaxter by default) from a (validated or raw) config.
+    """One closed-loop run on a fresh robot of ``backend`` (a SimulatedBaxter by default) from a config.
 
     Args:
         data: the config (validated here).
@@ -140,8 +139,8 @@ def run_config(
         stream_to: a run's folder: the recorded samples are streamed to its ``timeseries.csv``
             as the run goes and the returned Result keeps at most ``MAX_SAMPLES`` of them
             (:meth:`Result.save` into that folder keeps the streamed file).
-        backend, video, viewer: the robot (:func:`~baxter_redundancy.experiments.backends.make_robot`):
-            ``"kinematic"`` or ``"mujoco"``, an MP4 to record, the live viewer.
+        backend, backend_options: the robot (:func:`baxter_redundancy.experiments.backends.open_robot`):
+            ``"kinematic"``, ``"mujoco"`` (options ``video``, ``viewer``) or ``"ros"``.
     """
     cfg = validate(data)
     r, c = cfg["run"], cfg["controller"]
@@ -164,29 +163,30 @@ def run_config(
         gain_bound=tuple(c["gain_bound"]) if "gain_bound" in c else None,
         max_acceleration=c.get("max_acceleration"),
     )
-    robot = make_robot(backend, {r["arm"]: q0}, spheres=obstacle_spheres(cfg), video=video, viewer=viewer)
     path = None if stream_to is None else Path(stream_to) / TIMESERIES
-    try:
-        with TimeseriesWriter(path) if path is not None else nullcontext() as sink:
-            res = run(
-                robot,
-                r["arm"],
-                ctl,
-                traj,
-                r.get("duration"),
-                record_every=record_every(cfg),
-                obstacle_distance=obstacle_function(cfg),
-                name=r["name"],
-                meta={"config": cfg},
-                seed=r["seed"],
-                progress=progress,
-                position_tolerance=r["position_tolerance_m"],
-                orientation_tolerance=r["orientation_tolerance_rad"],
-                sink=sink,
-                keep=MAX_SAMPLES,
-            )
-    finally:
-        close_robot(robot)  # finishes a video
+    with (
+        open_robot(
+            backend, {r["arm"]: arm}, {r["arm"]: q0}, backend_options, spheres=obstacle_spheres(cfg)
+        ) as robot,
+        TimeseriesWriter(path) if path is not None else nullcontext() as sink,
+    ):
+        res = run(
+            robot,
+            r["arm"],
+            ctl,
+            traj,
+            r.get("duration"),
+            record_every=record_every(cfg),
+            obstacle_distance=obstacle_function(cfg),
+            name=r["name"],
+            meta={"config": cfg},
+            seed=r["seed"],
+            progress=progress,
+            position_tolerance=r["position_tolerance_m"],
+            orientation_tolerance=r["orientation_tolerance_rad"],
+            sink=sink,
+            keep=MAX_SAMPLES,
+        )
     res.timeseries = path
     if backend != "kinematic":
         res.meta["backend"] = backend

@@ -33,7 +33,7 @@ from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.robot import Event
 from baxter_redundancy.sim import _kernels as _k
 
-__all__ = ["ArmMode", "CommandCheck", "VelocityMode", "check_command"]
+__all__ = ["ArmMode", "CommandCheck", "VelocityMode", "check_command", "command_events"]
 
 
 class CommandCheck(NamedTuple):
@@ -93,7 +93,7 @@ def check_command(
     h = float(horizon)
     status, j, sat = _k.check_command(qa, np.ascontiguousarray(v, dtype=np.float64), lo, hi, vmax, h, cmd)
     if status == _k.NOT_FINITE:
-        return CommandCheck(False, zero, sat, j, f"{names[j]} velocity is {v[j]}: commands must be finite")
+        return CommandCheck(False, zero, -1, j, f"{names[j]} velocity is {v[j]}: commands must be finite")
     if status == _k.PAST_LIMIT:
         qn = qa[j] + cmd[j] * h
         return CommandCheck(
@@ -104,6 +104,21 @@ def check_command(
             f"{names[j]} would reach {qn:.6g} rad outside [{lo[j]:.6g}, {hi[j]:.6g}] within {h:.3g} s",
         )
     return CommandCheck(True, cmd, sat, -1, "")
+
+
+def command_events(
+    check: CommandCheck, t: float, arm: str, velocity_limits: ArrayLike, joint_names: Sequence[str]
+) -> list[Event]:
+    """The events of a checked command, as :class:`VelocityMode` records them: ``saturated`` (a speed
+    was capped; not for a non-finite command) then ``rejected`` (naming the joint and the rule)."""
+    out = []
+    if check.saturated >= 0:
+        j = check.saturated
+        vmax = np.asarray(velocity_limits, dtype=np.float64)
+        out.append(Event(t, arm, "saturated", j, f"{joint_names[j]} speed capped at {vmax[j]} rad/s"))
+    if not check.accepted:
+        out.append(Event(t, arm, "rejected", check.joint, check.reason))
+    return out
 
 
 class ArmMode:
