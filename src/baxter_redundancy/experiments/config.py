@@ -152,7 +152,30 @@ class ControllerTable(ControllerParams):
     """``[controller]``: the Controller's parameters (same rules) and the objective."""
 
     objective: str = field(
-        default="manipulability", metadata=spec(Choice(("manipulability", "posture", "joint_limits", "none")))
+        default="manipulability",
+        metadata=spec(Choice(("manipulability", "posture", "joint_limits", "clearance", "none"))),
+    )
+    resolver: str = field(
+        default="closed_form",
+        metadata=spec(
+            Choice(("closed_form", "qp", "mk")), "", "(3.3), NEO's QP or Maciejewski & Klein (1985)"
+        ),
+    )
+    d_i: float = field(
+        default=0.3, metadata=spec(Real(0.0, 2.0, open_lo=True), "m", "qp, mk, clearance: influence distance")
+    )
+    d_s: float = field(default=0.05, metadata=spec(Real(0.0, 1.0), "m", "qp, mk: stopping distance (< d_i)"))
+    xi: float = field(
+        default=1.0, metadata=spec(Real(0.0, 10.0, open_lo=True), "m/s", "qp, mk: approach speed at d_i")
+    )
+    avoid_body: bool = field(
+        default=True, metadata=spec(Bool(), "", "qp, mk, clearance: avoid Baxter's torso, head, pedestal")
+    )
+    avoid_self: bool = field(
+        default=True, metadata=spec(Bool(), "", "qp, mk: avoid the arm's own links and the other arm")
+    )
+    manipulability_weight: float = field(
+        default=0.0, metadata=spec(Real(0.0, 1e3), "1", "qp: weight of NEO's manipulability term")
     )
     theta_r_deg: list[float] | None = field(
         default=None, metadata=spec(_ANGLES7, "deg", "posture objective: theta_r")
@@ -174,6 +197,17 @@ class ControllerTable(ControllerParams):
         """theta_r_deg is required for the posture objective (unless taught)."""
         if self.objective == "posture" and self.theta_r_deg is None and not self.teach:
             raise error(f"{name('theta_r_deg')} is required for objective 'posture' (or teach = true)")
+        if not self.d_s < self.d_i:
+            raise error(f"{name('d_s')} = {self.d_s!r} m must be below [controller].d_i = {self.d_i!r} m")
+        if self.resolver != "closed_form" and self.objective not in ("none", "manipulability"):
+            raise error(
+                f"{name('objective')} = {self.objective!r} is a null-space objective of the closed form; "
+                f"resolver {self.resolver!r} takes objective 'none' (or 'manipulability' with the qp)"
+            )
+        if self.resolver == "mk" and self.objective != "none":
+            raise error(
+                f"{name('objective')} must be 'none' with resolver 'mk' (it has no null-space objective)"
+            )
 
 
 @dataclass
@@ -190,13 +224,39 @@ class ObstacleTable:
             raise error(f"{name('center')} is required")
 
 
+@dataclass
+class SecondArmTable:
+    """``[second_arm]`` (optional): the other arm in the same run, with its own task.
+
+    ``task = "relative"`` keeps its hand's pose relative to the first arm's hand (carrying a box);
+    ``"trajectory"`` follows ``[second_arm.trajectory]`` (the keys of ``[trajectory]``, in its own
+    frames); ``"hold"`` keeps its hand where it starts. It has the first arm's ``[controller]``.
+    """
+
+    q0: str | None = field(
+        default="thesis_start", metadata=spec(Choice(()), "", "named start pose (or give q0_deg)")
+    )
+    q0_deg: list[float] | None = field(default=None, metadata=spec(_ANGLES7, "deg", "start configuration"))
+    task: str = field(default="hold", metadata=spec(Choice(("hold", "relative", "trajectory"))))
+
+    def check(self, name: Callable[[str], str], error: Error, given: set[str]) -> None:
+        """One start: q0 or q0_deg."""
+        if "q0" in given and "q0_deg" in given:
+            raise error(
+                f"{name('q0')} = {self.q0!r} and [second_arm].q0_deg are both given; give one of them"
+            )
+        if "q0_deg" in given:
+            self.q0 = None
+
+
 TABLES: dict[str, type] = {
     "run": RunTable,
     "trajectory": TrajectoryTable,
     "controller": ControllerTable,
     "obstacle": ObstacleTable,
+    "second_arm": SecondArmTable,
 }
-OPTIONAL_TABLES = ("obstacle",)
+OPTIONAL_TABLES = ("obstacle", "second_arm")
 # key -> field of each table (its rule: SCHEMA[table][key].metadata["rule"]), generated from TABLES
 SCHEMA: dict[str, dict[str, Any]] = {t: {f.name: f for f in fields(c)} for t, c in TABLES.items()}
 
@@ -219,21 +279,56 @@ def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[
             f"{source}: unknown table [{sorted(unknown)[0]}]; expected one of {', '.join(TABLES)}"
         )
     objs: dict[str, Any] = {}
+    scene = None
+    second_trajectory = None
     for table, cls in TABLES.items():
         given = data.get(table)
         if given is None:
             if table in OPTIONAL_TABLES:
                 continue
             given = {}
+        if table == "obstacle" and isinstance(given, list):  # [[obstacle]]: a scene (geometry.Scene)
+            from baxter_redundancy.geometry import Scene
+
+            scene = Scene.from_mappings(given, source)  # checked: ConfigError names obstacle and key
+            continue
+        if table == "second_arm" and isinstance(given, Mapping) and "trajectory" in given:
+            tr = given["trajectory"]
+            if not isinstance(tr, Mapping):
+                raise ConfigError(f"{source}: [second_arm.trajectory] must be a table, got {tr!r}")
+            second_trajectory = asdict(
+                from_mapping(
+                    TrajectoryTable, tr, lambda k: f"[second_arm.trajectory].{k}", ConfigError,
+                    prefix=f"{source}: ", allow_none=False,
+                )
+            )  # fmt: skip
+            given = {k: v for k, v in given.items() if k != "trajectory"}
         if not isinstance(given, Mapping):
             raise ConfigError(f"{source}: [{table}] must be a table, got {given!r}")
         objs[table] = from_mapping(
             cls, given, lambda k, t=table: f"[{t}].{k}", ConfigError, prefix=f"{source}: ", allow_none=False
         )
-    out = {t: {k: v for k, v in asdict(o).items() if v is not None} for t, o in objs.items()}
+    out: dict[str, Any] = {t: {k: v for k, v in asdict(o).items() if v is not None} for t, o in objs.items()}
+    if scene is not None:
+        out["obstacle"] = [dict(t) for t in data["obstacle"]]  # [[obstacle]]: the checked tables, as given
     c = out["controller"]
-    if c["teach"] and "obstacle" not in out:
-        raise ConfigError(f"{source}: [controller].teach needs an [obstacle] table")
+    if c["teach"] and not isinstance(out.get("obstacle"), Mapping):
+        raise ConfigError(f"{source}: [controller].teach needs an [obstacle] table (one sphere)")
+    if "second_arm" in out:
+        sa = out["second_arm"]
+        if sa["task"] == "trajectory" and second_trajectory is None:
+            raise ConfigError(
+                f"{source}: [second_arm].task = 'trajectory' needs a [second_arm.trajectory] table"
+            )
+        if sa["task"] != "trajectory" and second_trajectory is not None:
+            raise ConfigError(
+                f"{source}: [second_arm.trajectory] is given but [second_arm].task = {sa['task']!r}; "
+                "set task = 'trajectory'"
+            )
+        if second_trajectory is not None:
+            sa["trajectory"] = {k: v for k, v in second_trajectory.items() if v is not None}
+        if c["teach"]:
+            raise ConfigError(f"{source}: [controller].teach is for one arm; remove it or [second_arm]")
     _run_rules(out, source)
     objs["controller"].check_stable(
         out["run"]["dt"], ConfigError, f"{source}: [controller].kp", ".ko", "[run].dt"
@@ -243,10 +338,15 @@ def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[
 
 def config_keys_markdown() -> str:
     """The README's table of the config keys, generated from :data:`TABLES`."""
+    from baxter_redundancy.geometry.scene import ObstacleTable as SceneObstacle
+
     lines = ["| key | default | unit | rule | meaning |", "| --- | --- | --- | --- | --- |"]
     for table, cls in TABLES.items():
         for row in fields_table(cls, f"[{table}]."):
             lines.append("| " + " | ".join(row) + " |")
+        if table == "obstacle":  # or a scene: [[obstacle]] tables (geometry.Scene)
+            for row in fields_table(SceneObstacle, "[[obstacle]]."):
+                lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
 

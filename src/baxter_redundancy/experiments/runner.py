@@ -33,6 +33,7 @@ from baxter_redundancy.robots import baxter
 from baxter_redundancy.robots.arm import Arm
 
 Progress = Callable[[int, int], None]
+DistanceFn3 = Callable[[Arm, NDArray[np.float64], NDArray[np.float64]], NDArray[np.float64]]
 
 
 def _to_base(arm: Arm, x: Sequence[float], frame: str, point: bool) -> NDArray[np.float64]:
@@ -105,13 +106,89 @@ def build_objective(
     return obj
 
 
+def scene_of(cfg: dict[str, Any], arm: Arm) -> Any:
+    """The obstacles of a validated config as a :class:`~baxter_redundancy.geometry.Scene` in {B}.
+
+    ``[[obstacle]]`` tables give the scene; the thesis's single ``[obstacle]`` sphere (centre in
+    ``frame``: {B}, or the arm's {0}) gives a scene of that sphere; no obstacle, an empty scene.
+    """
+    from baxter_redundancy.geometry import Obstacle, Scene, Sphere
+
+    ob = cfg.get("obstacle")
+    if ob is None:
+        return Scene()
+    if isinstance(ob, list):
+        return Scene.from_mappings(ob)
+    c = np.asarray(ob["center"], dtype=np.float64)
+    if ob["frame"] == "base":
+        from baxter_redundancy.kinematics.transforms import to_body
+
+        c = to_body(arm.T_body_base, c)
+    return Scene([Obstacle("obstacle", Sphere(c, ob["radius"]))])
+
+
+def proximity_of(cfg: dict[str, Any], arm: Arm, other_arm: Arm | None = None) -> Any:
+    """The ProximityModel the controller of a validated config needs, or None (the thesis's closed form).
+
+    The ``qp`` and ``mk`` resolvers and the ``clearance`` objective see the scene, Baxter's body
+    (``[controller].avoid_body``), the arm's own links and the other arm (``avoid_self``), within
+    ``[controller].d_i``.
+    """
+    c = cfg["controller"]
+    if c["resolver"] == "closed_form" and c["objective"] != "clearance":
+        return None
+    from baxter_redundancy.geometry import ProximityModel
+
+    return ProximityModel(
+        arm,
+        scene_of(cfg, arm),
+        body=c["avoid_body"],
+        self_collision=c["avoid_self"],
+        other_arm=other_arm if c["avoid_self"] else None,
+        influence=c["d_i"],
+    )
+
+
+def clearance_function(scene: Any) -> DistanceFn3 | None:
+    """``f(arm, Q, t) -> (N,)``: the smallest signed distance of the arm's links to the scene's
+    obstacles at the samples' times (the obstacles move), or None for an empty scene."""
+    if not len(scene):
+        return None
+    from baxter_redundancy.geometry import KIND_OBSTACLE, ProximityModel
+
+    models: dict[int, Any] = {}
+
+    def distance(arm: Arm, Q: NDArray[np.float64], t: NDArray[np.float64]) -> NDArray[np.float64]:
+        model = models.get(id(arm))
+        if model is None:
+            model = models[id(arm)] = ProximityModel(
+                arm, scene, body=False, self_collision=False, influence=10.0
+            )
+        out = np.full(len(Q), np.inf)
+        for i in range(len(Q)):
+            px = model.compute(Q[i], float(t[i]))
+            d = px.d[px.kind == KIND_OBSTACLE]
+            if d.size:
+                out[i] = d.min()
+        return out
+
+    return distance
+
+
 def obstacle_function(
     cfg: dict[str, Any],
-) -> Callable[[Arm, NDArray[np.float64]], NDArray[np.float64]] | None:
-    """``f(arm, Q) -> (N,)`` minimum signed link-sphere distance, or None without obstacle."""
+) -> Callable[..., NDArray[np.float64]] | None:
+    """``f(arm, Q) -> (N,)`` minimum signed link-sphere distance, or None without obstacle.
+
+    For ``[[obstacle]]`` scenes, ``f(arm, Q, t)`` of :func:`clearance_function`.
+    """
     ob = cfg.get("obstacle")
     if ob is None:
         return None
+    if isinstance(ob, list):
+        from baxter_redundancy.geometry import Scene
+
+        return clearance_function(Scene.from_mappings(ob))
     from baxter_redundancy.geometry import sphere_distance
 
     center, radius, frame = np.asarray(ob["center"], dtype=np.float64), ob["radius"], ob["frame"]
@@ -143,26 +220,15 @@ def run_config(
             ``"kinematic"``, ``"mujoco"`` (options ``video``, ``viewer``) or ``"ros"``.
     """
     cfg = validate(data)
+    if "second_arm" in cfg:
+        raise ConfigError("a config with [second_arm] runs both arms: use run_experiment (or `track`)")
     r, c = cfg["run"], cfg["controller"]
     arm = baxter.arm(r["arm"], tool=r["tool"])
     q0 = initial_configuration(arm, r)
     traj = build_trajectory(arm, q0, cfg["trajectory"])
     if c["teach"] and theta_r is None:
         theta_r = teach(arm, cfg)["theta_r"]
-    ctl = Controller(
-        arm,
-        build_objective(arm, c, theta_r),
-        k1=c["k1"],
-        kp=c["kp"],
-        ko=c["ko"],
-        task=c["task"],
-        dt=r["dt"],
-        method=c["method"],
-        lam_max=c["lam_max"],
-        eps=c["eps"],
-        gain_bound=tuple(c["gain_bound"]) if "gain_bound" in c else None,
-        max_acceleration=c.get("max_acceleration"),
-    )
+    ctl = build_controller(arm, cfg, theta_r)
     path = None if stream_to is None else Path(stream_to) / TIMESERIES
     with (
         open_robot(
@@ -193,11 +259,148 @@ def run_config(
     return res
 
 
+def build_controller(
+    arm: Arm, cfg: dict[str, Any], theta_r: NDArray[np.float64] | None = None, other_arm: Arm | None = None
+) -> Controller:
+    """The Controller of a validated config's ``[controller]`` and ``[run].dt`` for ``arm``.
+
+    ``other_arm``: the other arm of a two-arm run (a moving obstacle for ``qp``/``mk``/``clearance``).
+    """
+    c = cfg["controller"]
+    proximity = proximity_of(cfg, arm, other_arm)
+    if c["objective"] == "clearance":
+        from baxter_redundancy.control import Clearance
+
+        objective: Objective | None = Clearance(proximity)
+    elif c["resolver"] != "closed_form":
+        objective = None
+    else:
+        objective = build_objective(arm, c, theta_r)
+    extra: dict[str, Any] = {}
+    if c["resolver"] != "closed_form":
+        extra = {
+            "resolver": c["resolver"],
+            "proximity": proximity,
+            "d_i": c["d_i"],
+            "d_s": c["d_s"],
+            "xi": c["xi"],
+            "manipulability": c["manipulability_weight"] if c["objective"] == "manipulability" else 0.0,
+        }
+    return Controller(
+        arm,
+        objective,
+        k1=c["k1"],
+        kp=c["kp"],
+        ko=c["ko"],
+        task=c["task"],
+        dt=cfg["run"]["dt"],
+        method=c["method"],
+        lam_max=c["lam_max"],
+        eps=c["eps"],
+        gain_bound=tuple(c["gain_bound"]) if "gain_bound" in c else None,
+        max_acceleration=c.get("max_acceleration"),
+        **extra,
+    )
+
+
+def run_experiment(
+    data: dict[str, Any],
+    progress: Progress | None = None,
+    stream_to: str | Path | None = None,
+    backend: str = "kinematic",
+    backend_options: dict[str, Any] | None = None,
+) -> list[Result]:
+    """The runs of a config: one (:func:`run_config`), or both arms' with a ``[second_arm]`` table.
+
+    With ``[second_arm]`` both arms run in one loop (:func:`~baxter_redundancy.loop.run_arms`), each
+    with the ``[controller]``'s parameters (for ``qp``/``mk``/``clearance`` the other arm is a moving
+    obstacle); the results are named ``<name>_<arm>``, and each one's stats give the smallest
+    distance between the two arms' links over the run (``min_arm_distance_m``).
+    """
+    cfg = validate(data)
+    if "second_arm" not in cfg:
+        return [
+            run_config(cfg, progress, stream_to=stream_to, backend=backend, backend_options=backend_options)
+        ]
+    from baxter_redundancy.loop import ArmPlan, Relative, run_arms
+
+    r, sa = cfg["run"], cfg["second_arm"]
+    first = baxter.arm(r["arm"], tool=r["tool"])
+    side2 = "right" if r["arm"] == "left" else "left"
+    second = baxter.arm(side2, tool=r["tool"])
+    q1 = initial_configuration(first, r)
+    q2 = initial_configuration(second, {k: v for k, v in sa.items() if k in ("q0", "q0_deg")})
+    traj1 = build_trajectory(first, q1, cfg["trajectory"])
+    duration = r.get("duration", traj1.duration)
+    if sa["task"] == "relative":
+        traj2: Any = Relative.hold(r["arm"], first, q1, second, q2, duration)
+    elif sa["task"] == "trajectory":
+        traj2 = build_trajectory(second, q2, sa["trajectory"])
+    else:
+        from baxter_redundancy.loop import PointToPoint
+
+        T2 = second.fk(q2)
+        traj2 = PointToPoint(T2, T2, duration)  # hold: the hand stays where it starts
+    fn = obstacle_function(cfg)
+    plans = [
+        ArmPlan(
+            r["arm"], build_controller(first, cfg, other_arm=second), traj1, fn, f"{r['name']}_{r['arm']}"
+        ),
+        ArmPlan(side2, build_controller(second, cfg, other_arm=first), traj2, fn, f"{r['name']}_{side2}"),
+    ]
+    with open_robot(
+        backend, {r["arm"]: first, side2: second}, {r["arm"]: q1, side2: q2}, backend_options,
+        spheres=obstacle_spheres(cfg),
+    ) as robot:  # fmt: skip
+        out = run_arms(
+            robot,
+            plans,
+            r.get("duration"),
+            record_every=record_every(cfg),
+            position_tolerance=r["position_tolerance_m"],
+            orientation_tolerance=r["orientation_tolerance_rad"],
+            meta={"config": cfg},
+            seed=r["seed"],
+        )
+    a, b = out[r["arm"]], out[side2]
+    d = arm_distance(first, a.q, second, b.q)
+    for res in (a, b):
+        res.stats["min_arm_distance_m"] = float(d.min()) if d.size else None
+        if backend != "kinematic":
+            res.meta["backend"] = backend
+    return [a, b]
+
+
+def arm_distance(
+    arm: Arm, Q: NDArray[np.float64], other: Arm, Q_other: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The smallest signed distance (m) between two arms' link capsules at matching samples, (N,)."""
+    from baxter_redundancy.geometry import KIND_OTHER_ARM, ProximityModel
+
+    model = ProximityModel(arm, body=False, self_collision=False, other_arm=other, influence=10.0)
+    n = min(len(Q), len(Q_other))
+    out = np.full(n, np.inf)
+    for i in range(n):
+        px = model.compute(Q[i], q_other=Q_other[i])
+        d = px.d[px.kind == KIND_OTHER_ARM]
+        if d.size:
+            out[i] = d.min()
+    return out
+
+
 def obstacle_spheres(cfg: dict[str, Any]) -> list[tuple[list[float], float]]:
-    """The ``[obstacle]`` sphere of a validated config as ``[(center in {B} (m), radius (m))]``."""
+    """The fixed spheres of a validated config as ``[(center in {B} (m), radius (m))]`` (the MuJoCo model's)."""
     ob = cfg.get("obstacle")
     if ob is None:
         return []
+    if isinstance(ob, list):
+        from baxter_redundancy.geometry import Scene, Sphere
+
+        return [
+            (o.shape.center.tolist(), float(o.shape.radius))
+            for o in Scene.from_mappings(ob)
+            if isinstance(o.shape, Sphere) and not o.moving
+        ]
     c = np.asarray(ob["center"], dtype=np.float64)
     if ob["frame"] == "base":
         from baxter_redundancy.kinematics.transforms import to_body

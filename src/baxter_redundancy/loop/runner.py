@@ -145,7 +145,9 @@ def run(
         trajectory: the desired tool trajectory in {0}.
         record_every: keep every k-th sample in the Result (the whole-run extrema in
             ``Result.stats`` and the tracking check still cover every step).
-        obstacle_distance: ``f(arm, Q (N, n)) -> (N,)`` minimum link-obstacle distance (m).
+        obstacle_distance: ``f(arm, Q (N, n)) -> (N,)`` minimum link-obstacle distance (m), or
+            ``f(arm, Q, t)`` with the samples' times t (N,) (s) when it has a third parameter (moving
+            obstacles).
         name, meta, seed: stored in the Result's metadata (the loop itself is deterministic).
         progress: called as ``progress(step, steps)`` about a hundred times.
         position_tolerance: tool position error (m) beyond which tracking is lost.
@@ -531,6 +533,16 @@ class _ArmLoop:
         self.done = True
 
 
+def _timed(f: Callable[..., Any]) -> bool:
+    """Whether a distance function takes the samples' times as a third argument."""
+    import inspect
+
+    try:
+        return len(inspect.signature(f).parameters) >= 3
+    except (TypeError, ValueError):  # pragma: no cover - a builtin without a signature
+        return False
+
+
 def _other_state(js: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(q, qdot) of the other arm from its joint state: positions and executed velocities."""
     return np.asarray(js.position, dtype=np.float64), np.asarray(js.velocity, dtype=np.float64)
@@ -594,7 +606,8 @@ class _Post:
             cond = np.where(smin > 0, s[:, 0] / np.where(smin > 0, smin, 1.0), np.inf)
         obj = ctl.objective
         objective = obj.value(arm, Q) if obj is not None else np.full(N, np.nan)
-        dist = self.obstacle_distance(arm, Q) if self.obstacle_distance is not None else None
+        f = self.obstacle_distance
+        dist = None if f is None else (f(arm, Q, t) if _timed(f) else f(arm, Q))
         res = Result(
             name=self.name,
             t=t.copy(),
