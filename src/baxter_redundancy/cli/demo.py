@@ -260,7 +260,7 @@ def track(
 
     from baxter_redundancy.errors import BaxterRedundancyError
     from baxter_redundancy.experiments.config import load_toml, merged, validate
-    from baxter_redundancy.experiments.runner import RunFolder, run_config, write_results
+    from baxter_redundancy.experiments.runner import RunFolder, run_experiment, write_results
     from baxter_redundancy.ros.baxter import RobotStoppedError
 
     try:
@@ -296,16 +296,18 @@ def track(
                 run_dir = folder.tmp / cfg["run"]["name"]
                 if video:
                     run_dir.mkdir(parents=True, exist_ok=True)
-                res = run_config(
+                runs = run_experiment(
                     cfg,
                     progress=lambda k, n: bar.update(t, total=n, completed=k),
-                    stream_to=run_dir,
+                    stream_to=None if "second_arm" in cfg else run_dir,
                     backend=backend,
                     backend_options={**(bk or {}), "video": run_dir / "video.mp4" if video else None},
                 )
-                entries = write_results(folder.tmp, [res], {"config": cfg})
+                entries = write_results(folder.tmp, runs, {"config": cfg})
                 if figures:
-                    _track_figures(folder.tmp / "figures", res)
+                    for res in runs:
+                        sub = "figures" if len(runs) == 1 else f"figures/{res.name}"
+                        _track_figures(folder.tmp / sub, res)
         if printer is not None:
             printer.finish()
     except RobotStoppedError as exc:
@@ -317,16 +319,20 @@ def track(
         raise fail(f"cannot write {out}: {exc.strerror or exc}") from exc
     con.print(_table(entries, "baxter-redundancy track"))
     con.print(f"run folder: {out.resolve()}")
-    if not res.ok:
+    for res in runs:
+        if res.ok:
+            continue
         losses = [e for e in res.events if e.kind == "tracking_lost"]
         lost = losses[-1] if losses else None  # the latest loss: the one that decided the reason
         typer.secho(
             f"missed tolerance: tracking lost at t = {res.stats['t_tracking_lost_s']:g} s"
             + (f", {len(losses)} times" if len(losses) > 1 else "")
             + f" ({res.reason})"
-            + (f": at t = {lost.t:g} s, {lost.detail}" if lost is not None else ""),
+            + (f": at t = {lost.t:g} s, {lost.detail}" if lost is not None else "")
+            + (f" [{res.name}]" if len(runs) > 1 else ""),
             err=True,
         )
+    if not all(res.ok for res in runs):
         raise typer.Exit(code=MISSED)
 
 
