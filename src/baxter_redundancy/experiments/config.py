@@ -199,10 +199,11 @@ class ControllerTable(ControllerParams):
             raise error(f"{name('theta_r_deg')} is required for objective 'posture' (or teach = true)")
         if not self.d_s < self.d_i:
             raise error(f"{name('d_s')} = {self.d_s!r} m must be below [controller].d_i = {self.d_i!r} m")
-        if self.resolver != "closed_form" and self.objective not in ("none", "manipulability"):
+        if self.resolver != "closed_form" and self.objective not in ("none", "manipulability", "clearance"):
             raise error(
                 f"{name('objective')} = {self.objective!r} is a null-space objective of the closed form; "
-                f"resolver {self.resolver!r} takes objective 'none' (or 'manipulability' with the qp)"
+                f"resolver {self.resolver!r} takes objective 'none', 'clearance' (qp: k1 xi in its cost) "
+                "or 'manipulability' (qp: NEO's term)"
             )
         if self.resolver == "mk" and self.objective != "none":
             raise error(

@@ -17,11 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from baxter_redundancy.experiments import thesis
+from baxter_redundancy.experiments import reactive, thesis
 from baxter_redundancy.experiments.runner import (
     RunFolder,
     first_contact,
     run_config,
+    run_experiment,
     teach_from,
     write_results,
 )
@@ -32,11 +33,13 @@ from baxter_redundancy.robots import baxter
 DemoProgress = Callable[[str, int, int], None]  # (run name, step, steps)
 
 
-def planned_runs(quick: bool = False) -> list[str]:
-    """Names of the runs :func:`run_demo` makes, in order."""
+def planned_runs(quick: bool = False, reactive_runs: bool = True) -> list[str]:
+    """Names of the runs :func:`run_demo` makes, in order (a two-arm run's progress goes by its config)."""
     names = [c["run"]["name"] for c in thesis.singularity_avoidance(quick)]
     for plain, ctl in thesis.obstacle_avoidance():
         names += [plain["run"]["name"], ctl["run"]["name"]]
+    if reactive_runs:
+        names += [cfg["run"]["name"] for _, _, cfg in reactive.reactive_configs()]
     return names
 
 
@@ -48,8 +51,12 @@ def run_demo(
     backend: str = "kinematic",
     backend_options: dict[str, Any] | None = None,
     video: bool = False,
+    reactive_runs: bool = True,
 ) -> list[dict[str, Any]]:
     """Run experiment 1 (singularity) and experiment 2 (obstacles) into ``out``, on ``backend``.
+
+    With ``reactive_runs`` (not over ROS) also the reactive-avoidance scenes of
+    :mod:`~baxter_redundancy.experiments.reactive`: every method on each scene, nothing taught.
 
     ``backend``, ``backend_options``: see :func:`baxter_redundancy.experiments.backends.open_robot`;
     with ``video`` each run also writes ``<run>/video.mp4`` (mujoco).
@@ -97,12 +104,52 @@ def run_demo(
                 "teach_message": taught["teach"].message,
                 "obstacle": ctl_cfg["obstacle"],
             }
+        scenes: dict[str, dict[str, list[Result]]] = {}
+        if reactive_runs and backend != "ros":
+            for scene, method, cfg in reactive.reactive_configs():
+                opts = dict(backend_options or {})
+                if video:
+                    (folder.tmp / cfg["run"]["name"]).mkdir(parents=True, exist_ok=True)
+                    opts["video"] = folder.tmp / cfg["run"]["name"] / "video.mp4"
+                runs = run_experiment(cfg, cb(cfg["run"]["name"]), backend=backend, backend_options=opts)
+                results += runs
+                scenes.setdefault(scene, {})[method] = runs
+            for _plain, ctl, _cfg, _ in pairs:  # the thesis scenes' uncontrolled and taught runs
+                key = "thesis_" + ctl.name.removeprefix("obstacle_").split("_k1_")[0]
+                if key in scenes:
+                    scenes[key] = {"taught": [ctl], **scenes[key]}
+            extra["experiments"]["reactive"] = {
+                scene: {m: [r.name for r in rs] for m, rs in by.items()} for scene, by in scenes.items()
+            }
         entries = write_results(folder.tmp, results, extra)
         if figures:
             _figures(folder.tmp / "figures", sing, pairs)
+            if scenes:
+                _reactive_figures(folder.tmp / "figures", scenes)
             if backend == "mujoco":
                 _stills(folder.tmp / "figures", pairs)
     return entries
+
+
+def _reactive_figures(d: Path, scenes: dict[str, dict[str, list[Result]]]) -> None:
+    """Per reactive scene: the clearance of every method over time, and the postures at the closest approach."""
+    from baxter_redundancy.experiments.runner import scene_of
+    from baxter_redundancy.plots.avoidance import figure_clearance, figure_scene_postures
+
+    d.mkdir(parents=True, exist_ok=True)
+    for scene, by in scenes.items():
+        first = next(iter(by.values()))[0]
+        cfg = first.meta["config"]
+        ds = cfg["controller"]["d_s"]
+        fig = figure_clearance({m: rs[0] for m, rs in by.items()}, f"Reactive avoidance ({scene}): clearance", ds)
+        fig.savefig(d / f"reactive_{scene}_clearance.png", dpi=110)
+        arms = {
+            m: [(baxter.arm(r.meta["arm"]["name"], tool=r.meta["arm"]["tool"]), r) for r in rs] for m, rs in by.items()
+        }
+        sc = scene_of(cfg, arms[next(iter(arms))][0][0])
+        figure_scene_postures(arms, sc, f"Reactive avoidance ({scene}): closest approach").savefig(
+            d / f"reactive_{scene}_3d.png", dpi=90
+        )
 
 
 def _stills(d: Path, pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]]) -> None:

@@ -273,7 +273,7 @@ def build_controller(
 
         objective: Objective | None = Clearance(proximity)
     elif c["resolver"] != "closed_form":
-        objective = None
+        objective = None  # qp: 'manipulability' is NEO's term (manipulability_weight), not k1 xi
     else:
         objective = build_objective(arm, c, theta_r)
     extra: dict[str, Any] = {}
@@ -366,6 +366,9 @@ def run_experiment(
     d = arm_distance(first, a.q, second, b.q)
     for res in (a, b):
         res.stats["min_arm_distance_m"] = float(d.min()) if d.size else None
+        # the clearance: to the scene's obstacles and the other arm (held at its last sample)
+        dd = np.concatenate([d, np.full(len(res.t) - len(d), d[-1])]) if d.size else d
+        res.obstacle_distance = dd if res.obstacle_distance is None else np.minimum(res.obstacle_distance, dd)
         if backend != "kinematic":
             res.meta["backend"] = backend
     return [a, b]
