@@ -264,6 +264,16 @@ class Controller:
         """
         self.resolver.step_into(q, ref, out)
 
+    @property
+    def needs_time(self) -> bool:
+        """Whether :meth:`observe` matters: a proximity model, a limit or an objective that watches
+        the time or the other arm (the closed loop skips the call otherwise)."""
+        return (
+            self.proximity is not None
+            or hasattr(self.objective, "observe")
+            or any(type(lim).observe is not Limit.observe for lim in self.resolver.limits)
+        )
+
     def observe(self, t: float, other: tuple[ArrayLike, ArrayLike] | None = None) -> None:
         """Before a step: the time t (s) and the other arm's (q (n,), qdot (n,)) or None.
 
