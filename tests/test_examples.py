@@ -24,6 +24,7 @@ PRINTS = {
     "obstacle_avoidance.py": r"k1 = 1: min distance = \+0\.\d+ m",
     "ik_self_motion.py": r"best  w = 0\.\d+ at q",
     "custom_objective.py": r"k1 = 2: elbow height 0\.\d+ m -> 0\.\d+ m",
+    "reactive_avoidance.py": r"QP      min clearance  \+\d+\.\d mm",
 }
 
 
