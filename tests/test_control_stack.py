@@ -96,7 +96,8 @@ def _matches(a: np.ndarray, ref, P, n: int = 7) -> bool:
     """
     eps = np.finfo(float).eps
     out, tol, d_nul = ref.out, max(1e-12, 4.0 * eps * ref.cond) * ref.size, 4.0 * eps * ref.k1_xi
-    d = a[n:] - out[n:]
+    with np.errstate(invalid="ignore"):  # the CLEARANCE slot is inf in both (no pairs): not compared
+        d = a[n:] - out[n:]
     return bool(
         np.all(np.abs(a[:n] - out[:n]) <= tol)
         and all(abs(d[k]) <= 1e-12 * abs(out[n + k]) for k in (B.W, B.P, B.LAM))
