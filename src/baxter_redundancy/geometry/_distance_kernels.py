@@ -27,9 +27,23 @@ import numpy as np
 from numba import njit
 
 from baxter_redundancy import _numba_cache
+from baxter_redundancy.geometry import capsules as _capsules
 from baxter_redundancy.kinematics import _kernels as _kin
+from baxter_redundancy.robots import baxter_data as _data
 
-_numba_cache.drop_stale(__file__, _kin)
+_numba_cache.drop_stale(__file__, _kin, _capsules, _data)
+
+# The link capsule model of :mod:`.capsules` (compile-time constants of the proximity kernel).
+RADII = np.ascontiguousarray(_capsules._RADIUS)
+MOVED_A = np.ascontiguousarray(_capsules._MOVED_BY_A)
+MOVED_B = np.ascontiguousarray(_capsules._MOVED_BY_B)
+W2_BACK = float(_capsules._W2_TO_HAND)
+ENV_LINKS = np.arange(1, 7, dtype=np.int64)  # the s0 column (0) is never the driven side
+ARM_SIZE = 7 * 5 + 16 + 16  # packed arm: dh (7, 5), T_body_base (4, 4), T_flange_tool (4, 4)
+# Columns of a packed shape row (geo).
+G_CODE, G_RADIUS, G_P, G_E, G_R, G_VEL, G_REF = 0, 1, 2, 5, 8, 17, 20
+G_MKIND, G_WP_START, G_WP_COUNT, G_GROUP, G_INDEX, G_MASK = 23, 24, 25, 26, 27, 28
+GEO_COLS = 35
 
 CAPSULE = 0  # geo[:, 0] shape codes of the proximity kernel
 BOX = 1
@@ -417,23 +431,24 @@ def point_gradient(Z, O, A, B, k, t, ma, mb, n0, n1, n2, sign, g):  # pragma: no
 
 
 @njit(cache=True)
-def motion_offset(m, t, mkind, vel, ref, wp_start, wp_count, wp, off):  # pragma: no cover - compiled
-    """off[0:3] = translation of shape m at time t, off[3:6] = its velocity."""
+def motion_offset(g, t, wp, off):  # pragma: no cover - compiled
+    """off[0:3] = translation of the shape of packed row ``g`` at time t, off[3:6] = its velocity."""
     for i in range(6):
         off[i] = 0.0
-    if mkind[m] == VELOCITY:
+    mk = int(g[G_MKIND])
+    if mk == VELOCITY:
         for i in range(3):
-            off[i] = vel[m, i] * t
-            off[3 + i] = vel[m, i]
-    elif mkind[m] == WAYPOINTS:
-        s = wp_start[m]
-        c = wp_count[m]
+            off[i] = g[G_VEL + i] * t
+            off[3 + i] = g[G_VEL + i]
+    elif mk == WAYPOINTS:
+        s = int(g[G_WP_START])
+        c = int(g[G_WP_COUNT])
         if t <= wp[s, 0]:
             for i in range(3):
-                off[i] = wp[s, 1 + i] - ref[m, i]
+                off[i] = wp[s, 1 + i] - g[G_REF + i]
         elif t >= wp[s + c - 1, 0]:
             for i in range(3):
-                off[i] = wp[s + c - 1, 1 + i] - ref[m, i]
+                off[i] = wp[s + c - 1, 1 + i] - g[G_REF + i]
         else:
             k = s
             while wp[k + 1, 0] <= t:
@@ -441,8 +456,23 @@ def motion_offset(m, t, mkind, vel, ref, wp_start, wp_count, wp, off):  # pragma
             dt = wp[k + 1, 0] - wp[k, 0]
             for i in range(3):
                 v = (wp[k + 1, 1 + i] - wp[k, 1 + i]) / dt
-                off[i] = wp[k, 1 + i] + (t - wp[k, 0]) * v - ref[m, i]
+                off[i] = wp[k, 1 + i] + (t - wp[k, 0]) * v - g[G_REF + i]
                 off[3 + i] = v
+
+
+@njit(cache=True)
+def _finite(x):  # pragma: no cover - compiled
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+def pack_static(arm, arm_o, geo, wp, own_pairs):
+    """The model's constant arrays as the one 1-D array :func:`proximity` reads (see there)."""
+    head = np.array([geo.shape[0], wp.shape[0], own_pairs.shape[0]], dtype=np.float64)
+    parts = [head, arm, arm_o, geo.ravel(), wp.ravel(), own_pairs.astype(np.float64).ravel()]
+    return np.ascontiguousarray(np.concatenate(parts))
 
 
 @njit(cache=True)
@@ -456,39 +486,61 @@ def _store(row, out_f, out_i, count, link, other, kind, ddt):  # pragma: no cove
         out_f[count, 15 + i] = row[4 + i]
     for i in range(7):
         out_f[count, 1 + i] = 0.0
-    out_i[count, 0] = link
-    out_i[count, 1] = other
-    out_i[count, 2] = kind
+    out_i[count, NCOL] = link
+    out_i[count, NCOL + 1] = other
+    out_i[count, NCOL + 2] = kind
 
 
 @njit(cache=True)
-def proximity(
-    q, dh, T, tool, w2_back, radii, ma, mb, env_links, mask,
-    geo, mkind, vel, ref, wp_start, wp_count, wp, group, index, t,
-    own_pairs,
-    have_other, q_o, qd_o, dh_o, T_o, tool_o,
-    influence, out_f, out_i,
-):  # pragma: no cover - compiled  # fmt: skip
-    """Every pair of the driven arm's capsules closer than ``influence``: rows of out_f (P, 18), out_i (P, 3).
+def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: no cover - compiled
+    """Every pair of the driven arm's capsules closer than ``influence``: rows of ``out`` (P, NCOL + 3).
 
     Args:
-        q: the driven arm (n,); dh, T, tool: its chain table, T_body_base, T_flange_tool.
-        w2_back, radii (7,), ma, mb (7,): the capsule model (see :mod:`.capsules`).
-        env_links: the driven capsules tested against the other arm (int array).
-        mask: (M, 7) uint8: test shape m against driven capsule k.
-        geo: shapes (M, 17): code, radius, p (3), e (3), R (9) (capsule: a, b; box: centre, half extents).
-        mkind, vel (M, 3), ref (M, 3), wp_start, wp_count, wp (W, 4): the motion of each shape.
-        group (M,): KIND_OBSTACLE or KIND_BODY; index (M,): the shape's index within its group.
+        q: the driven arm's joints (7,).
+        static: the model packed by :func:`pack_static` (1-D): M, W, Po, the two arms' chains
+            (ARM_SIZE each: dh (7, 5), T_body_base, T_flange_tool (4, 4), row-major), the shapes
+            geo (M, GEO_COLS): code, radius, p (3), e (3), R (9) (capsule: a, b; box: centre, half
+            extents, rotation), velocity (3), reference point (3), motion code, waypoint start and count,
+            group (KIND_OBSTACLE or KIND_BODY), index in the group, mask (7: test against capsule k);
+            the waypoints (W, 4) rows (t, x, y, z); the own pairs (Po, 2) (link, other).
         t: the time (s).
-        own_pairs: (Po, 2) own capsule pairs (link, other).
-        have_other: the other arm is given: q_o, qd_o (n,), its dh_o, T_o, tool_o.
+        have_other: the other arm is given: q_o, qd_o (7,).
         influence: keep the pairs with d < influence (m).
+        out: rows d, grad (7), ddt, normal (3), p_link (3), p_other (3), then link, other, kind as int64
+            bit patterns (read them through ``out.view(np.int64)``).
 
     Returns:
-        The number of rows written.
+        The number of rows written; -1, -2, -3: q, q_o, qd_o is not finite.
     """
-    n = dh.shape[0]
-    K = radii.shape[0]
+    if not _finite(q):
+        return -1
+    if have_other and not _finite(q_o):
+        return -2
+    if have_other and not _finite(qd_o):
+        return -3
+    radii = RADII
+    ma = MOVED_A
+    mb = MOVED_B
+    w2_back = W2_BACK
+    env_links = ENV_LINKS
+    n = 7
+    K = 7
+    M = int(static[0])
+    W = int(static[1])
+    Po = int(static[2])
+    arm = static[3 : 3 + ARM_SIZE]
+    arm_o = static[3 + ARM_SIZE : 3 + 2 * ARM_SIZE]
+    o = 3 + 2 * ARM_SIZE
+    geo = static[o : o + M * GEO_COLS].reshape((M, GEO_COLS))
+    o += M * GEO_COLS
+    wp = static[o : o + W * 4].reshape((W, 4))
+    o += W * 4
+    own_pairs = static[o : o + Po * 2].reshape((Po, 2))
+    out_f = out
+    out_i = out.view(np.int64)
+    dh = arm[0:35].reshape((7, 5))
+    T = arm[35:51].reshape((4, 4))
+    tool = arm[51:67].reshape((4, 4))
     F = np.empty((n + 1, 4, 4))
     Z = np.empty((n, 3))
     O = np.empty((n, 3))
@@ -502,9 +554,9 @@ def proximity(
     e = np.empty(3)
     R = np.empty((3, 3))
     count = 0
-    M = geo.shape[0]
     for m in range(M):
-        motion_offset(m, t, mkind, vel, ref, wp_start, wp_count, wp, off)
+        g = geo[m]
+        motion_offset(g, t, wp, off)
         for i in range(3):
             c[i] = geo[m, 2 + i] + off[i]
             e[i] = geo[m, 5 + i] + (off[i] if geo[m, 0] == CAPSULE else 0.0)
@@ -513,7 +565,7 @@ def proximity(
                 for j in range(3):
                     R[i, j] = geo[m, 8 + 3 * i + j]
         for k in range(K):
-            if mask[m, k] == 0:
+            if g[G_MASK + k] == 0.0:
                 continue
             if geo[m, 0] == CAPSULE:
                 tt, u, dist = seg_seg(
@@ -522,17 +574,22 @@ def proximity(
                 if dist - radii[k] - geo[m, 1] >= influence:
                     continue
                 _finish_capsule(A[k], B[k], radii[k], c, e, geo[m, 1], tt, u, dist, row)
-            else:
+            else:  # a cheap bound first: the box inside its circumscribed sphere
+                tt, u, dist = seg_seg(
+                    A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], c[0], c[1], c[2], c[0], c[1], c[2]
+                )
+                if dist - radii[k] - math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) >= influence:
+                    continue
                 _capsule_box(A[k], B[k], radii[k], c, R, e, bp, row)
                 if row[0] >= influence:
                     continue
             ddt = -(row[7] * off[3] + row[8] * off[4] + row[9] * off[5])
-            _store(row, out_f, out_i, count, k, index[m], group[m], ddt)
+            _store(row, out_f, out_i, count, k, int(g[G_INDEX]), int(g[G_GROUP]), ddt)
             point_gradient(Z, O, A, B, k, row[10], ma, mb, row[7], row[8], row[9], 1.0, out_f[count, 1:8])
             count += 1
     for p in range(own_pairs.shape[0]):
-        k = own_pairs[p, 0]
-        j = own_pairs[p, 1]
+        k = int(own_pairs[p, 0])
+        j = int(own_pairs[p, 1])
         tt, u, dist = seg_seg(
             A[k, 0],
             A[k, 1],
@@ -562,6 +619,9 @@ def proximity(
         Ao = np.empty((K, 3))
         Bo = np.empty((K, 3))
         go = np.empty(n)
+        dh_o = arm_o[0:35].reshape((7, 5))
+        T_o = arm_o[35:51].reshape((4, 4))
+        tool_o = arm_o[51:67].reshape((4, 4))
         arm_geometry(q_o, dh_o, T_o, tool_o, w2_back, Fo, Zo, Oo, Ao, Bo)
         for kk in range(env_links.shape[0]):
             k = env_links[kk]

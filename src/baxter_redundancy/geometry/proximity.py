@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry import _distance_kernels as _dk
 from baxter_redundancy.geometry.body import BODY_NAMES, body_obstacles
-from baxter_redundancy.geometry.capsules import _MOVED_BY_A, _MOVED_BY_B, _RADIUS, _W2_TO_HAND, CAPSULE_NAMES
+from baxter_redundancy.geometry.capsules import CAPSULE_NAMES
 from baxter_redundancy.geometry.scene import Obstacle, Scene
 from baxter_redundancy.geometry.shapes import Box, Capsule, Sphere
 from baxter_redundancy.robots.arm import Arm
@@ -77,7 +77,7 @@ EXCLUDED_OWN_PAIRS: tuple[tuple[int, int], ...] = (*_ADJACENT, (0, 2), (2, 4), (
 OWN_PAIRS: tuple[tuple[int, int], ...] = tuple(
     (i, j) for i in range(_K) for j in range(i + 1, _K) if (i, j) not in EXCLUDED_OWN_PAIRS
 )
-_ENV_LINKS = np.arange(1, _K, dtype=np.int64)  # the s0 column (0) is never the driven side
+_ENV_LINKS = _dk.ENV_LINKS  # the s0 column (0) is never the driven side
 _BODY_LINKS = np.arange(2, _K, dtype=np.int64)  # nor the shoulder_offset against the body
 
 
@@ -126,6 +126,13 @@ def _geo_row(shape: Sphere | Capsule | Box) -> NDArray[np.float64]:
     return row
 
 
+def _pack(arm: Arm) -> NDArray[np.float64]:
+    """The arm's chain for the kernel: dh (7, 5), T_body_base (4, 4), T_flange_tool (4, 4), flat."""
+    return np.ascontiguousarray(
+        np.concatenate([arm.chain.dh.ravel(), arm.T_body_base.ravel(), arm.T_flange_tool.ravel()])
+    )
+
+
 def _check_arm(arm: object, what: str) -> Arm:
     if not isinstance(arm, Arm) or arm.n != _K:
         raise InputError(f"{what} must be a 7-joint Arm (Baxter's), got {arm!r}")
@@ -171,58 +178,45 @@ class ProximityModel:
         self.body = bool(body)
         self.self_collision = bool(self_collision)
         shapes: list[Obstacle] = list(scene.obstacles) + (list(body_obstacles()) if body else [])
-        M = len(shapes)
-        self._geo = np.array([_geo_row(o.shape) for o in shapes]).reshape(M, 17)
-        self._mkind = np.zeros(M, dtype=np.int64)
-        self._vel = np.zeros((M, 3))
-        self._ref = np.zeros((M, 3))
-        self._wp_start = np.zeros(M, dtype=np.int64)
-        self._wp_count = np.zeros(M, dtype=np.int64)
+        n_scene = len(scene)
+        geo = np.zeros((len(shapes), _dk.GEO_COLS))
         wps = [np.zeros((1, 4))]
         start = 1
         for m, o in enumerate(shapes):
-            self._ref[m] = o.shape.center
+            geo[m, : _dk.G_VEL] = _geo_row(o.shape)
+            geo[m, _dk.G_REF : _dk.G_REF + 3] = o.shape.center
             if o.velocity is not None:
-                self._mkind[m] = _dk.VELOCITY
-                self._vel[m] = o.velocity
+                geo[m, _dk.G_MKIND] = _dk.VELOCITY
+                geo[m, _dk.G_VEL : _dk.G_VEL + 3] = o.velocity
             elif o.waypoints is not None:
-                self._mkind[m] = _dk.WAYPOINTS
-                self._wp_start[m], self._wp_count[m] = start, len(o.waypoints)
+                geo[m, _dk.G_MKIND] = _dk.WAYPOINTS
+                geo[m, _dk.G_WP_START], geo[m, _dk.G_WP_COUNT] = start, len(o.waypoints)
                 wps.append(np.asarray(o.waypoints))
                 start += len(o.waypoints)
+            geo[m, _dk.G_GROUP] = _dk.KIND_OBSTACLE if m < n_scene else _dk.KIND_BODY
+            geo[m, _dk.G_INDEX] = m if m < n_scene else m - n_scene
+            links = _ENV_LINKS if m < n_scene else _BODY_LINKS
+            geo[m, _dk.G_MASK + links] = 1.0
+        self._geo = geo
         self._wp = np.ascontiguousarray(np.concatenate(wps))
-        n_scene = len(scene)
-        self._group = np.array(
-            [_dk.KIND_OBSTACLE] * n_scene + [_dk.KIND_BODY] * (M - n_scene), dtype=np.int64
-        )
-        self._index = np.array(list(range(n_scene)) + list(range(M - n_scene)), dtype=np.int64)
-        self._mask = np.zeros((M, _K), dtype=np.uint8)
-        self._mask[:n_scene, _ENV_LINKS] = 1
-        self._mask[n_scene:, _BODY_LINKS] = 1
         # own pairs as (link, other) = (distal, proximal)
         self._own = np.array(
             [(j, i) for i, j in OWN_PAIRS] if self_collision else [], dtype=np.int64
         ).reshape(-1, 2)
         n_other = len(_ENV_LINKS) * _K if self.other_arm is not None else 0
-        self._pmax = max(1, int(self._mask.sum()) + len(self._own) + n_other)
-        self._dh = self.arm.chain.dh
-        self._T = np.ascontiguousarray(self.arm.T_body_base)
-        self._tool = np.ascontiguousarray(self.arm.T_flange_tool)
-        oa = self.other_arm if self.other_arm is not None else self.arm
-        self._dh_o = oa.chain.dh
-        self._T_o = np.ascontiguousarray(oa.T_body_base)
-        self._tool_o = np.ascontiguousarray(oa.T_flange_tool)
+        n_shape = sum(len(_ENV_LINKS) if m < n_scene else len(_BODY_LINKS) for m in range(len(shapes)))
+        self._pmax = max(1, n_shape + len(self._own) + n_other)
+        arm_o = self.other_arm if self.other_arm is not None else self.arm
+        self._static = _dk.pack_static(_pack(self.arm), _pack(arm_o), geo, self._wp, self._own)
         self._zero = np.zeros(_K)
         self.obstacle_names: tuple[str, ...] = scene.names
         self.body_names: tuple[str, ...] = BODY_NAMES if body else ()
 
     @staticmethod
     def _joints(x: ArrayLike, name: str) -> NDArray[np.float64]:
-        v = np.asarray(x, dtype=np.float64)
+        v = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=np.float64)
         if v.shape != (_K,):
             raise InputError(f"{name} must be {_K} joint values, got shape {v.shape}")
-        if not math.isfinite(float(v @ v)):
-            raise InputError(f"{name} must be finite, got {v.tolist()}")
         return v
 
     def compute(
@@ -258,17 +252,15 @@ class ProximityModel:
             qdo = self._zero if qdot_other is None else self._joints(qdot_other, "qdot_other")
         else:
             qo = qdo = self._zero
-        out_f = np.empty((self._pmax, _dk.NCOL))
-        out_i = np.empty((self._pmax, 3), dtype=np.int64)
-        c = _dk.proximity(
-            qa, self._dh, self._T, self._tool, _W2_TO_HAND, _RADIUS, _MOVED_BY_A, _MOVED_BY_B, _ENV_LINKS,
-            self._mask, self._geo, self._mkind, self._vel, self._ref, self._wp_start, self._wp_count, self._wp,
-            self._group, self._index, tt, self._own, have, qo, qdo, self._dh_o, self._T_o, self._tool_o,
-            self.influence, out_f, out_i,
-        )  # fmt: skip
-        f, i = out_f[:c], out_i[:c]
+        out = np.empty((self._pmax, _dk.NCOL + 3))
+        c = _dk.proximity(qa, self._static, tt, have, qo, qdo, self.influence, out)
+        if c < 0:
+            name, v = (("q", qa), ("q_other", qo), ("qdot_other", qdo))[-c - 1]
+            raise InputError(f"{name} must be finite, got {v.tolist()}")
+        f = out[:c]
+        i = out.view(np.int64)[:c]
         return Proximity(
-            f[:, 0], f[:, 1:8], f[:, 8], f[:, 9:12], f[:, 12:15], f[:, 15:18], i[:, 0], i[:, 1], i[:, 2]
+            f[:, 0], f[:, 1:8], f[:, 8], f[:, 9:12], f[:, 12:15], f[:, 15:18], i[:, 18], i[:, 19], i[:, 20]
         )
 
     def pair_name(self, prox: Proximity, i: int) -> str:
