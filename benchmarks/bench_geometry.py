@@ -111,7 +111,12 @@ def main() -> None:
     p_full = full.compute(q, t, q_other=q_o, qdot_other=qd_o)
     us_near = median_us(lambda: near.compute(q, t, q_other=q_o, qdot_other=qd_o), args.number, args.repeat)
     us_full = median_us(lambda: full.compute(q, t, q_other=q_o, qdot_other=qd_o), args.number, args.repeat)
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs")
+    us_state = median_us(lambda: left.state(q), args.number, args.repeat)
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs, "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
+    print(f"calibration: arm.state(q) (FK + J + w, README: 3.4 us on an idle machine): {us_state:7.2f} us")
     print("scene: left arm at the thesis start, right arm at neutral (moving), body (5 shapes), 5 obstacles")
     print(
         f"ProximityModel.compute, pairs within 0.3 m ({len(p_near.d)} of {len(p_full.d)}): {us_near:7.2f} us"

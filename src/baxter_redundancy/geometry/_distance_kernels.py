@@ -62,7 +62,7 @@ def _clamp01(x):  # pragma: no cover - compiled
     return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def seg_seg(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):  # pragma: no cover - compiled
     """Closest points of segments p -> q and r -> s: (t on the first, u on the second, distance)."""
     d10 = q0 - p0
@@ -277,7 +277,7 @@ def capsule_capsule_many(A1, B1, r1, A2, B2, r2, out):  # pragma: no cover - com
         _finish_capsule(A1[k], B1[k], r1[k], A2[k], B2[k], r2[k], t, u, dist, out[k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _finish_capsule(a, b, r, c, e, rr, t, u, dist, row):  # pragma: no cover - compiled
     """Row d, p1, p2, n, t of two capsules from their segments' closest parameters."""
     x0 = a[0] + t * (b[0] - a[0])
@@ -307,7 +307,7 @@ def _finish_capsule(a, b, r, c, e, rr, t, u, dist, row):  # pragma: no cover - c
     row[10] = t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _perpendicular(x0, x1, x2, y0, y1, y2):  # pragma: no cover - compiled
     """A unit vector normal to x and y (to x alone when they are parallel; z when x = 0)."""
     c0 = x1 * y2 - x2 * y1
@@ -409,7 +409,7 @@ def arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B):  # pragma: no cover - 
         B[n - 1, r] = O[n - 1, r] + tp
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_gradient(Z, O, A, B, k, t, ma, mb, n0, n1, n2, sign, g):  # pragma: no cover - compiled
     """g_i += sign * n . (z_i x v_i): the derivative along n of the point (1 - t) A_k + t B_k."""
     for i in range(max(ma[k], mb[k])):
@@ -430,7 +430,7 @@ def point_gradient(Z, O, A, B, k, t, ma, mb, n0, n1, n2, sign, g):  # pragma: no
         g[i] += sign * (n0 * (z1 * v2 - z2 * v1) + n1 * (z2 * v0 - z0 * v2) + n2 * (z0 * v1 - z1 * v0))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def motion_offset(g, t, wp, off):  # pragma: no cover - compiled
     """off[0:3] = translation of the shape of packed row ``g`` at time t, off[3:6] = its velocity."""
     for i in range(6):
@@ -460,7 +460,7 @@ def motion_offset(g, t, wp, off):  # pragma: no cover - compiled
                 off[3 + i] = v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _finite(x):  # pragma: no cover - compiled
     for i in range(x.shape[0]):
         if not math.isfinite(x[i]):
@@ -475,7 +475,7 @@ def pack_static(arm, arm_o, geo, wp, own_pairs):
     return np.ascontiguousarray(np.concatenate(parts))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _store(row, out_f, out_i, count, link, other, kind, ddt):  # pragma: no cover - compiled
     """Copy d, p_link, p_other, n of ``row`` (capsule layout) into proximity row ``count``."""
     out_f[count, 0] = row[0]
@@ -541,18 +541,26 @@ def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: n
     dh = arm[0:35].reshape((7, 5))
     T = arm[35:51].reshape((4, 4))
     tool = arm[51:67].reshape((4, 4))
-    F = np.empty((n + 1, 4, 4))
-    Z = np.empty((n, 3))
-    O = np.empty((n, 3))
-    A = np.empty((K, 3))
-    B = np.empty((K, 3))
+    # one scratch allocation: frames, axes, origins and capsule ends of both arms, and small buffers
+    S = np.empty(2 * (128 + 4 * 21) + 8 + 11 + 8 + 6 + 3 + 3 + 9)
+    F = S[0:128].reshape((8, 4, 4))
+    Z = S[128:149].reshape((7, 3))
+    O = S[149:170].reshape((7, 3))
+    A = S[170:191].reshape((7, 3))
+    B = S[191:212].reshape((7, 3))
+    Fo = S[212:340].reshape((8, 4, 4))
+    Zo = S[340:361].reshape((7, 3))
+    Oo = S[361:382].reshape((7, 3))
+    Ao = S[382:403].reshape((7, 3))
+    Bo = S[403:424].reshape((7, 3))
+    go = S[424:431]
+    row = S[432:443]
+    bp = S[443:451]
+    off = S[451:457]
+    c = S[457:460]
+    e = S[460:463]
+    R = S[463:472].reshape((3, 3))
     arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B)
-    row = np.empty(11)
-    bp = np.empty(8)
-    off = np.empty(6)
-    c = np.empty(3)
-    e = np.empty(3)
-    R = np.empty((3, 3))
     count = 0
     for m in range(M):
         g = geo[m]
@@ -613,12 +621,6 @@ def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: n
         point_gradient(Z, O, A, B, j, u, ma, mb, row[7], row[8], row[9], -1.0, g)
         count += 1
     if have_other:
-        Fo = np.empty((n + 1, 4, 4))
-        Zo = np.empty((n, 3))
-        Oo = np.empty((n, 3))
-        Ao = np.empty((K, 3))
-        Bo = np.empty((K, 3))
-        go = np.empty(n)
         dh_o = arm_o[0:35].reshape((7, 5))
         T_o = arm_o[35:51].reshape((4, 4))
         tool_o = arm_o[51:67].reshape((4, 4))
