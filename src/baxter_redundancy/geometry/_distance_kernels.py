@@ -111,27 +111,38 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
     """Segment ``a + t u`` (t in [0, 1]) against the box |x_i| <= h_i, all in the box frame.
 
     Args:
-        bp: scratch (8,).
+        bp: scratch (17,).
 
     Returns:
         (sd, t, q0, q1, q2, n0, n1, n2): signed distance of the segment (minus depth when it meets the
         box), its witness parameter t, the witness point q on the box and the unit normal n with
         ``a + t u - q = sd n`` (n: the direction moving the segment increases sd).
     """
-    # ---- breakpoints where p(t) crosses a face plane, sorted
-    nb = 0
-    bp[nb] = 0.0
-    nb += 1
+    # ---- breakpoints where p(t) crosses a face plane, sorted (the vectors in scratch: indexable)
+    bp[8] = a0
+    bp[9] = a1
+    bp[10] = a2
+    bp[11] = u0
+    bp[12] = u1
+    bp[13] = u2
+    bp[14] = h0
+    bp[15] = h1
+    bp[16] = h2
+    nb = 1
+    bp[0] = 0.0
     for i in range(3):
-        ai = a0 if i == 0 else (a1 if i == 1 else a2)
-        ui = u0 if i == 0 else (u1 if i == 1 else u2)
-        hi = h0 if i == 0 else (h1 if i == 1 else h2)
+        ui = bp[11 + i]
         if ui != 0.0:
-            for sgn in (-1.0, 1.0):
-                tb = (sgn * hi - ai) / ui
-                if 0.0 < tb < 1.0:
-                    bp[nb] = tb
-                    nb += 1
+            ai = bp[8 + i]
+            hi = bp[14 + i]
+            tb = (-hi - ai) / ui
+            if 0.0 < tb < 1.0:
+                bp[nb] = tb
+                nb += 1
+            tb = (hi - ai) / ui
+            if 0.0 < tb < 1.0:
+                bp[nb] = tb
+                nb += 1
     bp[nb] = 1.0
     nb += 1
     for i in range(1, nb):  # insertion sort
@@ -152,9 +163,9 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
         A = 0.0
         B = 0.0
         for i in range(3):
-            ai = a0 if i == 0 else (a1 if i == 1 else a2)
-            ui = u0 if i == 0 else (u1 if i == 1 else u2)
-            hi = h0 if i == 0 else (h1 if i == 1 else h2)
+            ai = bp[8 + i]
+            ui = bp[11 + i]
+            hi = bp[14 + i]
             x = ai + tm * ui
             if x > hi:
                 A += ui * ui
@@ -169,15 +180,15 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
         ts = t0 if A == 0.0 else min(t1, max(t0, -B / A))
         f = 0.0
         for i in range(3):
-            ai = a0 if i == 0 else (a1 if i == 1 else a2)
-            ui = u0 if i == 0 else (u1 if i == 1 else u2)
-            hi = h0 if i == 0 else (h1 if i == 1 else h2)
-            x = ai + ts * ui
+            x = bp[8 + i] + ts * bp[11 + i]
+            hi = bp[14 + i]
             e = x - min(hi, max(-hi, x))
             f += e * e
         if f < best:
             best = f
             tbest = ts
+        elif f > best:  # convex: past the minimum
+            break
     if not inside and best > 1e-30:
         t = tbest
         p0 = a0 + t * u0
@@ -366,7 +377,7 @@ def capsule_box_many(A, B, r, C, R, H, out):  # pragma: no cover - compiled
         A, B: capsule segments (N, 3); r: radii (N,); C: box centres (N, 3); R: rotations (N, 3, 3);
         H: half extents (N, 3).
     """
-    bp = np.empty(8)
+    bp = np.empty(17)
     for k in range(A.shape[0]):
         _capsule_box(A[k], B[k], r[k], C[k], R[k], H[k], bp, out[k])
 
@@ -542,7 +553,7 @@ def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: n
     T = arm[35:51].reshape((4, 4))
     tool = arm[51:67].reshape((4, 4))
     # one scratch allocation: frames, axes, origins and capsule ends of both arms, and small buffers
-    S = np.empty(2 * (128 + 4 * 21) + 8 + 11 + 8 + 6 + 3 + 3 + 9)
+    S = np.empty(2 * (128 + 4 * 21) + 8 + 11 + 17 + 6 + 3 + 3 + 9)
     F = S[0:128].reshape((8, 4, 4))
     Z = S[128:149].reshape((7, 3))
     O = S[149:170].reshape((7, 3))
@@ -555,11 +566,11 @@ def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: n
     Bo = S[403:424].reshape((7, 3))
     go = S[424:431]
     row = S[432:443]
-    bp = S[443:451]
-    off = S[451:457]
-    c = S[457:460]
-    e = S[460:463]
-    R = S[463:472].reshape((3, 3))
+    bp = S[443:460]
+    off = S[460:466]
+    c = S[466:469]
+    e = S[469:472]
+    R = S[472:481].reshape((3, 3))
     arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B)
     count = 0
     for m in range(M):

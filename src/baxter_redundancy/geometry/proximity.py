@@ -257,11 +257,11 @@ class ProximityModel:
         if c < 0:
             name, v = (("q", qa), ("q_other", qo), ("qdot_other", qdo))[-c - 1]
             raise InputError(f"{name} must be finite, got {v.tolist()}")
-        f = out[:c]
-        i = out.view(np.int64)[:c]
+        iv = out.view(np.int64)
         return Proximity(
-            f[:, 0], f[:, 1:8], f[:, 8], f[:, 9:12], f[:, 12:15], f[:, 15:18], i[:, 18], i[:, 19], i[:, 20]
-        )
+            out[:c, 0], out[:c, 1:8], out[:c, 8], out[:c, 9:12], out[:c, 12:15], out[:c, 15:18],
+            iv[:c, 18], iv[:c, 19], iv[:c, 20],
+        )  # fmt: skip
 
     def pair_name(self, prox: Proximity, i: int) -> str:
         """A readable name of pair ``i`` of ``prox``, e.g. ``"forearm / obstacle ball"``."""

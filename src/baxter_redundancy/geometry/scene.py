@@ -59,9 +59,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.geometry.shapes import MAX_EXTENT, Box, Capsule, Shape, Sphere
-from baxter_redundancy.validate import Choice, Error, Real, Rule, Vector, Vectors, from_mapping, spec
+from baxter_redundancy.validate import (
+    Choice,
+    Error,
+    Real,
+    Rule,
+    Vector,
+    Vectors,
+    fields_table,
+    from_mapping,
+    spec,
+)
 
-__all__ = ["Obstacle", "ObstacleTable", "Scene", "SceneState"]
+__all__ = ["Obstacle", "ObstacleTable", "Scene", "SceneState", "scene_keys_markdown"]
 
 # Scene coordinates (m): Baxter reaches about 1.1 m from a shoulder; 10 m is generous, 1e300 refused.
 REACH_M = 10.0
@@ -186,6 +196,9 @@ class _Name(Rule):
         if isinstance(v, str) and 0 < len(v) <= MAX_NAME:
             return None
         return f"must be a non-empty string of at most {MAX_NAME} characters, got {v!r}"
+
+    def describe(self) -> str:
+        return f"string, 1 to {MAX_NAME} characters"
 
 
 # Which keys each shape needs and which it accepts.
@@ -408,3 +421,10 @@ class Scene:
 
     def __repr__(self) -> str:
         return f"Scene({list(self.names)})"
+
+
+def scene_keys_markdown() -> str:
+    """The README's table of the ``[[obstacle]]`` keys, generated from :class:`ObstacleTable`."""
+    lines = ["| key | default | unit | rule | meaning |", "| --- | --- | --- | --- | --- |"]
+    lines += ["| " + " | ".join(row) + " |" for row in fields_table(ObstacleTable, "[[obstacle]].")]
+    return "\n".join(lines)
