@@ -11,7 +11,8 @@ Timed:
 * coal: the same pairs' signed distances with closest points (``coal.distance``, shapes and placements
   built beforehand, so coal is charged for the distance queries only, without kinematics or Jacobians).
 
-Prints medians of repeated timings; the machine is shared and noisy, so quote medians.
+Prints the median of repeated timing rounds and the best round; on a shared, loaded machine the best
+round is the nearer to an idle machine's figure (the calibration line, ``arm.state``, shows the load).
 """
 
 from __future__ import annotations
@@ -38,10 +39,22 @@ from baxter_redundancy.geometry import (
 from baxter_redundancy.geometry.proximity import _BODY_LINKS, _ENV_LINKS, OWN_PAIRS
 
 
-def median_us(fn, number: int, repeat: int) -> float:
-    """Median time of one call (us) over ``repeat`` rounds of ``number`` calls."""
+class Timing(float):
+    """The median time of one call (us), with the best round's beside it (``.best``)."""
+
+    best: float
+
+    def __format__(self, spec: str) -> str:
+        return f"{float(self):{spec}} us (best round {self.best:{spec}})"
+
+
+def median_us(fn, number: int, repeat: int) -> Timing:
+    """Median time of one call (us) over ``repeat`` rounds of ``number`` calls (and the best round's)."""
     fn()
-    return statistics.median(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+    times = [t / number * 1e6 for t in timeit.repeat(fn, number=number, repeat=repeat)]
+    out = Timing(statistics.median(times))
+    out.best = min(times)
+    return out
 
 
 def scene_near(arm: br.Arm, q: np.ndarray) -> Scene:
@@ -116,12 +129,10 @@ def main() -> None:
         f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs, "
         f"load average {os.getloadavg()[0]:.1f}"
     )
-    print(f"calibration: arm.state(q) (FK + J + w, README: 3.4 us on an idle machine): {us_state:7.2f} us")
+    print(f"calibration: arm.state(q) (FK + J + w, README: 3.4 us on an idle machine): {us_state:6.2f}")
     print("scene: left arm at the thesis start, right arm at neutral (moving), body (5 shapes), 5 obstacles")
-    print(
-        f"ProximityModel.compute, pairs within 0.3 m ({len(p_near.d)} of {len(p_full.d)}): {us_near:7.2f} us"
-    )
-    print(f"ProximityModel.compute, every pair ({len(p_full.d)}):            {us_full:7.2f} us")
+    print(f"ProximityModel.compute, pairs within 0.3 m ({len(p_near.d)} of {len(p_full.d)}): {us_near:6.2f}")
+    print(f"ProximityModel.compute, every pair ({len(p_full.d)}):            {us_full:6.2f}")
     try:
         import coal
     except ImportError:  # pragma: no cover - coal is in the test extra
@@ -141,7 +152,7 @@ def main() -> None:
 
     us_coal = median_us(run_coal, max(1, args.number // 20), args.repeat)
     err = float(np.abs(np.sort(d) - np.sort(p_full.d)).max())
-    print(f"coal.distance, the same {len(pairs)} pairs (distances and points only): {us_coal:7.2f} us")
+    print(f"coal.distance, the same {len(pairs)} pairs (distances and points only): {us_coal:6.2f}")
     print(f"  (largest difference of the sorted distances: {err:.1e} m)")
 
 
