@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import coal
@@ -30,6 +31,7 @@ from baxter_redundancy.geometry import (
     link_capsules,
     shape_distance,
 )
+from baxter_redundancy.geometry.scene import scene_keys_markdown
 from baxter_redundancy.robots import baxter_data
 from baxter_redundancy.testing import numjac, sample_configurations
 
@@ -168,6 +170,13 @@ def test_bad_scene_input_names_the_obstacle_and_the_key(change: dict, message: s
     text = str(err.value)
     assert text.startswith('lab.toml: [[obstacle]] 1 ("ball"): '), text
     assert message in text, text
+
+
+def test_readme_lists_the_obstacle_keys() -> None:
+    readme = (Path(__file__).parents[1] / "README.md").read_text(encoding="utf-8")
+    m = re.search(r"<!-- scene-keys:start -->\n(.*?)\n<!-- scene-keys:end -->", readme, re.S)
+    assert m is not None, "README has no generated [[obstacle]] key table"
+    assert m.group(1) == scene_keys_markdown(), "README table drifted: paste scene_keys_markdown()"
 
 
 def test_bad_scene_files_and_names(tmp_path: Path) -> None:
