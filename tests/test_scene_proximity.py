@@ -399,3 +399,20 @@ def test_proximity_sees_penetration_and_the_other_arm() -> None:
     with pytest.raises(InputError, match="influence must be in"):
         ProximityModel(LEFT, influence=0.0)
     assert CAPSULE_NAMES[int(prox.link[0])] in CAPSULE_NAMES
+
+
+def test_a_mounted_gripper_is_inside_the_hand_capsule() -> None:
+    arm = br.baxter.left_arm(tool="electric_gripper")
+    q = arm.pose("thesis_start")
+    tip = arm.fk(q, frame="body")[:3, 3]  # the finger tips, 0.158 m past the hand frame
+    np.testing.assert_allclose(link_capsules(arm, q, frame="body").b[6], tip, atol=1e-12)
+    model = ProximityModel(arm, [Obstacle("ball", Sphere(tip + [0.03, 0.02, -0.1], 0.02))], body=False)
+    prox = model.compute(q)
+    hand = np.where(prox.kind == KIND_OBSTACLE)[0]
+    i = hand[np.argmin(prox.d[hand])]
+    assert CAPSULE_NAMES[int(prox.link[i])] == "hand"
+    # without the gripper the ball is 0.158 m further from the hand capsule's end
+    bare = ProximityModel(LEFT, [Obstacle("ball", Sphere(tip + [0.03, 0.02, -0.1], 0.02))], body=False)
+    assert bare.compute(q).d.min() > prox.d[i] + 0.05
+    G = numjac(lambda x: model.compute(x).d, q)
+    np.testing.assert_allclose(G[hand], prox.grad[hand], atol=1e-7)
