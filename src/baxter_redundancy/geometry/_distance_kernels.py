@@ -16,7 +16,8 @@ work on segments and subtract the radii.
 
 Every kernel returns (or writes) the closest points and the unit ``normal`` with
 ``p_1 - p_2 = d * normal`` (surface points): the direction in which moving shape 1 increases d.
-Compiled lazily on first call and cached on disk (``cache=True``).
+Compiled lazily on first call and cached on disk (``cache=True``), with numpy's error model (every
+division is guarded, so no division-by-zero checks are compiled in).
 """
 
 from __future__ import annotations
@@ -57,12 +58,12 @@ KIND_OTHER_ARM = 3
 NCOL = 18  # float columns of a proximity row: d, grad (7), ddt, normal (3), p_link (3), p_other (3)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _clamp01(x):  # pragma: no cover - compiled
     return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def seg_seg(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):  # pragma: no cover - compiled
     """Closest points of segments p -> q and r -> s: (t on the first, u on the second, distance)."""
     d10 = q0 - p0
@@ -106,7 +107,7 @@ def seg_seg(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):  # pragma: no cover
     return t, u, math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover - compiled
     """Segment ``a + t u`` (t in [0, 1]) against the box |x_i| <= h_i, all in the box frame.
 
@@ -272,7 +273,7 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
     return -depth, t, p0 + depth * m0, p1 + depth * m1, p2 + depth * m2, m0, m1, m2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def capsule_capsule_many(A1, B1, r1, A2, B2, r2, out):  # pragma: no cover - compiled
     """Signed distances of N capsule pairs: out (N, 11) = d, p1 (3), p2 (3), normal (3), t1.
 
@@ -288,7 +289,7 @@ def capsule_capsule_many(A1, B1, r1, A2, B2, r2, out):  # pragma: no cover - com
         _finish_capsule(A1[k], B1[k], r1[k], A2[k], B2[k], r2[k], t, u, dist, out[k])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _finish_capsule(a, b, r, c, e, rr, t, u, dist, row):  # pragma: no cover - compiled
     """Row d, p1, p2, n, t of two capsules from their segments' closest parameters."""
     x0 = a[0] + t * (b[0] - a[0])
@@ -318,7 +319,7 @@ def _finish_capsule(a, b, r, c, e, rr, t, u, dist, row):  # pragma: no cover - c
     row[10] = t
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _perpendicular(x0, x1, x2, y0, y1, y2):  # pragma: no cover - compiled
     """A unit vector normal to x and y (to x alone when they are parallel; z when x = 0)."""
     c0 = x1 * y2 - x2 * y1
@@ -341,16 +342,16 @@ def _perpendicular(x0, x1, x2, y0, y1, y2):  # pragma: no cover - compiled
     return c0 / nc, c1 / nc, c2 / nc
 
 
-@njit(cache=True)
-def _capsule_box(a, b, r, c, R, h, bp, row):  # pragma: no cover - compiled
+@njit(cache=True, error_model="numpy")
+def _capsule_box(a0, a1, a2, b0, b1, b2, r, c, R, h, bp, row):  # pragma: no cover - compiled
     """Row d, p1, p2, n, t of capsule (a, b, r) against the box (centre c, rotation R (3, 3), half h)."""
     # into the box frame: x_local = R^T (x - c)
-    d0 = a[0] - c[0]
-    d1 = a[1] - c[1]
-    d2 = a[2] - c[2]
-    w0 = b[0] - a[0]
-    w1 = b[1] - a[1]
-    w2 = b[2] - a[2]
+    d0 = a0 - c[0]
+    d1 = a1 - c[1]
+    d2 = a2 - c[2]
+    w0 = b0 - a0
+    w1 = b1 - a1
+    w2 = b2 - a2
     la0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
     la1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
     la2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
@@ -362,14 +363,16 @@ def _capsule_box(a, b, r, c, R, h, bp, row):  # pragma: no cover - compiled
     for i in range(3):
         n = R[i, 0] * n0 + R[i, 1] * n1 + R[i, 2] * n2
         q = c[i] + R[i, 0] * q0 + R[i, 1] * q1 + R[i, 2] * q2
-        row[1 + i] = a[i] + t * (b[i] - a[i]) - r * n
+        ai = a0 if i == 0 else (a1 if i == 1 else a2)
+        bi = b0 if i == 0 else (b1 if i == 1 else b2)
+        row[1 + i] = ai + t * (bi - ai) - r * n
         row[4 + i] = q
         row[7 + i] = n
     row[0] = d
     row[10] = t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def capsule_box_many(A, B, r, C, R, H, out):  # pragma: no cover - compiled
     """Signed distances of N capsule-box pairs: out (N, 11) as :func:`capsule_capsule_many`.
 
@@ -379,11 +382,11 @@ def capsule_box_many(A, B, r, C, R, H, out):  # pragma: no cover - compiled
     """
     bp = np.empty(17)
     for k in range(A.shape[0]):
-        _capsule_box(A[k], B[k], r[k], C[k], R[k], H[k], bp, out[k])
+        _capsule_box(A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], r[k], C[k], R[k], H[k], bp, out[k])
 
 
 # ------------------------------------------------------------------------------ the fused kernel
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B):  # pragma: no cover - compiled
     """Joint axes Z (n, 3), origins O (n, 3) of joints 1..n and capsule ends A, B (7, 3), all in {B}.
 
@@ -420,7 +423,7 @@ def arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B):  # pragma: no cover - 
         B[n - 1, r] = O[n - 1, r] + tp
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def point_gradient(Z, O, A, B, k, t, ma, mb, n0, n1, n2, sign, g):  # pragma: no cover - compiled
     """g_i += sign * n . (z_i x v_i): the derivative along n of the point (1 - t) A_k + t B_k."""
     for i in range(max(ma[k], mb[k])):
@@ -441,7 +444,7 @@ def point_gradient(Z, O, A, B, k, t, ma, mb, n0, n1, n2, sign, g):  # pragma: no
         g[i] += sign * (n0 * (z1 * v2 - z2 * v1) + n1 * (z2 * v0 - z0 * v2) + n2 * (z0 * v1 - z1 * v0))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def motion_offset(g, t, wp, off):  # pragma: no cover - compiled
     """off[0:3] = translation of the shape of packed row ``g`` at time t, off[3:6] = its velocity."""
     for i in range(6):
@@ -471,7 +474,7 @@ def motion_offset(g, t, wp, off):  # pragma: no cover - compiled
                 off[3 + i] = v
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _finite(x):  # pragma: no cover - compiled
     for i in range(x.shape[0]):
         if not math.isfinite(x[i]):
@@ -486,7 +489,7 @@ def pack_static(arm, arm_o, geo, wp, own_pairs):
     return np.ascontiguousarray(np.concatenate(parts))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _store(row, out_f, out_i, count, link, other, kind, ddt):  # pragma: no cover - compiled
     """Copy d, p_link, p_other, n of ``row`` (capsule layout) into proximity row ``count``."""
     out_f[count, 0] = row[0]
@@ -502,7 +505,7 @@ def _store(row, out_f, out_i, count, link, other, kind, ddt):  # pragma: no cove
     out_i[count, NCOL + 2] = kind
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: no cover - compiled
     """Every pair of the driven arm's capsules closer than ``influence``: rows of ``out`` (P, NCOL + 3).
 
@@ -599,7 +602,7 @@ def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: n
                 )
                 if dist - radii[k] - math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) >= influence:
                     continue
-                _capsule_box(A[k], B[k], radii[k], c, R, e, bp, row)
+                _capsule_box(A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], radii[k], c, R, e, bp, row)
                 if row[0] >= influence:
                     continue
             ddt = -(row[7] * off[3] + row[8] * off[4] + row[9] * off[5])
