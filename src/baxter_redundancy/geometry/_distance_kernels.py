@@ -16,7 +16,8 @@ work on segments and subtract the radii.
 
 Every kernel returns (or writes) the closest points and the unit ``normal`` with
 ``p_1 - p_2 = d * normal`` (surface points): the direction in which moving shape 1 increases d.
-Compiled lazily on first call and cached on disk (``cache=True``).
+Compiled lazily on first call and cached on disk (``cache=True``), with numpy's error model (every
+division is guarded, so no division-by-zero checks are compiled in).
 """
 
 from __future__ import annotations
@@ -27,9 +28,23 @@ import numpy as np
 from numba import njit
 
 from baxter_redundancy import _numba_cache
+from baxter_redundancy.geometry import capsules as _capsules
 from baxter_redundancy.kinematics import _kernels as _kin
+from baxter_redundancy.robots import baxter_data as _data
 
-_numba_cache.drop_stale(__file__, _kin)
+_numba_cache.drop_stale(__file__, _kin, _capsules, _data)
+
+# The link capsule model of :mod:`.capsules` (compile-time constants of the proximity kernel).
+RADII = np.ascontiguousarray(_capsules._RADIUS)
+MOVED_A = np.ascontiguousarray(_capsules._MOVED_BY_A)
+MOVED_B = np.ascontiguousarray(_capsules._MOVED_BY_B)
+W2_BACK = float(_capsules._W2_TO_HAND)
+ENV_LINKS = np.arange(1, 7, dtype=np.int64)  # the s0 column (0) is never the driven side
+ARM_SIZE = 7 * 5 + 16 + 16  # packed arm: dh (7, 5), T_body_base (4, 4), T_flange_tool (4, 4)
+# Columns of a packed shape row (geo).
+G_CODE, G_RADIUS, G_P, G_E, G_R, G_VEL, G_REF = 0, 1, 2, 5, 8, 17, 20
+G_MKIND, G_WP_START, G_WP_COUNT, G_GROUP, G_INDEX, G_MASK = 23, 24, 25, 26, 27, 28
+GEO_COLS = 35
 
 CAPSULE = 0  # geo[:, 0] shape codes of the proximity kernel
 BOX = 1
@@ -43,12 +58,12 @@ KIND_OTHER_ARM = 3
 NCOL = 18  # float columns of a proximity row: d, grad (7), ddt, normal (3), p_link (3), p_other (3)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _clamp01(x):  # pragma: no cover - compiled
     return 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def seg_seg(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):  # pragma: no cover - compiled
     """Closest points of segments p -> q and r -> s: (t on the first, u on the second, distance)."""
     d10 = q0 - p0
@@ -92,32 +107,43 @@ def seg_seg(p0, p1, p2, q0, q1, q2, r0, r1, r2, s0, s1, s2):  # pragma: no cover
     return t, u, math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover - compiled
     """Segment ``a + t u`` (t in [0, 1]) against the box |x_i| <= h_i, all in the box frame.
 
     Args:
-        bp: scratch (8,).
+        bp: scratch (17,).
 
     Returns:
         (sd, t, q0, q1, q2, n0, n1, n2): signed distance of the segment (minus depth when it meets the
         box), its witness parameter t, the witness point q on the box and the unit normal n with
         ``a + t u - q = sd n`` (n: the direction moving the segment increases sd).
     """
-    # ---- breakpoints where p(t) crosses a face plane, sorted
-    nb = 0
-    bp[nb] = 0.0
-    nb += 1
+    # ---- breakpoints where p(t) crosses a face plane, sorted (the vectors in scratch: indexable)
+    bp[8] = a0
+    bp[9] = a1
+    bp[10] = a2
+    bp[11] = u0
+    bp[12] = u1
+    bp[13] = u2
+    bp[14] = h0
+    bp[15] = h1
+    bp[16] = h2
+    nb = 1
+    bp[0] = 0.0
     for i in range(3):
-        ai = a0 if i == 0 else (a1 if i == 1 else a2)
-        ui = u0 if i == 0 else (u1 if i == 1 else u2)
-        hi = h0 if i == 0 else (h1 if i == 1 else h2)
+        ui = bp[11 + i]
         if ui != 0.0:
-            for sgn in (-1.0, 1.0):
-                tb = (sgn * hi - ai) / ui
-                if 0.0 < tb < 1.0:
-                    bp[nb] = tb
-                    nb += 1
+            ai = bp[8 + i]
+            hi = bp[14 + i]
+            tb = (-hi - ai) / ui
+            if 0.0 < tb < 1.0:
+                bp[nb] = tb
+                nb += 1
+            tb = (hi - ai) / ui
+            if 0.0 < tb < 1.0:
+                bp[nb] = tb
+                nb += 1
     bp[nb] = 1.0
     nb += 1
     for i in range(1, nb):  # insertion sort
@@ -138,9 +164,9 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
         A = 0.0
         B = 0.0
         for i in range(3):
-            ai = a0 if i == 0 else (a1 if i == 1 else a2)
-            ui = u0 if i == 0 else (u1 if i == 1 else u2)
-            hi = h0 if i == 0 else (h1 if i == 1 else h2)
+            ai = bp[8 + i]
+            ui = bp[11 + i]
+            hi = bp[14 + i]
             x = ai + tm * ui
             if x > hi:
                 A += ui * ui
@@ -155,15 +181,15 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
         ts = t0 if A == 0.0 else min(t1, max(t0, -B / A))
         f = 0.0
         for i in range(3):
-            ai = a0 if i == 0 else (a1 if i == 1 else a2)
-            ui = u0 if i == 0 else (u1 if i == 1 else u2)
-            hi = h0 if i == 0 else (h1 if i == 1 else h2)
-            x = ai + ts * ui
+            x = bp[8 + i] + ts * bp[11 + i]
+            hi = bp[14 + i]
             e = x - min(hi, max(-hi, x))
             f += e * e
         if f < best:
             best = f
             tbest = ts
+        elif f > best:  # convex: past the minimum
+            break
     if not inside and best > 1e-30:
         t = tbest
         p0 = a0 + t * u0
@@ -247,7 +273,7 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
     return -depth, t, p0 + depth * m0, p1 + depth * m1, p2 + depth * m2, m0, m1, m2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def capsule_capsule_many(A1, B1, r1, A2, B2, r2, out):  # pragma: no cover - compiled
     """Signed distances of N capsule pairs: out (N, 11) = d, p1 (3), p2 (3), normal (3), t1.
 
@@ -263,7 +289,7 @@ def capsule_capsule_many(A1, B1, r1, A2, B2, r2, out):  # pragma: no cover - com
         _finish_capsule(A1[k], B1[k], r1[k], A2[k], B2[k], r2[k], t, u, dist, out[k])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _finish_capsule(a, b, r, c, e, rr, t, u, dist, row):  # pragma: no cover - compiled
     """Row d, p1, p2, n, t of two capsules from their segments' closest parameters."""
     x0 = a[0] + t * (b[0] - a[0])
@@ -293,7 +319,7 @@ def _finish_capsule(a, b, r, c, e, rr, t, u, dist, row):  # pragma: no cover - c
     row[10] = t
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _perpendicular(x0, x1, x2, y0, y1, y2):  # pragma: no cover - compiled
     """A unit vector normal to x and y (to x alone when they are parallel; z when x = 0)."""
     c0 = x1 * y2 - x2 * y1
@@ -316,16 +342,16 @@ def _perpendicular(x0, x1, x2, y0, y1, y2):  # pragma: no cover - compiled
     return c0 / nc, c1 / nc, c2 / nc
 
 
-@njit(cache=True)
-def _capsule_box(a, b, r, c, R, h, bp, row):  # pragma: no cover - compiled
+@njit(cache=True, error_model="numpy")
+def _capsule_box(a0, a1, a2, b0, b1, b2, r, c, R, h, bp, row):  # pragma: no cover - compiled
     """Row d, p1, p2, n, t of capsule (a, b, r) against the box (centre c, rotation R (3, 3), half h)."""
     # into the box frame: x_local = R^T (x - c)
-    d0 = a[0] - c[0]
-    d1 = a[1] - c[1]
-    d2 = a[2] - c[2]
-    w0 = b[0] - a[0]
-    w1 = b[1] - a[1]
-    w2 = b[2] - a[2]
+    d0 = a0 - c[0]
+    d1 = a1 - c[1]
+    d2 = a2 - c[2]
+    w0 = b0 - a0
+    w1 = b1 - a1
+    w2 = b2 - a2
     la0 = R[0, 0] * d0 + R[1, 0] * d1 + R[2, 0] * d2
     la1 = R[0, 1] * d0 + R[1, 1] * d1 + R[2, 1] * d2
     la2 = R[0, 2] * d0 + R[1, 2] * d1 + R[2, 2] * d2
@@ -337,14 +363,16 @@ def _capsule_box(a, b, r, c, R, h, bp, row):  # pragma: no cover - compiled
     for i in range(3):
         n = R[i, 0] * n0 + R[i, 1] * n1 + R[i, 2] * n2
         q = c[i] + R[i, 0] * q0 + R[i, 1] * q1 + R[i, 2] * q2
-        row[1 + i] = a[i] + t * (b[i] - a[i]) - r * n
+        ai = a0 if i == 0 else (a1 if i == 1 else a2)
+        bi = b0 if i == 0 else (b1 if i == 1 else b2)
+        row[1 + i] = ai + t * (bi - ai) - r * n
         row[4 + i] = q
         row[7 + i] = n
     row[0] = d
     row[10] = t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def capsule_box_many(A, B, r, C, R, H, out):  # pragma: no cover - compiled
     """Signed distances of N capsule-box pairs: out (N, 11) as :func:`capsule_capsule_many`.
 
@@ -352,13 +380,13 @@ def capsule_box_many(A, B, r, C, R, H, out):  # pragma: no cover - compiled
         A, B: capsule segments (N, 3); r: radii (N,); C: box centres (N, 3); R: rotations (N, 3, 3);
         H: half extents (N, 3).
     """
-    bp = np.empty(8)
+    bp = np.empty(17)
     for k in range(A.shape[0]):
-        _capsule_box(A[k], B[k], r[k], C[k], R[k], H[k], bp, out[k])
+        _capsule_box(A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], r[k], C[k], R[k], H[k], bp, out[k])
 
 
 # ------------------------------------------------------------------------------ the fused kernel
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B):  # pragma: no cover - compiled
     """Joint axes Z (n, 3), origins O (n, 3) of joints 1..n and capsule ends A, B (7, 3), all in {B}.
 
@@ -395,7 +423,7 @@ def arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B):  # pragma: no cover - 
         B[n - 1, r] = O[n - 1, r] + tp
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def point_gradient(Z, O, A, B, k, t, ma, mb, n0, n1, n2, sign, g):  # pragma: no cover - compiled
     """g_i += sign * n . (z_i x v_i): the derivative along n of the point (1 - t) A_k + t B_k."""
     for i in range(max(ma[k], mb[k])):
@@ -416,24 +444,25 @@ def point_gradient(Z, O, A, B, k, t, ma, mb, n0, n1, n2, sign, g):  # pragma: no
         g[i] += sign * (n0 * (z1 * v2 - z2 * v1) + n1 * (z2 * v0 - z0 * v2) + n2 * (z0 * v1 - z1 * v0))
 
 
-@njit(cache=True)
-def motion_offset(m, t, mkind, vel, ref, wp_start, wp_count, wp, off):  # pragma: no cover - compiled
-    """off[0:3] = translation of shape m at time t, off[3:6] = its velocity."""
+@njit(cache=True, inline="always", error_model="numpy")
+def motion_offset(g, t, wp, off):  # pragma: no cover - compiled
+    """off[0:3] = translation of the shape of packed row ``g`` at time t, off[3:6] = its velocity."""
     for i in range(6):
         off[i] = 0.0
-    if mkind[m] == VELOCITY:
+    mk = int(g[G_MKIND])
+    if mk == VELOCITY:
         for i in range(3):
-            off[i] = vel[m, i] * t
-            off[3 + i] = vel[m, i]
-    elif mkind[m] == WAYPOINTS:
-        s = wp_start[m]
-        c = wp_count[m]
+            off[i] = g[G_VEL + i] * t
+            off[3 + i] = g[G_VEL + i]
+    elif mk == WAYPOINTS:
+        s = int(g[G_WP_START])
+        c = int(g[G_WP_COUNT])
         if t <= wp[s, 0]:
             for i in range(3):
-                off[i] = wp[s, 1 + i] - ref[m, i]
+                off[i] = wp[s, 1 + i] - g[G_REF + i]
         elif t >= wp[s + c - 1, 0]:
             for i in range(3):
-                off[i] = wp[s + c - 1, 1 + i] - ref[m, i]
+                off[i] = wp[s + c - 1, 1 + i] - g[G_REF + i]
         else:
             k = s
             while wp[k + 1, 0] <= t:
@@ -441,11 +470,26 @@ def motion_offset(m, t, mkind, vel, ref, wp_start, wp_count, wp, off):  # pragma
             dt = wp[k + 1, 0] - wp[k, 0]
             for i in range(3):
                 v = (wp[k + 1, 1 + i] - wp[k, 1 + i]) / dt
-                off[i] = wp[k, 1 + i] + (t - wp[k, 0]) * v - ref[m, i]
+                off[i] = wp[k, 1 + i] + (t - wp[k, 0]) * v - g[G_REF + i]
                 off[3 + i] = v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
+def _finite(x):  # pragma: no cover - compiled
+    for i in range(x.shape[0]):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+def pack_static(arm, arm_o, geo, wp, own_pairs):
+    """The model's constant arrays as the one 1-D array :func:`proximity` reads (see there)."""
+    head = np.array([geo.shape[0], wp.shape[0], own_pairs.shape[0]], dtype=np.float64)
+    parts = [head, arm, arm_o, geo.ravel(), wp.ravel(), own_pairs.astype(np.float64).ravel()]
+    return np.ascontiguousarray(np.concatenate(parts))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _store(row, out_f, out_i, count, link, other, kind, ddt):  # pragma: no cover - compiled
     """Copy d, p_link, p_other, n of ``row`` (capsule layout) into proximity row ``count``."""
     out_f[count, 0] = row[0]
@@ -456,55 +500,85 @@ def _store(row, out_f, out_i, count, link, other, kind, ddt):  # pragma: no cove
         out_f[count, 15 + i] = row[4 + i]
     for i in range(7):
         out_f[count, 1 + i] = 0.0
-    out_i[count, 0] = link
-    out_i[count, 1] = other
-    out_i[count, 2] = kind
+    out_i[count, NCOL] = link
+    out_i[count, NCOL + 1] = other
+    out_i[count, NCOL + 2] = kind
 
 
-@njit(cache=True)
-def proximity(
-    q, dh, T, tool, w2_back, radii, ma, mb, env_links, mask,
-    geo, mkind, vel, ref, wp_start, wp_count, wp, group, index, t,
-    own_pairs,
-    have_other, q_o, qd_o, dh_o, T_o, tool_o,
-    influence, out_f, out_i,
-):  # pragma: no cover - compiled  # fmt: skip
-    """Every pair of the driven arm's capsules closer than ``influence``: rows of out_f (P, 18), out_i (P, 3).
+@njit(cache=True, error_model="numpy")
+def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: no cover - compiled
+    """Every pair of the driven arm's capsules closer than ``influence``: rows of ``out`` (P, NCOL + 3).
 
     Args:
-        q: the driven arm (n,); dh, T, tool: its chain table, T_body_base, T_flange_tool.
-        w2_back, radii (7,), ma, mb (7,): the capsule model (see :mod:`.capsules`).
-        env_links: the driven capsules tested against the other arm (int array).
-        mask: (M, 7) uint8: test shape m against driven capsule k.
-        geo: shapes (M, 17): code, radius, p (3), e (3), R (9) (capsule: a, b; box: centre, half extents).
-        mkind, vel (M, 3), ref (M, 3), wp_start, wp_count, wp (W, 4): the motion of each shape.
-        group (M,): KIND_OBSTACLE or KIND_BODY; index (M,): the shape's index within its group.
+        q: the driven arm's joints (7,).
+        static: the model packed by :func:`pack_static` (1-D): M, W, Po, the two arms' chains
+            (ARM_SIZE each: dh (7, 5), T_body_base, T_flange_tool (4, 4), row-major), the shapes
+            geo (M, GEO_COLS): code, radius, p (3), e (3), R (9) (capsule: a, b; box: centre, half
+            extents, rotation), velocity (3), reference point (3), motion code, waypoint start and count,
+            group (KIND_OBSTACLE or KIND_BODY), index in the group, mask (7: test against capsule k);
+            the waypoints (W, 4) rows (t, x, y, z); the own pairs (Po, 2) (link, other).
         t: the time (s).
-        own_pairs: (Po, 2) own capsule pairs (link, other).
-        have_other: the other arm is given: q_o, qd_o (n,), its dh_o, T_o, tool_o.
+        have_other: the other arm is given: q_o, qd_o (7,).
         influence: keep the pairs with d < influence (m).
+        out: rows d, grad (7), ddt, normal (3), p_link (3), p_other (3), then link, other, kind as int64
+            bit patterns (read them through ``out.view(np.int64)``).
 
     Returns:
-        The number of rows written.
+        The number of rows written; -1, -2, -3: q, q_o, qd_o is not finite.
     """
-    n = dh.shape[0]
-    K = radii.shape[0]
-    F = np.empty((n + 1, 4, 4))
-    Z = np.empty((n, 3))
-    O = np.empty((n, 3))
-    A = np.empty((K, 3))
-    B = np.empty((K, 3))
+    if not _finite(q):
+        return -1
+    if have_other and not _finite(q_o):
+        return -2
+    if have_other and not _finite(qd_o):
+        return -3
+    radii = RADII
+    ma = MOVED_A
+    mb = MOVED_B
+    w2_back = W2_BACK
+    env_links = ENV_LINKS
+    n = 7
+    K = 7
+    M = int(static[0])
+    W = int(static[1])
+    Po = int(static[2])
+    arm = static[3 : 3 + ARM_SIZE]
+    arm_o = static[3 + ARM_SIZE : 3 + 2 * ARM_SIZE]
+    o = 3 + 2 * ARM_SIZE
+    geo = static[o : o + M * GEO_COLS].reshape((M, GEO_COLS))
+    o += M * GEO_COLS
+    wp = static[o : o + W * 4].reshape((W, 4))
+    o += W * 4
+    own_pairs = static[o : o + Po * 2].reshape((Po, 2))
+    out_f = out
+    out_i = out.view(np.int64)
+    dh = arm[0:35].reshape((7, 5))
+    T = arm[35:51].reshape((4, 4))
+    tool = arm[51:67].reshape((4, 4))
+    # one scratch allocation: frames, axes, origins and capsule ends of both arms, and small buffers
+    S = np.empty(2 * (128 + 4 * 21) + 8 + 11 + 17 + 6 + 3 + 3 + 9)
+    F = S[0:128].reshape((8, 4, 4))
+    Z = S[128:149].reshape((7, 3))
+    O = S[149:170].reshape((7, 3))
+    A = S[170:191].reshape((7, 3))
+    B = S[191:212].reshape((7, 3))
+    Fo = S[212:340].reshape((8, 4, 4))
+    Zo = S[340:361].reshape((7, 3))
+    Oo = S[361:382].reshape((7, 3))
+    Ao = S[382:403].reshape((7, 3))
+    Bo = S[403:424].reshape((7, 3))
+    go = S[424:431]
+    row = S[432:443]
+    bp = S[443:460]
+    off = S[460:466]
+    c = S[466:469]
+    e = S[469:472]
+    R = S[472:481].reshape((3, 3))
     arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B)
-    row = np.empty(11)
-    bp = np.empty(8)
-    off = np.empty(6)
-    c = np.empty(3)
-    e = np.empty(3)
-    R = np.empty((3, 3))
     count = 0
-    M = geo.shape[0]
     for m in range(M):
-        motion_offset(m, t, mkind, vel, ref, wp_start, wp_count, wp, off)
+        g = geo[m]
+        motion_offset(g, t, wp, off)
         for i in range(3):
             c[i] = geo[m, 2 + i] + off[i]
             e[i] = geo[m, 5 + i] + (off[i] if geo[m, 0] == CAPSULE else 0.0)
@@ -513,7 +587,7 @@ def proximity(
                 for j in range(3):
                     R[i, j] = geo[m, 8 + 3 * i + j]
         for k in range(K):
-            if mask[m, k] == 0:
+            if g[G_MASK + k] == 0.0:
                 continue
             if geo[m, 0] == CAPSULE:
                 tt, u, dist = seg_seg(
@@ -522,17 +596,22 @@ def proximity(
                 if dist - radii[k] - geo[m, 1] >= influence:
                     continue
                 _finish_capsule(A[k], B[k], radii[k], c, e, geo[m, 1], tt, u, dist, row)
-            else:
-                _capsule_box(A[k], B[k], radii[k], c, R, e, bp, row)
+            else:  # a cheap bound first: the box inside its circumscribed sphere
+                tt, u, dist = seg_seg(
+                    A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], c[0], c[1], c[2], c[0], c[1], c[2]
+                )
+                if dist - radii[k] - math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) >= influence:
+                    continue
+                _capsule_box(A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], radii[k], c, R, e, bp, row)
                 if row[0] >= influence:
                     continue
             ddt = -(row[7] * off[3] + row[8] * off[4] + row[9] * off[5])
-            _store(row, out_f, out_i, count, k, index[m], group[m], ddt)
+            _store(row, out_f, out_i, count, k, int(g[G_INDEX]), int(g[G_GROUP]), ddt)
             point_gradient(Z, O, A, B, k, row[10], ma, mb, row[7], row[8], row[9], 1.0, out_f[count, 1:8])
             count += 1
     for p in range(own_pairs.shape[0]):
-        k = own_pairs[p, 0]
-        j = own_pairs[p, 1]
+        k = int(own_pairs[p, 0])
+        j = int(own_pairs[p, 1])
         tt, u, dist = seg_seg(
             A[k, 0],
             A[k, 1],
@@ -556,12 +635,9 @@ def proximity(
         point_gradient(Z, O, A, B, j, u, ma, mb, row[7], row[8], row[9], -1.0, g)
         count += 1
     if have_other:
-        Fo = np.empty((n + 1, 4, 4))
-        Zo = np.empty((n, 3))
-        Oo = np.empty((n, 3))
-        Ao = np.empty((K, 3))
-        Bo = np.empty((K, 3))
-        go = np.empty(n)
+        dh_o = arm_o[0:35].reshape((7, 5))
+        T_o = arm_o[35:51].reshape((4, 4))
+        tool_o = arm_o[51:67].reshape((4, 4))
         arm_geometry(q_o, dh_o, T_o, tool_o, w2_back, Fo, Zo, Oo, Ao, Bo)
         for kk in range(env_links.shape[0]):
             k = env_links[kk]
