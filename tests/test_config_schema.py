@@ -100,7 +100,5 @@ def test_readme_table_is_generated_from_the_dataclasses() -> None:
     m = re.search(r"<!-- config-keys:start -->\n(.*?)\n<!-- config-keys:end -->", readme, re.S)
     assert m is not None, "README has no generated config-key table"
     assert m.group(1) == config_keys_markdown(), "README table drifted: paste config_keys_markdown()"
-    from baxter_redundancy.geometry.scene import ObstacleTable as SceneObstacle
-
-    n_rows = sum(len(dataclasses.fields(c)) for c in (*TABLES.values(), SceneObstacle))
+    n_rows = sum(len(dataclasses.fields(c)) for c in TABLES.values())
     assert m.group(1).count("\n| [") == n_rows

@@ -339,15 +339,10 @@ def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[
 
 def config_keys_markdown() -> str:
     """The README's table of the config keys, generated from :data:`TABLES`."""
-    from baxter_redundancy.geometry.scene import ObstacleTable as SceneObstacle
-
     lines = ["| key | default | unit | rule | meaning |", "| --- | --- | --- | --- | --- |"]
     for table, cls in TABLES.items():
         for row in fields_table(cls, f"[{table}]."):
             lines.append("| " + " | ".join(row) + " |")
-        if table == "obstacle":  # or a scene: [[obstacle]] tables (geometry.Scene)
-            for row in fields_table(SceneObstacle, "[[obstacle]]."):
-                lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 
 
