@@ -4,7 +4,7 @@ Every file and folder this package writes goes through this module, under three 
 
 * **Only ever remove what this program wrote.** Each output folder carries a marker
   file, :data:`MARKER`, holding a JSON object with a fixed magic string, the tool
-  name, the kind of folder (``"demo"``, ``"track"``, ``"ik"``, ``"search"``) and the
+  name, the kind of folder (``"demo"``, ``"track"``, ``"ik"``, ``"search"``, ``"report"``) and the
   version, and a manifest, :data:`MANIFEST`, listing every file (with its size) and
   folder the program wrote there. A folder is replaced only by a run of the same
   kind, only when it carries that marker (or is empty) and holds nothing but what its
@@ -65,8 +65,8 @@ MARKER = ".baxter-redundancy-run"
 MANIFEST = ".baxter-redundancy-manifest.json"  # beside the marker: what the program wrote
 MAGIC = "baxter-redundancy output folder 6f1d3c2a: written by the program, removed only by it"
 TOOL = "baxter-redundancy"
-KINDS = ("demo", "track", "ik", "search")
-REPLACEABLE = ("demo", "track", "ik")  # folders written whole, replaced by the next run
+KINDS = ("demo", "track", "ik", "search", "report")
+REPLACEABLE = ("demo", "track", "ik", "report")  # folders written whole, replaced by the next run
 LOCK = ".baxter-redundancy.lock"
 MAX_COMPONENT = MAX_NAME  # characters of a run name
 _SUFFIX_LEN = 32  # ".tmp-<pid>-<12 hex>" and the leading dot, with room
@@ -471,7 +471,7 @@ class OutputFolder:
     Args:
         path: the output folder.
         overwrite: replace an earlier output folder of ours at ``path`` (else refuse).
-        kind: ``"demo"``, ``"track"`` or ``"ik"`` (recorded in the marker).
+        kind: ``"demo"``, ``"track"``, ``"ik"`` or ``"report"`` (recorded in the marker).
     """
 
     def __init__(self, path: str | os.PathLike[str], overwrite: bool = True, kind: str = "track") -> None:

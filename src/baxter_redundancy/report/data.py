@@ -1,0 +1,363 @@
+"""The report's data: JSON-able dicts built from Result objects, search and self-motion results.
+
+Everything is expressed in Baxter's body frame {B} (the URDF ``base`` link), metres and
+radians. Geometry comes from the layers below (:func:`baxter_redundancy.geometry.link_capsules`
+for the arm capsules, :func:`baxter_redundancy.kinematics.transforms.to_body` for points given
+in an arm base frame {0}); nothing here computes kinematics.
+
+A *scene* is a list of shapes, each a dict with ``kind`` one of
+
+* ``"sphere"``: ``center`` (3,), ``radius``; a moving one has ``centers`` (N, 3), one per frame;
+* ``"capsule"``: ``a``, ``b`` (3,) segment ends, ``radius``; moving: ``as``, ``bs`` (N, 3);
+* ``"box"``: ``center`` (3,), ``size`` (3,) full edge lengths, optional ``rotation`` (3, 3)
+  row-major (box axes in {B}); moving: ``centers`` (N, 3);
+
+and optional ``label`` and ``color`` (CSS). Today's runs give one sphere per obstacle run
+(``[obstacle]`` of the run's config); the page draws any list of these.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.errors import InputError
+from baxter_redundancy.geometry import link_capsules
+from baxter_redundancy.kinematics.transforms import to_body
+from baxter_redundancy.loop.result import Result
+from baxter_redundancy.robots import baxter
+from baxter_redundancy.robots.arm import Arm
+
+__all__ = [
+    "MAX_FRAMES",
+    "arm_frames",
+    "box",
+    "capsule",
+    "obstacle_shapes",
+    "read_demo_folder",
+    "read_ik_folder",
+    "read_search_folder",
+    "run_data",
+    "search_data",
+    "selfmotion_data",
+    "sphere",
+]
+
+MAX_FRAMES = 600  # samples of a run kept for the page (evenly thinned; the last one always kept)
+_DIGITS = 5  # decimals kept in the page (10 um, 1e-5 rad): far below what a screen shows
+OTHER_POSE = "neutral"  # the arm a run did not command is drawn resting there
+
+
+def _r(x: ArrayLike, digits: int = _DIGITS) -> Any:
+    """Nested lists of floats rounded to ``digits`` decimals (NaN and inf become None)."""
+    a = np.round(np.asarray(x, dtype=np.float64), digits)
+    return a.tolist() if np.isfinite(a).all() else _none(a)
+
+
+def _none(a: NDArray[np.float64]) -> Any:
+    if a.ndim == 0:
+        return float(a) if math.isfinite(float(a)) else None
+    return [_none(x) for x in a]
+
+
+def _g(x: float, digits: int = 6) -> float | None:
+    return float(f"{x:.{digits}g}") if x is not None and math.isfinite(x) else None
+
+
+# --------------------------------------------------------------------------- shapes
+def sphere(center: ArrayLike, radius: float, label: str = "", color: str = "#d9822b") -> dict[str, Any]:
+    """A sphere shape (center (3,) or (N, 3) for a moving one, in {B}; radius in m)."""
+    c = np.asarray(center, dtype=np.float64)
+    if c.shape[-1:] != (3,) or c.ndim > 2 or not np.isfinite(c).all():
+        raise InputError(f"sphere center must be finite with shape (3,) or (N, 3), got shape {c.shape}")
+    if not (math.isfinite(radius) and radius > 0):
+        raise InputError(f"sphere radius must be > 0 m, got {radius!r}")
+    d: dict[str, Any] = {"kind": "sphere", "radius": float(radius), "label": label, "color": color}
+    d["center" if c.ndim == 1 else "centers"] = _r(c)
+    return d
+
+
+def capsule(
+    a: ArrayLike, b: ArrayLike, radius: float, label: str = "", color: str = "#888888"
+) -> dict[str, Any]:
+    """A capsule shape: segment a -> b ((3,), or (N, 3) for a moving one, in {B}) swept by ``radius`` (m)."""
+    pa, pb = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+    if pa.shape != pb.shape or pa.shape[-1:] != (3,) or pa.ndim > 2:
+        raise InputError(f"capsule ends must both have shape (3,) or (N, 3), got {pa.shape} and {pb.shape}")
+    if not (math.isfinite(radius) and radius > 0):
+        raise InputError(f"capsule radius must be > 0 m, got {radius!r}")
+    d: dict[str, Any] = {"kind": "capsule", "radius": float(radius), "label": label, "color": color}
+    if pa.ndim == 1:
+        d.update(a=_r(pa), b=_r(pb))
+    else:
+        d.update({"as": _r(pa), "bs": _r(pb)})
+    return d
+
+
+def box(
+    center: ArrayLike,
+    size: ArrayLike,
+    rotation: ArrayLike | None = None,
+    label: str = "",
+    color: str = "#777777",
+) -> dict[str, Any]:
+    """A box shape: ``center`` ((3,) or (N, 3), in {B}), full edge lengths ``size`` (3,) (m), axes ``rotation``."""
+    c, s = np.asarray(center, dtype=np.float64), np.asarray(size, dtype=np.float64)
+    if c.shape[-1:] != (3,) or c.ndim > 2 or s.shape != (3,) or not (s > 0).all():
+        raise InputError(
+            f"box center must have shape (3,) or (N, 3) and size 3 positive lengths, got {c.shape}, {s}"
+        )
+    d: dict[str, Any] = {"kind": "box", "size": _r(s), "label": label, "color": color}
+    d["center" if c.ndim == 1 else "centers"] = _r(c)
+    if rotation is not None:
+        R = np.asarray(rotation, dtype=np.float64)
+        if R.shape != (3, 3):
+            raise InputError(f"box rotation must be a 3x3 matrix, got shape {R.shape}")
+        d["rotation"] = _r(R, 9)
+    return d
+
+
+def obstacle_shapes(result: Result, arm: Arm) -> list[dict[str, Any]]:
+    """The scene a run's config names: today one sphere per ``[obstacle]`` table, in {B}."""
+    ob = result.meta.get("config", {}).get("obstacle")
+    if not ob:
+        return []
+    obs = ob if isinstance(ob, list) else [ob]
+    out = []
+    for o in obs:
+        c = np.asarray(o["center"], dtype=np.float64)
+        if o.get("frame", "base") == "base":
+            c = to_body(arm.T_body_base, c)
+        out.append(sphere(c, float(o["radius"]), label="obstacle"))
+    return out
+
+
+# --------------------------------------------------------------------------- arms
+def arm_frames(arm: Arm, q: ArrayLike) -> dict[str, Any]:
+    """One arm's capsules along joint samples ``q`` (N, 7): ends ``a``, ``b`` (N, 7, 3) in {B}, radii (7,)."""
+    Q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    caps = link_capsules(arm, Q, frame="body", check_limits=False)
+    return {
+        "side": arm.name,
+        "a": _r(caps.a, 4),
+        "b": _r(caps.b, 4),
+        "radius": _r(caps.radius, 4),
+        "names": list(caps.names),
+    }
+
+
+def _arm_of(result: Result) -> Arm:
+    run = result.meta.get("config", {}).get("run", {})
+    side = run.get("arm") or result.meta.get("arm") or result.joint_names[0].split("_")[0]
+    return baxter.arm(side, tool=run.get("tool", "hand"))
+
+
+def _thin(n: int, most: int) -> NDArray[np.intp]:
+    if n <= most:
+        return np.arange(n)
+    return np.unique(np.round(np.linspace(0, n - 1, most)).astype(np.intp))
+
+
+def run_data(result: Result, arm: Arm | None = None, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
+    """A closed-loop run for the page: both arms' capsules per frame, the scene, paths and series.
+
+    The commanded arm moves as recorded; the other arm (a Result records one arm) rests at
+    the ``neutral`` pose. Samples are thinned evenly to at most ``max_frames``.
+
+    Args:
+        result: the run.
+        arm: the arm that ran (default: from the run's config, else its joint names).
+        max_frames: most samples kept (>= 2).
+    """
+    if max_frames < 2:
+        raise InputError(f"max_frames must be >= 2, got {max_frames}")
+    arm = arm if arm is not None else _arm_of(result)
+    k = _thin(len(result.t), max_frames)
+    r = result.take(k)
+    other = baxter.arm("right" if arm.name == "left" else "left")
+    to_b = lambda p: to_body(arm.T_body_base, p)  # noqa: E731
+    events = [
+        {"t": _g(e.t), "kind": e.kind, "joint": int(e.joint), "detail": e.detail}
+        for e in result.events
+        if e.kind != "velocity_mode"  # entering velocity mode is routine (as the demo's table)
+    ]
+    ctl = result.meta.get("controller", {}) or result.meta.get("config", {}).get("controller", {})
+    return {
+        "name": result.name,
+        "t": _r(r.t, 4),
+        "arms": [arm_frames(arm, r.q), {**arm_frames(other, other.pose(OTHER_POSE)), "static": OTHER_POSE}],
+        "scene": obstacle_shapes(result, arm),
+        "path_desired": _r(to_b(r.T_des[:, :3, 3]), 4),
+        "path_actual": _r(to_b(r.T[:, :3, 3]), 4),
+        "series": {
+            "w": _r(r.w, 6),
+            "clearance": None if r.obstacle_distance is None else _r(r.obstacle_distance, 5),
+            "q": _r(r.q.T, 4),
+            "qdot": _r(r.qdot.T, 4),
+            "position_error": _r(r.position_error, 7),
+        },
+        "limits": {
+            "joint_names": list(result.joint_names),
+            "lower": _r(result.lower),
+            "upper": _r(result.upper),
+            "velocity": _r(result.velocity_limits),
+        },
+        "events": events,
+        "summary": {
+            "k1": ctl.get("k1"),
+            "min_w": _g(result.min_w),
+            "max_path_error_mm": _g(result.max_position_error * 1e3),
+            "min_clearance_mm": None
+            if result.min_obstacle_distance is None
+            else _g(result.min_obstacle_distance * 1e3),
+            "ok": result.ok,
+            "reason": result.reason,
+            "samples": len(result.t),
+            "shown": len(k),
+        },
+    }
+
+
+# --------------------------------------------------------------------------- search
+def _rebin(nonzero: dict[str, int], nbins: int, w_bound: float, w_hi: float, bins: int) -> dict[str, Any]:
+    """The histogram of search.json (sparse fine bins) summed into ``bins`` bins over [0, w_hi]."""
+    edges = np.linspace(0.0, w_hi, bins + 1)
+    counts = np.zeros(bins, dtype=np.int64)
+    width = w_bound / nbins
+    for i, c in nonzero.items():
+        centre = (int(i) + 0.5) * width
+        counts[min(bins - 1, int(centre / w_hi * bins))] += int(c)
+    return {"edges": _r(edges, 6), "counts": counts.tolist()}
+
+
+def search_data(search: dict[str, Any], arm: Arm | None = None, bins: int = 120) -> dict[str, Any]:
+    """A search (the dict of ``SearchResult.to_json()`` / ``search.json``) for the page.
+
+    Gives the histogram of w (``bins`` bins up to the grid maximum), the per-joint maps and
+    the best and worst postures as capsules (refined ones when the search refined them).
+    """
+    arm = arm if arm is not None else baxter.arm(search.get("arm", "left"), tool=search.get("tool", "hand"))
+    best = search.get("refined_max") or search["max"]
+    worst = search.get("refined_min") or search["min"]
+    h = search["histogram"]
+    w_hi = float(search["max"]["w"]) * 1.02
+    postures = []
+    for label, e in (("best", best), ("worst", worst)):
+        postures.append(
+            {
+                "label": label,
+                "w": _g(e["w"]),
+                "volume": _g(e.get("volume", float("nan"))),
+                "q_deg": _r(np.degrees(e["q"]), 2),
+                "arm": arm_frames(arm, e["q"]),
+            }
+        )
+    return {
+        "arm": arm.name,
+        "cases": int(search["cases"]),
+        "evaluations": int(search["evaluations"]),
+        "step_deg": search["step_deg"],
+        "mode": search["mode"],
+        "mean_w": _g(search["mean_w"]),
+        "grid_max": _g(search["max"]["w"]),
+        "grid_min": _g(search["min"]["w"]),
+        "histogram": _rebin(h["nonzero_bins"], int(h["nbins"]), float(h["w_bound"]), w_hi, bins),
+        "joint_maps": [
+            {
+                "joint": m["joint"],
+                "deg": _r(np.degrees(m["values"]), 3),
+                "best": _r(m["best_w"], 6),
+                "worst": _r(m["worst_w"], 6),
+            }
+            for m in search["joint_maps"]
+        ],
+        "postures": postures,
+        "singularity": (search.get("singularity") or {}).get("description"),
+    }
+
+
+# --------------------------------------------------------------------------- self-motion
+def selfmotion_data(
+    components: Sequence[Any], arm: Arm | None = None, max_postures: int = 400
+) -> dict[str, Any]:
+    """Self-motion manifolds (objects with ``q`` (K, 7), ``s`` (K,), ``w`` (K,), or dicts) for the page.
+
+    Each component keeps at most ``max_postures`` postures (evenly thinned) as capsules in {B},
+    with w and the joint-space arc length s (rad) along the way.
+    """
+    comps = []
+    for i, c in enumerate(components):
+        get = (lambda k, c=c: c[k]) if isinstance(c, dict) else (lambda k, c=c: getattr(c, k))
+        a = arm if arm is not None else get("arm")
+        q, s, w = (np.asarray(get(k), dtype=np.float64) for k in ("q", "s", "w"))
+        if len(q) == 0:
+            continue
+        k = _thin(len(q), max_postures)
+        comps.append(
+            {
+                "label": f"component {i + 1}",
+                "s": _r(s[k], 4),
+                "w": _r(w[k], 6),
+                "q_deg": _r(np.degrees(q[k]), 2),
+                "arm": arm_frames(a, q[k]),
+                "postures": len(q),
+            }
+        )
+    if not comps:
+        raise InputError("self-motion: no component with postures to show")
+    return {"components": comps}
+
+
+# --------------------------------------------------------------------------- folders
+def read_demo_folder(path: str | Path) -> tuple[list[Result], dict[str, Any]]:
+    """The Results of a demo (or track) run folder, in ``summary.json`` order, and its ``experiment.json``."""
+    d = Path(path)
+    try:
+        summary = json.loads((d / "summary.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"demo folder {d}: cannot read summary.json ({exc})") from None
+    results = [Result.load(d / e.get("dir", e["name"])) for e in summary]
+    exp = d / "experiment.json"
+    return results, (json.loads(exp.read_text()) if exp.exists() else {})
+
+
+def read_search_folder(path: str | Path) -> dict[str, Any]:
+    """The ``search.json`` of a search folder."""
+    p = Path(path) / "search.json"
+    try:
+        return json.loads(p.read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"search folder {path}: cannot read search.json ({exc})") from None
+
+
+def read_ik_folder(path: str | Path, tool: str = "hand") -> tuple[list[dict[str, Any]], Arm]:
+    """The self-motion components of an ``ik --all-postures`` folder (``manifold.csv``) and the arm.
+
+    The arm's side comes from the joint names of the CSV header; the folder does not record
+    the tool, so it is ``tool`` (``hand`` by default, as the ``ik`` command's default).
+    """
+    p = Path(path) / "manifold.csv"
+    try:
+        with open(p) as fh:
+            names = fh.readline().strip().split(",")
+        data = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"ik folder {path}: cannot read manifold.csv ({exc})") from None
+    joints = [n for n in names if n.endswith(("_s0", "_s1", "_e0", "_e1", "_w0", "_w1", "_w2"))]
+    if len(joints) != 7:
+        raise InputError(f"ik folder {path}: manifold.csv names {len(joints)} joints, expected 7")
+    arm = baxter.arm(joints[0].split("_")[0], tool=tool)
+    col = {n: i for i, n in enumerate(names)}
+    comps = []
+    for c in np.unique(data[:, col["component"]]):
+        rows = data[data[:, col["component"]] == c]
+        comps.append(
+            {"q": rows[:, [col[j] for j in joints]], "s": rows[:, col["s_rad"]], "w": rows[:, col["w"]]}
+        )
+    return comps, arm

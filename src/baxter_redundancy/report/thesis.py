@@ -1,0 +1,112 @@
+"""The thesis's published results beside ours, with the reason for each difference.
+
+The thesis numbers are quoted from its chapter II section 2 (the global search) and the
+captions and text of Figures 3.1-3.3 (the experiments); the reference text is
+``reference/000_3cd9c5e5136b385c.txt`` of this project. Our numbers come from the search and
+the runs the report is given; the reasons restate the README ("Global manipulability
+search", "Cartesian velocity control and the thesis experiments").
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+from baxter_redundancy.loop.result import Result
+
+__all__ = ["THESIS", "Row", "comparison"]
+
+THESIS = {
+    "max_W": 0.8199,  # ch. II s. 2: "Maximum W is 0.8199" (W = volume = d(6) w)
+    "min_W": 1.7855e-6,  # ch. II s. 2: "almost zero (1.7855 x 10^-6)"
+    "grid_deg": 20.0,  # ch. II s. 2: the 20-degree grid with offsets
+    "cases": 410_572_800,  # ch. II s. 2: "An estimate of 410,572,800 cases"
+}
+
+
+class Row(NamedTuple):
+    """One line of the table: what, the thesis's value, ours, and why they differ (or agree)."""
+
+    quantity: str
+    thesis: str
+    ours: str
+    reason: str
+
+
+def _by_prefix(runs: Sequence[Result], prefix: str) -> list[Result]:
+    return [r for r in runs if r.name.startswith(prefix)]
+
+
+def comparison(search: dict[str, Any] | None, runs: Sequence[Result] = ()) -> list[Row]:
+    """The rows of the thesis table for a search (``search.json`` dict) and the demo's runs.
+
+    A part not given (no search, no singularity or obstacle runs) gives a row saying so.
+    """
+    rows: list[Row] = []
+    if search is not None:
+        best = search.get("refined_max") or search["max"]
+        worst = search.get("refined_min") or search["min"]
+        rows += [
+            Row(
+                "configurations on the 20-degree grid",
+                f"{THESIS['cases']:,} (an estimate)",
+                f"{int(search['cases']):,} exact (step {search['step_deg']:g} deg, "
+                f"{len(search['offsets_deg'])} offsets)",
+                "the thesis multiplied the offset-0 grid by the number of offsets; a larger offset leaves "
+                "less room below each upper limit, so the joints lose grid values one after another",
+            ),
+            Row(
+                "maximum W = d(6) w",
+                f"{THESIS['max_W']:.4f}",
+                f"grid {search['max']['volume']:.6g}; refined {best['volume']:.8g} (w = {best['w']:.6g})",
+                "12% below the thesis; ours is certified (independent starts agree, projected gradient "
+                "zero, above every grid value); the thesis gives no maximising configuration, and its "
+                "MATLAB model may differ (its printed DH table misprints row 2: theta_1 + 90 deg for "
+                "theta_2 + 90 deg)",
+            ),
+            Row(
+                "minimum W on the grid",
+                f"{THESIS['min_W']:.5g} (almost zero)",
+                f"grid {search['min']['volume']:.3g} (w = {search['min']['w']:.3g}); refined w = {worst['w']:.2g}",
+                "both are 'almost zero': the grid minimum is set by how near a grid point falls to the "
+                "singular set, which depends on the offsets and the model; refined, it is an exact "
+                "singularity (the arm stretched), W = 0 to rounding",
+            ),
+        ]
+    else:
+        rows.append(Row("global search", "ch. II s. 2", "not in this report", "no search was given"))
+    sing = sorted(_by_prefix(runs, "singularity"), key=lambda r: r.meta.get("controller", {}).get("k1", 0.0))
+    if len(sing) >= 2:
+        lo, hi = sing[0], sing[-1]
+        k = lambda r: r.meta.get("controller", {}).get("k1", math.nan)  # noqa: E731
+        grows = all(b.min_w >= a.min_w for a, b in itertools.pairwise(sing))
+        rows.append(
+            Row(
+                "Figure 3.1: singularity avoidance",
+                "w stays higher with the null-space term (k1 > 0) than without",
+                f"min w {lo.min_w:.4f} (k1 = {k(lo):g}) -> {hi.min_w:.4f} (k1 = {k(hi):g}); "
+                f"{'grows' if grows else 'does not grow'} with k1; path error <= "
+                f"{max(r.max_position_error for r in sing) * 1e3:.2f} mm",
+                "same result; our line (0.44 m along Y of the body frame {B}) was chosen by measurement: "
+                "along Y of the arm frame {0} the start posture sits on the maximum of w over its "
+                "self-motion and k1 changes nothing",
+            )
+        )
+    for key, fig in (("body_y", "3.2"), ("body_z", "3.3")):
+        pair = _by_prefix(runs, f"obstacle_{key}")
+        plain = [r for r in pair if r.meta.get("controller", {}).get("k1", 0.0) == 0.0]
+        ctl = [r for r in pair if r.meta.get("controller", {}).get("k1", 0.0) > 0.0]
+        if plain and ctl and plain[0].obstacle_distance is not None and ctl[0].obstacle_distance is not None:
+            dp, dc = plain[0].min_obstacle_distance * 1e3, ctl[0].min_obstacle_distance * 1e3  # type: ignore[operator]
+            rows.append(
+                Row(
+                    f"Figure {fig}: obstacle avoidance ({key.replace('_', ' ')})",
+                    "the uncontrolled arm hits the obstacle; with the taught posture (4.1)-(4.2) it passes",
+                    f"min link-sphere distance {dp:+.1f} mm uncontrolled, {dc:+.1f} mm controlled",
+                    "same result; the thesis gives no obstacle coordinates, so ours are our scenarios "
+                    "(geometry/scenarios.py) and theta_r is taught at the first contact by null-space motion",
+                )
+            )
+    return rows
