@@ -56,6 +56,7 @@ def _load_app() -> Any:
     from baxter_redundancy.cli import ik as _ik  # noqa: F401
     from baxter_redundancy.cli import model as _model  # noqa: F401  (registers `model`)
     from baxter_redundancy.cli import search as _search  # noqa: F401  (registers `search`)
+    from baxter_redundancy.cli import report as _report  # noqa: F401  (registers `report`)
     from baxter_redundancy.cli._app import app
 
     return app

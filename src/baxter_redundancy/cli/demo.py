@@ -92,6 +92,9 @@ def demo(
     show: Annotated[
         bool, typer.Option("--show/--no-show", help="open the figures in windows when a display is available")
     ] = True,
+    report: Annotated[
+        bool, typer.Option("--report", help="also write report/index.html, the interactive page of the runs")
+    ] = False,
 ) -> None:
     """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter.
 
@@ -122,7 +125,7 @@ def demo(
                 bar.update(total, description=name)
 
         try:
-            entries = _demo.run_demo(out, quick=quick, progress=progress, figures=figures)
+            entries = _demo.run_demo(out, quick=quick, progress=progress, figures=figures, report=report)
         except BaxterRedundancyError as exc:
             raise fail(str(exc)) from exc
         except OSError as exc:
@@ -130,6 +133,8 @@ def demo(
         bar.update(total, completed=len(names), description="done")
     con.print(_table(entries, "baxter-redundancy demo: simulated Baxter, left arm, hand frame"))
     con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
+    if report:
+        con.print(f"  report: {(out / 'report' / 'index.html').resolve()} (open it in a browser)")
     if figures:
         show_figures(sorted((out / "figures").glob("*.png")), show, con)
 
