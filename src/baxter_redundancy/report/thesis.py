@@ -50,7 +50,7 @@ def comparison(search: dict[str, Any] | None, runs: Sequence[Result] = ()) -> li
         worst = search.get("refined_min") or search["min"]
         rows += [
             Row(
-                "configurations on the 20-degree grid",
+                "configurations of the grid (thesis: 20 degrees, offsets)",
                 f"{THESIS['cases']:,} (an estimate)",
                 f"{int(search['cases']):,} exact (step {search['step_deg']:g} deg, "
                 f"{len(search['offsets_deg'])} offsets)",
@@ -98,14 +98,18 @@ def comparison(search: dict[str, Any] | None, runs: Sequence[Result] = ()) -> li
         pair = _by_prefix(runs, f"obstacle_{key}")
         plain = [r for r in pair if r.meta.get("controller", {}).get("k1", 0.0) == 0.0]
         ctl = [r for r in pair if r.meta.get("controller", {}).get("k1", 0.0) > 0.0]
-        if plain and ctl and plain[0].obstacle_distance is not None and ctl[0].obstacle_distance is not None:
-            dp, dc = plain[0].min_obstacle_distance * 1e3, ctl[0].min_obstacle_distance * 1e3  # type: ignore[operator]
+
+        def clear(rs: list[Result]) -> str:
+            d = rs[0].min_obstacle_distance if rs else None
+            return "not run" if d is None else f"{d * 1e3:+.1f} mm"
+
+        if plain or ctl:
             rows.append(
                 Row(
                     f"Figure {fig}: obstacle avoidance ({key.replace('_', ' ')})",
                     "the uncontrolled arm hits the obstacle; with the taught posture (4.1)-(4.2) it passes",
-                    f"min link-sphere distance {dp:+.1f} mm uncontrolled, {dc:+.1f} mm controlled",
-                    "same result; the thesis gives no obstacle coordinates, so ours are our scenarios "
+                    f"min link-sphere distance: uncontrolled {clear(plain)}, controlled {clear(ctl)}",
+                    "same result; the thesis gives no numbers for the ball, so ours are our scenarios "
                     "(geometry/scenarios.py) and theta_r is taught at the first contact by null-space motion",
                 )
             )

@@ -255,6 +255,7 @@ function runsSection(main) {
     plots.forEach((p) => p.setCursor(r.t[k]));
     slider.value = k; label.textContent = ` t = ${r.t[k].toFixed(2)} s / ${r.t[r.t.length - 1].toFixed(2)} s`;
     state.t = r.t[k]; state.tool = r.arms[0].b[k][6];
+    state.shapes = viewer.shapes.map((e) => (e.obj ? e.obj.position.toArray() : e.capsule.e1.position.toArray()));
     viewer.render();
   }
   let last = null, clock = 0;

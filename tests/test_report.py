@@ -1,0 +1,408 @@
+"""The HTML report, in a real headless Chromium (Debian's ``chromium``, driven by Playwright).
+
+The page is loaded from ``file://`` with every request inspected (only ``file:`` and ``data:``
+may be asked for; anything else is aborted and fails the test), no console error may occur,
+the screenshot must show the arm, and play / the sliders must move it. The runs are short
+ones made here (a 0.6 s obstacle run, a 40-degree search); one test reads the real
+``demo --quick --report`` output.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+from baxter_redundancy import report as rp
+from baxter_redundancy.analysis import search as S
+from baxter_redundancy.analysis.selfmotion import self_motion_family
+from baxter_redundancy.errors import BaxterRedundancyError, InputError
+from baxter_redundancy.experiments import thesis
+from baxter_redundancy.experiments.config import merged, validate
+from baxter_redundancy.experiments.runner import run_config
+from baxter_redundancy.robots import baxter
+
+CHROMIUM = os.environ.get("BAXTER_REDUNDANCY_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
+HAVE_CHROMIUM = os.path.exists(CHROMIUM)
+needs_chromium = pytest.mark.skipif(
+    not HAVE_CHROMIUM, reason=f"no Chromium at {CHROMIUM} (Debian: apt-get install chromium; .ci/run does)"
+)
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+# --------------------------------------------------------------------------- fixtures
+@pytest.fixture(scope="module")
+def results() -> list[Any]:
+    """A short uncontrolled obstacle run (0.6 s) and a short singularity run (0.5 s)."""
+    plain, _ = thesis.obstacle_avoidance()[0]
+    ob = run_config(validate(merged(plain, trajectory={"duration": 0.6}), "short obstacle"))
+    sing = thesis.singularity_avoidance(quick=True)[0]
+    sg = run_config(validate(merged(sing, trajectory={"duration": 0.5}), "short singularity"))
+    return [ob, sg]
+
+
+@pytest.fixture(scope="module")
+def search_json() -> dict[str, Any]:
+    arm = baxter.left_arm()
+    return S.run_search(arm, S.make_grid(arm, 40.0, [0.0]), n_starts=2).to_json()
+
+
+@pytest.fixture(scope="module")
+def selfmotion() -> dict[str, Any]:
+    arm = baxter.left_arm()
+    comps = self_motion_family(arm, arm.fk(arm.pose("thesis_start")), rng=0)
+    return rp.selfmotion_data(comps, arm, max_postures=120)
+
+
+@pytest.fixture(scope="module")
+def page_file(tmp_path_factory, results, search_json, selfmotion) -> Path:
+    data = rp.build_report(
+        [rp.run_data(r) for r in results],
+        rp.search_data(search_json),
+        selfmotion,
+        rp.comparison(search_json, results),
+    )
+    return rp.write_report(tmp_path_factory.mktemp("rep") / "report", data) / rp.INDEX
+
+
+class Browser:
+    """A fresh headless Chromium (own user-data-dir) with every request inspected."""
+
+    def __init__(self, pw: Any, user_dir: Path) -> None:
+        self.ctx = pw.chromium.launch_persistent_context(
+            str(user_dir),
+            executable_path=CHROMIUM,
+            args=FLAGS,
+            headless=True,
+            viewport={"width": 1280, "height": 1000},
+        )
+        self.requests: list[str] = []
+        self.blocked: list[str] = []
+        self.errors: list[str] = []
+
+        def route(r: Any) -> None:
+            url = r.request.url
+            if url.startswith(("file:", "data:")):
+                r.continue_()
+            else:
+                self.blocked.append(url)
+                r.abort()
+
+        self.ctx.route("**/*", route)
+        self.page = self.ctx.new_page()
+        self.page.on("request", lambda req: self.requests.append(req.url))
+        self.page.on("console", lambda m: self.errors.append(m.text) if m.type == "error" else None)
+        self.page.on("pageerror", lambda e: self.errors.append(str(e)))
+
+    def open(self, path: Path) -> Any:
+        self.page.goto(path.as_uri())
+        self.wait_until("window.reportState !== undefined && window.reportState.ready > 0", 60.0)
+        return self.page
+
+    def wait_until(self, expr: str, timeout: float = 10.0) -> None:
+        """Poll ``expr`` (DevTools evaluation: the page's CSP forbids the in-page eval of wait_for_function)."""
+        import time
+
+        end = time.monotonic() + timeout
+        while not self.page.evaluate(expr):
+            if time.monotonic() > end:
+                raise AssertionError(f"not true within {timeout} s: {expr}")
+            self.page.wait_for_timeout(50)
+
+    def state(self, key: str) -> Any:
+        return self.page.evaluate(f"JSON.parse(JSON.stringify(window.reportState.{key}))")
+
+    def shot(self, selector: str) -> np.ndarray:
+        import imageio.v3 as iio
+
+        return iio.imread(io.BytesIO(self.page.locator(selector).first.screenshot()))[..., :3].astype(int)
+
+
+@pytest.fixture
+def browser(tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        b = Browser(pw, tmp_path / "chromium-profile")
+        try:
+            yield b
+        finally:
+            b.ctx.close()
+
+
+def _offline(b: Browser) -> None:
+    assert b.blocked == [], f"requests left the machine: {b.blocked[:5]}"
+    assert b.requests, "no request seen at all: the inspection is not working"
+    assert all(u.startswith(("file:", "data:")) for u in b.requests), b.requests[:5]
+    assert b.errors == [], f"console errors: {b.errors[:5]}"
+
+
+def _arm_pixels(img: np.ndarray) -> int:
+    """Pixels of the left arm's blue (0x3b78c2, shaded): blue well above red."""
+    r, g, bl = img[..., 0], img[..., 1], img[..., 2]
+    return int(np.count_nonzero((bl > r + 50) & (bl > 90) & (g < bl)))
+
+
+# --------------------------------------------------------------------------- browser tests
+@needs_chromium
+def test_page_loads_offline_and_shows_the_arm(browser, page_file):
+    browser.open(page_file)
+    _offline(browser)
+    assert browser.requests[0] == page_file.as_uri()
+    img = browser.shot("#runs canvas.view3d")
+    assert len(np.unique(img.reshape(-1, 3), axis=0)) > 50, "3D view is blank"
+    assert _arm_pixels(img) > 800, "the arm's capsules are not on the screenshot"
+    for section in ("#runs", "#search", "#selfmotion", "#thesis"):
+        assert browser.page.locator(section).count() == 1, section
+    text = browser.page.locator("#thesis").inner_text()
+    for needle in ("0.8199", "1.7855e-06", "410,572,800", "Figure 3.2"):
+        assert needle in text, needle
+
+
+@needs_chromium
+def test_play_and_slider_move_the_arm(browser, page_file, results):
+    browser.open(page_file)
+    data = rp.run_data(results[0])
+    assert browser.state("frame") == 0
+    before = browser.shot("#runs canvas.view3d")
+    tool0 = np.array(browser.state("tool"))
+    np.testing.assert_allclose(tool0, data["arms"][0]["b"][0][6], atol=1e-9)
+    browser.page.click("#play")
+    browser.wait_until("window.reportState.frame > 10")
+    browser.page.click("#play")  # pause
+    k = browser.state("frame")
+    assert browser.state("playing") is False
+    browser.page.wait_for_timeout(300)
+    assert browser.state("frame") == k, "the pause did not stop the playback"
+    # the slider: the last frame; the page draws the capsule ends the data gives there
+    last = len(data["t"]) - 1
+    browser.page.eval_on_selector(
+        "#time", f"(e) => {{ e.value = {last}; e.dispatchEvent(new Event('input')); }}"
+    )
+    assert browser.state("frame") == last
+    np.testing.assert_allclose(browser.state("tool"), data["arms"][0]["b"][last][6], atol=1e-9)
+    moved = np.array(browser.state("tool")) - tool0  # the hand moved along its desired line
+    want = np.subtract(data["path_desired"][last], data["path_desired"][0])
+    assert np.linalg.norm(want) > 0.02
+    np.testing.assert_allclose(moved, want, atol=1e-3)
+    after = browser.shot("#runs canvas.view3d")
+    assert np.mean(np.any(after != before, axis=-1)) > 0.002, "the picture did not change"
+    # the obstacle of the run is drawn where its config puts it (in {B})
+    np.testing.assert_allclose(browser.state("shapes")[0], data["scene"][0]["center"], atol=1e-9)
+    _offline(browser)
+
+
+@needs_chromium
+def test_speed_changes_the_playback_rate(browser, page_file):
+    """Run time advances at the chosen speed times wall time (the page's own clock)."""
+
+    def rate(speed: str) -> float:
+        browser.page.select_option("#speed", speed)
+        browser.page.eval_on_selector("#time", "(e) => { e.value = 0; e.dispatchEvent(new Event('input')); }")
+        browser.page.click("#play")
+        browser.page.wait_for_timeout(80)
+        t1, w1 = browser.page.evaluate("[window.reportState.t, performance.now()]")
+        browser.page.wait_for_timeout(300)
+        t2, w2 = browser.page.evaluate("[window.reportState.t, performance.now()]")
+        browser.page.click("#play")  # pause
+        return (t2 - t1) / ((w2 - w1) / 1e3)
+
+    browser.open(page_file)
+    slow, normal = rate("0.25"), rate("1")
+    assert 0.12 < slow < 0.4, slow
+    assert 0.6 < normal < 1.4, normal
+    assert 2.5 < normal / slow < 6.5
+    _offline(browser)
+
+
+@needs_chromium
+def test_selfmotion_slider_moves_the_arm_and_holds_the_hand(browser, page_file, selfmotion):
+    browser.open(page_file)
+    c = selfmotion["components"][0]
+    elbow0, tool0 = np.array(browser.state("smElbow")), np.array(browser.state("smTool"))
+    img0 = browser.shot("#selfmotion canvas.view3d")
+    mid = len(c["s"]) // 2
+    browser.page.eval_on_selector(
+        "#sm-slider", f"(e) => {{ e.value = {mid}; e.dispatchEvent(new Event('input')); }}"
+    )
+    assert browser.state("smIndex") == mid
+    elbow1, tool1 = np.array(browser.state("smElbow")), np.array(browser.state("smTool"))
+    assert np.linalg.norm(elbow1 - elbow0) > 0.05  # the arm moves along its self-motion
+    assert np.linalg.norm(tool1 - tool0) < 1e-3  # the hand stays (4-decimal rounding of the page)
+    img1 = browser.shot("#selfmotion canvas.view3d")
+    assert np.mean(np.any(img1 != img0, axis=-1)) > 0.002
+    assert f"w = {c['w'][mid]}" in browser.page.locator("#sm-label").inner_text()
+    _offline(browser)
+
+
+@needs_chromium
+def test_search_best_and_worst_postures(browser, page_file, search_json):
+    browser.open(page_file)
+    best = browser.shot("#search canvas.view3d")
+    assert _arm_pixels(best) > 500
+    browser.page.click("#posture-worst")
+    assert browser.state("search") == 1
+    worst = browser.shot("#search canvas.view3d")
+    assert np.mean(np.any(best != worst, axis=-1)) > 0.002
+    info = browser.page.locator("#search-info").inner_text()
+    w_worst = rp.search_data(search_json)["postures"][1]["w"]
+    assert w_worst < 1e-6 and f"worst: w = {w_worst!r}" in info
+    _offline(browser)
+
+
+@needs_chromium
+def test_scene_shapes_of_any_kind_are_drawn_and_move(browser, tmp_path, results):
+    """A list of spheres, capsules and boxes (fixed or moving) is drawn (the geom branch's scenes)."""
+    d = rp.run_data(results[1])
+    n = len(d["t"])
+    centers = np.linspace([0.6, 0.4, 0.2], [0.6, 0.1, 0.2], n)
+    d["scene"] = [
+        rp.sphere(centers, 0.06, label="moving ball"),
+        rp.box([0.0, 0.0, -0.3], [0.3, 0.4, 0.6], np.eye(3), label="pedestal"),
+        rp.capsule([0.2, -0.5, 0.0], [0.2, -0.5, 0.4], 0.05, label="post"),
+    ]
+    page = rp.write_report_file(tmp_path / "p" / rp.INDEX, rp.build_report([d]))
+    browser.open(page)
+    np.testing.assert_allclose(browser.state("shapes")[0], centers[0], atol=1e-4)
+    browser.page.eval_on_selector(
+        "#time", f"(e) => {{ e.value = {n - 1}; e.dispatchEvent(new Event('input')); }}"
+    )
+    np.testing.assert_allclose(browser.state("shapes")[0], centers[-1], atol=1e-4)
+    assert len(browser.state("shapes")) == 3
+    _offline(browser)
+
+
+@needs_chromium
+def test_the_inspection_sees_a_request_that_would_leave(browser, tmp_path):
+    """The harness is not blind: a page asking for http:// is caught (and the request aborted)."""
+    p = tmp_path / "leak.html"
+    p.write_text(
+        "<!doctype html><img src='http://192.0.2.1/x.png'><script>window.reportState={ready:1}</script>"
+    )
+    browser.open(p)
+    browser.page.wait_for_timeout(300)
+    assert any(u.startswith("http://192.0.2.1") for u in browser.blocked)
+
+
+@needs_chromium
+def test_real_demo_report(browser, tmp_path):
+    """`demo --quick --report` writes report/index.html: it loads offline, every run plays."""
+    out = tmp_path / "demo"
+    cmd = [sys.executable, "-m", "baxter_redundancy.cli", "demo", "--quick", "--no-figures", "--report"]
+    r = subprocess.run([*cmd, "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    page = out / "report" / rp.INDEX
+    assert page.stat().st_size < 15e6
+    manifest = json.loads((out / ".baxter-redundancy-manifest.json").read_text())
+    assert "report/index.html" in json.dumps(manifest)
+    browser.open(page)
+    names = json.loads((out / "summary.json").read_text())
+    options = browser.page.locator("#run-select option").all_inner_texts()
+    assert [o.split(" ")[0] for o in options] == [e["name"] for e in names]
+    browser.page.select_option("#run-select", str(len(options) - 1))  # an obstacle run
+    assert browser.state("run") == len(options) - 1
+    assert _arm_pixels(browser.shot("#runs canvas.view3d")) > 800
+    assert "Figure 3.3" in browser.page.locator("#thesis").inner_text()
+    _offline(browser)
+
+
+# --------------------------------------------------------------------------- without a browser
+def test_report_folder_is_ours_and_replaced(tmp_path, results):
+    data = rp.build_report([rp.run_data(results[1])])
+    out = rp.write_report(tmp_path / "r", data)
+    marker = json.loads((out / ".baxter-redundancy-run").read_text())
+    assert marker["kind"] == "report"
+    meta = json.loads((out / "report.json").read_text())
+    assert meta["runs"][0]["name"] == results[1].name
+    rp.write_report(out, data)  # replaced by the next report
+    (out / "mine.txt").write_text("x")
+    with pytest.raises(BaxterRedundancyError, match=r"mine\.txt"):
+        rp.write_report(out, data)
+    demo = tmp_path / "d"
+    demo.mkdir()
+    (demo / ".baxter-redundancy-run").write_text(
+        (out / ".baxter-redundancy-run").read_text().replace("report", "demo")
+    )
+    with pytest.raises(BaxterRedundancyError, match="not a report folder"):
+        rp.write_report(demo, data)
+
+
+def test_page_is_self_contained(page_file):
+    text = page_file.read_text()
+    assert "default-src 'none'" in text  # the browser itself refuses any fetch
+    assert "<script src" not in text and "<link" not in text
+    assert text.count("data:text/javascript;base64,") == 3  # three core, module, OrbitControls
+    assert page_file.stat().st_size < 15e6
+
+
+def test_run_data_takes_the_geometry_layer(results):
+    from baxter_redundancy.geometry import link_capsules
+
+    r = results[0]
+    d = rp.run_data(r, max_frames=10)
+    assert len(d["t"]) == 10 and d["t"][-1] == pytest.approx(r.t[-1], abs=1e-4)
+    arm = baxter.arm("left")
+    caps = link_capsules(arm, r.q[-1], frame="body")
+    np.testing.assert_allclose(d["arms"][0]["b"][-1], caps.b, atol=1e-4)
+    right = baxter.arm("right")
+    np.testing.assert_allclose(
+        d["arms"][1]["a"][0], link_capsules(right, right.pose("neutral"), frame="body").a, atol=1e-4
+    )
+    np.testing.assert_allclose(
+        d["series"]["clearance"],
+        np.round(r.obstacle_distance[np.round(np.linspace(0, len(r.t) - 1, 10)).astype(int)], 5),
+    )
+    with pytest.raises(InputError, match="max_frames"):
+        rp.run_data(r, max_frames=1)
+
+
+def test_shape_checks():
+    with pytest.raises(InputError, match="radius"):
+        rp.sphere([0, 0, 0], 0.0)
+    with pytest.raises(InputError, match="capsule ends"):
+        rp.capsule([0, 0, 0], [[0, 0, 1]], 0.1)
+    with pytest.raises(InputError, match="box"):
+        rp.box([0, 0, 0], [1, 0, 1])
+
+
+def test_thesis_rows_name_every_difference(search_json, results):
+    rows = rp.comparison(search_json, results)
+    q = [r.quantity for r in rows]
+    assert q[0].startswith("configurations") and "410,572,800" in rows[0].thesis
+    assert "0.8199" in rows[1].thesis and "1.7855e-06" in rows[2].thesis
+    assert f"{search_json['cases']:,}" in rows[0].ours
+    assert all(r.reason for r in rows)
+    assert any("Figure 3.2" in x for x in q)  # the short obstacle run is a body_y one
+
+
+def test_cli_report_errors(tmp_path):
+    from baxter_redundancy.cli import main
+
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "a.txt").write_text("x")
+    for args in (
+        ["report", "--out", str(foreign)],
+        ["report", "--out", str(tmp_path / "r"), "--demo", str(tmp_path / "nope")],
+    ):
+        with pytest.raises(SystemExit) as e:
+            main(args)
+        assert e.value.code == 2
+    assert not (tmp_path / "r").exists()
