@@ -270,7 +270,12 @@ def test_search_best_and_worst_postures(browser, page_file, search_json):
 @needs_chromium
 def test_scene_shapes_of_any_kind_are_drawn_and_move(browser, tmp_path, results):
     """A list of spheres, capsules and boxes (fixed or moving) is drawn (the geom branch's scenes)."""
-    d = rp.run_data(results[1])
+    from dataclasses import replace
+
+    from baxter_redundancy.robots.robot import Event
+
+    ev = Event(0.25, "left", "rejected", 3, "left_e1 would pass its limit")
+    d = rp.run_data(replace(results[1], events=[*results[1].events, ev]))
     n = len(d["t"])
     centers = np.linspace([0.6, 0.4, 0.2], [0.6, 0.1, 0.2], n)
     d["scene"] = [
@@ -286,6 +291,11 @@ def test_scene_shapes_of_any_kind_are_drawn_and_move(browser, tmp_path, results)
     )
     np.testing.assert_allclose(browser.state("shapes")[0], centers[-1], atol=1e-4)
     assert len(browser.state("shapes")) == 3
+    assert "t=0.25s rejected j4" in browser.page.locator("#run-info").inner_text()  # listed
+    w_plot = browser.shot("#runs canvas.plot")
+    r, g, b = w_plot[..., 0], w_plot[..., 1], w_plot[..., 2]
+    orange = (r > 200) & (g > 110) & (g < 200) & (b < 120)  # the event line's #e08a00, antialiased
+    assert orange.sum() > 50 and np.ptp(np.nonzero(orange)[1]) <= 2  # one vertical line on w(t)
     _offline(browser)
 
 

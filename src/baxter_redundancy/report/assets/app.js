@@ -108,7 +108,27 @@ class Viewer {
     const m = new THREE.Mesh(this.ball, new THREE.MeshBasicMaterial({ color }));
     m.scale.setScalar(r); this.dynamic.add(m); return m;
   }
+  fit(points) {  // aim at the middle of the points, from the front right, far enough to see them all
+    const box = new THREE.Box3();
+    for (const p of points) box.expandByPoint(new THREE.Vector3(...p));
+    if (box.isEmpty()) return;
+    const c = box.getCenter(new THREE.Vector3()), r = Math.max(0.3, box.getSize(new THREE.Vector3()).length() / 2);
+    const d = r / Math.sin((this.camera.fov * Math.PI) / 360);
+    this.controls.target.copy(c);
+    this.camera.position.copy(c).add(new THREE.Vector3(0.75, -0.5, 0.45).normalize().multiplyScalar(d * 0.85));
+    this.controls.update();
+  }
   render() { this.renderer.render(this.scene, this.camera); state.renders++; }
+}
+
+function armPoints(arm, every = 10) {
+  const pts = [];
+  for (let k = 0; k < arm.a.length; k += every) { pts.push(...arm.a[k], ...arm.b[k]); }
+  return pts;
+}
+function shapePoints(s) {
+  const c = s.center || s.a || (s.centers || s.as || [[0, 0, 0]])[0], r = s.radius || Math.max(...(s.size || [0])) / 2;
+  return [c.map((v) => v - r), c.map((v) => v + r)];
 }
 
 // an arm drawn from precomputed capsule ends: arm.a[k][i], arm.b[k][i] (frame k, capsule i)
@@ -234,6 +254,7 @@ function runsSection(main) {
     viewer.addLine(r.path_desired, 0x111111, true);
     viewer.addLine(r.path_actual, 0x2ca02c);
     marker = viewer.addMarker(0x111111);
+    viewer.fit([...r.arms.flatMap((a) => armPoints(a)), ...r.scene.flatMap(shapePoints)]);
     const t = r.t, lim = r.limits, ev = r.events.map((e) => ({ x: e.t }));
     plots = [new Plot(right, { title: 'manipulability w(t)', x: t, series: [{ y: r.series.w, color: COLORS[0] }], vlines: ev, xlabel: 't (s)' })];
     if (r.series.clearance) plots.push(new Plot(right, { title: 'clearance: min link-obstacle distance (m)', x: t, series: [{ y: r.series.clearance, color: COLORS[1] }], hlines: [{ y: 0, color: '#d62728' }], vlines: ev, xlabel: 't (s)' }));
@@ -293,6 +314,7 @@ function searchSection(main) {
   function show(i) {
     state.search = i; viewer.clear();
     const p = S.postures[i]; view = new ArmView(viewer, p.arm); view.set(0);
+    if (i === 0) viewer.fit(S.postures.flatMap((q) => armPoints(q.arm)));
     info.textContent = `${p.label}: w = ${p.w}, W = d(6) w = ${p.volume}\nq (deg) = [${p.q_deg.join(', ')}]` + (i === 1 && S.singularity ? `\n${S.singularity}` : '');
     viewer.render();
   }
@@ -322,6 +344,7 @@ function selfmotionSection(main) {
     state.sm = i; viewer.clear(); right.innerHTML = '';
     const c = M.components[i];
     view = new ArmView(viewer, c.arm);
+    viewer.fit(armPoints(c.arm, 5));
     plot = new Plot(right, { title: 'w along the self-motion', x: c.s, series: [{ y: c.w, color: COLORS[0] }], xlabel: 's (rad, joint-space arc length)' }, 520, 200);
     plot.onClick((x) => setIndex(nearest(c.s, x)));
     slider.max = c.s.length - 1;
