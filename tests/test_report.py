@@ -399,7 +399,10 @@ def test_thesis_rows_name_every_difference(search_json, results):
     assert "0.8199" in rows[1].thesis and "1.7855e-06" in rows[2].thesis
     assert f"{search_json['cases']:,}" in rows[0].ours
     assert all(r.reason for r in rows)
-    assert any("Figure 3.2" in x for x in q)  # the short obstacle run is a body_y one
+    fig = [r for r in rows if "Figure 3.2" in r.quantity]  # the short obstacle run is a body_y one
+    assert len(fig) == 1 and "controlled not run" in fig[0].ours and "half of the pair" in fig[0].reason
+    d = results[0].min_obstacle_distance * 1e3
+    assert f"uncontrolled {d:+.1f} mm" in fig[0].ours
 
 
 def test_cli_report_errors(tmp_path):
@@ -416,3 +419,58 @@ def test_cli_report_errors(tmp_path):
             main(args)
         assert e.value.code == 2
     assert not (tmp_path / "r").exists()
+
+
+@needs_chromium
+def test_cli_report_reads_the_folders_it_is_given(browser, tmp_path):
+    """`report --demo --search --ik` reads the three folders the commands wrote (no recomputation)."""
+    from scipy.spatial.transform import Rotation
+
+    arm = baxter.left_arm()
+    T = arm.fk(arm.pose("thesis_start"))
+    pose = [*T[:3, 3], *Rotation.from_matrix(T[:3, :3]).as_quat()]
+    base = [sys.executable, "-m", "baxter_redundancy.cli"]
+    runs = {
+        "demo": ["demo", "--quick", "--no-figures", "--no-show"],
+        "search": ["search", "--step", "40", "--offsets", "0", "--no-figures"],
+        "ik": ["ik", "--all-postures", "--pose", *map(str, pose)],
+    }
+    procs = {  # side by side: each command is a separate process
+        n: subprocess.Popen(
+            [*base, *a, "--out", str(tmp_path / n)],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        for n, a in runs.items()
+    }
+    for name, p in procs.items():
+        _, err = p.communicate(timeout=600)
+        assert p.returncode == 0, (name, err)
+    out = tmp_path / "rep"
+    args = ["report", "--out", str(out), *(x for n in runs for x in (f"--{n}", str(tmp_path / n)))]
+    r = subprocess.run([*base, *args], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    meta = json.loads((out / "report.json").read_text())
+    sj = json.loads((tmp_path / "search" / "search.json").read_text())
+    assert meta["search"]["cases"] == sj["cases"] == 437_400  # the 40-degree grid, not the default one
+    csv = np.loadtxt(tmp_path / "ik" / "manifold.csv", delimiter=",", skiprows=1, ndmin=2)
+    assert sum(c["postures"] for c in meta["selfmotion"]) == len(csv)
+    summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
+    assert [x["name"] for x in meta["runs"]] == [e["name"] for e in summary]
+    assert [x["min_w"] for x in meta["runs"]] == pytest.approx([e["min_w"] for e in summary], rel=1e-5)
+    browser.open(out / rp.INDEX)
+    tool0 = np.array(browser.state("smTool"))
+    browser.page.eval_on_selector(
+        "#sm-slider", "(e) => { e.value = e.max; e.dispatchEvent(new Event('input')); }"
+    )
+    np.testing.assert_allclose(browser.state("smTool"), tool0, atol=1e-3)  # the manifold holds the hand
+    np.testing.assert_allclose(tool0, link_tool(arm, T), atol=1e-3)
+    _offline(browser)
+
+
+def link_tool(arm: Any, T: np.ndarray) -> np.ndarray:
+    """The hand's tool point of pose T (in {0}) in {B}: the last capsule's end, as the page draws it."""
+    from baxter_redundancy.kinematics.transforms import to_body
+
+    return to_body(arm.T_body_base, T[:3, 3])

@@ -89,7 +89,8 @@ def comparison(search: dict[str, Any] | None, runs: Sequence[Result] = ()) -> li
                 f"min w {lo.min_w:.4f} (k1 = {k(lo):g}) -> {hi.min_w:.4f} (k1 = {k(hi):g}); "
                 f"{'grows' if grows else 'does not grow'} with k1; path error <= "
                 f"{max(r.max_position_error for r in sing) * 1e3:.2f} mm",
-                "same result; our line (0.44 m along Y of the body frame {B}) was chosen by measurement: "
+                ("same result" if grows else "differs here: min w does not grow with k1 in these runs")
+                + "; our line (0.44 m along Y of the body frame {B}) was chosen by measurement: "
                 "along Y of the arm frame {0} the start posture sits on the maximum of w over its "
                 "self-motion and k1 changes nothing",
             )
@@ -99,9 +100,20 @@ def comparison(search: dict[str, Any] | None, runs: Sequence[Result] = ()) -> li
         plain = [r for r in pair if r.meta.get("controller", {}).get("k1", 0.0) == 0.0]
         ctl = [r for r in pair if r.meta.get("controller", {}).get("k1", 0.0) > 0.0]
 
+        def dist(rs: list[Result]) -> float | None:
+            return rs[0].min_obstacle_distance if rs else None
+
         def clear(rs: list[Result]) -> str:
-            d = rs[0].min_obstacle_distance if rs else None
+            d = dist(rs)
             return "not run" if d is None else f"{d * 1e3:+.1f} mm"
+
+        dp, dc = dist(plain), dist(ctl)
+        if dp is not None and dc is not None:
+            verdict = (
+                "same result" if dp < 0 <= dc else "differs here: not (uncontrolled hits, controlled clear)"
+            )
+        else:
+            verdict = "half of the pair ran"
 
         if plain or ctl:
             rows.append(
@@ -109,7 +121,7 @@ def comparison(search: dict[str, Any] | None, runs: Sequence[Result] = ()) -> li
                     f"Figure {fig}: obstacle avoidance ({key.replace('_', ' ')})",
                     "the uncontrolled arm hits the obstacle; with the taught posture (4.1)-(4.2) it passes",
                     f"min link-sphere distance: uncontrolled {clear(plain)}, controlled {clear(ctl)}",
-                    "same result; the thesis gives no numbers for the ball, so ours are our scenarios "
+                    f"{verdict}; the thesis gives no numbers for the ball, so ours are our scenarios "
                     "(geometry/scenarios.py) and theta_r is taught at the first contact by null-space motion",
                 )
             )
