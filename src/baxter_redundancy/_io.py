@@ -333,7 +333,7 @@ def check_output_place(path: str | os.PathLike[str], kind: str) -> Path:
 
     Accepted: a path that does not exist under a writable folder (missing parents are
     created later), an empty folder, or a folder marked as ours of the same kind (a
-    folder written whole, ``demo``/``track``/``ik``, holding nothing but what its
+    folder written whole, ``demo``/``track``/``ik``/``report``, holding nothing but what its
     manifest lists; a ``search`` folder is updated in place).
 
     Refused (:class:`ConfigError`, one line naming the path and what to do): a file or
