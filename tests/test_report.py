@@ -55,7 +55,10 @@ def results() -> list[Any]:
     ob = run_config(validate(merged(plain, trajectory={"duration": 0.6}), "short obstacle"))
     sing = thesis.singularity_avoidance(quick=True)[0]
     sg = run_config(validate(merged(sing, trajectory={"duration": 0.5}), "short singularity"))
-    return [ob, sg]
+    right = merged(
+        sing, run={"name": "right_line", "arm": "right", "q0": "neutral"}, trajectory={"duration": 0.5}
+    )
+    return [ob, sg, run_config(validate(right, "short right-arm run"))]
 
 
 @pytest.fixture(scope="module")
@@ -275,7 +278,7 @@ def test_scene_shapes_of_any_kind_are_drawn_and_move(browser, tmp_path, results)
     from baxter_redundancy.robots.robot import Event
 
     ev = Event(0.25, "left", "rejected", 3, "left_e1 would pass its limit")
-    d = rp.run_data(replace(results[1], events=[*results[1].events, ev]))
+    d = rp.run_data(replace(results[1], events=[*results[1].events, ev]), other=results[2])
     n = len(d["t"])
     centers = np.linspace([0.6, 0.4, 0.2], [0.6, 0.1, 0.2], n)
     d["scene"] = [
@@ -291,6 +294,10 @@ def test_scene_shapes_of_any_kind_are_drawn_and_move(browser, tmp_path, results)
     )
     np.testing.assert_allclose(browser.state("shapes")[0], centers[-1], atol=1e-4)
     assert len(browser.state("shapes")) == 3
+    right = d["arms"][1]  # the two-arm run: the right arm moves with its own Result
+    assert "static" not in right and len(right["b"]) == n
+    np.testing.assert_allclose(browser.state("tool2"), right["b"][n - 1][6], atol=1e-9)
+    assert np.linalg.norm(np.subtract(right["b"][n - 1][6], right["b"][0][6])) > 0.02
     assert "t=0.25s rejected j4" in browser.page.locator("#run-info").inner_text()  # listed
     w_plot = browser.shot("#runs canvas.plot")
     r, g, b = w_plot[..., 0], w_plot[..., 1], w_plot[..., 2]
@@ -381,6 +388,41 @@ def test_run_data_takes_the_geometry_layer(results):
     )
     with pytest.raises(InputError, match="max_frames"):
         rp.run_data(r, max_frames=1)
+
+
+def test_two_arm_run_data(results):
+    from baxter_redundancy.geometry import link_capsules
+
+    left, right = results[1], results[2]
+    d = rp.run_data(left, other=right, max_frames=20)
+    arm = baxter.arm("right")
+    idx = np.clip(np.searchsorted(right.t, np.array(d["t"]) - 1e-9), 0, len(right.t) - 1)
+    np.testing.assert_allclose(d["arms"][1]["b"], link_capsules(arm, right.q[idx], frame="body").b, atol=1e-4)
+    with pytest.raises(InputError, match="also of the left arm"):
+        rp.run_data(left, other=results[0])
+
+
+def test_scene_shapes_of_the_geometry_layer(results):
+    """Obstacles as the geometry layer's scenes hold them (fixed, moving) and Baxter's body."""
+    geometry = pytest.importorskip("baxter_redundancy.geometry")
+    if not hasattr(geometry, "Obstacle"):
+        pytest.skip("the geometry layer has no Obstacle/Scene yet (the multi-obstacle scenes of branch geom)")
+    Obstacle, Box, Capsule, Sphere = geometry.Obstacle, geometry.Box, geometry.Capsule, geometry.Sphere
+    t = np.array([0.0, 0.5, 1.0])
+    obs = [
+        Obstacle("ball", Sphere((0.6, 0.3, 0.2), 0.05), velocity=(0.0, -0.1, 0.0)),
+        Obstacle("post", Capsule((0.2, -0.5, 0.0), (0.2, -0.5, 0.4), 0.05)),
+        Obstacle("table", Box((0.7, 0.0, -0.3), (0.3, 0.4, 0.02), rpy=(0.0, 0.0, np.pi / 2))),
+    ]
+    ball, post, table = rp.scene_shapes(obs, t)
+    np.testing.assert_allclose(ball["centers"], [[0.6, 0.3, 0.2], [0.6, 0.25, 0.2], [0.6, 0.2, 0.2]])
+    assert post["kind"] == "capsule" and post["a"] == [0.2, -0.5, 0.0]
+    assert table["kind"] == "box" and table["size"] == [0.6, 0.8, 0.04]
+    np.testing.assert_allclose(table["rotation"], obs[2].shape.rotation, atol=1e-9)
+    body = rp.body_shapes()
+    assert [b["label"] for b in body] == list(geometry.BODY_NAMES)
+    d = rp.run_data(results[1], scene=obs)
+    assert [s["label"] for s in d["scene"]] == ["ball", "post", "table", *geometry.BODY_NAMES]
 
 
 def test_shape_checks():

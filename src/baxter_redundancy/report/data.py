@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +37,7 @@ from baxter_redundancy.robots.arm import Arm
 __all__ = [
     "MAX_FRAMES",
     "arm_frames",
+    "body_shapes",
     "box",
     "capsule",
     "obstacle_shapes",
@@ -44,6 +45,7 @@ __all__ = [
     "read_ik_folder",
     "read_search_folder",
     "run_data",
+    "scene_shapes",
     "search_data",
     "selfmotion_data",
     "sphere",
@@ -138,6 +140,47 @@ def obstacle_shapes(result: Result, arm: Arm) -> list[dict[str, Any]]:
     return out
 
 
+def scene_shapes(obstacles: Iterable[Any], t: ArrayLike, color: str = "#d9822b") -> list[dict[str, Any]]:
+    """Shapes of named obstacles in {B} at the times ``t`` (N,) (s): moving ones per frame.
+
+    Takes obstacles as the geometry layer's scenes hold them: each with ``name``, ``shape``
+    (a sphere: ``center``, ``radius``; a capsule: ``a``, ``b``, ``radius``; a box: ``center``,
+    ``half_extents``, ``rotation``), ``moving`` and ``at(t) -> (shape placed at t, velocity)``.
+    """
+    ts = np.atleast_1d(np.asarray(t, dtype=np.float64))
+    out = []
+    for ob in obstacles:
+        moving = bool(getattr(ob, "moving", False)) and len(ts) > 1
+        placed = [ob.at(float(tk))[0] for tk in ts] if moving else [ob.shape]
+        sh, name = placed[0], str(getattr(ob, "name", ""))
+        if hasattr(sh, "half_extents"):
+            centers = np.array([p.center for p in placed])
+            out.append(
+                box(
+                    centers if moving else centers[0],
+                    2 * np.asarray(sh.half_extents),
+                    sh.rotation,
+                    name,
+                    color,
+                )
+            )
+        elif hasattr(sh, "a"):
+            A, B = np.array([p.a for p in placed]), np.array([p.b for p in placed])
+            out.append(capsule(A if moving else A[0], B if moving else B[0], float(sh.radius), name, color))
+        else:
+            centers = np.array([p.center for p in placed])
+            out.append(sphere(centers if moving else centers[0], float(sh.radius), name, color))
+    return out
+
+
+def body_shapes() -> list[dict[str, Any]]:
+    """Baxter's body (torso, head, pedestal) when the geometry layer provides it, else ``[]``."""
+    from baxter_redundancy import geometry
+
+    body = getattr(geometry, "body_obstacles", None)  # geometry.body (the multi-obstacle scenes)
+    return [] if body is None else scene_shapes(body(), [0.0], color="#9a9a9a")
+
+
 # --------------------------------------------------------------------------- arms
 def arm_frames(arm: Arm, q: ArrayLike) -> dict[str, Any]:
     """One arm's capsules along joint samples ``q`` (N, 7): ends ``a``, ``b`` (N, 7, 3) in {B}, radii (7,)."""
@@ -164,24 +207,43 @@ def _thin(n: int, most: int) -> NDArray[np.intp]:
     return np.unique(np.round(np.linspace(0, n - 1, most)).astype(np.intp))
 
 
-def run_data(result: Result, arm: Arm | None = None, max_frames: int = MAX_FRAMES) -> dict[str, Any]:
+def run_data(
+    result: Result,
+    arm: Arm | None = None,
+    max_frames: int = MAX_FRAMES,
+    other: Result | None = None,
+    scene: Iterable[Any] | None = None,
+) -> dict[str, Any]:
     """A closed-loop run for the page: both arms' capsules per frame, the scene, paths and series.
 
-    The commanded arm moves as recorded; the other arm (a Result records one arm) rests at
-    the ``neutral`` pose. Samples are thinned evenly to at most ``max_frames``.
+    The commanded arm moves as recorded; the other arm moves as ``other`` recorded it (a
+    two-arm run gives one Result per arm), else rests at the ``neutral`` pose. Samples are
+    thinned evenly to at most ``max_frames``.
 
     Args:
         result: the run.
         arm: the arm that ran (default: from the run's config, else its joint names).
         max_frames: most samples kept (>= 2).
+        other: the other arm's Result of the same run (its samples taken at the nearest times).
+        scene: obstacles (see :func:`scene_shapes`); default: the run config's ``[obstacle]``
+            sphere (:func:`obstacle_shapes`). Baxter's body is added when the geometry layer has it.
     """
     if max_frames < 2:
         raise InputError(f"max_frames must be >= 2, got {max_frames}")
     arm = arm if arm is not None else _arm_of(result)
     k = _thin(len(result.t), max_frames)
     r = result.take(k)
-    other = baxter.arm("right" if arm.name == "left" else "left")
     to_b = lambda p: to_body(arm.T_body_base, p)  # noqa: E731
+    if other is not None:
+        o_arm = _arm_of(other)
+        if o_arm.name == arm.name:
+            raise InputError(f"other: the run of the other arm is also of the {arm.name} arm ({other.name})")
+        idx = np.clip(np.searchsorted(other.t, r.t - 1e-9), 0, len(other.t) - 1)
+        second = {**arm_frames(o_arm, other.q[idx]), "run": other.name}
+    else:
+        o_arm = baxter.arm("right" if arm.name == "left" else "left")
+        second = {**arm_frames(o_arm, o_arm.pose(OTHER_POSE)), "static": OTHER_POSE}
+    shapes = scene_shapes(scene, r.t) if scene is not None else obstacle_shapes(result, arm)
     events = [
         {"t": _g(e.t), "kind": e.kind, "joint": int(e.joint), "detail": e.detail}
         for e in result.events
@@ -191,8 +253,8 @@ def run_data(result: Result, arm: Arm | None = None, max_frames: int = MAX_FRAME
     return {
         "name": result.name,
         "t": _r(r.t, 4),
-        "arms": [arm_frames(arm, r.q), {**arm_frames(other, other.pose(OTHER_POSE)), "static": OTHER_POSE}],
-        "scene": obstacle_shapes(result, arm),
+        "arms": [arm_frames(arm, r.q), second],
+        "scene": shapes + body_shapes(),
         "path_desired": _r(to_b(r.T_des[:, :3, 3]), 4),
         "path_actual": _r(to_b(r.T[:, :3, 3]), 4),
         "series": {
