@@ -41,48 +41,6 @@ def planned_runs(quick: bool = False) -> list[str]:
     return names
 
 
-def demo_results(
-    quick: bool = False, progress: DemoProgress | None = None
-) -> tuple[list[Result], list[tuple[Result, Result, dict[str, Any], dict[str, Any]]], dict[str, Any]]:
-    """Run experiment 1 (singularity) and experiment 2 (obstacles) in memory.
-
-    Returns:
-        (the Results in order, the (uncontrolled, controlled, config, taught) obstacle pairs,
-        the ``experiment.json`` content).
-    """
-
-    def cb(name: str) -> Callable[[int, int], None] | None:
-        return None if progress is None else (lambda k, n: progress(name, k, n))
-
-    results: list[Result] = []
-    extra: dict[str, Any] = {"versions": versions(), "quick": quick, "experiments": {}}
-    sing = [run_config(c, cb(c["run"]["name"])) for c in thesis.singularity_avoidance(quick)]
-    results += sing
-    extra["experiments"]["singularity_avoidance"] = {
-        "runs": [r.name for r in sing],
-        "claim": "min w grows with k1 while the path error stays below 1 mm",
-        "min_w": {r.name: r.min_w for r in sing},
-    }
-    pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]] = []
-    for plain_cfg, ctl_cfg in thesis.obstacle_avoidance():
-        plain = run_config(plain_cfg, cb(plain_cfg["run"]["name"]))
-        arm = baxter.arm(ctl_cfg["run"]["arm"], tool=ctl_cfg["run"]["tool"])
-        taught = teach_from(plain, arm, ctl_cfg)
-        ctl = run_config(ctl_cfg, cb(ctl_cfg["run"]["name"]), theta_r=taught["theta_r"])
-        results += [plain, ctl]
-        pairs.append((plain, ctl, ctl_cfg, taught))
-        extra["experiments"][ctl_cfg["run"]["name"]] = {
-            "uncontrolled": plain.name,
-            "controlled": ctl.name,
-            "t_first_contact_s": taught["t_hit"],
-            "q_hit": taught["q_hit"],
-            "theta_r": taught["theta_r"],
-            "teach_message": taught["teach"].message,
-            "obstacle": ctl_cfg["obstacle"],
-        }
-    return results, pairs, extra
-
-
 def run_demo(
     out: str | Path,
     quick: bool = False,
@@ -92,15 +50,44 @@ def run_demo(
 ) -> list[dict[str, Any]]:
     """Run experiment 1 (singularity) and experiment 2 (obstacles) into ``out``.
 
-    With ``report``, the folder also holds ``report/index.html``, the interactive page of
-    the runs (:mod:`baxter_redundancy.report`). Returns the ``summary.json`` entries. The
-    folder appears only when complete.
+    With ``report``, the folder also holds ``report/index.html``, the interactive page of the
+    runs (:mod:`baxter_redundancy.report`). Returns the ``summary.json`` entries. The folder
+    appears only when complete.
     """
+
+    def cb(name: str) -> Callable[[int, int], None] | None:
+        return None if progress is None else (lambda k, n: progress(name, k, n))
+
+    results: list[Result] = []
+    extra: dict[str, Any] = {"versions": versions(), "quick": quick, "experiments": {}}
     with RunFolder(out, kind="demo") as folder:
-        results, pairs, extra = demo_results(quick, progress)
+        sing = [run_config(c, cb(c["run"]["name"])) for c in thesis.singularity_avoidance(quick)]
+        results += sing
+        extra["experiments"]["singularity_avoidance"] = {
+            "runs": [r.name for r in sing],
+            "claim": "min w grows with k1 while the path error stays below 1 mm",
+            "min_w": {r.name: r.min_w for r in sing},
+        }
+        pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]] = []
+        for plain_cfg, ctl_cfg in thesis.obstacle_avoidance():
+            plain = run_config(plain_cfg, cb(plain_cfg["run"]["name"]))
+            arm = baxter.arm(ctl_cfg["run"]["arm"], tool=ctl_cfg["run"]["tool"])
+            taught = teach_from(plain, arm, ctl_cfg)
+            ctl = run_config(ctl_cfg, cb(ctl_cfg["run"]["name"]), theta_r=taught["theta_r"])
+            results += [plain, ctl]
+            pairs.append((plain, ctl, ctl_cfg, taught))
+            extra["experiments"][ctl_cfg["run"]["name"]] = {
+                "uncontrolled": plain.name,
+                "controlled": ctl.name,
+                "t_first_contact_s": taught["t_hit"],
+                "q_hit": taught["q_hit"],
+                "theta_r": taught["theta_r"],
+                "teach_message": taught["teach"].message,
+                "obstacle": ctl_cfg["obstacle"],
+            }
         entries = write_results(folder.tmp, results, extra)
         if figures:
-            _figures(folder.tmp / "figures", [r for r in results if r.name.startswith("singularity")], pairs)
+            _figures(folder.tmp / "figures", sing, pairs)
         if report:
             from baxter_redundancy.experiments.report import demo_report
             from baxter_redundancy.report import INDEX, write_report_file

@@ -69,10 +69,14 @@ def full_report(
     if demo is not None:
         results, _ = read_demo_folder(demo)
         notes.append(f"runs read from the demo folder {Path(demo).name}")
-    else:
-        from baxter_redundancy.experiments.demo import demo_results
+    else:  # the demo's own run folder, in a temporary place, read back
+        import tempfile
 
-        results = demo_results(quick)[0]
+        from baxter_redundancy.experiments.demo import run_demo
+
+        with tempfile.TemporaryDirectory(prefix="baxter-redundancy-report-") as d:
+            run_demo(Path(d) / "demo", quick=quick, figures=False)
+            results, _ = read_demo_folder(Path(d) / "demo")
     say("search")
     if search is not None:
         sj = read_search_folder(search)
