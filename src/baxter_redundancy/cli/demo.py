@@ -132,6 +132,9 @@ def demo(
     move_to_start: Annotated[
         bool, typer.Option("--move-to-start", help="--backend ros: drive the arm to the start posture first")
     ] = False,
+    report: Annotated[
+        bool, typer.Option("--report", help="also write report/index.html, the interactive page of the runs")
+    ] = False,
 ) -> None:
     """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter (or --backend).
 
@@ -173,6 +176,7 @@ def demo(
                 backend=backend,
                 backend_options=bk,
                 video=video,
+                report=report,
             )
         except RobotStoppedError as exc:
             typer.secho(f"error: {exc}", err=True, fg="red")
@@ -186,6 +190,8 @@ def demo(
         printer.finish()
     con.print(_table(entries, "baxter-redundancy demo: simulated Baxter, left arm, hand frame"))
     con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
+    if report:
+        con.print(f"  report: {(out / 'report' / 'index.html').resolve()} (open it in a browser)")
     if figures:
         show_figures(sorted((out / "figures").glob("*.png")), show, con)
 

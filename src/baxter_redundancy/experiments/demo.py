@@ -7,6 +7,7 @@ Layout of the run folder::
     <run name>/timeseries.csv    t, q1..q7, qd1..qd7, x, y, z, ..., w, ...
     <run name>/meta.json         config, versions, seed, events, summary
     figures/*.png                w(t) per k1, paths, joints, obstacle distance, 3D postures
+    report/index.html            with ``report=True``: the interactive page of the runs
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ def run_demo(
     backend_options: dict[str, Any] | None = None,
     video: bool = False,
     reactive_runs: bool = True,
+    report: bool = False,
 ) -> list[dict[str, Any]]:
     """Run experiment 1 (singularity) and experiment 2 (obstacles) into ``out``, on ``backend``.
 
@@ -60,7 +62,9 @@ def run_demo(
 
     ``backend``, ``backend_options``: see :func:`baxter_redundancy.experiments.backends.open_robot`;
     with ``video`` each run also writes ``<run>/video.mp4`` (mujoco).
-    Returns the ``summary.json`` entries. The folder appears only when complete.
+    With ``report``, the folder also holds ``report/index.html``, the interactive page of the
+    runs (:mod:`baxter_redundancy.report`). Returns the ``summary.json`` entries. The folder
+    appears only when complete.
     """
 
     def cb(name: str) -> Callable[[int, int], None] | None:
@@ -128,6 +132,11 @@ def run_demo(
                 _reactive_figures(folder.tmp / "figures", scenes)
             if backend == "mujoco":
                 _stills(folder.tmp / "figures", pairs)
+        if report:
+            from baxter_redundancy.experiments.report import demo_report
+            from baxter_redundancy.report import INDEX, write_report_file
+
+            write_report_file(folder.tmp / "report" / INDEX, demo_report(results))
     return entries
 
 
@@ -141,10 +150,13 @@ def _reactive_figures(d: Path, scenes: dict[str, dict[str, list[Result]]]) -> No
         first = next(iter(by.values()))[0]
         cfg = first.meta["config"]
         ds = cfg["controller"]["d_s"]
-        fig = figure_clearance({m: rs[0] for m, rs in by.items()}, f"Reactive avoidance ({scene}): clearance", ds)
+        fig = figure_clearance(
+            {m: rs[0] for m, rs in by.items()}, f"Reactive avoidance ({scene}): clearance", ds
+        )
         fig.savefig(d / f"reactive_{scene}_clearance.png", dpi=110)
         arms = {
-            m: [(baxter.arm(r.meta["arm"]["name"], tool=r.meta["arm"]["tool"]), r) for r in rs] for m, rs in by.items()
+            m: [(baxter.arm(r.meta["arm"]["name"], tool=r.meta["arm"]["tool"]), r) for r in rs]
+            for m, rs in by.items()
         }
         sc = scene_of(cfg, arms[next(iter(arms))][0][0])
         figure_scene_postures(arms, sc, f"Reactive avoidance ({scene}): closest approach").savefig(

@@ -66,7 +66,9 @@ def _scene_bases() -> dict[str, dict[str, Any]]:
             "run": {k: v for k, v in plain["run"].items() if k in ("arm", "tool", "q0_deg", "dt")},
             "trajectory": dict(plain["trajectory"]),
             "controller": dict(_CTL),
-            "obstacle": [{"name": "ball", "shape": "sphere", "center": list(ob["center"]), "radius": ob["radius"]}],
+            "obstacle": [
+                {"name": "ball", "shape": "sphere", "center": list(ob["center"]), "radius": ob["radius"]}
+            ],
         }
         assert ob["frame"] == "body"  # the thesis scenes are given in {B}, as [[obstacle]] tables are
         out[f"thesis_{key}"] = base
@@ -78,8 +80,19 @@ def _scene_bases() -> dict[str, dict[str, Any]]:
         "obstacle": [
             {"name": "ball", "shape": "sphere", "center": [0.50, 0.45, 0.52], "radius": 0.05},
             {"name": "lamp", "shape": "sphere", "center": [0.25, 0.30, 0.78], "radius": 0.05},
-            {"name": "shelf", "shape": "box", "center": [0.70, 0.62, 0.45], "half_extents": [0.10, 0.03, 0.12]},
-            {"name": "pole", "shape": "capsule", "a": [0.60, 0.62, -0.20], "b": [0.60, 0.62, 0.25], "radius": 0.03},
+            {
+                "name": "shelf",
+                "shape": "box",
+                "center": [0.70, 0.62, 0.45],
+                "half_extents": [0.10, 0.03, 0.12],
+            },
+            {
+                "name": "pole",
+                "shape": "capsule",
+                "a": [0.60, 0.62, -0.20],
+                "b": [0.60, 0.62, 0.25],
+                "radius": 0.03,
+            },
         ],
     }
     out["moving"] = {

@@ -52,7 +52,9 @@ def figure_clearance(
     return fig
 
 
-def draw_shape(ax: Any, shape: Sphere | Capsule | Box, color: Any = "0.3", alpha: float = 0.35) -> NDArray[np.float64]:
+def draw_shape(
+    ax: Any, shape: Sphere | Capsule | Box, color: Any = "0.3", alpha: float = 0.35
+) -> NDArray[np.float64]:
     """Draw a sphere, capsule or box in {B}; returns points that bound it (for the axes' aspect)."""
     if isinstance(shape, Sphere):
         c = np.asarray(shape.center, dtype=np.float64)
@@ -100,7 +102,9 @@ def figure_scene_postures(
         for c, (arm, res) in enumerate(arms):
             i = min(k, len(res.q) - 1)
             for g in np.linspace(0, i, 4).round().astype(int)[:-1]:
-                draw_arm(ax, arm, res.q[g], color=f"C{c}", frame="body", alpha=0.2, linewidth=4.0, joints=False)
+                draw_arm(
+                    ax, arm, res.q[g], color=f"C{c}", frame="body", alpha=0.2, linewidth=4.0, joints=False
+                )
             draw_arm(ax, arm, res.q[i], color=f"C{c}", frame="body", label=f"{arm.name} arm")
             tool = arm_points(arm, res.q[: i + 1], "body")[:, -1, :]
             ax.plot(*tool.T, color="C3", lw=1.2, ls="--")
