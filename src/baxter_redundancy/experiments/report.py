@@ -37,13 +37,22 @@ def demo_report(
 ) -> dict[str, Any]:
     """The page's data for the demo's runs (and, when given, a search dict and a ``selfmotion``)."""
     return build_report(
-        runs=[run_data(r) for r in results],
+        runs=[run_data(r, other=_partner(r, results)) for r in results],
         search=None if search is None else search_data(search),
         selfmotion=parts.get("selfmotion"),
         thesis_rows=comparison(search, results),
         title=parts.get("title", "baxter-redundancy report: the thesis experiments on the simulated Baxter"),
         notes=parts.get("notes", ()),
     )
+
+
+def _partner(res: Result, results: Sequence[Result]) -> Result | None:
+    """The other arm's Result of the same two-arm run (``<name>_left`` / ``<name>_right``), or None."""
+    for mine, theirs in (("_left", "_right"), ("_right", "_left")):
+        if res.name.endswith(mine) and "second_arm" in res.meta.get("config", {}):
+            name = res.name.removesuffix(mine) + theirs
+            return next((r for r in results if r.name == name), None)
+    return None
 
 
 def full_report(

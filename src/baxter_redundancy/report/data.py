@@ -126,11 +126,11 @@ def box(
 
 
 def obstacle_shapes(result: Result, arm: Arm) -> list[dict[str, Any]]:
-    """The scene a run's config names: today one sphere per ``[obstacle]`` table, in {B}."""
+    """The thesis's one ``[obstacle]`` sphere of a run's config, in {B} (``[[obstacle]]`` scenes: :func:`scene_shapes`)."""
     ob = result.meta.get("config", {}).get("obstacle")
     if not ob:
         return []
-    obs = ob if isinstance(ob, list) else [ob]
+    obs = [ob]
     out = []
     for o in obs:
         c = np.asarray(o["center"], dtype=np.float64)
@@ -197,7 +197,12 @@ def arm_frames(arm: Arm, q: ArrayLike) -> dict[str, Any]:
 
 def _arm_of(result: Result) -> Arm:
     run = result.meta.get("config", {}).get("run", {})
-    side = run.get("arm") or result.meta.get("arm") or result.joint_names[0].split("_")[0]
+    arm = result.meta.get("arm")
+    side = (  # the arm the loop drove (a two-arm run's config names only the first)
+        (arm.get("name") if isinstance(arm, dict) else arm)
+        or run.get("arm")
+        or result.joint_names[0].split("_")[0]
+    )
     return baxter.arm(side, tool=run.get("tool", "hand"))
 
 
@@ -243,6 +248,12 @@ def run_data(
     else:
         o_arm = baxter.arm("right" if arm.name == "left" else "left")
         second = {**arm_frames(o_arm, o_arm.pose(OTHER_POSE)), "static": OTHER_POSE}
+    if scene is None:
+        ob = result.meta.get("config", {}).get("obstacle")
+        if isinstance(ob, list):  # [[obstacle]] tables: a scene, moving obstacles frame by frame
+            from baxter_redundancy.geometry import Scene
+
+            scene = Scene.from_mappings(ob)
     shapes = scene_shapes(scene, r.t) if scene is not None else obstacle_shapes(result, arm)
     events = [
         {"t": _g(e.t), "kind": e.kind, "joint": int(e.joint), "detail": e.detail}
