@@ -8,15 +8,34 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from tests._proximity import SphereProximity
 
 import baxter_redundancy as br
 from baxter_redundancy import testing
-from baxter_redundancy.control import JointLimits, Manipulability, Posture, WeightedSum
-from baxter_redundancy.control.limits import AccelerationLimit, JointPositionLimit, Limit, VelocityLimit
+from baxter_redundancy.control import Clearance, JointLimits, Manipulability, Posture, WeightedSum
+from baxter_redundancy.control.limits import (
+    AccelerationLimit,
+    CollisionDamper,
+    JointDamper,
+    JointPositionLimit,
+    Limit,
+    ObstacleDamper,
+    SelfCollisionDamper,
+    VelocityLimit,
+)
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.tasks import PoseTask, PositionTask, Task
 
 ARM = br.baxter.left_arm()
+# spheres in {B} about the left arm's workspace (front, side, above) and one "body" sphere
+# (kind 1) in front of the torso: random configurations bring links within d_i of them, some inside
+PROX = SphereProximity(
+    ARM,
+    [[0.6, 0.3, 0.2], [0.3, 0.7, 0.4], [0.5, 0.5, 0.7], [0.15, 0.05, 0.3]],
+    [0.1, 0.08, 0.06, 0.12],
+    kinds=[0, 0, 0, 1],
+    influence=0.3,
+)
 
 
 def _objectives() -> list[Objective]:
@@ -27,6 +46,7 @@ def _objectives() -> list[Objective]:
         Posture(theta, h2=np.linspace(0.5, 2.0, 7)),
         JointLimits(),
         WeightedSum([(1.0, Manipulability()), (0.3, JointLimits()), (0.1, Posture(theta))]),
+        Clearance(PROX, beta=40.0),
     ]
 
 
@@ -39,6 +59,10 @@ def _limits() -> list[Limit]:
         VelocityLimit(ARM.velocity_limits),
         AccelerationLimit(np.asarray(ARM.velocity_limits) / 0.25),
         JointPositionLimit(ARM.lower, ARM.upper, 1e-6, np.asarray(ARM.velocity_limits) / 0.25),
+        JointDamper(ARM.lower, ARM.upper, rho_i=0.9, rho_s=0.05, gain=1.0),
+        CollisionDamper(PROX, 0.3, 0.05, 1.0),
+        ObstacleDamper(PROX, 0.3, 0.05, 1.0),
+        SelfCollisionDamper(PROX, 0.25, 0.02, 0.5),
     ]
 
 
@@ -80,5 +104,7 @@ def test_task_contract(task: Task) -> None:
 
 @pytest.mark.parametrize("limit", _limits(), ids=lambda x: type(x).__name__)
 def test_limit_contract(limit: Limit) -> None:
-    rep = testing.check_limit(limit, ARM, rng=5)
+    rep = testing.check_limit(limit, ARM, rng=5, exact=limit.is_box)
     assert rep.configurations >= 20 and rep.max_box_violation <= 1e-9
+    if not limit.is_box:  # the dampers: their rows were really exercised at the sampled states
+        assert rep.inequalities >= 10

@@ -15,9 +15,13 @@ rows. With no bound active and ``W = I`` it is (3.3) with damped least squares (
 the closed form's command within ~1/(rho s_min^2).
 
 An infeasible or failed solve (or a solution that misses a row by more than 1e-7) gives a safe
-command instead: the closed form's (within the box) if it satisfies the rows, else the command
-nearest to rest within the box (a stop within the acceleration bound), with ``SOLVER`` = 1
-(infeasible) or 2 (failure) and ``FALLBACK`` = 1 in the buffer. Every command is clipped into the
+command instead, with ``SOLVER`` = 1 (infeasible) or 2 (failure) and ``FALLBACK`` = 1 in the
+buffer: for an infeasible step, the QP with the rows relaxed by one common margin (heavily
+penalised) and the box kept hard, i.e. the command that comes closest to the dampers within the
+speed caps, the acceleration bound and the joint limits (a moving obstacle faster than the arm
+can accelerate away, or a pair inside d_s approached at speed); if that fails too, or after a
+solver failure, the closed form's command if it satisfies the rows, else the command nearest
+to rest within the box (a stop within the acceleration bound). Every command is clipped into the
 box, so no speed or joint limit is ever exceeded.
 
 The dense solver is DAQP (Arnström, Bemporad, Axehill, IEEE TAC 2022), chosen by measurement on
@@ -49,6 +53,7 @@ from baxter_redundancy.validate import Real
 SOLVED, INFEASIBLE, FAILED = 0, 1, 2
 BIG = 1e20  # stands for an infinite bound in the solvers' arrays
 ROW_TOL = 1e-7  # a solution may miss a row by this much (rad/s-scaled units of h)
+RELAX = 1e9  # weight of the common row margin in the relaxed QP of an infeasible step
 
 QPSolve = Callable[..., tuple[NDArray[np.float64] | None, int]]
 
@@ -241,7 +246,7 @@ class QPResolver(Resolver):
             )
         ):
             status = FAILED if status == SOLVED else status
-            self._fall_back(q, ref, out, G, h)
+            self._fall_back(q, ref, out, G, h, status)
         else:
             out[self._n + B.K1] = self.k1
             out[self._n + B.LAM] = self._lam
@@ -251,6 +256,27 @@ class QPResolver(Resolver):
         d[B.SOLVER] = status
         d[B.CLEARANCE] = clear
 
+    def _relaxed(self, G: NDArray[np.float64], h: NDArray[np.float64]) -> NDArray[np.float64] | None:
+        """The infeasible QP with every row relaxed by one margin s >= 0 (cost ``RELAX s^2 / 2``).
+
+        The box stays hard: the command closest to satisfying the dampers that the speed caps,
+        the acceleration bound and the joint limits allow. None if that fails too.
+        """
+        n = self._n
+        H = np.zeros((n + 1, n + 1))
+        H[:n, :n] = self._H
+        H[n, n] = RELAX
+        f = np.append(self._f, 0.0)
+        Ga = np.hstack([G, -np.ones((G.shape[0], 1))])
+        lo, hi = np.append(self._lo, 0.0), np.append(self._hi, np.inf)
+        try:
+            x, status = self._solve(H, f, lo, hi, Ga, h)
+        except Exception:  # any solver error: no relaxed command
+            return None
+        if x is None or status != SOLVED or not np.isfinite(x).all() or x.shape != (n + 1,):
+            return None
+        return np.asarray(x[:n], dtype=np.float64)
+
     def _fall_back(
         self,
         q: NDArray[np.float64],
@@ -258,13 +284,30 @@ class QPResolver(Resolver):
         out: NDArray[np.float64],
         G: NDArray[np.float64],
         h: NDArray[np.float64],
+        status: int,
     ) -> None:
-        """The closed form's command if it satisfies the rows, else the stop nearest to rest in the box."""
-        n = self.arm.n
-        P = self.fallback.params
+        """A safe command after an infeasible or failed solve, within the box (module doc)."""
+        n = self._n
+        cf = self.fallback
+        P = cf.params
         lo, hi = self._lo.copy(), self._hi.copy()
         saved = P.prev.copy()
-        self.fallback._entry(q, ref, self.fallback._data, out)  # writes prev and the closed form's slots
+        if status == INFEASIBLE and G.shape[0]:
+            x = self._relaxed(G, h)
+            if x is not None and np.all(x >= lo - 1e-7) and np.all(x <= hi + 1e-7):
+                x = np.minimum(np.maximum(x, lo), hi)
+                out[:n] = x
+                P.prev[:] = x
+                d = out[n:]
+                d[B.SCALE] = 0.0
+                d[B.K1] = self.k1
+                d[B.LAM] = self._lam
+                d[B.SING] = 0.0
+                d[B.CLAMPED] = float(np.count_nonzero((x <= lo) | (x >= hi)))
+                d[B.ACCEL] = float(np.any(np.abs(x - saved) >= P.amax * P.dt * (1.0 - 1e-9)))
+                d[B.FALLBACK] = 1.0
+                return
+        cf._entry(q, ref, cf._data, out)  # the closed form: writes prev and its slots
         x = out[:n]
         if not (np.isfinite(x).all() and (len(h) == 0 or np.all(G @ x <= h + ROW_TOL))):
             x = np.minimum(np.maximum(0.0, lo), hi)  # nearest to rest within the box
