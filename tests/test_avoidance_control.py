@@ -383,3 +383,12 @@ def test_self_collision_damper_takes_only_body_pairs() -> None:
     assert len(body.pairs(ARM, Q0)[0]) == int(np.sum((pr.kind == 1) & (pr.d < 0.3)))
     assert len(obst.pairs(ARM, Q0)[0]) == int(np.sum((pr.kind == 0) & (pr.d < 0.3)))
     assert MaciejewskiKleinResolver(ARM, PoseTask(), None, [*_box_limits(), body]).dampers == (body,)
+
+
+def test_command_carries_the_solver_flag_and_the_clearance() -> None:
+    c, r = _elbow_ball(offset=(0.0, 0.03, 0.03), radius=0.06)
+    prox = SphereProximity(ARM, [c], [r])
+    cmd = Controller(ARM, resolver="qp", proximity=prox).step(Q0, _hold_ref(Q0))
+    assert cmd.solver == 0 and cmd.clearance == pytest.approx(prox.compute(Q0).d.min())
+    plain = Controller(ARM).step(Q0, _hold_ref(Q0))
+    assert plain.solver == 0 and plain.clearance == np.inf

@@ -62,6 +62,9 @@ class Command(NamedTuple):
         fallback: True if no scaled task solution fitted the joint boxes (clamped per joint,
             the task direction is not kept: the task is infeasible within the limits).
         accel_limited: True if the acceleration bound limited a joint this step.
+        solver: 0 solved (always for the closed forms), 1 QP infeasible, 2 QP solver failure
+            (both: a safe fallback command, ``fallback`` True).
+        clearance: the smallest signed distance (m) of the pairs the dampers saw (inf: none).
     """
 
     qdot: NDArray[np.float64]
@@ -76,6 +79,8 @@ class Command(NamedTuple):
     clamped: int = 0
     fallback: bool = False
     accel_limited: bool = False
+    solver: int = 0
+    clearance: float = float("inf")
 
 
 def pack_reference(p: ArrayLike, R: ArrayLike, v: ArrayLike, omega: ArrayLike) -> NDArray[np.float64]:
@@ -313,6 +318,8 @@ class Controller:
             int(d[B.CLAMPED]),
             bool(d[B.FALLBACK]),
             bool(d[B.ACCEL]),
+            int(d[B.SOLVER]),
+            float(d[B.CLEARANCE]),
         )
 
     def describe(self) -> dict:

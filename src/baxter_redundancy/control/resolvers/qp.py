@@ -75,10 +75,13 @@ def _proxsuite(H, f, lo, hi, G, h) -> tuple[NDArray[np.float64] | None, int]:
 
     n, k = H.shape[0], G.shape[0]
     qp = proxqp.dense.QP(n, 0, k, True)
-    qp.settings.eps_abs = 1e-9
+    qp.settings.eps_abs = 1e-8
+    qp.settings.eps_rel = 0.0
+    qp.settings.max_iter = 1000  # the default 10^4 took seconds on a few hard problems here
     qp.settings.verbose = False
-    qp.init(H, f, None, None, G if k else None, np.full(k, -BIG) if k else None, np.minimum(h, BIG) if k else None,
-            np.maximum(lo, -BIG), np.minimum(hi, BIG))  # fmt: skip
+    inf = 1e30  # proxsuite's "no bound" (its default infinity)
+    qp.init(H, f, None, None, G if k else None, np.full(k, -inf) if k else None,
+            np.minimum(h, inf) if k else None, np.maximum(lo, -inf), np.minimum(hi, inf))  # fmt: skip
     qp.solve()
     st = qp.results.info.status
     if st == proxqp.PROXQP_SOLVED:
