@@ -53,7 +53,7 @@ from baxter_redundancy.validate import Real
 SOLVED, INFEASIBLE, FAILED = 0, 1, 2
 BIG = 1e20  # stands for an infinite bound in the solvers' arrays
 ROW_TOL = 1e-7  # a solution may miss a row by this much (rad/s-scaled units of h)
-RELAX = 1e9  # weight of the common row margin in the relaxed QP of an infeasible step
+RELAX = 1e6  # weight of the row margin in the relaxed QP (1e9: a 2 ms p99 with daqp)
 
 QPSolve = Callable[..., tuple[NDArray[np.float64] | None, int]]
 
