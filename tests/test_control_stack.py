@@ -96,9 +96,11 @@ def _matches(a: np.ndarray, ref, P, n: int = 7) -> bool:
     """
     eps = np.finfo(float).eps
     out, tol, d_nul = ref.out, max(1e-12, 4.0 * eps * ref.cond) * ref.size, 4.0 * eps * ref.k1_xi
-    d = a[n:] - out[n:]
+    d = a[n : n + B.SOLVER] - out[n : n + B.SOLVER]  # the closed form writes SOLVER 0, CLEARANCE inf
     return bool(
-        np.all(np.abs(a[:n] - out[:n]) <= tol)
+        a[n + B.SOLVER] == out[n + B.SOLVER] == 0.0
+        and a[n + B.CLEARANCE] == out[n + B.CLEARANCE] == np.inf
+        and np.all(np.abs(a[:n] - out[:n]) <= tol)
         and all(abs(d[k]) <= 1e-12 * abs(out[n + k]) for k in (B.W, B.P, B.LAM))
         and all(abs(d[k]) <= 1e-12 * abs(out[n + k]) + 1e-15 for k in (B.EP, B.EO))  # |p* - p|, |log(R* R^T)|
         and abs(d[B.K1]) <= 1e-12 * ref.k1_capped + (tol + d_nul) * ref.k1_capped / ref.nul_crit
