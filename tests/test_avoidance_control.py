@@ -392,3 +392,56 @@ def test_command_carries_the_solver_flag_and_the_clearance() -> None:
     assert cmd.solver == 0 and cmd.clearance == pytest.approx(prox.compute(Q0).d.min())
     plain = Controller(ARM).step(Q0, _hold_ref(Q0))
     assert plain.solver == 0 and plain.clearance == np.inf
+
+
+# ---- with the real geometry.proximity.ProximityModel (scene, Baxter's body, own links) ------------
+def _real_model(speed: float = 0.1):
+    from baxter_redundancy.geometry import ProximityModel, Scene
+
+    # from the torso's side (-y), so that the elbow can dodge away from the body (+y)
+    c = link_capsules(ARM, Q0, frame="body").b[2] - [0.0, 0.35, 0.0]
+    scene = Scene.from_mappings(
+        [
+            {
+                "name": "ball",
+                "shape": "sphere",
+                "center": c.tolist(),
+                "radius": 0.05,
+                "velocity": [0.0, speed, 0.0],
+            }
+        ]
+    )
+    return ProximityModel(ARM, scene)
+
+
+@pytest.mark.parametrize("cls", [ObstacleDamper, SelfCollisionDamper])
+def test_dampers_on_the_real_model_pass_the_limit_contract(cls) -> None:
+    rep = testing.check_limit(cls(_real_model(0.0)), ARM, rng=5, exact=False)
+    assert rep.configurations >= 20 and rep.max_box_violation <= 1e-9 and rep.inequalities >= 10
+
+
+def test_the_qp_on_the_real_model_dodges_the_ball_and_keeps_clear_of_the_body_and_itself() -> None:
+    model = _real_model(0.1)
+    ctl = Controller(ARM, resolver="qp", proximity=model, objective=Manipulability(), k1=1.0)
+    q, out = Q0.copy(), np.empty(N + N_DIAG)
+    T0 = ARM.fk(Q0)
+    ref = _hold_ref(Q0)
+    worst = {0: np.inf, 1: np.inf, 2: np.inf}
+    free = np.inf
+    for k in range(500):
+        t = 0.01 * k
+        ctl.observe(t)
+        ctl.step_into(q, ref, out)
+        _assert_safe(q, out, None)
+        q = q + out[:N] * 0.01
+        pr = model.compute(q, t + 0.01)
+        for kind in worst:
+            sel = pr.kind == kind
+            if sel.any():
+                worst[kind] = min(worst[kind], float(pr.d[sel].min()))
+        still = model.compute(Q0, t + 0.01)
+        if (still.kind == 0).any():
+            free = min(free, float(still.d[still.kind == 0].min()))
+    assert free < -0.1  # the ball goes through the arm left at the start posture
+    assert worst[0] > 0.05 - 2e-3 and worst[1] > 0.0 and worst[2] > 0.0
+    assert np.linalg.norm(ARM.fk(q)[:3, 3] - T0[:3, 3]) < 5e-3
