@@ -184,8 +184,23 @@ def run_config(
             sink=sink,
             keep=MAX_SAMPLES,
         )
+        timing = getattr(robot, "timing", None)  # a real-time robot (BaxterROS): its step timing
+    if timing is not None:
+        res.stats.update(timing_stats(timing))
     res.timeseries = path
     return res
+
+
+def timing_stats(timing: Any) -> dict[str, Any]:
+    """``Result.stats`` entries of a real-time robot's step timing (overruns, periods in s)."""
+    p = timing.periods
+    return {
+        "step_overruns": int(timing.overruns),
+        "step_worst_late_s": float(timing.worst_late),
+        "step_period_median_s": float(np.median(p)) if len(p) else None,
+        "step_period_p99_s": float(np.percentile(p, 99)) if len(p) else None,
+        "state_worst_age_s": float(timing.worst_state_age),
+    }
 
 
 def first_contact(result: Result) -> int | None:

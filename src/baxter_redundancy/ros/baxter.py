@@ -14,7 +14,8 @@ The adapter talks to Baxter's own topics (:mod:`baxter_redundancy.ros.msgs`) thr
   published: a zero-velocity command goes in its place, so the arm holds still (the simulator's
   rule) rather than running the previous command until the timeout.
 * :meth:`~BaxterROS.step` waits for a monotonic deadline ``dt`` after the previous one; a late step is
-  an overrun (:attr:`~BaxterROS.timing`; a whole period late is also an ``overrun`` event).
+  an overrun (:attr:`~BaxterROS.timing`; one later than half the command timeout, when the robot may
+  have timed out, is also an ``overrun`` event).
 * :meth:`~BaxterROS.start` (or entering the ``with`` block) publishes the command timeout (latched),
   waits for the joint states and the robot state, and checks that the robot is enabled (it enables it
   only with ``enable=True``). :meth:`~BaxterROS.close` (leaving the block by any path: the end, an
@@ -47,6 +48,7 @@ from baxter_redundancy.ros.transport import RosConnectionError, Transport
 from baxter_redundancy.sim.velocity_mode import as_command, check_velocity_command
 
 STALE_AFTER = 0.1  # s: joint state older than this stops the run (10 periods of the 100 Hz state)
+OVERRUN_EVENT = 0.5  # a step later than this fraction of the command timeout is also an ``overrun`` event
 HOLD_REPEATS = 3  # the exit hold is published this many times, 10 ms apart
 
 
@@ -55,12 +57,14 @@ class RobotStoppedError(BaxterRedundancyError, RuntimeError):
 
 
 class Timing(NamedTuple):
-    """The step timing of a run: steps, overruns, the worst lateness (s) and the measured periods (s)."""
+    """The timing of a run: steps, overruns, the worst lateness (s), the measured step periods (s), and
+    the oldest joint state (s since its arrival) that a read returned."""
 
     steps: int
     overruns: int
     worst_late: float
     periods: NDArray[np.float64]
+    worst_state_age: float
 
 
 class _Latest:
@@ -134,7 +138,7 @@ class BaxterROS(Robot):
         self._started = self._closed = False
         self._stopped: str | None = None
         self._steps = self._overruns = 0
-        self._worst_late = 0.0
+        self._worst_late = self._worst_age = 0.0
         self._periods: list[float] = []
         self._last_step: float | None = None
         self.record_periods = 100_000  # at most this many periods kept for :attr:`timing`
@@ -266,6 +270,8 @@ class BaxterROS(Robot):
         s = self._latest[arm]
         assert s is not None  # start() waited for it
         age = self._t.clock() - s.t
+        if age > self._worst_age:
+            self._worst_age = age
         if age > self.stale_after:
             raise self._stop(
                 arm,
@@ -391,8 +397,8 @@ class BaxterROS(Robot):
 
     @property
     def timing(self) -> Timing:
-        """Steps, overruns, the worst lateness (s), and the measured step periods (s)."""
-        return Timing(self._steps, self._overruns, self._worst_late, np.array(self._periods))
+        """Steps, overruns, the worst lateness (s), the measured step periods (s), the oldest state read (s)."""
+        return Timing(self._steps, self._overruns, self._worst_late, np.array(self._periods), self._worst_age)
 
     def move_to(
         self, arm: str, q: ArrayLike, speed: float = 0.3, tolerance: float = 1e-3, dt: float = 0.01

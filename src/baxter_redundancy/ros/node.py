@@ -43,6 +43,7 @@ EXTRA_JOINTS = ("head_nod", "head_pan", "torso_t0")  # published at 0: a client 
 HOLD_TOLERANCE = 0.01  # rad: a position command this close to the current angles is a hold
 STATE_RATE = 10.0  # Hz of /robot/state (our choice)
 DEFAULT_RATE = 100.0  # Hz of /robot/joint_states (Baxter's default)
+_EPS = 1e-9  # s: a message due within this of now is due now (the grid sums periods in floating point)
 
 
 class SimNodeCore:
@@ -234,15 +235,18 @@ class SimNodeCore:
         """Step to ``now``; the messages due then, ``[(topic, fields)]`` (``force``: both topics)."""
         self.advance(now)
         out: list[tuple[str, dict[str, Any]]] = []
-        if force or now >= self._next_rs:
+        due_rs, due_js = now >= self._next_rs - _EPS, now >= self._next_js - _EPS
+        if force or due_rs:
             out.append((msgs.ROBOT_STATE, self.robot_state_message()))
-            self._next_rs = _next(self._next_rs, self.state_period, now)
-        if force or now >= self._next_js:
+            if due_rs:  # a forced message (a new subscriber) leaves the schedule alone
+                self._next_rs = _next(self._next_rs, self.state_period, now)
+        if force or due_js:
             if stamp is None:
                 ns = round(now * 1e9)
                 stamp = {"secs": ns // 1_000_000_000, "nsecs": ns % 1_000_000_000}
             out.append((msgs.JOINT_STATES, self.joint_state_message(stamp)))
-            self._next_js = _next(self._next_js, self.period, now)
+            if due_js:
+                self._next_js = _next(self._next_js, self.period, now)
         return out
 
     def next_publish(self, now: float) -> float:
@@ -253,7 +257,7 @@ class SimNodeCore:
 def _next(prev: float, period: float, now: float) -> float:
     """The next due time on a fixed grid of ``period`` s; after a stall, one period from now."""
     nxt = prev + period if math.isfinite(prev) else now + period
-    return nxt if nxt > now else now + period
+    return nxt if nxt > now + _EPS else now + period
 
 
 class SimNode:

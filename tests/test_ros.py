@@ -1,0 +1,369 @@
+"""The ROS backend against a real ROS 1 master (Debian's roscore) started on a free port of 127.0.0.1.
+
+Skipped only when Debian's ROS packages are absent (.ci/run installs them). The roscore and the sim
+nodes are started and ended here; no other master is touched (ROS_MASTER_URI points at ours).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import baxter_redundancy as br
+from baxter_redundancy.experiments import thesis
+from baxter_redundancy.experiments.runner import run_config
+from baxter_redundancy.ros import msgs
+from baxter_redundancy.ros._debian import DEBIAN_PACKAGES, missing
+
+REASON = missing() or (None if shutil.which("roscore") else "roscore not found (Debian package ros-core)")
+pytestmark = pytest.mark.skipif(
+    REASON is not None, reason=f"ROS 1 absent: {REASON}; install {' '.join(DEBIAN_PACKAGES)}"
+)
+SRC = str(Path(br.__file__).resolve().parents[1])
+
+
+def test_joint_command_md5_is_the_robots() -> None:
+    cls = msgs.baxter_msg("JointCommand")
+    assert cls._md5sum == "19bfec8434dd568ab3c633d187c36f2e"
+    assert cls._type == "baxter_core_msgs/JointCommand"
+    assert msgs.md5_of_definition(msgs.msg_text("JointCommand")) == cls._md5sum  # independent of genpy
+    assert msgs.baxter_msg("AssemblyState")._md5sum == msgs.md5_of_definition(msgs.msg_text("AssemblyState"))
+    ref = Path(__file__).resolve().parents[2] / "shared/reference/baxter_common/baxter_core_msgs/msg"
+    if ref.exists():  # carried verbatim
+        for name in msgs.BAXTER_MSGS:
+            assert msgs.msg_text(name) == (ref / f"{name}.msg").read_text()
+
+
+def test_debian_folder_cannot_shadow_the_environment() -> None:
+    import numpy  # noqa: F401
+    import rospy
+    import yaml
+
+    assert "dist-packages" in rospy.__file__
+    assert "dist-packages" not in np.__file__  # Debian has no numpy here, but would never win
+    if "site-packages" in (getattr(yaml, "__file__", "") or ""):
+        assert "dist-packages" not in yaml.__file__
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture(scope="module")
+def master(tmp_path_factory: pytest.TempPathFactory):
+    port = _free_port()
+    uri = f"http://127.0.0.1:{port}"
+    home = tmp_path_factory.mktemp("ros_home")
+    env = {**os.environ, "ROS_MASTER_URI": uri, "ROS_HOME": str(home), "ROS_IP": "127.0.0.1"}
+    env.pop("ROS_HOSTNAME", None)
+    proc = subprocess.Popen(
+        ["roscore", "-p", str(port)],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    from baxter_redundancy.ros.transport import master_online
+
+    try:
+        for _ in range(200):
+            if master_online(uri, 0.5):
+                break
+            time.sleep(0.1)
+        else:
+            pytest.fail(f"roscore did not answer at {uri}")
+        saved = {k: os.environ.get(k) for k in ("ROS_MASTER_URI", "ROS_HOME", "ROS_IP")}
+        os.environ.update({"ROS_MASTER_URI": uri, "ROS_HOME": str(home), "ROS_IP": "127.0.0.1"})
+        yield uri, env
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    finally:
+        os.killpg(proc.pid, signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+
+
+def _node(env: dict, *args: str) -> subprocess.Popen:
+    e = {**env, "PYTHONPATH": SRC + os.pathsep + env.get("PYTHONPATH", "")}
+    return subprocess.Popen(
+        [sys.executable, "-m", "baxter_redundancy.cli", "sim-node", *args],
+        env=e,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
+def _end(p: subprocess.Popen) -> str:
+    if p.poll() is None:
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    return p.stdout.read() if p.stdout else ""
+
+
+@pytest.fixture()
+def node(master):
+    uri, env = master
+    procs: list[subprocess.Popen] = []
+
+    def start(*args: str) -> subprocess.Popen:
+        p = _node(env, "--ros-master-uri", uri, *args)
+        procs.append(p)
+        _wait_for_joint_states()  # the node's start-up (imports, registration) on a loaded machine
+        return p
+
+    yield start
+    for p in procs:
+        _end(p)
+
+
+def _wait_for_joint_states(timeout: float = 60.0) -> None:
+    from baxter_redundancy.ros import RospyTransport
+
+    got = threading.Event()
+    tr = RospyTransport()
+    tr.subscribe(msgs.JOINT_STATES, msgs.TYPES["joint_states"], lambda m: got.set())
+    try:
+        assert got.wait(timeout), f"the sim node published no joint states within {timeout:g} s"
+    finally:
+        tr.close()
+
+
+class Wire:
+    """A subscriber on the joint-command topic: what actually went on the wire."""
+
+    def __init__(self, side: str = "left") -> None:
+        from baxter_redundancy.ros import RospyTransport
+
+        self.msgs: list[tuple[float, dict]] = []
+        self.tr = RospyTransport()
+        self.tr.subscribe(msgs.joint_command_topic(side), msgs.TYPES["command"], self._cb)
+
+    def _cb(self, m: dict) -> None:
+        self.msgs.append((time.monotonic(), m))
+
+
+def _robot(**kw):
+    from baxter_redundancy.ros import BaxterROS, RospyTransport
+
+    return BaxterROS(RospyTransport(), arms=("left",), wait=30.0, **kw)
+
+
+@pytest.mark.parametrize("i", [0, 1, 2])  # k1 = 0, 20, 100
+def test_thesis_singularity_over_ros_matches_in_process(node, i: int) -> None:
+    cfg = thesis.singularity_avoidance(quick=True)[i]
+    ref = run_config(cfg)
+    node("--pose", "thesis_start", "--quiet")
+    res = run_config(cfg, backend="ros", backend_options={"master_uri": os.environ["ROS_MASTER_URI"]})
+    # Within 1 mm of the in-process run while the host keeps real time. Two slips of a loaded host are
+    # measured and allowed for on top, each worth (tool speed) x (slip): a step that starts late (the
+    # loop's reference advances by dt per step whatever the wall clock, so the robot runs ahead of it),
+    # and a joint state older than one state period when read (the error looks larger than it is).
+    late = res.stats["step_worst_late_s"]
+    old = max(0.0, res.stats["state_worst_age_s"] - 0.01)
+    allowance = cfg["trajectory"]["speed"] * (late + old)
+    assert late < 0.1, res.stats
+    assert abs(res.max_position_error - ref.max_position_error) < 1e-3 + allowance, (late, res.stats)
+    assert abs(res.min_w - ref.min_w) < 2e-3
+    assert {e.kind for e in res.events} - {"overrun"} == {e.kind for e in ref.events}
+    # the measured final tool position (the node's own state) is within 2 mm of the in-process one
+    assert np.linalg.norm(res.T[-1, :3, 3] - ref.T[-1, :3, 3]) < 2e-3 + allowance
+    assert res.stats["step_period_median_s"] == pytest.approx(0.01, abs=5e-4)
+
+
+def test_invalid_commands_are_never_published(node) -> None:
+    node("--quiet")
+    wire = Wire()
+    arm = br.baxter.left_arm()
+    with _robot() as robot:
+        q = robot.joint_state("left").position
+        assert np.allclose(q, arm.pose("neutral"), atol=1e-9)
+        bad = [np.zeros(6), np.array([0.1, np.nan, 0, 0, 0, 0, 0]), np.array([0, 0, 0, 0, 0, 0, 0.0])]
+        bad[2][3] = -2.0  # e1 at 0.75 rad, lower limit -0.05: past it within 0.5 s
+        for v in bad:
+            assert robot.command_velocity("left", v, horizon=0.5) is False
+            robot.step(0.01)
+        assert robot.command_velocity("left", np.full(7, 0.05)) is True
+        robot.step(0.05)
+        kinds = [e.kind for e in robot.events]
+    time.sleep(0.2)
+    assert kinds.count("rejected") == 3
+    sent = [m for _, m in wire.msgs]
+    assert len(sent) >= 4 + 3  # 3 zero commands, 1 accepted, >= 3 exit holds
+    for m in sent:
+        c = np.array(m["command"])
+        assert c.shape == (7,) and np.all(np.isfinite(c)) and m["names"] == list(arm.joint_names)
+        if m["mode"] == 2:
+            assert np.all(c == 0.0) or np.allclose(c, 0.05)
+    assert [m["mode"] for m in sent[:4]] == [2, 2, 2, 2]
+    assert [np.allclose(m["command"], 0.0) for m in sent[:4]] == [True, True, True, False]
+    assert sent[-1]["mode"] == msgs.POSITION_MODE  # the exit hold
+    wire.tr.close()
+
+
+def test_killing_the_sim_node_stops_the_loop_within_0_2_s(node) -> None:
+    from baxter_redundancy.control import Controller, Manipulability
+    from baxter_redundancy.loop import Line, run
+    from baxter_redundancy.ros import RobotStoppedError
+
+    p = node("--pose", "thesis_start", "--quiet")
+    arm = br.baxter.left_arm()
+    q0 = arm.pose("thesis_start")
+    ctl = Controller(arm, Manipulability(), k1=20.0, dt=0.01)
+    traj = Line.along(arm, q0, "y", "body", 0.05, 10.0)
+    killed: list[float] = []
+    with _robot() as robot:
+
+        def kill() -> None:
+            time.sleep(1.0)
+            p.kill()
+            killed.append(robot.time)
+
+        threading.Thread(target=kill, daemon=True).start()
+        with pytest.raises(RobotStoppedError, match="old"):
+            run(robot, "left", ctl, traj)
+        stale = [e for e in robot.events if e.kind == "stale_state"]
+    assert len(stale) == 1
+    assert 0.0 < stale[0].t - killed[0] < 0.2
+
+
+def test_stopping_the_controller_the_node_times_out_and_holds(node, master) -> None:
+    p = node("--pose", "neutral")
+    _, env = master
+    js: list[tuple[float, np.ndarray, np.ndarray]] = []
+    from baxter_redundancy.ros import RospyTransport
+
+    tr = RospyTransport()
+
+    def on_js(m: dict) -> None:
+        i = m["name"].index("left_s0")
+        js.append((time.monotonic(), np.array(m["position"][i]), np.array(m["velocity"][i])))
+
+    tr.subscribe(msgs.JOINT_STATES, msgs.TYPES["joint_states"], on_js)
+    # a controller in another process: commands left_s0 at 0.2 rad/s at 100 Hz, then is killed (no hold)
+    code = (
+        f"import time, sys; sys.path.insert(0, {SRC!r})\n"
+        "from baxter_redundancy.ros import BaxterROS, RospyTransport\n"
+        "import numpy as np\n"
+        "r = BaxterROS(RospyTransport(), arms=('left',), wait=30.0); r.start()\n"
+        "print('started', flush=True)\n"
+        "while True:\n"
+        "    r.command_velocity('left', np.array([0.2, 0, 0, 0, 0, 0, 0.0])); r.step(0.01)\n"
+    )
+    ctl = subprocess.Popen([sys.executable, "-c", code], env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        assert ctl.stdout.readline().strip() == "started"
+        time.sleep(1.0)
+        moving = [v for t, _, v in js[-10:]]
+        assert np.allclose(moving, 0.2)
+        ctl.kill()  # SIGKILL: no hold, no goodbye
+        t_kill = time.monotonic()
+        ctl.wait()
+        time.sleep(0.6)
+    finally:
+        if ctl.poll() is None:
+            ctl.kill()
+    after = [(t, q, v) for t, q, v in js if t > t_kill + 0.25]  # 0.2 s timeout + a period + latency
+    assert len(after) > 20
+    assert all(v == 0.0 for _, _, v in after)
+    assert np.ptp([q for _, q, _ in after]) == 0.0  # holds: the angle does not change
+    tr.close()
+    out = _end(p)
+    assert "timeout" in out and "holding position" in out
+
+
+def test_disabled_robot_refuses_to_start_unless_asked(node) -> None:
+    from baxter_redundancy.ros import RobotStoppedError
+
+    node("--disabled", "--quiet")
+    with pytest.raises(RobotStoppedError, match="not enabled"):
+        with _robot():
+            pass
+    with _robot(enable=True) as robot:
+        assert robot.command_velocity("left", np.zeros(7)) is True
+
+
+def test_cli_track_over_ros_and_dry_run(node, master, tmp_path: Path) -> None:
+    uri, env = master
+    e = {**env, "PYTHONPATH": SRC}
+    cmd = [
+        sys.executable,
+        "-m",
+        "baxter_redundancy.cli",
+        "track",
+        "--axis",
+        "y",
+        "--frame",
+        "body",
+        "--speed",
+        "0.05",
+        "--duration",
+        "1",
+        "--no-figures",
+        "--backend",
+        "ros",
+    ]
+    dry = subprocess.run(
+        [*cmd, "--dry-run", "--out", str(tmp_path / "dry")], env=e, capture_output=True, text=True
+    )
+    assert dry.returncode == 0, dry.stderr
+    assert (
+        "nothing was sent" in dry.stdout
+        and "would publish /robot/limb/left/joint_command_timeout" in dry.stdout
+    )
+    away = subprocess.run(
+        [*cmd, "--out", str(tmp_path / "a"), "--ros-master-uri", uri, "--pose", "thesis_start"],
+        env=e,
+        capture_output=True,
+        text=True,
+        input="",
+    )
+    assert away.returncode == 2  # no robot on the master
+    assert away.stderr.count("\n") == 1 and "joint_states" in away.stderr
+    node("--quiet")
+    moved = subprocess.run(
+        [*cmd, "--out", str(tmp_path / "b"), "--ros-master-uri", uri, "--pose", "thesis_start"],
+        env=e,
+        capture_output=True,
+        text=True,
+    )
+    assert moved.returncode == 2 and "--move-to-start" in moved.stderr
+    ok = subprocess.run(
+        [
+            *cmd,
+            "--out",
+            str(tmp_path / "c"),
+            "--ros-master-uri",
+            uri,
+            "--pose",
+            "thesis_start",
+            "--move-to-start",
+        ],
+        env=e,
+        capture_output=True,
+        text=True,
+    )
+    assert ok.returncode == 0, ok.stderr
+    assert (tmp_path / "c" / "summary.json").exists()
