@@ -117,7 +117,7 @@ class RospyTransport(Transport):
         self,
         master_uri: str | None = None,
         node_name: str = "baxter_redundancy",
-        connect_timeout: float = 3.0,
+        connect_timeout: float = 10.0,
     ) -> None:
         uri = _check_uri(master_uri or os.environ.get("ROS_MASTER_URI") or "http://localhost:11311")
         self.rospy = import_ros("rospy")
