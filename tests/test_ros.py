@@ -367,3 +367,27 @@ def test_cli_track_over_ros_and_dry_run(node, master, tmp_path: Path) -> None:
     )
     assert ok.returncode == 0, ok.stderr
     assert (tmp_path / "c" / "summary.json").exists()
+
+
+def test_robot_disabled_mid_run_stops_the_loop_with_a_hold(node) -> None:
+    from baxter_redundancy.control import Controller, Manipulability
+    from baxter_redundancy.loop import Line, run
+    from baxter_redundancy.ros import RobotStoppedError, RospyTransport
+
+    node("--pose", "thesis_start", "--quiet")
+    wire = Wire()
+    arm = br.baxter.left_arm()
+    q0 = arm.pose("thesis_start")
+    ctl = Controller(arm, Manipulability(), k1=20.0, dt=0.01)
+    tr = RospyTransport()
+    disable = tr.advertise(msgs.SET_SUPER_ENABLE, msgs.TYPES["bool"])
+    with _robot() as robot:
+        threading.Timer(1.0, lambda: disable({"data": False})).start()
+        with pytest.raises(RobotStoppedError, match="enabled=False"):
+            run(robot, "left", ctl, Line.along(arm, q0, "y", "body", 0.05, 10.0))
+        assert [e.kind for e in robot.events][-1] == "robot_stopped"
+    time.sleep(0.2)
+    modes = [m["mode"] for _, m in wire.msgs]
+    assert modes[-1] == msgs.POSITION_MODE and msgs.VELOCITY_MODE in modes
+    tr.close()
+    wire.tr.close()

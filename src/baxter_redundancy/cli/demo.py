@@ -151,7 +151,12 @@ def demo(
         bar.update(total, completed=len(names), description="done")
     if printer is not None:
         printer.finish()
-    con.print(_table(entries, "baxter-redundancy demo: simulated Baxter, left arm, hand frame"))
+    robot = (
+        "simulated Baxter"
+        if backend == "kinematic"
+        else f"{backend} backend" + (" (dry run)" if dry_run else "")
+    )
+    con.print(_table(entries, f"baxter-redundancy demo: {robot}, left arm, hand frame"))
     con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
     if figures:
         show_figures(sorted((out / "figures").glob("*.png")), show, con)
