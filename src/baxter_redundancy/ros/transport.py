@@ -14,7 +14,6 @@ A transport moves messages as plain data (dicts, the form roslibpy uses; times a
 from __future__ import annotations
 
 import os
-import threading
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
@@ -284,8 +283,6 @@ class DryRunTransport(Transport):
         self.sent: list[tuple[float, str, str, dict[str, Any]]] = []
         self._t = 0.0
         self._subs: dict[str, list[Callback]] = {}
-        self._lock = threading.Lock()
-        self._next_state = 0.0
 
     @property
     def where(self) -> str:
