@@ -176,7 +176,9 @@ def test_thesis_singularity_over_ros_matches_in_process(node, i: int) -> None:
     cfg = thesis.singularity_avoidance(quick=True)[i]
     ref = run_config(cfg)
     node("--pose", "thesis_start", "--quiet")
-    res = run_config(cfg, backend="ros", backend_options={"master_uri": os.environ["ROS_MASTER_URI"]})
+    # (the stale-state bound is raised here: this test is about the path, test_killing_... about staleness)
+    opts = {"master_uri": os.environ["ROS_MASTER_URI"], "stale_after": 0.5}
+    res = run_config(cfg, backend="ros", backend_options=opts)
     # Within 1 mm of the in-process run while the host keeps real time. Two slips of a loaded host are
     # measured and allowed for on top, each worth (tool speed) x (slip): a step that starts late (the
     # loop's reference advances by dt per step whatever the wall clock, so the robot runs ahead of it),
@@ -187,7 +189,21 @@ def test_thesis_singularity_over_ros_matches_in_process(node, i: int) -> None:
     assert late < 0.1, res.stats
     assert abs(res.max_position_error - ref.max_position_error) < 1e-3 + allowance, (late, res.stats)
     assert abs(res.min_w - ref.min_w) < 2e-3
-    assert {e.kind for e in res.events} - {"overrun"} == {e.kind for e in ref.events}
+    robot_kinds = {
+        "velocity_mode",
+        "rejected",
+        "saturated",
+        "timeout",
+        "limit_clip",
+        "stale_state",
+        "robot_stopped",
+    }
+    kinds, ref_kinds = {e.kind for e in res.events}, {e.kind for e in ref.events}
+    assert kinds & robot_kinds == ref_kinds & robot_kinds  # what the robot did: always the same
+    if late < 0.005 and res.stats["state_worst_age_s"] < 0.02:  # the host kept real time: all the same
+        assert kinds == ref_kinds, res.stats
+    else:  # a loaded host: the loop's own diagnostics may add task_infeasible / task_feasible pairs
+        assert kinds - ref_kinds <= {"task_infeasible", "task_feasible", "overrun"}, (kinds, res.stats)
     # the measured final tool position (the node's own state) is within 2 mm of the in-process one
     assert np.linalg.norm(res.T[-1, :3, 3] - ref.T[-1, :3, 3]) < 2e-3 + allowance
     assert res.stats["step_period_median_s"] == pytest.approx(0.01, abs=5e-4)

@@ -31,7 +31,8 @@ def open_robot(
 
     Options of ``ros``: ``master_uri`` (str or None: $ROS_MASTER_URI), ``dry_run`` (bool),
     ``on_message`` (``f(topic, type, fields)``, dry run), ``enable`` (bool), ``move_to_start`` (bool:
-    drive the arm to q0 first, else refuse to start away from it).
+    drive the arm to q0 first, else refuse to start away from it), ``stale_after`` (s, joint state older
+    than this stops the run; default :data:`baxter_redundancy.ros.baxter.STALE_AFTER`).
 
     Raises:
         ConfigError: an unknown backend.
@@ -52,6 +53,7 @@ def _ros(
     on_message: Callable[[str, str, dict[str, Any]], None] | None = None,
     enable: bool = False,
     move_to_start: bool = False,
+    stale_after: float | None = None,
 ) -> Iterator[Robot]:
     from baxter_redundancy.ros import BaxterROS, DryRunTransport, RospyTransport, SimNodeCore
 
@@ -59,7 +61,8 @@ def _ros(
         transport: Any = DryRunTransport(SimNodeCore(SimulatedBaxter({arm.name: q0})), on_message)
     else:
         transport = RospyTransport(master_uri)
-    with BaxterROS(transport, {arm.name: arm}, enable=enable, own_transport=True) as robot:
+    kw = {} if stale_after is None else {"stale_after": stale_after}
+    with BaxterROS(transport, {arm.name: arm}, enable=enable, own_transport=True, **kw) as robot:
         q = robot.joint_state(arm.name).position
         far = float(np.max(np.abs(q - q0)))
         if far > START_TOLERANCE:
