@@ -31,7 +31,7 @@ START_TOLERANCE = 0.01  # rad: a ROS run starts only with every joint this close
 _OPTIONS = {
     "kinematic": (),
     "mujoco": ("video", "viewer"),
-    "ros": ("master_uri", "dry_run", "on_message", "enable", "move_to_start"),
+    "ros": ("master_uri", "dry_run", "on_message", "enable", "move_to_start", "stale_after"),
 }
 
 
@@ -48,7 +48,8 @@ def open_robot(
     Options (a mapping; None values are left out): mujoco ``video`` (path of an MP4), ``viewer``
     (bool); ros ``master_uri`` (str or None: $ROS_MASTER_URI), ``dry_run`` (bool), ``on_message``
     (``f(topic, type, fields)``, dry run), ``enable`` (bool), ``move_to_start`` (bool: drive the arms
-    to q0 first, else refuse to start away from it). ``spheres``: obstacles ``(center in {B} (m),
+    to q0 first, else refuse to start away from it), ``stale_after`` (s: joint state older than this
+    stops the run; default :data:`baxter_redundancy.ros.baxter.STALE_AFTER`). ``spheres``: obstacles ``(center in {B} (m),
     radius (m))`` for the MuJoCo model (the other backends have no contacts).
 
     Raises:
@@ -100,6 +101,7 @@ def _ros(
     on_message: Callable[[str, str, dict[str, Any]], None] | None = None,
     enable: bool = False,
     move_to_start: bool = False,
+    stale_after: float | None = None,
 ) -> Iterator[Robot]:
     from baxter_redundancy.ros import BaxterROS, DryRunTransport, RospyTransport, SimNodeCore
 
@@ -107,7 +109,8 @@ def _ros(
         transport: Any = DryRunTransport(SimNodeCore(SimulatedBaxter(dict(q0))), on_message)
     else:
         transport = RospyTransport(master_uri)
-    with BaxterROS(transport, dict(arms), enable=enable, own_transport=True) as robot:
+    kw = {} if stale_after is None else {"stale_after": stale_after}
+    with BaxterROS(transport, dict(arms), enable=enable, own_transport=True, **kw) as robot:
         for name, qs in q0.items():
             q = robot.joint_state(name).position
             far = float(np.max(np.abs(q - qs)))

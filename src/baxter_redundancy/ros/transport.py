@@ -14,7 +14,6 @@ A transport moves messages as plain data (dicts, the form roslibpy uses; times a
 from __future__ import annotations
 
 import os
-import threading
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
@@ -117,7 +116,7 @@ class RospyTransport(Transport):
         self,
         master_uri: str | None = None,
         node_name: str = "baxter_redundancy",
-        connect_timeout: float = 3.0,
+        connect_timeout: float = 10.0,
     ) -> None:
         uri = _check_uri(master_uri or os.environ.get("ROS_MASTER_URI") or "http://localhost:11311")
         self.rospy = import_ros("rospy")
@@ -284,8 +283,6 @@ class DryRunTransport(Transport):
         self.sent: list[tuple[float, str, str, dict[str, Any]]] = []
         self._t = 0.0
         self._subs: dict[str, list[Callback]] = {}
-        self._lock = threading.Lock()
-        self._next_state = 0.0
 
     @property
     def where(self) -> str:
