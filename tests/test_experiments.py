@@ -22,6 +22,7 @@ from baxter_redundancy.experiments import (
     singularity_avoidance,
     validate,
 )
+from baxter_redundancy.experiments.reactive import reactive_configs
 from baxter_redundancy.experiments.runner import teach_from
 from baxter_redundancy.loop import Circle, run
 from baxter_redundancy.sim import SimulatedBaxter
@@ -165,13 +166,18 @@ def test_demo_writes_the_run_folder(tmp_path) -> None:
     names = [e["name"] for e in summary]
     assert names[:3] == ["singularity_k1_0", "singularity_k1_20", "singularity_k1_100"]
     assert any(n.startswith("obstacle_") for n in names)
+    reactive = {c["run"]["name"] for _, _, c in reactive_configs()}
     for e in summary:
         for key in ("name", "k1", "min_w", "max_path_error_m", "min_obstacle_distance_m", "events", "dir"):
             assert key in e
         assert (e["min_obstacle_distance_m"] is None) == e["name"].startswith("singularity")
         header = (out / e["dir"] / "timeseries.csv").read_text().splitlines()[0].split(",")
         assert {"t", "q1", "q7", "x", "y", "z", "w"} <= set(header)
-        assert e["max_path_error_m"] < 1e-3
+        if e["name"].startswith(("singularity", "obstacle_")):  # the thesis runs
+            assert e["max_path_error_m"] < 1e-3
+        else:  # the reactive scenes' runs (tests/test_reactive.py checks each method's promise)
+            assert e["name"] in reactive or e["name"].rsplit("_", 1)[0] in reactive
+    assert (out / "figures" / "reactive_crossing_clearance.png").stat().st_size > 10_000
     assert (out / "figures" / "singularity_w.png").stat().st_size > 10_000
     assert "singularity_k1_100" in res.output and "min w" in res.output
 
