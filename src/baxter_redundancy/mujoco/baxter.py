@@ -78,7 +78,18 @@ def _span(idx: NDArray[np.intp]) -> slice | NDArray[np.intp]:
 
 
 class _MjArm(ArmMode):
-    __slots__ = ("act", "dof", "feed", "feed_gain", "q_view", "qpos", "servo")
+    __slots__ = (
+        "act",
+        "act_view",
+        "ctrl_feed",
+        "ctrl_servo",
+        "dof",
+        "feed",
+        "feed_gain",
+        "q_view",
+        "qpos",
+        "servo",
+    )
 
     def __init__(self, arm: Arm, bm: BaxterModel, name: str) -> None:
         super().__init__(arm)
@@ -159,17 +170,26 @@ class MujocoBaxter(Robot):
             self.mj_data.act[s.act] = start[name]
             self._arms[name] = s
         mujoco.mj_forward(self.mj_model, self.mj_data)
+        d = self.mj_data
         for s in self._arms.values():
-            v = self.mj_data.qpos[s.qpos]
+            # live views into MjData (its array properties build a new wrapper on every access)
+            v = d.qpos[s.qpos]
             if isinstance(s.qpos, slice):
                 v.flags.writeable = False
                 s.q_view = v
+            s.act_view = d.act[s.act] if isinstance(s.act, slice) else None
+            s.ctrl_servo = d.ctrl[s.servo] if isinstance(s.servo, slice) else None
+            s.ctrl_feed = d.ctrl[s.feed] if isinstance(s.feed, slice) else None
         self._t = 0.0
         self._k = 0  # physics steps done
         self._next_dt = 0.01
         self._active: dict[tuple[int, int], tuple[Contact, list[int]]] = {}
         self.contacts: list[Contact] = []
-        self._mocap = [(mid, np.asarray(self._bm.spheres[k].velocity)) for k, mid in self._bm.mocap.items()]
+        self._mocap = [
+            (mid, np.asarray(self._bm.spheres[k].center), np.asarray(self._bm.spheres[k].velocity))
+            for k, mid in self._bm.mocap.items()
+        ]
+        self._last_dt, self._last_n = -1.0, 0
         self._video = None
         self._frame_every = 0
         if video is not None:
@@ -268,14 +288,24 @@ class MujocoBaxter(Robot):
         Raises:
             InputError: ``qdot`` not real numbers, or an invalid ``horizon``.
         """
-        s = self._get(arm)
+        s = self._arms.get(arm)
+        if s is None:
+            s = self._get(arm)  # raises
         v = qdot if type(qdot) is np.ndarray and qdot.dtype == np.float64 else as_real(qdot, "qdot")
-        if horizon is not None:
-            h = _seconds(horizon, "horizon")
-        else:
+        if horizon is None:
             h = self._horizon if self._horizon is not None else self._next_dt
-        q = self.mj_data.qpos[s.qpos]
-        ok = self._mode.command(s, arm, q, v, float(h), self._t)
+        else:
+            h = _seconds(horizon, "horizon")  # a float > 0 takes its fast path
+        if s.q_view is not None and s.act_view is not None and s.ctrl_servo is not None:  # the fast path
+            q = s.q_view
+            ok = self._mode.command(s, arm, q, v, h, self._t)
+            if not ok:
+                s.act_view[:] = q  # hold where it is
+            s.ctrl_servo[:] = s.qdot
+            if s.ctrl_feed is not None:
+                np.multiply(s.qdot, s.feed_gain, out=s.ctrl_feed)
+            return ok
+        ok = self._mode.command(s, arm, self.mj_data.qpos[s.qpos], v, h, self._t)
         self._apply(s, hold=not ok)
         return ok
 
@@ -295,35 +325,38 @@ class MujocoBaxter(Robot):
             InputError: ``dt`` not a finite number of seconds > 0, not below the timeout, or not a
                 whole number of physics steps.
         """
-        dt = _seconds(dt, "dt")
-        if dt >= self._mode.timeout:
-            raise InputError(
-                f"dt = {dt} s is not below the {self._mode.timeout} s command timeout: every step would time out"
-            )
-        n = round(dt / self._ts)
-        if n < 1 or abs(n * self._ts - dt) > 1e-9 * max(1.0, dt):
-            raise InputError(f"dt = {dt} s is not a whole number of {self._ts} s physics steps")
+        if dt != self._last_dt or type(dt) is not float:
+            dt = _seconds(dt, "dt")
+            if dt >= self._mode.timeout:
+                raise InputError(
+                    f"dt = {dt} s is not below the {self._mode.timeout} s command timeout: "
+                    "every step would time out"
+                )
+            n = round(dt / self._ts)
+            if n < 1 or abs(n * self._ts - dt) > 1e-9 * max(1.0, dt):
+                raise InputError(f"dt = {dt} s is not a whole number of {self._ts} s physics steps")
+            self._last_dt, self._last_n = dt, n
+        n = self._last_n
         self._next_dt = dt
         m, d = self.mj_model, self.mj_data
         t_next = self._t + dt
         expiring = []
         for name, s in self._arms.items():
-            if s.velocity_mode:
-                t_out = self._mode.expiry(s, t_next)
-                if t_out is not None:
-                    expiring.append((t_out, name, s))
+            if s.velocity_mode and s.last_command + self._mode.timeout < t_next - 1e-12:
+                expiring.append((s.last_command + self._mode.timeout, name, s))
+        ts = self._ts
         for i in range(n):
-            t = self._t + i * self._ts
+            t = self._t + i * ts
             for t_out, name, s in expiring:
                 if s.velocity_mode and t_out <= t + 1e-12:
                     self._mode.time_out(s, name, t_out)
                     self._apply(s, hold=True)
-            for mid, v in self._mocap:
-                d.mocap_pos[mid] += v * self._ts
+            if self._mocap:
+                self._move_obstacles(t + ts)
             mujoco.mj_step(m, d)
             self._k += 1
             if d.ncon or self._active:
-                self._contacts(t + self._ts)
+                self._contacts(t + ts)
             if self._video is not None and self._k % self._frame_every == 0:
                 self._video.frame(m, d)
         for t_out, name, s in expiring:  # a timeout at the very end of the step
@@ -331,9 +364,14 @@ class MujocoBaxter(Robot):
                 self._mode.time_out(s, name, t_out)
                 self._apply(s, hold=True)
         self._t = t_next
-        if self._viewer is not None:
-            if self._viewer.is_running():
-                self._viewer.sync()
+        if self._viewer is not None and self._viewer.is_running():
+            self._viewer.sync()
+
+    def _move_obstacles(self, t: float) -> None:
+        """Place the moving obstacles (mocap bodies) at time ``t`` (s)."""
+        d = self.mj_data
+        for mid, p0, v in self._mocap:
+            d.mocap_pos[mid] = p0 + v * t
 
     def _contacts(self, t: float) -> None:
         d, owner = self.mj_data, self._bm.geom_owner
