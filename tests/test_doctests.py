@@ -18,6 +18,8 @@ MODULES = [
     "baxter_redundancy.geometry.body",
     "baxter_redundancy.geometry.distance",
     "baxter_redundancy.geometry.proximity",
+    "baxter_redundancy.sim.velocity_mode",
+    "baxter_redundancy.mujoco.baxter",
 ]
 
 

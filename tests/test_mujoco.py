@@ -102,13 +102,60 @@ def test_only_adjacent_overlapping_links_are_excluded(bm) -> None:
     assert all(j - i <= 3 for i, j in pairs)
     assert (1, 3) not in pairs and (3, 5) not in pairs  # adjacent but never overlapping
     assert (4, 7) in pairs  # forearm and hand overlap when w1 bends (neutral pose)
-    assert len(bm.excluded) == 2 * len(pairs)
+    # the arm pairs, and each shoulder link with the torso it is mounted on: nothing else
+    assert sorted(bm.excluded) == sorted(
+        [(f"{s}_{i}", f"{s}_{j}") for s in ("left", "right") for i, j in pairs]
+        + [("body_torso", "left_1"), ("body_torso", "right_1")]
+    )
     assert bm.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT  # MuJoCo's own filter off
     assert bm.model.nexclude == len(bm.excluded)
     # at the neutral pose nothing touches (no self-contact from the capsule radii)
     robot = MujocoBaxter()
     robot.step(0.01)
     assert robot.contacts == []
+
+
+def test_scene_obstacles_and_body_are_in_the_model() -> None:
+    from baxter_redundancy.geometry import BODY_NAMES, Box, Capsule, Obstacle, Scene, Sphere
+
+    box = Box([0.7, 0.3, -0.2], [0.1, 0.08, 0.05], rpy=(0.0, 0.0, 0.5))
+    scene = Scene(
+        [
+            Obstacle("box", box),
+            Obstacle("bar", Capsule([0.6, -0.4, 0.3], [0.6, -0.4, 0.6], 0.04), velocity=[0.0, 0.05, 0.0]),
+            Obstacle(
+                "ball", Sphere([0.5, 0.9, 0.5], 0.05), waypoints=[[0, 0.5, 0.9, 0.5], [2, 0.5, 1.1, 0.5]]
+            ),
+        ]
+    )
+    robot = MujocoBaxter(scene=scene)
+    m, d = robot.mj_model, robot.mj_data
+    names = [m.geom(i).name for i in range(m.ngeom)]
+    assert {f"body_{n}" for n in BODY_NAMES} <= set(names)
+    g = m.geom("obstacle_0")
+    assert g.type == mujoco.mjtGeom.mjGEOM_BOX and np.allclose(g.size, box.half_extents)
+    assert np.allclose(d.geom_xmat[g.id].reshape(3, 3), box.rotation, atol=1e-12)
+    assert np.allclose(d.geom_xpos[g.id], box.center)
+    for _ in range(100):
+        robot.step(0.01)
+    mujoco.mj_forward(m, d)
+    assert np.allclose(d.geom_xpos[m.geom("obstacle_1").id], [0.6, -0.4 + 0.05 * 1.0, 0.45], atol=1e-9)
+    assert np.allclose(d.geom_xpos[m.geom("obstacle_2").id], [0.5, 1.0, 0.5], atol=1e-9)  # half-way
+    assert [o.name for o in robot.obstacles] == ["box", "bar", "ball"]
+    with pytest.raises(InputError, match="given twice"):
+        MujocoBaxter(
+            spheres=[((0.5, 0.9, 0.5), 0.05)], scene=Scene([Obstacle("sphere 0", Sphere([0, 2, 0], 0.1))])
+        )
+
+
+def test_arm_lowered_onto_the_torso_reports_a_body_contact() -> None:
+    robot = MujocoBaxter()
+    for _ in range(300):  # s1 down from the neutral pose: the hand comes onto the torso
+        robot.command_velocity("left", np.array([0.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        robot.step(0.01)
+    ev = [e for e in robot.events if e.kind == "contact"]
+    assert ev and ev[0].arm == "left" and "torso" in ev[0].detail
+    assert any(c.b == ("body", "torso") or c.a == ("body", "torso") for c in robot.contacts)
 
 
 # ---- velocity mode under physics ------------------------------------------------------
@@ -283,9 +330,18 @@ def test_both_backends_apply_the_same_velocity_mode_rules() -> None:
         for _ in range(30):  # then the timeout
             robot.step(0.01)
         # the angle a rejected command would reach is the measured one: equal to 5 digits
-        logs.append([(e.kind, round(e.t, 9), e.joint, e.detail[:40]) for e in robot.events if e.arm == "left"])
+        logs.append(
+            [(e.kind, round(e.t, 9), e.joint, e.detail[:40]) for e in robot.events if e.arm == "left"]
+        )
     assert logs[0] == logs[1]
-    assert [k for k, *_ in logs[0]] == ["velocity_mode", "saturated", "rejected", "rejected", "rejected", "timeout"]
+    assert [k for k, *_ in logs[0]] == [
+        "velocity_mode",
+        "saturated",
+        "rejected",
+        "rejected",
+        "rejected",
+        "timeout",
+    ]
 
 
 def test_cli_track_and_demo_on_mujoco(tmp_path: Path) -> None:

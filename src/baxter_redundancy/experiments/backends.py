@@ -22,6 +22,7 @@ def make_robot(
     q0: Mapping[str, NDArray[np.float64]],
     *,
     spheres: Sequence[tuple[Sequence[float], float]] = (),
+    scene: Any = None,
     video: str | Path | None = None,
     viewer: bool = False,
 ) -> Robot:
@@ -33,6 +34,7 @@ def make_robot(
         q0: start angles per arm (rad).
         spheres: obstacles ``(center in {B} (m), radius (m))`` (the MuJoCo backend puts them in
             its model; the kinematic one has no contacts).
+        scene: a :class:`~baxter_redundancy.geometry.Scene` of obstacles (mujoco: in its model).
         video: an MP4 to record (mujoco only). viewer: open the live viewer (mujoco only).
 
     Raises:

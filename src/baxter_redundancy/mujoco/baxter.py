@@ -120,6 +120,9 @@ class MujocoBaxter(Robot):
         arms: the Arm models (default: both of Baxter's, hand tool); names ``"left"``/``"right"``.
         spheres: sphere obstacles in {B} (:class:`~baxter_redundancy.mujoco.model.Sphere` or
             ``(center, radius[, velocity])``); a moving one follows its velocity (a mocap body).
+        scene: a :class:`~baxter_redundancy.geometry.Scene` (spheres, capsules, boxes; fixed or
+            moving: velocity or waypoints, mocap bodies placed at every physics step).
+        body: Baxter's body shapes (torso, upper torso, head, pedestal) in the model.
         servo: the actuator gains (:class:`~baxter_redundancy.mujoco.model.Servo`).
         timestep: the physics step (s); every :meth:`step` must be a whole number of them.
         horizon: the look-ahead (s) of the limit check (None: the last step's dt, 0.01 s at first).
@@ -141,6 +144,8 @@ class MujocoBaxter(Robot):
         arms: Mapping[str, Arm] | None = None,
         spheres: Sequence[Sphere | tuple] = (),
         *,
+        scene: Any = None,
+        body: bool = True,
         servo: Servo | None = None,
         timestep: float = TIMESTEP,
         horizon: float | None = None,
@@ -155,7 +160,7 @@ class MujocoBaxter(Robot):
         if unknown:
             raise InputError(f"unknown arm(s) {sorted(unknown)}; expected {sorted(models)}")
         start = {n: a.check(q0[n] if n in q0 else a.pose("neutral")) for n, a in models.items()}
-        self._bm = build_model(models, spheres, servo, timestep)
+        self._bm = build_model(models, spheres, servo, timestep, scene=scene, body=body)
         self.mj_model = self._bm.model
         self.mj_data = mujoco.MjData(self.mj_model)
         self._ts = float(self.mj_model.opt.timestep)
@@ -169,6 +174,8 @@ class MujocoBaxter(Robot):
             self.mj_data.qpos[s.qpos] = start[name]
             self.mj_data.act[s.act] = start[name]
             self._arms[name] = s
+        self._mocap = [(mid, self._bm.obstacles[k]) for k, mid in self._bm.mocap.items()]
+        self._move_obstacles(0.0)
         mujoco.mj_forward(self.mj_model, self.mj_data)
         d = self.mj_data
         for s in self._arms.values():
@@ -185,10 +192,6 @@ class MujocoBaxter(Robot):
         self._next_dt = 0.01
         self._active: dict[tuple[int, int], tuple[Contact, list[int]]] = {}
         self.contacts: list[Contact] = []
-        self._mocap = [
-            (mid, np.asarray(self._bm.spheres[k].center), np.asarray(self._bm.spheres[k].velocity))
-            for k, mid in self._bm.mocap.items()
-        ]
         self._last_dt, self._last_n = -1.0, 0
         self._video = None
         self._frame_every = 0
@@ -238,9 +241,9 @@ class MujocoBaxter(Robot):
         return self._ts
 
     @property
-    def spheres(self) -> tuple[Sphere, ...]:
-        """The obstacles (their start positions)."""
-        return self._bm.spheres
+    def obstacles(self) -> tuple[Any, ...]:
+        """The obstacles of the model (geometry Obstacles: the spheres first, then the scene's)."""
+        return self._bm.obstacles
 
     def _get(self, arm: str) -> _MjArm:
         try:
@@ -370,8 +373,8 @@ class MujocoBaxter(Robot):
     def _move_obstacles(self, t: float) -> None:
         """Place the moving obstacles (mocap bodies) at time ``t`` (s)."""
         d = self.mj_data
-        for mid, p0, v in self._mocap:
-            d.mocap_pos[mid] = p0 + v * t
+        for mid, ob in self._mocap:
+            d.mocap_pos[mid] = ob.shape.center + ob.motion(t)[0]
 
     def _contacts(self, t: float) -> None:
         d, owner = self.mj_data, self._bm.geom_owner

@@ -20,7 +20,13 @@ fixed frame {0} at ``T_body_base``. The tool frame is the site ``<side>_tool``.
   union differs from the one capsule by less than 1 cm at the w1 end).
 * Contacts: every pair of geoms of different bodies collides (MuJoCo's parent filter is off),
   except the adjacent links that overlap (:func:`excluded_pairs`).
-* Obstacles: spheres in {B}; a moving one is a mocap body.
+* Baxter's body (torso, upper torso, head, pedestal): the shapes of
+  :func:`baxter_redundancy.geometry.body_obstacles` (URDF head spheres, inertia-equivalent boxes),
+  fixed geoms; the shoulder link, mounted on the torso, does not collide with the body shapes it
+  overlaps (found by MuJoCo's own collision test over the s0 range).
+* Obstacles: the spheres, capsules and boxes of a :class:`~baxter_redundancy.geometry.Scene` (and
+  plain spheres) in {B}; a moving one (velocity or waypoints) is a mocap body placed at every
+  physics step.
 * Actuators (see :class:`Servo`): per joint an integrated-velocity position servo
   (``intvelocity``: the activation integrates the commanded velocity, the force is
   ``kp (act - q)``) plus a velocity servo ``kv (v_ff - qdot)`` with the commanded velocity as
@@ -33,7 +39,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
@@ -125,8 +131,10 @@ class BaxterModel(NamedTuple):
         bodies: per arm, the ids of the bodies {1}..{7}.
         geom_owner: geom id -> ``(owner, part)``: (``"left"``, ``"forearm"``), (``"obstacle"``,
             ``"sphere 0"``), (``"body"``, ``"torso"``).
-        mocap: per moving obstacle index, its mocap id.
-        spheres: the obstacles.
+        mocap: per moving obstacle index (into ``obstacles``), its mocap id.
+        spheres: the plain sphere obstacles given.
+        obstacles: every obstacle in the model (the spheres first, then the scene's), as
+            :class:`~baxter_redundancy.geometry.Obstacle`.
         damping: the joint damping (N m s/rad), (7,).
         excluded: the excluded body-name pairs.
     """
@@ -142,6 +150,7 @@ class BaxterModel(NamedTuple):
     geom_owner: dict[int, tuple[str, str]]
     mocap: dict[int, int]
     spheres: tuple[Sphere, ...]
+    obstacles: tuple[Any, ...]
     damping: NDArray[np.float64]
     excluded: tuple[tuple[str, str], ...]
 
@@ -280,6 +289,9 @@ def build_model(
     spheres: Sequence[Sphere | tuple] = (),
     servo: Servo | None = None,
     timestep: float = TIMESTEP,
+    *,
+    scene: Any = None,
+    body: bool = True,
 ) -> BaxterModel:
     """Build and compile Baxter's MuJoCo model.
 
@@ -289,9 +301,13 @@ def build_model(
         spheres: sphere obstacles in {B}: :class:`Sphere` or ``(center, radius[, velocity])``.
         servo: the actuator gains (default :class:`Servo`).
         timestep: the physics step (s).
+        scene: a :class:`~baxter_redundancy.geometry.Scene` of obstacles (spheres, capsules, boxes;
+            fixed or moving), or None.
+        body: put Baxter's body shapes (torso, upper torso, head, pedestal) in the model.
 
     Raises:
-        InputError: an arm name that is not a side of Baxter, a bad sphere or timestep.
+        InputError: an arm name that is not a side of Baxter, a bad sphere, timestep or scene, or
+            two obstacles of one name.
     """
     models = dict(arms) if arms is not None else {s: _baxter.arm(s) for s in _baxter.SIDES}
     for name in models:
@@ -300,7 +316,8 @@ def build_model(
     servo = servo or Servo()
     if isinstance(timestep, bool) or not isinstance(timestep, int | float) or not (0 < timestep <= 0.01):
         raise InputError(f"timestep must be a number in (0, 0.01] s, got {timestep!r}")
-    obstacles = _check_spheres(spheres)
+    spheres_ok = _check_spheres(spheres)
+    obstacles = _obstacles(spheres_ok, scene)
 
     spec = mujoco.MjSpec()
     spec.modelname = "baxter"
@@ -361,19 +378,22 @@ def build_model(
         e.bodyname1, e.bodyname2 = b1, b2
 
     moving: list[int] = []
-    for k, sp in enumerate(obstacles):
-        is_moving = any(v != 0.0 for v in sp.velocity)
-        holder = spec.worldbody.add_body(name=f"obstacle_{k}", mocap=True) if is_moving else spec.worldbody
-        g = holder.add_geom(name=f"sphere_{k}")
-        g.type = mujoco.mjtGeom.mjGEOM_SPHERE
-        g.size = [sp.radius, 0.0, 0.0]
-        if is_moving:
-            holder.pos = sp.center
+    for k, ob in enumerate(obstacles):
+        _add_obstacle(spec, k, ob)
+        if ob.moving:
             moving.append(k)
-        else:
-            g.pos = sp.center
-        g.rgba = [0.08, 0.08, 0.08, 1.0]
-        g.group = _GROUP_OBSTACLE
+    body_names: list[str] = []
+    if body:
+        from baxter_redundancy.geometry.body import body_obstacles
+
+        for ob in body_obstacles():  # one static body each, so that an exclusion names one shape
+            holder = spec.worldbody.add_body(name=f"body_{ob.name}")
+            g = _shape_geom(holder, f"body_{ob.name}", ob.shape, None)
+            g.rgba = [0.45, 0.45, 0.48, 1.0]
+            g.group = _GROUP_BODY
+            body_names.append(ob.name)
+        lowest = min(_lowest(ob.shape) for ob in body_obstacles())
+        spec.geom("floor").pos = [0.0, 0.0, lowest]  # the pedestal stands on it
 
     # actuators: compiled once to read each joint's inertia, then the gains set
     for arm in models.values():
@@ -390,6 +410,12 @@ def build_model(
                 a.trntype = mujoco.mjtTrn.mjTRN_JOINT
                 a.set_to_velocity(kv=1.0)
     model = spec.compile()
+    if body_names:
+        for side, name in _mounted_overlaps(model, models, body_names):
+            e = spec.add_exclude()
+            e.bodyname1, e.bodyname2 = f"body_{name}", f"{side}_1"
+            excluded.append((f"body_{name}", f"{side}_1"))
+        model = spec.compile()
     data = mujoco.MjData(model)
     ids = {s: np.array([model.joint(jn).id for jn in arm.joint_names]) for s, arm in models.items()}
     qpos = {s: model.jnt_qposadr[i].astype(np.intp) for s, i in ids.items()}
@@ -424,8 +450,8 @@ def build_model(
     owner: dict[int, tuple[str, str]] = {}
     for gid in range(model.ngeom):
         nm = model.geom(gid).name
-        if nm.startswith("sphere_"):
-            owner[gid] = ("obstacle", f"sphere {nm.removeprefix('sphere_')}")
+        if nm.startswith("obstacle_"):
+            owner[gid] = ("obstacle", obstacles[int(nm.removeprefix("obstacle_"))].name)
         elif nm.startswith("body_"):
             owner[gid] = ("body", nm.removeprefix("body_"))
         else:
@@ -444,10 +470,107 @@ def build_model(
         bodies={s: np.array([model.body(f"{s}_{i}").id for i in range(1, 8)], dtype=np.intp) for s in models},
         geom_owner=owner,
         mocap=mocap,
-        spheres=obstacles,
+        spheres=spheres_ok,
+        obstacles=obstacles,
         damping=np.asarray(_data.JOINT_DAMPING, dtype=np.float64).copy(),
         excluded=tuple(excluded),
     )
+
+
+def _obstacles(spheres: tuple[Sphere, ...], scene: Any) -> tuple[Any, ...]:
+    """The spheres and the scene's obstacles as geometry Obstacles (names unique)."""
+    from baxter_redundancy.geometry.scene import Obstacle, Scene
+    from baxter_redundancy.geometry.shapes import Sphere as GSphere
+
+    out = [
+        Obstacle(
+            f"sphere {k}", GSphere(sp.center, sp.radius), velocity=sp.velocity if any(sp.velocity) else None
+        )
+        for k, sp in enumerate(spheres)
+    ]
+    if scene is not None:
+        if not isinstance(scene, Scene):
+            raise InputError(f"scene must be a baxter_redundancy.geometry.Scene, got {type(scene).__name__}")
+        out += list(scene)
+    names = [o.name for o in out]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise InputError(f"obstacle name(s) {dup} given twice (the spheres are named 'sphere <k>')")
+    return tuple(out)
+
+
+def _lowest(shape: Any) -> float:
+    """The lowest z (m) of a shape in {B}."""
+    if hasattr(shape, "half_extents"):
+        return float(shape.center[2] - np.abs(shape.rotation).dot(shape.half_extents)[2])
+    if hasattr(shape, "a"):
+        return float(min(shape.a[2], shape.b[2]) - shape.radius)
+    return float(shape.center[2] - shape.radius)
+
+
+def _shape_geom(holder: Any, name: str, shape: Any, origin: NDArray[np.float64] | None) -> Any:
+    """A geom of a geometry Sphere, Capsule or Box in ``holder``; ``origin``: the holder's position
+    in {B} (a mocap body), None for a static holder at the origin."""
+    o = np.zeros(3) if origin is None else origin
+    g = holder.add_geom(name=name)
+    if hasattr(shape, "half_extents"):
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.size = np.asarray(shape.half_extents, dtype=np.float64)
+        g.pos = np.asarray(shape.center) - o
+        g.quat = _quat(shape.rotation)
+    elif hasattr(shape, "a"):
+        a, b = np.asarray(shape.a) - o, np.asarray(shape.b) - o
+        if np.linalg.norm(b - a) < 1e-9:  # a == b: a ball
+            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            g.size = [shape.radius, 0.0, 0.0]
+            g.pos = a
+        else:
+            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+            g.fromto = [*a, *b]
+            g.size = [shape.radius, 0.0, 0.0]
+    else:
+        g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+        g.size = [shape.radius, 0.0, 0.0]
+        g.pos = np.asarray(shape.center) - o
+    return g
+
+
+def _add_obstacle(spec: mujoco.MjSpec, k: int, ob: Any) -> None:
+    """Obstacle ``k``: a static geom, or a mocap body at the shape's reference point (it moves)."""
+    if ob.moving:
+        holder = spec.worldbody.add_body(name=f"obstacle_{k}", mocap=True)
+        origin = np.asarray(ob.shape.center, dtype=np.float64)
+        holder.pos = origin
+        g = _shape_geom(holder, f"obstacle_{k}", ob.shape, origin)
+    else:
+        g = _shape_geom(spec.worldbody, f"obstacle_{k}", ob.shape, None)
+    g.rgba = [0.08, 0.08, 0.08, 1.0]
+    g.group = _GROUP_OBSTACLE
+
+
+def _mounted_overlaps(
+    model: mujoco.MjModel, arms: Mapping[str, Arm], body_names: list[str]
+) -> list[tuple[str, str]]:
+    """(side, body shape) pairs where the shoulder link (body 1, mounted on the torso) touches a body
+    shape at some s0 within its range (MuJoCo's collision test; 181 angles, the rest at neutral)."""
+    data = mujoco.MjData(model)
+    shape_of = {model.body(f"body_{n}").id: n for n in body_names}
+    out: set[tuple[str, str]] = set()
+    for side, arm in arms.items():
+        b1 = model.body(f"{side}_1").id
+        adr = model.jnt_qposadr[model.joint(arm.joint_names[0]).id]
+        q = np.clip(arm.pose("neutral"), arm.lower, arm.upper)
+        for s0 in np.linspace(arm.lower[0], arm.upper[0], 181):
+            data.qpos[adr : adr + arm.n] = q
+            data.qpos[adr] = s0
+            mujoco.mj_forward(model, data)
+            for c in data.contact[: data.ncon]:
+                bodies = {int(model.geom_bodyid[c.geom1]), int(model.geom_bodyid[c.geom2])}
+                if b1 in bodies:
+                    other = (bodies - {b1}).pop() if len(bodies) > 1 else b1
+                    if other in shape_of:
+                        out.add((side, shape_of[other]))
+    return sorted(out)
 
 
 def _scenery(spec: mujoco.MjSpec) -> None:
@@ -461,7 +584,7 @@ def _scenery(spec: mujoco.MjSpec) -> None:
     floor.contype = 0
     floor.conaffinity = 0
     cam = spec.worldbody.add_camera(name="front")
-    eye, target = np.array([2.2, 1.0, 0.6]), np.array([0.3, 0.05, 0.15])
+    eye, target = np.array([2.4, 1.3, 1.0]), np.array([0.3, 0.0, -0.05])
     cam.pos = eye
     z = (eye - target) / np.linalg.norm(eye - target)
     x = np.cross([0.0, 0.0, 1.0], z)

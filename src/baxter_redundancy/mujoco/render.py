@@ -128,6 +128,7 @@ class _Renderer:
         self.cam.type = mujoco.mjtCamera.mjCAMERA_FIXED
         self.cam.fixedcamid = model.camera(camera).id
         self.option = mujoco.MjvOption()
+        self.option.geomgroup[:] = 1  # every group: arms 1, obstacles 2, body 3
         self.pert = mujoco.MjvPerturb()
         self.rect = mujoco.MjrRect(0, 0, width, height)
         self.buf = np.empty((height, width, 3), dtype=np.uint8)

@@ -16,7 +16,7 @@ Example:
     >>> arm = br.baxter.left_arm()
     >>> c = check_command(arm.pose("neutral"), np.full(7, 3.0), 0.01, arm.lower, arm.upper,
     ...                   arm.velocity_limits, arm.joint_names)
-    >>> c.accepted, c.command[0], c.saturated
+    >>> c.accepted, float(c.command[0]), c.saturated
     (True, 2.0, 0)
 """
 
