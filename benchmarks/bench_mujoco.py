@@ -101,11 +101,13 @@ def real_time_factor(seconds: float) -> None:
     q0 = {s: a.pose("thesis_start") if s == "left" else a.pose("neutral") for s, a in arms.items()}
     robot = MujocoBaxter(q0)
     ctl = {s: Controller(a, Manipulability(), k1=5.0, dt=dt) for s, a in arms.items()}
-    traj = {s: Line.along(a, q0[s], "z", "body", speed=0.02, duration=seconds) for s, a in arms.items()}
+    # the left hand up, the right hand down (from neutral, upward runs into its workspace limit)
+    axis = {"left": "z", "right": "-z"}
+    traj = {s: Line.along(a, q0[s], axis[s], "body", speed=0.02, duration=seconds) for s, a in arms.items()}
     steps = round(seconds / dt)
     refs = {s: traj[s].sample(np.arange(steps + 1) * dt).packed() for s in arms}
     out = {s: np.empty(7 + B.N_DIAG) for s in arms}
-    err = 0.0
+    err = np.zeros(steps)
     t0 = time.perf_counter()
     for k in range(steps):
         for s in arms:
@@ -114,13 +116,13 @@ def real_time_factor(seconds: float) -> None:
             c.step_into(q, refs[s][k], out[s])
             robot.command_velocity(s, out[s][:7], dt)
         robot.step(dt)
+        err[k] = max(out["left"][7 + B.EP], out["right"][7 + B.EP])
     wall = time.perf_counter() - t0
-    for s, a in arms.items():
-        err = max(err, float(np.linalg.norm(a.fk(robot.positions(s))[:3, 3] - refs[s][steps][:3])))
+    err = float(err.max())
     print(f"\n## Real-time factor: both arms, control at 1 kHz, {seconds:g} s of robot time\n")
     print(
         f"wall {wall:.2f} s for {seconds:g} s: {seconds / wall:.1f}x real time "
-        f"({wall / steps * 1e6:.1f} us per 1 ms step); final tool error {err * 1e3:.2f} mm; "
+        f"({wall / steps * 1e6:.1f} us per 1 ms step); max path error {err * 1e3:.2f} mm; "
         f"events {len(robot.events)}"
     )
 
