@@ -42,6 +42,7 @@ def open_robot(
     options: Mapping[str, Any] | None = None,
     *,
     spheres: Sequence[tuple[Sequence[float], float]] = (),
+    scene: Any = None,
 ) -> AbstractContextManager[Robot]:
     """A context manager giving the robot of ``backend`` with ``arms`` (name -> model) at ``q0`` (rad).
 
@@ -50,7 +51,8 @@ def open_robot(
     (``f(topic, type, fields)``, dry run), ``enable`` (bool), ``move_to_start`` (bool: drive the arms
     to q0 first, else refuse to start away from it), ``stale_after`` (s: joint state older than this
     stops the run; default :data:`baxter_redundancy.ros.baxter.STALE_AFTER`). ``spheres``: obstacles ``(center in {B} (m),
-    radius (m))`` for the MuJoCo model (the other backends have no contacts).
+    radius (m))`` and ``scene`` (a :class:`~baxter_redundancy.geometry.Scene`, moving obstacles as mocap
+    bodies) for the MuJoCo model (the other backends have no contacts).
 
     Raises:
         ConfigError: an unknown backend, or an option the backend does not take (e.g. a video of
@@ -70,7 +72,7 @@ def open_robot(
     if backend == "kinematic":
         return nullcontext(SimulatedBaxter(dict(q0)))
     if backend == "mujoco":
-        return _mujoco(q0, spheres, **opts)
+        return _mujoco(q0, spheres, scene, **opts)
     return _ros(arms, q0, **opts)
 
 
@@ -78,13 +80,14 @@ def open_robot(
 def _mujoco(
     q0: Mapping[str, NDArray[np.float64]],
     spheres: Sequence[tuple[Sequence[float], float]],
+    scene: Any = None,
     video: str | Path | None = None,
     viewer: bool = False,
 ) -> Iterator[Robot]:
     from baxter_redundancy.mujoco import MujocoBaxter
 
     robot = MujocoBaxter(
-        dict(q0), spheres=[(tuple(c), float(r)) for c, r in spheres], video=video, viewer=viewer
+        dict(q0), spheres=[(tuple(c), float(r)) for c, r in spheres], scene=scene, video=video, viewer=viewer
     )
     try:
         yield robot

@@ -232,7 +232,12 @@ def run_config(
     path = None if stream_to is None else Path(stream_to) / TIMESERIES
     with (
         open_robot(
-            backend, {r["arm"]: arm}, {r["arm"]: q0}, backend_options, spheres=obstacle_spheres(cfg)
+            backend,
+            {r["arm"]: arm},
+            {r["arm"]: q0},
+            backend_options,
+            spheres=obstacle_spheres(cfg),
+            scene=scene_or_none(cfg),
         ) as robot,
         TimeseriesWriter(path) if path is not None else nullcontext() as sink,
     ):
@@ -353,7 +358,7 @@ def run_experiment(
     ]
     with open_robot(
         backend, {r["arm"]: first, side2: second}, {r["arm"]: q1, side2: q2}, backend_options,
-        spheres=obstacle_spheres(cfg),
+        spheres=obstacle_spheres(cfg), scene=scene_or_none(cfg),
     ) as robot:  # fmt: skip
         out = run_arms(
             robot,
@@ -394,19 +399,22 @@ def arm_distance(
     return out
 
 
-def obstacle_spheres(cfg: dict[str, Any]) -> list[tuple[list[float], float]]:
-    """The fixed spheres of a validated config as ``[(center in {B} (m), radius (m))]`` (the MuJoCo model's)."""
+def scene_or_none(cfg: dict[str, Any]) -> Any:
+    """The ``[[obstacle]]`` scene of a validated config (the MuJoCo model's obstacles), or None."""
     ob = cfg.get("obstacle")
-    if ob is None:
-        return []
-    if isinstance(ob, list):
-        from baxter_redundancy.geometry import Scene, Sphere
+    if not isinstance(ob, list):
+        return None
+    from baxter_redundancy.geometry import Scene
 
-        return [
-            (o.shape.center.tolist(), float(o.shape.radius))
-            for o in Scene.from_mappings(ob)
-            if isinstance(o.shape, Sphere) and not o.moving
-        ]
+    return Scene.from_mappings(ob)
+
+
+def obstacle_spheres(cfg: dict[str, Any]) -> list[tuple[list[float], float]]:
+    """The thesis's ``[obstacle]`` sphere of a validated config as ``[(center in {B} (m), radius (m))]``
+    (the MuJoCo model's; ``[[obstacle]]`` scenes go in whole: :func:`scene_or_none`)."""
+    ob = cfg.get("obstacle")
+    if ob is None or isinstance(ob, list):
+        return []
     c = np.asarray(ob["center"], dtype=np.float64)
     if ob["frame"] == "base":
         from baxter_redundancy.kinematics.transforms import to_body
