@@ -114,7 +114,11 @@ def test_w_independent_of_theta1_and_theta7(side: str, q: np.ndarray, t1: float,
     close_w(br.manipulability(arm.jacobian(q2)), br.manipulability(J), J)
     close_w(arm.manipulability(q2), arm.manipulability(q), J)
     xi = arm.manipulability_gradient(q)
-    assert abs(xi[0]) < 1e-13 and abs(xi[6]) < 1e-13
+    # zero to rounding, which grows with the condition of J near a singularity (the gradient's
+    # triangular solves): e.g. 1.2e-12 at sigma_min 4.4e-5 with |xi| 0.13
+    s = np.linalg.svd(J, compute_uv=False)
+    tol = 1e-13 + 16 * np.finfo(float).eps * (s[0] / s[-1]) * float(np.abs(xi).max())
+    assert abs(xi[0]) < tol and abs(xi[6]) < tol
 
 
 @prop

@@ -155,7 +155,7 @@ def test_pose_tasks_watch_the_orientation_too() -> None:
 def test_every_thesis_run_is_ok_with_the_defaults(tmp_path) -> None:
     from baxter_redundancy.experiments.demo import run_demo
 
-    entries = run_demo(tmp_path / "demo", quick=True, figures=False)
+    entries = run_demo(tmp_path / "demo", quick=True, figures=False, reactive_runs=False)
     assert len(entries) == 7 and all(e["ok"] is True and e["reason"] is None for e in entries)
 
 
