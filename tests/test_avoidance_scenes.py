@@ -104,7 +104,7 @@ def test_score_measures_penetration_path_error_and_limits(
     sc = A.score(ARM, s, run)
     assert sc.penetration and not sc.success  # the uncontrolled arm hits, by construction
     assert sc.min_clearance <= -A.MIN_DEPTH
-    per = np.min([_pair_distances(run.q, c, float(R)).min() for c, R in zip(s.centers, s.radii)])
+    per = np.min([_pair_distances(run.q, c, float(R)).min() for c, R in zip(s.centers, s.radii, strict=True)])
     assert sc.min_clearance == pytest.approx(per, abs=1e-12)
     assert sc.max_path_error == pytest.approx(run.position_error.max())
     assert sc.limits_ok

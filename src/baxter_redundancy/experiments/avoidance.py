@@ -222,7 +222,6 @@ def generate_scene(index: int, seed: int = SEED, arm: Arm | None = None) -> Avoi
     names = list(CAPSULE_NAMES)
     path_idx = [names.index(k) for k in PATH_LINKS]
     caps0 = link_capsules(arm, q0, frame="body")
-    r_link = caps0.radius
     for _ in range(_MAX_TRIES):
         kind = "line" if rng.random() < 0.5 else "circle"
         direction = _unit(rng)

@@ -1,0 +1,206 @@
+"""Benchmark of obstacle avoidance: every method on the same seeded random scenes.
+
+The scenes are those of :mod:`baxter_redundancy.experiments.avoidance` (documented there): the
+thesis start posture of the left arm, a 20 cm line or arc of the hand at 5 cm/s, 1 to 5 spheres on
+the uncontrolled arm's swept volume, clear of the start and of the wrist and hand along the path.
+Every method runs on a SimulatedBaxter with the same start, dt (10 ms) and speed caps (Table 1.4);
+its joint trajectory is then measured with our capsules (``geometry/capsules.py``), whatever
+geometry the method itself used. Per method:
+
+* success rate: no penetration (every signed link-sphere distance >= 0 at every step), the tool's
+  position error below 5 mm at every step, no command past a speed cap or a joint limit (and no
+  command the robot rejected, capped or clipped), no exception;
+* the minimum clearance and the maximum path error over all scenes;
+* the median and the 99th percentile of the time of one control step (the method's computation of
+  the command from q: what a real-time loop waits for), over every step of every scene.
+
+Methods (``--methods``, comma-separated keys):
+
+* ``k1=0``: qdot = J+ rdot_M (the thesis's (3.3) without null-space term);
+* ``taught``: the thesis's taught posture (4.1)-(4.2), taught automatically at the first contact;
+* ``gradient``: gradient projection (3.3) of a distance objective;
+* ``mk``: Maciejewski & Klein (1985), closed-form task priority on the closest point (branch qp);
+* ``qp``: our QP resolver with velocity dampers (branch qp);
+* ``neo``: NEO through the Robotics Toolbox's code and QP, as rtb ships it (``neo_baxter.py``);
+* ``neo-world``: the same NEO with its collision damper written in the world frame (the rtb
+  damper's frames are mixed; see ``neo_baxter.py``).
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_avoidance.py [--scenes 200] [--methods k1=0,taught,qp,neo]
+        [--seed 0] [--json benchmarks/avoidance.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from baxter_redundancy._io import atomic_write_text
+from baxter_redundancy.experiments import avoidance as A
+from baxter_redundancy.robots import baxter
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def machine() -> str:
+    """CPU model, CPUs and Python version (from lscpu)."""
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        info = dict(line.split(":", 1) for line in out.splitlines() if ":" in line)
+        return (
+            f"{info['Model name'].strip()}, {info['CPU(s)'].strip()} CPUs, Python {platform.python_version()}"
+        )
+    except Exception:  # pragma: no cover - no lscpu
+        return f"{platform.processor()}, Python {platform.python_version()}"
+
+
+def _neo(damper: str, solver: str) -> A.MethodFactory | None:
+    try:
+        import neo_baxter
+    except ImportError as exc:  # the bench extra is not installed
+        print(f"NEO skipped: {exc} (pip install '.[bench]')", file=sys.stderr)
+        return None
+    return neo_baxter.neo(solver=solver, damper=damper)  # type: ignore[arg-type]
+
+
+# ---- QP and Maciejewski & Klein (branch qp) -------------------------------------------------------
+# PLACE FOR THE QP AND M-K RESOLVERS: they plug in here once branch qp is merged. Until then the
+# two keys report "not available" and are left out of the table.
+def _qp_method() -> A.MethodFactory | None:
+    factory = getattr(A, "qp_resolver", None)
+    return factory
+
+
+def _mk_method() -> A.MethodFactory | None:
+    factory = getattr(A, "maciejewski_klein", None)
+    return factory
+
+
+def methods(solver: str) -> dict[str, tuple[str, Callable[[], A.MethodFactory | None]]]:
+    """key -> (name in the table, a function giving the factory or None if not available)."""
+    return {
+        "k1=0": ("k1 = 0", lambda: A.uncontrolled),
+        "taught": ("taught posture", lambda: A.taught_posture),
+        "gradient": ("gradient projection", lambda: A.distance_gradient),
+        "mk": ("Maciejewski & Klein", _mk_method),
+        "qp": ("QP (ours)", _qp_method),
+        "neo": ("NEO (rtb as shipped)", lambda: _neo("rtb", solver)),
+        "neo-world": ("NEO (world-frame damper)", lambda: _neo("world", solver)),
+    }
+
+
+def summarise(per_scene: list[dict[str, Any]], step_s: np.ndarray) -> dict[str, Any]:
+    """The table row of one method."""
+    n = len(per_scene)
+    ok = sum(r["success"] for r in per_scene)
+    return {
+        "scenes": n,
+        "success": ok,
+        "success_rate": ok / n,
+        "penetrations": sum(r["penetration"] for r in per_scene),
+        "limit_violations": sum(not r["limits_ok"] for r in per_scene),
+        "path_error_over_5mm": sum(r["max_path_error_m"] >= A.SUCCESS_PATH_ERROR for r in per_scene),
+        "errors": sum(bool(r["error"]) for r in per_scene),
+        "min_clearance_m": min(r["min_clearance_m"] for r in per_scene),
+        "median_min_clearance_m": float(np.median([r["min_clearance_m"] for r in per_scene])),
+        "max_path_error_m": max(r["max_path_error_m"] for r in per_scene),
+        "step_median_us": float(np.median(step_s) * 1e6),
+        "step_p99_us": float(np.percentile(step_s, 99) * 1e6),
+        "steps": int(step_s.size),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenes", type=int, default=A.N_SCENES, help="the first N scenes of the seed")
+    ap.add_argument("--seed", type=int, default=A.SEED)
+    ap.add_argument("--methods", default="k1=0,taught,gradient,mk,qp,neo,neo-world")
+    ap.add_argument("--neo-solver", default="quadprog", help="qpsolvers solver for NEO")
+    ap.add_argument("--json", default=None, help="write the results here (default: none)")
+    args = ap.parse_args()
+    table = methods(args.neo_solver)
+    keys = [k.strip() for k in args.methods.split(",") if k.strip()]
+    unknown = [k for k in keys if k not in table]
+    if unknown:
+        ap.error(f"--methods: unknown {unknown}; expected some of {', '.join(table)}")
+    if args.scenes < 1:
+        ap.error(f"--scenes must be >= 1, got {args.scenes}")
+
+    arm = baxter.left_arm()
+    t0 = time.perf_counter()
+    scenes = A.generate_scenes(args.scenes, args.seed, arm)
+    t_gen = time.perf_counter() - t0
+    print(f"{machine()}\n{len(scenes)} scenes of seed {args.seed} generated in {t_gen:.1f} s")
+    results: dict[str, Any] = {
+        "machine": machine(),
+        "seed": args.seed,
+        "scenes": len(scenes),
+        "dt_s": A.DT,
+        "success_path_error_m": A.SUCCESS_PATH_ERROR,
+        "methods": {},
+    }
+    for key in keys:
+        name, get = table[key]
+        factory = get()
+        if factory is None:
+            print(f"{name}: not available on this branch (see the marked place in this script)")
+            results["methods"][key] = {"name": name, "available": False}
+            continue
+        per_scene, times = [], []
+        t1 = time.perf_counter()
+        for s in scenes:
+            run = A.run_scene(arm, s, factory)
+            sc = A.score(arm, s, run)
+            times.append(run.step_s)
+            per_scene.append(
+                {
+                    "scene": s.index,
+                    "success": sc.success,
+                    "min_clearance_m": sc.min_clearance,
+                    "max_path_error_m": sc.max_path_error,
+                    "limits_ok": sc.limits_ok,
+                    "penetration": sc.penetration,
+                    "error": run.error,
+                }
+            )
+        wall = time.perf_counter() - t1
+        row = summarise(per_scene, np.concatenate(times))
+        row.update({"name": name, "available": True, "wall_s": wall, "per_scene": per_scene})
+        results["methods"][key] = row
+        print(
+            f"{name}: {row['success']}/{row['scenes']} ({wall:.0f} s)",
+            file=sys.stderr,
+        )
+
+    print()
+    print(
+        "| method | success | min clearance (mm) | max path error (mm) | step median (us) | step p99 (us) |"
+        "\n|---|---|---|---|---|---|"
+    )
+    for row in results["methods"].values():
+        if not row["available"]:
+            print(f"| {row['name']} | not available | | | | |")
+            continue
+        print(
+            f"| {row['name']} | {100 * row['success_rate']:.1f} % ({row['success']}/{row['scenes']}) "
+            f"| {1e3 * row['min_clearance_m']:.1f} | {1e3 * row['max_path_error_m']:.2f} "
+            f"| {row['step_median_us']:.1f} | {row['step_p99_us']:.1f} |"
+        )
+    print(f"\ntotal {time.perf_counter() - t0:.0f} s")
+    if args.json:
+        atomic_write_text(args.json, json.dumps(results, indent=1) + "\n")
+        print(f"wrote {args.json}")
+
+
+if __name__ == "__main__":
+    main()
