@@ -127,6 +127,11 @@ def main() -> None:
     ap.add_argument("--methods", default="k1=0,taught,gradient,mk,qp,neo,neo-world")
     ap.add_argument("--neo-solver", default="quadprog", help="qpsolvers solver for NEO")
     ap.add_argument("--json", default=None, help="write the results here (default: none)")
+    ap.add_argument(
+        "--update",
+        action="store_true",
+        help="keep the other methods of an existing --json of the same seed and scenes (the table shows all)",
+    )
     args = ap.parse_args()
     table = methods(args.neo_solver)
     keys = [k.strip() for k in args.methods.split(",") if k.strip()]
@@ -149,6 +154,10 @@ def main() -> None:
         "success_path_error_m": A.SUCCESS_PATH_ERROR,
         "methods": {},
     }
+    if args.update and args.json and Path(args.json).exists():
+        old = json.loads(Path(args.json).read_text())
+        if old.get("seed") == args.seed and old.get("scenes") == len(scenes):
+            results["methods"] = {k: v for k, v in old["methods"].items() if k not in keys}
     for key in keys:
         name, get = table[key]
         factory = get()
@@ -187,7 +196,8 @@ def main() -> None:
         "| method | success | min clearance (mm) | max path error (mm) | step median (us) | step p99 (us) |"
         "\n|---|---|---|---|---|---|"
     )
-    for row in results["methods"].values():
+    order = [k for k in table if k in results["methods"]]
+    for row in (results["methods"][k] for k in order):
         if not row["available"]:
             print(f"| {row['name']} | not available | | | | |")
             continue
