@@ -18,12 +18,13 @@ Methods (``--methods``, comma-separated keys):
 
 * ``k1=0``: qdot = J+ rdot_M (the thesis's (3.3) without null-space term);
 * ``taught``: the thesis's taught posture (4.1)-(4.2), taught automatically at the first contact;
-* ``gradient``: gradient projection (3.3) of a distance objective;
-* ``mk``: Maciejewski & Klein (1985), closed-form task priority on the closest point (branch qp);
-* ``qp``: our QP resolver with velocity dampers (branch qp);
+* ``gradient``: gradient projection (3.3) of a distance objective (``control.Clearance``);
+* ``mk``: Maciejewski & Klein (1985), closed-form task priority on the closest point;
+* ``qp``: our QP resolver with velocity dampers (d_i = 0.3 m, d_s = 2 cm, xi = 1 m/s);
 * ``neo``: NEO through the Robotics Toolbox's code and QP, as rtb ships it (``neo_baxter.py``);
 * ``neo-world``: the same NEO with its collision damper written in the world frame (the rtb
-  damper's frames are mixed; see ``neo_baxter.py``).
+  damper's frames are mixed; see ``neo_baxter.py``);
+* ``neo-world-ds``: that NEO with our QP's stopping distance d_s = 2 cm (NEO's example: 5 cm).
 
 Usage::
 
@@ -64,26 +65,13 @@ def machine() -> str:
         return f"{platform.processor()}, Python {platform.python_version()}"
 
 
-def _neo(damper: str, solver: str) -> A.MethodFactory | None:
+def _neo(damper: str, solver: str, ds: float | None = None) -> A.MethodFactory | None:
     try:
         import neo_baxter
     except ImportError as exc:  # the bench extra is not installed
         print(f"NEO skipped: {exc} (pip install '.[bench]')", file=sys.stderr)
         return None
-    return neo_baxter.neo(solver=solver, damper=damper)  # type: ignore[arg-type]
-
-
-# ---- QP and Maciejewski & Klein (branch qp) -------------------------------------------------------
-# PLACE FOR THE QP AND M-K RESOLVERS: they plug in here once branch qp is merged. Until then the
-# two keys report "not available" and are left out of the table.
-def _qp_method() -> A.MethodFactory | None:
-    factory = getattr(A, "qp_resolver", None)
-    return factory
-
-
-def _mk_method() -> A.MethodFactory | None:
-    factory = getattr(A, "maciejewski_klein", None)
-    return factory
+    return neo_baxter.neo(solver=solver, damper=damper, ds=ds)  # type: ignore[arg-type]
 
 
 def methods(solver: str) -> dict[str, tuple[str, Callable[[], A.MethodFactory | None]]]:
@@ -91,11 +79,15 @@ def methods(solver: str) -> dict[str, tuple[str, Callable[[], A.MethodFactory | 
     return {
         "k1=0": ("k1 = 0", lambda: A.uncontrolled),
         "taught": ("taught posture", lambda: A.taught_posture),
-        "gradient": ("gradient projection", lambda: A.distance_gradient),
-        "mk": ("Maciejewski & Klein", _mk_method),
-        "qp": ("QP (ours)", _qp_method),
+        "gradient": ("gradient projection (Clearance)", lambda: A.clearance_gradient),
+        "mk": ("Maciejewski & Klein", lambda: A.maciejewski_klein),
+        "qp": ("QP (ours)", lambda: A.qp_resolver),
         "neo": ("NEO (rtb as shipped)", lambda: _neo("rtb", solver)),
         "neo-world": ("NEO (world-frame damper)", lambda: _neo("world", solver)),
+        "neo-world-ds": (
+            f"NEO (world-frame damper, d_s = {100 * A.STOP_DISTANCE:g} cm as ours)",
+            lambda: _neo("world", solver, A.STOP_DISTANCE),
+        ),
     }
 
 
@@ -124,7 +116,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenes", type=int, default=A.N_SCENES, help="the first N scenes of the seed")
     ap.add_argument("--seed", type=int, default=A.SEED)
-    ap.add_argument("--methods", default="k1=0,taught,gradient,mk,qp,neo,neo-world")
+    ap.add_argument("--methods", default="k1=0,taught,gradient,mk,qp,neo,neo-world,neo-world-ds")
     ap.add_argument("--neo-solver", default="quadprog", help="qpsolvers solver for NEO")
     ap.add_argument("--json", default=None, help="write the results here (default: none)")
     ap.add_argument(

@@ -139,7 +139,7 @@ def obstacles(scene: AvoidanceScene) -> list[sg.Sphere]:
 
 
 def world_collision_damper(
-    robot: rtb.Robot, shape: sg.Sphere, q: NDArray[np.float64]
+    robot: rtb.Robot, shape: sg.Sphere, q: NDArray[np.float64], ds: float = DS
 ) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
     """NEO's damper row with n^T J_p at the closest point, world frame (see the module docstring)."""
     rows, rhs = [], []
@@ -155,16 +155,23 @@ def world_collision_damper(
             row = np.zeros(robot.n)
             row[: Jp.shape[1]] = n @ Jp
             rows.append(row)
-            rhs.append(XI * (d - DS) / (DI - DS) + n @ np.asarray(shape.v)[:3])
+            rhs.append(XI * (d - ds) / (DI - ds) + n @ np.asarray(shape.v)[:3])
     if not rows:
         return None, None
     return np.array(rows), np.array(rhs)
 
 
 def neo(
-    solver: str = "quadprog", damper: Literal["rtb", "world"] = "rtb"
+    solver: str = "quadprog", damper: Literal["rtb", "world"] = "rtb", ds: float | None = None
 ) -> Any:  # a MethodFactory of experiments/avoidance.py
-    """NEO as a method of the avoidance benchmark (``factory(arm, scene, trajectory, dt)``)."""
+    """NEO as a method of the avoidance benchmark (``factory(arm, scene, trajectory, dt)``).
+
+    Args:
+        solver: the qpsolvers solver. damper: ``"rtb"`` (rtb's link_collision_damper) or
+            ``"world"`` (:func:`world_collision_damper`). ds: the damper's stopping distance (m);
+            None: NEO's example value ``DS``.
+    """
+    d_s = DS if ds is None else float(ds)
 
     def factory(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
         robot = baxter_robot(arm)
@@ -198,9 +205,9 @@ def neo(
             Ain[:n, :n], bin_[:n] = robot.joint_velocity_damper(q, PS, PI, n)
             for s in shapes:
                 if damper == "rtb":
-                    cA, cb = robot.link_collision_damper(s, q, DI, DS, XI, start=start, end=end)
+                    cA, cb = robot.link_collision_damper(s, q, DI, d_s, XI, start=start, end=end)
                 else:
-                    cA, cb = world_collision_damper(robot, s, q)
+                    cA, cb = world_collision_damper(robot, s, q, d_s)
                 if cA is not None and cb is not None:
                     Ain = np.r_[Ain, np.c_[cA, np.zeros((cA.shape[0], 6))]]
                     bin_ = np.r_[bin_, cb]

@@ -10,7 +10,6 @@ from baxter_redundancy.errors import InputError
 from baxter_redundancy.experiments import avoidance as A
 from baxter_redundancy.geometry import CAPSULE_NAMES, link_capsules, sphere_distance
 from baxter_redundancy.robots import baxter
-from baxter_redundancy.testing import check_objective
 
 ARM = baxter.left_arm()
 N_CHECKED = A.N_SCENES  # every scene of the benchmark's seed
@@ -117,25 +116,25 @@ def test_score_measures_penetration_path_error_and_limits(
     assert A.score(ARM, empty, run).success
 
 
-def test_distance_objective_gradient() -> None:
-    q = ARM.pose("thesis_start")
-    caps = link_capsules(ARM, q, frame="body")
-    centers = np.array([caps.b[3] + [0.0, 0.1, 0.1], caps.b[4] + [0.0, 0.12, 0.0]])
-    obj = A.DistanceObjective(centers, [0.05, 0.04], influence=0.3)
-    rng = np.random.default_rng(3)
-    Q = q + rng.normal(scale=0.2, size=(20, 7))
-    Q = np.clip(Q, ARM.lower + 0.05, ARM.upper - 0.05)
-    assert np.all(obj.value(ARM, Q) < 0)  # every configuration within the influence of a sphere
-    check_objective(obj, ARM, Q, rtol=1e-5, atol=1e-8)
-    with pytest.raises(InputError, match="influence"):
-        A.DistanceObjective(centers, [0.05, 0.04], influence=-1.0)
-
-
 def test_methods_avoid_where_k1_0_hits(scenes: list[A.AvoidanceScene]) -> None:
-    """On the first scene the baselines keep clear where the uncontrolled arm goes 5 cm deep."""
-    s = scenes[0]
-    for name in ("taught posture", "gradient projection"):
+    """On scene 1 the taught posture, the gradient projection and our QP keep clear where the
+    uncontrolled arm goes 3 cm deep; the QP keeps its stopping distance d_s."""
+    s = scenes[1]
+    assert A.score(ARM, s, A.run_scene(ARM, s, A.uncontrolled)).min_clearance < -0.02
+    for name in ("taught posture", "gradient projection", "QP"):
         run = A.run_scene(ARM, s, A.METHODS[name])
         sc = A.score(ARM, s, run)
         assert sc.success, (name, sc)
         assert run.step_s.shape == (round(s.duration / A.DT),) and np.all(run.step_s > 0)
+        if name == "QP":
+            assert sc.min_clearance >= A.STOP_DISTANCE - 1e-3
+
+
+def test_every_method_stays_within_the_limits(scenes: list[A.AvoidanceScene]) -> None:
+    """Whatever it does about the spheres, no method of the library commands past a speed cap or a
+    joint limit, or gives a NaN, on the first 6 scenes."""
+    for s in scenes[:6]:
+        for name, method in A.METHODS.items():
+            run = A.run_scene(ARM, s, method)
+            sc = A.score(ARM, s, run)
+            assert sc.limits_ok and not run.error, (s.index, name, run.events[:3], run.error)

@@ -40,11 +40,19 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.control import Controller, Objective, Posture
+from baxter_redundancy.control import Clearance, Controller, Objective, Posture
 from baxter_redundancy.control.resolvers.buffer import N_DIAG
 from baxter_redundancy.errors import ConfigError, InputError
-from baxter_redundancy.geometry import CAPSULE_NAMES, link_capsules, segment_point_distance, teach_posture
-from baxter_redundancy.geometry.capsules import sphere_distance_gradient
+from baxter_redundancy.geometry import (
+    CAPSULE_NAMES,
+    Obstacle,
+    ProximityModel,
+    Scene,
+    Sphere,
+    link_capsules,
+    segment_point_distance,
+    teach_posture,
+)
 from baxter_redundancy.kinematics.so3 import so3_log
 from baxter_redundancy.kinematics.transforms import to_base
 from baxter_redundancy.loop.trajectory import Circle, Line, Trajectory
@@ -56,13 +64,15 @@ __all__ = [
     "DT",
     "METHODS",
     "AvoidanceScene",
-    "DistanceObjective",
     "SceneRun",
     "SceneScore",
     "StepFn",
     "clearance",
-    "distance_gradient",
+    "clearance_gradient",
     "generate_scenes",
+    "maciejewski_klein",
+    "proximity_model",
+    "qp_resolver",
     "run_scene",
     "score",
     "taught_posture",
@@ -459,68 +469,78 @@ def taught_posture(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float)
     return controller_step(_controller(arm, dt, Posture(theta_r), POSTURE_K1), traj, dt)
 
 
-class DistanceObjective(Objective):
-    """A repulsive potential of the link-sphere distances, to maximise in the null space.
-
-    p(q) = -1/2 sum_{k, j} max(0, d_i - d_kj(q))^2 over capsules k and spheres j, with d_kj the
-    signed distance (:func:`~baxter_redundancy.geometry.capsules.sphere_distance_gradient`) and
-    d_i the influence distance; xi = dp/dq = sum (d_i - d_kj) dd_kj/dq over the pairs within d_i.
-    Zero (no null-space motion) while every link is farther than d_i from every sphere.
-
-    Args:
-        centers: sphere centres in {B} (S, 3) (m). radii: (S,) (m).
-        influence: d_i (m).
-    """
-
-    name = "distance"
-
-    def __init__(self, centers: ArrayLike, radii: ArrayLike, influence: float = 0.2) -> None:
-        self.centers = np.atleast_2d(np.asarray(centers, dtype=np.float64))
-        self.radii = np.atleast_1d(np.asarray(radii, dtype=np.float64))
-        if self.centers.shape != (self.radii.shape[0], 3):
-            raise InputError(f"centers must be (S, 3) for S = {self.radii.shape[0]} radii")
-        if not (np.isfinite(influence) and influence > 0):
-            raise InputError(f"influence must be a finite distance > 0 (m), got {influence!r}")
-        self.influence = float(influence)
-
-    def _pairs(self, arm: Arm, q: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        ds, gs = [], []
-        for c, R in zip(self.centers, self.radii, strict=True):
-            d, g = sphere_distance_gradient(arm, q, c, float(R), frame="body", check_limits=False)
-            ds.append(d)
-            gs.append(g)
-        return np.stack(ds, axis=-1), np.stack(gs, axis=-2)  # (..., K, S), (..., K, S, n)
-
-    def value(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
-        d, _ = self._pairs(arm, q)
-        e = np.maximum(0.0, self.influence - d)
-        return -0.5 * np.sum(e * e, axis=(-1, -2))
-
-    def gradient(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
-        d, g = self._pairs(arm, q)
-        e = np.maximum(0.0, self.influence - d)
-        return np.einsum("...ks,...ksn->...n", e, g)
-
-    def describe(self) -> dict:
-        return {"kind": self.name, "influence": self.influence, "spheres": len(self.radii)}
+# ---- the methods on a proximity model (geometry.ProximityModel, control's dampers and resolvers) --
+INFLUENCE = 0.3  # m: d_i of the dampers and the proximity model's influence (NEO's value)
+STOP_DISTANCE = (
+    0.02  # m: d_s of the dampers (NEO's is 0.05; 0.02 chosen on seed 1, scenes 0-19: QP 19/20 vs 16/20)
+)
+DAMPER_GAIN = 1.0  # m/s: xi of the dampers (NEO's value)
+CLEARANCE_K1 = 20.0  # 1/s: the gain of the Clearance gradient (best of 5, 20, 50, 100 on seed 1, scenes 0-19)
+CLEARANCE_BETA = 50.0  # 1/m: its sharpness (control.Clearance's default)
 
 
-GRADIENT_K1 = 20.0  # 1/s: the gain of the distance objective (tuned on seed 1, scenes 0-19)
-GRADIENT_INFLUENCE = 0.2  # m
+def proximity_model(arm: Arm, scene: AvoidanceScene) -> ProximityModel:
+    """A ``geometry.ProximityModel`` of the scene's spheres (no body or own-link pairs: the benchmark
+    scores the spheres only, as every method sees them)."""
+    obstacles = [
+        Obstacle(f"sphere{j}", Sphere(c, float(R)))
+        for j, (c, R) in enumerate(zip(scene.centers, scene.radii, strict=True))
+    ]
+    return ProximityModel(arm, Scene(obstacles), body=False, self_collision=False, influence=INFLUENCE)
 
 
-def distance_gradient(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
-    """Gradient projection (3.3) of :class:`DistanceObjective`: qdot = J+ rdot_M + k1 (I - J+ J) xi."""
-    obj = DistanceObjective(scene.centers, scene.radii, GRADIENT_INFLUENCE)
-    return controller_step(_controller(arm, dt, obj, GRADIENT_K1), traj, dt)
+def observing_step(ctl: Controller, traj: Trajectory, dt: float) -> StepFn:
+    """:func:`controller_step` with ``ctl.observe(t)`` before each step (part of the step's time)."""
+    inner = controller_step(ctl, traj, dt)
+    observe = ctl.observe
+
+    def step(q: NDArray[np.float64], k: int) -> NDArray[np.float64]:
+        observe(k * dt)
+        return inner(q, k)
+
+    return step
 
 
-# The methods of the library, by name (the benchmark adds NEO). The QP and Maciejewski & Klein
-# resolvers (branch qp) plug in here once they are merged: see benchmarks/bench_avoidance.py.
+def _resolver(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float, kind: str) -> StepFn:
+    ctl = Controller(
+        arm,
+        kp=KP,
+        ko=KO,
+        dt=dt,
+        resolver=kind,
+        proximity=proximity_model(arm, scene),
+        d_i=INFLUENCE,
+        d_s=STOP_DISTANCE,
+        xi=DAMPER_GAIN,
+    )
+    return observing_step(ctl, traj, dt)
+
+
+def qp_resolver(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
+    """Our QP (``Controller(resolver="qp", proximity=...)``): velocity dampers with NEO's d_i and xi,
+    d_s = ``STOP_DISTANCE``; the QP's own defaults (DAQP, slack weight 1e5, no manipulability term)."""
+    return _resolver(arm, scene, traj, dt, "qp")
+
+
+def maciejewski_klein(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
+    """Maciejewski & Klein (1985) (``Controller(resolver="mk", proximity=...)``), the QP's d_i, d_s, xi."""
+    return _resolver(arm, scene, traj, dt, "mk")
+
+
+def clearance_gradient(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
+    """Gradient projection (3.3) of ``control.Clearance`` (a smooth minimum of the pair distances),
+    k1 = ``CLEARANCE_K1``."""
+    obj = Clearance(proximity_model(arm, scene), beta=CLEARANCE_BETA)
+    return observing_step(_controller(arm, dt, obj, CLEARANCE_K1), traj, dt)
+
+
+# The methods of the library, by name (the benchmark adds NEO).
 METHODS: dict[str, MethodFactory] = {
     "k1=0": uncontrolled,
     "taught posture": taught_posture,
-    "gradient projection": distance_gradient,
+    "gradient projection": clearance_gradient,
+    "Maciejewski & Klein": maciejewski_klein,
+    "QP": qp_resolver,
 }
 
 
