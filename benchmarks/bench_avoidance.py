@@ -198,6 +198,17 @@ def main() -> None:
             f"| {1e3 * row['min_clearance_m']:.1f} | {1e3 * row['max_path_error_m']:.2f} "
             f"| {row['step_median_us']:.1f} | {row['step_p99_us']:.1f} |"
         )
+    ran = [k for k in order if results["methods"][k]["available"]]
+    if ran:
+        solved = np.array([[r["success"] for r in results["methods"][k]["per_scene"]] for k in ran])
+        results["solved_by_none"] = [int(i) for i in np.flatnonzero(~solved.any(axis=0))]
+        print(f"\nscenes no method solves: {len(results['solved_by_none'])} {results['solved_by_none']}")
+        for k in ran:
+            others = [j for j in ran if j != k]
+            if others:
+                i = ran.index(k)
+                only = int(np.sum(solved[i] & ~solved[[ran.index(j) for j in others]].any(axis=0)))
+                print(f"  solved by {results['methods'][k]['name']} alone: {only}")
     print(f"\ntotal {time.perf_counter() - t0:.0f} s")
     if args.json:
         atomic_write_text(args.json, json.dumps(results, indent=1) + "\n")
