@@ -124,6 +124,12 @@ def main() -> None:
         action="store_true",
         help="keep the other methods of an existing --json of the same seed and scenes (the table shows all)",
     )
+    ap.add_argument(
+        "--merge",
+        nargs="*",
+        default=[],
+        help="JSON files of other runs (same seed and scenes) whose methods join the table",
+    )
     args = ap.parse_args()
     table = methods(args.neo_solver)
     keys = [k.strip() for k in args.methods.split(",") if k.strip()]
@@ -146,10 +152,12 @@ def main() -> None:
         "success_path_error_m": A.SUCCESS_PATH_ERROR,
         "methods": {},
     }
-    if args.update and args.json and Path(args.json).exists():
-        old = json.loads(Path(args.json).read_text())
-        if old.get("seed") == args.seed and old.get("scenes") == len(scenes):
-            results["methods"] = {k: v for k, v in old["methods"].items() if k not in keys}
+    sources = ([args.json] if args.update and args.json else []) + list(args.merge)
+    for src in sources:  # earlier results of the same seed and scenes, for the other methods
+        if Path(src).exists():
+            old = json.loads(Path(src).read_text())
+            if old.get("seed") == args.seed and old.get("scenes") == len(scenes):
+                results["methods"].update({k: v for k, v in old["methods"].items() if k not in keys})
     for key in keys:
         name, get = table[key]
         factory = get()
@@ -182,6 +190,8 @@ def main() -> None:
             f"{name}: {row['success']}/{row['scenes']} ({wall:.0f} s)",
             file=sys.stderr,
         )
+        if args.json:  # after every method: a long run keeps what it has measured
+            atomic_write_text(args.json, json.dumps(results, indent=1) + "\n")
 
     print()
     print(
