@@ -1,0 +1,108 @@
+"""Is an avoidance scene solvable at all? A coarse check by sweeping the self-motion along the path.
+
+At a tool pose the arm's postures form a one-dimensional self-motion (``analysis.selfmotion``); we
+parametrise it by the swivel angle phi of the elbow o4 about the fixed axis from o1 (the s1 joint)
+to o6 (the wrist, fixed by the pose), in 1 degree bins. Every 50 ms of the path (the uncontrolled
+run's posture there starts the trace) a bin is free if a traced posture in it is clear of every
+sphere (signed distance >= 0, our capsules) and within the joint limits. Starting from the start
+posture's bin, the reachable set moves by at most ``DPHI`` bins per sample (20 degrees per 50 ms,
+7 rad/s: far more than the arm's joint speeds give) through free bins. A scene whose reachable set
+empties is infeasible for every redundancy resolution that follows the path exactly (up to the
+sampling); a non-empty set does not prove a method can do it (speeds, margins).
+
+Usage::
+
+    .venv/bin/python benchmarks/avoidance_feasibility.py 5,7,14   # scene indices of seed 0
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from baxter_redundancy.analysis.selfmotion import trace_self_motion
+from baxter_redundancy.experiments import avoidance as A
+from baxter_redundancy.kinematics.transforms import to_body
+from baxter_redundancy.robots import baxter
+
+ARM = baxter.left_arm()
+EVERY = 5  # control steps between samples (50 ms)
+NB = 360  # swivel bins (1 degree)
+DPHI = 20  # bins the swivel may move per sample
+
+
+def swivel(Q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Swivel angle (deg, [0, 360)) of the elbow o4 about o1 -> o6 for postures (K, 7) of one pose."""
+    Q = np.atleast_2d(Q)
+    F = ARM.frames(Q, check_limits=False)
+    o1, o4, o6 = (to_body(ARM.T_body_base, F[..., i, :3, 3]) for i in (1, 4, 6))
+    u = o6 - o1
+    u /= np.linalg.norm(u, axis=-1, keepdims=True)
+    r0 = np.array([0.0, 0.0, 1.0]) - u[0, 2] * u[0]  # body z across the axis: phi = 0
+    r0 /= np.linalg.norm(r0)
+    v = o4 - o1
+    v -= np.sum(v * u, -1, keepdims=True) * u
+    return np.degrees(np.arctan2(np.sum(u * np.cross(r0, v), -1), v @ r0)) % 360.0
+
+
+def free_bins(Q: NDArray[np.float64], d: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Bins holding a clear posture; the bins between two consecutive clear samples count too."""
+    phi = swivel(Q)
+    free = np.zeros(NB, bool)
+    for i in range(len(phi)):
+        if d[i] < 0:
+            continue
+        free[int(phi[i]) % NB] = True
+        if i + 1 < len(phi) and d[i + 1] >= 0:
+            step = (phi[i + 1] - phi[i] + 180.0) % 360.0 - 180.0
+            if abs(step) < 30.0:
+                for x in np.linspace(phi[i], phi[i] + step, int(abs(step)) + 2):
+                    free[int(x) % NB] = True
+    return free
+
+
+def feasible(scene: A.AvoidanceScene) -> tuple[bool, float | None]:
+    """(True, None) if a swivel path stays clear; else (False, the time (s) where none is left)."""
+    run = A.run_scene(ARM, scene, A.uncontrolled)
+    reach: NDArray[np.bool_] | None = None
+    prev = np.zeros(NB, bool)
+    for k in range(0, run.q.shape[0], EVERY):
+        sm = trace_self_motion(ARM, run.q[k])
+        free = free_bins(sm.q, A.clearance(ARM, sm.q, scene))
+        if reach is None:
+            reach = np.zeros(NB, bool)
+            p0 = int(swivel(run.q[0])[0]) % NB
+            reach[p0] = free[p0]
+        else:
+            grown, front = reach.copy(), reach.copy()
+            for _ in range(DPHI):  # move within the previous sample's free bins
+                front = (np.roll(front, 1) | np.roll(front, -1)) & prev & ~grown
+                if not front.any():
+                    break
+                grown |= front
+            reach = grown & free
+        prev = free
+        if not reach.any():
+            return False, k * A.DT
+    return True, None
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("scenes", help="comma-separated scene indices")
+    ap.add_argument("--seed", type=int, default=A.SEED)
+    args = ap.parse_args()
+    for i in (int(x) for x in args.scenes.split(",")):
+        t0 = time.perf_counter()
+        s = A.generate_scene(i, args.seed, ARM)
+        ok, t_block = feasible(s)
+        where = "" if ok else f", no clear swivel left at t = {t_block:.2f} s"
+        print(f"scene {i}: {len(s.radii)} spheres, {'feasible' if ok else 'INFEASIBLE'}{where} "
+              f"({time.perf_counter() - t0:.1f} s)")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
