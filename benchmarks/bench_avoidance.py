@@ -82,6 +82,7 @@ def methods(solver: str) -> dict[str, tuple[str, Callable[[], A.MethodFactory | 
         "gradient": ("gradient projection (Clearance)", lambda: A.clearance_gradient),
         "mk": ("Maciejewski & Klein", lambda: A.maciejewski_klein),
         "qp": ("QP (ours)", lambda: A.qp_resolver),
+        "qp-clearance": ("QP + clearance (ours)", lambda: A.qp_clearance),
         "neo": ("NEO (rtb as shipped)", lambda: _neo("rtb", solver)),
         "neo-world": ("NEO (world-frame damper)", lambda: _neo("world", solver)),
         "neo-world-ds": (

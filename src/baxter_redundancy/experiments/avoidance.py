@@ -522,6 +522,32 @@ def qp_resolver(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) ->
     return _resolver(arm, scene, traj, dt, "qp")
 
 
+QP_CLEARANCE_K1 = (
+    30.0  # 1/s: the clearance gradient's weight in the QP's cost (chosen on seed 1: 40/40 for 10, 30, 60)
+)
+
+
+def qp_clearance(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
+    """Our QP with the clearance gradient in its cost (``objective=Clearance(...)``, ``k1 =
+    QP_CLEARANCE_K1``): the dampers as in :func:`qp_resolver`, and a pull away from the spheres
+    while there is room, so the dampers rarely have to stop a link."""
+    model = proximity_model(arm, scene)
+    ctl = Controller(
+        arm,
+        Clearance(model, beta=CLEARANCE_BETA),
+        k1=QP_CLEARANCE_K1,
+        kp=KP,
+        ko=KO,
+        dt=dt,
+        resolver="qp",
+        proximity=model,
+        d_i=INFLUENCE,
+        d_s=STOP_DISTANCE,
+        xi=DAMPER_GAIN,
+    )
+    return observing_step(ctl, traj, dt)
+
+
 def maciejewski_klein(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
     """Maciejewski & Klein (1985) (``Controller(resolver="mk", proximity=...)``), the QP's d_i, d_s, xi."""
     return _resolver(arm, scene, traj, dt, "mk")
@@ -541,6 +567,7 @@ METHODS: dict[str, MethodFactory] = {
     "gradient projection": clearance_gradient,
     "Maciejewski & Klein": maciejewski_klein,
     "QP": qp_resolver,
+    "QP + clearance": qp_clearance,
 }
 
 
