@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from baxter_redundancy.control.limits.dampers import proximity_at
 from baxter_redundancy.control.objective import KernelTerms, Objective
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.kinematics.chain import as_real
@@ -213,8 +214,7 @@ class Clearance(Objective):
         key = (q.tobytes(), self.t, id(self.other))
         if key == self._key:
             return self._val
-        o = self.other
-        p = self.proximity.compute(q, self.t) if o is None else self.proximity.compute(q, self.t, o[0], o[1])
+        p = proximity_at(self.proximity, q, self.t, self.other)  # shared with the dampers on the model
         d = np.asarray(p.d, dtype=np.float64)
         g = np.asarray(p.grad, dtype=np.float64).reshape(d.shape[0], arm.n)
         if self.kinds is not None and d.shape[0]:

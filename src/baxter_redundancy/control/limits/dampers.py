@@ -112,6 +112,19 @@ def _cache_of(model: Any) -> _Cache:
         return _Cache()
 
 
+def proximity_at(model: Any, q: NDArray[np.float64], t: float, other: Any = None) -> Any:
+    """``model.compute(q, t, q_other, qdot_other)``, computed once per state for every user of the
+    model (the dampers and a :class:`~baxter_redundancy.control.objectives.Clearance` on it)."""
+    qq = np.asarray(q, dtype=np.float64)
+    o = None if other is None else tuple(np.asarray(x, dtype=np.float64) for x in other)
+    key = (qq.tobytes(), float(t), None if o is None else (o[0].tobytes(), o[1].tobytes()))
+    c = _cache_of(model)
+    if c.key != key:
+        c.value = model.compute(qq, float(t)) if o is None else model.compute(qq, float(t), o[0], o[1])
+        c.key = key
+    return c.value
+
+
 class CollisionDamper(Limit):
     """Velocity dampers on the pairs of a proximity model: ``-g qdot <= xi (d - d_s)/(d_i - d_s) + ddt``.
 
