@@ -216,6 +216,12 @@ def test_invalid_commands_are_never_published(node) -> None:
     with _robot() as robot:
         q = robot.joint_state("left").position
         assert np.allclose(q, arm.pose("neutral"), atol=1e-9)
+        # the wire's subscriber is connected too (the node and the wire), so it sees every message
+        pub = robot._t._by_topic[msgs.joint_command_topic("left")]
+        deadline = time.monotonic() + 10.0
+        while pub.get_num_connections() < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert pub.get_num_connections() >= 2
         bad = [np.zeros(6), np.array([0.1, np.nan, 0, 0, 0, 0, 0]), np.array([0, 0, 0, 0, 0, 0, 0.0])]
         bad[2][3] = -2.0  # e1 at 0.75 rad, lower limit -0.05: past it within 0.5 s
         for v in bad:
@@ -224,7 +230,9 @@ def test_invalid_commands_are_never_published(node) -> None:
         assert robot.command_velocity("left", np.full(7, 0.05)) is True
         robot.step(0.05)
         kinds = [e.kind for e in robot.events]
-    time.sleep(0.2)
+    deadline = time.monotonic() + 3.0  # the exit holds reach the wire's subscriber (a loaded host is slow)
+    while len(wire.msgs) < 4 + 3 and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert kinds.count("rejected") == 3
     sent = [m for _, m in wire.msgs]
     assert len(sent) >= 4 + 3  # 3 zero commands, 1 accepted, >= 3 exit holds
