@@ -522,9 +522,8 @@ def qp_resolver(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) ->
     return _resolver(arm, scene, traj, dt, "qp")
 
 
-QP_CLEARANCE_K1 = (
-    30.0  # 1/s: the clearance gradient's weight in the QP's cost (chosen on seed 1: 40/40 for 10, 30, 60)
-)
+# 1/s: the clearance gradient's weight in the QP's cost, chosen on seed 1 (40/40 scenes for 10, 30, 60)
+QP_CLEARANCE_K1 = 30.0
 
 
 def qp_clearance(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
