@@ -365,8 +365,14 @@ def joint_box(P, q, lo, hi):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd):  # pragma: no cover - compiled
+def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, pullback=False):  # pragma: no cover - compiled
     """cmd within [lo, hi]: the null motion scaled into the room the task leaves, then SNS.
+
+    With ``pullback``, a joint whose task part lies outside its box while the null motion pulls it
+    back bounds the null motion's scale too (without it, the null motion can run past the box's
+    other side and SNS then drops it altogether: the "SNS rounding flaw", left in the closed form
+    because mending it there changes the thesis figures; the Maciejewski-Klein step, whose large
+    avoidance motion meets it often, asks for it).
 
     Returns (scale, clamped, lam, svd_ran, fallback, k1 factor).
     """
@@ -381,6 +387,11 @@ def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd):  # pragma: no cover - co
             if nul[c] > 0.0 and tc + nul[c] * beta > hi[c]:
                 beta = (hi[c] - tc) / nul[c]
             elif nul[c] < 0.0 and tc + nul[c] * beta < lo[c]:
+                beta = (lo[c] - tc) / nul[c]
+        elif pullback:  # the task part outside its box (a few 1e-8 beyond a bound at 0, say)
+            if tc < lo[c] and nul[c] > 0.0 and tc + nul[c] * beta > hi[c]:
+                beta = (hi[c] - tc) / nul[c]
+            elif tc > hi[c] and nul[c] < 0.0 and tc + nul[c] * beta < lo[c]:
                 beta = (lo[c] - tc) / nul[c]
     for c in range(n):
         nul[c] *= beta

@@ -14,10 +14,11 @@ from numba import njit
 from baxter_redundancy import _numba_cache
 from baxter_redundancy.control.resolvers import _linalg, _step
 from baxter_redundancy.control.resolvers import buffer as B
-from baxter_redundancy.control.resolvers._linalg import fits_unscaled, project_null, reorthonormalise, sns
+from baxter_redundancy.control.resolvers._linalg import project_null, reorthonormalise
 from baxter_redundancy.control.resolvers._step import (
     joint_box,
     objective_gradient,
+    saturate,
     task_solve,
     task_velocity,
 )
@@ -69,57 +70,6 @@ def step_terms(q, ref, P, want_gw, J, rdot, xi, gw, lo, hi, diag):  # pragma: no
     diag[3] = np.sqrt(eo)
 
 
-@njit(cache=True, inline="always")
-def saturate_pullback(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd):  # pragma: no cover - compiled
-    """:func:`~._step.saturate` with one change: a joint whose task part lies outside its box
-    while the null motion pulls it back bounds the null motion's scale too (the closed form skips
-    it, so the null motion can run past the box's other side and SNS then drops it altogether:
-    the "SNS rounding flaw", left in the closed form because fixing it there changes the thesis
-    figures). Used by the Maciejewski-Klein step, whose large avoidance motion meets it often.
-
-    Returns (scale, clamped, lam, svd_ran, fallback, k1 factor).
-    """
-    P_eps = P.eps
-    P_lam_max = P.lam_max
-    P_rcond = P.rcond
-    n = qdot.shape[0]
-    beta = 1.0
-    for c in range(n):
-        tc = qdot[c]
-        if lo[c] <= tc <= hi[c]:
-            if nul[c] > 0.0 and tc + nul[c] * beta > hi[c]:
-                beta = (hi[c] - tc) / nul[c]
-            elif nul[c] < 0.0 and tc + nul[c] * beta < lo[c]:
-                beta = (lo[c] - tc) / nul[c]
-        # a task part outside its box (a bound at 0 set by the acceleration bound, a few 1e-8
-        # of feedback below it) with a null motion pulling it back: the null motion must not
-        # overshoot the box's other side (skipping the joint there let it run past, and the
-        # saturation then dropped the null motion altogether)
-        elif tc < lo[c] and nul[c] > 0.0 and tc + nul[c] * beta > hi[c]:
-            beta = (hi[c] - tc) / nul[c]
-        elif tc > hi[c] and nul[c] < 0.0 and tc + nul[c] * beta < lo[c]:
-            beta = (lo[c] - tc) / nul[c]
-    for c in range(n):
-        nul[c] *= beta
-    if not P.sns_always and fits_unscaled(qdot, nul, lo, hi):  # common case: nothing clamped
-        for c in range(n):
-            cmd[c] = nul[c] + qdot[c]
-        return 1.0, 0, lam, 0.0, 0.0, beta
-    best_s, nclamp, lam1, sing1, partial = sns(
-        Jm, rdot, qdot, nul, lo, hi, lam, P_lam_max, P_eps, P_rcond, cmd
-    )
-    if best_s < 0.0:  # no room for the null motion: the task alone
-        beta = 0.0
-        for c in range(n):
-            nul[c] = 0.0
-        best_s, nclamp, lam1, sing1, partial = sns(
-            Jm, rdot, qdot, nul, lo, hi, lam, P_lam_max, P_eps, P_rcond, cmd
-        )
-    if best_s >= 0.0:
-        return best_s, nclamp, lam1, sing1, partial, beta
-    return 0.0, 0, lam1, sing1, 1.0, beta  # no scaled solution fits: clamped joint by joint
-
-
 @njit(cache=True)
 def mk_step(q, ref, P, g, coef, out):  # pragma: no cover - compiled
     """One Maciejewski-Klein step; writes ``out`` (n + N_DIAG,) as the closed-form step does.
@@ -127,7 +77,7 @@ def mk_step(q, ref, P, g, coef, out):  # pragma: no cover - compiled
     ``qdot = J+ rdot_M + a_h (g^T N)+ (v_o - g^T J+ rdot_M) + k1 [N - (g^T N)+ (g^T N)] xi``
     (Maciejewski & Klein 1985, eq. (10) with the closest point's Jacobian row ``g^T = dd/dq``;
     the pseudo-inverse of the row damped by ``lam_o``), then the joint box by saturation in
-    the null space (:func:`saturate_pullback`).
+    the null space (:func:`~._step.saturate` with ``pullback``).
 
     Args:
         g: dd/dq (n,) of the closest pair (m/rad).
@@ -204,9 +154,7 @@ def mk_step(q, ref, P, g, coef, out):  # pragma: no cover - compiled
     scale = 0.0
     nclamp = 0
     if finite:
-        scale, nclamp, lam1, sing1, fallback, beta = saturate_pullback(
-            P, Jm, rdot, qdot, nul, lo, hi, lam, cmd
-        )
+        scale, nclamp, lam1, sing1, fallback, beta = saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, True)
         k1 *= beta
         if sing1 > 0.0:
             sing = 1.0
