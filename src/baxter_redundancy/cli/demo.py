@@ -69,6 +69,26 @@ def show_figures(paths: list[Path], show: bool, con: Any) -> None:
         con.print(f"(could not open a window: {exc}; open the PNG files above)")
 
 
+# The backend options, shared by `demo` and `track`.
+BackendOpt = Annotated[str, typer.Option("--backend", help=BACKEND_HELP)]
+VideoOpt = Annotated[
+    bool, typer.Option("--video", help="write <run>/video.mp4 per run (--backend mujoco, off-screen)")
+]
+ViewerOpt = Annotated[
+    bool, typer.Option("--viewer", help="MuJoCo's live viewer (--backend mujoco, needs a display)")
+]
+MasterOpt = Annotated[
+    str | None, typer.Option("--ros-master-uri", help="ROS master of --backend ros [$ROS_MASTER_URI]")
+]
+DryRunOpt = Annotated[
+    bool, typer.Option("--dry-run", help="--backend ros: print what would be sent, send nothing")
+]
+EnableOpt = Annotated[bool, typer.Option("--enable", help="--backend ros: enable the robot if it is not")]
+MoveToStartOpt = Annotated[
+    bool, typer.Option("--move-to-start", help="--backend ros: drive the arm to the start posture first")
+]
+
+
 def check_backend(backend: str, video: bool, viewer: bool) -> None:
     """Refuse an unknown --backend, and --video/--viewer without mujoco or its rendering, before any work."""
     from baxter_redundancy.errors import ConfigError
@@ -113,25 +133,13 @@ def demo(
     show: Annotated[
         bool, typer.Option("--show/--no-show", help="open the figures in windows when a display is available")
     ] = True,
-    backend: Annotated[str, typer.Option("--backend", help=BACKEND_HELP)] = "kinematic",
-    video: Annotated[
-        bool, typer.Option("--video", help="write <run>/video.mp4 per run (--backend mujoco, off-screen)")
-    ] = False,
-    viewer: Annotated[
-        bool, typer.Option("--viewer", help="MuJoCo's live viewer (--backend mujoco, needs a display)")
-    ] = False,
-    ros_master_uri: Annotated[
-        str | None, typer.Option("--ros-master-uri", help="ROS master of --backend ros [$ROS_MASTER_URI]")
-    ] = None,
-    dry_run: Annotated[
-        bool, typer.Option("--dry-run", help="--backend ros: print what would be sent, send nothing")
-    ] = False,
-    enable: Annotated[
-        bool, typer.Option("--enable", help="--backend ros: enable the robot if it is not")
-    ] = False,
-    move_to_start: Annotated[
-        bool, typer.Option("--move-to-start", help="--backend ros: drive the arm to the start posture first")
-    ] = False,
+    backend: BackendOpt = "kinematic",
+    video: VideoOpt = False,
+    viewer: ViewerOpt = False,
+    ros_master_uri: MasterOpt = None,
+    dry_run: DryRunOpt = False,
+    enable: EnableOpt = False,
+    move_to_start: MoveToStartOpt = False,
     report: Annotated[
         bool, typer.Option("--report", help="also write report/index.html, the interactive page of the runs")
     ] = False,
@@ -241,25 +249,13 @@ def track(
         ),
     ] = None,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="write the PNG figures")] = True,
-    backend: Annotated[str, typer.Option("--backend", help=BACKEND_HELP)] = "kinematic",
-    video: Annotated[
-        bool, typer.Option("--video", help="write <run>/video.mp4 per run (--backend mujoco, off-screen)")
-    ] = False,
-    viewer: Annotated[
-        bool, typer.Option("--viewer", help="MuJoCo's live viewer (--backend mujoco, needs a display)")
-    ] = False,
-    ros_master_uri: Annotated[
-        str | None, typer.Option("--ros-master-uri", help="ROS master of --backend ros [$ROS_MASTER_URI]")
-    ] = None,
-    dry_run: Annotated[
-        bool, typer.Option("--dry-run", help="--backend ros: print what would be sent, send nothing")
-    ] = False,
-    enable: Annotated[
-        bool, typer.Option("--enable", help="--backend ros: enable the robot if it is not")
-    ] = False,
-    move_to_start: Annotated[
-        bool, typer.Option("--move-to-start", help="--backend ros: drive the arm to the start posture first")
-    ] = False,
+    backend: BackendOpt = "kinematic",
+    video: VideoOpt = False,
+    viewer: ViewerOpt = False,
+    ros_master_uri: MasterOpt = None,
+    dry_run: DryRunOpt = False,
+    enable: EnableOpt = False,
+    move_to_start: MoveToStartOpt = False,
 ) -> None:
     """One closed-loop run from options or from a TOML experiment file.
 
