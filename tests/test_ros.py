@@ -182,9 +182,10 @@ def test_thesis_singularity_over_ros_matches_in_process(node, i: int) -> None:
     # Within 1 mm of the in-process run while the host keeps real time. Two slips of a loaded host are
     # measured and allowed for on top, each worth (tool speed) x (slip): a step that starts late (the
     # loop's reference advances by dt per step whatever the wall clock, so the robot runs ahead of it),
-    # and a joint state older than one state period when read (the error looks larger than it is).
+    # and the age of the joint state when read (the node publishes at its own 100 Hz, out of phase with
+    # the loop: the position read is up to a period old, and the error looks larger than it is).
     late = res.stats["step_worst_late_s"]
-    old = max(0.0, res.stats["state_worst_age_s"] - 0.01)
+    old = res.stats["state_worst_age_s"]
     allowance = cfg["trajectory"]["speed"] * (late + old)
     assert late < 0.1, res.stats
     assert abs(res.max_position_error - ref.max_position_error) < 1e-3 + allowance, (late, res.stats)
