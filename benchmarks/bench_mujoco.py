@@ -29,6 +29,7 @@ import baxter_redundancy as br
 from baxter_redundancy.control import Controller, Manipulability
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.loop import Line
+from baxter_redundancy.loop.dual import ArmPlan, run_arms
 from baxter_redundancy.mujoco import MujocoBaxter
 
 
@@ -95,8 +96,7 @@ def step_response() -> None:
     print("| overshoot (%) | " + " | ".join(f"{x:.1f}" for x in over) + " |")
 
 
-def real_time_factor(seconds: float) -> None:
-    dt = 0.001
+def _rtf_setup(seconds: float, dt: float):
     arms = {s: br.baxter.arm(s) for s in ("left", "right")}
     q0 = {s: a.pose("thesis_start") if s == "left" else a.pose("neutral") for s, a in arms.items()}
     robot = MujocoBaxter(q0)
@@ -104,27 +104,68 @@ def real_time_factor(seconds: float) -> None:
     # the left hand up, the right hand down (from neutral, upward runs into its workspace limit)
     axis = {"left": "z", "right": "-z"}
     traj = {s: Line.along(a, q0[s], axis[s], "body", speed=0.02, duration=seconds) for s, a in arms.items()}
+    return arms, robot, ctl, traj
+
+
+def _hand_loop(seconds: float) -> tuple[float, float, float, int]:
+    """The plain loop: (wall s, CPU s, max path error m, events)."""
+    dt = 0.001
+    arms, robot, ctl, traj = _rtf_setup(seconds, dt)
     steps = round(seconds / dt)
     refs = {s: traj[s].sample(np.arange(steps + 1) * dt).packed() for s in arms}
     out = {s: np.empty(7 + B.N_DIAG) for s in arms}
+    # per arm, bound once: the live joint-angle view, the controller's step, its references, the
+    # output buffer and its command part (what a hand-written 1 kHz loop keeps at hand)
+    send = robot.command_velocity
+    per_arm = [(s, robot.positions(s), ctl[s].step_into, refs[s], out[s], out[s][:7]) for s in arms]
+    EP = 7 + B.EP
     err = np.zeros(steps)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.thread_time()
     for k in range(steps):
-        for s in arms:
-            q = robot.positions(s)
-            c = ctl[s]
-            c.step_into(q, refs[s][k], out[s])
-            robot.command_velocity(s, out[s][:7], dt)
+        e = 0.0
+        for s, q, step_into, ref, o, cmd in per_arm:
+            step_into(q, ref[k], o)
+            send(s, cmd, dt)
+            if o[EP] > e:
+                e = o[EP]
         robot.step(dt)
-        err[k] = max(out["left"][7 + B.EP], out["right"][7 + B.EP])
-    wall = time.perf_counter() - t0
-    err = float(err.max())
+        err[k] = e
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+    return wall, cpu, float(err.max()), len(robot.events)
+
+
+def _run_arms(seconds: float) -> tuple[float, float, float, int]:
+    """The library's loop (``run_arms``: recording, events, tracking checks, braking, Results)."""
+    dt = 0.001
+    arms, robot, ctl, traj = _rtf_setup(seconds, dt)
+    plans = [ArmPlan(s, ctl[s], traj[s]) for s in arms]
+    t0, c0 = time.perf_counter(), time.thread_time()
+    res = run_arms(robot, plans)
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+    err = max(r.stats["max_position_error_m"] for r in res.values())
+    return wall, cpu, err, len(robot.events)
+
+
+def real_time_factor(seconds: float, repeats: int = 5) -> None:
     print(f"\n## Real-time factor: both arms, control at 1 kHz, {seconds:g} s of robot time\n")
     print(
-        f"wall {wall:.2f} s for {seconds:g} s: {seconds / wall:.1f}x real time "
-        f"({wall / steps * 1e6:.1f} us per 1 ms step); max path error {err * 1e3:.2f} mm; "
-        f"events {len(robot.events)}"
+        f"Median of {repeats} runs; wall clock and this thread's CPU time (the CPU time leaves out "
+        "the time the shared machine gave to other processes).\n"
     )
+    print(
+        "| loop | wall (us/step) | real time (wall) | CPU (us/step) | real time (CPU) | max path error (mm) |"
+    )
+    print("|---|---:|---:|---:|---:|---:|")
+    steps = round(seconds / 0.001)
+    for name, fn in (("plain loop (control, command, physics)", _hand_loop), ("run_arms", _run_arms)):
+        fn(min(seconds, 0.5))  # warm: the compiled kernels loaded
+        runs = [fn(seconds) for _ in range(repeats)]
+        wall = float(np.median([r[0] for r in runs]))
+        cpu = float(np.median([r[1] for r in runs]))
+        print(
+            f"| {name} | {wall / steps * 1e6:.1f} | {seconds / wall:.1f}x | {cpu / steps * 1e6:.1f} | "
+            f"{seconds / cpu:.1f}x | {runs[-1][2] * 1e3:.2f} |"
+        )
 
 
 def render_time(frames: int) -> None:

@@ -107,12 +107,45 @@ def test_only_adjacent_overlapping_links_are_excluded(bm) -> None:
         [(f"{s}_{i}", f"{s}_{j}") for s in ("left", "right") for i, j in pairs]
         + [("body_torso", "left_1"), ("body_torso", "right_1")]
     )
-    assert bm.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT  # MuJoCo's own filter off
     assert bm.model.nexclude == len(bm.excluded)
     # at the neutral pose nothing touches (no self-contact from the capsule radii)
     robot = MujocoBaxter()
     robot.step(0.01)
     assert robot.contacts == []
+
+
+def test_parent_filter_excludes_nothing_more_than_the_explicit_pairs() -> None:
+    # MuJoCo's parent-child filter is on (it is cheaper); with it off, the same geom pairs touch
+    # over random postures of both arms, with obstacles on the shoulders (whose parent is welded
+    # to the world) and the body
+    from baxter_redundancy.geometry import Obstacle, Scene, Sphere
+
+    probe = MujocoBaxter()
+    pm, pd = probe.mj_model, probe.mj_data
+    at = [
+        pd.geom_xpos[pm.geom(n).id].copy()
+        for n in ("left_shoulder", "left_shoulder_offset", "right_upper_arm")
+    ]
+    robot = MujocoBaxter(scene=Scene([Obstacle(f"s{i}", Sphere(c, 0.05)) for i, c in enumerate(at)]))
+    m, d = robot.mj_model, robot.mj_data
+    assert not m.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_FILTERPARENT
+    on, off = m.opt.disableflags, m.opt.disableflags | int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
+
+    def touching(flags: int) -> list[tuple[int, int]]:
+        m.opt.disableflags = flags
+        mujoco.mj_forward(m, d)
+        return sorted((min(c.geom1, c.geom2), max(c.geom1, c.geom2)) for c in d.contact[: d.ncon])
+
+    rng = np.random.default_rng(7)
+    seen = 0
+    for _ in range(1000):
+        for side, arm in (("left", LEFT), ("right", br.baxter.right_arm())):
+            d.qpos[robot._bm.qpos[side]] = rng.uniform(arm.lower, arm.upper)
+        pairs = touching(on)
+        assert pairs == touching(off)
+        seen += len(pairs)
+    m.opt.disableflags = on
+    assert seen > 1000  # the postures do touch: shoulders and obstacles, links of both arms, the body
 
 
 def test_scene_obstacles_and_body_are_in_the_model() -> None:

@@ -282,15 +282,18 @@ class _ArmLoop:
         out = np.empty(n + S.N_DIAG)
         n_events0 = len(robot.events)
         own_events: list[Event] = []
-        positions = getattr(robot, "joint_positions", None)
+        positions = getattr(robot, "joint_positions", None)  # a robot that executes commands exactly
         send = robot.command_velocity
         state = robot.joint_state
+        # live views of the measured angles and velocities (MujocoBaxter), else the joint state
+        read_q = positions if positions is not None else getattr(robot, "positions", None)
+        read_qd = getattr(robot, "velocities", None)
         kw = {"horizon": dt} if positions is not None else {}  # SimulatedBaxter: check one step ahead
         step_into = controller.step_into
         other = self.other
         observe = getattr(controller, "observe", None)
-        if observe is not None and other is None and not getattr(controller, "needs_time", True):
-            observe = None  # nothing of the controller's moves with time: skip the call
+        if observe is not None and not getattr(controller, "needs_time", True):
+            observe = None  # nothing of the controller's watches the time or the other arm: skip the call
         ep_max = eo_max = 0.0
         w_min = np.inf
         scaled = svd_steps = rejected = lost_steps = 0
@@ -315,7 +318,7 @@ class _ArmLoop:
         k = -1
         while True:
             k += 1
-            q = positions(arm_name) if positions is not None else state(arm_name).position
+            q = read_q(arm_name) if read_q is not None else state(arm_name).position
             if live is None:
                 if k - k0 == len(ref):
                     k0 = k
@@ -470,7 +473,7 @@ class _ArmLoop:
                 # SimulatedBaxter executes an accepted command exactly unless it records an event
                 # (capped, rejected, timed out), so there the state is read only when one was recorded.
                 if positions is None or not accepted or len(robot.events) != n_ev:
-                    QXb[nb] = state(arm_name).velocity
+                    QXb[nb] = read_qd(arm_name) if read_qd is not None else state(arm_name).velocity
                 else:
                     QXb[nb] = out[:n]
                 nb += 1

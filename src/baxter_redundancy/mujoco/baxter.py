@@ -41,11 +41,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.chain import as_real
+from baxter_redundancy.mujoco import _kernels as _mk
 from baxter_redundancy.mujoco.model import TIMESTEP, BaxterModel, Servo, Sphere, build_model
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT
 from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
+from baxter_redundancy.sim._kernels import OK as _OK
 from baxter_redundancy.sim.velocity_mode import ArmMode, VelocityMode
 
 __all__ = ["Contact", "MujocoBaxter"]
@@ -81,12 +83,15 @@ class _MjArm(ArmMode):
     __slots__ = (
         "act",
         "act_view",
+        "cmd",
         "ctrl_feed",
         "ctrl_servo",
         "dof",
         "feed",
         "feed_gain",
+        "limits",
         "q_view",
+        "qd_view",
         "qpos",
         "servo",
     )
@@ -105,7 +110,10 @@ class _MjArm(ArmMode):
         self.qpos, self.dof, self.act = _span(self.qpos), _span(self.dof), _span(self.act)
         self.servo = _span(self.servo)
         self.feed = _span(self.feed) if self.feed.size else self.feed
-        self.q_view = None
+        self.q_view = self.qd_view = None
+        # the compiled command path's inputs: lower, upper, speeds, feed-forward gains (4, n)
+        self.limits = np.ascontiguousarray(np.stack([self.lower, self.upper, self.vmax, self.feed_gain]))
+        self.cmd = np.zeros(arm.n)
 
 
 def _seconds(value: float, name: str) -> float:
@@ -174,6 +182,7 @@ class MujocoBaxter(Robot):
             self.mj_data.qpos[s.qpos] = start[name]
             self.mj_data.act[s.act] = start[name]
             self._arms[name] = s
+        self._arm_modes = tuple(self._arms.values())
         self._mocap = [(mid, self._bm.obstacles[k]) for k, mid in self._bm.mocap.items()]
         self._move_obstacles(0.0)
         mujoco.mj_forward(self.mj_model, self.mj_data)
@@ -184,6 +193,10 @@ class MujocoBaxter(Robot):
             if isinstance(s.qpos, slice):
                 v.flags.writeable = False
                 s.q_view = v
+            v = d.qvel[s.dof]
+            if isinstance(s.dof, slice):
+                v.flags.writeable = False
+                s.qd_view = v
             s.act_view = d.act[s.act] if isinstance(s.act, slice) else None
             s.ctrl_servo = d.ctrl[s.servo] if isinstance(s.servo, slice) else None
             s.ctrl_feed = d.ctrl[s.feed] if isinstance(s.feed, slice) else None
@@ -207,6 +220,8 @@ class MujocoBaxter(Robot):
             from baxter_redundancy.mujoco.viewer import open_viewer
 
             self._viewer = open_viewer(self.mj_model, self.mj_data)
+        # no mocap obstacle, video or viewer: step() has a short path for one physics step
+        self._plain = not self._mocap and self._video is None and self._viewer is None
 
     # ---- protocol ---------------------------------------------------------------
     @property
@@ -269,6 +284,12 @@ class MujocoBaxter(Robot):
         s = self._get(arm)
         return s.q_view if s.q_view is not None else self.mj_data.qpos[s.qpos]
 
+    def velocities(self, arm: str) -> NDArray[np.float64]:
+        """Measured joint velocities (n,) (rad/s) after the last step: a live read-only view when
+        possible (the loop's fast path for recording what was executed)."""
+        s = self._get(arm)
+        return s.qd_view if s.qd_view is not None else self.mj_data.qvel[s.dof]
+
     def commanded_velocity(self, arm: str) -> NDArray[np.float64]:
         """The accepted command now running on ``arm`` (n,) (rad/s), after speed caps (0: none)."""
         return self._get(arm).qdot.copy()
@@ -299,14 +320,28 @@ class MujocoBaxter(Robot):
             h = self._horizon if self._horizon is not None else self._next_dt
         else:
             h = _seconds(horizon, "horizon")  # a float > 0 takes its fast path
-        if s.q_view is not None and s.act_view is not None and s.ctrl_servo is not None:  # the fast path
-            q = s.q_view
-            ok = self._mode.command(s, arm, q, v, h, self._t)
-            if not ok:
-                s.act_view[:] = q  # hold where it is
-            s.ctrl_servo[:] = s.qdot
-            if s.ctrl_feed is not None:
-                np.multiply(s.qdot, s.feed_gain, out=s.ctrl_feed)
+        q = s.q_view
+        if q is not None and s.act_view is not None and s.ctrl_servo is not None and v.shape == q.shape:
+            # the fast path: check and actuator writes compiled in one call; an accepted, uncapped
+            # command in velocity mode has no event, anything else goes through VelocityMode below
+            feed = s.ctrl_feed is not None
+            status, _, sat = _mk.command(
+                q,
+                v,
+                s.limits,
+                h,
+                s.cmd,
+                s.ctrl_servo,
+                s.ctrl_feed if feed else s.ctrl_servo,
+                s.act_view,
+                feed,
+            )
+            if status == _OK and sat < 0 and s.velocity_mode:
+                s.qdot = s.cmd  # (VelocityMode rebinds qdot before any other change of cmd)
+                s.last_command = self._t
+                return True
+            ok = self._mode.command(s, arm, q, v, h, self._t)  # the same check, with its events
+            self._apply(s, hold=not ok)
             return ok
         ok = self._mode.command(s, arm, self.mj_data.qpos[s.qpos], v, h, self._t)
         self._apply(s, hold=not ok)
@@ -343,6 +378,20 @@ class MujocoBaxter(Robot):
         self._next_dt = dt
         m, d = self.mj_model, self.mj_data
         t_next = self._t + dt
+        if n == 1 and self._plain:
+            # the 1 kHz loop's case (one physics step, nothing moved by hand, nothing recorded):
+            # the same sequence as below without its bookkeeping
+            tmo = self._mode.timeout
+            for s in self._arm_modes:
+                if s.velocity_mode and s.last_command + tmo < t_next - 1e-12:
+                    break
+            else:
+                mujoco.mj_step(m, d)
+                self._k += 1
+                if d.ncon or self._active:
+                    self._contacts(t_next)
+                self._t = t_next
+                return
         expiring = []
         for name, s in self._arms.items():
             if s.velocity_mode and s.last_command + self._mode.timeout < t_next - 1e-12:
@@ -425,6 +474,7 @@ class MujocoBaxter(Robot):
     def close(self) -> Path | None:
         """Finish the video (if any) and close the viewer; returns the video's path."""
         out = None
+        self._plain = not self._mocap
         if self._video is not None:
             out = self._video.close()
             self._video = None
