@@ -280,6 +280,10 @@ class _ArmLoop:
         i_rec = 0  # index of the next recorded sample
 
         out = np.empty(n + S.N_DIAG)
+        cmd_out, diag_out = out[:n], out[n:]  # views: the command, the diagnostics
+        # the diagnostics' places in out, as locals (the loop reads them at every step)
+        i_ep, i_eo, i_w, i_scale = n + S.EP, n + S.EO, n + S.W, n + S.SCALE
+        i_sing, i_clamped, i_accel, i_fallback = n + S.SING, n + S.CLAMPED, n + S.ACCEL, n + S.FALLBACK
         n_events0 = len(robot.events)
         own_events: list[Event] = []
         positions = getattr(robot, "joint_positions", None)  # a robot that executes commands exactly
@@ -351,14 +355,14 @@ class _ArmLoop:
                     reset(out[:n])
             # the task ends at the duration: the braking after it is not scored as tracking
             task_k = k <= steps
-            ep = out[n + S.EP] if task_k else 0.0
-            eo = out[n + S.EO] if task_k else 0.0
+            ep = out[i_ep] if task_k else 0.0
+            eo = out[i_eo] if task_k else 0.0
             if ep > ep_max:
                 ep_max = ep
             if eo > eo_max:
                 eo_max = eo
-            if task_k and out[n + S.W] < w_min:
-                w_min = out[n + S.W]
+            if task_k and out[i_w] < w_min:
+                w_min = out[i_w]
             if ep > tol_p or eo > tol_o:
                 lost_steps += 1
                 if not lost:
@@ -367,10 +371,10 @@ class _ArmLoop:
                         arm,
                         np.array(q),
                         ref_k[:3],
-                        out[n + S.SCALE],
+                        out[i_scale],
                         k - last_reject <= recent,
-                        bool(out[n + S.ACCEL]),
-                        bool(out[n + S.FALLBACK]),
+                        bool(out[i_accel]),
+                        bool(out[i_fallback]),
                     )
                     reason = why  # the latest loss: the one in force at the end, if any
                     if t_lost is None:
@@ -386,16 +390,16 @@ class _ArmLoop:
                             f"{eo:.4g} rad (tolerance {tol_o:g} rad); {detail}",
                         )
                     )
-                elif reason == "acceleration" and not out[n + S.ACCEL]:
+                elif reason == "acceleration" and not out[i_accel]:
                     # the start-up lag is over but the task is still missed: say what holds it now
                     why, detail = diagnose(
                         arm,
                         np.array(q),
                         ref_k[:3],
-                        out[n + S.SCALE],
+                        out[i_scale],
                         k - last_reject <= recent,
                         False,
-                        bool(out[n + S.FALLBACK]),
+                        bool(out[i_fallback]),
                     )
                     if why != "tracking":
                         reason = why
@@ -418,7 +422,7 @@ class _ArmLoop:
             if is_rec:
                 Kb[nb] = k
                 Qb[nb] = q
-                Db[nb] = out[n:]
+                Db[nb] = diag_out
                 if Rb is not None:
                     Rb[nb] = ref_k
             if k == k_end:  # the final sample: measured, not commanded
@@ -428,15 +432,15 @@ class _ArmLoop:
                 nb += 1
                 break
             if k < steps:  # the controller's diagnostics of commanded task steps (not the braking)
-                if out[n + S.SCALE] < 1.0:
+                if out[i_scale] < 1.0:
                     scaled += 1
-                if out[n + S.SING]:
+                if out[i_sing]:
                     svd_steps += 1
-                if out[n + S.CLAMPED] > 0:
+                if out[i_clamped] > 0:
                     clamped_steps += 1
-                if out[n + S.ACCEL]:
+                if out[i_accel]:
                     accel_steps += 1
-            if out[n + S.FALLBACK] and k < steps:
+            if out[i_fallback] and k < steps:
                 infeasible_steps += 1
                 if not infeasible:
                     infeasible = True
@@ -447,7 +451,7 @@ class _ArmLoop:
                             "task_infeasible",
                             -1,
                             "the task direction cannot be kept within the joint position, speed and "
-                            f"acceleration limits ({int(out[n + S.CLAMPED])} joint(s) clamped at a bound); "
+                            f"acceleration limits ({int(out[i_clamped])} joint(s) clamped at a bound); "
                             "the command realises what the free joints can",
                         )
                     )
@@ -460,7 +464,7 @@ class _ArmLoop:
                         Event(k * dt, arm_name, "task_feasible", -1, "the task direction is kept again")
                     )
             n_ev = len(robot.events)
-            accepted = send(arm_name, out[:n], **kw)
+            accepted = send(arm_name, cmd_out, **kw)
             if not accepted:
                 rejected += 1
                 last_reject = k
@@ -468,14 +472,14 @@ class _ArmLoop:
             if reset is not None and (not accepted or len(robot.events) != n_ev):
                 reset(state(arm_name).velocity)  # the next change is bounded from what was executed
             if is_rec:
-                QCb[nb] = out[:n]
+                QCb[nb] = cmd_out
                 # what the robot executed (0 if rejected or timed out): its joint state after the step.
                 # SimulatedBaxter executes an accepted command exactly unless it records an event
                 # (capped, rejected, timed out), so there the state is read only when one was recorded.
                 if positions is None or not accepted or len(robot.events) != n_ev:
                     QXb[nb] = read_qd(arm_name) if read_qd is not None else state(arm_name).velocity
                 else:
-                    QXb[nb] = out[:n]
+                    QXb[nb] = cmd_out
                 nb += 1
                 i_rec += 1
                 if nb == B:

@@ -10,25 +10,27 @@ from baxter_redundancy.sim._kernels import OK, check_command
 
 
 @njit(cache=True)
-def command(q, v, limits, h, cmd, ctrl_servo, ctrl_feed, act, feed):  # pragma: no cover - compiled
+def command(q, v, limits, h, cmd, ctrl, act):  # pragma: no cover - compiled
     """Check the command ``v`` (n,) at ``q`` (n,) over ``h`` (s) and write the actuators.
 
-    ``limits`` (4, n): lower, upper, maximum speed, feed-forward gain per joint. Accepted: ``cmd``
-    is the capped command, the servos' ``ctrl_servo`` = cmd and (``feed``) ``ctrl_feed`` = gain * cmd.
-    Rejected: both zero and the servo reference ``act`` set to ``q`` (hold where it is). Returns
-    :func:`check_command`'s ``(status, joint, saturated_joint)``.
+    ``limits`` (4, n): lower, upper, maximum speed, feed-forward gain per joint. ``ctrl``: the
+    arm's servo inputs (n,), followed by its feed-forward inputs when it has them (2n,).
+    Accepted: ``cmd`` is the capped command, the servos get cmd and the feed-forwards gain * cmd.
+    Rejected: every input zero and the servo references ``act`` set to ``q`` (hold where it is).
+    Returns :func:`check_command`'s ``(status, joint, saturated_joint)``.
     """
     status, j, sat = check_command(q, v, limits[0], limits[1], limits[2], h, cmd)
     n = q.shape[0]
+    feed = ctrl.shape[0] > n
     if status == OK:
         for i in range(n):
-            ctrl_servo[i] = cmd[i]
+            ctrl[i] = cmd[i]
             if feed:
-                ctrl_feed[i] = cmd[i] * limits[3, i]
+                ctrl[n + i] = cmd[i] * limits[3, i]
     else:
         for i in range(n):
             act[i] = q[i]
-            ctrl_servo[i] = 0.0
+            ctrl[i] = 0.0
             if feed:
-                ctrl_feed[i] = 0.0
+                ctrl[n + i] = 0.0
     return status, j, sat

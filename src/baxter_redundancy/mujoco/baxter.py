@@ -87,6 +87,7 @@ class _MjArm(ArmMode):
         "ctrl_feed",
         "ctrl_servo",
         "dof",
+        "fast",
         "feed",
         "feed_gain",
         "limits",
@@ -111,6 +112,7 @@ class _MjArm(ArmMode):
         self.servo = _span(self.servo)
         self.feed = _span(self.feed) if self.feed.size else self.feed
         self.q_view = self.qd_view = None
+        self.fast: tuple | None = None
         # the compiled command path's inputs: lower, upper, speeds, feed-forward gains (4, n)
         self.limits = np.ascontiguousarray(np.stack([self.lower, self.upper, self.vmax, self.feed_gain]))
         self.cmd = np.zeros(arm.n)
@@ -200,6 +202,15 @@ class MujocoBaxter(Robot):
             s.act_view = d.act[s.act] if isinstance(s.act, slice) else None
             s.ctrl_servo = d.ctrl[s.servo] if isinstance(s.servo, slice) else None
             s.ctrl_feed = d.ctrl[s.feed] if isinstance(s.feed, slice) else None
+            # the compiled command path: the live angles, the arm's actuator inputs (servos, then the
+            # feed-forwards when they follow them) and the servo references, all views of MjData
+            s.fast = None
+            if s.q_view is not None and s.act_view is not None and s.ctrl_servo is not None:
+                n = s.arm.n
+                if s.ctrl_feed is None:
+                    s.fast = (s.q_view, s.ctrl_servo, s.act_view)
+                elif isinstance(s.servo, slice) and s.feed.start == s.servo.start + n:
+                    s.fast = (s.q_view, d.ctrl[s.servo.start : s.servo.start + 2 * n], s.act_view)
         self._t = 0.0
         self._k = 0  # physics steps done
         self._next_dt = 0.01
@@ -320,22 +331,12 @@ class MujocoBaxter(Robot):
             h = self._horizon if self._horizon is not None else self._next_dt
         else:
             h = _seconds(horizon, "horizon")  # a float > 0 takes its fast path
-        q = s.q_view
-        if q is not None and s.act_view is not None and s.ctrl_servo is not None and v.shape == q.shape:
+        fast = s.fast
+        if fast is not None and v.shape == fast[0].shape:
             # the fast path: check and actuator writes compiled in one call; an accepted, uncapped
             # command in velocity mode has no event, anything else goes through VelocityMode below
-            feed = s.ctrl_feed is not None
-            status, _, sat = _mk.command(
-                q,
-                v,
-                s.limits,
-                h,
-                s.cmd,
-                s.ctrl_servo,
-                s.ctrl_feed if feed else s.ctrl_servo,
-                s.act_view,
-                feed,
-            )
+            q, ctrl, act = fast
+            status, _, sat = _mk.command(q, v, s.limits, h, s.cmd, ctrl, act)
             if status == _OK and sat < 0 and s.velocity_mode:
                 s.qdot = s.cmd  # (VelocityMode rebinds qdot before any other change of cmd)
                 s.last_command = self._t
