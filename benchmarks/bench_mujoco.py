@@ -134,13 +134,14 @@ def _hand_loop(seconds: float) -> tuple[float, float, float, int]:
     return wall, cpu, float(err.max()), len(robot.events)
 
 
-def _run_arms(seconds: float) -> tuple[float, float, float, int]:
-    """The library's loop (``run_arms``: recording, events, tracking checks, braking, Results)."""
+def _run_arms(seconds: float, record_every: int = 1) -> tuple[float, float, float, int]:
+    """The library's loop (``run_arms``: events, tracking checks, braking, Results), recording every
+    ``record_every``-th step (a recorded sample also gets its FK, Jacobian and w for the Result)."""
     dt = 0.001
     arms, robot, ctl, traj = _rtf_setup(seconds, dt)
     plans = [ArmPlan(s, ctl[s], traj[s]) for s in arms]
     t0, c0 = time.perf_counter(), time.thread_time()
-    res = run_arms(robot, plans)
+    res = run_arms(robot, plans, record_every=record_every)
     wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
     err = max(r.stats["max_position_error_m"] for r in res.values())
     return wall, cpu, err, len(robot.events)
@@ -157,7 +158,12 @@ def real_time_factor(seconds: float, repeats: int = 5) -> None:
     )
     print("|---|---:|---:|---:|---:|---:|")
     steps = round(seconds / 0.001)
-    for name, fn in (("plain loop (control, command, physics)", _hand_loop), ("run_arms", _run_arms)):
+    loops = (
+        ("plain loop (control, command, physics)", _hand_loop),
+        ("run_arms, every step recorded", _run_arms),
+        ("run_arms, every 10th step recorded", lambda t: _run_arms(t, 10)),
+    )
+    for name, fn in loops:
         fn(min(seconds, 0.5))  # warm: the compiled kernels loaded
         runs = [fn(seconds) for _ in range(repeats)]
         wall = float(np.median([r[0] for r in runs]))

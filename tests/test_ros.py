@@ -203,8 +203,17 @@ def test_thesis_singularity_over_ros_matches_in_process(node, i: int) -> None:
     assert kinds & robot_kinds == ref_kinds & robot_kinds  # what the robot did: always the same
     if late < 0.005 and res.stats["state_worst_age_s"] < 0.02:  # the host kept real time: all the same
         assert kinds == ref_kinds, res.stats
-    else:  # a loaded host: the loop's own diagnostics may add task_infeasible / task_feasible pairs
-        assert kinds - ref_kinds <= {"task_infeasible", "task_feasible", "overrun"}, (kinds, res.stats)
+    else:  # a loaded host: the loop's own diagnostics may add task_infeasible / task_feasible pairs,
+        # and a tracking loss when the measured slips took the error past the tolerance (the error
+        # itself is bounded above by those slips)
+        extra = {"task_infeasible", "task_feasible", "overrun"}
+        st = res.stats
+        tol_o = st["orientation_tolerance_rad"]
+        if st["max_position_error_m"] > st["position_tolerance_m"] or (
+            tol_o is not None and st["max_orientation_error_rad"] > tol_o
+        ):
+            extra |= {"tracking_lost", "tracking_recovered"}
+        assert kinds - ref_kinds <= extra, (kinds, res.stats)
     # the measured final tool position (the node's own state) is within 2 mm of the in-process one
     assert np.linalg.norm(res.T[-1, :3, 3] - ref.T[-1, :3, 3]) < 2e-3 + allowance
     assert res.stats["step_period_median_s"] == pytest.approx(0.01, abs=5e-4)
