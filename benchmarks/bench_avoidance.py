@@ -20,11 +20,13 @@ Methods (``--methods``, comma-separated keys):
 * ``taught``: the thesis's taught posture (4.1)-(4.2), taught automatically at the first contact;
 * ``gradient``: gradient projection (3.3) of a distance objective (``control.Clearance``);
 * ``mk``: Maciejewski & Klein (1985), closed-form task priority on the closest point;
-* ``qp``: our QP resolver with velocity dampers (d_i = 0.3 m, d_s = 2 cm, xi = 1 m/s);
+* ``qp``: our QP resolver with velocity dampers (d_i = 0.3 m, d_s = 5 mm, xi = 1 m/s);
+* ``qp-clearance``: that QP with the clearance gradient in its cost (k1 = 30);
 * ``neo``: NEO through the Robotics Toolbox's code and QP, as rtb ships it (``neo_baxter.py``);
 * ``neo-world``: the same NEO with its collision damper written in the world frame (the rtb
   damper's frames are mixed; see ``neo_baxter.py``);
-* ``neo-world-ds``: that NEO with our QP's stopping distance d_s = 2 cm (NEO's example: 5 cm).
+* ``neo-world-ds``: that NEO with d_s = 2 cm (our QP's stopping distance before 5 mm; NEO's example: 5 cm);
+* ``neo-world-ours``: that NEO with our QP's stopping distance d_s = ``STOP_DISTANCE`` (5 mm).
 
 Usage::
 
@@ -51,6 +53,9 @@ from baxter_redundancy.experiments import avoidance as A
 from baxter_redundancy.robots import baxter
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+EARLIER_STOP_DISTANCE = 0.02  # m: our QP's d_s before 5 mm (the JSON's neo-world-ds entry was run with it)
 
 
 def machine() -> str:
@@ -86,7 +91,11 @@ def methods(solver: str) -> dict[str, tuple[str, Callable[[], A.MethodFactory | 
         "neo": ("NEO (rtb as shipped)", lambda: _neo("rtb", solver)),
         "neo-world": ("NEO (world-frame damper)", lambda: _neo("world", solver)),
         "neo-world-ds": (
-            f"NEO (world-frame damper, d_s = {100 * A.STOP_DISTANCE:g} cm as ours)",
+            f"NEO (world-frame damper, d_s = {100 * EARLIER_STOP_DISTANCE:g} cm)",
+            lambda: _neo("world", solver, EARLIER_STOP_DISTANCE),
+        ),
+        "neo-world-ours": (
+            f"NEO (world-frame damper, d_s = {1000 * A.STOP_DISTANCE:g} mm as ours)",
             lambda: _neo("world", solver, A.STOP_DISTANCE),
         ),
     }
@@ -117,7 +126,10 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenes", type=int, default=A.N_SCENES, help="the first N scenes of the seed")
     ap.add_argument("--seed", type=int, default=A.SEED)
-    ap.add_argument("--methods", default="k1=0,taught,gradient,mk,qp,neo,neo-world,neo-world-ds")
+    ap.add_argument(
+        "--methods",
+        default="k1=0,taught,gradient,mk,qp,qp-clearance,neo,neo-world,neo-world-ds,neo-world-ours",
+    )
     ap.add_argument("--neo-solver", default="quadprog", help="qpsolvers solver for NEO")
     ap.add_argument("--json", default=None, help="write the results here (default: none)")
     ap.add_argument(

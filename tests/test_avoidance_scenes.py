@@ -3,6 +3,8 @@ measures what it says (experiments/avoidance.py)."""
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
 
@@ -138,3 +140,18 @@ def test_every_method_stays_within_the_limits(scenes: list[A.AvoidanceScene]) ->
             run = A.run_scene(ARM, s, method)
             sc = A.score(ARM, s, run)
             assert sc.limits_ok and not run.error, (s.index, name, run.events[:3], run.error)
+
+
+def test_a_smaller_stopping_distance_lets_the_qp_through_a_gap() -> None:
+    """Scene 104 of seed 3 (a tuning seed, not the benchmark's): the elbow must pass the spheres
+    within about 8 mm. With d_s = 2 cm the dampers hold the nearest pair at d_s and the path slips
+    (11 mm); with the benchmark's d_s (5 mm) QP + clearance passes clear and on the path."""
+    s = A.generate_scene(104, seed=3, arm=ARM)
+    wide = A.score(ARM, s, A.run_scene(ARM, s, partial(A.qp_clearance, d_s=0.02)))
+    assert not wide.success and wide.limits_ok and not wide.penetration
+    assert wide.min_clearance == pytest.approx(0.02, abs=1e-3)  # held at its d_s
+    assert wide.max_path_error > 2 * A.SUCCESS_PATH_ERROR
+    narrow = A.score(ARM, s, A.run_scene(ARM, s, A.qp_clearance))
+    assert narrow.success, narrow
+    assert A.STOP_DISTANCE - 1e-3 <= narrow.min_clearance < 0.012
+    assert narrow.max_path_error < 1e-3

@@ -471,9 +471,17 @@ def taught_posture(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float)
 
 # ---- the methods on a proximity model (geometry.ProximityModel, control's dampers and resolvers) --
 INFLUENCE = 0.3  # m: d_i of the dampers and the proximity model's influence (NEO's value)
-STOP_DISTANCE = (
-    0.02  # m: d_s of the dampers (NEO's is 0.05; 0.02 chosen on seed 1, scenes 0-19: QP 19/20 vs 16/20)
-)
+# m: d_s of the dampers (NEO's is 0.05). A margin, not the goal (success is d >= 0 in the same capsules):
+# a damper keeps its pair at d_s or more, so it narrows every gap the elbow must pass between spheres by
+# d_s on each side, and a pair held at d_s while the path pushes it closer blocks the task (which slips).
+# The damper's own discretisation does not cross d_s (d - d_s shrinks by at most xi dt / (d_i - d_s),
+# 3.6 % a step). 0.005 chosen on seeds 1, 2 and 3 (200 scenes each, never seed 0): QP + clearance solves
+# 194, 198, 198 there against 192, 196, 192 with the earlier 0.02 (itself chosen on seed 1, scenes 0-19);
+# 0.002 solved no more, 0.01 fewer (193 on seed 1).
+STOP_DISTANCE = 0.005
+# m: Maciejewski & Klein's d_s: kept at the 0.02 it had before (its escape velocity acts only on the
+# closest pair and does not hold d_s as a hard row; with 0.005 it penetrates on more scenes)
+MK_STOP_DISTANCE = 0.02
 DAMPER_GAIN = 1.0  # m/s: xi of the dampers (NEO's value)
 CLEARANCE_K1 = 20.0  # 1/s: the gain of the Clearance gradient (best of 5, 20, 50, 100 on seed 1, scenes 0-19)
 CLEARANCE_BETA = 50.0  # 1/m: its sharpness (control.Clearance's default)
@@ -501,7 +509,9 @@ def observing_step(ctl: Controller, traj: Trajectory, dt: float) -> StepFn:
     return step
 
 
-def _resolver(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float, kind: str) -> StepFn:
+def _resolver(
+    arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float, kind: str, d_s: float = STOP_DISTANCE
+) -> StepFn:
     ctl = Controller(
         arm,
         kp=KP,
@@ -510,26 +520,32 @@ def _resolver(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float, kind
         resolver=kind,
         proximity=proximity_model(arm, scene),
         d_i=INFLUENCE,
-        d_s=STOP_DISTANCE,
+        d_s=d_s,
         xi=DAMPER_GAIN,
     )
     return observing_step(ctl, traj, dt)
 
 
-def qp_resolver(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
+def qp_resolver(
+    arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float, d_s: float = STOP_DISTANCE
+) -> StepFn:
     """Our QP (``Controller(resolver="qp", proximity=...)``): velocity dampers with NEO's d_i and xi,
-    d_s = ``STOP_DISTANCE``; the QP's own defaults (DAQP, slack weight 1e5, no manipulability term)."""
-    return _resolver(arm, scene, traj, dt, "qp")
+    stopping distance d_s (m, default ``STOP_DISTANCE``); the QP's own defaults (DAQP, slack weight
+    1e5, no manipulability term)."""
+    return _resolver(arm, scene, traj, dt, "qp", d_s)
 
 
-# 1/s: the clearance gradient's weight in the QP's cost, chosen on seed 1 (40/40 scenes for 10, 30, 60)
+# 1/s: the clearance gradient's weight in the QP's cost, chosen on seed 1 (40/40 scenes for 10, 30, 60);
+# kept with d_s = 5 mm: on seeds 1-3 (600 scenes) 30 solves 590, 60 and 100 591, 15 fewer (191 of seed 1's 200)
 QP_CLEARANCE_K1 = 30.0
 
 
-def qp_clearance(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
+def qp_clearance(
+    arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float, d_s: float = STOP_DISTANCE
+) -> StepFn:
     """Our QP with the clearance gradient in its cost (``objective=Clearance(...)``, ``k1 =
-    QP_CLEARANCE_K1``): the dampers as in :func:`qp_resolver`, and a pull away from the spheres
-    while there is room, so the dampers rarely have to stop a link."""
+    QP_CLEARANCE_K1``): the dampers as in :func:`qp_resolver` (stopping distance d_s (m)), and a
+    pull away from the spheres while there is room, so the dampers rarely have to stop a link."""
     model = proximity_model(arm, scene)
     ctl = Controller(
         arm,
@@ -541,15 +557,16 @@ def qp_clearance(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -
         resolver="qp",
         proximity=model,
         d_i=INFLUENCE,
-        d_s=STOP_DISTANCE,
+        d_s=d_s,
         xi=DAMPER_GAIN,
     )
     return observing_step(ctl, traj, dt)
 
 
 def maciejewski_klein(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
-    """Maciejewski & Klein (1985) (``Controller(resolver="mk", proximity=...)``), the QP's d_i, d_s, xi."""
-    return _resolver(arm, scene, traj, dt, "mk")
+    """Maciejewski & Klein (1985) (``Controller(resolver="mk", proximity=...)``), the QP's d_i and xi,
+    d_s = ``MK_STOP_DISTANCE``."""
+    return _resolver(arm, scene, traj, dt, "mk", MK_STOP_DISTANCE)
 
 
 def clearance_gradient(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
