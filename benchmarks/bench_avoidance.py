@@ -171,6 +171,9 @@ def main() -> None:
             old = json.loads(Path(src).read_text())
             if old.get("seed") == args.seed and old.get("scenes") == len(scenes):
                 results["methods"].update({k: v for k, v in old["methods"].items() if k not in keys})
+    for k, row in results["methods"].items():  # a kept row takes the method's current label
+        if k in table:
+            row["name"] = table[k][0]
     for key in keys:
         name, get = table[key]
         factory = get()
