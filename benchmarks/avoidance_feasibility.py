@@ -14,10 +14,10 @@ The sweep over-approximates what a method can reach (any clear posture in a bin 
 bins between two clear samples count; 20 degrees per 50 ms), so INFEASIBLE is the strong verdict.
 What it does not see: (1) other self-motion components of the same pose (other IK branches within
 the joint limits), which ``--detail`` finds by IK from 64 random starts
-(``analysis.self_motion_family``) and measures (their joint-space distance from the traced one:
-a method tracking the pose cannot jump there); (2) the benchmark scores the tool's position only
-(< 5 mm) while every method holds the path's orientation too: the verdict is about following the
-pose. ``--detail`` also prints, at the time the reachable set empties, the clear swivel intervals
+(``analysis.self_motion_family``) and measures (their best clearance, and their joint-space
+distance from the traced one: a method tracking the pose cannot jump between components at one
+instant); (2) the benchmark scores the tool's position only (< 5 mm) while every method holds the
+path's orientation too: the verdict is about following the pose. ``--detail`` also prints, at the time the reachable set empties, the clear swivel intervals
 the arm could still reach one sample before, the clear intervals then, and the best clearance on
 the traced component.
 
@@ -169,7 +169,7 @@ def main() -> None:
             print(f"  best clearance on this component at t: {1e3 * b.best[0]:.1f} mm at {b.best[1]:.0f} deg")
             for gap, best in b.others:
                 print(
-                    f"  another IK component {gap:.2f} rad away (unreachable on the path), best {1e3 * best:.1f} mm"
+                    f"  another IK component of the pose, {gap:.2f} rad away: best clearance {1e3 * best:.1f} mm"
                 )
 
 
