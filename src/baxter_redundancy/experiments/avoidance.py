@@ -477,11 +477,8 @@ INFLUENCE = 0.3  # m: d_i of the dampers and the proximity model's influence (NE
 # The damper's own discretisation does not cross d_s (d - d_s shrinks by at most xi dt / (d_i - d_s),
 # 3.6 % a step). 0.005 chosen on seeds 1, 2 and 3 (200 scenes each, never seed 0): QP + clearance solves
 # 194, 198, 198 there against 192, 196, 192 with the earlier 0.02 (itself chosen on seed 1, scenes 0-19);
-# 0.002 solved no more, 0.01 fewer (193 on seed 1).
+# 0.002 solved no more (seeds 1, 2), 0.01 fewer (193 on seed 1).
 STOP_DISTANCE = 0.005
-# m: Maciejewski & Klein's d_s: kept at the 0.02 it had before (its escape velocity acts only on the
-# closest pair and does not hold d_s as a hard row; with 0.005 it penetrates on more scenes)
-MK_STOP_DISTANCE = 0.02
 DAMPER_GAIN = 1.0  # m/s: xi of the dampers (NEO's value)
 CLEARANCE_K1 = 20.0  # 1/s: the gain of the Clearance gradient (best of 5, 20, 50, 100 on seed 1, scenes 0-19)
 CLEARANCE_BETA = 50.0  # 1/m: its sharpness (control.Clearance's default)
@@ -564,9 +561,9 @@ def qp_clearance(
 
 
 def maciejewski_klein(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
-    """Maciejewski & Klein (1985) (``Controller(resolver="mk", proximity=...)``), the QP's d_i and xi,
-    d_s = ``MK_STOP_DISTANCE``."""
-    return _resolver(arm, scene, traj, dt, "mk", MK_STOP_DISTANCE)
+    """Maciejewski & Klein (1985) (``Controller(resolver="mk", proximity=...)``), the QP's d_i, d_s, xi
+    (on seed 1 it solves 37 of 200 with d_s = 5 mm, 33 with 2 cm)."""
+    return _resolver(arm, scene, traj, dt, "mk")
 
 
 def clearance_gradient(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float) -> StepFn:
