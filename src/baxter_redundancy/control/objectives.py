@@ -20,9 +20,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from baxter_redundancy.control import _pairs
 from baxter_redundancy.control.limits.dampers import proximity_at
 from baxter_redundancy.control.objective import KernelTerms, Objective
 from baxter_redundancy.errors import ConfigError, InputError
+from baxter_redundancy.geometry.proximity import ProximityModel
 from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots.arm import Arm
 
@@ -180,8 +182,12 @@ class Clearance(Objective):
     differentiable as pairs enter or leave the model's list; well inside D, p is the usual
     soft-min ``-log(sum_k exp(-beta d_k)) / beta`` (within ``log(P) / beta`` of the minimum).
     Gradient projection of it with the closed form ((3.3) with ``k1 xi``) pushes the arm away from
-    the closest things without a taught posture. Evaluated in Python (the closed form's Python
-    objective path).
+    the closest things without a taught posture. The resolvers take it through :meth:`add_to`: on a
+    ``geometry.ProximityModel`` two compiled calls (``control._pairs.clearance_pairs`` and
+    ``clearance_finish``, numpy's ``expm1`` between them) that share the model's rows of the state
+    with the dampers on it, with the reference's arithmetic; on any other proximity model (duck-typed
+    ``compute``) the Python reference :meth:`value` / :meth:`gradient`, which are also what the
+    compiled call is tested against.
 
     Args:
         proximity: a ``ProximityModel`` (``geometry.proximity``), with ``influence`` (m).
@@ -205,10 +211,64 @@ class Clearance(Objective):
         self.other: Any = None
         self._key: Any = None
         self._val: tuple[float, NDArray[np.float64]] = (0.0, np.zeros(0))
+        self._model = proximity if isinstance(proximity, ProximityModel) else None
+        self._take = np.zeros(_pairs.N_KINDS)
+        for kind in range(_pairs.N_KINDS):
+            self._take[kind] = 1.0 if self.kinds is None or kind in self.kinds else 0.0
+        self._state: tuple[bool, NDArray[np.float64], NDArray[np.float64]] | None = None
+        if self._model is not None:
+            pmax = self._model.compiled[1].shape[0]
+            self._work = (np.zeros(pmax), np.zeros(pmax), np.zeros((pmax, 7)), np.zeros(pmax))
+            self._pairs = _pairs.entry("clearance_pairs")
+            self._finish = _pairs.finish_entry()
+        self.observe(0.0)
 
     def observe(self, t: float, other: Any = None) -> None:
         """The time (s) and the other arm's (q, qdot) for the next evaluations."""
         self.t, self.other = float(t), other
+        self._state = None
+        if self._model is not None:
+            try:  # a state the model refuses leaves it to the Python path, which raises at evaluation
+                self._state = (
+                    self._model.other_state(*other) if other is not None else self._model.other_state()
+                )
+            except (InputError, TypeError, ValueError):
+                self._state = None
+
+    def add_to(self, arm: Arm, q: NDArray[np.float64], weight: float, out: NDArray[np.float64]) -> None:
+        """``out[:n] += weight * xi(q)`` and ``out[n] += weight * p(q)``: the resolvers' path.
+
+        Args:
+            arm: the arm (n joints).
+            q: joint angles (n,) (rad), float64.
+            weight: the objective's weight.
+            out: (n + 1,) float64, C-contiguous: the gradient (m/rad) then the value (m), accumulated.
+
+        Raises:
+            InputError: a bad state (as ``ProximityModel.compute``).
+        """
+        st = self._state
+        if (
+            st is not None
+            and type(q) is np.ndarray
+            and q.dtype == np.float64
+            and q.shape == (7,)
+            and q.flags.c_contiguous
+            and out.shape == (8,)
+        ):
+            static, rows, key = self._model.compiled  # type: ignore[union-attr]
+            u, e, G, scratch = self._work
+            k = self._pairs(q, static, self.t, st[0], st[1], st[2], self.influence, rows, key, self.beta,
+                            self._take, u, G)  # fmt: skip
+            if k < 0:
+                raise ProximityModel.kernel_error(k, q, st[1], st[2])
+            np.expm1(u[:k], out=e[:k])  # numpy's, as the reference's (its SIMD expm1 is not the C library's)
+            self._finish(k, u, e, G, self.beta, self.influence, float(weight), scratch, out)
+            return
+        val, grad = self._one(arm, np.ascontiguousarray(q, dtype=np.float64))
+        n = arm.n
+        out[:n] += weight * grad
+        out[n] += weight * val
 
     def _one(self, arm: Arm, q: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         key = (q.tobytes(), self.t, id(self.other))

@@ -56,6 +56,9 @@ KIND_BODY = 1
 KIND_SELF = 2
 KIND_OTHER_ARM = 3
 NCOL = 18  # float columns of a proximity row: d, grad (7), ddt, normal (3), p_link (3), p_other (3)
+# The state key of :func:`proximity_cached`: valid flag, t, q (7), q_o (7), qd_o (7), have_other, count.
+KEY_VALID, KEY_T, KEY_Q, KEY_QO, KEY_QDO, KEY_HAVE, KEY_COUNT = 0, 1, 2, 9, 16, 23, 24
+KEY_SIZE = 25
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -659,3 +662,40 @@ def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: n
                 point_gradient(Z, O, A, B, k, tt, ma, mb, row[7], row[8], row[9], 1.0, out_f[count, 1:8])
                 count += 1
     return count
+
+
+@njit(cache=True, error_model="numpy")
+def proximity_cached(q, static, t, have_other, q_o, qd_o, influence, out, key):  # pragma: no cover - compiled
+    """:func:`proximity` into ``out``, skipped when ``key`` (KEY_SIZE,) holds the same state.
+
+    ``key`` records the state (t, q, and q_o, qd_o with ``have_other``) of the rows in ``out`` and their
+    count; every compiled user of one model (the clearance objective, the dampers, the Maciejewski-Klein
+    step) reads the rows of the same state from there: one geometry call per step. A state with a
+    non-finite value is never recorded (it is computed again, and gives the same negative code).
+
+    Returns:
+        The number of rows in ``out``, or the negative code of :func:`proximity`.
+    """
+    if key[KEY_VALID] == 1.0 and key[KEY_T] == t and key[KEY_HAVE] == (1.0 if have_other else 0.0):
+        same = True
+        for i in range(7):
+            if key[KEY_Q + i] != q[i]:
+                same = False
+        if same and have_other:
+            for i in range(7):
+                if key[KEY_QO + i] != q_o[i] or key[KEY_QDO + i] != qd_o[i]:
+                    same = False
+        if same:
+            return int(key[KEY_COUNT])
+    key[KEY_VALID] = 0.0
+    c = proximity(q, static, t, have_other, q_o, qd_o, influence, out)
+    if c >= 0:
+        key[KEY_T] = t
+        key[KEY_HAVE] = 1.0 if have_other else 0.0
+        for i in range(7):
+            key[KEY_Q + i] = q[i]
+            key[KEY_QO + i] = q_o[i]
+            key[KEY_QDO + i] = qd_o[i]
+        key[KEY_COUNT] = c
+        key[KEY_VALID] = 1.0
+    return c

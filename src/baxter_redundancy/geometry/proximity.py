@@ -209,6 +209,9 @@ class ProximityModel:
         arm_o = self.other_arm if self.other_arm is not None else self.arm
         self._static = _dk.pack_static(_pack(self.arm), _pack(arm_o), geo, self._wp, self._own)
         self._zero = np.zeros(_K)
+        # the rows of the compiled users (control's clearance, dampers, Maciejewski-Klein) and their state
+        self._rows = np.empty((self._pmax, _dk.NCOL + 3))
+        self._key = np.zeros(_dk.KEY_SIZE)
         self.obstacle_names: tuple[str, ...] = scene.names
         self.body_names: tuple[str, ...] = BODY_NAMES if body else ()
 
@@ -255,13 +258,48 @@ class ProximityModel:
         out = np.empty((self._pmax, _dk.NCOL + 3))
         c = _dk.proximity(qa, self._static, tt, have, qo, qdo, self.influence, out)
         if c < 0:
-            name, v = (("q", qa), ("q_other", qo), ("qdot_other", qdo))[-c - 1]
-            raise InputError(f"{name} must be finite, got {v.tolist()}")
+            raise self.kernel_error(c, qa, qo, qdo)
         iv = out.view(np.int64)
         return Proximity(
             out[:c, 0], out[:c, 1:8], out[:c, 8], out[:c, 9:12], out[:c, 12:15], out[:c, 15:18],
             iv[:c, 18], iv[:c, 19], iv[:c, 20],
         )  # fmt: skip
+
+    @property
+    def compiled(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(static, rows, key)``: what a compiled user passes to ``_distance_kernels.proximity_cached``.
+
+        ``static`` is the packed model, ``rows`` (P_max, NCOL + 3) the rows of the last state the
+        compiled users asked for and ``key`` (KEY_SIZE,) that state, shared by every user of this
+        model (one geometry call per state). :meth:`compute` neither reads nor writes them.
+        """
+        return self._static, self._rows, self._key
+
+    def other_state(
+        self, q_other: ArrayLike | None = None, qdot_other: ArrayLike | None = None
+    ) -> tuple[bool, NDArray[np.float64], NDArray[np.float64]]:
+        """``(have_other, q_other, qdot_other)`` as :meth:`compute` takes them, for the compiled users.
+
+        Raises:
+            InputError: as :meth:`compute` (q_other missing, or of a bad shape).
+        """
+        if self.other_arm is None:
+            return False, self._zero, self._zero
+        if q_other is None:
+            raise InputError("q_other is required: the model has other_arm")
+        qo = np.ascontiguousarray(self._joints(q_other, "q_other"))
+        qdo = (
+            self._zero if qdot_other is None else np.ascontiguousarray(self._joints(qdot_other, "qdot_other"))
+        )
+        return True, qo, qdo
+
+    @staticmethod
+    def kernel_error(
+        code: int, q: NDArray[np.float64], q_other: NDArray[np.float64], qdot_other: NDArray[np.float64]
+    ) -> InputError:
+        """The error of :meth:`compute` for the kernel's negative ``code`` (-1 q, -2 q_other, -3 qdot_other)."""
+        name, v = (("q", q), ("q_other", q_other), ("qdot_other", qdot_other))[-code - 1]
+        return InputError(f"{name} must be finite, got {np.asarray(v).tolist()}")
 
     def pair_name(self, prox: Proximity, i: int) -> str:
         """A readable name of pair ``i`` of ``prox``, e.g. ``"forearm / obstacle ball"``."""

@@ -33,8 +33,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from baxter_redundancy.control import _pairs
 from baxter_redundancy.control.limits.limit import Limit
-from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.errors import ConfigError, InputError
+from baxter_redundancy.geometry.proximity import ProximityModel
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.validate import Real
 
@@ -172,9 +174,15 @@ class CollisionDamper(Limit):
         self._take = np.zeros(16, dtype=bool)  # kind -> taken by this damper
         self._take[list(self.kinds)] = True
         self._cache = _cache_of(proximity)
+        # the compiled path (control._pairs) on a geometry.ProximityModel; others: the Python reference
+        self._model = proximity if isinstance(proximity, ProximityModel) else None
+        self._mask = self._take[: _pairs.N_KINDS].astype(np.float64)  # kind -> 1.0 if taken
+        self._res = np.zeros(2)
         self.t = 0.0
         self.other: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self.clearance = np.inf
+        self._state: tuple[bool, NDArray[np.float64], NDArray[np.float64]] | None = None
+        self.observe(0.0)
 
     def observe(self, t: float, other: tuple[ArrayLike, ArrayLike] | None = None) -> None:
         self.t = float(t)
@@ -183,6 +191,28 @@ class CollisionDamper(Limit):
         else:
             qo, vo = (np.asarray(x, dtype=np.float64) for x in other)
             self.other = (qo, vo)
+        self._state = None
+        if self._model is not None:
+            try:  # a state the model refuses leaves it to the Python path, which raises at evaluation
+                self._state = (
+                    self._model.other_state(*self.other) if other is not None else self._model.other_state()
+                )
+            except (InputError, TypeError, ValueError):
+                self._state = None
+
+    def compiled_state(self, q: Any) -> tuple[bool, NDArray[np.float64], NDArray[np.float64]] | None:
+        """The other arm's state for the compiled path at q, or None where the Python reference runs
+        (not a ``ProximityModel``, a state it refuses, or q not (7,) float64 C-contiguous)."""
+        st = self._state
+        if (
+            st is not None
+            and type(q) is np.ndarray
+            and q.dtype == np.float64
+            and q.shape == (7,)
+            and q.flags.c_contiguous
+        ):
+            return st
+        return None
 
     def _proximity(self, q: NDArray[np.float64]) -> Any:
         qq = np.asarray(q, dtype=np.float64)
@@ -202,8 +232,22 @@ class CollisionDamper(Limit):
     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """The active pairs (d < d_i) of this damper's kinds: d (k,), grad (k, n), ddt (k,).
 
-        Also sets :attr:`clearance` (the smallest d of this damper's kinds, active or not).
+        Also sets :attr:`clearance` (the smallest d of this damper's kinds, active or not). On a
+        ``ProximityModel``: one compiled call (``control._pairs.damper_pairs``) on the model's shared
+        rows; else the Python reference below.
         """
+        st = self.compiled_state(q)
+        if st is not None:
+            static, rows, key = self._model.compiled  # type: ignore[union-attr]
+            res = self._res
+            out = _pairs.entry("damper_pairs")(
+                q, static, self.t, st[0], st[1], st[2], self._model.influence, rows, key, self._mask,  # type: ignore[union-attr]
+                self.d_i, res,
+            )  # fmt: skip
+            if res[0] < 0:
+                raise ProximityModel.kernel_error(int(res[0]), q, st[1], st[2])
+            self.clearance = float(res[1])
+            return out
         p = self._proximity(q)
         d = np.asarray(p.d, dtype=np.float64)
         if d.shape[0] == 0:
@@ -218,6 +262,18 @@ class CollisionDamper(Limit):
     def inequalities(
         self, arm: Arm, q: NDArray[np.float64], qdot_prev: NDArray[np.float64], dt: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        st = self.compiled_state(q)
+        if st is not None:  # compiled (control._pairs.damper_rows), the arithmetic below
+            static, rows, key = self._model.compiled  # type: ignore[union-attr]
+            res = self._res
+            G, h = _pairs.entry("damper_rows")(
+                q, static, self.t, st[0], st[1], st[2], self._model.influence, rows, key, self._mask,  # type: ignore[union-attr]
+                self.d_i, self.d_s, self.xi, res,
+            )  # fmt: skip
+            if res[0] < 0:
+                raise ProximityModel.kernel_error(int(res[0]), q, st[1], st[2])
+            self.clearance = float(res[1])
+            return G, h
         d, g, ddt = self.pairs(arm, q)
         if g.shape[0] == 0:
             return np.zeros((0, arm.n)), np.zeros(0)

@@ -3,7 +3,9 @@
 :func:`step_terms` evaluates, at q, what every resolver shares: the task Jacobian and velocity
 (4.3), the objective gradient, the manipulability gradient (if asked) and the joint box of the
 limits (:func:`~._step.joint_box`). :func:`mk_step` is the Maciejewski-Klein step (1985): (3.3)
-plus the avoidance term along ``N g`` of the closest pair, saturated like the closed form.
+plus the avoidance term along ``N g`` of the closest pair, saturated like the closed form;
+:func:`mk_pairs_step` is the whole Maciejewski-Klein step on a ``ProximityModel``'s rows (the
+closest active pair, its activation, then :func:`mk_step` or the closed form).
 """
 
 from __future__ import annotations
@@ -12,16 +14,20 @@ import numpy as np
 from numba import njit
 
 from baxter_redundancy import _numba_cache
+from baxter_redundancy.control import _pairs
 from baxter_redundancy.control.resolvers import _linalg, _step
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._linalg import project_null, reorthonormalise
 from baxter_redundancy.control.resolvers._step import (
+    closed_form_step,
     joint_box,
     objective_gradient,
     saturate,
     task_solve,
     task_velocity,
 )
+from baxter_redundancy.geometry import _distance_kernels as _dk
+from baxter_redundancy.geometry import capsules as _capsules
 from baxter_redundancy.kinematics import _kernels, _so3
 from baxter_redundancy.kinematics._kernels import (
     frames_one,
@@ -31,8 +37,9 @@ from baxter_redundancy.kinematics._kernels import (
     manipulability_gradient_one,
     tool_pose,
 )
+from baxter_redundancy.robots import baxter_data as _data
 
-_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step)
+_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step, _pairs, _dk, _capsules, _data)
 
 
 @njit(cache=True)
@@ -257,3 +264,62 @@ def qp_finish(x, G, h, lo, hi, tol, P, J, rdot, out):  # pragma: no cover - comp
     out[n + B.FALLBACK] = 0.0
     out[n + B.SING] = 0.0
     return True
+
+
+@njit(cache=True, inline="always")
+def activation(d, d_i, d_s):  # pragma: no cover - compiled
+    """a_h in [0, 1]: 1 at d <= d_s, 0 at d >= d_i, a raised cosine between (Maciejewski & Klein)."""
+    if d <= d_s:
+        return 1.0
+    if d >= d_i:
+        return 0.0
+    return 0.5 * (1.0 + np.cos(np.pi * (d - d_s) / (d_i - d_s)))
+
+
+@njit(cache=True)
+def mk_pairs_step(
+    q, static, t, have, q_o, qd_o, influence, rows, key, ref, P, dampers, lam_o2, g, res, coef, out
+):  # pragma: no cover - compiled
+    """The Maciejewski-Klein step on a proximity model's rows; writes ``out`` as :func:`mk_step`.
+
+    The closest active pair over the dampers (:func:`~baxter_redundancy.control._pairs.closest_active`,
+    ``dampers`` (D, N_KINDS + 3) = kind mask, d_i, d_s, xi), its activation a_h; with ``a_h > 0`` and a
+    finite gradient and rate, :func:`mk_step` with ``coef = (a_h, xi - ddt, lam_o2)``, else the closed
+    form (3.3). ``out[n + CLEARANCE]`` is the smallest d over the dampers' kinds.
+
+    Args:
+        g: (n,) scratch (the pair's gradient). res: (4 + D,) as ``closest_active`` writes it.
+        coef: (3,) scratch.
+
+    Returns:
+        The model's row count, or the proximity kernel's negative code (``out`` untouched).
+    """
+    _pairs.closest_active(q, static, t, have, q_o, qd_o, influence, rows, key, dampers, g, res)
+    c = int(res[0])
+    if c < 0:
+        return c
+    n = q.shape[0]
+    D = dampers.shape[0]
+    nk = _pairs.N_KINDS
+    j = int(res[1])
+    a_h = 0.0
+    if j >= 0:
+        a_h = activation(res[2], dampers[j, nk], dampers[j, nk + 1])
+    ok = a_h > 0.0 and np.isfinite(res[3])
+    if ok:
+        for col in range(n):
+            if not np.isfinite(g[col]):
+                ok = False
+    if ok:
+        coef[0] = a_h
+        coef[1] = dampers[j, nk + 2] - res[3]
+        coef[2] = lam_o2
+        mk_step(q, ref, P, g, coef, out)
+    else:
+        closed_form_step(q, ref, P, out)
+    clear = np.inf
+    for k in range(D):
+        if res[4 + k] < clear:
+            clear = res[4 + k]
+    out[n + B.CLEARANCE] = clear
+    return c

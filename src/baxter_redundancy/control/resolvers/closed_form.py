@@ -8,7 +8,9 @@ takes as one argument): the fast path. A user :class:`Objective`
 (its :meth:`~Objective.gradient` and :meth:`~Objective.value`) or a user :class:`Limit` (its
 :meth:`~Limit.box`) is evaluated in Python before each step and handed to the same compiled
 step (the gradient added with its weight, the box intersected with the compiled ones): the
-slower Python path, tens of microseconds a step instead of about three.
+slower Python path, tens of microseconds a step instead of about three. An objective with an
+``add_to(arm, q, weight, out)`` method (:class:`~baxter_redundancy.control.objectives.Clearance`)
+adds its weighted gradient and value itself, in one compiled call.
 """
 
 from __future__ import annotations
@@ -153,6 +155,8 @@ class ClosedFormResolver(Resolver):
         # the compiled specialisation, called directly (no type dispatch per step)
         self._entry = closed_form_step.compile((vec, vec, STEP_DATA, vec))
         self.python_path = bool(self._python_parts or self._python_limits)
+        # every Python part adds its own weighted gradient and value (Clearance.add_to: compiled)
+        self._adders = all(callable(getattr(o, "add_to", None)) for _, o in self._python_parts)
 
     @property
     def params(self) -> StepParams:
@@ -177,7 +181,12 @@ class ClosedFormResolver(Resolver):
 
     def _python_inputs(self, q: NDArray[np.float64]) -> None:
         P, arm = self.params, self.arm
-        if self._python_parts:
+        if self._python_parts and self._adders:
+            xe = P.xi_extra
+            xe[:] = 0.0
+            for c, o in self._python_parts:
+                o.add_to(arm, q, c, xe)
+        elif self._python_parts:
             P.xi_extra[: arm.n] = sum(c * o.gradient(arm, q) for c, o in self._python_parts)
             P.xi_extra[arm.n] = sum(c * float(o.value(arm, q)) for c, o in self._python_parts)
         if self._python_limits:

@@ -13,7 +13,9 @@ one): ``a_h = 1`` for ``d <= d_s``, ``0`` for ``d >= d_i``, and the smooth
 ``(1 + cos(pi (d - d_s) / (d_i - d_s))) / 2`` between. Without an active pair the step is the
 closed form (3.3) itself (bit for bit). The joint box is enforced as in the closed form
 (saturation in the null space): the avoidance term is a baseline, it does not guarantee the
-dampers' rows.
+dampers' rows. On a ``geometry.ProximityModel`` the whole step (the closest pair, its activation
+and the step) is one compiled call (``_terms.mk_pairs_step``); on a duck-typed proximity model the
+dampers' Python path below, the reference it is tested against.
 """
 
 from __future__ import annotations
@@ -25,17 +27,28 @@ import numpy as np
 from numba import typeof
 from numpy.typing import NDArray
 
+from baxter_redundancy.control import _pairs
 from baxter_redundancy.control.limits import CollisionDamper, Limit
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._step import STEP_DATA
-from baxter_redundancy.control.resolvers._terms import mk_step
+from baxter_redundancy.control.resolvers._terms import mk_pairs_step, mk_step
 from baxter_redundancy.control.resolvers.closed_form import ClosedFormResolver
 from baxter_redundancy.control.resolvers.resolver import Resolver
 from baxter_redundancy.control.tasks import Task
 from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.geometry.proximity import ProximityModel
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.validate import Real
+
+
+def _same_other(a: Any, b: Any) -> bool:
+    """Whether two dampers observed the same other-arm state (None: none)."""
+    if a is b:
+        return True
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]))
 
 
 def activation(d: float, d_i: float, d_s: float) -> float:
@@ -95,6 +108,20 @@ class MaciejewskiKleinResolver(Resolver):
         vec = typeof(np.zeros(arm.n))
         self._entry = mk_step.compile((vec, vec, STEP_DATA, vec, typeof(np.zeros(3)), vec))
         self._coef = np.zeros(3)
+        # the compiled path: every damper on one geometry.ProximityModel (else the Python reference)
+        models = {id(dmp.proximity) for dmp in self.dampers}
+        self._model = self.dampers[0]._model if self.dampers and len(models) == 1 else None
+        self._fused: Any = None
+        if self._model is not None:
+            nk = _pairs.N_KINDS
+            self._table = np.array([[*dmp._mask, dmp.d_i, dmp.d_s, dmp.xi] for dmp in self.dampers])
+            self._g = np.zeros(arm.n)
+            self._res = np.zeros(4 + len(self.dampers))
+            self._lam_o2 = self.lam_o * self.lam_o
+            M, F = typeof(np.zeros((1, nk + 3))), typeof(0.0)
+            self._fused = mk_pairs_step.compile(
+                (*_pairs.STATE_TYPES, vec, STEP_DATA, M, F, vec, typeof(self._res), typeof(self._coef), vec)
+            )
 
     @property
     def params(self) -> Any:
@@ -109,6 +136,21 @@ class MaciejewskiKleinResolver(Resolver):
         cf = self.closed_form
         if cf.python_path:
             cf._python_inputs(q)
+        if self._fused is not None:
+            st = self._compiled_state(q)
+            if st is not None:
+                static, rows, key = self._model.compiled  # type: ignore[union-attr]
+                d0 = self.dampers[0]
+                res = self._res
+                c = self._fused(
+                    q, static, d0.t, st[0], st[1], st[2], self._model.influence, rows, key, ref, cf._data,  # type: ignore[union-attr]
+                    self._table, self._lam_o2, self._g, res, self._coef, out,
+                )  # fmt: skip
+                if c < 0:
+                    raise ProximityModel.kernel_error(c, q, st[1], st[2])
+                for k, dmp in enumerate(self.dampers):
+                    dmp.clearance = float(res[4 + k])
+                return
         best = None
         clear = np.inf
         for dmp in self.dampers:
@@ -130,6 +172,18 @@ class MaciejewskiKleinResolver(Resolver):
         else:
             cf._entry(q, ref, cf._data, out)
         out[self.arm.n + B.CLEARANCE] = clear
+
+    def _compiled_state(self, q: NDArray[np.float64]) -> Any:
+        """The dampers' common compiled state at q, or None (the Python path): they must have observed
+        the same time and other arm (as :meth:`observe` gives them)."""
+        d0 = self.dampers[0]
+        st = d0.compiled_state(q)
+        if st is None:
+            return None
+        for dmp in self.dampers[1:]:
+            if dmp._state is None or dmp.t != d0.t or not _same_other(dmp.other, d0.other):
+                return None
+        return st
 
     def describe(self) -> dict:
         """A JSON-able description (for run metadata)."""
