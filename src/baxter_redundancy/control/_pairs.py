@@ -17,10 +17,12 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Any
+from typing import Any, NamedTuple, get_type_hints
 
 import numpy as np
 from numba import njit, types
+from numba.experimental import structref
+from numpy.typing import NDArray
 
 from baxter_redundancy import _numba_cache
 from baxter_redundancy.geometry import _distance_kernels as _dk
@@ -294,3 +296,147 @@ def entry(name: str) -> Any:
 def finish_entry() -> Any:
     """The compiled entry of :func:`clearance_finish` (k, u, e, G, beta, D, weight, scratch, out)."""
     return clearance_finish.compile((types.int64, _V, _V, _M, _F, _F, _F, _V, _V))
+
+
+# ---- one structref per user: the model's arrays and the user's own, unboxed as one argument ------
+class PairsParams(NamedTuple):
+    """What a compiled user of one model reads each step (packed once by :func:`pack_pairs`).
+
+    Attributes:
+        static, rows, key: ``ProximityModel.compiled`` (shared by the model's users).
+        other: (15,) the other arm's q (7), qdot (7) and 1.0 if given (0.0: none).
+        influence: the model's influence D (m).
+        beta, take: the clearance soft-min's sharpness (1/m) and kind mask (N_KINDS,).
+        u, e, scratch: (P_max,) and G (P_max, n): the soft-min's work arrays.
+        table: (D, N_KINDS + 3) the Maciejewski-Klein resolver's dampers (kind mask, d_i, d_s, xi).
+        work: (n + 3 + 4 + D,) its scratch: the pair's gradient, coef (3), then ``closest_active``'s res.
+        lam_o2: its row damping lam_o^2 (m^2/rad^2).
+    """
+
+    static: np.ndarray
+    rows: np.ndarray
+    key: np.ndarray
+    other: np.ndarray
+    influence: float
+    beta: float
+    take: np.ndarray
+    u: np.ndarray
+    e: np.ndarray
+    G: np.ndarray
+    scratch: np.ndarray
+    table: np.ndarray
+    work: np.ndarray
+    lam_o2: float
+
+
+_P2D = ("rows", "G", "table")
+
+
+@structref.register
+class PairsDataType(types.StructRef):
+    """The numba type of :class:`PairsData`: the fields of :class:`PairsParams`, typed."""
+
+    def preprocess_fields(self, fields):
+        """numba's hook: the fields' types without literal values."""
+        return tuple((name, types.unliteral(t)) for name, t in fields)
+
+
+class PairsData(structref.StructRefProxy):
+    """A compiled user's :class:`PairsParams` as one structref (opaque from Python)."""
+
+
+PAIRS_DATA = PairsDataType(
+    [
+        (name, (_M if name in _P2D else _V) if ann is np.ndarray else _F)
+        for name, ann in get_type_hints(PairsParams).items()
+    ]
+)
+structref.define_boxing(PairsDataType, PairsData)
+
+
+@njit(cache=True)
+def _pack_pairs(P):  # pragma: no cover - compiled
+    d = structref.new(PAIRS_DATA)
+    d.static = P.static
+    d.rows = P.rows
+    d.key = P.key
+    d.other = P.other
+    d.influence = P.influence
+    d.beta = P.beta
+    d.take = P.take
+    d.u = P.u
+    d.e = P.e
+    d.G = P.G
+    d.scratch = P.scratch
+    d.table = P.table
+    d.work = P.work
+    d.lam_o2 = P.lam_o2
+    return d
+
+
+def pack_pairs(
+    model: Any,
+    *,
+    beta: float = 1.0,
+    take: NDArray[np.float64] | None = None,
+    table: NDArray[np.float64] | None = None,
+    lam_o2: float = 0.0,
+) -> tuple[PairsParams, Any]:
+    """The :class:`PairsParams` of a user of ``model`` (a ``ProximityModel``) and its structref (which
+    shares the arrays: writes to ``params.other`` are seen by the kernels)."""
+    static, rows, key = model.compiled
+    pmax = rows.shape[0]
+    tab = np.zeros((0, N_KINDS + 3)) if table is None else np.ascontiguousarray(table, dtype=np.float64)
+    params = PairsParams(
+        static=static,
+        rows=rows,
+        key=key,
+        other=np.zeros(15),
+        influence=float(model.influence),
+        beta=float(beta),
+        take=np.ones(N_KINDS) if take is None else np.ascontiguousarray(take, dtype=np.float64),
+        u=np.zeros(pmax),
+        e=np.zeros(pmax),
+        G=np.zeros((pmax, 7)),
+        scratch=np.zeros(pmax),
+        table=tab,
+        work=np.zeros(7 + 3 + 4 + tab.shape[0]),
+        lam_o2=float(lam_o2),
+    )
+    return params, _pack_pairs(params)
+
+
+def set_other(params: PairsParams, state: tuple[bool, NDArray[np.float64], NDArray[np.float64]]) -> None:
+    """Copy a ``ProximityModel.other_state`` into ``params.other``."""
+    have, qo, qdo = state
+    o = params.other
+    if have:
+        o[:7] = qo
+        o[7:14] = qdo
+        o[14] = 1.0
+    else:
+        o[14] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def soft_min_pairs(q, t, D):  # pragma: no cover - compiled
+    """:func:`clearance_pairs` on a :class:`PairsData` D (u, G of D). Returns k or the negative code."""
+    o = D.other
+    return clearance_pairs(
+        q, D.static, t, o[14] != 0.0, o[0:7], o[7:14], D.influence, D.rows, D.key, D.beta, D.take, D.u, D.G
+    )
+
+
+@njit(cache=True, error_model="numpy")
+def soft_min_add(k, D, weight, out):  # pragma: no cover - compiled
+    """:func:`clearance_finish` on a :class:`PairsData` D (``e`` of D holds numpy's expm1 of u[:k])."""
+    clearance_finish(k, D.u, D.e, D.G, D.beta, D.influence, weight, D.scratch, out)
+
+
+@functools.cache
+def pairs_entries() -> tuple[Any, Any]:
+    """The compiled entries of :func:`soft_min_pairs` (q, t, D) and :func:`soft_min_add` (k, D, weight, out)."""
+    return (
+        soft_min_pairs.compile((_V, _F, PAIRS_DATA)),
+        soft_min_add.compile((types.int64, PAIRS_DATA, _F, _V)),
+    )

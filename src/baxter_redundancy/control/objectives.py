@@ -216,24 +216,48 @@ class Clearance(Objective):
         for kind in range(_pairs.N_KINDS):
             self._take[kind] = 1.0 if self.kinds is None or kind in self.kinds else 0.0
         self._state: tuple[bool, NDArray[np.float64], NDArray[np.float64]] | None = None
+        self.compiled_data: Any = None  # the compiled path's control._pairs.PairsData (None: Python path)
         if self._model is not None:
-            pmax = self._model.compiled[1].shape[0]
-            self._work = (np.zeros(pmax), np.zeros(pmax), np.zeros((pmax, 7)), np.zeros(pmax))
-            self._pairs = _pairs.entry("clearance_pairs")
-            self._finish = _pairs.finish_entry()
+            self._pp, self.compiled_data = _pairs.pack_pairs(self._model, beta=self.beta, take=self._take)
+            self._first, self._add = _pairs.pairs_entries()
+        self._alone = (  # the compiled state without another arm (None: the model needs one, or none)
+            self._model.other_state() if self._model is not None and self._model.other_arm is None else None
+        )
         self.observe(0.0)
 
     def observe(self, t: float, other: Any = None) -> None:
         """The time (s) and the other arm's (q, qdot) for the next evaluations."""
         self.t, self.other = float(t), other
+        if other is None and self._alone is not None:
+            self._state = self._alone
+            self._pp.other[14] = 0.0
+            return
         self._state = None
         if self._model is not None:
             try:  # a state the model refuses leaves it to the Python path, which raises at evaluation
                 self._state = (
                     self._model.other_state(*other) if other is not None else self._model.other_state()
                 )
+                _pairs.set_other(self._pp, self._state)
             except (InputError, TypeError, ValueError):
                 self._state = None
+
+    def prepare(self, q: NDArray[np.float64]) -> int | None:
+        """The compiled path's first half at q (n,) float64, C-contiguous (not checked): the pairs'
+        ``u`` and gradients (``control._pairs.soft_min_pairs``) and numpy's ``expm1`` of ``u``; the
+        second half, ``control._pairs.soft_min_add(k, data, out)``, adds the weighted gradient and
+        value. Returns k, or None where the Python path runs (no ``ProximityModel``, a refused state).
+
+        Raises:
+            InputError: a non-finite state (as ``ProximityModel.compute``).
+        """
+        if self._state is None:
+            return None
+        k = self._first(q, self.t, self.compiled_data)
+        if k < 0:
+            raise ProximityModel.kernel_error(k, q, self._state[1], self._state[2])
+        np.expm1(self._pp.u, out=self._pp.e)  # numpy's, as the reference's (its SIMD expm1 is not libm's)
+        return k
 
     def add_to(self, arm: Arm, q: NDArray[np.float64], weight: float, out: NDArray[np.float64]) -> None:
         """``out[:n] += weight * xi(q)`` and ``out[n] += weight * p(q)``: the resolvers' path.
@@ -247,23 +271,15 @@ class Clearance(Objective):
         Raises:
             InputError: a bad state (as ``ProximityModel.compute``).
         """
-        st = self._state
         if (
-            st is not None
+            self._state is not None
             and type(q) is np.ndarray
             and q.dtype == np.float64
             and q.shape == (7,)
             and q.flags.c_contiguous
             and out.shape == (8,)
         ):
-            static, rows, key = self._model.compiled  # type: ignore[union-attr]
-            u, e, G, scratch = self._work
-            k = self._pairs(q, static, self.t, st[0], st[1], st[2], self.influence, rows, key, self.beta,
-                            self._take, u, G)  # fmt: skip
-            if k < 0:
-                raise ProximityModel.kernel_error(k, q, st[1], st[2])
-            np.expm1(u[:k], out=e[:k])  # numpy's, as the reference's (its SIMD expm1 is not the C library's)
-            self._finish(k, u, e, G, self.beta, self.influence, float(weight), scratch, out)
+            self._add(self.prepare(q), self.compiled_data, float(weight), out)
             return
         val, grad = self._one(arm, np.ascontiguousarray(q, dtype=np.float64))
         n = arm.n

@@ -182,21 +182,26 @@ class CollisionDamper(Limit):
         self.other: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         self.clearance = np.inf
         self._state: tuple[bool, NDArray[np.float64], NDArray[np.float64]] | None = None
+        # the compiled state without another arm (None: the model needs one, or no compiled path)
+        self._alone = (
+            self._model.other_state() if self._model is not None and self._model.other_arm is None else None
+        )
+        self.version = 0  # counts the observations (a resolver's compiled path checks it is current)
         self.observe(0.0)
 
     def observe(self, t: float, other: tuple[ArrayLike, ArrayLike] | None = None) -> None:
         self.t = float(t)
+        self.version += 1
         if other is None:
             self.other = None
-        else:
-            qo, vo = (np.asarray(x, dtype=np.float64) for x in other)
-            self.other = (qo, vo)
+            self._state = self._alone
+            return
+        qo, vo = (np.asarray(x, dtype=np.float64) for x in other)
+        self.other = (qo, vo)
         self._state = None
         if self._model is not None:
             try:  # a state the model refuses leaves it to the Python path, which raises at evaluation
-                self._state = (
-                    self._model.other_state(*self.other) if other is not None else self._model.other_state()
-                )
+                self._state = self._model.other_state(qo, vo)
             except (InputError, TypeError, ValueError):
                 self._state = None
 

@@ -277,34 +277,38 @@ def activation(d, d_i, d_s):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
-def mk_pairs_step(
-    q, static, t, have, q_o, qd_o, influence, rows, key, ref, P, dampers, lam_o2, g, res, coef, out
-):  # pragma: no cover - compiled
+def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
     """The Maciejewski-Klein step on a proximity model's rows; writes ``out`` as :func:`mk_step`.
 
-    The closest active pair over the dampers (:func:`~baxter_redundancy.control._pairs.closest_active`,
-    ``dampers`` (D, N_KINDS + 3) = kind mask, d_i, d_s, xi), its activation a_h; with ``a_h > 0`` and a
-    finite gradient and rate, :func:`mk_step` with ``coef = (a_h, xi - ddt, lam_o2)``, else the closed
-    form (3.3). ``out[n + CLEARANCE]`` is the smallest d over the dampers' kinds.
-
-    Args:
-        g: (n,) scratch (the pair's gradient). res: (4 + D,) as ``closest_active`` writes it.
-        coef: (3,) scratch.
+    The closest active pair over the dampers (:func:`~baxter_redundancy.control._pairs.closest_active`
+    with ``D.table`` (D, N_KINDS + 3) = kind mask, d_i, d_s, xi, of the :class:`~._pairs.PairsData` D),
+    its activation a_h; with ``a_h > 0`` and a finite gradient and rate, :func:`mk_step` with
+    ``coef = (a_h, xi - ddt, lam_o^2)``, else the closed form (3.3). ``out[n + CLEARANCE]`` is the
+    smallest d over the dampers' kinds; ``D.work[10:]`` keeps ``closest_active``'s results (each
+    damper's clearance from index 14).
 
     Returns:
         The model's row count, or the proximity kernel's negative code (``out`` untouched).
     """
-    _pairs.closest_active(q, static, t, have, q_o, qd_o, influence, rows, key, dampers, g, res)
+    o = D.other
+    w = D.work
+    g = w[0:7]
+    coef = w[7:10]
+    res = w[10:]
+    table = D.table
+    _pairs.closest_active(
+        q, D.static, t, o[14] != 0.0, o[0:7], o[7:14], D.influence, D.rows, D.key, table, g, res
+    )
     c = int(res[0])
     if c < 0:
         return c
     n = q.shape[0]
-    D = dampers.shape[0]
+    nd = table.shape[0]
     nk = _pairs.N_KINDS
     j = int(res[1])
     a_h = 0.0
     if j >= 0:
-        a_h = activation(res[2], dampers[j, nk], dampers[j, nk + 1])
+        a_h = activation(res[2], table[j, nk], table[j, nk + 1])
     ok = a_h > 0.0 and np.isfinite(res[3])
     if ok:
         for col in range(n):
@@ -312,14 +316,27 @@ def mk_pairs_step(
                 ok = False
     if ok:
         coef[0] = a_h
-        coef[1] = dampers[j, nk + 2] - res[3]
-        coef[2] = lam_o2
+        coef[1] = table[j, nk + 2] - res[3]
+        coef[2] = D.lam_o2
         mk_step(q, ref, P, g, coef, out)
     else:
         closed_form_step(q, ref, P, out)
     clear = np.inf
-    for k in range(D):
+    for k in range(nd):
         if res[4 + k] < clear:
             clear = res[4 + k]
     out[n + B.CLEARANCE] = clear
     return c
+
+
+@njit(cache=True)
+def clearance_step(q, ref, P, D, k, weight, out):  # pragma: no cover - compiled
+    """The closed-form step (3.3) with a clearance objective on a proximity model's rows as its Python
+    part: ``P.xi_extra`` = ``weight`` times the soft-min's gradient and value
+    (:func:`~baxter_redundancy.control._pairs.soft_min_add` on the :class:`~._pairs.PairsData` D, whose
+    first half :meth:`Clearance.prepare` ran), then :func:`~._step.closed_form_step`."""
+    xe = P.xi_extra
+    for c in range(xe.shape[0]):
+        xe[c] = 0.0
+    _pairs.soft_min_add(k, D, weight, xe)
+    closed_form_step(q, ref, P, out)

@@ -19,12 +19,14 @@ from collections.abc import Sequence
 from typing import Literal
 
 import numpy as np
-from numba import typeof
+from numba import typeof, types
 from numpy.typing import NDArray
 
+from baxter_redundancy.control._pairs import PAIRS_DATA
 from baxter_redundancy.control.limits import AccelerationLimit, JointPositionLimit, Limit, VelocityLimit
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.resolvers._step import STEP_DATA, StepParams, closed_form_step, pack
+from baxter_redundancy.control.resolvers._terms import clearance_step
 from baxter_redundancy.control.resolvers.resolver import Resolver
 from baxter_redundancy.control.tasks import PoseTask, PositionTask, Task
 from baxter_redundancy.errors import ConfigError, InputError
@@ -155,8 +157,20 @@ class ClosedFormResolver(Resolver):
         # the compiled specialisation, called directly (no type dispatch per step)
         self._entry = closed_form_step.compile((vec, vec, STEP_DATA, vec))
         self.python_path = bool(self._python_parts or self._python_limits)
+        self._observers = [
+            lim for lim in self.limits if type(lim).observe is not Limit.observe
+        ]  # others: no-ops
         # every Python part adds its own weighted gradient and value (Clearance.add_to: compiled)
         self._adders = all(callable(getattr(o, "add_to", None)) for _, o in self._python_parts)
+        # a lone Clearance on a ProximityModel: its second half and the step in one compiled call
+        self._clearance: Objective | None = None
+        if len(self._python_parts) == 1 and not self._python_limits:
+            w, obj = self._python_parts[0]
+            if getattr(obj, "compiled_data", None) is not None:
+                self._clearance, self._clearance_weight = obj, float(w)
+                self._clearance_entry = clearance_step.compile(
+                    (vec, vec, STEP_DATA, PAIRS_DATA, types.int64, types.float64, vec)
+                )
 
     @property
     def params(self) -> StepParams:
@@ -169,6 +183,11 @@ class ClosedFormResolver(Resolver):
             raise ConfigError(f"params must be a StepParams, got {type(value).__name__}")
         self._params = value
         self._data = pack(value)  # the structref the step takes: its arrays are those of value
+
+    def observe(self, t: float, other: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> None:
+        """Time t (s) and the other arm's (q, qdot) (or None): passed to every limit that watches them."""
+        for lim in self._observers:
+            lim.observe(t, other)
 
     def reset(self, qdot: NDArray[np.float64] | None = None) -> None:
         if qdot is None:
@@ -202,6 +221,19 @@ class ClosedFormResolver(Resolver):
         The arrays are not checked (the compiled code reads them as such): validate first, as
         :meth:`Controller.step` does.
         """
+        if self._clearance is not None:
+            k = self._clearance.prepare(q)  # type: ignore[attr-defined]
+            if k is not None:
+                self._clearance_entry(
+                    q,
+                    ref,
+                    self._data,
+                    self._clearance.compiled_data,
+                    k,
+                    self._clearance_weight,
+                    out,  # type: ignore[attr-defined]
+                )
+                return
         if self.python_path:
             self._python_inputs(q)
         self._entry(q, ref, self._data, out)

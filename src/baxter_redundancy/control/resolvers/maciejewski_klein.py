@@ -24,8 +24,8 @@ from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
-from numba import typeof
-from numpy.typing import NDArray
+from numba import typeof, types
+from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.control import _pairs
 from baxter_redundancy.control.limits import CollisionDamper, Limit
@@ -113,15 +113,36 @@ class MaciejewskiKleinResolver(Resolver):
         self._model = self.dampers[0]._model if self.dampers and len(models) == 1 else None
         self._fused: Any = None
         if self._model is not None:
-            nk = _pairs.N_KINDS
-            self._table = np.array([[*dmp._mask, dmp.d_i, dmp.d_s, dmp.xi] for dmp in self.dampers])
-            self._g = np.zeros(arm.n)
-            self._res = np.zeros(4 + len(self.dampers))
-            self._lam_o2 = self.lam_o * self.lam_o
-            M, F = typeof(np.zeros((1, nk + 3))), typeof(0.0)
-            self._fused = mk_pairs_step.compile(
-                (*_pairs.STATE_TYPES, vec, STEP_DATA, M, F, vec, typeof(self._res), typeof(self._coef), vec)
+            table = np.array([[*dmp._mask, dmp.d_i, dmp.d_s, dmp.xi] for dmp in self.dampers])
+            self._pp, self._pairs = _pairs.pack_pairs(
+                self._model, table=table, lam_o2=self.lam_o * self.lam_o
             )
+            self._fused = mk_pairs_step.compile((vec, vec, STEP_DATA, _pairs.PAIRS_DATA, types.float64, vec))
+            self._seen: list[Any] = [None] * len(self.dampers)
+            self._t = 0.0
+            self._sync()
+
+    def _sync(self) -> None:
+        """Take the dampers' observed state for the compiled path (the Python path where they differ)."""
+        d0 = self.dampers[0]
+        st, t0, o0 = d0._state, d0.t, d0.other
+        self._t = t0
+        self._seen = -1  # the Python path, unless every damper has the compiled state of one observation
+        total = 0
+        for dmp in self.dampers:
+            if dmp._state is None or dmp.t != t0 or not _same_other(dmp.other, o0):
+                return
+            total += dmp.version
+        if st[0]:  # type: ignore[index]
+            _pairs.set_other(self._pp, st)  # type: ignore[arg-type]
+        else:
+            self._pp.other[14] = 0.0
+        self._seen = total
+
+    def observe(self, t: float, other: tuple[ArrayLike, ArrayLike] | None = None) -> None:
+        super().observe(t, other)
+        if self._fused is not None:
+            self._sync()
 
     @property
     def params(self) -> Any:
@@ -136,21 +157,15 @@ class MaciejewskiKleinResolver(Resolver):
         cf = self.closed_form
         if cf.python_path:
             cf._python_inputs(q)
-        if self._fused is not None:
-            st = self._compiled_state(q)
-            if st is not None:
-                static, rows, key = self._model.compiled  # type: ignore[union-attr]
-                d0 = self.dampers[0]
-                res = self._res
-                c = self._fused(
-                    q, static, d0.t, st[0], st[1], st[2], self._model.influence, rows, key, ref, cf._data,  # type: ignore[union-attr]
-                    self._table, self._lam_o2, self._g, res, self._coef, out,
-                )  # fmt: skip
-                if c < 0:
-                    raise ProximityModel.kernel_error(c, q, st[1], st[2])
-                for k, dmp in enumerate(self.dampers):
-                    dmp.clearance = float(res[4 + k])
-                return
+        if self._fused is not None and self._current():
+            c = self._fused(q, ref, cf._data, self._pairs, self._t, out)
+            if c < 0:
+                st = self.dampers[0]._state
+                raise ProximityModel.kernel_error(c, q, st[1], st[2])
+            res = self._pp.work
+            for k, dmp in enumerate(self.dampers):
+                dmp.clearance = float(res[14 + k])
+            return
         best = None
         clear = np.inf
         for dmp in self.dampers:
@@ -173,17 +188,13 @@ class MaciejewskiKleinResolver(Resolver):
             cf._entry(q, ref, cf._data, out)
         out[self.arm.n + B.CLEARANCE] = clear
 
-    def _compiled_state(self, q: NDArray[np.float64]) -> Any:
-        """The dampers' common compiled state at q, or None (the Python path): they must have observed
-        the same time and other arm (as :meth:`observe` gives them)."""
-        d0 = self.dampers[0]
-        st = d0.compiled_state(q)
-        if st is None:
-            return None
-        for dmp in self.dampers[1:]:
-            if dmp._state is None or dmp.t != d0.t or not _same_other(dmp.other, d0.other):
-                return None
-        return st
+    def _current(self) -> bool:
+        """Whether the compiled path has the dampers' current state: the sum of their observation
+        counts is that of the last :meth:`_sync` (a damper observed on its own since raises it)."""
+        total = 0
+        for dmp in self.dampers:
+            total += dmp.version
+        return total == self._seen
 
     def describe(self) -> dict:
         """A JSON-able description (for run metadata)."""
