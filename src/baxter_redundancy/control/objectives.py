@@ -182,12 +182,16 @@ class Clearance(Objective):
     differentiable as pairs enter or leave the model's list; well inside D, p is the usual
     soft-min ``-log(sum_k exp(-beta d_k)) / beta`` (within ``log(P) / beta`` of the minimum).
     Gradient projection of it with the closed form ((3.3) with ``k1 xi``) pushes the arm away from
-    the closest things without a taught posture. The resolvers take it through :meth:`add_to`: on a
-    ``geometry.ProximityModel`` two compiled calls (``control._pairs.clearance_pairs`` and
-    ``clearance_finish``, numpy's ``expm1`` between them) that share the model's rows of the state
-    with the dampers on it, with the reference's arithmetic; on any other proximity model (duck-typed
-    ``compute``) the Python reference :meth:`value` / :meth:`gradient`, which are also what the
-    compiled call is tested against.
+    the closest things without a taught posture. The resolvers take it through :meth:`add_to` (and
+    the closed form, for a lone Clearance, through :meth:`prepare` and one compiled call of its
+    second half with the step, ``resolvers._terms.clearance_step``): on a ``geometry.ProximityModel``
+    compiled (``control._pairs``: the pairs' ``u`` and gradients, numpy's ``expm1``, then the sum,
+    log and ``(e / S) @ grad``), on the model's rows of the state that the dampers on it share, with
+    the Python reference's arithmetic (bit for bit on the machines tested: numpy's pairwise sum and
+    its SIMD ``expm1``, the BLAS ``dgemv``); on any other proximity model (duck-typed ``compute``)
+    the Python reference :meth:`value` / :meth:`gradient` (the documented fallback, and what the
+    compiled path is tested against, ``tests/test_compiled_pairs.py``). The compiled path copies the
+    other arm's state at :meth:`observe`.
 
     Args:
         proximity: a ``ProximityModel`` (``geometry.proximity``), with ``influence`` (m).

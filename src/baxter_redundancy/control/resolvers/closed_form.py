@@ -10,7 +10,9 @@ takes as one argument): the fast path. A user :class:`Objective`
 step (the gradient added with its weight, the box intersected with the compiled ones): the
 slower Python path, tens of microseconds a step instead of about three. An objective with an
 ``add_to(arm, q, weight, out)`` method (:class:`~baxter_redundancy.control.objectives.Clearance`)
-adds its weighted gradient and value itself, in one compiled call.
+adds its weighted gradient and value itself, compiled; a lone Clearance on a ``ProximityModel``
+(no other Python part or limit) runs as :meth:`Clearance.prepare` and one compiled call of the rest
+with the step (:func:`~._terms.clearance_step`), about 7 us a step on the benchmark's scenes.
 """
 
 from __future__ import annotations

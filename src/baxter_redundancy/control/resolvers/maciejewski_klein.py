@@ -130,7 +130,7 @@ class MaciejewskiKleinResolver(Resolver):
         self._seen = -1  # the Python path, unless every damper has the compiled state of one observation
         total = 0
         for dmp in self.dampers:
-            if dmp._state is None or dmp.t != t0 or not _same_other(dmp.other, o0):
+            if dmp._state is None or dmp.t != t0 or (dmp.other is not o0 and not _same_other(dmp.other, o0)):
                 return
             total += dmp.version
         if st[0]:  # type: ignore[index]
