@@ -18,7 +18,7 @@ with the step (:func:`~._terms.clearance_step`), about 7 us a step on the benchm
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numba import typeof, types
@@ -223,17 +223,12 @@ class ClosedFormResolver(Resolver):
         The arrays are not checked (the compiled code reads them as such): validate first, as
         :meth:`Controller.step` does.
         """
-        if self._clearance is not None:
-            k = self._clearance.prepare(q)  # type: ignore[attr-defined]
+        clearance: Any = self._clearance
+        if clearance is not None:
+            k = clearance.prepare(q)
             if k is not None:
                 self._clearance_entry(
-                    q,
-                    ref,
-                    self._data,
-                    self._clearance.compiled_data,
-                    k,
-                    self._clearance_weight,
-                    out,  # type: ignore[attr-defined]
+                    q, ref, self._data, clearance.compiled_data, k, self._clearance_weight, out
                 )
                 return
         if self.python_path:

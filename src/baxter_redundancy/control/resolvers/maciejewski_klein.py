@@ -105,6 +105,7 @@ class MaciejewskiKleinResolver(Resolver):
         )  # fmt: skip
         self.arm, self.task, self.objective, self.limits = arm, task, objective, lims
         self.lam_o = Real(0.0).check(lam_o, "lam_o", ConfigError)
+        self._observers = [lim for lim in lims if type(lim).observe is not Limit.observe]  # others: no-ops
         vec = typeof(np.zeros(arm.n))
         self._entry = mk_step.compile((vec, vec, STEP_DATA, vec, typeof(np.zeros(3)), vec))
         self._coef = np.zeros(3)
@@ -118,7 +119,7 @@ class MaciejewskiKleinResolver(Resolver):
                 self._model, table=table, lam_o2=self.lam_o * self.lam_o
             )
             self._fused = mk_pairs_step.compile((vec, vec, STEP_DATA, _pairs.PAIRS_DATA, types.float64, vec))
-            self._seen: list[Any] = [None] * len(self.dampers)
+            self._seen = -1  # the dampers' observation count at the last _sync (-1: the Python path)
             self._t = 0.0
             self._sync()
 
@@ -140,7 +141,8 @@ class MaciejewskiKleinResolver(Resolver):
         self._seen = total
 
     def observe(self, t: float, other: tuple[ArrayLike, ArrayLike] | None = None) -> None:
-        super().observe(t, other)
+        for lim in self._observers:  # the limits that watch the time or the other arm
+            lim.observe(t, other)
         if self._fused is not None:
             self._sync()
 
