@@ -229,3 +229,27 @@ def test_compiled_paths_raise_the_models_errors() -> None:
     dmp.observe(0.0, (QR[:3], np.zeros(N)))
     with pytest.raises(InputError, match="q_other must be 7 joint values"):
         dmp.pairs(LEFT, Q0)
+
+
+def test_a_damper_observed_on_its_own_keeps_the_reference_semantics() -> None:
+    """M-K's compiled path holds the dampers' common state; a damper observed alone since (another
+    time) sends the step to the Python path, where each damper uses its own time, as before."""
+    model = _model(other=False)
+    duck = DuckModel(_model(other=False))
+    fast = Controller(LEFT, resolver="mk", proximity=model, d_s=0.02)
+    slow = Controller(LEFT, resolver="mk", proximity=duck, d_s=0.02)
+    q, ref = Q0.copy(), _hold_ref(Q0)
+    a, b = np.empty(N + N_DIAG), np.empty(N + N_DIAG)
+    for ctl in (fast, slow):
+        ctl.observe(0.2)
+        ctl.resolver.dampers[0].observe(1.5)  # the obstacle damper alone: the moving ball at 1.5 s
+    calls = duck.calls
+    fast.step_into(q, ref, a)
+    slow.step_into(q, ref, b)
+    np.testing.assert_array_equal(a, b)
+    assert fast.resolver._current() is False and duck.calls > calls
+    at15, at02 = model.compute(q, 1.5), model.compute(q, 0.2)
+    expect = min(at15.d[at15.kind == 0].min(), at02.d[at02.kind != 0].min())  # each damper at its own time
+    assert a[N + B.CLEARANCE] == expect
+    fast.observe(0.3)  # observed together again: the compiled path
+    assert fast.resolver._current() is True
