@@ -276,11 +276,9 @@ _M = types.float64[:, ::1]
 _F = types.float64
 # the state every kernel above starts with: q, static, t, have, q_o, qd_o, influence, rows, key
 STATE_TYPES = (_V, _V, _F, types.boolean, _V, _V, _F, _M, _V)
-_REST = {
-    "clearance_pairs": (_F, _V, _V, _M),
+_REST = {  # the dampers' kernels (the others run through PairsData: pairs_entries, _terms)
     "damper_pairs": (_V, _F, _V),
     "damper_rows": (_V, _F, _F, _F, _V),
-    "closest_active": (_M, _V, _V),
 }
 
 
@@ -290,12 +288,6 @@ def entry(name: str) -> Any:
     dispatch per call: the caller passes exactly these types)."""
     kernel = globals()[name]
     return kernel.compile(STATE_TYPES + _REST[name])
-
-
-@functools.cache
-def finish_entry() -> Any:
-    """The compiled entry of :func:`clearance_finish` (k, u, e, G, beta, D, weight, scratch, out)."""
-    return clearance_finish.compile((types.int64, _V, _V, _M, _F, _F, _F, _V, _V))
 
 
 # ---- one structref per user: the model's arrays and the user's own, unboxed as one argument ------

@@ -15,7 +15,10 @@ closed form (3.3) itself (bit for bit). The joint box is enforced as in the clos
 (saturation in the null space): the avoidance term is a baseline, it does not guarantee the
 dampers' rows. On a ``geometry.ProximityModel`` the whole step (the closest pair, its activation
 and the step) is one compiled call (``_terms.mk_pairs_step``); on a duck-typed proximity model the
-dampers' Python path below, the reference it is tested against.
+dampers' Python path below, the reference it is tested against. Its time on the benchmark's scenes
+(about 13 us a step, median) is mostly the saturation's: half the steps leave the joint box and run
+SNS, whose reduced problem is solved by LAPACK's SVD (``np.linalg.svd``, ``dgesdd``: about 6 us for
+6 x 7); the steps without it take about 6 us.
 """
 
 from __future__ import annotations
