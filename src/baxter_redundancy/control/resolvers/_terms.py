@@ -3,7 +3,9 @@
 :func:`step_terms` evaluates, at q, what every resolver shares: the task Jacobian and velocity
 (4.3), the objective gradient, the manipulability gradient (if asked) and the joint box of the
 limits (:func:`~._step.joint_box`). :func:`mk_step` is the Maciejewski-Klein step (1985): (3.3)
-plus the avoidance term along ``N g`` of the closest pair, saturated like the closed form.
+plus the avoidance term along ``N g`` of the closest pair, saturated like the closed form;
+:func:`mk_pairs_step` is the whole Maciejewski-Klein step on a ``ProximityModel``'s rows (the
+closest active pair, its activation, then :func:`mk_step` or the closed form).
 """
 
 from __future__ import annotations
@@ -12,16 +14,20 @@ import numpy as np
 from numba import njit
 
 from baxter_redundancy import _numba_cache
+from baxter_redundancy.control import _pairs
 from baxter_redundancy.control.resolvers import _linalg, _step
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._linalg import project_null, reorthonormalise
 from baxter_redundancy.control.resolvers._step import (
+    closed_form_step,
     joint_box,
     objective_gradient,
     saturate,
     task_solve,
     task_velocity,
 )
+from baxter_redundancy.geometry import _distance_kernels as _dk
+from baxter_redundancy.geometry import capsules as _capsules
 from baxter_redundancy.kinematics import _kernels, _so3
 from baxter_redundancy.kinematics._kernels import (
     frames_one,
@@ -31,8 +37,9 @@ from baxter_redundancy.kinematics._kernels import (
     manipulability_gradient_one,
     tool_pose,
 )
+from baxter_redundancy.robots import baxter_data as _data
 
-_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step)
+_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step, _pairs, _dk, _capsules, _data)
 
 
 @njit(cache=True)
@@ -257,3 +264,79 @@ def qp_finish(x, G, h, lo, hi, tol, P, J, rdot, out):  # pragma: no cover - comp
     out[n + B.FALLBACK] = 0.0
     out[n + B.SING] = 0.0
     return True
+
+
+@njit(cache=True, inline="always")
+def activation(d, d_i, d_s):  # pragma: no cover - compiled
+    """a_h in [0, 1]: 1 at d <= d_s, 0 at d >= d_i, a raised cosine between (Maciejewski & Klein)."""
+    if d <= d_s:
+        return 1.0
+    if d >= d_i:
+        return 0.0
+    return 0.5 * (1.0 + np.cos(np.pi * (d - d_s) / (d_i - d_s)))
+
+
+@njit(cache=True)
+def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
+    """The Maciejewski-Klein step on a proximity model's rows; writes ``out`` as :func:`mk_step`.
+
+    The closest active pair over the dampers (:func:`~baxter_redundancy.control._pairs.closest_active`
+    with ``D.table`` (D, N_KINDS + 3) = kind mask, d_i, d_s, xi, of the :class:`~._pairs.PairsData` D),
+    its activation a_h; with ``a_h > 0`` and a finite gradient and rate, :func:`mk_step` with
+    ``coef = (a_h, xi - ddt, lam_o^2)``, else the closed form (3.3). ``out[n + CLEARANCE]`` is the
+    smallest d over the dampers' kinds; ``D.work[10:]`` keeps ``closest_active``'s results (each
+    damper's clearance from index 14).
+
+    Returns:
+        The model's row count, or the proximity kernel's negative code (``out`` untouched).
+    """
+    o = D.other
+    w = D.work
+    g = w[0:7]
+    coef = w[7:10]
+    res = w[10:]
+    table = D.table
+    _pairs.closest_active(
+        q, D.static, t, o[14] != 0.0, o[0:7], o[7:14], D.influence, D.rows, D.key, table, g, res
+    )
+    c = int(res[0])
+    if c < 0:
+        return c
+    n = q.shape[0]
+    nd = table.shape[0]
+    nk = _pairs.N_KINDS
+    j = int(res[1])
+    a_h = 0.0
+    if j >= 0:
+        a_h = activation(res[2], table[j, nk], table[j, nk + 1])
+    ok = a_h > 0.0 and np.isfinite(res[3])
+    if ok:
+        for col in range(n):
+            if not np.isfinite(g[col]):
+                ok = False
+    if ok:
+        coef[0] = a_h
+        coef[1] = table[j, nk + 2] - res[3]
+        coef[2] = D.lam_o2
+        mk_step(q, ref, P, g, coef, out)
+    else:
+        closed_form_step(q, ref, P, out)
+    clear = np.inf
+    for k in range(nd):
+        if res[4 + k] < clear:
+            clear = res[4 + k]
+    out[n + B.CLEARANCE] = clear
+    return c
+
+
+@njit(cache=True)
+def clearance_step(q, ref, P, D, k, weight, out):  # pragma: no cover - compiled
+    """The closed-form step (3.3) with a clearance objective on a proximity model's rows as its Python
+    part: ``P.xi_extra`` = ``weight`` times the soft-min's gradient and value
+    (:func:`~baxter_redundancy.control._pairs.soft_min_add` on the :class:`~._pairs.PairsData` D, whose
+    first half :meth:`Clearance.prepare` ran), then :func:`~._step.closed_form_step`."""
+    xe = P.xi_extra
+    for c in range(xe.shape[0]):
+        xe[c] = 0.0
+    _pairs.soft_min_add(k, D, weight, xe)
+    closed_form_step(q, ref, P, out)

@@ -8,21 +8,27 @@ takes as one argument): the fast path. A user :class:`Objective`
 (its :meth:`~Objective.gradient` and :meth:`~Objective.value`) or a user :class:`Limit` (its
 :meth:`~Limit.box`) is evaluated in Python before each step and handed to the same compiled
 step (the gradient added with its weight, the box intersected with the compiled ones): the
-slower Python path, tens of microseconds a step instead of about three.
+slower Python path, tens of microseconds a step instead of about three. An objective with an
+``add_to(arm, q, weight, out)`` method (:class:`~baxter_redundancy.control.objectives.Clearance`)
+adds its weighted gradient and value itself, compiled; a lone Clearance on a ``ProximityModel``
+(no other Python part or limit) runs as :meth:`Clearance.prepare` and one compiled call of the rest
+with the step (:func:`~._terms.clearance_step`), about 7 us a step on the benchmark's scenes.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
-from numba import typeof
+from numba import typeof, types
 from numpy.typing import NDArray
 
+from baxter_redundancy.control._pairs import PAIRS_DATA
 from baxter_redundancy.control.limits import AccelerationLimit, JointPositionLimit, Limit, VelocityLimit
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.resolvers._step import STEP_DATA, StepParams, closed_form_step, pack
+from baxter_redundancy.control.resolvers._terms import clearance_step
 from baxter_redundancy.control.resolvers.resolver import Resolver
 from baxter_redundancy.control.tasks import PoseTask, PositionTask, Task
 from baxter_redundancy.errors import ConfigError, InputError
@@ -153,6 +159,20 @@ class ClosedFormResolver(Resolver):
         # the compiled specialisation, called directly (no type dispatch per step)
         self._entry = closed_form_step.compile((vec, vec, STEP_DATA, vec))
         self.python_path = bool(self._python_parts or self._python_limits)
+        self._observers = [
+            lim for lim in self.limits if type(lim).observe is not Limit.observe
+        ]  # others: no-ops
+        # every Python part adds its own weighted gradient and value (Clearance.add_to: compiled)
+        self._adders = all(callable(getattr(o, "add_to", None)) for _, o in self._python_parts)
+        # a lone Clearance on a ProximityModel: its second half and the step in one compiled call
+        self._clearance: Objective | None = None
+        if len(self._python_parts) == 1 and not self._python_limits:
+            w, obj = self._python_parts[0]
+            if getattr(obj, "compiled_data", None) is not None:
+                self._clearance, self._clearance_weight = obj, float(w)
+                self._clearance_entry = clearance_step.compile(
+                    (vec, vec, STEP_DATA, PAIRS_DATA, types.int64, types.float64, vec)
+                )
 
     @property
     def params(self) -> StepParams:
@@ -166,6 +186,11 @@ class ClosedFormResolver(Resolver):
         self._params = value
         self._data = pack(value)  # the structref the step takes: its arrays are those of value
 
+    def observe(self, t: float, other: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> None:
+        """Time t (s) and the other arm's (q, qdot) (or None): passed to every limit that watches them."""
+        for lim in self._observers:
+            lim.observe(t, other)
+
     def reset(self, qdot: NDArray[np.float64] | None = None) -> None:
         if qdot is None:
             self.params.prev[:] = 0.0
@@ -177,7 +202,12 @@ class ClosedFormResolver(Resolver):
 
     def _python_inputs(self, q: NDArray[np.float64]) -> None:
         P, arm = self.params, self.arm
-        if self._python_parts:
+        if self._python_parts and self._adders:
+            xe = P.xi_extra
+            xe[:] = 0.0
+            for c, o in self._python_parts:
+                o.add_to(arm, q, c, xe)
+        elif self._python_parts:
             P.xi_extra[: arm.n] = sum(c * o.gradient(arm, q) for c, o in self._python_parts)
             P.xi_extra[arm.n] = sum(c * float(o.value(arm, q)) for c, o in self._python_parts)
         if self._python_limits:
@@ -193,6 +223,14 @@ class ClosedFormResolver(Resolver):
         The arrays are not checked (the compiled code reads them as such): validate first, as
         :meth:`Controller.step` does.
         """
+        clearance: Any = self._clearance
+        if clearance is not None:
+            k = clearance.prepare(q)
+            if k is not None:
+                self._clearance_entry(
+                    q, ref, self._data, clearance.compiled_data, k, self._clearance_weight, out
+                )
+                return
         if self.python_path:
             self._python_inputs(q)
         self._entry(q, ref, self._data, out)

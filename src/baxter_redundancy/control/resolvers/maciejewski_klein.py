@@ -13,7 +13,12 @@ one): ``a_h = 1`` for ``d <= d_s``, ``0`` for ``d >= d_i``, and the smooth
 ``(1 + cos(pi (d - d_s) / (d_i - d_s))) / 2`` between. Without an active pair the step is the
 closed form (3.3) itself (bit for bit). The joint box is enforced as in the closed form
 (saturation in the null space): the avoidance term is a baseline, it does not guarantee the
-dampers' rows.
+dampers' rows. On a ``geometry.ProximityModel`` the whole step (the closest pair, its activation
+and the step) is one compiled call (``_terms.mk_pairs_step``); on a duck-typed proximity model the
+dampers' Python path below, the reference it is tested against. Its time on the benchmark's scenes
+(about 13 us a step, median) is mostly the saturation's: half the steps leave the joint box and run
+SNS, whose reduced problem is solved by LAPACK's SVD (``np.linalg.svd``, ``dgesdd``: about 6 us for
+6 x 7); the steps without it take about 6 us.
 """
 
 from __future__ import annotations
@@ -22,20 +27,31 @@ from collections.abc import Sequence
 from typing import Any, Literal
 
 import numpy as np
-from numba import typeof
-from numpy.typing import NDArray
+from numba import typeof, types
+from numpy.typing import ArrayLike, NDArray
 
+from baxter_redundancy.control import _pairs
 from baxter_redundancy.control.limits import CollisionDamper, Limit
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._step import STEP_DATA
-from baxter_redundancy.control.resolvers._terms import mk_step
+from baxter_redundancy.control.resolvers._terms import mk_pairs_step, mk_step
 from baxter_redundancy.control.resolvers.closed_form import ClosedFormResolver
 from baxter_redundancy.control.resolvers.resolver import Resolver
 from baxter_redundancy.control.tasks import Task
 from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.geometry.proximity import ProximityModel
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.validate import Real
+
+
+def _same_other(a: Any, b: Any) -> bool:
+    """Whether two dampers observed the same other-arm state (None: none)."""
+    if a is b:
+        return True
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]))
 
 
 def activation(d: float, d_i: float, d_s: float) -> float:
@@ -92,9 +108,46 @@ class MaciejewskiKleinResolver(Resolver):
         )  # fmt: skip
         self.arm, self.task, self.objective, self.limits = arm, task, objective, lims
         self.lam_o = Real(0.0).check(lam_o, "lam_o", ConfigError)
+        self._observers = [lim for lim in lims if type(lim).observe is not Limit.observe]  # others: no-ops
         vec = typeof(np.zeros(arm.n))
         self._entry = mk_step.compile((vec, vec, STEP_DATA, vec, typeof(np.zeros(3)), vec))
         self._coef = np.zeros(3)
+        # the compiled path: every damper on one geometry.ProximityModel (else the Python reference)
+        models = {id(dmp.proximity) for dmp in self.dampers}
+        self._model = self.dampers[0]._model if self.dampers and len(models) == 1 else None
+        self._fused: Any = None
+        if self._model is not None:
+            table = np.array([[*dmp._mask, dmp.d_i, dmp.d_s, dmp.xi] for dmp in self.dampers])
+            self._pp, self._pairs = _pairs.pack_pairs(
+                self._model, table=table, lam_o2=self.lam_o * self.lam_o
+            )
+            self._fused = mk_pairs_step.compile((vec, vec, STEP_DATA, _pairs.PAIRS_DATA, types.float64, vec))
+            self._seen = -1  # the dampers' observation count at the last _sync (-1: the Python path)
+            self._t = 0.0
+            self._sync()
+
+    def _sync(self) -> None:
+        """Take the dampers' observed state for the compiled path (the Python path where they differ)."""
+        d0 = self.dampers[0]
+        st, t0, o0 = d0._state, d0.t, d0.other
+        self._t = t0
+        self._seen = -1  # the Python path, unless every damper has the compiled state of one observation
+        total = 0
+        for dmp in self.dampers:
+            if dmp._state is None or dmp.t != t0 or (dmp.other is not o0 and not _same_other(dmp.other, o0)):
+                return
+            total += dmp.version
+        if st[0]:  # type: ignore[index]
+            _pairs.set_other(self._pp, st)  # type: ignore[arg-type]
+        else:
+            self._pp.other[14] = 0.0
+        self._seen = total
+
+    def observe(self, t: float, other: tuple[ArrayLike, ArrayLike] | None = None) -> None:
+        for lim in self._observers:  # the limits that watch the time or the other arm
+            lim.observe(t, other)
+        if self._fused is not None:
+            self._sync()
 
     @property
     def params(self) -> Any:
@@ -109,6 +162,15 @@ class MaciejewskiKleinResolver(Resolver):
         cf = self.closed_form
         if cf.python_path:
             cf._python_inputs(q)
+        if self._fused is not None and self._current():
+            c = self._fused(q, ref, cf._data, self._pairs, self._t, out)
+            if c < 0:
+                st = self.dampers[0]._state
+                raise ProximityModel.kernel_error(c, q, st[1], st[2])
+            res = self._pp.work
+            for k, dmp in enumerate(self.dampers):
+                dmp.clearance = float(res[14 + k])
+            return
         best = None
         clear = np.inf
         for dmp in self.dampers:
@@ -130,6 +192,14 @@ class MaciejewskiKleinResolver(Resolver):
         else:
             cf._entry(q, ref, cf._data, out)
         out[self.arm.n + B.CLEARANCE] = clear
+
+    def _current(self) -> bool:
+        """Whether the compiled path has the dampers' current state: the sum of their observation
+        counts is that of the last :meth:`_sync` (a damper observed on its own since raises it)."""
+        total = 0
+        for dmp in self.dampers:
+            total += dmp.version
+        return total == self._seen
 
     def describe(self) -> dict:
         """A JSON-able description (for run metadata)."""
