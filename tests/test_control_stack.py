@@ -267,3 +267,45 @@ def test_setting_params_packs_them_again_for_the_compiled_step() -> None:
     np.testing.assert_allclose(ARM.jacobian(q) @ b.qdot, [0.0, 0.05, 0.0, 0.0, 0.0, 0.0], atol=1e-12)
     with pytest.raises(ConfigError, match="params must be a StepParams, got tuple"):
         r.params = tuple(r.params)  # type: ignore[assignment]
+
+
+def test_sns_exact_first_gives_the_svd_command_to_rounding() -> None:
+    """SNS with ``exact_first`` (the Maciejewski-Klein step's choice) solves a well-conditioned
+    reduced problem as ``Qr^T L^-1`` instead of by the SVD: the same command, scale and clamps to
+    rounding on random saturating states, and fewer SVD solves; ill-conditioned ones still go to
+    the SVD (and its damping)."""
+    from baxter_redundancy.control.resolvers._linalg import sns
+
+    rng = np.random.default_rng(11)
+    n_exact = n_svd_only = 0
+    compared = 0
+    for _ in range(400):
+        q = rng.uniform(LO, UP)
+        J = ARM.jacobian(q, check_limits=False)
+        rdot = rng.normal(size=6) * rng.choice([0.05, 0.3, 1.0])
+        a0 = np.linalg.pinv(J) @ rdot
+        # a null-space motion, large enough that the box binds
+        N = np.eye(7) - np.linalg.pinv(J) @ J
+        qN = N @ rng.normal(size=7) * rng.uniform(0.1, 3.0)
+        width = rng.uniform(0.05, 1.0) * VMAX
+        lo, hi = -width, width
+        cmd_svd, cmd_exact = np.empty(7), np.empty(7)
+        lam0 = 0.0
+        r_svd = sns(J, rdot, a0, qN.copy(), lo, hi, lam0, 0.05, 0.05, 1e-10, cmd_svd, False)
+        r_exact = sns(J, rdot, a0, qN.copy(), lo, hi, lam0, 0.05, 0.05, 1e-10, cmd_exact, True)
+        s_svd, clamp_svd, lam_svd, sing_svd, partial_svd = r_svd
+        s_ex, clamp_ex, lam_ex, sing_ex, partial_ex = r_exact
+        if sing_svd == 0.0:  # no reduced problem: the same arithmetic
+            assert r_svd == r_exact and np.array_equal(cmd_svd, cmd_exact)
+            continue
+        compared += 1
+        if abs(s_svd - s_ex) > 1e-9 or clamp_svd != clamp_ex:  # a near-tie of two critical joints
+            continue
+        assert np.abs(cmd_exact - cmd_svd).max() <= 1e-11 * max(1.0, np.abs(cmd_svd).max())
+        assert partial_ex == partial_svd and abs(lam_ex - lam_svd) <= 1e-12
+        assert sing_ex <= sing_svd
+        n_exact += sing_ex == 0.0 and sing_svd == 1.0
+        n_svd_only += sing_ex == 1.0
+    assert compared >= 200, compared
+    # both kinds occur: every reduced problem exact, and some (s_min < eps once columns go) by the SVD
+    assert n_exact >= 60 and n_svd_only >= 30, (n_exact, n_svd_only)

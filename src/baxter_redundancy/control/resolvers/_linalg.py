@@ -34,6 +34,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from baxter_redundancy.kinematics._kernels import gram_lower
+
 
 @njit(cache=True)
 def reorthonormalise(Qr, L, rcond):  # pragma: no cover - compiled
@@ -166,13 +168,63 @@ def svd_solve2(J, r1, r2, lam_max, eps, rcond, o1, o2):  # pragma: no cover - co
 
 
 @njit(cache=True)
-def sns(Jm, rdot, a0, qN, lo, hi, lam0, lam_max, eps, rcond, cmd):  # pragma: no cover - compiled
+def exact_solve2(J, r1, r2, eps, L, Qr, Linv, o1, o2):  # pragma: no cover - compiled
+    """o1 = J+ r1 and o2 = J+ r2 as ``Qr^T L^-1 r`` (``J = L Qr``, :func:`gram_lower`) when the bound
+    ``1 / ||L^-1||_F <= s_min(J)`` is at least ``eps``; returns False (o1, o2 untouched) otherwise.
+
+    Where it returns True, s_min >= eps: the adaptive damping of :func:`svd_solve2` is 0 and its
+    result is this exact J+ (to rounding); the SVD is needed only below. (The main step's
+    :func:`~baxter_redundancy.control.resolvers._step.task_solve` makes the same choice.)
+    ``L``, ``Qr``, ``Linv``: workspaces (m, m), (m, n), (m, m).
+    """
+    m, n = J.shape
+    gram_lower(J, L, Qr)
+    fro = 0.0
+    for col in range(m):
+        for r in range(m):
+            Linv[r, col] = 0.0
+        for r in range(col, m):
+            s = 1.0 if r == col else 0.0
+            for t in range(col, r):
+                s -= L[r, t] * Linv[t, col]
+            if L[r, r] > 0.0:
+                s /= L[r, r]
+            else:
+                return False
+            Linv[r, col] = s
+            fro += s * s
+    if not (eps > 0.0 and np.isfinite(fro) and fro * eps * eps <= 1.0):
+        return False
+    for c in range(n):
+        o1[c] = 0.0
+        o2[c] = 0.0
+    for r in range(m):
+        y1 = 0.0
+        y2 = 0.0
+        for t in range(r + 1):
+            y1 += Linv[r, t] * r1[t]
+            y2 += Linv[r, t] * r2[t]
+        for c in range(n):
+            o1[c] += Qr[r, c] * y1
+            o2[c] += Qr[r, c] * y2
+    return True
+
+
+@njit(cache=True)
+def sns(Jm, rdot, a0, qN, lo, hi, lam0, lam_max, eps, rcond, cmd, exact_first=False):  # pragma: no cover
     """Saturation in the null space: the command ``b + s a`` within [lo, hi] with the largest s.
 
     ``a0`` (n,) is J+ rdot, ``qN`` (n,) the null-space motion (J qN = 0; modified: clamped
     joints get their bound). Returns ``(s, clamped, lam, svd_ran, partial)``; s < 0: no
     solution fits (cmd then holds the last unscaled ``b + a``); partial: a reduced problem
     lost rank and was solved in the damped least-squares sense (J qdot != s rdot).
+
+    Each reduced problem is solved by the SVD (:func:`svd_solve2`). With ``exact_first``, a
+    well-conditioned one (s_min >= eps) is solved by :func:`exact_solve2` instead: the same J+
+    to rounding at a fraction of the cost (svd_ran then counts only the SVD's solves). The
+    closed form keeps the SVD: over a run, its clamp decisions amplify a change of rounding into
+    visibly different thesis figures (the body-Y run's clearance 34.3 -> 35.5 mm); the
+    Maciejewski-Klein step, where SNS runs on about half the steps, asks for it.
     """
     m, n = Jm.shape
     av = a0.copy()
@@ -181,6 +233,9 @@ def sns(Jm, rdot, a0, qN, lo, hi, lam0, lam_max, eps, rcond, cmd):  # pragma: no
     free = np.ones(n, dtype=np.bool_)
     Jw = np.empty((m, n))
     rhs = np.empty(m)
+    Lw = np.empty((m, m))
+    Qw = np.empty((m, n))
+    Linv = np.empty((m, m))
     nclamp = 0
     best_clamp = 0
     lam = lam0
@@ -195,20 +250,24 @@ def sns(Jm, rdot, a0, qN, lo, hi, lam0, lam_max, eps, rcond, cmd):  # pragma: no
                     Jw[r, c] = Jm[r, c] if free[c] else 0.0
                     s += Jm[r, c] * qN[c]
                 rhs[r] = s
-            # the reduced problem is damped only where the full one is (lam0 > 0);
-            # otherwise exact, and SNS stops where the clamped columns cost the task rank
-            lam_it, smin_w, smax_w = svd_solve2(
-                Jw, rdot, rhs, lam_max if lam0 > 0.0 else 0.0, eps, rcond, av, cv
-            )
-            if lam0 == 0.0 and not smin_w > 1e-8 * smax_w:
-                # the clamped columns cost the task rank: the damped least-squares
-                # solution realises what the free joints can (the task is infeasible)
-                if lam_max <= 0.0 or best_s > 0.0:  # keep a direction-preserving solution
-                    break
-                lam_it, smin_w, smax_w = svd_solve2(Jw, rdot, rhs, lam_max, eps, rcond, av, cv)
-                partial = 1.0
+            # well conditioned (s_min >= eps): the exact J+ without an SVD. Else the SVD: the
+            # reduced problem is damped only where the full one is (lam0 > 0); otherwise exact,
+            # and SNS stops where the clamped columns cost the task rank
+            if exact_first and exact_solve2(Jw, rdot, rhs, eps, Lw, Qw, Linv, av, cv):
+                lam_it = 0.0
+            else:
+                lam_it, smin_w, smax_w = svd_solve2(
+                    Jw, rdot, rhs, lam_max if lam0 > 0.0 else 0.0, eps, rcond, av, cv
+                )
+                if lam0 == 0.0 and not smin_w > 1e-8 * smax_w:
+                    # the clamped columns cost the task rank: the damped least-squares
+                    # solution realises what the free joints can (the task is infeasible)
+                    if lam_max <= 0.0 or best_s > 0.0:  # keep a direction-preserving solution
+                        break
+                    lam_it, smin_w, smax_w = svd_solve2(Jw, rdot, rhs, lam_max, eps, rcond, av, cv)
+                    partial = 1.0
+                sing = 1.0
             lam = lam_it
-            sing = 1.0
             for c in range(n):
                 if free[c]:
                     bv[c] = qN[c] - cv[c]

@@ -365,14 +365,15 @@ def joint_box(P, q, lo, hi):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, pullback=False):  # pragma: no cover - compiled
+def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, pullback=False, exact_first=False):  # pragma: no cover
     """cmd within [lo, hi]: the null motion scaled into the room the task leaves, then SNS.
 
     With ``pullback``, a joint whose task part lies outside its box while the null motion pulls it
     back bounds the null motion's scale too (without it, the null motion can run past the box's
     other side and SNS then drops it altogether: the "SNS rounding flaw", left in the closed form
     because mending it there changes the thesis figures; the Maciejewski-Klein step, whose large
-    avoidance motion meets it often, asks for it).
+    avoidance motion meets it often, asks for it). ``exact_first``: as :func:`._linalg.sns` (the
+    Maciejewski-Klein step too).
 
     Returns (scale, clamped, lam, svd_ran, fallback, k1 factor).
     """
@@ -400,7 +401,7 @@ def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, pullback=False):  # pragm
             cmd[c] = nul[c] + qdot[c]
         return 1.0, 0, lam, 0.0, 0.0, beta
     best_s, nclamp, lam1, sing1, partial = sns(
-        Jm, rdot, qdot, nul, lo, hi, lam, P_lam_max, P_eps, P_rcond, cmd
+        Jm, rdot, qdot, nul, lo, hi, lam, P_lam_max, P_eps, P_rcond, cmd, exact_first
     )
     if best_s < 0.0:  # no room for the null motion: the task alone
         beta = 0.0

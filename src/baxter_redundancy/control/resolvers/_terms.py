@@ -161,7 +161,9 @@ def mk_step(q, ref, P, g, coef, out):  # pragma: no cover - compiled
     scale = 0.0
     nclamp = 0
     if finite:
-        scale, nclamp, lam1, sing1, fallback, beta = saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, True)
+        scale, nclamp, lam1, sing1, fallback, beta = saturate(
+            P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, True, True
+        )
         k1 *= beta
         if sing1 > 0.0:
             sing = 1.0
