@@ -167,6 +167,27 @@ def svd_solve2(J, r1, r2, lam_max, eps, rcond, o1, o2):  # pragma: no cover - co
     return np.sqrt(lam2), smin, smax
 
 
+@njit(cache=True, inline="always")
+def lower_inverse(L, Linv):  # pragma: no cover - compiled
+    """Linv = L^-1 for a lower-triangular L (m, m) by forward substitution, column by column (the
+    entries on and below the diagonal; those above are not written). Returns ``||L^-1||_F^2``:
+    ``1 / ||L^-1||_F`` is a lower bound of s_min of ``J = L Qr`` (inf when a diagonal entry is 0)."""
+    m = L.shape[0]
+    fro = 0.0
+    for col in range(m):
+        for r in range(col, m):
+            s = 1.0 if r == col else 0.0
+            for t in range(col, r):
+                s -= L[r, t] * Linv[t, col]
+            if L[r, r] > 0.0:
+                s /= L[r, r]
+            else:
+                s = np.inf
+            Linv[r, col] = s
+            fro += s * s
+    return fro
+
+
 @njit(cache=True)
 def exact_solve2(J, r1, r2, eps, L, Qr, Linv, o1, o2):  # pragma: no cover - compiled
     """o1 = J+ r1 and o2 = J+ r2 as ``Qr^T L^-1 r`` (``J = L Qr``, :func:`gram_lower`) when the bound
@@ -179,20 +200,7 @@ def exact_solve2(J, r1, r2, eps, L, Qr, Linv, o1, o2):  # pragma: no cover - com
     """
     m, n = J.shape
     gram_lower(J, L, Qr)
-    fro = 0.0
-    for col in range(m):
-        for r in range(m):
-            Linv[r, col] = 0.0
-        for r in range(col, m):
-            s = 1.0 if r == col else 0.0
-            for t in range(col, r):
-                s -= L[r, t] * Linv[t, col]
-            if L[r, r] > 0.0:
-                s /= L[r, r]
-            else:
-                return False
-            Linv[r, col] = s
-            fro += s * s
+    fro = lower_inverse(L, Linv)
     if not (eps > 0.0 and np.isfinite(fro) and fro * eps * eps <= 1.0):
         return False
     for c in range(n):

@@ -24,6 +24,7 @@ from baxter_redundancy.control.resolvers import _linalg
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._linalg import (
     fits_unscaled,
+    lower_inverse,
     project_null,
     reorthonormalise,
     sns,
@@ -253,18 +254,7 @@ def task_solve(P, Jm, Lm, Qm, rdot, y6, qdot):  # pragma: no cover - compiled
     Linv = np.zeros((m, m))
     if fast:
         # Linv = L^-1 (lower triangular); 1 / ||L^-1||_F <= s_min(J) <= sqrt(m) / ||L^-1||_F
-        fro = 0.0
-        for col in range(m):
-            for r in range(col, m):
-                s = 1.0 if r == col else 0.0
-                for t in range(col, r):
-                    s -= Lm[r, t] * Linv[t, col]
-                if Lm[r, r] > 0.0:
-                    s /= Lm[r, r]
-                else:
-                    s = np.inf
-                Linv[r, col] = s
-                fro += s * s
+        fro = lower_inverse(Lm, Linv)
         fast = np.isfinite(fro) and fro * P_eps * P_eps <= 1.0
     if fast:
         y = y6[:m]
