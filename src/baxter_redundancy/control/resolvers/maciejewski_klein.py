@@ -15,10 +15,10 @@ closed form (3.3) itself (bit for bit). The joint box is enforced as in the clos
 (saturation in the null space): the avoidance term is a baseline, it does not guarantee the
 dampers' rows. On a ``geometry.ProximityModel`` the whole step (the closest pair, its activation
 and the step) is one compiled call (``_terms.mk_pairs_step``); on a duck-typed proximity model the
-dampers' Python path below, the reference it is tested against. Its time on the benchmark's scenes
-(about 13 us a step, median) is mostly the saturation's: half the steps leave the joint box and run
-SNS, whose reduced problem is solved by LAPACK's SVD (``np.linalg.svd``, ``dgesdd``: about 6 us for
-6 x 7); the steps without it take about 6 us.
+dampers' Python path below, the reference it is tested against. Half of its steps on the
+benchmark's scenes leave the joint box and run SNS; it asks SNS to solve a well-conditioned reduced
+problem as ``Qr^T L^-1`` (``exact_first``: the same J+ to rounding) rather than by LAPACK's SVD
+(about 6 us for 6 x 7), which takes its median step from about 13 us to 8 us.
 """
 
 from __future__ import annotations
