@@ -405,6 +405,35 @@ def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, pullback=False, exact_fir
     return 0.0, 0, lam1, sing1, 1.0, beta  # no scaled solution fits: clamped joint by joint
 
 
+@njit(cache=True, inline="always")
+def finish(P, cmd, lo, hi, out, w, pval, k1, scale, ep2, eo, lam, sing, nclamp, fallback):  # pragma: no cover
+    """The end of a closed-form step: ``cmd`` clipped into its box [lo, hi] (rounding), flagged where
+    it moves at the acceleration bound, written to ``out[:n]`` and kept as the previous command;
+    then the diagnostics (``ep2``, ``eo``: the squared position and orientation errors)."""
+    n = cmd.shape[0]
+    accel = 0.0
+    prev = P.prev
+    for c in range(n):
+        x = min(max(cmd[c], lo[c]), hi[c])
+        if abs(x - prev[c]) >= P.amax[c] * P.dt * (1.0 - 1e-9):
+            accel = 1.0
+        out[c] = x
+        prev[c] = x
+    out[n + B.W] = w
+    out[n + B.P] = pval
+    out[n + B.K1] = k1
+    out[n + B.SCALE] = scale
+    out[n + B.EP] = np.sqrt(ep2)
+    out[n + B.EO] = np.sqrt(eo)
+    out[n + B.LAM] = lam
+    out[n + B.SING] = sing
+    out[n + B.CLAMPED] = nclamp
+    out[n + B.FALLBACK] = fallback
+    out[n + B.ACCEL] = accel
+    out[n + B.SOLVER] = 0.0
+    out[n + B.CLEARANCE] = np.inf
+
+
 @njit(cache=True)
 def closed_form_step(q, ref, P, out):  # pragma: no cover - compiled
     """One step of (3.3) with (4.3); writes ``out`` (n + N_DIAG,): qdot then the diagnostics.
@@ -414,11 +443,8 @@ def closed_form_step(q, ref, P, out):  # pragma: no cover - compiled
         P: the :class:`StepData` of a :class:`StepParams` (``P.prev`` becomes this step's command).
         out: the command buffer, slots in :mod:`~baxter_redundancy.control.resolvers.buffer`.
     """
-    P_amax = P.amax
-    P_prev = P.prev
     P_dh = P.dh
     P_tool = P.tool
-    P_dt = P.dt
     P_m = P.m
     n = q.shape[0]
     F = np.empty((n + 1, 4, 4))
@@ -476,25 +502,4 @@ def closed_form_step(q, ref, P, out):  # pragma: no cover - compiled
         fallback = 1.0
         for c in range(n):
             cmd[c] = 0.0  # brake as hard as allowed
-    dt = P_dt
-    accel = 0.0
-    prev = P_prev
-    for c in range(n):
-        x = min(max(cmd[c], lo[c]), hi[c])
-        if abs(x - prev[c]) >= P_amax[c] * dt * (1.0 - 1e-9):
-            accel = 1.0
-        out[c] = x
-        prev[c] = x
-    out[n + B.W] = w
-    out[n + B.P] = pval
-    out[n + B.K1] = k1
-    out[n + B.SCALE] = scale
-    out[n + B.EP] = np.sqrt(ep2)
-    out[n + B.EO] = np.sqrt(eo)
-    out[n + B.LAM] = lam
-    out[n + B.SING] = sing
-    out[n + B.CLAMPED] = nclamp
-    out[n + B.FALLBACK] = fallback
-    out[n + B.ACCEL] = accel
-    out[n + B.SOLVER] = 0.0
-    out[n + B.CLEARANCE] = np.inf
+    finish(P, cmd, lo, hi, out, w, pval, k1, scale, ep2, eo, lam, sing, nclamp, fallback)

@@ -20,6 +20,7 @@ from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._linalg import project_null, reorthonormalise
 from baxter_redundancy.control.resolvers._step import (
     closed_form_step,
+    finish,
     joint_box,
     objective_gradient,
     saturate,
@@ -172,27 +173,7 @@ def mk_step(q, ref, P, g, coef, out):  # pragma: no cover - compiled
         fallback = 1.0
         for c in range(n):
             cmd[c] = 0.0
-    accel = 0.0
-    prev = P.prev
-    for c in range(n):
-        x = min(max(cmd[c], lo[c]), hi[c])
-        if abs(x - prev[c]) >= P.amax[c] * P.dt * (1.0 - 1e-9):
-            accel = 1.0
-        out[c] = x
-        prev[c] = x
-    out[n + B.W] = w
-    out[n + B.P] = pval
-    out[n + B.K1] = k1
-    out[n + B.SCALE] = scale
-    out[n + B.EP] = np.sqrt(ep2)
-    out[n + B.EO] = np.sqrt(eo)
-    out[n + B.LAM] = lam
-    out[n + B.SING] = sing
-    out[n + B.CLAMPED] = nclamp
-    out[n + B.FALLBACK] = fallback
-    out[n + B.ACCEL] = accel
-    out[n + B.SOLVER] = 0.0
-    out[n + B.CLEARANCE] = np.inf
+    finish(P, cmd, lo, hi, out, w, pval, k1, scale, ep2, eo, lam, sing, nclamp, fallback)
 
 
 @njit(cache=True)
