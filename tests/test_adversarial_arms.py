@@ -149,3 +149,26 @@ def test_track_refuses_a_urdf_arm_without_speed_limits_before_any_work(tmp_path:
         )
     )
     assert not (tmp_path / "o").exists()
+
+
+def test_a_urdf_offset_beyond_a_kilometre_is_refused_naming_the_joint(tmp_path: Path) -> None:
+    # was: xyz="1e308" overflowed the FK to inf, and the messages blamed the configuration
+    (tmp_path / "far.urdf").write_text(ONE_JOINT.replace('xyz="0 0 0.3"', 'xyz="0 0 1e308"'))
+    r = _cli("model", "--urdf", "far.urdf", "--base", "a", "--tip", "b", cwd=tmp_path)
+    assert r.returncode == 2, r.stderr[-800:]
+    last = r.stderr.strip().splitlines()[-1]
+    assert "joint 'j'" in last and "more than 1000 m" in last
+
+
+def test_a_urdf_above_the_size_cap_is_refused_before_parsing(tmp_path: Path) -> None:
+    # was: no cap (32 MB of links took 850 MB of memory to parse)
+    from baxter_redundancy.robots import urdf
+
+    big = tmp_path / "big.urdf"
+    with big.open("w") as f:
+        f.write(ONE_JOINT[: -len("</robot>")])
+        f.write("<!-- padding -->" * (urdf.MAX_URDF_BYTES // 16 + 1))
+        f.write("</robot>")
+    r = _cli("model", "--urdf", "big.urdf", "--base", "a", "--tip", "b", cwd=tmp_path)
+    assert r.returncode == 2, r.stderr[-800:]
+    assert "above the 16,777,216 read" in r.stderr.strip().splitlines()[-1]

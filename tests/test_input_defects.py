@@ -90,6 +90,8 @@ def _config_error(data: dict, source: str = "exp.toml") -> str:
         (["--ros-master-uri", "http://127.0.0.1:0"], "(port 0 is not in 1-65535)"),
         (["--ros-master-uri", "http://[::1"], "(Invalid IPv6 URL)"),
         (["--pose", "bogus"], "--pose: unknown pose 'bogus'; known poses: neutral, thesis_start, zeros"),
+        (["--rate", "1e9"], "--rate must be a rate in Hz, > 0 and at most 1000, got 1000000000.0"),
+        (["--rate", "0"], "--rate must be a rate in Hz, > 0 and at most 1000, got 0.0"),
     ],
 )
 def test_sim_node_arguments_are_checked_before_connecting(args: list[str], text: str) -> None:

@@ -289,6 +289,8 @@ def test_search_fine_step_is_counted_not_materialised(
         (["--top", "100000000"], "--top must be between 1 and 1,000"),
         (["--top", "0"], "--top must be between 1 and 1,000 (best and worst configurations kept), got 0"),
         (["--chunk-size", "0"], "--chunk-size must be >= 1, got 0"),
+        # was accepted, then ran to the 2,000,000-box cap before refusing
+        (["--certify", "--certify-tol", "1e-300"], "--certify-tol 1e-300 is below 1e-12"),
     ],
 )
 def test_search_cli_refusals(args: list[str], text: str, tmp_path: Path) -> None:

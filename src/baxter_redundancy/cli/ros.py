@@ -142,7 +142,7 @@ def sim_node(
     ros_master_uri: Annotated[
         str | None, typer.Option("--ros-master-uri", help="ROS master (default: $ROS_MASTER_URI)")
     ] = None,
-    rate: Annotated[float, typer.Option(help="joint-state rate (Hz)")] = 100.0,
+    rate: Annotated[float, typer.Option(help="joint-state rate (Hz), at most 1000")] = 100.0,
     pose: Annotated[
         str, typer.Option(help="start pose of both arms: neutral, thesis_start, zeros")
     ] = "neutral",
@@ -199,6 +199,11 @@ def sim_node(
             Real(0.0, open_lo=True, what="a positive finite number of seconds").check(
                 duration, "--duration", BaxterRedundancyError
             )
+        from baxter_redundancy.ros.node import MAX_RATE
+
+        Real(0.0, float(MAX_RATE), open_lo=True, what=f"a rate in Hz, > 0 and at most {MAX_RATE}").check(
+            rate, "--rate", BaxterRedundancyError
+        )
         check_node_name(name)
         check_master_uri(ros_master_uri)
         arms = {s: baxter.arm(s, tool) for s in baxter.SIDES}

@@ -12,6 +12,11 @@ from baxter_redundancy.cli._robot import resolve_arm, robot_option, title, tool_
 _URDF, _BASE, _TIP = urdf_options()
 
 
+# The smallest --certify-tol taken: certify's bounds carry rounding margins near 1e-14 relative, so
+# 1e-12 is the tightest interval that the branch and bound can close without splitting to its cap.
+CERTIFY_TOL_MIN = 1e-12
+
+
 def _parse_offsets(text: str | None) -> list[float] | None:
     if text is None:
         return None
@@ -142,7 +147,9 @@ def search(
     certify: bool = typer.Option(
         False, "--certify", help="also certify the global max w by branch and bound (into search.json)"
     ),
-    certify_tol: float = typer.Option(1e-6, "--certify-tol", help="relative tolerance of --certify, > 0"),
+    certify_tol: float = typer.Option(
+        1e-6, "--certify-tol", help="relative tolerance of --certify, >= 1e-12"
+    ),
 ) -> None:
     """Find an arm's best and worst manipulability on a joint grid, exactly (resumable).
 
@@ -186,6 +193,11 @@ def search(
         raise fail(f"--chunk-size must be >= 1, got {chunk_size}")
     if certify and not (math.isfinite(certify_tol) and certify_tol > 0):
         raise fail(f"--certify-tol must be a positive number, got {certify_tol!r}")
+    if certify and certify_tol < CERTIFY_TOL_MIN:
+        raise fail(
+            f"--certify-tol {certify_tol:g} is below {CERTIFY_TOL_MIN:g}: the bound's rounding margins "
+            "are about 1e-14 relative, so a tighter interval cannot be proved in floating point"
+        )
     if not (math.isfinite(step) and step > 0):
         raise fail(f"--step must be a positive finite number of degrees, got {step!r}")
     too_many: int | None = None  # the chunks of the given --chunk-size, when above the maximum
@@ -231,10 +243,15 @@ def search(
     )
     if a.robot != "baxter":  # Baxter's output stays as it was
         con.print(f"arm: {title(a)} ({a.tool}); {S.reduction_reason(a)}")
+    thesis = (  # the thesis's estimate is of Baxter's grid: quoted for Baxter only
+        f" (the thesis estimated {S.THESIS_CASES:,} = {len(spec.offsets)} offsets x the offset-0 grid of "
+        f"{spec.cases_offset0_estimate // len(spec.offsets):,})"
+        if a.robot == "baxter"
+        else ""
+    )
     con.print(
         f"grid: step {step:g} deg, offsets {[round(math.degrees(o), 6) for o in spec.offsets]} deg, {mode}\n"
-        f"configurations: {spec.cases:,} exact (the thesis estimated {S.THESIS_CASES:,} = "
-        f"{len(spec.offsets)} offsets x the offset-0 grid of {spec.cases_offset0_estimate // len(spec.offsets):,}); "
+        f"configurations: {spec.cases:,} exact{thesis}; "
         f"w evaluations: {spec.evaluations:,} in {spec.n_chunks:,} chunks"
     )
     if dry_run:
@@ -343,7 +360,9 @@ def search(
     con.print(
         f"\n[bold]Manipulability search[/bold] ({res.backend}; {res.chunks_resumed} of {res.chunks} chunks resumed)"
     )
-    con.print(f"cases: {res.cases:,} (thesis estimate {S.THESIS_CASES:,})")
+    con.print(
+        f"cases: {res.cases:,}" + (f" (thesis estimate {S.THESIS_CASES:,})" if a.robot == "baxter" else "")
+    )
     con.print(f"grid max   w = {res.max.w:.6g}  volume = {res.max.volume:.6g}  q = {qd(res.max.q)}")
     con.print(f"grid min   w = {res.min.w:.4g}  volume = {res.min.volume:.4g}  q = {qd(res.min.q)}")
     if res.refined_max is not None and res.refined_min is not None:

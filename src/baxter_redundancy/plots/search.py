@@ -105,9 +105,17 @@ def _posture_panel(ax: Any, arm: Arm, q: np.ndarray, title: str, color: str) -> 
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
-    ax.set_xlim(-0.4, 1.4)
-    ax.set_ylim(-0.9, 0.9 + 0.25 * np.sign(arm.T_body_base[1, 3]))
-    ax.set_zlim(-0.8, 1.0)
+    if arm.robot == "baxter":  # the thesis figure's view of one side of the torso
+        ax.set_xlim(-0.4, 1.4)
+        ax.set_ylim(-0.9, 0.9 + 0.25 * np.sign(arm.T_body_base[1, 3]))
+        ax.set_zlim(-0.8, 1.0)
+    else:  # a cube around the base, one reach (the sum of the chain's link offsets) each way
+        T = arm.frames(arm.pose(next(iter(arm.poses))) if arm.poses else np.zeros(arm.n), frame="body")
+        reach = float(np.sum(np.linalg.norm(np.diff(T[:, :3, 3], axis=0), axis=1))) or 1.0
+        c = arm.T_body_base[:3, 3]
+        ax.set_xlim(c[0] - reach, c[0] + reach)
+        ax.set_ylim(c[1] - reach, c[1] + reach)
+        ax.set_zlim(c[2] - reach * 0.5, c[2] + reach * 1.5)
 
 
 def figure_postures(result: SearchResult, arm: Arm) -> Figure:
@@ -127,7 +135,11 @@ def figure_postures(result: SearchResult, arm: Arm) -> Figure:
         "tab:green",
     )
     _posture_panel(a2, arm, worst.q, f"minimum: w = {worst.w:.3g}\nq (deg) = [{qd(worst.q)}]", "tab:red")
-    fig.suptitle(f"Baxter {result.spec.arm_name} arm: best and worst manipulability (cf. thesis Figure 2.4)")
+    if arm.robot == "baxter":
+        title = f"Baxter {result.spec.arm_name} arm: best and worst manipulability (cf. thesis Figure 2.4)"
+    else:
+        title = f"{arm.robot} ({arm.name}): best and worst manipulability"
+    fig.suptitle(title)
     fig.subplots_adjust(left=0.02, right=0.96, bottom=0.04, top=0.86, wspace=0.1)
     return fig
 

@@ -124,6 +124,14 @@ class Model:
         return out[::-1]
 
 
+# The largest joint offset read (m): no arm's link is a kilometre long, and an offset near 1e308
+# would overflow the kinematics to inf far from the file that caused it.
+MAX_OFFSET = 1000.0
+# The largest URDF (or expanded xacro) read (bytes): a 7-joint arm's description is tens of kB
+# (Baxter's whole robot 60 kB); beyond this, parsing would take memory by the gigabyte.
+MAX_URDF_BYTES = 16 * 2**20
+
+
 def _floats(text: str | None, n: int, default: tuple[float, ...], what: str) -> NDArray[np.float64]:
     if text is None:
         return np.array(default, dtype=np.float64)
@@ -177,6 +185,11 @@ def _joint(el: ET.Element) -> Joint:
     if origin is not None:
         T[:3, :3] = rpy_matrix(_floats(origin.get("rpy"), 3, (0.0, 0.0, 0.0), f"joint {name!r} origin rpy"))
         T[:3, 3] = _floats(origin.get("xyz"), 3, (0.0, 0.0, 0.0), f"joint {name!r} origin xyz")
+        if np.abs(T[:3, 3]).max() > MAX_OFFSET:
+            raise InputError(
+                f"URDF joint {name!r}: origin xyz {origin.get('xyz')!r} is more than {MAX_OFFSET:g} m "
+                "from its parent link"
+            )
     ax = el.find("axis")
     axis = _floats(None if ax is None else ax.get("xyz"), 3, (1.0, 0.0, 0.0), f"joint {name!r} axis")
     norm = float(np.linalg.norm(axis))
@@ -219,6 +232,8 @@ def parse(text: str, what: str = "URDF") -> Model:
     Raises:
         InputError: not XML, not a ``<robot>``, or a malformed joint (named).
     """
+    if len(text) > MAX_URDF_BYTES:
+        raise InputError(f"{what} has {len(text):,} characters, above the {MAX_URDF_BYTES:,} read")
     try:
         root = ET.fromstring(text)
     except ET.ParseError as exc:
@@ -248,6 +263,10 @@ def read(path: str | Path) -> Model:
     p = Path(path)
     _check_regular(p)
     try:
+        if p.is_file() and p.stat().st_size > MAX_URDF_BYTES:
+            raise InputError(
+                f"URDF {p.name} is {p.stat().st_size:,} bytes, above the {MAX_URDF_BYTES:,} read"
+            )
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"cannot read URDF {p}: {exc}") from None
