@@ -138,7 +138,8 @@ def figure_postures(result: SearchResult, arm: Arm) -> Figure:
     if arm.robot == "baxter":
         title = f"Baxter {result.spec.arm_name} arm: best and worst manipulability (cf. thesis Figure 2.4)"
     else:
-        title = f"{arm.robot} ({arm.name}): best and worst manipulability"
+        who = arm.robot if arm.name in (arm.robot, "arm") else f"{arm.robot} ({arm.name})"
+        title = f"{who}: best and worst manipulability"
     fig.suptitle(title)
     fig.subplots_adjust(left=0.02, right=0.96, bottom=0.04, top=0.86, wspace=0.1)
     return fig
