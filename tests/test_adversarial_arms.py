@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from tests._cli import cli_process
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 
@@ -19,15 +19,7 @@ ONE_JOINT = (
 
 
 def _cli(*args: str, cwd: Path, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, PYTHONPATH=str(SRC))
-    return subprocess.run(
-        [sys.executable, "-m", "baxter_redundancy.cli", *args],
-        cwd=cwd,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
+    return cli_process(args, cwd, timeout=timeout)
 
 
 def test_model_of_an_arm_with_fewer_than_six_joints_prints_a_flat_ellipsoid(tmp_path: Path) -> None:

@@ -9,47 +9,24 @@ import math
 import os
 import socket
 import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+from tests._cli import cli, cli_process, one_error_line
+from tests._cli import xvfb as xvfb_display
 
 import baxter_redundancy as br
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 
 
-def _cli(*args: str):
-    from baxter_redundancy.cli import app
-
-    return CliRunner().invoke(app, list(args))
+_cli = cli
+_one_error_line = one_error_line
 
 
-def _one_error_line(r) -> str:
-    """The CLI's stderr (CliRunner mixes it into output): exactly one line, starting 'error: '."""
-    lines = [ln for ln in r.output.splitlines() if ln.strip()]
-    assert r.exit_code == 2, r.output
-    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
-    assert r.exception is None or isinstance(r.exception, SystemExit)
-    return lines[0]
-
-
-def _run(
-    args: list[str], cwd: Path, env: dict[str, str], timeout: float = 300
-) -> subprocess.CompletedProcess:
-    """The CLI in a fresh interpreter (MuJoCo's platform and GLFW are per process), in ``cwd``."""
-    env = {**env, "PYTHONPATH": SRC + os.pathsep + env.get("PYTHONPATH", "")}
-    return subprocess.run(
-        [sys.executable, "-m", "baxter_redundancy.cli", *args],
-        cwd=cwd,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
+_run = cli_process
 
 
 def _error_line(res: subprocess.CompletedProcess) -> str:
@@ -200,26 +177,8 @@ def display_without_glx() -> Iterator[str]:
     xvfb = shutil.which("Xvfb")
     if xvfb is None:
         pytest.skip("Xvfb not found (Debian package xvfb)")
-    r, w = os.pipe()
-    proc = subprocess.Popen(
-        [xvfb, "-displayfd", str(w), "-screen", "0", "640x480x24", "-nolisten", "tcp", "-extension", "GLX"],
-        pass_fds=(w,),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    os.close(w)
-    try:
-        with os.fdopen(r) as f:
-            number = f.readline().strip()
-        assert number.isdigit(), f"Xvfb gave no display number ({number!r})"
-        yield f":{number}"
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:  # pragma: no cover - a hung server
-            proc.kill()
-            proc.wait()
+    with xvfb_display(xvfb, "-extension", "GLX", screen="640x480x24") as display:
+        yield display
 
 
 def test_display_without_opengl_viewer_refused_video_off_screen(

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
+from tests._cli import cli, one_error_line
 
 import baxter_redundancy as br
 from baxter_redundancy.errors import InputError
@@ -28,19 +28,8 @@ def left() -> br.Arm:
     return br.baxter.left_arm()
 
 
-def _cli(*args: str):
-    from baxter_redundancy.cli import app
-
-    return CliRunner().invoke(app, list(args))
-
-
-def _one_error_line(r) -> str:
-    """The CLI's stderr (CliRunner mixes it into output): exactly one line, starting 'error: '."""
-    lines = [ln for ln in r.output.splitlines() if ln.strip()]
-    assert r.exit_code == 2, r.output
-    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
-    assert r.exception is None or isinstance(r.exception, SystemExit)
-    return lines[0]
+_cli = cli
+_one_error_line = one_error_line
 
 
 # ---- 10. IK: far targets, options, Ctrl-C -----------------------------------------------

@@ -12,6 +12,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from tests._cli import xvfb as xvfb_display
 
 import baxter_redundancy as br
 
@@ -26,26 +27,9 @@ SRC = str(Path(br.__file__).resolve().parents[1])
 @pytest.fixture(scope="module")
 def display() -> Iterator[str]:
     """A fresh Xvfb on a display number it picks itself (``-displayfd``), without TCP."""
-    r, w = os.pipe()
-    proc = subprocess.Popen(
-        [XVFB, "-displayfd", str(w), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
-        pass_fds=(w,),
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    os.close(w)
-    try:
-        with os.fdopen(r) as f:
-            number = f.readline().strip()
-        assert number.isdigit(), f"Xvfb gave no display number ({number!r})"
-        yield f":{number}"
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:  # pragma: no cover - a hung server
-            proc.kill()
-            proc.wait()
+    assert XVFB is not None
+    with xvfb_display(XVFB) as number:
+        yield number
 
 
 def _env(display: str | None) -> dict[str, str]:
