@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -46,10 +46,13 @@ from baxter_redundancy.kinematics.chain import SerialChain
 
 __all__ = [
     "CONTINUOUS_LIMIT",
+    "ChainDynamics",
     "ChainSpec",
+    "Inertial",
     "Joint",
     "Model",
     "arm_from_urdf",
+    "chain_dynamics",
     "chain_spec",
     "expand_xacro",
     "parse",
@@ -75,6 +78,7 @@ class Joint:
         axis: the unit joint axis in the joint frame (3,).
         lower, upper, velocity, effort: the ``<limit>`` attributes (None where absent).
         mimic: the joint this one mimics, or None.
+        damping: the ``<dynamics damping>`` (N m s/rad), 0 where absent.
     """
 
     name: str
@@ -88,15 +92,57 @@ class Joint:
     velocity: float | None
     effort: float | None
     mimic: str | None
+    damping: float = 0.0
+
+
+@dataclass(frozen=True)
+class Inertial:
+    """A rigid body's mass properties in some frame.
+
+    Attributes:
+        mass: (kg), >= 0.
+        com: the centre of mass (m), (3,).
+        inertia: the inertia tensor about the centre of mass, in the frame's axes (kg m^2), (3, 3).
+    """
+
+    mass: float
+    com: NDArray[np.float64]
+    inertia: NDArray[np.float64]
+
+    def moved(self, T: NDArray[np.float64]) -> Inertial:
+        """The same body seen from a frame in which this one sits at ``T`` (4, 4)."""
+        R = T[:3, :3]
+        return Inertial(self.mass, R @ self.com + T[:3, 3], R @ self.inertia @ R.T)
+
+
+def combine(parts: list[Inertial]) -> Inertial:
+    """The inertial of rigidly joined bodies, all in one frame (parallel axes); zero mass if none."""
+    M = float(sum(p.mass for p in parts))
+    if M <= 0.0:
+        return Inertial(0.0, np.zeros(3), np.zeros((3, 3)))
+    c = sum(p.mass * p.com for p in parts) / M
+    I = np.zeros((3, 3))
+    for p in parts:
+        r = p.com - c
+        I += p.inertia + p.mass * (r @ r * np.eye(3) - np.outer(r, r))
+    return Inertial(M, np.asarray(c, dtype=np.float64), I)
 
 
 @dataclass(frozen=True)
 class Model:
-    """The links and joints of a URDF (``<robot>``'s direct children only)."""
+    """The links and joints of a URDF (``<robot>``'s direct children only).
+
+    Attributes:
+        name: the robot's name.
+        links: the link names.
+        joints: the joints by name.
+        inertials: each link's ``<inertial>`` in the link's own frame (links without one are absent).
+    """
 
     name: str
     links: tuple[str, ...]
     joints: Mapping[str, Joint]
+    inertials: Mapping[str, Inertial] = field(default_factory=dict)
 
     def path(self, base_link: str, tip_link: str) -> list[Joint]:
         """The joints from ``base_link`` down to ``tip_link``, in order.
@@ -198,6 +244,17 @@ def _joint(el: ET.Element) -> Joint:
         return v
 
     mimic = el.find("mimic")
+    damping = 0.0
+    dyn = el.find("dynamics")
+    if dyn is not None and dyn.get("damping") is not None:
+        try:
+            damping = float(dyn.get("damping"))  # type: ignore[arg-type]
+        except ValueError:
+            raise InputError(
+                f"URDF joint {name!r}: dynamics damping={dyn.get('damping')!r} is not a number"
+            ) from None
+        if not (math.isfinite(damping) and damping >= 0.0):
+            raise InputError(f"URDF joint {name!r}: dynamics damping={damping} must be finite and >= 0")
     return Joint(
         name,
         jtype,
@@ -210,7 +267,34 @@ def _joint(el: ET.Element) -> Joint:
         attr("velocity"),
         attr("effort"),
         None if mimic is None else str(mimic.get("joint")),
+        damping,
     )
+
+
+def _inertial(el: ET.Element, link: str) -> Inertial | None:
+    """A link's ``<inertial>`` (None without one), in the link's frame."""
+    ine = el.find("inertial")
+    if ine is None:
+        return None
+    what = f"link {link!r} inertial"
+    T = np.eye(4)
+    origin = ine.find("origin")
+    if origin is not None:
+        T[:3, :3] = rpy_matrix(_floats(origin.get("rpy"), 3, (0.0, 0.0, 0.0), f"{what} origin rpy"))
+        T[:3, 3] = _floats(origin.get("xyz"), 3, (0.0, 0.0, 0.0), f"{what} origin xyz")
+    mass_el = ine.find("mass")
+    mass = float(_floats(None if mass_el is None else mass_el.get("value"), 1, (0.0,), f"{what} mass")[0])
+    if mass < 0.0:
+        raise InputError(f"URDF {what}: mass {mass:g} is negative")
+    I = np.zeros((3, 3))
+    iel = ine.find("inertia")
+    if iel is not None:
+        keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+        v = {k: float(_floats(iel.get(k), 1, (0.0,), f"{what} {k}")[0]) for k in keys}
+        I = np.array(
+            [[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]]
+        )
+    return Inertial(mass, np.zeros(3), I).moved(T)
 
 
 def parse(text: str, what: str = "URDF") -> Model:
@@ -226,6 +310,11 @@ def parse(text: str, what: str = "URDF") -> Model:
     if root.tag != "robot":
         raise InputError(f"{what}: the root element is <{root.tag}>, not <robot>")
     links = tuple(str(el.get("name")) for el in root.findall("link"))
+    inertials = {}
+    for el in root.findall("link"):
+        ine = _inertial(el, str(el.get("name")))
+        if ine is not None:
+            inertials[str(el.get("name"))] = ine
     joints: dict[str, Joint] = {}
     for el in root.findall("joint"):  # direct children only (not ros2_control's or transmissions' <joint>)
         j = _joint(el)
@@ -234,7 +323,7 @@ def parse(text: str, what: str = "URDF") -> Model:
         if any(k.child == j.child for k in joints.values()):
             raise InputError(f"{what}: link {j.child!r} is the child of two joints (not a tree)")
         joints[j.name] = j
-    return Model(str(root.get("name", "")), links, joints)
+    return Model(str(root.get("name", "")), links, joints, inertials)
 
 
 def _check_regular(p: Path) -> None:
@@ -358,6 +447,88 @@ def chain_spec(model: Model, base_link: str, tip_link: str) -> ChainSpec:
         np.array(upper),
         np.array(vel),
         np.array(eff),
+    )
+
+
+@dataclass(frozen=True)
+class ChainDynamics:
+    """The mass properties of a chain read from a URDF, per chain frame (what a physics model needs).
+
+    Attributes:
+        inertials: per frame {0}..{n}, the joined inertial of the links riding on it, in that frame
+            (n + 1,); zero mass where none of them has an ``<inertial>``.
+        links: per frame {0}..{n}, the links riding on it (n + 1,).
+        damping: each chain joint's ``<dynamics damping>`` (N m s/rad), (n,) (0 where absent).
+        locked: joints below the chain that are not on it (a gripper's fingers, Sawyer's head pan):
+            their links are folded in at angle 0, as if locked there.
+    """
+
+    inertials: tuple[Inertial, ...]
+    links: tuple[tuple[str, ...], ...]
+    damping: NDArray[np.float64]
+    locked: tuple[str, ...]
+
+
+def chain_dynamics(model: Model, base_link: str, tip_link: str) -> ChainDynamics:
+    """The inertials and joint damping of the chain ``base_link`` -> ``tip_link``, in its frames.
+
+    Every link below ``base_link`` rides on one chain frame: the child link of chain joint i and
+    everything hung from it by fixed joints (or by joints off the chain, taken locked at angle 0)
+    ride on frame {i}; ``base_link`` and what hangs from it on frame {0}. A link's frame in frame
+    {i} is ``R_i^T`` for the child of joint i (the axis rotation of :func:`chain_spec`), then the
+    joint origins below it; its inertial is moved there and the links of one frame joined
+    (parallel axes). Links above ``base_link`` are not part of the chain and are left out.
+
+    Raises:
+        InputError: as :func:`chain_spec` (no path, an unsupported joint on it).
+
+    Example:
+        >>> text = ('<robot name="r"><link name="a"/><link name="b"><inertial><mass value="2"/>'
+        ...   '<origin xyz="0 0 0.1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/>'
+        ...   '</inertial></link><link name="c"><inertial><mass value="2"/><origin xyz="0 0 0.3"/>'
+        ...   '</inertial></link><joint name="j" type="revolute"><parent link="a"/><child link="b"/>'
+        ...   '<axis xyz="0 0 1"/><limit lower="-1" upper="1"/><dynamics damping="0.5"/></joint>'
+        ...   '<joint name="f" type="fixed"><parent link="b"/><child link="c"/></joint></robot>')
+        >>> dyn = chain_dynamics(parse(text), "a", "b")
+        >>> dyn.inertials[1].mass, dyn.inertials[1].com.round(12).tolist(), dyn.links[1], dyn.damping.tolist()
+        (4.0, [0.0, 0.0, 0.2], ('b', 'c'), [0.5])
+    """
+    spec = chain_spec(model, base_link, tip_link)  # the same checks, the same joints
+    index = {name: i + 1 for i, name in enumerate(spec.joint_names)}
+    children: dict[str, list[Joint]] = {}
+    for j in model.joints.values():
+        children.setdefault(j.parent, []).append(j)
+    n = len(spec.joint_names)
+    placed: dict[str, tuple[int, NDArray[np.float64]]] = {base_link: (0, np.eye(4))}
+    locked: list[str] = []
+    damping = np.zeros(n)
+    stack = [base_link]
+    while stack:
+        link = stack.pop()
+        frame, T = placed[link]
+        for j in children.get(link, ()):
+            if j.child in placed:  # a cycle back to base_link (parse refuses two parents)
+                continue
+            if j.name in index:
+                Ra = np.eye(4)
+                Ra[:3, :3] = z_onto(j.axis)
+                placed[j.child] = (index[j.name], Ra.T.copy())
+                damping[index[j.name] - 1] = j.damping
+            else:
+                if j.type != "fixed":
+                    locked.append(j.name)
+                placed[j.child] = (frame, T @ j.origin)
+            stack.append(j.child)
+    parts: list[list[Inertial]] = [[] for _ in range(n + 1)]
+    links: list[list[str]] = [[] for _ in range(n + 1)]
+    for link in model.links:  # file order: a stable order of the links of each frame
+        if link in placed:
+            frame, T = placed[link]
+            links[frame].append(link)
+            if link in model.inertials:
+                parts[frame].append(model.inertials[link].moved(T))
+    return ChainDynamics(
+        tuple(combine(p) for p in parts), tuple(tuple(x) for x in links), damping, tuple(sorted(locked))
     )
 
 
