@@ -40,6 +40,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, NamedTuple
 
 import mujoco
@@ -48,17 +49,22 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry.capsules import CAPSULE_NAMES, link_capsules
+from baxter_redundancy.kinematics.chain import SerialChain
 from baxter_redundancy.kinematics.transforms import rot_x, rot_z, translation
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots import baxter_data as _data
 from baxter_redundancy.robots.arm import Arm
 
 __all__ = [
+    "DEFAULT_LINK_MASS",
+    "DEFAULT_LINK_RADIUS",
     "LIMIT_MARGIN",
     "TIMESTEP",
     "BaxterModel",
+    "MujocoModel",
     "Servo",
     "Sphere",
+    "arm_dynamics",
     "build_model",
     "excluded_pairs",
 ]
@@ -86,6 +92,7 @@ _LIMIT_SOLREF = (0.002, 1.0)  # s, damping ratio: the time constant at 2 physics
 _LIMIT_SOLIMP = (0.99, 0.9999, 0.001, 0.5, 2.0)
 LIMIT_MARGIN = 0.001  # rad: the stops act this far inside each limit, room for their softness
 _GROUP_ARM, _GROUP_OBSTACLE, _GROUP_BODY = 1, 2, 3  # geom groups (for the viewer's toggles)
+_RESERVED = ("body", "obstacle", "world", "floor")  # MuJoCo name prefixes an arm name must not take
 
 
 class Sphere(NamedTuple):
@@ -124,8 +131,8 @@ class Servo:
                 raise InputError(f"Servo.{key} must be a finite number > 0, got {v!r}")
 
 
-class BaxterModel(NamedTuple):
-    """The compiled model and the indices a backend needs.
+class MujocoModel(NamedTuple):
+    """The compiled model and the indices a backend needs (``BaxterModel`` is its old name).
 
     Attributes:
         model: the ``mujoco.MjModel``.
@@ -143,8 +150,12 @@ class BaxterModel(NamedTuple):
         spheres: the plain sphere obstacles given.
         obstacles: every obstacle in the model (the spheres first, then the scene's), as
             :class:`~baxter_redundancy.geometry.Obstacle`.
-        damping: the joint damping (N m s/rad), (7,).
+        damping: the first arm's joint damping (N m s/rad), (n,) (Baxter's, for both arms).
         excluded: the excluded body-name pairs.
+        damping_of: per arm, its joint damping (N m s/rad), (n,).
+        part_joint: ``(arm, part)`` -> the joint whose motion carries that part (its body's hinge,
+            0-based; -1 for a part on the fixed base).
+        defaulted: per arm, the bodies (1..n) given the default inertial (no URDF inertial).
     """
 
     model: mujoco.MjModel
@@ -161,6 +172,12 @@ class BaxterModel(NamedTuple):
     obstacles: tuple[Any, ...]
     damping: NDArray[np.float64]
     excluded: tuple[tuple[str, str], ...]
+    damping_of: dict[str, NDArray[np.float64]] = {}  # noqa: RUF012 (a NamedTuple default, never mutated)
+    part_joint: dict[tuple[str, str], int] = {}  # noqa: RUF012
+    defaulted: dict[str, tuple[int, ...]] = {}  # noqa: RUF012
+
+
+BaxterModel = MujocoModel
 
 
 def _quat(R: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -275,6 +292,201 @@ def _segment_distance(
     return np.linalg.norm(diff, axis=1)
 
 
+# ---- any arm -----------------------------------------------------------------------------------
+DEFAULT_LINK_MASS = 1.0  # kg: a moving body whose URDF links carry no <inertial> (iiwa14's URDF has none)
+DEFAULT_LINK_RADIUS = 0.05  # m: ... as a solid ball of this radius
+_ON_AXIS = 1e-9  # m: a capsule end this close to a joint axis does not move with that joint
+_ARM_RGBA = (0.85, 0.5, 0.12, 1.0)
+
+
+class _ArmParts(NamedTuple):
+    """What the model of one arm is made of, per body 1..n (index 0: body 1)."""
+
+    local: list[NDArray[np.float64]]  # the pose of body i in body i-1 (4, 4)
+    inertials: list[tuple[float, NDArray[np.float64], NDArray[np.float64]]]  # mass, com, inertia
+    damping: NDArray[np.float64]  # (n,)
+    geoms: list[tuple[str, int, NDArray[np.float64], NDArray[np.float64], float]]  # name, body, a, b, r
+    excluded: list[tuple[int, int]]  # body index pairs (0..n)
+    defaulted: tuple[int, ...]  # bodies given the default inertial
+
+
+def _baxter_parts(arm: Arm, inertials: dict[int, Any]) -> _ArmParts:
+    pts = _capsule_points(arm)
+    geoms = [
+        (name, body, a, b, float(_RADIUS[next(g[2] for g in _GEOMS if g[0] == name)]))
+        for name, (body, a, b) in pts.items()
+    ]
+    return _ArmParts(
+        [_dh_local(arm.chain, i) for i in range(1, 8)],
+        [inertials[i] for i in range(1, 8)],
+        np.asarray(_data.JOINT_DAMPING, dtype=np.float64),
+        geoms,
+        list(excluded_pairs(arm)),
+        (),
+    )
+
+
+def _placements(arm: Arm) -> list[NDArray[np.float64]]:
+    """The pose of frame {i} in frame {i-1} at theta_i = 0, i = 1..n (4, 4) each."""
+    ch = arm.chain
+    if isinstance(ch, SerialChain):
+        return [np.asarray(P, dtype=np.float64) for P in ch.placements]
+    return [_dh_local(ch, i) for i in range(1, arm.n + 1)]
+
+
+def arm_dynamics(arm: Arm) -> Any:
+    """The :class:`~baxter_redundancy.robots.urdf.ChainDynamics` of a URDF arm (built in or from a file).
+
+    Read again from the arm's description (``arm.source``): a built-in arm's URDF text in the
+    package, a URDF arm's file (its ``path``, ``base_link``, ``tip_link``).
+
+    Raises:
+        InputError: the arm names no URDF to read (give ``dynamics=`` to :func:`build_model`), the
+            file is gone, or its chain is not the arm's (other joints).
+    """
+    from baxter_redundancy.robots import builtin as _builtin
+    from baxter_redundancy.robots import urdf as _urdf
+
+    src = arm.source
+    if arm.robot in _builtin.ROBOTS and _builtin.ROBOTS[arm.robot] is not None:
+        d = _builtin.ROBOTS[arm.robot]
+        assert d is not None
+        model = _urdf.parse(_builtin.urdf_text(arm.robot), f"URDF {d.file}")
+        base, tip = d.base_link, str(src.get("tip_link", ""))
+    elif "path" in src and "base_link" in src and "tip_link" in src:
+        p = Path(src["path"])
+        model = (
+            _urdf.parse(_urdf.expand_xacro(p), f"URDF {p.name}") if p.suffix == ".xacro" else _urdf.read(p)
+        )
+        base, tip = src["base_link"], src["tip_link"]
+    else:
+        raise InputError(
+            f"arm {arm.name!r} ({arm.robot}) names no URDF to read its inertials from: "
+            "give build_model(dynamics={name: urdf.chain_dynamics(...)})"
+        )
+    if not tip:
+        raise InputError(f"arm {arm.name!r} ({arm.robot}): its description names no tip link")
+    spec = _urdf.chain_spec(model, base, tip)
+    if spec.joint_names != arm.joint_names:
+        raise InputError(
+            f"arm {arm.name!r}: the URDF chain {base} -> {tip} has joints {list(spec.joint_names)}, "
+            f"not the arm's {list(arm.joint_names)}"
+        )
+    return _urdf.chain_dynamics(model, base, tip)
+
+
+def _segment_points(arm: Arm) -> list[NDArray[np.float64]]:
+    """The frames {0}..{n} at the reference posture (zeros within the limits) in {0}, (4, 4) each."""
+    q = np.clip(np.zeros(arm.n), arm.lower, arm.upper)
+    return list(arm.frames(q))
+
+
+def _settle(
+    fa: int, a: NDArray[np.float64], fb: int, b: NDArray[np.float64], P: list[NDArray[np.float64]]
+) -> tuple[int, NDArray[np.float64], int, NDArray[np.float64]]:
+    """Bring two capsule ends (frame, point; fa <= fb) to the closest frames they are fixed in.
+
+    A point on the axis of joint fa + 1 does not move with it, so it is fixed in frame fa + 1 too
+    (the earlier end climbs); a point on the z axis of its own frame fb is fixed in frame fb - 1
+    (the later end descends). Both are exact rigid re-expressions, not approximations.
+    """
+    while fa < fb:
+        Pn = P[fa]  # frame fa + 1 in frame fa
+        p = Pn[:3, :3].T @ (a - Pn[:3, 3])  # a in frame fa + 1
+        if abs(p[0]) > _ON_AXIS or abs(p[1]) > _ON_AXIS:
+            break
+        a, fa = p, fa + 1
+    while fb > fa and abs(b[0]) <= _ON_AXIS and abs(b[1]) <= _ON_AXIS:
+        Pn = P[fb - 1]
+        b, fb = Pn[:3, :3] @ b + Pn[:3, 3], fb - 1
+    return fa, a, fb, b
+
+
+def _axis_point(
+    o: NDArray[np.float64], u: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
+):
+    """The point of the line ``o + t u`` (u unit) closest to the segment a -> b (3,)."""
+    d = b - a
+    dd = float(d @ d)
+    ud = float(u @ d)
+    den = dd - ud * ud  # |d|^2 |u|^2 - (u . d)^2, |u| = 1
+    if den <= 1e-12 * max(dd, 1e-12):  # parallel (or a point): the segment's middle
+        s = 0.5
+    else:
+        r = a - o
+        s = float(np.clip((ud * (u @ r) - d @ r) / den, 0.0, 1.0))
+    c = a + s * d
+    return o + float((c - o) @ u) * u
+
+
+def _generic_parts(arm: Arm, dyn: Any, caps: Any) -> _ArmParts:
+    """The parts of any arm: chain placements, URDF inertials, the capsule model's geoms."""
+    n = arm.n
+    P = _placements(arm)
+    inertials: list[tuple[float, NDArray[np.float64], NDArray[np.float64]]] = []
+    defaulted: list[int] = []
+    F = _segment_points(arm)  # (n + 1) frames at the reference posture
+    for i in range(1, n + 1):
+        ine = dyn.inertials[i]
+        if ine.mass > 0.0:
+            inertials.append(
+                (float(ine.mass), np.asarray(ine.com, dtype=np.float64), np.asarray(ine.inertia))
+            )
+            continue
+        # the default: a solid ball midway between this joint's origin and the next's (or the tool point)
+        nxt = P[i][:3, 3] if i < n else arm.T_flange_tool[:3, 3]
+        I = 0.4 * DEFAULT_LINK_MASS * DEFAULT_LINK_RADIUS**2 * np.eye(3)
+        inertials.append((DEFAULT_LINK_MASS, 0.5 * np.asarray(nxt, dtype=np.float64), I))
+        defaulted.append(i)
+    geoms: list[tuple[str, int, NDArray[np.float64], NDArray[np.float64], float]] = []
+    bodies_of: list[list[int]] = []
+    if caps is not None:
+        if caps.n != n:
+            raise InputError(f"arm {arm.name!r}: its capsule model is for {caps.n} joints, not {n}")
+        T_tool = arm.T_flange_tool
+        for k, name in enumerate(caps.names):
+            ends = []
+            for f, p in ((int(caps.a_frame[k]), caps.a[k]), (int(caps.b_frame[k]), caps.b[k])):
+                p = np.asarray(p, dtype=np.float64)
+                if f == n + 1:  # the tool frame is rigid in frame {n}
+                    p, f = T_tool[:3, :3] @ p + T_tool[:3, 3], n
+                ends.append((f, p))
+            (fa, a), (fb, b) = sorted(ends, key=lambda e: e[0])
+            fa, a, fb, b = _settle(fa, a, fb, b, P)
+            r = float(caps.radius[k])
+            if fa == fb:
+                geoms.append((name, fa, a, b, r))
+                bodies_of.append([fa])
+                continue
+            # ends in different frames: a polyline through the axes of the joints between, each
+            # vertex the point of that axis closest to the segment at the reference posture (on the
+            # axis: fixed in both bodies it joins), one capsule per body
+            A = F[fa][:3, :3] @ a + F[fa][:3, 3]
+            B = F[fb][:3, :3] @ b + F[fb][:3, 3]
+            verts = [(fa, A)]
+            for j in range(fa + 1, fb + 1):
+                verts.append((j, _axis_point(F[j][:3, 3], F[j][:3, 2], A, B)))
+            verts.append((fb, B))
+            held = []
+            for m in range(len(verts) - 1):
+                body = verts[m][0]
+                Rt, t = F[body][:3, :3].T, F[body][:3, 3]
+                geoms.append((f"{name}/{m}", body, Rt @ (verts[m][1] - t), Rt @ (verts[m + 1][1] - t), r))
+                held.append(body)
+            bodies_of.append(held)
+    excluded: set[tuple[int, int]] = set()
+    if caps is not None:
+        pairs = list(caps.exclude) + [(k, k) for k in range(caps.K)]  # a split capsule's own pieces
+        for i, j in pairs:
+            for bi in bodies_of[i]:
+                for bj in bodies_of[j]:
+                    if bi != bj:
+                        excluded.add((min(bi, bj), max(bi, bj)))
+    return _ArmParts(
+        P, inertials, np.asarray(dyn.damping, dtype=np.float64), geoms, sorted(excluded), tuple(defaulted)
+    )
+
+
 def _check_spheres(spheres: Sequence[Sphere | tuple]) -> tuple[Sphere, ...]:
     out = []
     for k, s in enumerate(spheres):
@@ -299,36 +511,108 @@ def build_model(
     timestep: float = TIMESTEP,
     *,
     scene: Any = None,
-    body: bool = True,
-) -> BaxterModel:
-    """Build and compile Baxter's MuJoCo model.
+    body: bool | None = None,
+    dynamics: Mapping[str, Any] | None = None,
+) -> MujocoModel:
+    """Build and compile the MuJoCo model of Baxter's arms, or of any arms.
+
+    Baxter's arms (``arm.robot == "baxter"``, named ``"left"``/``"right"``) are built from Baxter's
+    data as the module docstring says. Any other arm (a :class:`~baxter_redundancy.kinematics.SerialChain`
+    from a URDF, or a DH chain) is built from its description, the same way:
+
+    * one body per chain frame {1}..{n} at the chain's placement ``P_i`` in body i-1, a hinge about
+      its local z (so MuJoCo's body poses are ``arm.frames(q)``), body ``<name>_base`` at
+      ``T_body_base``, the tool site ``<name>_tool`` at ``T_flange_tool`` in body n;
+    * the limits as hard stops :data:`LIMIT_MARGIN` inside, the torque limits bounding the
+      actuator forces (none where the arm's is infinite), the servos of :class:`Servo` with gains
+      from each joint's inertia at the arm's start posture
+      (:func:`~baxter_redundancy.sim.robot.start_pose`), gravity compensation on every body;
+    * inertials and joint damping from the URDF (:func:`arm_dynamics`: every link's ``<inertial>``
+      folded into the frame it rides on, see
+      :func:`~baxter_redundancy.robots.urdf.chain_dynamics`). A moving body whose links carry no
+      inertial at all (every body of iiwa14's URDF) gets a default: a solid ball of
+      :data:`DEFAULT_LINK_MASS` kg, radius :data:`DEFAULT_LINK_RADIUS` m, midway between its joint and
+      the next (listed in :attr:`MujocoModel.defaulted`). MuJoCo needs a positive mass; the servo
+      gains scale with each joint's inertia and gravity is compensated, so the velocity tracking
+      does not depend on the masses; what the default cannot give is the true coupling between
+      joints and the true contact forces;
+    * collision geoms from the arm's capsule model, read only through
+      :func:`baxter_redundancy.robots.capsules.model_of`: an arm without one (None) is built
+      **without collision geoms** (no contact with anything). A capsule end at the tool frame
+      (n + 1) is rigid in frame {n}; an end on the axis of the joint between its frame and the
+      other end's does not move with that joint and is re-expressed in the other frame (exact);
+      a capsule whose ends still sit in different frames is split, as Baxter's wrist is, into one
+      capsule per body along the polyline through the axes of the joints between (each vertex the
+      point of that axis closest to the segment at the reference posture, zeros within the
+      limits: a point on a joint axis is fixed in both bodies it joins). The model's ``exclude``
+      pairs, and the pieces of one capsule, do not collide; parent and child bodies never do
+      (MuJoCo's parent filter: adjacent links meet at their joint);
+    * no body shapes (Baxter's torso, head and pedestal are Baxter's): ``body`` must be False or None.
 
     Args:
-        arms: the arm models by name (default both of Baxter's, hand tool); each must be one of
-            Baxter's sides (``"left"``, ``"right"``; its tool may differ).
+        arms: the arm models by name (default both of Baxter's, hand tool). Baxter's must be named
+            ``"left"``/``"right"`` (the tool may differ); another arm's name prefixes its MuJoCo names.
         spheres: sphere obstacles in {B}: :class:`Sphere` or ``(center, radius[, velocity])``.
         servo: the actuator gains (default :class:`Servo`).
         timestep: the physics step (s).
         scene: a :class:`~baxter_redundancy.geometry.Scene` of obstacles (spheres, capsules, boxes;
             fixed or moving), or None.
-        body: put Baxter's body shapes (torso, upper torso, head, pedestal) in the model.
+        body: put Baxter's body shapes (torso, upper torso, head, pedestal) in the model (None:
+            when every arm is Baxter's).
+        dynamics: per arm name, a :class:`~baxter_redundancy.robots.urdf.ChainDynamics` to use
+            instead of the one read from the arm's URDF (an arm built in code).
 
     Raises:
-        InputError: an arm name that is not a side of Baxter, a bad sphere, timestep or scene, or
-            two obstacles of one name.
+        InputError: a Baxter arm not named left/right, an arm name that is not a plain name, body
+            shapes with another robot's arm, an arm whose URDF cannot be read, a bad sphere, timestep
+            or scene, or two obstacles of one name.
     """
+    from baxter_redundancy.robots.capsules import model_of
+    from baxter_redundancy.sim.robot import start_pose
+
     models = dict(arms) if arms is not None else {s: _baxter.arm(s) for s in _baxter.SIDES}
-    for name in models:
-        if name not in _baxter.SIDES:
-            raise InputError(f"unknown arm {name!r}; expected 'left' and/or 'right'")
+    if not models:
+        raise InputError("build_model needs at least one arm")
+    baxter_only = all(a.robot == "baxter" for a in models.values())
+    for name, arm in models.items():
+        if not isinstance(arm, Arm):
+            raise InputError(f"arm {name!r} must be an Arm, got {type(arm).__name__}")
+        if arm.robot == "baxter":
+            if name not in _baxter.SIDES:
+                raise InputError(f"unknown arm {name!r}; expected 'left' and/or 'right'")
+        elif not (isinstance(name, str) and name.isidentifier()) or name in _RESERVED:
+            raise InputError(
+                f"arm name {name!r} must be a plain identifier, not one of {', '.join(_RESERVED)}"
+            )
+    if body is None:
+        body = baxter_only
+    elif body and not baxter_only:
+        raise InputError("body=True adds Baxter's body shapes: only for a model of Baxter's arms")
+    dynamics = dict(dynamics or {})
+    unknown = set(dynamics) - set(models)
+    if unknown:
+        raise InputError(f"dynamics for unknown arm(s) {sorted(unknown)}; the arms are {sorted(models)}")
     servo = servo or Servo()
     if isinstance(timestep, bool) or not isinstance(timestep, int | float) or not (0 < timestep <= 0.01):
         raise InputError(f"timestep must be a number in (0, 0.01] s, got {timestep!r}")
     spheres_ok = _check_spheres(spheres)
     obstacles = _obstacles(spheres_ok, scene)
 
+    parts: dict[str, _ArmParts] = {}
+    baxter_inertials = link_inertials() if any(a.robot == "baxter" for a in models.values()) else {}
+    for name, arm in models.items():
+        if arm.robot == "baxter":
+            parts[name] = _baxter_parts(arm, baxter_inertials)
+        else:
+            dyn = dynamics[name] if name in dynamics else arm_dynamics(arm)
+            if len(dyn.inertials) != arm.n + 1 or np.shape(dyn.damping) != (arm.n,):
+                raise InputError(
+                    f"dynamics of arm {name!r} must cover its {arm.n} joints and frames 0..{arm.n}"
+                )
+            parts[name] = _generic_parts(arm, dyn, model_of(arm))
+
     spec = mujoco.MjSpec()
-    spec.modelname = "baxter"
+    spec.modelname = "baxter" if baxter_only else "_".join(dict.fromkeys(a.robot for a in models.values()))
     spec.option.timestep = float(timestep)
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST  # damping and kv implicit
     # The exclusions are explicit (every parent-child pair of links is among them, see
@@ -342,19 +626,40 @@ def build_model(
     spec.visual.quality.offsamples = 0  # no multisampling: software OpenGL renders faster
     _scenery(spec)
 
-    inertials = link_inertials()
     excluded: list[tuple[str, str]] = []
+    owners: dict[str, tuple[str, str]] = {}
+    part_joint: dict[tuple[str, str], int] = {}
     for side, arm in models.items():
-        pts = _capsule_points(arm)
+        pa = parts[side]
+        rgba = (
+            ([0.55, 0.12, 0.12, 1.0] if side == "left" else [0.12, 0.2, 0.55, 1.0])
+            if arm.robot == "baxter"
+            else list(_ARM_RGBA)
+        )
+
+        def add_geoms(holder: Any, i: int, side: str = side, pa: _ArmParts = pa, rgba: list = rgba) -> None:
+            for gname, gbody, a, bb, r in pa.geoms:
+                if gbody == i:
+                    g = holder.add_geom(name=f"{side}_{gname}")
+                    g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+                    g.fromto = [*a, *bb]
+                    g.size = [r, 0.0, 0.0]
+                    g.rgba = rgba
+                    g.group = _GROUP_ARM
+                    part = gname.split("/")[0]
+                    owners[f"{side}_{gname}"] = (side, part)
+                    part_joint[(side, part)] = max(part_joint.get((side, part), -1), i - 1)
+
         base = spec.worldbody.add_body(name=f"{side}_base")
         base.pos = arm.T_body_base[:3, 3]
         base.quat = _quat(arm.T_body_base[:3, :3])
+        add_geoms(base, 0)
         parent = base
-        for i in range(1, 8):
-            T = _dh_local(arm.chain, i)
+        for i in range(1, arm.n + 1):
+            T = pa.local[i - 1]
             b = parent.add_body(name=f"{side}_{i}")
             b.pos, b.quat = T[:3, 3], _quat(T[:3, :3])
-            m, c, I = inertials[i]
+            m, c, I = pa.inertials[i - 1]
             b.mass, b.ipos = m, c
             b.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
             b.explicitinertial = True
@@ -367,26 +672,21 @@ def build_model(
             j.solref_limit = list(_LIMIT_SOLREF)
             j.solimp_limit = list(_LIMIT_SOLIMP)
             j.margin = LIMIT_MARGIN
-            j.damping = [float(_data.JOINT_DAMPING[i - 1]), 0.0, 0.0]  # MuJoCo 4: (linear, 2 higher orders)
-            j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            j.damping = [float(pa.damping[i - 1]), 0.0, 0.0]  # MuJoCo 4: (linear, 2 higher orders)
             tau = float(arm.torque_limits[i - 1])
-            j.actfrcrange = [-tau, tau]
-            for name, (body, a, bb) in pts.items():
-                if body == i:
-                    k = next(g[2] for g in _GEOMS if g[0] == name)
-                    g = b.add_geom(name=f"{side}_{name}")
-                    g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
-                    g.fromto = [*a, *bb]
-                    g.size = [float(_RADIUS[k]), 0.0, 0.0]
-                    g.rgba = [0.55, 0.12, 0.12, 1.0] if side == "left" else [0.12, 0.2, 0.55, 1.0]
-                    g.group = _GROUP_ARM
+            if math.isfinite(tau):
+                j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                j.actfrcrange = [-tau, tau]
+            else:  # a URDF without an effort limit: the actuators are not bounded
+                j.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
+            add_geoms(b, i)
             parent = b
         site = parent.add_site(name=f"{side}_tool")
         site.pos = arm.T_flange_tool[:3, 3]
         site.quat = _quat(arm.T_flange_tool[:3, :3])
         site.size = [0.01, 0.0, 0.0]
-        for i, j in excluded_pairs(arm):
-            excluded.append((f"{side}_{i}", f"{side}_{j}"))
+        for i, j in pa.excluded:
+            excluded.append((f"{side}_{i}" if i else f"{side}_base", f"{side}_{j}"))
     for b1, b2 in excluded:
         e = spec.add_exclude()
         e.bodyname1, e.bodyname2 = b1, b2
@@ -408,6 +708,8 @@ def build_model(
             body_names.append(ob.name)
         lowest = min(_lowest(ob.shape) for ob in body_obstacles())
         spec.geom("floor").pos = [0.0, 0.0, lowest]  # the pedestal stands on it
+    elif not baxter_only:  # the floor (visual only) under the lowest arm base
+        spec.geom("floor").pos = [0.0, 0.0, min(float(a.T_body_base[2, 3]) for a in models.values())]
 
     # actuators: compiled once to read each joint's inertia, then the gains set
     for arm in models.values():
@@ -423,19 +725,19 @@ def build_model(
                 a = spec.add_actuator(name=f"{jn}_feed", target=jn)
                 a.trntype = mujoco.mjtTrn.mjTRN_JOINT
                 a.set_to_velocity(kv=1.0)
-    model = spec.compile()
+    model = _compile(spec)
     if body_names:
         for side, name in _mounted_overlaps(model, models, body_names):
             e = spec.add_exclude()
             e.bodyname1, e.bodyname2 = f"body_{name}", f"{side}_1"
             excluded.append((f"body_{name}", f"{side}_1"))
-        model = spec.compile()
+        model = _compile(spec)
     data = mujoco.MjData(model)
     ids = {s: np.array([model.joint(jn).id for jn in arm.joint_names]) for s, arm in models.items()}
     qpos = {s: model.jnt_qposadr[i].astype(np.intp) for s, i in ids.items()}
     dof = {s: model.jnt_dofadr[i].astype(np.intp) for s, i in ids.items()}
     for s, arm in models.items():
-        data.qpos[qpos[s]] = np.clip(arm.pose("neutral"), arm.lower, arm.upper)
+        data.qpos[qpos[s]] = np.clip(start_pose(arm), arm.lower, arm.upper)
     mujoco.mj_forward(model, data)
     M = np.zeros((model.nv, model.nv))
     mujoco.mj_fullM(model, data, M)
@@ -468,12 +770,11 @@ def build_model(
             owner[gid] = ("obstacle", obstacles[int(nm.removeprefix("obstacle_"))].name)
         elif nm.startswith("body_"):
             owner[gid] = ("body", nm.removeprefix("body_"))
-        else:
-            for s in models:
-                if nm.startswith(f"{s}_"):
-                    owner[gid] = (s, nm.removeprefix(f"{s}_"))
+        elif nm in owners:
+            owner[gid] = owners[nm]
     mocap = {k: int(model.body_mocapid[model.body(f"obstacle_{k}").id]) for k in moving}
-    return BaxterModel(
+    damping_of = {s: parts[s].damping.copy() for s in models}
+    return MujocoModel(
         model=model,
         arms=models,
         qpos=qpos,
@@ -481,14 +782,28 @@ def build_model(
         servo=servo_ids,
         feed=feed_ids,
         site={s: model.site(f"{s}_tool").id for s in models},
-        bodies={s: np.array([model.body(f"{s}_{i}").id for i in range(1, 8)], dtype=np.intp) for s in models},
+        bodies={
+            s: np.array([model.body(f"{s}_{i}").id for i in range(1, arm.n + 1)], dtype=np.intp)
+            for s, arm in models.items()
+        },
         geom_owner=owner,
         mocap=mocap,
         spheres=spheres_ok,
         obstacles=obstacles,
-        damping=np.asarray(_data.JOINT_DAMPING, dtype=np.float64).copy(),
+        damping=damping_of[next(iter(models))].copy(),
         excluded=tuple(excluded),
+        damping_of=damping_of,
+        part_joint=part_joint,
+        defaulted={s: parts[s].defaulted for s in models},
     )
+
+
+def _compile(spec: mujoco.MjSpec) -> mujoco.MjModel:
+    """Compile, a compiler error as the package's InputError (a bad inertial of a URDF, say)."""
+    try:
+        return spec.compile()
+    except ValueError as exc:
+        raise InputError(f"MuJoCo could not compile the model: {exc}") from None
 
 
 def _obstacles(spheres: tuple[Sphere, ...], scene: Any) -> tuple[Any, ...]:
