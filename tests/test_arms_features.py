@@ -188,7 +188,7 @@ def test_robot_refusals(extra: dict, message: str) -> None:
 
 def test_non_baxter_backends_refused_before_any_work() -> None:
     with pytest.raises(ConfigError, match="runs Baxter only"):
-        run_config(_line("panda"), backend="mujoco")
+        run_config(_line("panda"), backend="ros")
 
 
 def test_cli_track_robot_and_refusals(tmp_path: Path) -> None:
@@ -199,7 +199,7 @@ def test_cli_track_robot_and_refusals(tmp_path: Path) -> None:
     assert r.exit_code == 0, r.output
     meta = json.loads((out / "run" / "meta.json").read_text())
     assert meta["arm"]["robot"] == "panda" and meta["joint_names"][0] == "panda_joint1"
-    for args in (["--backend", "mujoco"], ["--backend", "ros", "--dry-run"]):
+    for args in (["--backend", "ros", "--dry-run"],):  # (--backend mujoco runs any arm: test_mujoco_arms)
         bad = _cli("track", "--robot", "panda", *args, "--out", str(tmp_path / "no"))
         assert bad.exit_code == 2, bad.output
         assert "runs Baxter only" in bad.output and len(bad.output.strip().splitlines()) == 1

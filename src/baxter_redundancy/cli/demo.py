@@ -451,9 +451,9 @@ def track(
             if value is not None:
                 overrides[table][key] = value
         cfg = validate(merged(data, **overrides), str(config) if config else "options")
-        if not is_baxter(cfg) and backend != "kinematic":  # before any work
+        if not is_baxter(cfg) and backend == "ros":  # before any work
             raise BaxterRedundancyError(
-                f"--backend {backend} runs Baxter only; {arm_key(cfg)} runs on --backend kinematic"
+                f"--backend ros runs Baxter only; {arm_key(cfg)} runs on --backend kinematic or mujoco"
             )
         check_backend(backend, video, viewer)
         bk, printer = backend_options(backend, ros_master_uri, dry_run, enable, move_to_start, viewer)

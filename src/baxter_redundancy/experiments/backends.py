@@ -2,8 +2,9 @@
 
 * ``kinematic`` (default): :class:`~baxter_redundancy.sim.SimulatedBaxter`, in process, ideal
   velocity tracking.
-* ``mujoco``: :class:`~baxter_redundancy.mujoco.MujocoBaxter`, physics; options ``video`` (an MP4
-  path) and ``viewer`` (the live viewer); the scene's spheres go into its model.
+* ``mujoco``: :class:`~baxter_redundancy.mujoco.MujocoBaxter` (another robot's arm:
+  :class:`~baxter_redundancy.mujoco.MujocoRobot`, its model built from its description), physics;
+  options ``video`` (an MP4 path) and ``viewer`` (the live viewer); the scene's spheres go into its model.
 * ``ros``: :class:`~baxter_redundancy.ros.BaxterROS` on Baxter's topics (a real Baxter, or
   ``baxter-redundancy sim-node``), over rospy on the master ``master_uri``; with ``dry_run`` nothing is
   sent: the messages go to ``on_message`` and an in-process simulated Baxter answers.
@@ -70,9 +71,13 @@ def open_robot(
                 else f"unknown backend option {key!r}"
             )
     if any(a.robot != "baxter" for a in arms.values()):
-        if backend != "kinematic":
+        if backend == "ros":
             names = ", ".join(sorted({a.robot for a in arms.values()}))
-            raise ConfigError(f"--backend {backend} runs Baxter only; {names} runs on --backend kinematic")
+            raise ConfigError(
+                f"--backend ros runs Baxter only; {names} runs on --backend kinematic or mujoco"
+            )
+        if backend == "mujoco":
+            return _mujoco(q0, spheres, scene, arms=arms, **opts)
         return nullcontext(SimulatedRobot(dict(arms), dict(q0)))
     if backend == "kinematic":
         return nullcontext(SimulatedBaxter(dict(q0)))
@@ -88,12 +93,17 @@ def _mujoco(
     scene: Any = None,
     video: str | Path | None = None,
     viewer: bool = False,
+    arms: Mapping[str, Arm] | None = None,
 ) -> Iterator[Robot]:
-    from baxter_redundancy.mujoco import MujocoBaxter
+    """MuJoCo: Baxter's model (``arms`` None), or the model of another robot's ``arms``."""
+    from baxter_redundancy.mujoco import MujocoBaxter, MujocoRobot
 
-    robot = MujocoBaxter(
-        dict(q0), spheres=[(tuple(c), float(r)) for c, r in spheres], scene=scene, video=video, viewer=viewer
-    )
+    balls = [(tuple(c), float(r)) for c, r in spheres]
+    robot: MujocoRobot
+    if arms is None:
+        robot = MujocoBaxter(dict(q0), spheres=balls, scene=scene, video=video, viewer=viewer)
+    else:
+        robot = MujocoRobot(dict(arms), dict(q0), balls, scene=scene, video=video, viewer=viewer)
     try:
         yield robot
     finally:

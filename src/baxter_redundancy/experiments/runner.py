@@ -237,8 +237,10 @@ def run_config(
     if "second_arm" in cfg:
         raise ConfigError("a config with [second_arm] runs both arms: use run_experiment (or `track`)")
     r, c = cfg["run"], cfg["controller"]
-    if not is_baxter(cfg) and backend != "kinematic":  # before any work
-        raise ConfigError(f"--backend {backend} runs Baxter only; {arm_key(cfg)} runs on --backend kinematic")
+    if not is_baxter(cfg) and backend == "ros":  # before any work
+        raise ConfigError(
+            f"--backend ros runs Baxter only; {arm_key(cfg)} runs on --backend kinematic or mujoco"
+        )
     arm = config_arm(cfg)
     key = arm_key(cfg)
     q0 = initial_configuration(arm, r)

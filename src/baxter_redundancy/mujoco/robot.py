@@ -1,10 +1,11 @@
-"""Baxter in the MuJoCo physics engine, in joint-velocity mode: :class:`MujocoBaxter`.
+"""Any arm (or arms) in the MuJoCo physics engine, in joint-velocity mode: :class:`MujocoRobot`.
 
 It implements :class:`~baxter_redundancy.robots.Robot` with the same velocity-mode rules as
-:class:`~baxter_redundancy.sim.SimulatedBaxter` (:mod:`baxter_redundancy.sim.velocity_mode`: the
-0.2 s timeout, whole-command rejection past a limit, speed caps, events), but the joints are
+:class:`~baxter_redundancy.sim.SimulatedRobot` (:mod:`baxter_redundancy.sim.velocity_mode`: the
+command timeout, whole-command rejection past a limit, speed caps, events), but the joints are
 driven by actuators under gravity, inertia, damping and contact instead of following the
-command exactly (the model: :mod:`.model`).
+command exactly (the model: :mod:`.model`, built from each arm's description).
+:class:`~baxter_redundancy.mujoco.MujocoBaxter` is this backend with Baxter's two arms, body and rules.
 
 * An accepted command becomes the velocity of each joint's servo reference (MuJoCo integrates
   it into the ``intvelocity`` activation) and its velocity feed-forward, scaled within
@@ -15,16 +16,19 @@ command exactly (the model: :mod:`.model`).
 * Zero command, a rejected command and a timeout hold: the reference is set to the measured
   angles and the feed-forward to zero (the arm holds where it is, against gravity via gravcomp).
 * ``joint_state(arm).velocity`` is the measured joint velocity (MuJoCo's qvel) after the step.
-* Contacts (arm with obstacle, with the other arm, with its own non-adjacent links, with the
+* Contacts (arm with obstacle, with another arm, with its own non-adjacent links, with the
   body) are events: ``contact`` when a pair of geoms starts touching (its detail updated with
   the deepest penetration while it lasts) and ``contact_end`` when it separates, with the
-  depth; :attr:`MujocoBaxter.contacts` lists them as :class:`Contact` records.
+  depth; :attr:`MujocoRobot.contacts` lists them as :class:`Contact` records. An arm without a
+  capsule model has no collision geoms (see :func:`~baxter_redundancy.mujoco.model.build_model`).
 
 Example:
-    >>> import numpy as np
-    >>> from baxter_redundancy.mujoco import MujocoBaxter
-    >>> robot = MujocoBaxter()
-    >>> robot.command_velocity("left", np.full(7, 0.1))
+    >>> import numpy as np, baxter_redundancy as br
+    >>> from baxter_redundancy.mujoco import MujocoRobot
+    >>> robot = MujocoRobot(br.panda.arm())
+    >>> robot.arms
+    ('panda',)
+    >>> robot.command_velocity("panda", np.full(7, 0.1))
     True
     >>> for _ in range(30):
     ...     robot.step(0.01)
@@ -46,15 +50,14 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.mujoco import _kernels as _mk
-from baxter_redundancy.mujoco.model import TIMESTEP, BaxterModel, Servo, Sphere, build_model
-from baxter_redundancy.robots import baxter as _baxter
+from baxter_redundancy.mujoco.model import TIMESTEP, MujocoModel, Servo, Sphere, build_model
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT
 from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
 from baxter_redundancy.sim._kernels import OK as _OK
+from baxter_redundancy.sim.robot import VelocityRules, start_pose
 from baxter_redundancy.sim.velocity_mode import ArmMode, VelocityMode
 
-__all__ = ["SERVO_MARGIN", "Contact", "MujocoBaxter", "StartContactError"]
+__all__ = ["SERVO_MARGIN", "Contact", "MujocoRobot", "StartContactError"]
 
 # The servo's share of each speed cap: an accepted command is scaled (the whole vector) until every
 # joint is within (1 - SERVO_MARGIN) of its cap, and each servo reference is kept close enough to
@@ -117,7 +120,7 @@ class _MjArm(ArmMode):
         "servo",
     )
 
-    def __init__(self, arm: Arm, bm: BaxterModel, name: str, margin: float) -> None:
+    def __init__(self, arm: Arm, bm: MujocoModel, name: str, margin: float) -> None:
         super().__init__(arm)
         m = bm.model
         self.qpos = bm.qpos[name]
@@ -127,7 +130,7 @@ class _MjArm(ArmMode):
         self.feed = bm.feed[name]
         # the feed-forward velocity: v (1 + b / kv) also cancels the joint damping b at speed v
         kv = m.actuator_gainprm[self.feed, 0] if self.feed.size else np.ones(arm.n)
-        self.feed_gain = 1.0 + bm.damping / kv
+        self.feed_gain = 1.0 + bm.damping_of.get(name, bm.damping) / kv
         self.qpos, self.dof, self.act = _span(self.qpos), _span(self.dof), _span(self.act)
         self.servo = _span(self.servo)
         self.feed = _span(self.feed) if self.feed.size else self.feed
@@ -148,21 +151,26 @@ def _seconds(value: float, name: str) -> float:
     return positive_real(value, name, "s")
 
 
-class MujocoBaxter(Robot):
-    """Both arms of a Baxter in the MuJoCo physics engine, in joint-velocity mode.
+class MujocoRobot(Robot):
+    """One or more arms of any robot in the MuJoCo physics engine, in joint-velocity mode.
 
     Args:
-        q0: initial joint angles per arm (default: the ``neutral`` pose); within the limits.
-        arms: the Arm models (default: both of Baxter's, hand tool); names ``"left"``/``"right"``.
+        arms: the arm, or ``{name: Arm}`` (a single arm is named by ``arm.name``); Baxter's arms are
+            named ``"left"``/``"right"``.
+        q0: initial joint angles: one (n,) array for a single arm, or ``{name: q}`` (default:
+            :func:`~baxter_redundancy.sim.robot.start_pose`); within the limits.
         spheres: sphere obstacles in {B} (:class:`~baxter_redundancy.mujoco.model.Sphere` or
             ``(center, radius[, velocity])``); a moving one follows its velocity (a mocap body).
         scene: a :class:`~baxter_redundancy.geometry.Scene` (spheres, capsules, boxes; fixed or
             moving: velocity or waypoints, mocap bodies placed at every physics step).
-        body: Baxter's body shapes (torso, upper torso, head, pedestal) in the model.
+        body: Baxter's body shapes (torso, upper torso, head, pedestal) in the model (None: when
+            every arm is Baxter's).
         servo: the actuator gains (:class:`~baxter_redundancy.mujoco.model.Servo`).
         timestep: the physics step (s); every :meth:`step` must be a whole number of them.
         horizon: the look-ahead (s) of the limit check (None: the last step's dt, 0.01 s at first).
-        timeout: the command timeout (s), 0.2 on the real robot.
+        rules: the velocity-mode rules (:class:`~baxter_redundancy.sim.robot.VelocityRules` or a
+            mapping of its fields; default: a 0.2 s timeout).
+        timeout: the command timeout (s), replacing the rules' (None: the rules').
         video: an MP4 file to record the run to (rendered off-screen, ``video_fps`` frames per
             second of robot time); finished by :meth:`close`.
         video_fps: frames per second of the video.
@@ -173,10 +181,12 @@ class MujocoBaxter(Robot):
             probe of the contacts); by default it is refused: a contact at the start, deep
             already, would have MuJoCo's contact solver push the arm out at many times its
             speed caps and past its limits.
+        dynamics: per arm name, the inertials and damping to use instead of its URDF's
+            (:func:`~baxter_redundancy.mujoco.model.build_model`).
 
     Raises:
         InputError: an unknown arm, bad obstacles, a bad timeout, horizon, timestep or servo
-            margin, or a q0 that is not 7 real numbers.
+            margin, an arm whose model cannot be built, or a q0 that is not n real numbers.
         JointLimitError: a start posture outside the limits.
         StartContactError: an arm starts in contact (unless ``allow_start_contact``); the
             message names the two parts and the depth.
@@ -184,21 +194,23 @@ class MujocoBaxter(Robot):
 
     def __init__(
         self,
-        q0: Mapping[str, ArrayLike] | None = None,
-        arms: Mapping[str, Arm] | None = None,
+        arms: Arm | Mapping[str, Arm],
+        q0: ArrayLike | Mapping[str, ArrayLike] | None = None,
         spheres: Sequence[Sphere | tuple] = (),
         *,
         scene: Any = None,
-        body: bool = True,
+        body: bool | None = None,
         servo: Servo | None = None,
         timestep: float = TIMESTEP,
         horizon: float | None = None,
-        timeout: float = COMMAND_TIMEOUT,
+        rules: VelocityRules | Mapping[str, Any] | None = None,
+        timeout: float | None = None,
         video: str | Path | None = None,
         video_fps: float = 30.0,
         viewer: bool = False,
         servo_margin: float = SERVO_MARGIN,
         allow_start_contact: bool = False,
+        dynamics: Mapping[str, Any] | None = None,
     ) -> None:
         if (
             isinstance(servo_margin, bool)
@@ -207,18 +219,33 @@ class MujocoBaxter(Robot):
         ):
             raise InputError(f"servo_margin must be a number in [0, 0.5), got {servo_margin!r}")
         self.servo_margin = float(servo_margin)
-        models = dict(arms) if arms is not None else {s: _baxter.arm(s) for s in _baxter.SIDES}
-        q0 = dict(q0 or {})
+        models = {arms.name: arms} if isinstance(arms, Arm) else dict(arms)
+        if not models or not all(isinstance(m, Arm) for m in models.values()):
+            raise InputError("arms must be an Arm or a non-empty mapping of names to Arms")
+        if q0 is None:
+            q0 = {}
+        elif not isinstance(q0, Mapping):
+            if len(models) != 1:
+                raise InputError(f"q0 must be a mapping {{name: q}} for the arms {sorted(models)}")
+            q0 = {next(iter(models)): q0}
+        q0 = dict(q0)
         unknown = set(q0) - set(models)
         if unknown:
             raise InputError(f"unknown arm(s) {sorted(unknown)}; expected {sorted(models)}")
-        start = {n: a.check(q0[n] if n in q0 else a.pose("neutral")) for n, a in models.items()}
-        self._bm = build_model(models, spheres, servo, timestep, scene=scene, body=body)
+        if rules is None:
+            rules = VelocityRules()
+        elif not isinstance(rules, VelocityRules):
+            rules = VelocityRules.from_mapping(rules)
+        if timeout is not None:
+            rules = VelocityRules(_seconds(timeout, "timeout"), rules.robot, rules.source)
+        self.rules = rules
+        start = {n: a.check(q0[n] if n in q0 else start_pose(a)) for n, a in models.items()}
+        self._bm = build_model(models, spheres, servo, timestep, scene=scene, body=body, dynamics=dynamics)
         self.mj_model = self._bm.model
         self.mj_data = mujoco.MjData(self.mj_model)
         self._ts = float(self.mj_model.opt.timestep)
         self._events: list[Event] = []
-        self._mode = VelocityMode(_seconds(timeout, "timeout"), self._events)
+        self._mode = VelocityMode(rules.timeout, self._events)
         self.horizon = horizon
         self._arms: dict[str, _MjArm] = {}
         self._feed = bool(self._bm.feed[next(iter(models))].size)
@@ -363,7 +390,7 @@ class MujocoBaxter(Robot):
         return T
 
     def command_velocity(self, arm: str, qdot: ArrayLike, horizon: float | None = None) -> bool:
-        """Send a joint-velocity command; False (and a ``rejected`` event) if invalid (see SimulatedBaxter).
+        """Send a joint-velocity command; False (and a ``rejected`` event) if invalid (see SimulatedRobot).
 
         Raises:
             InputError: ``qdot`` not real numbers, or an invalid ``horizon``.
@@ -525,7 +552,8 @@ class MujocoBaxter(Robot):
             for who, part in {a[0]: a[1], b[0]: b[1]}.items():
                 if who in self._arms:
                     idx.append(len(self._events))
-                    self._events.append(Event(t, who, "contact", _joint_of(part), _describe(rec, who)))
+                    joint = self._bm.part_joint.get((who, part), -1)
+                    self._events.append(Event(t, who, "contact", joint, _describe(rec, who)))
             self._active[key] = (rec, idx)
         for key in [k for k in self._active if k not in now]:
             rec, idx = self._active.pop(key)
@@ -533,7 +561,8 @@ class MujocoBaxter(Robot):
             for i in idx:
                 arm = self._events[i].arm
                 part = rec.a[1] if rec.a[0] == arm else rec.b[1]
-                self._events.append(Event(t, arm, "contact_end", _joint_of(part), _describe(rec, arm)))
+                joint = self._bm.part_joint.get((arm, part), -1)
+                self._events.append(Event(t, arm, "contact_end", joint, _describe(rec, arm)))
 
     @property
     def max_contact_depth(self) -> float:
@@ -560,7 +589,7 @@ class MujocoBaxter(Robot):
             self._viewer = None
         return out
 
-    def __enter__(self) -> MujocoBaxter:
+    def __enter__(self) -> MujocoRobot:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -568,15 +597,6 @@ class MujocoBaxter(Robot):
             self._video.abort()
             self._video = None
         self.close()
-
-
-_PART_JOINT = {"shoulder": 0, "shoulder_offset": 0, "upper_arm": 1, "elbow": 2, "forearm": 3}
-_PART_JOINT.update({"wrist_a": 4, "wrist_b": 5, "hand": 6})
-
-
-def _joint_of(part: str) -> int:
-    """The joint whose motion carries an arm part (the body's own hinge), or -1."""
-    return _PART_JOINT.get(part, -1)
 
 
 def _describe(rec: Contact, arm: str) -> str:
