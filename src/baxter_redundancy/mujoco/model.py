@@ -470,6 +470,8 @@ def _generic_parts(arm: Arm, dyn: Any, caps: Any) -> _ArmParts:
             held = []
             for m in range(len(verts) - 1):
                 body = verts[m][0]
+                if np.linalg.norm(verts[m + 1][1] - verts[m][1]) < 1e-9:  # two axes meet there: no piece
+                    continue
                 Rt, t = F[body][:3, :3].T, F[body][:3, 3]
                 geoms.append((f"{name}/{m}", body, Rt @ (verts[m][1] - t), Rt @ (verts[m + 1][1] - t), r))
                 held.append(body)
@@ -641,8 +643,12 @@ def build_model(
             for gname, gbody, a, bb, r in pa.geoms:
                 if gbody == i:
                     g = holder.add_geom(name=f"{side}_{gname}")
-                    g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
-                    g.fromto = [*a, *bb]
+                    if np.linalg.norm(np.subtract(bb, a)) < 1e-9:  # a == b: a ball
+                        g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+                        g.pos = a
+                    else:
+                        g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+                        g.fromto = [*a, *bb]
                     g.size = [r, 0.0, 0.0]
                     g.rgba = rgba
                     g.group = _GROUP_ARM
