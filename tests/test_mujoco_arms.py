@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -328,3 +330,21 @@ def test_an_arm_without_capsules_has_no_collision_geoms() -> None:
     robot = MujocoRobot(arm, spheres=[(tuple(tip), 0.05)])
     robot.step(0.01)
     assert robot.contacts == []
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_cli_track_runs_every_built_in_arm_on_mujoco(name: str, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from baxter_redundancy.cli import app
+
+    out = tmp_path / "t"
+    args = ["track", "--robot", name, "--backend", "mujoco", "--duration", "0.5", "--no-figures"]
+    r = CliRunner().invoke(app, [*args, "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    meta = json.loads((out / "run" / "meta.json").read_text())
+    assert meta["backend"] == "mujoco" and meta["arm"]["robot"] == name
+    bad = CliRunner().invoke(
+        app, ["track", "--robot", name, "--backend", "ros", "--dry-run", "--out", str(out)]
+    )
+    assert bad.exit_code == 2 and "runs Baxter only" in bad.output

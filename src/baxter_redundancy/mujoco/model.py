@@ -1,4 +1,6 @@
-"""Baxter's MuJoCo model, built in code (``mujoco.MjSpec``) from the package's own data.
+"""MuJoCo models built in code (``mujoco.MjSpec``): Baxter's from the package's own data, any other
+arm from its description (chain, URDF inertials and damping, capsule model: see :func:`build_model`).
+What follows is Baxter's model; another arm's is built the same way from its own data.
 
 The world frame is the body frame {B} (the URDF's ``base``/``torso``). Each arm is a chain of
 bodies, one per modified-DH frame {1}..{7}: body i sits at ``RotX(alpha) TransX(a) RotZ(offset)
