@@ -1,0 +1,23 @@
+"""Look-ahead redundancy resolution: plan the postures along the whole tool path, then track them.
+
+:func:`plan_path` samples the self-motion at every instant of the path and finds by dynamic
+programming the posture sequence whose worst clearance / manipulability / joint-limit margin is best
+(:class:`Plan`), or says where and why none exists (:class:`Infeasible`). :class:`PlannedPosture`
+makes the plan the time-varying null-space reference of the existing controllers.
+
+Layer: above ``loop`` (it reads trajectories) and ``control`` (the tracking objective); backends and
+the closed loop never import it.
+"""
+
+from baxter_redundancy.planning.planner import Infeasible, Plan, PlanOptions, plan_path
+from baxter_redundancy.planning.tracking import ObservedSum, PlannedPosture, tracking_objective
+
+__all__ = [
+    "Infeasible",
+    "ObservedSum",
+    "Plan",
+    "PlanOptions",
+    "PlannedPosture",
+    "plan_path",
+    "tracking_objective",
+]

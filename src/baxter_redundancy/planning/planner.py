@@ -1,0 +1,456 @@
+"""Global redundancy resolution along a tool path: dynamic programming over self-motion samples.
+
+A reactive step (the QP with its dampers) sees only the present: a link slowed by its damper near an
+obstacle can block the task while a clear posture exists elsewhere on the self-motion. The planner
+looks at the whole path first (as Hauser & Emmons, T-ASE 2018, and Ferrentino et al., Robotics 2021,
+do with a redundancy parameter):
+
+1. **Samples.** The tool path (any :class:`~baxter_redundancy.loop.trajectory.Trajectory`) is sampled
+   at the planning rate: poses ``T_k`` at ``t_k = k / rate``, k = 0..K. At ``t_0`` the start
+   posture's self-motion is traced (:func:`~baxter_redundancy.analysis.selfmotion.trace_self_motion`)
+   and cut into M postures evenly spaced in joint-space arc length, the start posture being sample 0.
+   Each sample is carried to the next pose by the IK corrector seeded from its own last posture
+   (minimum-norm re-projection, orthogonal to the self-motion, to ``tol``): sample j at every instant
+   is the same point of the same self-motion component (the redundancy parameter is the arc length
+   at ``t_0`` carried along the flow), so neighbouring samples stay neighbours and no sample jumps to
+   another IK branch. A sample that leaves the joint limits or stops converging is invalid there.
+2. **Scores.** Every sample (k, j) gets its clearance ``d`` (the smallest signed distance of the
+   :class:`~baxter_redundancy.geometry.ProximityModel`'s pairs at time ``t_k``: the scene's obstacles
+   where their known motion puts them, Baxter's body, the own links), its manipulability ``w`` and
+   its joint-limit margin ``m`` (rad). Its score is the smallest normalised margin
+
+       ``s = min((d - d_min) / d_ref, w / w_ref, m / m_ref)``
+
+   and it is *clear* when ``d >= d_min`` (a hard constraint, like the joint limits).
+3. **Edges.** Transitions happen over a stride of S instants (S dt s): from sample i at ``t_k`` to
+   sample j at ``t_{k+S}`` when every joint's change fits ``speed_fraction`` of its speed cap in
+   ``S dt`` and every sample between i and j (along the self-motion) is clear and valid at every
+   instant of the stride (the posture passes over them). S is the smallest stride over which a
+   neighbouring sample can be reached within the caps (so with M = 64 at 100 Hz, S is several
+   instants); the edge's score is the smallest score over those samples and instants.
+4. **Cost.** Maximise the smallest score over the whole path (the bottleneck: the plan's worst
+   instant is as good as it can be), ties broken by the largest sum of edge scores less
+   ``smoothness`` times the joint-space length (rad) of the moves. This is "maximise the smallest of
+   the three margins" (the first choice of issue 20): a weighted sum would trade a near-contact at one
+   instant for comfort elsewhere.
+5. **The plan.** The chosen samples, linearly interpolated over each stride and re-projected onto
+   the pose of every instant, give the posture at every ``t_k`` (the result checks that every step
+   fits the caps and reports the largest fraction it uses). Between instants :meth:`Plan.q`
+   interpolates linearly.
+
+When no sequence exists the answer is :class:`Infeasible` with the first instant and the reason:
+``"no clear posture"`` (no valid clear sample at ``t``) or ``"unreachable"`` (clear samples exist at
+``t``, none within the speed caps from those reachable before). The verdict is about the start
+posture's self-motion component, sampled M times: other IK components of the pose are reached only
+by a stop (a reconfiguration); a finer sampling may find a narrow passage the M samples miss.
+
+Example:
+    >>> import numpy as np, baxter_redundancy as br
+    >>> from baxter_redundancy.geometry import ProximityModel
+    >>> from baxter_redundancy.loop import Line
+    >>> from baxter_redundancy.planning import plan_path
+    >>> arm = br.baxter.left_arm()
+    >>> q0 = arm.pose("thesis_start")
+    >>> path = Line.along(arm, q0, axis="y", speed=0.05, duration=1.0)
+    >>> plan = plan_path(arm, path, q0, ProximityModel(arm), rate=50.0, samples=32)
+    >>> plan.feasible, plan.q_samples.shape
+    (True, (51, 7))
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.analysis.selfmotion import trace_self_motion
+from baxter_redundancy.errors import InputError
+from baxter_redundancy.geometry.proximity import ProximityModel
+from baxter_redundancy.kinematics.ik import pose_errors
+from baxter_redundancy.loop.trajectory import Trajectory
+from baxter_redundancy.planning import _kernels as _P
+from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.validate import Int, Real
+
+__all__ = ["Infeasible", "Plan", "PlanOptions", "plan_path"]
+
+Reason = Literal["no clear posture", "unreachable"]
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """Settings of :func:`plan_path` (units: s, m, rad).
+
+    Attributes:
+        rate: planning rate (Hz): the path is sampled every 1 / rate s.
+        samples: M, self-motion samples per instant (>= 4).
+        d_min: the clearance a posture needs (m) to count as clear (hard); 0 = touching allowed.
+        d_ref: clearance (m) above ``d_min`` worth one unit of score.
+        w_ref: manipulability worth one unit of score (Baxter's arm: w is 0.05-0.15 away from
+            singularities).
+        m_ref: joint-limit margin (rad) worth one unit of score.
+        speed_fraction: the share of each joint's speed cap an edge may use (< 1 leaves room for the
+            re-projection between samples and for the controller's corrections).
+        stride: instants per transition; None: the smallest that lets a neighbouring sample be
+            reached within the caps (at most ``max_stride``).
+        max_stride: the largest automatic stride.
+        smoothness: the tie-break's weight of joint-space motion (1/rad).
+        tol: IK tolerance of every planned posture (m and rad).
+        max_iter: corrector iterations per pose.
+    """
+
+    rate: float = 100.0
+    samples: int = 64
+    d_min: float = 0.01
+    d_ref: float = 0.05
+    w_ref: float = 0.05
+    m_ref: float = 0.2
+    speed_fraction: float = 0.8
+    stride: int | None = None
+    max_stride: int = 50
+    smoothness: float = 0.01
+    tol: float = 1e-9
+    max_iter: int = 20
+
+    def __post_init__(self) -> None:
+        pos = Real(0.0, open_lo=True)
+        for name in ("rate", "d_ref", "w_ref", "m_ref", "tol"):
+            pos.check(getattr(self, name), name, InputError)
+        Real().check(self.d_min, "d_min", InputError)
+        Real(0.0, 1.0, open_lo=True).check(self.speed_fraction, "speed_fraction", InputError)
+        Real(0.0).check(self.smoothness, "smoothness", InputError)
+        Int(4, what="an integer >= 4").check(self.samples, "samples", InputError)
+        Int(1, what="a positive integer").check(self.max_stride, "max_stride", InputError)
+        Int(1, what="a positive integer").check(self.max_iter, "max_iter", InputError)
+        if self.stride is not None:
+            Int(1, what="a positive integer").check(self.stride, "stride", InputError)
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A planned posture sequence along a path (K + 1 instants).
+
+    Attributes:
+        arm: the arm.
+        times: the instants t_k (K + 1,) (s).
+        q_samples: the posture at every instant (K + 1, n) (rad), on the path's pose to ``tol``.
+        clearance: its smallest signed distance to the proximity model's shapes (K + 1,) (m),
+            capped at the model's influence distance.
+        w: its manipulability (K + 1,).
+        limit_margin: its distance to the nearest joint limit (K + 1,) (rad).
+        score: the per-instant score ``min((d - d_min) / d_ref, w / w_ref, m / m_ref)`` (K + 1,).
+        cost: the plan's bottleneck: the smallest score of its edges (the quantity maximised).
+        speed_ratio: the largest ``|dq| / (v_max dt)`` over the steps and joints (<= 1: within caps).
+        stride: instants per transition. samples: M. nodes: the chosen sample at every stride
+            boundary (K // stride + 1 or + 2,) int.
+        options: the settings used.
+    """
+
+    arm: Arm
+    times: NDArray[np.float64]
+    q_samples: NDArray[np.float64]
+    clearance: NDArray[np.float64]
+    w: NDArray[np.float64]
+    limit_margin: NDArray[np.float64]
+    score: NDArray[np.float64]
+    cost: float
+    speed_ratio: float
+    stride: int
+    samples: int
+    nodes: NDArray[np.int64]
+    options: PlanOptions = field(repr=False)
+
+    feasible = True
+
+    @property
+    def duration(self) -> float:
+        """The last instant (s)."""
+        return float(self.times[-1])
+
+    def q(self, t: float) -> NDArray[np.float64]:
+        """The planned posture (n,) at time t (s): linear between instants, held outside."""
+        return self._interp(t)[0]
+
+    def qdot(self, t: float) -> NDArray[np.float64]:
+        """The planned joint velocity (n,) (rad/s) at time t: the slope of the step holding t (0 outside)."""
+        return self._interp(t)[1]
+
+    def _interp(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        ts, Q = self.times, self.q_samples
+        if not t > ts[0]:
+            return Q[0].copy(), np.zeros(Q.shape[1])
+        if t >= ts[-1]:
+            return Q[-1].copy(), np.zeros(Q.shape[1])
+        dt = ts[1] - ts[0]
+        k = min(int((t - ts[0]) / dt), len(ts) - 2)
+        f = (t - ts[k]) / dt
+        v = (Q[k + 1] - Q[k]) / dt
+        return Q[k] + f * (Q[k + 1] - Q[k]), v
+
+
+@dataclass(frozen=True)
+class Infeasible:
+    """No continuous plan: where and why.
+
+    Attributes:
+        t: the first instant (s) the plan cannot pass. index: its sample index k.
+        reason: ``"no clear posture"`` (no valid sample of the self-motion with d >= d_min at t) or
+            ``"unreachable"`` (clear samples exist at t, none reachable within the speed caps from
+            the samples reachable before).
+        best_clearance: the largest clearance of a valid sample at t (m; -inf if none is valid).
+        reached: the last instant (s) some sample was still reachable.
+        message: one readable sentence.
+    """
+
+    t: float
+    index: int
+    reason: Reason
+    best_clearance: float
+    reached: float
+    message: str
+
+    feasible = False
+
+
+def _check_inputs(
+    arm: Arm, trajectory: Trajectory, q0: ArrayLike, proximity: ProximityModel
+) -> NDArray[np.float64]:
+    if not isinstance(arm, Arm):
+        raise InputError(f"arm must be an Arm, got {type(arm).__name__}")
+    if not isinstance(trajectory, Trajectory):
+        raise InputError(f"trajectory must be a loop Trajectory, got {type(trajectory).__name__}")
+    if not isinstance(proximity, ProximityModel):
+        raise InputError(f"proximity must be a ProximityModel, got {type(proximity).__name__}")
+    if proximity.arm is not arm and proximity.arm.name != arm.name:
+        raise InputError(f"the proximity model is of arm {proximity.arm.name!r}, not {arm.name!r}")
+    if proximity.other_arm is not None:
+        raise InputError(
+            "the planner does not model the other arm yet: use a ProximityModel without other_arm"
+        )
+    return arm.check(q0).astype(np.float64)
+
+
+def _start_samples(
+    arm: Arm, q0: NDArray[np.float64], T0: NDArray[np.float64], M: int, tol: float, max_iter: int
+) -> tuple[NDArray[np.float64], bool, int]:
+    """M postures of q0's self-motion at T0, evenly spaced in arc length: (postures (M, n), closed?,
+    the index of q0 among them: 0 on a closed curve)."""
+    sm = trace_self_motion(arm, q0, T0, step=0.05)
+    s, Q = sm.s, sm.q
+    if sm.closed:
+        L = float(s[-1] + np.linalg.norm(Q[0] - Q[-1]))
+        Qc, sc = np.vstack([Q, Q[:1]]), np.append(s, L)
+        want = (s[sm.start_index] + L * np.arange(M) / M) % L
+    else:
+        Qc, sc = Q, s
+        want = np.linspace(s[0], s[-1], M)
+        want[np.argmin(np.abs(want - s[sm.start_index]))] = s[sm.start_index]
+    idx = np.clip(np.searchsorted(sc, want) - 1, 0, len(sc) - 2)
+    f = ((want - sc[idx]) / np.maximum(sc[idx + 1] - sc[idx], 1e-300))[:, None]
+    out = np.ascontiguousarray((1.0 - f) * Qc[idx] + f * Qc[idx + 1])
+    c = arm.chain
+    ok = np.zeros(M, dtype=np.bool_)
+    _P.project_many(np.broadcast_to(T0, (M, 4, 4)).copy(), out, c.table, c.T_flange_tool, arm.lower, arm.upper,
+                    tol, max_iter, ok)  # fmt: skip
+    j0 = 0 if sm.closed else int(np.argmin(np.abs(want - s[sm.start_index])))
+    out[j0] = q0
+    return out, sm.closed, j0
+
+
+def plan_path(
+    arm: Arm,
+    trajectory: Trajectory,
+    q0: ArrayLike,
+    proximity: ProximityModel,
+    options: PlanOptions | None = None,
+    **overrides: object,
+) -> Plan | Infeasible:
+    """Plan the postures along ``trajectory`` from ``q0`` (see the module docstring).
+
+    Args:
+        arm: the arm (7 joints: its self-motion is a curve).
+        trajectory: the tool path in {0} (its ``duration`` sets the last instant).
+        q0: the start posture (n,) (rad), on the path's first pose (to 1e-4).
+        proximity: what the arm must stay clear of, with the known motion of moving obstacles.
+        options: :class:`PlanOptions`; keyword ``overrides`` replace single fields (``rate=50.0``).
+
+    Returns:
+        A :class:`Plan`, or :class:`Infeasible` with the first instant that cannot be passed.
+
+    Raises:
+        InputError: a bad argument (named), or q0 off the path's first pose.
+    """
+    opt = options if options is not None else PlanOptions()
+    if overrides:
+        known = set(PlanOptions.__dataclass_fields__)
+        bad = sorted(set(overrides) - known)
+        if bad:
+            raise InputError(f"unknown plan option(s) {', '.join(bad)}; known: {', '.join(sorted(known))}")
+        opt = PlanOptions(**{**{k: getattr(opt, k) for k in known}, **overrides})  # type: ignore[arg-type]
+    q0 = _check_inputs(arm, trajectory, q0, proximity)
+    dt = 1.0 / opt.rate
+    K = max(1, math.ceil(trajectory.duration * opt.rate - 1e-9))
+    times = np.arange(K + 1) * dt
+    Ts = np.ascontiguousarray(trajectory.sample(times).poses())
+    dp, ang = pose_errors(arm, q0, Ts[0])
+    if dp > 1e-4 or ang > 1e-4:
+        raise InputError(
+            f"q0 is not on the path's first pose (position error {float(dp):.3g} m, orientation error "
+            f"{float(ang):.3g} rad; need <= 1e-4)"
+        )
+    M = int(opt.samples)
+    c = arm.chain
+    Q0, closed, j0 = _start_samples(arm, q0, Ts[0], M, opt.tol, opt.max_iter)
+    Q = np.empty((K + 1, M, arm.n))
+    Q[0] = Q0
+    valid = np.zeros((K + 1, M), dtype=np.bool_)
+    valid[0] = np.all((Q0 >= arm.lower) & (Q0 <= arm.upper), axis=1)
+    valid[0, j0] = True
+    _P.continue_nodes(Ts, Q, c.table, c.T_flange_tool, arm.lower, arm.upper, opt.tol, opt.max_iter, valid)
+    d, w = _measure(arm, proximity, Q.reshape(-1, arm.n), np.repeat(times, M))
+    d, w = d.reshape(K + 1, M), w.reshape(K + 1, M)
+    margin = np.minimum(Q - arm.lower, arm.upper - Q).min(axis=-1)
+    score = np.minimum(np.minimum((d - opt.d_min) / opt.d_ref, w / opt.w_ref), margin / opt.m_ref)
+    ok = valid & (d >= opt.d_min)
+    score = np.where(ok, score, -np.inf)
+    vmax = arm.velocity_limits
+    S = opt.stride if opt.stride is not None else _auto_stride(Q[0], vmax, dt, opt, closed)
+    bounds = np.unique(np.r_[np.arange(0, K, S), K])
+    nodes, cost, fail = _dp(Q, ok, score, bounds, vmax * opt.speed_fraction * dt, closed, opt.smoothness, j0)
+    if fail is not None:
+        return _verdict(fail, Q, ok, d, valid, bounds, times, vmax * opt.speed_fraction * dt, closed, j0)
+    return _dense(arm, proximity, Ts, times, Q, nodes, bounds, cost, S, opt)
+
+
+def _measure(
+    arm: Arm, model: ProximityModel, Q: NDArray[np.float64], times: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    static, rows, _ = model.compiled
+    have, qo, qdo = model.other_state()
+    N = Q.shape[0]
+    d, w = np.empty(N), np.empty(N)
+    c = arm.chain
+    _P.measures(np.ascontiguousarray(Q), np.ascontiguousarray(times), c.table, c.T_flange_tool, static, have,
+                qo, qdo, float(model.influence), rows.shape[0], 64, d, w)  # fmt: skip
+    return d, w
+
+
+def _auto_stride(
+    Q0: NDArray[np.float64], vmax: NDArray[np.float64], dt: float, opt: PlanOptions, closed: bool
+) -> int:
+    """The smallest stride over which every neighbouring sample is reachable within the caps (at t_0)."""
+    gaps = np.abs(np.diff(np.vstack([Q0, Q0[:1]]) if closed else Q0, axis=0))  # (M or M - 1, n)
+    need = float(np.max(np.median(gaps / vmax, axis=0).max())) / (opt.speed_fraction * dt)
+    return int(np.clip(math.ceil(need * 1.25), 1, opt.max_stride))
+
+
+def _dp(
+    Q: NDArray[np.float64],
+    ok: NDArray[np.bool_],
+    score: NDArray[np.float64],
+    bounds: NDArray[np.int64],
+    step: NDArray[np.float64],
+    closed: bool,
+    smooth: float,
+    j0: int,
+) -> tuple[NDArray[np.int64], float, int | None]:
+    """The compiled DP (:func:`._kernels.bottleneck_dp`) and its back-tracking: (the chosen sample at
+    every boundary, the bottleneck, None), or (empty, -inf, the segment where the set emptied)."""
+    M = Q.shape[1]
+    back = np.zeros((len(bounds) - 1, M), dtype=np.int64)
+    V, Ssum, fail = _P.bottleneck_dp(Q, ok, score, bounds, step, closed, float(smooth), j0, back)
+    if fail >= 0:
+        return np.zeros(0, np.int64), -np.inf, int(fail)
+    best = V.max()
+    cands = np.flatnonzero(V >= best)
+    j = int(cands[np.argmax(Ssum[cands])])
+    nodes = [j]
+    for s in range(len(bounds) - 2, -1, -1):
+        j = (j - int(back[s, j])) % M if closed else j - int(back[s, j])
+        nodes.append(j)
+    return np.array(nodes[::-1], dtype=np.int64), float(best), None
+
+
+def _verdict(
+    seg: int,
+    Q: NDArray[np.float64],
+    ok: NDArray[np.bool_],
+    d: NDArray[np.float64],
+    valid: NDArray[np.bool_],
+    bounds: NDArray[np.int64],
+    times: NDArray[np.float64],
+    step: NDArray[np.float64],
+    closed: bool,
+    j0: int,
+) -> Infeasible:
+    """Where the reachable set empties, at the resolution of the instants (not the stride)."""
+    clear_any = ok.any(axis=1)
+    a, b = int(bounds[seg]), int(bounds[min(seg + 1, len(bounds) - 1)])
+    k_fail = b
+    zero = np.zeros(ok.shape)
+    for m in range(1, b - a + 1):  # the strides before, then one edge from a to a + m
+        sub = np.r_[bounds[: seg + 1], a + m].astype(np.int64)
+        back = np.zeros((len(sub) - 1, Q.shape[1]), dtype=np.int64)
+        if _P.bottleneck_dp(Q, ok, zero, sub, step, closed, 0.0, j0, back)[2] >= 0:
+            k_fail = a + m
+            break
+    if seg == 0 and not ok[0, j0]:
+        k_fail = 0
+    no_clear = np.flatnonzero(~clear_any[: k_fail + 1])
+    k = int(no_clear[0]) if no_clear.size else k_fail
+    reason: Reason = "no clear posture" if not clear_any[k] else "unreachable"
+    dv = np.where(valid[k], d[k], -np.inf)
+    best = float(dv.max())
+    reached = float(times[max(k - 1, 0)])
+    if reason == "no clear posture":
+        msg = (f"no clear posture of the start posture's self-motion at t = {times[k]:.3f} s "
+               f"(the best sample clears by {1e3 * best:.1f} mm)")  # fmt: skip
+    else:
+        msg = (f"clear postures exist at t = {times[k]:.3f} s, but none is reachable within the speed caps "
+               f"from the postures reachable before")  # fmt: skip
+    return Infeasible(float(times[k]), k, reason, best, reached, msg)
+
+
+def _dense(
+    arm: Arm,
+    proximity: ProximityModel,
+    Ts: NDArray[np.float64],
+    times: NDArray[np.float64],
+    Q: NDArray[np.float64],
+    nodes: NDArray[np.int64],
+    bounds: NDArray[np.int64],
+    cost: float,
+    S: int,
+    opt: PlanOptions,
+) -> Plan:
+    """The posture at every instant: the chosen samples interpolated over each stride, re-projected."""
+    K1, n = Q.shape[0], arm.n
+    out = np.empty((K1, n))
+    for s in range(len(bounds) - 1):
+        a, b = int(bounds[s]), int(bounds[s + 1])
+        qa, qb = Q[a, nodes[s]], Q[b, nodes[s + 1]]
+        if nodes[s] == nodes[s + 1]:
+            out[a : b + 1] = Q[a : b + 1, nodes[s]]
+            continue
+        f = ((np.arange(a, b + 1) - a) / (b - a))[:, None]
+        out[a : b + 1] = (1.0 - f) * qa + f * qb
+    out[0] = Q[0, nodes[0]]
+    c = arm.chain
+    good = np.ones(K1, dtype=np.bool_)
+    inner = np.ones(K1, dtype=np.bool_)
+    inner[bounds] = False
+    idx = np.flatnonzero(inner)
+    if idx.size:
+        sub, ok = np.ascontiguousarray(out[idx]), np.zeros(idx.size, dtype=np.bool_)
+        _P.project_many(np.ascontiguousarray(Ts[idx]), sub, c.table, c.T_flange_tool, arm.lower, arm.upper,
+                        opt.tol, opt.max_iter, ok)  # fmt: skip
+        out[idx], good[idx] = sub, ok
+    d, w = _measure(arm, proximity, out, times)
+    margin = np.minimum(out - arm.lower, arm.upper - out).min(axis=-1)
+    score = np.minimum(np.minimum((d - opt.d_min) / opt.d_ref, w / opt.w_ref), margin / opt.m_ref)
+    dt = float(times[1] - times[0])
+    ratio = float(np.max(np.abs(np.diff(out, axis=0)) / (arm.velocity_limits * dt))) if K1 > 1 else 0.0
+    return Plan(arm, times, out, d, w, margin, score, cost, ratio, S, int(Q.shape[1]), nodes, opt)

@@ -1,0 +1,114 @@
+"""Tracking a plan: its postures as the time-varying null-space reference of the controllers.
+
+The thesis's taught posture (4.1)-(4.2) pulls the arm towards one posture theta_r, taught by hand.
+:class:`PlannedPosture` is the same objective with theta_r = plan.q(t), the planned posture at the
+controller's time t (given by ``Controller.observe(t)``, which the closed loop calls before every
+step), plus the plan's own velocity as a feed-forward:
+
+    p = -1/2 (q - q_p(t))^T H2 (q - q_p(t)),   xi = H2 (q_p(t) - q) + qdot_p(t) / k1
+
+so the preferred joint velocity ``k1 xi`` of the closed form's null-space term (3.3) and of the QP's
+cost is ``k1 H2 (q_p - q) + qdot_p``: it moves with the plan and corrects the drift from it. With
+the QP and a ``ProximityModel`` the dampers stay active against what the plan did not foresee.
+:func:`tracking_objective` adds the clearance gradient as well, forwarding ``observe`` to both.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from baxter_redundancy.control.objective import Objective
+from baxter_redundancy.control.objectives import WeightedSum
+from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.planning.planner import Plan
+from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.validate import Real
+
+__all__ = ["ObservedSum", "PlannedPosture", "tracking_objective"]
+
+
+class PlannedPosture(Objective):
+    """The planned posture at the controller's time as the taught posture (4.1)-(4.2).
+
+    Args:
+        plan: a feasible :class:`~baxter_redundancy.planning.planner.Plan`.
+        h2: diag(H2), a number > 0 (1/s per unit k1: the pull towards the plan).
+        feedforward: the controller's k1 (1/s) to add the plan's velocity ``qdot_p / k1`` to xi
+            (so ``k1 xi`` carries ``qdot_p``); None: no feed-forward.
+        lead: look this far ahead on the plan (s): the reference is ``plan.q(t + lead)``.
+
+    Raises:
+        ConfigError: not a feasible plan, or a bad gain.
+    """
+
+    name = "planned_posture"
+
+    def __init__(
+        self, plan: Plan, h2: float = 1.0, feedforward: float | None = None, lead: float = 0.0
+    ) -> None:
+        if not isinstance(plan, Plan):
+            raise ConfigError(f"plan must be a feasible Plan (planning.plan_path), got {type(plan).__name__}")
+        self.plan = plan
+        self.h2 = Real(0.0, open_lo=True).check(h2, "h2", ConfigError)
+        self.feedforward = (
+            None
+            if feedforward is None
+            else Real(0.0, open_lo=True).check(feedforward, "feedforward", ConfigError)
+        )
+        self.lead = Real(0.0).check(lead, "lead", ConfigError)
+        self.t = 0.0
+        self._qp, self._vp = plan.q(lead), plan.qdot(lead)
+
+    def observe(self, t: float, other: Any = None) -> None:
+        """The controller's time t (s): the reference becomes plan.q(t + lead)."""
+        self.t = float(t)
+        self._qp, self._vp = self.plan._interp(self.t + self.lead)
+
+    @property
+    def reference(self) -> NDArray[np.float64]:
+        """The planned posture (n,) (rad) the objective pulls towards now."""
+        return self._qp.copy()
+
+    def value(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
+        e = np.asarray(q, dtype=np.float64) - self._qp
+        return -0.5 * self.h2 * np.sum(e * e, axis=-1)
+
+    def gradient(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
+        g = self.h2 * (self._qp - np.asarray(q, dtype=np.float64))
+        if self.feedforward is not None:
+            g = g + self._vp / self.feedforward
+        return g
+
+    def describe(self) -> dict:
+        return {"kind": self.name, "h2": self.h2, "feedforward": self.feedforward, "lead": self.lead,
+                "plan": {"duration": self.plan.duration, "samples": self.plan.samples, "cost": self.plan.cost}}  # fmt: skip
+
+
+class ObservedSum(WeightedSum):
+    """A :class:`~baxter_redundancy.control.objectives.WeightedSum` that forwards ``observe(t, other)``
+    to every part that has it (a plain sum does not: the controller calls ``observe`` on its objective
+    only)."""
+
+    name = "observed_sum"
+
+    def observe(self, t: float, other: Any = None) -> None:
+        """Forward the time (s) and the other arm's state to the parts."""
+        for _, o in self.parts:
+            obs = getattr(o, "observe", None)
+            if obs is not None:
+                obs(t, other)
+
+
+def tracking_objective(
+    plan: Plan, k1: float, h2: float = 1.0, clearance: Objective | None = None, clearance_weight: float = 1.0
+) -> Objective:
+    """The objective that tracks ``plan`` with null-space gain k1 (1/s): :class:`PlannedPosture` with
+    the feed-forward, plus ``clearance_weight`` times ``clearance`` (e.g. ``control.Clearance(model)``)
+    when given."""
+    pp = PlannedPosture(plan, h2=h2, feedforward=k1)
+    if clearance is None:
+        return pp
+    return ObservedSum([(1.0, pp), (float(clearance_weight), clearance)])
