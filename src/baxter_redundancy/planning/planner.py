@@ -77,7 +77,7 @@ from baxter_redundancy.validate import Int, Real
 
 __all__ = ["Infeasible", "Plan", "PlanOptions", "plan_path"]
 
-Reason = Literal["no clear posture", "unreachable"]
+Reason = Literal["no clear posture", "unreachable", "start not clear"]
 
 
 @dataclass(frozen=True)
@@ -144,6 +144,8 @@ class Plan:
         score: the per-instant score ``min((d - d_min) / d_ref, w / w_ref, m / m_ref)`` (K + 1,).
         cost: the plan's bottleneck: the smallest score of its edges (the quantity maximised).
         speed_ratio: the largest ``|dq| / (v_max dt)`` over the steps and joints (<= 1: within caps).
+        position_error: |p_k - p(q_k)| of every planned posture (K + 1,) (m), recomputed by FK.
+        orientation_error: the rotation angle to the path's orientation (K + 1,) (rad).
         stride: instants per transition. samples: M. nodes: the chosen sample at every stride
             boundary (K // stride + 1 or + 2,) int.
         options: the settings used.
@@ -158,6 +160,8 @@ class Plan:
     score: NDArray[np.float64]
     cost: float
     speed_ratio: float
+    position_error: NDArray[np.float64]
+    orientation_error: NDArray[np.float64]
     stride: int
     samples: int
     nodes: NDArray[np.int64]
@@ -197,9 +201,10 @@ class Infeasible:
 
     Attributes:
         t: the first instant (s) the plan cannot pass. index: its sample index k.
-        reason: ``"no clear posture"`` (no valid sample of the self-motion with d >= d_min at t) or
+        reason: ``"no clear posture"`` (no valid sample of the self-motion with d >= d_min at t),
             ``"unreachable"`` (clear samples exist at t, none reachable within the speed caps from
-            the samples reachable before).
+            the samples reachable before) or ``"start not clear"`` (the start posture itself has
+            d < d_min: t = 0).
         best_clearance: the largest clearance of a valid sample at t (m; -inf if none is valid).
         reached: the last instant (s) some sample was still reachable.
         message: one readable sentence.
@@ -316,6 +321,11 @@ def plan_path(
     score = np.minimum(np.minimum((d - opt.d_min) / opt.d_ref, w / opt.w_ref), margin / opt.m_ref)
     ok = valid & (d >= opt.d_min)
     score = np.where(ok, score, -np.inf)
+    if not ok[0, j0]:
+        return Infeasible(
+            0.0, 0, "start not clear", float(d[0, j0]), 0.0,
+            f"the start posture is not clear: d = {1e3 * d[0, j0]:.1f} mm < d_min = {1e3 * opt.d_min:.1f} mm",
+        )  # fmt: skip
     vmax = arm.velocity_limits
     S = opt.stride if opt.stride is not None else _auto_stride(Q[0], vmax, dt, opt, closed)
     bounds = np.unique(np.r_[np.arange(0, K, S), K])
@@ -439,7 +449,6 @@ def _dense(
         out[a : b + 1] = (1.0 - f) * qa + f * qb
     out[0] = Q[0, nodes[0]]
     c = arm.chain
-    good = np.ones(K1, dtype=np.bool_)
     inner = np.ones(K1, dtype=np.bool_)
     inner[bounds] = False
     idx = np.flatnonzero(inner)
@@ -447,10 +456,11 @@ def _dense(
         sub, ok = np.ascontiguousarray(out[idx]), np.zeros(idx.size, dtype=np.bool_)
         _P.project_many(np.ascontiguousarray(Ts[idx]), sub, c.table, c.T_flange_tool, arm.lower, arm.upper,
                         opt.tol, opt.max_iter, ok)  # fmt: skip
-        out[idx], good[idx] = sub, ok
+        out[idx] = sub
     d, w = _measure(arm, proximity, out, times)
     margin = np.minimum(out - arm.lower, arm.upper - out).min(axis=-1)
     score = np.minimum(np.minimum((d - opt.d_min) / opt.d_ref, w / opt.w_ref), margin / opt.m_ref)
     dt = float(times[1] - times[0])
     ratio = float(np.max(np.abs(np.diff(out, axis=0)) / (arm.velocity_limits * dt))) if K1 > 1 else 0.0
-    return Plan(arm, times, out, d, w, margin, score, cost, ratio, S, int(Q.shape[1]), nodes, opt)
+    ep, eo = pose_errors(arm, out, Ts)
+    return Plan(arm, times, out, d, w, margin, score, cost, ratio, ep, eo, S, int(Q.shape[1]), nodes, opt)
