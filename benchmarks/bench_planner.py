@@ -1,0 +1,109 @@
+"""Path-planner benchmark (planning.plan_path): the goal of issue 20 is a 5 s path at 100 Hz with 64
+self-motion samples per instant planned in <= 1 s on this 2-core machine.
+
+Protocol: scene 172 of seed 1 of the avoidance benchmark (``experiments/avoidance.py``: the
+thesis start posture, a 5 cm/s line or arc, orientation held, spheres cutting into the arm; this one
+the benchmark's QP + clearance fails, slipping 58 mm off the path), its path run for 5 s instead of
+4 (501 instants at 100 Hz), the default ``ProximityModel`` (its spheres, Baxter's body, the own
+links; influence 0.3 m), 64 samples per instant. The planner
+runs once to compile (numba, cached on disk after the first run), then ``--repeats`` times; reported:
+the median and the spread of the wall time, the CPU time of the process (all threads) per plan, the
+phases (self-motion trace, continuation, clearance and w, DP, dense plan), the verdict, and the load
+average (the machine is shared: the wall time grows with the load, the CPU time much less).
+
+Run: ``python benchmarks/bench_planner.py`` (``--repeats 10``, ``--samples 64``, ``--rate 100``,
+``--scene 172 --seed 1``, ``--json out.json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import dataclasses
+import json
+import os
+import platform
+import pstats
+import time
+
+import numpy as np
+
+import baxter_redundancy as br
+from baxter_redundancy.experiments import avoidance as A
+from baxter_redundancy.geometry import Obstacle, ProximityModel, Scene, Sphere
+from baxter_redundancy.loop.trajectory import Trajectory
+from baxter_redundancy.planning import plan_path
+
+PHASES = {
+    "trace_self_motion": "self-motion trace at t_0",
+    "continue_nodes": "continuation of the samples",
+    "measures": "clearance and w of every sample",
+    "_dp": "dynamic programming",
+    "_dense": "dense plan (re-projection, measures)",
+}
+
+
+def scene(arm: br.Arm, index: int, seed: int) -> tuple[Trajectory, np.ndarray, ProximityModel]:
+    """The benchmark's path, start posture and proximity model (see the module docstring)."""
+    s = dataclasses.replace(A.generate_scene(index, seed, arm), duration=5.0)
+    balls = [Obstacle(f"sphere{j}", Sphere(c, float(R))) for j, (c, R) in enumerate(zip(s.centers, s.radii, strict=True))]  # fmt: skip
+    return s.trajectory(arm), s.q0, ProximityModel(arm, Scene(balls), influence=A.INFLUENCE)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeats", type=int, default=10)
+    ap.add_argument("--samples", type=int, default=64)
+    ap.add_argument("--rate", type=float, default=100.0)
+    ap.add_argument("--scene", type=int, default=172, help="avoidance scene index")
+    ap.add_argument("--seed", type=int, default=1, help="avoidance scene seed")
+    ap.add_argument("--json", default=None, help="write the figures here")
+    args = ap.parse_args()
+    arm = br.baxter.left_arm()
+    path, q0, model = scene(arm, args.scene, args.seed)
+    t0 = time.perf_counter()
+    plan = plan_path(arm, path, q0, model, samples=args.samples, rate=args.rate)
+    first = time.perf_counter() - t0
+    wall, cpu = [], []
+    load0 = os.getloadavg()
+    for _ in range(args.repeats):
+        c0, w0 = time.process_time(), time.perf_counter()
+        plan = plan_path(arm, path, q0, model, samples=args.samples, rate=args.rate)
+        wall.append(time.perf_counter() - w0)
+        cpu.append(time.process_time() - c0)
+    load1 = os.getloadavg()
+    prof = cProfile.Profile()
+    prof.enable()
+    plan_path(arm, path, q0, model, samples=args.samples, rate=args.rate)
+    prof.disable()
+    st = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+    phases = {label: sum(v[3] for k, v in st.items() if k[2] == fn) for fn, label in PHASES.items()}
+    instants = round(path.duration * args.rate) + 1
+    verdict = (
+        f"feasible: stride {plan.stride}, bottleneck score {plan.cost:.3f}, smallest clearance "
+        f"{1e3 * plan.clearance.min():.1f} mm, largest speed fraction {plan.speed_ratio:.2f}"
+        if plan.feasible
+        else f"infeasible: {plan.message}"
+    )
+    print(f"planner: {path.duration:.0f} s path at {args.rate:.0f} Hz ({instants} instants) x {args.samples} "
+          f"samples = {instants * args.samples} postures; scene {args.scene} of seed {args.seed}: "
+          f"{len(model.scene)} spheres + body + own links")  # fmt: skip
+    print(f"  {verdict}")
+    print(f"  first call (compiles or loads the numba cache): {first:.2f} s")
+    print(f"  wall per plan: median {np.median(wall):.3f} s (min {min(wall):.3f}, max {max(wall):.3f}) "
+          f"over {args.repeats}; CPU per plan (all threads): median {np.median(cpu):.3f} s")  # fmt: skip
+    print("  phases (one profiled run, wall): " + ", ".join(f"{k} {v:.3f} s" for k, v in phases.items()))
+    print(f"  load average before/after: {load0[0]:.1f} / {load1[0]:.1f} (1 min), {os.cpu_count()} CPUs, "
+          f"{platform.processor() or platform.machine()}, Python {platform.python_version()}")  # fmt: skip
+    if args.json:
+        out = {"wall_median_s": float(np.median(wall)), "wall_s": wall, "cpu_median_s": float(np.median(cpu)),
+               "phases_s": phases, "load_average": [load0[0], load1[0]], "cpus": os.cpu_count(),
+               "instants": instants, "samples": args.samples, "verdict": verdict}  # fmt: skip
+        tmp = args.json + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(out, f, indent=1)
+        os.replace(tmp, args.json)
+
+
+if __name__ == "__main__":
+    main()
