@@ -161,3 +161,49 @@ def test_every_planned_step_fits_the_speed_caps_and_reaches_the_pose(axis, speed
     assert np.array_equal(plan.q_samples[0], q0)
     assert np.all((plan.q_samples >= ARM.lower) & (plan.q_samples <= ARM.upper))
     assert plan.clearance.min() >= 0.0
+
+
+def _thesis_obstacle_run(**controller: object) -> dict:
+    from pathlib import Path
+
+    from baxter_redundancy.experiments import load_toml
+
+    src = Path(__file__).resolve().parents[1] / "src/baxter_redundancy/experiments/obstacle_body_y.toml"
+    cfg = load_toml(src)
+    c = {k: v for k, v in cfg["controller"].items() if k not in ("teach", "teach_clearance", "objective")}
+    cfg["controller"] = {**c, "objective": "none", **controller}
+    return cfg
+
+
+def test_plan_true_in_the_config_plans_and_tracks_the_thesis_obstacle_run() -> None:
+    """``[controller] plan = true`` on the thesis's obstacle run (Figure 3.2's sphere): the QP tracks the
+    plan, the run keeps the path and clears the sphere by at least the plan's d_min less 5 mm; the
+    plan's summary is in the run's metadata."""
+    from baxter_redundancy.experiments.runner import run_config
+
+    res = run_config(_thesis_obstacle_run(plan=True, resolver="qp", k1=5.0, d_s=0.005))
+    meta = res.meta["plan"]
+    assert meta["samples"] == 64 and meta["min_clearance_m"] >= 0.01 and meta["speed_ratio"] <= 1.0
+    assert res.meta["controller"]["objective"]["kind"] == "planned_posture"
+    assert float(np.max(res.position_error)) < 5e-3
+    c = np.asarray(res.meta["config"]["obstacle"]["center"])
+    caps = __import__("baxter_redundancy.geometry", fromlist=["link_capsules"]).link_capsules(
+        ARM, res.q, frame="body"
+    )
+    from baxter_redundancy.geometry import segment_point_distance
+
+    d = segment_point_distance(caps.a, caps.b, c)[0] - caps.radius - 0.05
+    assert d.min() > 0.005
+
+
+def test_plan_true_refuses_what_it_cannot_combine_with() -> None:
+    from baxter_redundancy.experiments import validate
+
+    with pytest.raises(ConfigError, match="plan"):
+        validate(_thesis_obstacle_run(plan=True, objective="posture", teach=True))
+    with pytest.raises(ConfigError, match="resolver 'qp' or 'closed_form'"):
+        validate(_thesis_obstacle_run(plan=True, resolver="mk"))
+    with pytest.raises(ConfigError, match="k1 > 0"):
+        validate(_thesis_obstacle_run(plan=True, k1=0.0))
+    with pytest.raises(ConfigError, match="plan_samples"):
+        validate(_thesis_obstacle_run(plan=True, plan_samples=2))

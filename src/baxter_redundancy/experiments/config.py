@@ -199,6 +199,16 @@ class ControllerTable(ControllerParams):
     teach_clearance: float = field(
         default=0.12, metadata=spec(Real(0.0, 1.0), "m", "clearance asked of the taught posture")
     )
+    plan: bool = field(
+        default=False,
+        metadata=spec(Bool(), "", "plan the postures along the whole path first and track them (planning/)"),
+    )
+    plan_samples: int = field(
+        default=64, metadata=spec(Int(4, 4096), "1", "plan: self-motion samples per instant")
+    )
+    plan_d_min: float = field(
+        default=0.01, metadata=spec(Real(0.0, 1.0), "m", "plan: the clearance a planned posture needs")
+    )
 
     def check(self, name: Callable[[str], str], error: Error, given: set[str] | None = None) -> None:
         """theta_r_deg is required for the posture objective (unless taught); teach only with it."""
@@ -225,6 +235,16 @@ class ControllerTable(ControllerParams):
                 "resolver 'qp' takes objective 'none', 'clearance' (k1 xi in its cost) "
                 "or 'manipulability' (NEO's term)"
             )
+        if self.plan and (self.teach or self.objective in ("posture", "joint_limits")):
+            raise error(
+                f"{name('plan')} = true makes the planned posture the null-space objective; it does not "
+                f"combine with {'teach' if self.teach else f'objective {self.objective!r}'} (use objective "
+                "'none', 'manipulability' or 'clearance')"
+            )
+        if self.plan and not self.k1 > 0:
+            raise error(f"{name('k1')} = {self.k1!r}: plan = true tracks the plan in the null space, k1 > 0")
+        if self.plan and self.resolver == "mk":
+            raise error(f"{name('plan')} = true needs a null-space objective: resolver 'qp' or 'closed_form'")
         if self.objective == "posture" and self.theta_r_deg is None and not self.teach:
             raise error(f"{name('theta_r_deg')} is required for objective 'posture' (or teach = true)")
 

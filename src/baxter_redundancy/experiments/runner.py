@@ -213,6 +213,45 @@ def obstacle_function(
     return distance
 
 
+def plan_of(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64], traj: Trajectory) -> Any:
+    """``[controller].plan``: the postures planned along the path (:func:`baxter_redundancy.planning.plan_path`).
+
+    The planner sees the scene, Baxter's body (``avoid_body``) and the arm's own links (``avoid_self``)
+    within ``d_i``, at the run's rate (1 / ``[run].dt``), with ``plan_samples`` samples per instant and
+    ``plan_d_min`` of clearance.
+
+    Raises:
+        ConfigError: no continuous plan exists (the message names the first instant and the reason).
+    """
+    from baxter_redundancy.geometry import ProximityModel
+    from baxter_redundancy.planning import plan_path
+
+    c = cfg["controller"]
+    model = ProximityModel(
+        arm, scene_of(cfg, arm), body=c["avoid_body"], self_collision=c["avoid_self"], influence=c["d_i"]
+    )
+    plan = plan_path(
+        arm, traj, q0, model, rate=1.0 / cfg["run"]["dt"], samples=c["plan_samples"], d_min=c["plan_d_min"]
+    )
+    if not plan.feasible:
+        raise ConfigError(f"[controller].plan: the path cannot be planned: {plan.message}")
+    return plan
+
+
+def plan_meta(plan: Any) -> dict[str, Any]:
+    """A plan's summary for run metadata."""
+    return {
+        "samples": plan.samples,
+        "stride": plan.stride,
+        "rate_hz": plan.options.rate,
+        "cost": plan.cost,
+        "min_clearance_m": float(plan.clearance.min()),
+        "min_w": float(plan.w.min()),
+        "min_limit_margin_rad": float(plan.limit_margin.min()),
+        "speed_ratio": plan.speed_ratio,
+    }
+
+
 def run_config(
     data: dict[str, Any],
     progress: Progress | None = None,
@@ -245,7 +284,11 @@ def run_config(
     traj = build_trajectory(arm, q0, cfg["trajectory"])
     if c["teach"] and theta_r is None:
         theta_r = teach(arm, cfg)["theta_r"]
-    ctl = build_controller(arm, cfg, theta_r)
+    plan = plan_of(cfg, arm, q0, traj) if c["plan"] else None
+    ctl = build_controller(arm, cfg, theta_r, plan=plan)
+    meta: dict[str, Any] = {"config": cfg}
+    if plan is not None:
+        meta["plan"] = plan_meta(plan)
     path = None if stream_to is None else Path(stream_to) / TIMESERIES
     with (
         open_robot(
@@ -267,7 +310,7 @@ def run_config(
             record_every=record_every(cfg),
             obstacle_distance=obstacle_function(cfg),
             name=r["name"],
-            meta={"config": cfg},
+            meta=meta,
             seed=r["seed"],
             progress=progress,
             position_tolerance=r["position_tolerance_m"],
@@ -285,18 +328,31 @@ def run_config(
 
 
 def build_controller(
-    arm: Arm, cfg: dict[str, Any], theta_r: NDArray[np.float64] | None = None, other_arm: Arm | None = None
+    arm: Arm,
+    cfg: dict[str, Any],
+    theta_r: NDArray[np.float64] | None = None,
+    other_arm: Arm | None = None,
+    plan: Any = None,
 ) -> Controller:
     """The Controller of a validated config's ``[controller]`` and ``[run].dt`` for ``arm``.
 
     ``other_arm``: the other arm of a two-arm run (a moving obstacle for ``qp``/``mk``/``clearance``).
+    ``plan``: a feasible :class:`~baxter_redundancy.planning.Plan` (``[controller].plan``): its postures
+    become the null-space objective (:func:`~baxter_redundancy.planning.tracking_objective`, with the
+    clearance gradient too for objective ``'clearance'``).
     """
     c = cfg["controller"]
     proximity = proximity_of(cfg, arm, other_arm)
-    if c["objective"] == "clearance":
+    if plan is not None:
+        from baxter_redundancy.control import Clearance
+        from baxter_redundancy.planning import tracking_objective
+
+        clear = Clearance(proximity) if c["objective"] == "clearance" else None
+        objective: Objective | None = tracking_objective(plan, c["k1"], clearance=clear)
+    elif c["objective"] == "clearance":
         from baxter_redundancy.control import Clearance
 
-        objective: Objective | None = Clearance(proximity)
+        objective = Clearance(proximity)
     elif c["resolver"] != "closed_form":
         objective = None  # qp: 'manipulability' is NEO's term (manipulability_weight), not k1 xi
     else:
@@ -354,6 +410,10 @@ def run_experiment(
     from baxter_redundancy.loop import ArmPlan, Relative, run_arms
 
     r, sa = cfg["run"], cfg["second_arm"]
+    if cfg["controller"]["plan"]:
+        raise ConfigError(
+            "[controller].plan = true plans one arm's path; a run with [second_arm] is not planned yet"
+        )
     first = baxter.arm(r["arm"], tool=r["tool"])
     side2 = "right" if r["arm"] == "left" else "left"
     second = baxter.arm(side2, tool=r["tool"])

@@ -251,8 +251,9 @@ def _start_samples(
         want = (s[sm.start_index] + L * np.arange(M) / M) % L
     else:
         Qc, sc = Q, s
-        want = np.linspace(s[0], s[-1], M)
-        want[np.argmin(np.abs(want - s[sm.start_index]))] = s[sm.start_index]
+        h = (s[-1] - s[0]) / (M - 1)  # an even grid through the start: q0 is a sample, no uneven gap
+        i0 = int(np.floor((s[sm.start_index] - s[0]) / h))
+        want = np.minimum(s[sm.start_index] + (np.arange(M) - i0) * h, s[-1])
     idx = np.clip(np.searchsorted(sc, want) - 1, 0, len(sc) - 2)
     f = ((want - sc[idx]) / np.maximum(sc[idx + 1] - sc[idx], 1e-300))[:, None]
     out = np.ascontiguousarray((1.0 - f) * Qc[idx] + f * Qc[idx + 1])
@@ -260,7 +261,7 @@ def _start_samples(
     ok = np.zeros(M, dtype=np.bool_)
     _P.project_many(np.broadcast_to(T0, (M, 4, 4)).copy(), out, c.table, c.T_flange_tool, arm.lower, arm.upper,
                     tol, max_iter, ok)  # fmt: skip
-    j0 = 0 if sm.closed else int(np.argmin(np.abs(want - s[sm.start_index])))
+    j0 = 0 if sm.closed else i0
     out[j0] = q0
     return out, sm.closed, j0
 
@@ -353,8 +354,8 @@ def _auto_stride(
 ) -> int:
     """The smallest stride over which every neighbouring sample is reachable within the caps (at t_0)."""
     gaps = np.abs(np.diff(np.vstack([Q0, Q0[:1]]) if closed else Q0, axis=0))  # (M or M - 1, n)
-    need = float(np.max(np.median(gaps / vmax, axis=0).max())) / (opt.speed_fraction * dt)
-    return int(np.clip(math.ceil(need * 1.25), 1, opt.max_stride))
+    need = float(np.max(gaps / vmax)) / (opt.speed_fraction * dt)
+    return int(np.clip(math.ceil(need * 1.1), 1, opt.max_stride))
 
 
 def _dp(
