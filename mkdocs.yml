@@ -73,6 +73,7 @@ nav:
   - Tutorials:
       - The thesis experiments: tutorials/thesis.md
       - Reactive avoidance: tutorials/avoidance.md
+      - Look-ahead avoidance (planning): tutorials/planning.md
       - MuJoCo: tutorials/mujoco.md
       - ROS 1 and a real Baxter: tutorials/ros.md
       - Rethink's SDK with the simulator: tutorials/sdk.md
@@ -97,6 +98,7 @@ nav:
           - loop: reference/api/loop.md
           - backends: reference/api/backends.md
           - analysis: reference/api/analysis.md
+          - planning: reference/api/planning.md
           - experiments: reference/api/experiments.md
           - report and plots: reference/api/report.md
           - errors and testing: reference/api/errors.md
