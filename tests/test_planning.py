@@ -207,3 +207,20 @@ def test_plan_true_refuses_what_it_cannot_combine_with() -> None:
         validate(_thesis_obstacle_run(plan=True, k1=0.0))
     with pytest.raises(ConfigError, match="plan_samples"):
         validate(_thesis_obstacle_run(plan=True, plan_samples=2))
+
+
+def test_fewest_stops_for_reconfiguration_when_the_caps_are_too_slow() -> None:
+    """The thesis's obstacle run with the arm allowed 5 % of its speed caps: the self-motion cannot be
+    followed in time to the clear side (unreachable at 2.06 s, where the start's sample is blocked),
+    but one stop (the task waits while the arm moves along its self-motion through clear samples)
+    passes the whole path; with 20 % of the caps the plan is continuous."""
+    q0 = ARM.pose("thesis_start")
+    path = Line.along(ARM, q0, axis="y", frame="body", speed=0.05, duration=4.0)
+    model = ProximityModel(ARM, Scene([Obstacle("o", Sphere([0.5, 0.45, 0.52], 0.05))]))
+    v = plan_path(ARM, path, q0, model, speed_fraction=0.05)
+    assert isinstance(v, Infeasible) and v.reason == "unreachable"
+    assert v.stops == 1 and len(v.stop_times) == 1 and 0.0 <= v.stop_times[0] < v.t
+    assert "1 stop(s)" in v.message
+    none = plan_path(ARM, path, q0, model, speed_fraction=0.05, max_stops=0)
+    assert isinstance(none, Infeasible) and none.stops is None and none.t == v.t
+    assert plan_path(ARM, path, q0, model, speed_fraction=0.2).feasible

@@ -190,3 +190,72 @@ def bottleneck_dp(Q, ok, score, bounds, step, closed, smooth, j0, back):  # prag
         if not any_alive:
             return V, S, s
     return V, S, -1
+
+
+@njit(cache=True)
+def grow_once(Q, ok, a, b, step, closed, reach, out, pred):  # pragma: no cover - compiled
+    """The samples at instant b reachable by one edge (as in :func:`bottleneck_dp`) from ``reach``
+    (M,) bool at instant a: ``out`` (M,) bool, and ``pred`` (M,) int64 one source of each (-1: none)."""
+    M = Q.shape[1]
+    n = Q.shape[2]
+    half = M // 2 if closed else M - 1
+    seg_ok = np.empty(M, dtype=np.bool_)
+    for j in range(M):
+        good = True
+        for k in range(a, b + 1):
+            if not ok[k, j]:
+                good = False
+        seg_ok[j] = good
+    for j in range(M):
+        out[j] = False
+        pred[j] = -1
+        if not seg_ok[j]:
+            continue
+        for sgn in (1, -1):
+            if out[j]:
+                break
+            for o in range(0 if sgn == 1 else 1, half + 1):
+                i = j - sgn * o
+                if closed:
+                    i = i % M
+                elif i < 0 or i >= M:
+                    break
+                if not seg_ok[i]:
+                    break
+                if not reach[i]:
+                    continue
+                fits = True
+                for c in range(n):
+                    if abs(Q[b, j, c] - Q[a, i, c]) > step[c] * (b - a):
+                        fits = False
+                        break
+                if fits:
+                    out[j] = True
+                    pred[j] = i
+                    break
+
+
+@njit(cache=True)
+def flood(okk, closed, reach, out, pred):  # pragma: no cover - compiled
+    """The samples joined to ``reach`` (M,) by runs of ``okk`` (M,) samples along the self-motion at one
+    instant (a stop: the arm moves along its self-motion while the task waits); ``pred`` one source."""
+    M = okk.shape[0]
+    for j in range(M):
+        out[j] = False
+        pred[j] = -1
+    for i in range(M):
+        if not (reach[i] and okk[i]):
+            continue
+        for sgn in (1, -1):
+            j = i
+            for _ in range(M):
+                if not okk[j]:
+                    break
+                if not out[j]:
+                    out[j] = True
+                    pred[j] = i
+                j = j + sgn
+                if closed:
+                    j = j % M
+                elif j < 0 or j >= M:
+                    break

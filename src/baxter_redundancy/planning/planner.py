@@ -42,7 +42,10 @@ When no sequence exists the answer is :class:`Infeasible` with the first instant
 ``"no clear posture"`` (no valid clear sample at ``t``) or ``"unreachable"`` (clear samples exist at
 ``t``, none within the speed caps from those reachable before). The verdict is about the start
 posture's self-motion component, sampled M times: other IK components of the pose are reached only
-by a stop (a reconfiguration); a finer sampling may find a narrow passage the M samples miss.
+by a stop (a reconfiguration) and are not searched; a finer sampling may find a narrow passage the M
+samples miss. For ``"unreachable"`` the verdict adds the fewest stops for reconfiguration that pass the
+whole path (a stop: the task waits at a stride boundary while the arm moves along its self-motion
+through clear samples), found over reachable sets per number of stops.
 
 Example:
     >>> import numpy as np, baxter_redundancy as br
@@ -59,6 +62,7 @@ Example:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -98,6 +102,7 @@ class PlanOptions:
             reached within the caps (at most ``max_stride``).
         max_stride: the largest automatic stride.
         smoothness: the tie-break's weight of joint-space motion (1/rad).
+        max_stops: the most reconfiguration stops searched for when no continuous plan exists.
         tol: IK tolerance of every planned posture (m and rad).
         max_iter: corrector iterations per pose.
     """
@@ -112,6 +117,7 @@ class PlanOptions:
     stride: int | None = None
     max_stride: int = 50
     smoothness: float = 0.01
+    max_stops: int = 5
     tol: float = 1e-9
     max_iter: int = 20
 
@@ -125,6 +131,7 @@ class PlanOptions:
         Int(4, what="an integer >= 4").check(self.samples, "samples", InputError)
         Int(1, what="a positive integer").check(self.max_stride, "max_stride", InputError)
         Int(1, what="a positive integer").check(self.max_iter, "max_iter", InputError)
+        Int(0, what="a non-negative integer").check(self.max_stops, "max_stops", InputError)
         if self.stride is not None:
             Int(1, what="a positive integer").check(self.stride, "stride", InputError)
 
@@ -208,6 +215,11 @@ class Infeasible:
         best_clearance: the largest clearance of a valid sample at t (m; -inf if none is valid).
         reached: the last instant (s) some sample was still reachable.
         message: one readable sentence.
+        stops: the fewest stops for reconfiguration that pass the whole path (a stop: the task waits
+            at a stride boundary while the arm moves along its self-motion, through clear samples, to
+            another posture), or None when stops do not help (no clear posture at some instant) or
+            more than ``PlanOptions.max_stops`` would be needed.
+        stop_times: the instants (s) of those stops, ().
     """
 
     t: float
@@ -216,6 +228,8 @@ class Infeasible:
     best_clearance: float
     reached: float
     message: str
+    stops: int | None = None
+    stop_times: tuple[float, ...] = ()
 
     feasible = False
 
@@ -332,7 +346,16 @@ def plan_path(
     bounds = np.unique(np.r_[np.arange(0, K, S), K])
     nodes, cost, fail = _dp(Q, ok, score, bounds, vmax * opt.speed_fraction * dt, closed, opt.smoothness, j0)
     if fail is not None:
-        return _verdict(fail, Q, ok, d, valid, bounds, times, vmax * opt.speed_fraction * dt, closed, j0)
+        v = _verdict(fail, Q, ok, d, valid, bounds, times, vmax * opt.speed_fraction * dt, closed, j0)
+        if v.reason == "unreachable" and opt.max_stops > 0:
+            stops = _fewest_stops(Q, ok, bounds, vmax * opt.speed_fraction * dt, closed, j0, opt.max_stops)
+            if stops is not None:
+                v = dataclasses.replace(
+                    v, stops=len(stops), stop_times=tuple(float(times[k]) for k in stops),
+                    message=f"{v.message}; {len(stops)} stop(s) for reconfiguration would pass it "
+                    f"(at t = {', '.join(f'{times[k]:.2f}' for k in stops)} s)",
+                )  # fmt: skip
+        return v
     return _dense(arm, proximity, Ts, times, Q, nodes, bounds, cost, S, opt)
 
 
@@ -423,6 +446,56 @@ def _verdict(
         msg = (f"clear postures exist at t = {times[k]:.3f} s, but none is reachable within the speed caps "
                f"from the postures reachable before")  # fmt: skip
     return Infeasible(float(times[k]), k, reason, best, reached, msg)
+
+
+def _fewest_stops(
+    Q: NDArray[np.float64],
+    ok: NDArray[np.bool_],
+    bounds: NDArray[np.int64],
+    step: NDArray[np.float64],
+    closed: bool,
+    j0: int,
+    max_stops: int,
+) -> list[int] | None:
+    """The instants of the fewest stops that pass the whole path, or None (more than ``max_stops``).
+
+    Reachable sets per number of stops L = 0..max_stops at every stride boundary: a stride grows each
+    set by one edge (:func:`._kernels.grow_once`); at the boundary a stop floods a set of L stops
+    along the runs of clear samples into the set of L + 1 (:func:`._kernels.flood`). Back-tracking
+    from the end finds the boundaries where the stops happen.
+    """
+    M, B, L1 = Q.shape[1], len(bounds), max_stops + 1
+    R = np.zeros((B, L1, M), dtype=np.bool_)  # after the stops at the boundary
+    G = np.zeros((B, L1, M), dtype=np.bool_)  # after the stride's growth, before the stops
+    grow_pred = np.full((B, L1, M), -1, dtype=np.int64)
+    stop_pred = np.full((B, L1, M), -1, dtype=np.int64)
+    G[0, 0, j0] = ok[0, j0]
+    tmp, pred = np.zeros(M, dtype=np.bool_), np.zeros(M, dtype=np.int64)
+    for s in range(B):
+        if s:
+            a, b = int(bounds[s - 1]), int(bounds[s])
+            for L in range(L1):
+                _P.grow_once(Q, ok, a, b, step, closed, R[s - 1, L], G[s, L], grow_pred[s, L])
+        k = int(bounds[s])
+        R[s, 0] = G[s, 0]
+        for L in range(1, L1):
+            _P.flood(ok[k], closed, R[s, L - 1], tmp, pred)
+            new = tmp & ~G[s, L]
+            R[s, L] = G[s, L] | tmp
+            stop_pred[s, L] = np.where(new, pred, -1)
+    done = [L for L in range(L1) if R[B - 1, L].any()]
+    if not done or done[0] == 0:
+        return None
+    L = done[0]
+    j = int(np.flatnonzero(R[B - 1, L])[0])
+    stops: list[int] = []
+    for s in range(B - 1, -1, -1):
+        while L > 0 and stop_pred[s, L, j] >= 0 and not G[s, L, j]:
+            stops.append(int(bounds[s]))
+            j, L = int(stop_pred[s, L, j]), L - 1
+        if s:
+            j = int(grow_pred[s, L, j])
+    return stops[::-1]
 
 
 def _dense(
