@@ -12,7 +12,9 @@ phases (self-motion trace, continuation, clearance and w, DP, dense plan), the v
 average (the machine is shared: the wall time grows with the load, the CPU time much less).
 
 Run: ``python benchmarks/bench_planner.py`` (``--repeats 10``, ``--samples 64``, ``--rate 100``,
-``--scene 172 --seed 1``, ``--json out.json``).
+``--scene 172 --seed 1``, ``--json out.json``). ``--sweep N``: plan + track the first N scenes of
+``--seed`` instead (4 s paths; the planner's verdict, plan + track on the feasible ones scored on
+everything the model holds, QP + clearance beside it).
 """
 
 from __future__ import annotations
@@ -50,6 +52,52 @@ def scene(arm: br.Arm, index: int, seed: int) -> tuple[Trajectory, np.ndarray, P
     return s.trajectory(arm), s.q0, ProximityModel(arm, Scene(balls), influence=A.INFLUENCE)
 
 
+def sweep(arm: br.Arm, n: int, seed: int) -> dict:
+    """Plan + track on the first n avoidance scenes of ``seed`` (4 s paths, the default model: spheres,
+    body, own links): per scene the planner's verdict, and for the feasible ones whether the QP
+    tracking the plan (d_s = 5 mm dampers on the same model) keeps the path (< 5 mm) and stays clear
+    of everything (scored by the model's distances); QP + clearance (the benchmark's, spheres only)
+    beside it."""
+    from baxter_redundancy.control import Controller
+    from baxter_redundancy.planning import tracking_objective
+
+    rows = []
+    k1 = 5.0  # 1/s: the pull towards the plan
+    for i in range(n):
+        s = A.generate_scene(i, seed, arm)
+        balls = [Obstacle(f"sphere{j}", Sphere(c, float(R))) for j, (c, R) in enumerate(zip(s.centers, s.radii, strict=True))]  # fmt: skip
+        model = ProximityModel(arm, Scene(balls), influence=A.INFLUENCE)
+        t0 = time.perf_counter()
+        plan = plan_path(arm, s.trajectory(arm), s.q0, model)
+        t_plan = time.perf_counter() - t0
+        reactive = A.score(arm, s, A.run_scene(arm, s, A.qp_clearance))
+        row = {"scene": i, "feasible": plan.feasible, "plan_s": t_plan, "qp_clearance": reactive.success}
+        if plan.feasible:
+
+            def factory(arm, scene, traj, dt, plan=plan, model=model):  # type: ignore[no-untyped-def]
+                ctl = Controller(arm, tracking_objective(plan, k1), k1=k1, kp=A.KP, ko=A.KO, dt=dt, resolver="qp",
+                                 proximity=model, d_i=A.INFLUENCE, d_s=A.STOP_DISTANCE, xi=A.DAMPER_GAIN)  # fmt: skip
+                return A.observing_step(ctl, traj, dt)
+
+            run = A.run_scene(arm, s, factory)
+            d = min(float(model.compute(q, t=k * A.DT).d.min(initial=np.inf)) for k, q in enumerate(run.q))
+            sc = A.score(arm, s, run)
+            row.update(
+                tracked=bool(sc.success and d >= 0.0), path_error_m=sc.max_path_error, min_clearance_m=d
+            )
+        else:
+            row.update(reason=plan.reason, t=plan.t)
+        rows.append(row)
+    feas = [r for r in rows if r["feasible"]]
+    return {
+        "scenes": n, "seed": seed, "feasible": len(feas),
+        "tracked_ok": sum(r["tracked"] for r in feas),
+        "qp_clearance_ok_on_feasible": sum(r["qp_clearance"] for r in feas),
+        "qp_clearance_ok": sum(r["qp_clearance"] for r in rows),
+        "plan_s_median": float(np.median([r["plan_s"] for r in rows])), "rows": rows,
+    }  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=10)
@@ -58,8 +106,26 @@ def main() -> None:
     ap.add_argument("--scene", type=int, default=172, help="avoidance scene index")
     ap.add_argument("--seed", type=int, default=1, help="avoidance scene seed")
     ap.add_argument("--json", default=None, help="write the figures here")
+    ap.add_argument("--sweep", type=int, default=0, help="also plan + track the first N scenes of --seed")
     args = ap.parse_args()
     arm = br.baxter.left_arm()
+    if args.sweep:
+        out = sweep(arm, args.sweep, args.seed)
+        for r in out["rows"]:
+            what = (f"tracked {'ok' if r['tracked'] else 'FAILED'} (path {1e3 * r['path_error_m']:.1f} mm, clearance "
+                    f"{1e3 * r['min_clearance_m']:.1f} mm)" if r["feasible"] else f"infeasible: {r['reason']} at {r['t']:.2f} s")  # fmt: skip
+            print(
+                f"  scene {r['scene']}: plan {r['plan_s']:.2f} s, {what}; QP + clearance {'ok' if r['qp_clearance'] else 'fails'}"
+            )
+        print(f"sweep of seed {args.seed}, scenes 0-{args.sweep - 1}: {out['feasible']} feasible, plan + track "
+              f"succeeds on {out['tracked_ok']} of them; QP + clearance on {out['qp_clearance_ok_on_feasible']} of "
+              f"them ({out['qp_clearance_ok']} of all); plan median {out['plan_s_median']:.2f} s")  # fmt: skip
+        if args.json:
+            tmp = args.json + ".tmp"
+            with open(tmp, "w") as f:
+                json.dump(out, f, indent=1)
+            os.replace(tmp, args.json)
+        return
     path, q0, model = scene(arm, args.scene, args.seed)
     t0 = time.perf_counter()
     plan = plan_path(arm, path, q0, model, samples=args.samples, rate=args.rate)
