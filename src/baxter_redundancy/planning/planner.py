@@ -254,9 +254,9 @@ def _check_inputs(
 
 def _start_samples(
     arm: Arm, q0: NDArray[np.float64], T0: NDArray[np.float64], M: int, tol: float, max_iter: int
-) -> tuple[NDArray[np.float64], bool, int]:
+) -> tuple[NDArray[np.float64], bool, int, NDArray[np.bool_]]:
     """M postures of q0's self-motion at T0, evenly spaced in arc length: (postures (M, n), closed?,
-    the index of q0 among them: 0 on a closed curve)."""
+    the index of q0 among them (0 on a closed curve), on the pose within the limits (M,))."""
     sm = trace_self_motion(arm, q0, T0, step=0.05)
     s, Q = sm.s, sm.q
     if sm.closed:
@@ -266,6 +266,8 @@ def _start_samples(
     else:
         Qc, sc = Q, s
         h = (s[-1] - s[0]) / (M - 1)  # an even grid through the start: q0 is a sample, no uneven gap
+        if not h > 0:
+            raise InputError("the start posture's self-motion is a single point (at the joint limits)")
         i0 = int(np.floor((s[sm.start_index] - s[0]) / h))
         want = np.minimum(s[sm.start_index] + (np.arange(M) - i0) * h, s[-1])
     idx = np.clip(np.searchsorted(sc, want) - 1, 0, len(sc) - 2)
@@ -277,7 +279,8 @@ def _start_samples(
                     tol, max_iter, ok)  # fmt: skip
     j0 = 0 if sm.closed else i0
     out[j0] = q0
-    return out, sm.closed, j0
+    ok[j0] = True
+    return out, sm.closed, j0, ok
 
 
 def plan_path(
@@ -302,6 +305,7 @@ def plan_path(
 
     Raises:
         InputError: a bad argument (named), or q0 off the path's first pose.
+        SingularityError: J is rank deficient at q0 (its self-motion is not a curve there).
     """
     opt = options if options is not None else PlanOptions()
     if overrides:
@@ -323,12 +327,11 @@ def plan_path(
         )
     M = int(opt.samples)
     c = arm.chain
-    Q0, closed, j0 = _start_samples(arm, q0, Ts[0], M, opt.tol, opt.max_iter)
+    Q0, closed, j0, on0 = _start_samples(arm, q0, Ts[0], M, opt.tol, opt.max_iter)
     Q = np.empty((K + 1, M, arm.n))
     Q[0] = Q0
     valid = np.zeros((K + 1, M), dtype=np.bool_)
-    valid[0] = np.all((Q0 >= arm.lower) & (Q0 <= arm.upper), axis=1)
-    valid[0, j0] = True
+    valid[0] = on0
     _P.continue_nodes(Ts, Q, c.table, c.T_flange_tool, arm.lower, arm.upper, opt.tol, opt.max_iter, valid)
     d, w = _measure(arm, proximity, Q.reshape(-1, arm.n), np.repeat(times, M))
     d, w = d.reshape(K + 1, M), w.reshape(K + 1, M)
