@@ -224,3 +224,24 @@ def test_fewest_stops_for_reconfiguration_when_the_caps_are_too_slow() -> None:
     none = plan_path(ARM, path, q0, model, speed_fraction=0.05, max_stops=0)
     assert isinstance(none, Infeasible) and none.stops is None and none.t == v.t
     assert plan_path(ARM, path, q0, model, speed_fraction=0.2).feasible
+
+
+def test_planned_posture_pulls_towards_the_plan_at_the_observed_time_with_its_velocity() -> None:
+    q0 = ARM.pose("thesis_start")
+    path = Line.along(ARM, q0, axis="y", frame="body", speed=0.05, duration=1.0)
+    plan = plan_path(ARM, path, q0, ProximityModel(ARM), rate=50.0, samples=16)
+    assert isinstance(plan, Plan)
+    obj = PlannedPosture(plan, h2=2.0, feedforward=4.0)
+    obj.observe(0.51)  # mid-step: between instants 25 and 26
+    qp, vp = plan.q(0.51), plan.qdot(0.51)
+    assert np.array_equal(obj.reference, qp)
+    assert np.allclose(vp, (plan.q_samples[26] - plan.q_samples[25]) * 50.0)
+    assert np.allclose(obj.gradient(ARM, qp), vp / 4.0)  # on the plan: the feed-forward alone
+    dq = np.full(7, 0.01)
+    assert np.allclose(obj.gradient(ARM, qp + dq), -2.0 * dq + vp / 4.0)
+    assert obj.value(ARM, qp) == 0.0 and obj.value(ARM, qp + dq) < 0.0
+    assert np.array_equal(plan.q(-1.0), plan.q_samples[0]) and np.array_equal(plan.q(9.0), plan.q_samples[-1])
+    assert not plan.qdot(9.0).any()
+    both = tracking_objective(plan, 4.0, clearance=PlannedPosture(plan))  # any observer is forwarded
+    both.observe(0.8)  # type: ignore[attr-defined]
+    assert np.array_equal(both.parts[1][1].reference, plan.q(0.8))  # type: ignore[attr-defined]
