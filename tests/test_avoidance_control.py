@@ -463,3 +463,25 @@ def test_the_qp_on_the_real_model_dodges_the_ball_and_keeps_clear_of_the_body_an
     assert free < -0.1  # the ball goes through the arm left at the start posture
     assert worst[0] > 0.05 - 2e-3 and worst[1] > 0.0 and worst[2] > 0.0
     assert np.linalg.norm(ARM.fk(q)[:3, 3] - T0[:3, 3]) < 5e-3
+
+
+def test_a_weighted_sum_forwards_the_time_to_a_clearance_of_a_moving_obstacle() -> None:
+    # was: WeightedSum had no observe(), so a Clearance inside a sum never saw the time and kept
+    # pushing away from where the moving ball was at t = 0
+    from baxter_redundancy.control import WeightedSum
+
+    c = link_capsules(ARM, Q0, frame="body").b[2] + [0.0, 0.12, 0.0]
+    prox = SphereProximity(ARM, [c], [0.05], velocities=[[0.0, -0.2, 0.0]])
+    alone = Clearance(prox)
+    summed = WeightedSum([(1.0, Manipulability()), (2.0, Clearance(prox))])
+    assert Controller(ARM, objective=summed, k1=1.0).needs_time
+    assert not hasattr(WeightedSum([(1.0, Manipulability())]), "observe")
+    for t in (0.0, 0.3):
+        alone.observe(t)
+        summed.observe(t)
+        g_manip = Manipulability().gradient(ARM, Q0)
+        np.testing.assert_allclose(
+            summed.gradient(ARM, Q0), g_manip + 2.0 * alone.gradient(ARM, Q0), atol=1e-12
+        )
+    alone.observe(0.0)
+    assert np.abs(alone.gradient(ARM, Q0) - summed.parts[1][1].gradient(ARM, Q0)).max() > 1e-6

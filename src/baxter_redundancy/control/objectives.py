@@ -133,6 +133,17 @@ class WeightedSum(Objective):
             else:
                 flat.append((float(c), obj))
         self.parts = flat
+        # A sum watches the time when a part does (Clearance of a moving obstacle, a planned
+        # posture): then, and only then, it has ``observe`` (Controller.needs_time asks for it).
+        if any(hasattr(o, "observe") for _, o in flat):
+            self.observe = self._observe_parts
+
+    def _observe_parts(self, t: float, other: Any = None) -> None:
+        """Forward the time (s) and the other arm's (q, qdot) to every part that watches them."""
+        for _, o in self.parts:
+            obs = getattr(o, "observe", None)
+            if obs is not None:
+                obs(t, other)
 
     def value(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
         return sum(c * o.value(arm, q) for c, o in self.parts)  # type: ignore[return-value]

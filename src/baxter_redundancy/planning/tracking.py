@@ -87,19 +87,8 @@ class PlannedPosture(Objective):
                 "plan": {"duration": self.plan.duration, "samples": self.plan.samples, "cost": self.plan.cost}}  # fmt: skip
 
 
-class ObservedSum(WeightedSum):
-    """A :class:`~baxter_redundancy.control.objectives.WeightedSum` that forwards ``observe(t, other)``
-    to every part that has it (a plain sum does not: the controller calls ``observe`` on its objective
-    only)."""
-
-    name = "observed_sum"
-
-    def observe(self, t: float, other: Any = None) -> None:
-        """Forward the time (s) and the other arm's state to the parts."""
-        for _, o in self.parts:
-            obs = getattr(o, "observe", None)
-            if obs is not None:
-                obs(t, other)
+# Kept for code written against the first planner: a WeightedSum now forwards observe() itself.
+ObservedSum = WeightedSum
 
 
 def tracking_objective(
