@@ -26,12 +26,11 @@ from numpy.typing import NDArray
 
 from baxter_redundancy import _numba_cache
 from baxter_redundancy.geometry import _distance_kernels as _dk
-from baxter_redundancy.geometry import capsules as _capsules
 from baxter_redundancy.geometry._distance_kernels import NCOL, proximity_cached
 from baxter_redundancy.kinematics import _kernels as _kin
-from baxter_redundancy.robots import baxter_data as _data
+from baxter_redundancy.robots import capsules as _capsules
 
-_numba_cache.drop_stale(__file__, _dk, _kin, _capsules, _data)
+_numba_cache.drop_stale(__file__, _dk, _kin, _capsules)
 
 KIND_COL = NCOL + 2  # the kind column of a row (int64 bits)
 N_KINDS = 4  # pair kinds 0..3 (geometry.proximity): the masks below have one entry per kind

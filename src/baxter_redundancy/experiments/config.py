@@ -533,7 +533,9 @@ def _robot_rules(cfg: dict[str, Any], source: str) -> None:
         else:
             r.pop("q0")
             r["q0_deg"] = np.degrees(start_pose(arm)).tolist()
-    if arm.capsules is None:
+    from baxter_redundancy.robots.capsules import model_of
+
+    if model_of(arm) is None:
         uses = []
         if "obstacle" in cfg:
             uses.append("[obstacle]")
@@ -546,7 +548,7 @@ def _robot_rules(cfg: dict[str, Any], source: str) -> None:
         if uses:
             raise ConfigError(
                 f"{source}: {', '.join(uses)} need(s) the arm's collision capsules, and {what} has none "
-                "(avoidance never uses another arm's shapes): remove them or run Baxter"
+                "(avoidance never uses another arm's shapes): remove them or run an arm with capsules"
             )
 
 

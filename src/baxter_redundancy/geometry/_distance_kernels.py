@@ -28,23 +28,18 @@ import numpy as np
 from numba import njit
 
 from baxter_redundancy import _numba_cache
-from baxter_redundancy.geometry import capsules as _capsules
 from baxter_redundancy.kinematics import _kernels as _kin
-from baxter_redundancy.robots import baxter_data as _data
+from baxter_redundancy.robots import capsules as _models
 
-_numba_cache.drop_stale(__file__, _kin, _capsules, _data)
+_numba_cache.drop_stale(__file__, _kin, _models)
 
-# The link capsule model of :mod:`.capsules` (compile-time constants of the proximity kernel).
-RADII = np.ascontiguousarray(_capsules._RADIUS)
-MOVED_A = np.ascontiguousarray(_capsules._MOVED_BY_A)
-MOVED_B = np.ascontiguousarray(_capsules._MOVED_BY_B)
-W2_BACK = float(_capsules._W2_TO_HAND)
-ENV_LINKS = np.arange(1, 7, dtype=np.int64)  # the s0 column (0) is never the driven side
-ARM_SIZE = 7 * 5 + 16 + 16  # packed arm: dh (7, 5), T_body_base (4, 4), T_flange_tool (4, 4)
-# Columns of a packed shape row (geo).
+N_JOINTS = 7  # the proximity rows' joint count (a run's arm has 7 joints)
+ARM_FIXED = 16 + 16  # packed arm after its chain table: T_body_base (4, 4), T_flange_tool (4, 4)
+CAP_COLS = _models.PACK_COLUMNS  # a packed capsule row (robots.capsules.pack)
+HEAD = 8  # static's head: M, W, Po, K, K_o, table columns, table columns of the other arm, E
+# Columns of a packed shape row (geo); the mask (K columns: test against capsule k) ends it.
 G_CODE, G_RADIUS, G_P, G_E, G_R, G_VEL, G_REF = 0, 1, 2, 5, 8, 17, 20
 G_MKIND, G_WP_START, G_WP_COUNT, G_GROUP, G_INDEX, G_MASK = 23, 24, 25, 26, 27, 28
-GEO_COLS = 35
 
 CAPSULE = 0  # geo[:, 0] shape codes of the proximity kernel
 BOX = 1
@@ -56,6 +51,7 @@ KIND_BODY = 1
 KIND_SELF = 2
 KIND_OTHER_ARM = 3
 NCOL = 18  # float columns of a proximity row: d, grad (7), ddt, normal (3), p_link (3), p_other (3)
+GEO_COLS = G_MASK + 7  # Baxter's shape rows (7 capsules); a model of K capsules has G_MASK + K
 # The state key of :func:`proximity_cached`: valid flag, t, q (7), q_o (7), qd_o (7), have_other, count.
 KEY_VALID, KEY_T, KEY_Q, KEY_QO, KEY_QDO, KEY_HAVE, KEY_COUNT = 0, 1, 2, 9, 16, 23, 24
 KEY_SIZE = 25
@@ -390,54 +386,71 @@ def capsule_box_many(A, B, r, C, R, H, out):  # pragma: no cover - compiled
 
 # ------------------------------------------------------------------------------ the fused kernel
 @njit(cache=True, error_model="numpy")
-def arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B):  # pragma: no cover - compiled
-    """Joint axes Z (n, 3), origins O (n, 3) of joints 1..n and capsule ends A, B (7, 3), all in {B}.
+def arm_geometry(q, table, T, tool, caps, F, Fb, A, B):  # pragma: no cover - compiled
+    """The frames of joints 0..n in {B} and the capsule ends A, B (K, 3) in {B}.
 
     Args:
-        q: (n,); dh: the chain table; T: T_body_base (4, 4); tool: T_flange_tool (4, 4);
-        w2_back: the w2 point's distance back from o_n along z_n (m); F: scratch (n+1, 4, 4).
+        q: (n,); table: the chain's kernel table; T: T_body_base (4, 4); tool: T_flange_tool (4, 4);
+        caps: the packed capsule model (K, CAP_COLS); F: scratch (n+1, 4, 4) (frames in {0}).
+        Fb: (4, n+1, 3) receives the origins, x, y and z axes of frames {0}..{n} in {B}.
+
+    A point p fixed in frame f <= n is ``o_f + x_f p_0 + y_f p_1 + z_f p_2`` in {B}, added in this
+    order; in the tool frame (f = n + 1) it is ``o_n + T_R (R_n (tool p))``.
     """
-    _kin.frames_one(q, dh, F)
-    n = dh.shape[0]
+    _kin.frames_one(q, table, F)
+    n = table.shape[0]
     for i in range(n + 1):
         for r in range(3):
             pr = T[r, 3]
             for c in range(3):
                 pr += T[r, c] * F[i, c, 3]
-            if i >= 1:
-                O[i - 1, r] = pr
+            Fb[0, i, r] = pr
+            for ax in range(3):
                 zr = 0.0
                 for c in range(3):
-                    zr += T[r, c] * F[i, c, 2]
-                Z[i - 1, r] = zr
-            if i < n - 1:
-                A[i, r] = pr
-            if 1 <= i <= n - 1:
-                B[i - 1, r] = pr
-    for r in range(3):
-        w2 = O[n - 1, r] - w2_back * Z[n - 1, r]
-        A[n - 1, r] = w2
-        B[n - 2, r] = w2
-        # tool point: o_n + R_n tool[:3, 3], in {B}
-        tp = 0.0
-        for c in range(3):
-            v = F[n, c, 0] * tool[0, 3] + F[n, c, 1] * tool[1, 3] + F[n, c, 2] * tool[2, 3]  # {0}, row c
-            tp += T[r, c] * v
-        B[n - 1, r] = O[n - 1, r] + tp
+                    zr += T[r, c] * F[i, c, ax]
+                Fb[1 + ax, i, r] = zr
+    for k in range(caps.shape[0]):
+        for side in range(2):
+            f = int(caps[k, side])
+            p0 = caps[k, 2 + 3 * side]
+            p1 = caps[k, 3 + 3 * side]
+            p2 = caps[k, 4 + 3 * side]
+            for r in range(3):
+                if f <= n:
+                    v = Fb[0, f, r] + Fb[1, f, r] * p0 + Fb[2, f, r] * p1 + Fb[3, f, r] * p2
+                else:
+                    tp = 0.0
+                    for c in range(3):
+                        w = 0.0
+                        for j in range(3):
+                            w += F[n, c, j] * (
+                                tool[j, 3] + tool[j, 0] * p0 + tool[j, 1] * p1 + tool[j, 2] * p2
+                            )
+                        tp += T[r, c] * w
+                    v = Fb[0, n, r] + tp
+                if side == 0:
+                    A[k, r] = v
+                else:
+                    B[k, r] = v
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def point_gradient(Z, O, A, B, k, t, ma, mb, n0, n1, n2, sign, g):  # pragma: no cover - compiled
-    """g_i += sign * n . (z_i x v_i): the derivative along n of the point (1 - t) A_k + t B_k."""
-    for i in range(max(ma[k], mb[k])):
+def point_gradient(Z, O, A, B, caps, k, t, n0, n1, n2, sign, g):  # pragma: no cover - compiled
+    """g_i += sign * n . (z_i x v_i): the derivative along n of the point (1 - t) A_k + t B_k.
+
+    Z, O: joint axes and origins of joints 1..n (n, 3); caps: the packed model (its moved-by counts)."""
+    ma = int(caps[k, 9])
+    mb = int(caps[k, 10])
+    for i in range(max(ma, mb)):
         v0 = 0.0
         v1 = 0.0
         v2 = 0.0
-        if i < ma[k]:
+        if i < ma:
             v0 += (1.0 - t) * (A[k, 0] - O[i, 0])
             v1 += (1.0 - t) * (A[k, 1] - O[i, 1])
             v2 += (1.0 - t) * (A[k, 2] - O[i, 2])
-        if i < mb[k]:
+        if i < mb:
             v0 += t * (B[k, 0] - O[i, 0])
             v1 += t * (B[k, 1] - O[i, 1])
             v2 += t * (B[k, 2] - O[i, 2])
@@ -485,10 +498,34 @@ def _finite(x):  # pragma: no cover - compiled
     return True
 
 
-def pack_static(arm, arm_o, geo, wp, own_pairs):
-    """The model's constant arrays as the one 1-D array :func:`proximity` reads (see there)."""
-    head = np.array([geo.shape[0], wp.shape[0], own_pairs.shape[0]], dtype=np.float64)
-    parts = [head, arm, arm_o, geo.ravel(), wp.ravel(), own_pairs.astype(np.float64).ravel()]
+def pack_static(arm, arm_o, caps, caps_o, env_links, geo, wp, own_pairs):
+    """The model's constant arrays as the one 1-D array :func:`proximity` reads (see there).
+
+    Args:
+        arm, arm_o: the two chains packed: the kernel table (7, c) row-major, T_body_base, T_flange_tool.
+        caps, caps_o: the two capsule models packed (K, CAP_COLS), (K_o, CAP_COLS).
+        env_links: the driven arm's capsules tested against the other arm (E,).
+        geo: (M, G_MASK + K) shape rows; wp: (W, 4) waypoints; own_pairs: (Po, 2).
+    """
+    tc = (arm.shape[0] - ARM_FIXED) // N_JOINTS
+    tco = (arm_o.shape[0] - ARM_FIXED) // N_JOINTS
+    head = np.array(
+        [
+            geo.shape[0],
+            wp.shape[0],
+            own_pairs.shape[0],
+            caps.shape[0],
+            caps_o.shape[0],
+            tc,
+            tco,
+            len(env_links),
+        ],
+        dtype=np.float64,
+    )
+    parts = [
+        head, arm, arm_o, caps.ravel(), caps_o.ravel(), np.asarray(env_links, dtype=np.float64),
+        geo.ravel(), wp.ravel(), own_pairs.astype(np.float64).ravel(),
+    ]  # fmt: skip
     return np.ascontiguousarray(np.concatenate(parts))
 
 
@@ -501,7 +538,7 @@ def _store(row, out_f, out_i, count, link, other, kind, ddt):  # pragma: no cove
         out_f[count, 9 + i] = row[7 + i]
         out_f[count, 12 + i] = row[1 + i]
         out_f[count, 15 + i] = row[4 + i]
-    for i in range(7):
+    for i in range(N_JOINTS):
         out_f[count, 1 + i] = 0.0
     out_i[count, NCOL] = link
     out_i[count, NCOL + 1] = other
@@ -514,12 +551,14 @@ def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: n
 
     Args:
         q: the driven arm's joints (7,).
-        static: the model packed by :func:`pack_static` (1-D): M, W, Po, the two arms' chains
-            (ARM_SIZE each: dh (7, 5), T_body_base, T_flange_tool (4, 4), row-major), the shapes
-            geo (M, GEO_COLS): code, radius, p (3), e (3), R (9) (capsule: a, b; box: centre, half
-            extents, rotation), velocity (3), reference point (3), motion code, waypoint start and count,
-            group (KIND_OBSTACLE or KIND_BODY), index in the group, mask (7: test against capsule k);
-            the waypoints (W, 4) rows (t, x, y, z); the own pairs (Po, 2) (link, other).
+        static: the model packed by :func:`pack_static` (1-D): the head (HEAD: M, W, Po, K, K_o, the
+            two chain tables' column counts, E), the two arms' chains (table (7, c), T_body_base,
+            T_flange_tool (4, 4), row-major), the two capsule models (K, CAP_COLS) and (K_o, CAP_COLS),
+            the E capsules tested against the other arm, the shapes geo (M, G_MASK + K): code, radius,
+            p (3), e (3), R (9) (capsule: a, b; box: centre, half extents, rotation), velocity (3),
+            reference point (3), motion code, waypoint start and count, group (KIND_OBSTACLE or
+            KIND_BODY), index in the group, mask (K: test against capsule k); the waypoints (W, 4) rows
+            (t, x, y, z); the own pairs (Po, 2) (link, other).
         t: the time (s).
         have_other: the other arm is given: q_o, qd_o (7,).
         influence: keep the pairs with d < influence (m).
@@ -535,49 +574,56 @@ def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: n
         return -2
     if have_other and not _finite(qd_o):
         return -3
-    radii = RADII
-    ma = MOVED_A
-    mb = MOVED_B
-    w2_back = W2_BACK
-    env_links = ENV_LINKS
-    n = 7
-    K = 7
+    n = N_JOINTS
     M = int(static[0])
     W = int(static[1])
     Po = int(static[2])
-    arm = static[3 : 3 + ARM_SIZE]
-    arm_o = static[3 + ARM_SIZE : 3 + 2 * ARM_SIZE]
-    o = 3 + 2 * ARM_SIZE
-    geo = static[o : o + M * GEO_COLS].reshape((M, GEO_COLS))
-    o += M * GEO_COLS
+    K = int(static[3])
+    Ko = int(static[4])
+    tc = int(static[5])
+    tco = int(static[6])
+    E = int(static[7])
+    o = HEAD
+    table = static[o : o + n * tc].reshape((n, tc))
+    o += n * tc
+    T = static[o : o + 16].reshape((4, 4))
+    tool = static[o + 16 : o + 32].reshape((4, 4))
+    o += ARM_FIXED
+    table_o = static[o : o + n * tco].reshape((n, tco))
+    o += n * tco
+    T_o = static[o : o + 16].reshape((4, 4))
+    tool_o = static[o + 16 : o + 32].reshape((4, 4))
+    o += ARM_FIXED
+    caps = static[o : o + K * CAP_COLS].reshape((K, CAP_COLS))
+    o += K * CAP_COLS
+    caps_o = static[o : o + Ko * CAP_COLS].reshape((Ko, CAP_COLS))
+    o += Ko * CAP_COLS
+    env_links = static[o : o + E]
+    o += E
+    gc = G_MASK + K
+    geo = static[o : o + M * gc].reshape((M, gc))
+    o += M * gc
     wp = static[o : o + W * 4].reshape((W, 4))
     o += W * 4
     own_pairs = static[o : o + Po * 2].reshape((Po, 2))
     out_f = out
     out_i = out.view(np.int64)
-    dh = arm[0:35].reshape((7, 5))
-    T = arm[35:51].reshape((4, 4))
-    tool = arm[51:67].reshape((4, 4))
-    # one scratch allocation: frames, axes, origins and capsule ends of both arms, and small buffers
-    S = np.empty(2 * (128 + 4 * 21) + 8 + 11 + 17 + 6 + 3 + 3 + 9)
-    F = S[0:128].reshape((8, 4, 4))
-    Z = S[128:149].reshape((7, 3))
-    O = S[149:170].reshape((7, 3))
-    A = S[170:191].reshape((7, 3))
-    B = S[191:212].reshape((7, 3))
-    Fo = S[212:340].reshape((8, 4, 4))
-    Zo = S[340:361].reshape((7, 3))
-    Oo = S[361:382].reshape((7, 3))
-    Ao = S[382:403].reshape((7, 3))
-    Bo = S[403:424].reshape((7, 3))
-    go = S[424:431]
-    row = S[432:443]
-    bp = S[443:460]
-    off = S[460:466]
-    c = S[466:469]
-    e = S[469:472]
-    R = S[472:481].reshape((3, 3))
-    arm_geometry(q, dh, T, tool, w2_back, F, Z, O, A, B)
+    # scratch: frames, frame axes in {B} and capsule ends of both arms, and small buffers
+    F = np.empty((n + 1, 4, 4))
+    Fb = np.empty((4, n + 1, 3))
+    A = np.empty((K, 3))
+    B = np.empty((K, 3))
+    S = np.empty(8 + 11 + 17 + 6 + 3 + 3 + 9)
+    go = S[0:7]
+    row = S[8:19]
+    bp = S[19:36]
+    off = S[36:42]
+    c = S[42:45]
+    e = S[45:48]
+    R = S[48:57].reshape((3, 3))
+    arm_geometry(q, table, T, tool, caps, F, Fb, A, B)
+    O = Fb[0, 1:]  # (n, 3) joint origins o_1..o_n in {B}
+    Z = Fb[3, 1:]  # (n, 3) joint axes z_1..z_n
     count = 0
     for m in range(M):
         g = geo[m]
@@ -592,25 +638,26 @@ def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: n
         for k in range(K):
             if g[G_MASK + k] == 0.0:
                 continue
+            rk = caps[k, 8]
             if geo[m, 0] == CAPSULE:
                 tt, u, dist = seg_seg(
                     A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], c[0], c[1], c[2], e[0], e[1], e[2]
                 )
-                if dist - radii[k] - geo[m, 1] >= influence:
+                if dist - rk - geo[m, 1] >= influence:
                     continue
-                _finish_capsule(A[k], B[k], radii[k], c, e, geo[m, 1], tt, u, dist, row)
+                _finish_capsule(A[k], B[k], rk, c, e, geo[m, 1], tt, u, dist, row)
             else:  # a cheap bound first: the box inside its circumscribed sphere
                 tt, u, dist = seg_seg(
                     A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], c[0], c[1], c[2], c[0], c[1], c[2]
                 )
-                if dist - radii[k] - math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) >= influence:
+                if dist - rk - math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]) >= influence:
                     continue
-                _capsule_box(A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], radii[k], c, R, e, bp, row)
+                _capsule_box(A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2], rk, c, R, e, bp, row)
                 if row[0] >= influence:
                     continue
             ddt = -(row[7] * off[3] + row[8] * off[4] + row[9] * off[5])
             _store(row, out_f, out_i, count, k, int(g[G_INDEX]), int(g[G_GROUP]), ddt)
-            point_gradient(Z, O, A, B, k, row[10], ma, mb, row[7], row[8], row[9], 1.0, out_f[count, 1:8])
+            point_gradient(Z, O, A, B, caps, k, row[10], row[7], row[8], row[9], 1.0, out_f[count, 1:8])
             count += 1
     for p in range(own_pairs.shape[0]):
         k = int(own_pairs[p, 0])
@@ -629,37 +676,40 @@ def proximity(q, static, t, have_other, q_o, qd_o, influence, out):  # pragma: n
             B[j, 1],
             B[j, 2],
         )
-        if dist - radii[k] - radii[j] >= influence:
+        if dist - caps[k, 8] - caps[j, 8] >= influence:
             continue
-        _finish_capsule(A[k], B[k], radii[k], A[j], B[j], radii[j], tt, u, dist, row)
+        _finish_capsule(A[k], B[k], caps[k, 8], A[j], B[j], caps[j, 8], tt, u, dist, row)
         _store(row, out_f, out_i, count, k, j, KIND_SELF, 0.0)
         g = out_f[count, 1:8]
-        point_gradient(Z, O, A, B, k, tt, ma, mb, row[7], row[8], row[9], 1.0, g)
-        point_gradient(Z, O, A, B, j, u, ma, mb, row[7], row[8], row[9], -1.0, g)
+        point_gradient(Z, O, A, B, caps, k, tt, row[7], row[8], row[9], 1.0, g)
+        point_gradient(Z, O, A, B, caps, j, u, row[7], row[8], row[9], -1.0, g)
         count += 1
     if have_other:
-        dh_o = arm_o[0:35].reshape((7, 5))
-        T_o = arm_o[35:51].reshape((4, 4))
-        tool_o = arm_o[51:67].reshape((4, 4))
-        arm_geometry(q_o, dh_o, T_o, tool_o, w2_back, Fo, Zo, Oo, Ao, Bo)
-        for kk in range(env_links.shape[0]):
-            k = env_links[kk]
-            for j in range(K):
+        Fo = np.empty((n + 1, 4, 4))
+        Fbo = np.empty((4, n + 1, 3))
+        Ao = np.empty((Ko, 3))
+        Bo = np.empty((Ko, 3))
+        arm_geometry(q_o, table_o, T_o, tool_o, caps_o, Fo, Fbo, Ao, Bo)
+        Oo = Fbo[0, 1:]
+        Zo = Fbo[3, 1:]
+        for kk in range(E):
+            k = int(env_links[kk])
+            for j in range(Ko):
                 tt, u, dist = seg_seg(
                     A[k, 0], A[k, 1], A[k, 2], B[k, 0], B[k, 1], B[k, 2],
                     Ao[j, 0], Ao[j, 1], Ao[j, 2], Bo[j, 0], Bo[j, 1], Bo[j, 2],
                 )  # fmt: skip
-                if dist - radii[k] - radii[j] >= influence:
+                if dist - caps[k, 8] - caps_o[j, 8] >= influence:
                     continue
-                _finish_capsule(A[k], B[k], radii[k], Ao[j], Bo[j], radii[j], tt, u, dist, row)
+                _finish_capsule(A[k], B[k], caps[k, 8], Ao[j], Bo[j], caps_o[j, 8], tt, u, dist, row)
                 for i in range(n):
                     go[i] = 0.0
-                point_gradient(Zo, Oo, Ao, Bo, j, u, ma, mb, row[7], row[8], row[9], 1.0, go)
+                point_gradient(Zo, Oo, Ao, Bo, caps_o, j, u, row[7], row[8], row[9], 1.0, go)
                 ddt = 0.0
                 for i in range(n):
                     ddt -= go[i] * qd_o[i]
                 _store(row, out_f, out_i, count, k, j, KIND_OTHER_ARM, ddt)
-                point_gradient(Z, O, A, B, k, tt, ma, mb, row[7], row[8], row[9], 1.0, out_f[count, 1:8])
+                point_gradient(Z, O, A, B, caps, k, tt, row[7], row[8], row[9], 1.0, out_f[count, 1:8])
                 count += 1
     return count
 

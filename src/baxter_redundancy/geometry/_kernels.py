@@ -11,49 +11,56 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def end_point(Fs, tool, f, p0, p1, p2, r):  # pragma: no cover - compiled
+    """Coordinate r in {0} of the point p fixed in frame f of ``Fs`` (n+1, 4, 4); f = n + 1: the tool frame.
+
+    ``o_f + x_f p_0 + y_f p_1 + z_f p_2`` in this order (a frame origin is the origin to the bit); in the
+    tool frame the point in the flange frame ``tool p`` first, then ``o_n + R_n (tool p)``.
+    """
+    n = Fs.shape[0] - 1
+    if f <= n:
+        return Fs[f, r, 3] + Fs[f, r, 0] * p0 + Fs[f, r, 1] * p1 + Fs[f, r, 2] * p2
+    tp = Fs[n, r, 3]
+    for c in range(3):
+        v = tool[c, 3] + tool[c, 0] * p0 + tool[c, 1] * p1 + tool[c, 2] * p2
+        tp += Fs[n, r, c] * v
+    return tp
+
+
 @njit(cache=True)
-def capsule_sphere_many(
-    F, tool, w2_back, centers, radius, radii, moved_a, moved_b, want_grad, D, G
-):  # pragma: no cover - compiled
-    """Signed distances D (N, K) and gradients G (N, K, n) of the K = 7 capsules.
+def capsule_sphere_many(F, tool, caps, centers, radius, want_grad, D, G):  # pragma: no cover - compiled
+    """Signed distances D (N, K) and gradients G (N, K, n) of the K capsules of a packed model.
 
     Args:
         F: frames {0}..{n} in {0}, (N, n+1, 4, 4).
         tool: T_flange_tool, (4, 4).
-        w2_back: distance of the w2 point back from o_n along z_n (m).
+        caps: the capsule model (K, 11) of :func:`baxter_redundancy.robots.capsules.pack`: a_frame,
+            b_frame, a (3), b (3), radius, a_moved_by, b_moved_by.
         centers: sphere centers in {0}, (N, 3).
         radius: sphere radius (m).
-        radii: capsule radii, (K,).
-        moved_a, moved_b: number of joints that move each start / end point, (K,).
         want_grad: fill G too.
     """
     N = F.shape[0]
     n = F.shape[1] - 1
-    K = radii.shape[0]
+    K = caps.shape[0]
     A = np.empty((K, 3))
     B = np.empty((K, 3))
     p = np.empty(3)
     for s in range(N):
         Fs = F[s]
-        # end points: o0..o5, w2 ; o1..o5, w2, tool
-        for k in range(K - 1):
+        for k in range(K):
+            fa = int(caps[k, 0])
+            fb = int(caps[k, 1])
             for r in range(3):
-                A[k, r] = Fs[k, r, 3]
-        for k in range(K - 2):
-            for r in range(3):
-                B[k, r] = Fs[k + 1, r, 3]
-        for r in range(3):
-            w2 = Fs[n, r, 3] - w2_back * Fs[n, r, 2]
-            A[K - 1, r] = w2
-            B[K - 2, r] = w2
-            tp = Fs[n, r, 3]
-            for c in range(3):
-                tp += Fs[n, r, c] * tool[c, 3]
-            B[K - 1, r] = tp
+                A[k, r] = end_point(Fs, tool, fa, caps[k, 2], caps[k, 3], caps[k, 4], r)
+                B[k, r] = end_point(Fs, tool, fb, caps[k, 5], caps[k, 6], caps[k, 7], r)
         c0 = centers[s, 0]
         c1 = centers[s, 1]
         c2 = centers[s, 2]
         for k in range(K):
+            ma = int(caps[k, 9])
+            mb = int(caps[k, 10])
             ab0 = B[k, 0] - A[k, 0]
             ab1 = B[k, 1] - A[k, 1]
             ab2 = B[k, 2] - A[k, 2]
@@ -69,7 +76,7 @@ def capsule_sphere_many(
             e1 = p[1] - c1
             e2 = p[2] - c2
             dist = np.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
-            D[s, k] = dist - radii[k] - radius
+            D[s, k] = dist - caps[k, 8] - radius
             if not want_grad:
                 continue
             for i in range(n):
@@ -81,7 +88,7 @@ def capsule_sphere_many(
             n2 = e2 / dist
             # d/dq_i = n . ((1 - t) z_i x (a - o_i) [i < moved_a] + t z_i x (b - o_i) [i < moved_b])
             #        = (z_i x n) . ((1 - t)(a - o_i)[..] + t (b - o_i)[..])  (scalar triple product)
-            for i in range(max(moved_a[k], moved_b[k])):
+            for i in range(max(ma, mb)):
                 z0 = Fs[i + 1, 0, 2]
                 z1 = Fs[i + 1, 1, 2]
                 z2 = Fs[i + 1, 2, 2]
@@ -91,11 +98,11 @@ def capsule_sphere_many(
                 v0 = 0.0
                 v1 = 0.0
                 v2 = 0.0
-                if i < moved_a[k]:
+                if i < ma:
                     v0 += (1.0 - t) * (A[k, 0] - o0)
                     v1 += (1.0 - t) * (A[k, 1] - o1)
                     v2 += (1.0 - t) * (A[k, 2] - o2)
-                if i < moved_b[k]:
+                if i < mb:
                     v0 += t * (B[k, 0] - o0)
                     v1 += t * (B[k, 1] - o1)
                     v2 += t * (B[k, 2] - o2)

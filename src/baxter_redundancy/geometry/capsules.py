@@ -1,9 +1,11 @@
-"""Baxter's arm links as capsules, and their signed distance to a sphere obstacle.
+"""An arm's links as capsules, and their signed distance to a sphere obstacle.
 
-A capsule is a segment ``a -> b`` swept by a ball of radius ``r``. The segments run
-between the modified-DH frame origins o_0..o_7 of :meth:`Arm.frames` (the wrist is
-split at the w2 joint), the radii are the URDF's collision cylinders
-(:data:`baxter_redundancy.robots.baxter_data.CAPSULE_RADIUS`).
+A capsule is a segment ``a -> b`` swept by a ball of radius ``r``. The capsules are the arm's
+model (:func:`baxter_redundancy.robots.capsules.model_of`): each end point fixed in one frame of
+:meth:`Arm.frames` or the tool frame. Baxter's run between the modified-DH frame origins
+o_0..o_7 (the wrist split at the w2 joint) with the URDF's collision radii; other arms' are
+fitted to their links' collision meshes. An arm without a model is refused (never given
+another arm's shapes).
 
 The signed distance between capsule k and a sphere (c, R) is
 ``d_k = |c - p_k| - r_k - R`` with p_k the point of segment k closest to c:
@@ -14,7 +16,7 @@ are the linear Jacobians of the end points, column i = z_i x (x - o_i) for the
 joints i that move the end point x (t needs no derivative: it is optimal or at a
 bound, so its variation does not change the distance to first order).
 
-Shapes: ``q`` (..., 7); K = 7 capsules; distances (..., K); gradients (..., K, 7).
+Shapes: ``q`` (..., n); K capsules (the model's; 7 for Baxter); distances (..., K); gradients (..., K, n).
 
 Example:
     >>> import numpy as np, baxter_redundancy as br
@@ -40,7 +42,9 @@ from baxter_redundancy.geometry import _kernels
 from baxter_redundancy.kinematics.chain import PoseFrame
 from baxter_redundancy.kinematics.transforms import to_base, to_body
 from baxter_redundancy.robots import baxter_data as _data
+from baxter_redundancy.robots import capsules as _models
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.capsules import CapsuleModel
 
 __all__ = [
     "CAPSULE_NAMES",
@@ -54,16 +58,9 @@ __all__ = [
     "sphere_distance_gradient",
 ]
 
+# Baxter's capsule names (the model of :func:`baxter_redundancy.robots.capsules.baxter`); any arm's
+# are its model's ``names`` (:func:`link_capsules` returns them).
 CAPSULE_NAMES: tuple[str, ...] = _data.CAPSULE_NAMES
-_RADIUS = np.array([_data.CAPSULE_RADIUS[name] for name in CAPSULE_NAMES])
-_RADIUS.setflags(write=False)
-# Number of joints that move each end point: o_k moves with joints 1..k (joint k's axis
-# passes through o_k, so including it adds zero); w2 = o6 + c z7 with joints 1..6;
-# the tool point with all 7. Start points o0..o5, w2; end points o1..o5, w2, tool.
-_MOVED_BY_A = np.array([0, 1, 2, 3, 4, 5, 6], dtype=np.int64)
-_MOVED_BY_B = np.array([1, 2, 3, 4, 5, 6, 7], dtype=np.int64)
-# Hand-axis distance from w2 back from the hand frame origin o7 (URDF left_hand origin z).
-_W2_TO_HAND = _data.L6 - _data.W1_TO_W2
 
 
 class Capsules(NamedTuple):
@@ -73,7 +70,7 @@ class Capsules(NamedTuple):
         a: segment start points (m), (..., K, 3).
         b: segment end points (m), (..., K, 3).
         radius: capsule radii (m), (K,).
-        names: the K capsule names (:data:`CAPSULE_NAMES`).
+        names: the K capsule names (the model's; :data:`CAPSULE_NAMES` for Baxter).
     """
 
     a: NDArray[np.float64]
@@ -87,8 +84,8 @@ class MinDistance(NamedTuple):
 
     Attributes:
         distance: signed distance (m) of the closest capsule, (...); negative = penetration.
-        index: index of that capsule into :data:`CAPSULE_NAMES`, (...) int.
-        gradient: d distance / dq (m/rad) of that capsule, (..., 7); None unless asked for.
+        index: index of that capsule into the model's names, (...) int.
+        gradient: d distance / dq (m/rad) of that capsule, (..., n); None unless asked for.
         distances: signed distances of all capsules, (..., K).
     """
 
@@ -117,17 +114,27 @@ def segment_point_distance(
     return np.linalg.norm(p - closest, axis=-1), t, closest
 
 
-def _endpoints(arm: Arm, F: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Capsule end points (..., K, 3) from frames F (..., 8, 4, 4)."""
-    O = F[..., :, :3, 3]  # (..., 8, 3)
-    z7 = F[..., 7, :3, 2]
-    w2 = O[..., 7, :] - _W2_TO_HAND * z7
-    tool = (F[..., 7, :, :] @ arm.T_flange_tool)[..., :3, 3]
-    a = np.stack(
-        [O[..., 0, :], O[..., 1, :], O[..., 2, :], O[..., 3, :], O[..., 4, :], O[..., 5, :], w2], axis=-2
-    )
-    b = np.stack([O[..., 1, :], O[..., 2, :], O[..., 3, :], O[..., 4, :], O[..., 5, :], w2, tool], axis=-2)
-    return a, b
+def _endpoints(
+    arm: Arm, model: CapsuleModel, F: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Capsule end points (..., K, 3) in {0} from frames F (..., n+1, 4, 4).
+
+    A point p fixed in frame f is ``o_f + x_f p_0 + y_f p_1 + z_f p_2`` (added in this order, so a
+    point at a frame's origin is that origin to the bit); in the tool frame (f = n + 1) the frame is
+    ``F_n @ T_flange_tool``.
+    """
+    n = arm.n
+    if int(max(model.a_frame.max(), model.b_frame.max())) > n:
+        F = np.concatenate([F, (F[..., n, :, :] @ arm.T_flange_tool)[..., None, :, :]], axis=-3)
+    ends = []
+    for frames, pts in ((model.a_frame, model.a), (model.b_frame, model.b)):
+        Ff = F[..., frames, :3, :]  # (..., K, 3, 4)
+        p = pts  # (K, 3)
+        x = Ff[..., :, 3] + Ff[..., :, 0] * p[:, None, 0]
+        x = x + Ff[..., :, 1] * p[:, None, 1]
+        x = x + Ff[..., :, 2] * p[:, None, 2]
+        ends.append(x)
+    return ends[0], ends[1]
 
 
 def _check_frame(frame: str) -> None:
@@ -135,30 +142,35 @@ def _check_frame(frame: str) -> None:
         raise InputError(f"unknown frame {frame!r}; expected 'base' or 'body'")
 
 
-def _check_arm(arm: Arm) -> None:
-    if arm.n != 7:
-        raise InputError(f"link capsules are defined for Baxter's 7-joint arm, got {arm.n} joints")
-    if arm.capsules != "baxter":
+def _check_arm(arm: Arm) -> CapsuleModel:
+    model = _models.model_of(arm)
+    if model is None:
         raise InputError(
-            f"arm {arm.name!r} ({arm.robot}) has no collision capsules: the link capsules here are "
-            "Baxter's and are never given to another arm"
+            f"arm {arm.name!r} ({arm.robot}) has no collision capsules (Arm.capsules is None): give it a "
+            "robots.capsules.CapsuleModel; another arm's shapes are never used"
         )
+    if model.n != arm.n:
+        raise InputError(f"the capsule model is for {model.n} joints, arm {arm.name!r} has {arm.n}")
+    return model
 
 
 def link_capsules(arm: Arm, q: ArrayLike, frame: PoseFrame = "base", check_limits: bool = True) -> Capsules:
-    """The arm's K = 7 link capsules at ``q`` (..., 7), in {0} (``"base"``) or {B} (``"body"``).
+    """The arm's K link capsules at ``q`` (..., n), in {0} (``"base"``) or {B} (``"body"``).
 
-    Capsules: shoulder (o0 -> o1, the s0 column), shoulder_offset (o1 -> o2, L1),
+    Baxter's: shoulder (o0 -> o1, the s0 column), shoulder_offset (o1 -> o2, L1),
     upper_arm (o2 -> o3, L2), elbow (o3 -> o4, L3), forearm (o4 -> o5, L4),
     wrist (o5 -> w2 joint), hand (w2 -> tool point).
+
+    Raises:
+        InputError: the arm has no capsule model, or a bad ``q`` or ``frame``.
     """
-    _check_arm(arm)
+    model = _check_arm(arm)
     _check_frame(frame)
-    F = arm.frames(q, check_limits=check_limits)  # (..., 8, 4, 4) in {0}
-    a, b = _endpoints(arm, F)
+    F = arm.frames(q, check_limits=check_limits)  # (..., n+1, 4, 4) in {0}
+    a, b = _endpoints(arm, model, F)
     if frame == "body":
         a, b = to_body(arm.T_body_base, a), to_body(arm.T_body_base, b)
-    return Capsules(a, b, _RADIUS.copy(), CAPSULE_NAMES)
+    return Capsules(a, b, model.radius.copy(), model.names)
 
 
 def _sphere_args(center: ArrayLike, radius: float) -> tuple[NDArray[np.float64], float]:
@@ -174,8 +186,7 @@ def _sphere_args(center: ArrayLike, radius: float) -> tuple[NDArray[np.float64],
 def _prepare(
     arm: Arm, q: ArrayLike, center: ArrayLike, radius: float, frame: PoseFrame, check_limits: bool
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float, tuple[int, ...]]:
-    """Frames (N, 8, 4, 4) in {0}, centers (N, 3) in {0}, radius and the batch shape."""
-    _check_arm(arm)
+    """Frames (N, n+1, 4, 4) in {0}, centers (N, 3) in {0}, radius and the batch shape."""
     _check_frame(frame)
     c, r = _sphere_args(center, radius)
     if frame == "body":  # work in {0}: distances and their gradients do not depend on the frame
@@ -184,20 +195,21 @@ def _prepare(
     batch = np.broadcast_shapes(Q.shape[:-1], c.shape[:-1])
     Q = np.broadcast_to(Q, batch + (arm.n,)).reshape(-1, arm.n)
     C = np.ascontiguousarray(np.broadcast_to(c, batch + (3,)).reshape(-1, 3))
-    F = np.ascontiguousarray(arm.frames(Q, check_limits=False))  # (N, 8, 4, 4) in {0}
+    F = np.ascontiguousarray(arm.frames(Q, check_limits=False))  # (N, n+1, 4, 4) in {0}
     return F, C, r, batch
 
 
 def _distances(
     arm: Arm, q: ArrayLike, center: ArrayLike, radius: float, frame: PoseFrame, check_limits: bool, grad: bool
 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    """Distances (..., K) and (with ``grad``) gradients (..., K, 7): the compiled kernel."""
+    """Distances (..., K) and (with ``grad``) gradients (..., K, n): the compiled kernel."""
+    model = _check_arm(arm)
     F, C, r, batch = _prepare(arm, q, center, radius, frame, check_limits)
-    N, K = F.shape[0], len(CAPSULE_NAMES)
+    N, K = F.shape[0], model.K
     D = np.empty((N, K))
     G = np.empty((N, K, arm.n) if grad else (1, 1, 1))
     tool = np.ascontiguousarray(arm.T_flange_tool)
-    _kernels.capsule_sphere_many(F, tool, _W2_TO_HAND, C, r, _RADIUS, _MOVED_BY_A, _MOVED_BY_B, grad, D, G)
+    _kernels.capsule_sphere_many(F, tool, _models.pack(model), C, r, grad, D, G)
     return D.reshape(batch + (K,)), (G.reshape(batch + (K, arm.n)) if grad else None)
 
 
@@ -205,18 +217,19 @@ def _distances_numpy(
     arm: Arm, q: ArrayLike, center: ArrayLike, radius: float, frame: PoseFrame, check_limits: bool, grad: bool
 ) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
     """Reference implementation of :func:`_distances` in plain numpy (for the tests)."""
+    model = _check_arm(arm)
     F, C, r, batch = _prepare(arm, q, center, radius, frame, check_limits)
-    a, b = _endpoints(arm, F)  # (N, K, 3)
+    a, b = _endpoints(arm, model, F)  # (N, K, 3)
     cc = C[:, None, :]  # (N, 1, 3)
     dist, t, p = segment_point_distance(a, b, cc)  # (N, K), (N, K), (N, K, 3)
-    d = dist - _RADIUS - r
+    d = dist - model.radius - r
     if not grad:
         return d.reshape(batch + d.shape[-1:]), None
-    Z = F[:, None, 1:, :3, 2]  # (N, 1, 7, 3) joint axes z_1..z_7
-    O = F[:, None, 1:, :3, 3]  # (N, 1, 7, 3) joint origins o_1..o_7
+    Z = F[:, None, 1:, :3, 2]  # (N, 1, n, 3) joint axes z_1..z_n
+    O = F[:, None, 1:, :3, 3]  # (N, 1, n, 3) joint origins o_1..o_n
     joints = np.arange(arm.n)[None, :]
-    Ja = np.cross(Z, a[..., :, None, :] - O) * (joints < _MOVED_BY_A[:, None])[..., None]  # (N, K, 7, 3)
-    Jb = np.cross(Z, b[..., :, None, :] - O) * (joints < _MOVED_BY_B[:, None])[..., None]
+    Ja = np.cross(Z, a[..., :, None, :] - O) * (joints < model.a_moved_by[:, None])[..., None]  # (N, K, n, 3)
+    Jb = np.cross(Z, b[..., :, None, :] - O) * (joints < model.b_moved_by[:, None])[..., None]
     Jp = (1.0 - t)[..., None, None] * Ja + t[..., None, None] * Jb
     safe = np.where(dist > 0.0, dist, 1.0)
     n = np.where((dist > 0.0)[..., None], (p - cc) / safe[..., None], 0.0)  # (N, K, 3)
@@ -236,7 +249,7 @@ def sphere_distance(
 
     Args:
         arm: the arm.
-        q: joint configurations (rad), (..., 7).
+        q: joint configurations (rad), (..., n).
         center: sphere center (m) in ``frame``, (3,) or broadcastable (..., 3).
         radius: sphere radius (m), >= 0 (0 gives the distance to a point).
         frame: ``"base"`` ({0}) or ``"body"`` ({B}); the frame of ``center``.
@@ -256,7 +269,7 @@ def sphere_distance_gradient(
     frame: PoseFrame = "base",
     check_limits: bool = True,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Signed distances (..., K) and their analytic gradients d d_k / dq (..., K, 7).
+    """Signed distances (..., K) and their analytic gradients d d_k / dq (..., K, n).
 
     The gradient is zero for a capsule whose axis passes through the center
     (the distance is not differentiable there) and for the fixed shoulder column.
@@ -312,7 +325,7 @@ def soft_min_sphere_distance(
         (others): as :func:`sphere_distance`.
 
     Returns:
-        (s (...), ds/dq (..., 7)).
+        (s (...), ds/dq (..., n)).
     """
     if not (np.isfinite(beta) and beta > 0):
         raise InputError(f"beta must be a positive number (1/m), got {beta!r}")

@@ -1,6 +1,11 @@
 """Every near pair of the driven arm: its link capsules against the scene, Baxter's body, its own links
 and the other arm, with signed distances, closest points and their Jacobians, in one compiled call.
 
+Any 7-joint arm with a capsule model (:func:`baxter_redundancy.robots.capsules.model_of`) works: its K
+capsules, its self-collision exclusions (``CapsuleModel.exclude``), and the other arm's own model. The
+body shapes are Baxter's and are used for Baxter's arms only (other robots' descriptions carry none).
+An arm without a model is refused with an :class:`~baxter_redundancy.errors.InputError`.
+
 For a pair with signed distance d (:mod:`.distance`), closest points ``p_link`` (on the driven arm's
 capsule) and ``p_other``, and unit normal n (``p_link - p_other = d n``; moving the link along n increases
 d), the derivatives are first-order exact wherever the closest points are unique:
@@ -15,14 +20,14 @@ So ``d(t + dt) ~ d + (grad . qdot + ddt) dt``: NEO's velocity damper (Haviland &
 
 Pairs left out (documented here, checked by tests/test_scene_proximity.py):
 
-* the s0 column (capsule 0, ``shoulder``) as the driven side against the scene, the body and the other arm:
-  no joint moves it (grad = 0), so such a row could not be acted on;
-* own pairs that touch by construction (:data:`EXCLUDED_OWN_PAIRS`): adjacent capsules (they share an end),
+* a capsule no joint moves (Baxter's s0 column, capsule 0, ``shoulder``; any arm's base capsule) as the
+  driven side against the scene, the body and the other arm: grad = 0, so such a row could not be acted on;
+* own pairs the model excludes; Baxter's (:data:`EXCLUDED_OWN_PAIRS`): adjacent capsules (they share an end),
   and the pairs one short link apart whose capsules overlap at a named pose (neutral, thesis start):
   shoulder-upper_arm and upper_arm-forearm (through the 0.069 m offsets of s1 and e1, overlap 0.051 m at
   every posture), forearm-hand (through the 0.116 m wrist, overlap 0.011 m at the thesis start);
-* the shoulder_offset capsule against the body: s0 alone moves it, at a fixed height beside the upper
-  torso, where it stays 7.6 mm to 0.23 m clear over the whole s0 range.
+* a capsule moved by joint 1 alone against the body (Baxter's shoulder_offset): s0 alone moves it, at a
+  fixed height beside the upper torso, where it stays 7.6 mm to 0.23 m clear over the whole s0 range.
 
 Example (the thesis start is clear of everything by 6.7 cm, the upper arm beside the upper torso):
     >>> import numpy as np, baxter_redundancy as br
@@ -49,7 +54,9 @@ from baxter_redundancy.geometry.body import BODY_NAMES, body_obstacles
 from baxter_redundancy.geometry.capsules import CAPSULE_NAMES
 from baxter_redundancy.geometry.scene import Obstacle, Scene
 from baxter_redundancy.geometry.shapes import Box, Capsule, Sphere
+from baxter_redundancy.robots import capsules as _models
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.capsules import CapsuleModel
 from baxter_redundancy.validate import Real
 
 __all__ = [
@@ -70,15 +77,25 @@ KIND_SELF = _dk.KIND_SELF  # 2: another capsule of the driven arm
 KIND_OTHER_ARM = _dk.KIND_OTHER_ARM  # 3: a capsule of the other arm
 KIND_NAMES = ("obstacle", "body", "self", "other_arm")
 
+_N = _dk.N_JOINTS  # the arm's joint count here
 _K = len(CAPSULE_NAMES)
-_ADJACENT = tuple((k, k + 1) for k in range(_K - 1))
-# (other, link) index pairs, link > other; see the module docstring.
-EXCLUDED_OWN_PAIRS: tuple[tuple[int, int], ...] = (*_ADJACENT, (0, 2), (2, 4), (4, 6))
-OWN_PAIRS: tuple[tuple[int, int], ...] = tuple(
-    (i, j) for i in range(_K) for j in range(i + 1, _K) if (i, j) not in EXCLUDED_OWN_PAIRS
-)
-_ENV_LINKS = _dk.ENV_LINKS  # the s0 column (0) is never the driven side
-_BODY_LINKS = np.arange(2, _K, dtype=np.int64)  # nor the shoulder_offset against the body
+# Baxter's (other, link) index pairs, link > other (its model's exclude); see the module docstring.
+EXCLUDED_OWN_PAIRS: tuple[tuple[int, int], ...] = _models.baxter().exclude
+OWN_PAIRS: tuple[tuple[int, int], ...] = _models.baxter().own_pairs
+
+
+def _env_links(model: CapsuleModel) -> NDArray[np.int64]:
+    """The capsules that are a driven side against the scene and the other arm: those some joint moves."""
+    return model.driven
+
+
+def _body_links(model: CapsuleModel) -> NDArray[np.int64]:
+    """The capsules tested against the body: those moved by more than joint 1 (see the module docstring)."""
+    return np.flatnonzero(np.maximum(model.a_moved_by, model.b_moved_by) > 1).astype(np.int64)
+
+
+_ENV_LINKS = _env_links(_models.baxter())  # Baxter's: the s0 column (0) is never the driven side
+_BODY_LINKS = _body_links(_models.baxter())  # nor the shoulder_offset against the body
 
 
 class Proximity(NamedTuple):
@@ -93,7 +110,7 @@ class Proximity(NamedTuple):
             = d normal``; when they overlap, the direction that separates them).
         p_link: closest point on the driven arm's capsule surface (m), (P, 3).
         p_other: closest point on the other side's surface (m), (P, 3).
-        link: capsule index of the driven arm (:data:`CAPSULE_NAMES`), (P,) int.
+        link: capsule index of the driven arm (its model's names; :data:`CAPSULE_NAMES` for Baxter), (P,) int.
         other: index of the obstacle (scene order) / body shape (:data:`BODY_NAMES`) / own link / other
             arm's capsule, (P,) int.
         kind: (P,) int: 0 obstacle of the scene, 1 Baxter's body, 2 own link, 3 other arm.
@@ -127,21 +144,22 @@ def _geo_row(shape: Sphere | Capsule | Box) -> NDArray[np.float64]:
 
 
 def _pack(arm: Arm) -> NDArray[np.float64]:
-    """The arm's chain for the kernel: dh (7, 5), T_body_base (4, 4), T_flange_tool (4, 4), flat."""
+    """The arm's chain for the kernel: its table (7, c), T_body_base (4, 4), T_flange_tool (4, 4), flat."""
     return np.ascontiguousarray(
-        np.concatenate([arm.chain.dh.ravel(), arm.T_body_base.ravel(), arm.T_flange_tool.ravel()])
+        np.concatenate([arm.chain.table.ravel(), arm.T_body_base.ravel(), arm.T_flange_tool.ravel()])
     )
 
 
-def _check_arm(arm: object, what: str) -> Arm:
-    if not isinstance(arm, Arm) or arm.n != _K:
-        raise InputError(f"{what} must be a 7-joint Arm (Baxter's), got {arm!r}")
-    if arm.capsules != "baxter":
+def _check_arm(arm: object, what: str) -> tuple[Arm, CapsuleModel]:
+    if not isinstance(arm, Arm) or arm.n != _N:
+        raise InputError(f"{what} must be a 7-joint Arm, got {arm!r}")
+    model = _models.model_of(arm)
+    if model is None:
         raise InputError(
-            f"{what} {arm.name!r} ({arm.robot}) has no collision capsules: collision avoidance is "
-            "available for Baxter's arms only (it never gives another arm Baxter's link shapes)"
+            f"{what} {arm.name!r} ({arm.robot}) has no collision capsules: collision avoidance needs the "
+            "arm's capsule model (Arm.capsules; it never gives an arm another robot's link shapes)"
         )
-    return arm
+    return arm, model
 
 
 class ProximityModel:
@@ -150,7 +168,7 @@ class ProximityModel:
     Args:
         arm: the driven arm.
         scene: the obstacles (a :class:`Scene`, or a sequence of :class:`Obstacle`); None: none.
-        body: include Baxter's body (:func:`body_obstacles`).
+        body: include the robot's body: Baxter's (:func:`body_obstacles`) for its arms; other robots have none.
         self_collision: include the own-link pairs :data:`OWN_PAIRS`.
         other_arm: the other arm (its capsules are moving obstacles); then :meth:`compute` needs
             ``q_other``.
@@ -170,21 +188,28 @@ class ProximityModel:
         other_arm: Arm | None = None,
         influence: float = 0.3,
     ) -> None:
-        self.arm = _check_arm(arm, "arm")
+        self.arm, self.capsules = _check_arm(arm, "arm")
         if scene is None:
             scene = Scene()
         elif not isinstance(scene, Scene):
             scene = Scene(scene)
         self.scene = scene
-        self.other_arm = None if other_arm is None else _check_arm(other_arm, "other_arm")
+        self.other_arm: Arm | None = None
+        caps_o = self.capsules
+        if other_arm is not None:
+            self.other_arm, caps_o = _check_arm(other_arm, "other_arm")
+        self.other_capsules = caps_o if other_arm is not None else None
         if self.other_arm is self.arm:
             raise InputError("other_arm must be another arm than arm")
         self.influence = Real(0.0, 10.0, open_lo=True).check(influence, "influence")
         self.body = bool(body)
         self.self_collision = bool(self_collision)
-        shapes: list[Obstacle] = list(scene.obstacles) + (list(body_obstacles()) if body else [])
+        K = self.capsules.K
+        env_links, body_links = _env_links(self.capsules), _body_links(self.capsules)
+        has_body = self.body and self.arm.robot == "baxter"  # the body shapes are Baxter's
+        shapes: list[Obstacle] = list(scene.obstacles) + (list(body_obstacles()) if has_body else [])
         n_scene = len(scene)
-        geo = np.zeros((len(shapes), _dk.GEO_COLS))
+        geo = np.zeros((len(shapes), _dk.G_MASK + K))
         wps = [np.zeros((1, 4))]
         start = 1
         for m, o in enumerate(shapes):
@@ -200,31 +225,34 @@ class ProximityModel:
                 start += len(o.waypoints)
             geo[m, _dk.G_GROUP] = _dk.KIND_OBSTACLE if m < n_scene else _dk.KIND_BODY
             geo[m, _dk.G_INDEX] = m if m < n_scene else m - n_scene
-            links = _ENV_LINKS if m < n_scene else _BODY_LINKS
+            links = env_links if m < n_scene else body_links
             geo[m, _dk.G_MASK + links] = 1.0
         self._geo = geo
         self._wp = np.ascontiguousarray(np.concatenate(wps))
         # own pairs as (link, other) = (distal, proximal)
         self._own = np.array(
-            [(j, i) for i, j in OWN_PAIRS] if self_collision else [], dtype=np.int64
+            [(j, i) for i, j in self.capsules.own_pairs] if self_collision else [], dtype=np.int64
         ).reshape(-1, 2)
-        n_other = len(_ENV_LINKS) * _K if self.other_arm is not None else 0
-        n_shape = sum(len(_ENV_LINKS) if m < n_scene else len(_BODY_LINKS) for m in range(len(shapes)))
+        n_other = len(env_links) * caps_o.K if self.other_arm is not None else 0
+        n_shape = sum(len(env_links) if m < n_scene else len(body_links) for m in range(len(shapes)))
         self._pmax = max(1, n_shape + len(self._own) + n_other)
         arm_o = self.other_arm if self.other_arm is not None else self.arm
-        self._static = _dk.pack_static(_pack(self.arm), _pack(arm_o), geo, self._wp, self._own)
-        self._zero = np.zeros(_K)
+        self._static = _dk.pack_static(
+            _pack(self.arm), _pack(arm_o), _models.pack(self.capsules), _models.pack(caps_o),
+            env_links, geo, self._wp, self._own,
+        )  # fmt: skip
+        self._zero = np.zeros(_N)
         # the rows of the compiled users (control's clearance, dampers, Maciejewski-Klein) and their state
         self._rows = np.empty((self._pmax, _dk.NCOL + 3))
         self._key = np.zeros(_dk.KEY_SIZE)
         self.obstacle_names: tuple[str, ...] = scene.names
-        self.body_names: tuple[str, ...] = BODY_NAMES if body else ()
+        self.body_names: tuple[str, ...] = BODY_NAMES if has_body else ()
 
     @staticmethod
     def _joints(x: ArrayLike, name: str) -> NDArray[np.float64]:
         v = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=np.float64)
-        if v.shape != (_K,):
-            raise InputError(f"{name} must be {_K} joint values, got shape {v.shape}")
+        if v.shape != (_N,):
+            raise InputError(f"{name} must be {_N} joint values, got shape {v.shape}")
         return v
 
     def compute(
@@ -308,15 +336,17 @@ class ProximityModel:
 
     def pair_name(self, prox: Proximity, i: int) -> str:
         """A readable name of pair ``i`` of ``prox``, e.g. ``"forearm / obstacle ball"``."""
-        link = CAPSULE_NAMES[int(prox.link[i])]
+        names = self.capsules.names
+        link = names[int(prox.link[i])]
         kind, other = int(prox.kind[i]), int(prox.other[i])
         if kind == KIND_OBSTACLE:
             return f"{link} / obstacle {self.obstacle_names[other]}"
         if kind == KIND_BODY:
             return f"{link} / body {self.body_names[other]}"
         if kind == KIND_SELF:
-            return f"{link} / own {CAPSULE_NAMES[other]}"
-        return f"{link} / other arm {CAPSULE_NAMES[other]}"
+            return f"{link} / own {names[other]}"
+        assert self.other_capsules is not None
+        return f"{link} / other arm {self.other_capsules.names[other]}"
 
     def __repr__(self) -> str:
         return (

@@ -1,7 +1,9 @@
 """3D pictures of arm postures and a sphere obstacle (thesis Figures 3.2 and 3.3).
 
 * :func:`draw_arm`: one posture: the links as thick lines along the capsule axes of
-  :func:`baxter_redundancy.geometry.link_capsules`, the joints as dots, the tool point.
+  :func:`baxter_redundancy.geometry.link_capsules` (Baxter's as one line through them, any other
+  arm's capsules each as its own segment; an arm without capsules through its joint origins), the
+  joints as dots, the tool point.
 * :func:`draw_sphere`: a sphere obstacle as a shaded surface.
 * :func:`draw_path`: a 3D path (e.g. the desired or the actual tool line).
 * :func:`figure_postures`: several postures in one 3D axes, with a legend.
@@ -28,6 +30,7 @@ from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry.capsules import link_capsules
 from baxter_redundancy.kinematics.transforms import to_body
 from baxter_redundancy.robots import baxter_data as _data
+from baxter_redundancy.robots import capsules as _capsule_models
 from baxter_redundancy.robots.arm import Arm
 
 __all__ = [
@@ -62,15 +65,19 @@ def _obstacle(obstacle: Any) -> tuple[NDArray[np.float64], float] | None:
     return c, float(radius)
 
 
+def _is_baxter_model(arm: Arm) -> bool:
+    return arm.robot == "baxter" and _capsule_models.model_of(arm) is _capsule_models.baxter()
+
+
 def arm_points(arm: Arm, q: ArrayLike, frame: Frame = "base") -> NDArray[np.float64]:
     """The arm's polyline (m), (..., 9, 3) for Baxter, in {0} (``"base"``) or {B} (``"body"``).
 
     Baxter: the arm mount on the torso (URDF ``<side>_arm_mount``, 0.0557 m behind and
     0.011 m below o0), then the capsule start points o0..o5 and w2, then the tool point.
-    Any other arm (no capsule model): the joint frame origins o0..on, then the tool point,
-    (..., n + 2, 3); it is never drawn with Baxter's link shapes.
+    Any other arm: the joint frame origins o0..on, then the tool point, (..., n + 2, 3)
+    (:func:`draw_arm` draws its capsules beside them); it is never drawn with Baxter's link shapes.
     """
-    if arm.capsules != "baxter":
+    if not _is_baxter_model(arm):
         F = arm.frames(q, frame=frame, check_limits=False)  # (..., n + 1, 4, 4)
         tool = (F[..., -1, :, :] @ arm.T_flange_tool)[..., None, :3, 3]
         return np.concatenate([F[..., :3, 3], tool], axis=-2)
@@ -115,19 +122,30 @@ def draw_arm(
     if Q.shape != (arm.n,):
         raise InputError(f"draw_arm draws one posture of shape ({arm.n},), got {Q.shape}")
     P = arm_points(arm, Q, frame)  # (9, 3) for Baxter, (n + 2, 3) otherwise
-    artists = list(
-        ax.plot(
-            P[:, 0],
-            P[:, 1],
-            P[:, 2],
-            "-",
-            color=color,
-            lw=linewidth,
-            alpha=alpha,
-            label=label,
-            solid_capstyle="round",
+    model = _capsule_models.model_of(arm)
+    if model is not None and not _is_baxter_model(arm):  # each capsule its own segment
+        caps = link_capsules(arm, Q, frame=frame, check_limits=False)
+        artists = []
+        for k in range(model.K):
+            seg = np.stack([caps.a[k], caps.b[k]])
+            artists += ax.plot(
+                seg[:, 0], seg[:, 1], seg[:, 2], "-", color=color, alpha=alpha, solid_capstyle="round",
+                lw=linewidth * float(caps.radius[k]) / 0.06, label=label if k == 0 else None,
+            )  # fmt: skip
+    else:
+        artists = list(
+            ax.plot(
+                P[:, 0],
+                P[:, 1],
+                P[:, 2],
+                "-",
+                color=color,
+                lw=linewidth,
+                alpha=alpha,
+                label=label,
+                solid_capstyle="round",
+            )
         )
-    )
     if joints:
         artists += ax.plot(
             P[1:-1, 0], P[1:-1, 1], P[1:-1, 2], "o", color="0.15", ms=linewidth * 0.6, alpha=alpha

@@ -30,6 +30,7 @@ from baxter_redundancy.geometry import link_capsules
 from baxter_redundancy.kinematics.transforms import to_body
 from baxter_redundancy.loop.result import Result
 from baxter_redundancy.robots import baxter
+from baxter_redundancy.robots import capsules as _capsule_models
 from baxter_redundancy.robots.arm import Arm
 
 __all__ = [
@@ -179,13 +180,14 @@ def body_shapes() -> list[dict[str, Any]]:
 
 # --------------------------------------------------------------------------- arms
 def arm_frames(arm: Arm, q: ArrayLike) -> dict[str, Any]:
-    """One arm's capsules along joint samples ``q`` (N, 7): ends ``a``, ``b`` (N, 7, 3) in {B}, radii (7,).
+    """One arm's capsules along joint samples ``q`` (N, n): ends ``a``, ``b`` (N, K, 3) in {B}, radii (K,).
 
-    An arm without Baxter's capsule model is drawn through its joint origins o_0 .. o_n and the tool
-    point (n + 1 segments of radius :data:`DRAW_RADIUS`, for the picture only; never another arm's shapes).
+    Any arm with a capsule model (:func:`~baxter_redundancy.robots.capsules.model_of`) is drawn from
+    its K capsules; an arm without one through its joint origins o_0 .. o_n and the tool point (n + 1
+    segments of radius :data:`DRAW_RADIUS`, for the picture only; never another arm's shapes).
     """
     Q = np.atleast_2d(np.asarray(q, dtype=np.float64))
-    if arm.capsules != "baxter":
+    if _capsule_models.model_of(arm) is None:
         F = arm.frames(Q, frame="body", check_limits=False)  # (N, n + 1, 4, 4)
         tool = (F[:, -1] @ arm.T_flange_tool)[:, None, :3, 3]
         pts = np.concatenate([F[:, :, :3, 3], tool], axis=1)  # (N, n + 2, 3)

@@ -19,6 +19,7 @@ from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics import chain as _chain
 from baxter_redundancy.kinematics.chain import Chain, JacobianFrame, KinematicState, PoseFrame, as_real
 from baxter_redundancy.kinematics.manipulability import Axes, manipulability, select_axes
+from baxter_redundancy.robots.capsules import CapsuleModel
 
 __all__ = ["Arm", "KinematicState"]
 
@@ -41,9 +42,10 @@ class Arm:
         tool: name of the tool frame (``"hand"``, ``"gripper"``, ..., or ``"custom"``).
         poses: named joint configurations (rad).
         robot: the robot this arm belongs to (``"baxter"``, ``"panda"``, ..., ``"urdf"``).
-        capsules: the link-capsule model of ``geometry/`` this arm may use (``"baxter"`` for
-            Baxter's arms); None (any other arm): collision avoidance refuses the arm rather
-            than give it another robot's shapes.
+        capsules: the arm's collision capsules (:class:`~baxter_redundancy.robots.capsules.CapsuleModel`,
+            end points fixed in the chain's frames; read it through
+            :func:`~baxter_redundancy.robots.capsules.model_of`); None (an arm without a model):
+            collision avoidance refuses the arm rather than give it another robot's shapes.
         source: where the description came from (``file``, ``package``, ``version``,
             ``licence``, ...), for run metadata.
     """
@@ -55,7 +57,7 @@ class Arm:
     tool: str = "hand"
     poses: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
     robot: str = "baxter"
-    capsules: str | None = None
+    capsules: CapsuleModel | None = None
     source: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -74,6 +76,13 @@ class Arm:
             poses[key] = arr
         object.__setattr__(self, "poses", MappingProxyType(poses))
         object.__setattr__(self, "source", MappingProxyType(dict(self.source)))
+        if self.capsules is not None:
+            if not isinstance(self.capsules, CapsuleModel):
+                raise InputError(f"capsules must be a CapsuleModel or None, got {self.capsules!r}"[:200])
+            if self.capsules.n != self.chain.n:
+                raise InputError(
+                    f"the capsule model is for {self.capsules.n} joints, the arm has {self.chain.n}"
+                )
 
     @classmethod
     def from_urdf(
@@ -154,6 +163,10 @@ class Arm:
     def with_tool(self, T_flange_tool: ArrayLike, tool: str = "custom") -> Arm:
         """The same arm with another tool transform (4x4 in frame {7})."""
         return replace(self, chain=replace(self.chain, T_flange_tool=np.asarray(T_flange_tool)), tool=tool)
+
+    def with_capsules(self, capsules: CapsuleModel | None) -> Arm:
+        """The same arm with another collision model (None: none; avoidance then refuses the arm)."""
+        return replace(self, capsules=capsules)
 
     def check(self, q: ArrayLike, check_limits: bool = True) -> NDArray[np.float64]:
         """Validate ``q`` (..., 7) and return it as a float array of the same shape."""
@@ -238,7 +251,8 @@ class Arm:
         return _ik(self, T_target, seed=seed, position_only=position_only, frame=frame, **options)
 
     def describe(self) -> dict[str, Any]:
-        """What rebuilds this arm (JSON-ready): robot, name, tool, the tool transform and the source.
+        """What rebuilds this arm (JSON-ready): robot, name, tool, the tool transform, the source and the
+        capsule model (:meth:`CapsuleModel.describe`, or None).
 
         :func:`baxter_redundancy.robots.from_description` turns it back into an equal arm (the same
         chain numbers bit for bit), so run metadata can name the arm instead of a joint-name prefix.
@@ -249,6 +263,7 @@ class Arm:
             "tool": self.tool,
             "T_flange_tool": self.T_flange_tool.tolist(),
             "source": dict(self.source),
+            "capsules": None if self.capsules is None else self.capsules.describe(),
         }
 
     def __repr__(self) -> str:

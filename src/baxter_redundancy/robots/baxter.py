@@ -15,6 +15,7 @@ from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.chain import DHChain
 from baxter_redundancy.kinematics.transforms import rot_z, translation
 from baxter_redundancy.robots import baxter_data as data
+from baxter_redundancy.robots import capsules as _capsules
 from baxter_redundancy.robots.arm import Arm
 
 SIDES = ("left", "right")
@@ -86,7 +87,7 @@ def arm(side: str, tool: str = "hand", offset: ArrayLike | None = None) -> Arm:
         tool=name,
         poses=data.POSES,
         robot="baxter",
-        capsules="baxter",
+        capsules=_capsules.baxter(),
         source=SOURCE,
     )
 

@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.transforms import translation
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.capsules import CapsuleModel
 
 __all__ = ["ROBOTS", "Description", "from_description", "load", "urdf_path", "urdf_text"]
 
@@ -233,6 +234,12 @@ def from_description(description: Mapping[str, Any]) -> Arm:
         arm = _urdf.arm_from_urdf(
             Path(source["path"]), source["base_link"], source["tip_link"], name=name, robot=robot
         )
+    if "capsules" in description:  # the recorded collision model (None: the run's arm had none)
+        caps = description["capsules"]
+        model = None if caps is None else CapsuleModel.from_dict(caps)
+        current = None if arm.capsules is None else arm.capsules.describe()
+        if (None if model is None else model.describe()) != current:
+            arm = arm.with_capsules(model)
     if arm.tool == tool and np.array_equal(arm.T_flange_tool, T):
         return arm
     return arm.with_tool(T, tool=tool)

@@ -22,6 +22,7 @@ Example:
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,7 +31,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
 
-__all__ = ["CapsuleModel", "baxter", "model_of"]
+__all__ = ["PACK_COLUMNS", "CapsuleModel", "baxter", "model_of", "pack"]
+
+# Columns of :func:`pack`'s rows: a_frame, b_frame, a (3), b (3), radius, a_moved_by, b_moved_by.
+PACK_COLUMNS = 11
 
 
 def _frozen(x: ArrayLike, shape: tuple[int, ...], what: str, dtype: type = np.float64) -> NDArray[Any]:
@@ -116,6 +120,17 @@ class CapsuleModel:
         """How many joints (1..m) move each end point, (K,)."""
         return self._moved[1]
 
+    @property
+    def own_pairs(self) -> tuple[tuple[int, int], ...]:
+        """The self-collision pairs checked: every (i, j), i < j, not in :attr:`exclude`."""
+        K = self.K
+        return tuple((i, j) for i in range(K) for j in range(i + 1, K) if (i, j) not in self.exclude)
+
+    @property
+    def driven(self) -> NDArray[np.int64]:
+        """The capsules some joint moves (the others, fixed to the base, are never a driven side), (k,)."""
+        return np.flatnonzero(np.maximum(self.a_moved_by, self.b_moved_by) > 0).astype(np.int64)
+
     def describe(self) -> dict[str, Any]:
         """The model as plain data (JSON-ready), for run metadata; :meth:`from_dict` reads it back."""
         return {
@@ -149,13 +164,16 @@ class CapsuleModel:
             raise InputError(f"not a capsule model description: {e}") from None
 
 
+@functools.cache
 def baxter() -> CapsuleModel:
     """Baxter's arm capsules, the model of :mod:`baxter_redundancy.geometry.capsules`.
 
     Segments between the modified-DH frame origins o_0..o_7 (each the origin of its own frame), the
     wrist split at the w2 joint (on the z axis of frame {7}, ``L6 - W1_TO_W2`` before the hand frame),
     the hand ending at the tool point; radii from the URDF's collision cylinders
-    (:data:`~baxter_redundancy.robots.baxter_data.CAPSULE_RADIUS`).
+    (:data:`~baxter_redundancy.robots.baxter_data.CAPSULE_RADIUS`). Self-collision exclusions:
+    the adjacent pairs and the three pairs one short link apart that overlap at every posture or at
+    the thesis start (:mod:`baxter_redundancy.geometry.proximity`).
     """
     from baxter_redundancy.robots import baxter_data as data
 
@@ -169,8 +187,20 @@ def baxter() -> CapsuleModel:
         b=[zero, zero, zero, zero, zero, w2, zero],
         radius=[data.CAPSULE_RADIUS[k] for k in data.CAPSULE_NAMES],
         n=7,
+        # adjacent capsules share an end; shoulder-upper_arm and upper_arm-forearm overlap through the
+        # 0.069 m offsets of s1 and e1 at every posture, forearm-hand through the wrist (geometry.proximity)
+        exclude=((0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (5, 6), (0, 2), (2, 4), (4, 6)),
         source="Baxter URDF collision cylinders (baxter_description, BSD), segments between the DH origins",
     )
+
+
+def pack(model: CapsuleModel) -> NDArray[np.float64]:
+    """The model as the compiled kernels read it: (K, :data:`PACK_COLUMNS`) rows a_frame, b_frame,
+    a (3), b (3), radius, a_moved_by, b_moved_by (frame indices and counts as floats)."""
+    out = np.column_stack(
+        [model.a_frame, model.b_frame, model.a, model.b, model.radius, model.a_moved_by, model.b_moved_by]
+    ).astype(np.float64)
+    return np.ascontiguousarray(out)
 
 
 def model_of(arm: Any) -> CapsuleModel | None:
