@@ -145,12 +145,13 @@ def _description(name: str) -> Description:
 
 @lru_cache(maxsize=32)
 def _arm(name: str, tool: str) -> Arm:
+    from baxter_redundancy.robots import capsules as _capsules
     from baxter_redundancy.robots import urdf as _urdf  # on first use: keeps `import baxter_redundancy` light
 
     d = _description(name)
     if tool not in d.tools:
         raise InputError(f"unknown tool {tool!r} for {name}; expected one of {', '.join(d.tools)}")
-    return _urdf.arm_from_urdf(
+    arm = _urdf.arm_from_urdf(
         Path(d.file),
         d.base_link,
         d.tools[tool],
@@ -166,6 +167,8 @@ def _arm(name: str, tool: str) -> Arm:
         },
         torque_limits=d.torque_limits,
     )
+    # the collision capsules fitted to the links' collision geometry (robots/data/<folder>/capsules.json)
+    return arm.with_capsules(_capsules.builtin(d.folder))
 
 
 def load(name: str, tool: str | None = None, offset: ArrayLike | None = None, side: str = "left") -> Arm:

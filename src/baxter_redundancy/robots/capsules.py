@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
 
-__all__ = ["PACK_COLUMNS", "CapsuleModel", "baxter", "model_of", "pack"]
+__all__ = ["PACK_COLUMNS", "CapsuleModel", "baxter", "builtin", "fit_capsule", "model_of", "pack"]
 
 # Columns of :func:`pack`'s rows: a_frame, b_frame, a (3), b (3), radius, a_moved_by, b_moved_by.
 PACK_COLUMNS = 11
@@ -192,6 +192,116 @@ def baxter() -> CapsuleModel:
         exclude=((0, 1), (1, 2), (2, 3), (3, 4), (4, 5), (5, 6), (0, 2), (2, 4), (4, 6)),
         source="Baxter URDF collision cylinders (baxter_description, BSD), segments between the DH origins",
     )
+
+
+def _capsule_around(
+    P: NDArray[np.float64], c: NDArray[np.float64], u: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """The least-radius capsule with axis line ``c + s u`` (u unit) containing the points P (M, 3)."""
+    d = P - c
+    s = d @ u  # (M,) axial coordinates
+    rho2 = np.einsum("ij,ij->i", d, d) - s * s
+    r = float(np.sqrt(max(rho2.max(), 0.0)))
+    h = np.sqrt(np.maximum(r * r - rho2, 0.0))
+    t1 = float(np.max(s - h))  # every point within r of the segment [t0, t1]
+    t0 = float(np.min(s + h))
+    if t0 > t1:  # a ball suffices: any point of [t1, t0]
+        t0 = t1 = 0.5 * (t0 + t1)
+    return c + t0 * u, c + t1 * u, r
+
+
+def fit_capsule(
+    points: ArrayLike, axis_hint: ArrayLike | None = None, margin: float = 0.0
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """A small capsule containing every point: end points a, b (3,) and radius r (m).
+
+    The axis starts along the points' principal direction (PCA) or ``axis_hint`` (e.g. the joint
+    axis), whichever gives the smaller capsule, and its direction and offset are then refined
+    (Nelder-Mead) to the least volume ``pi r^2 |b - a| + 4/3 pi r^3``, with r the least radius that
+    contains every point for that axis line (so the end points follow from the points too). A final
+    check confirms every point lies within ``r`` of the segment; ``margin`` (m) is added to r.
+
+    Args:
+        points: (M, 3), M >= 1, finite (a mesh's vertices: the capsule of a convex hull is that of its
+            vertices).
+        axis_hint: a direction (3,) to try besides the principal one.
+        margin: added to the radius (m), >= 0.
+
+    Example:
+        >>> import numpy as np
+        >>> P = np.array([[0, 0, 0], [0, 0, 1], [0.1, 0, 0.5], [-0.1, 0, 0.5]])
+        >>> a, b, r = fit_capsule(P, axis_hint=[0, 0, 1])
+        >>> round(r, 3), round(float(np.linalg.norm(b - a)), 3) <= 1.0
+        (0.1, True)
+    """
+    from scipy.optimize import minimize
+
+    P = np.asarray(points, dtype=np.float64)
+    if P.ndim != 2 or P.shape[1] != 3 or len(P) == 0 or not np.isfinite(P).all():
+        raise InputError(f"points must be a finite (M, 3) array, M >= 1, got shape {P.shape}")
+    c0 = P.mean(axis=0)
+    _, _, Vt = np.linalg.svd(P - c0, full_matrices=False)
+    axes = [Vt[0]]
+    if axis_hint is not None:
+        h = np.asarray(axis_hint, dtype=np.float64)
+        if h.shape != (3,) or not np.linalg.norm(h) > 0:
+            raise InputError(f"axis_hint must be a non-zero (3,) direction, got {axis_hint!r}")
+        axes.append(h / np.linalg.norm(h))
+
+    def unpack(
+        x: NDArray[np.float64], e1: NDArray[np.float64], e2: NDArray[np.float64], u0: NDArray[np.float64]
+    ):
+        u = u0 + x[0] * e1 + x[1] * e2
+        u = u / np.linalg.norm(u)
+        return c0 + x[2] * e1 + x[3] * e2, u
+
+    def volume(a: NDArray[np.float64], b: NDArray[np.float64], r: float) -> float:
+        return float(np.pi * r * r * np.linalg.norm(b - a) + 4.0 / 3.0 * np.pi * r**3)
+
+    best: tuple[NDArray[np.float64], NDArray[np.float64], float] | None = None
+    for u0 in axes:
+        e1 = np.cross(u0, [1.0, 0.0, 0.0] if abs(u0[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(u0, e1)
+
+        def f(x: NDArray[np.float64], e1=e1, e2=e2, u0=u0) -> float:
+            c, u = unpack(x, e1, e2, u0)
+            return volume(*_capsule_around(P, c, u))
+
+        res = minimize(
+            f, np.zeros(4), method="Nelder-Mead", options={"xatol": 1e-7, "fatol": 1e-12, "maxiter": 4000}
+        )
+        for x in (np.zeros(4), res.x):
+            cap = _capsule_around(P, *unpack(x, e1, e2, u0))
+            if best is None or volume(*cap) < volume(*best):
+                best = cap
+    assert best is not None
+    a, b, r = best
+    # cover check: the distance of every point to the segment is at most r (to rounding)
+    ab = b - a
+    den = float(ab @ ab)
+    t = np.clip(((P - a) @ ab) / den, 0.0, 1.0) if den > 0 else np.zeros(len(P))
+    dist = np.linalg.norm(P - (a + t[:, None] * ab), axis=1)
+    r = max(r, float(dist.max())) * (1.0 + 1e-12) + float(margin)
+    return a, b, r
+
+
+@functools.cache
+def builtin(name: str) -> CapsuleModel | None:
+    """The shipped capsule model of built-in arm ``name`` (``robots/data/<name>/capsules.json``), or None.
+
+    The numbers are fitted by ``tools/fit_capsules.py`` (which names the package, version and mesh
+    file of every capsule in the file's ``meshes`` entry); the meshes are not shipped.
+    """
+    import json
+    from importlib import resources
+
+    if name == "baxter":
+        return baxter()
+    f = resources.files("baxter_redundancy.robots").joinpath("data", name, "capsules.json")
+    if not f.is_file():
+        return None
+    return CapsuleModel.from_dict(json.loads(f.read_text("utf-8")))
 
 
 def pack(model: CapsuleModel) -> NDArray[np.float64]:
