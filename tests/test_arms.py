@@ -182,7 +182,7 @@ def test_limits_come_from_the_urdf() -> None:
     assert sawyer.upper[6] == 4.7124
     for name in ARMS:
         arm = br.robots.load(name)
-        assert arm.capsules is None and arm.robot == name and "licence" in arm.source
+        assert arm.capsules is not None and arm.robot == name and "licence" in arm.source  # fitted capsules
         for q in arm.poses.values():
             arm.check(q)  # every named pose within the limits
 
@@ -262,12 +262,14 @@ def test_joint_types_and_continuous_limits(tmp_path: Path) -> None:
 def test_avoidance_refuses_an_arm_without_capsules() -> None:
     from baxter_redundancy.geometry.proximity import ProximityModel
 
+    bare = br.panda.arm().with_capsules(None)  # an arm without a capsule model (as a URDF arm)
     with pytest.raises(InputError, match=r"'panda' \(panda\) has no collision capsules"):
-        ProximityModel(br.panda.arm())
+        ProximityModel(bare)
     ProximityModel(br.baxter.left_arm())  # Baxter keeps its capsules
+    ProximityModel(br.panda.arm())  # and Panda has its own
     from baxter_redundancy.geometry.capsules import link_capsules, sphere_distance
 
-    panda = br.panda.arm()
+    panda = bare
     q = panda.pose("ready")
     for call in (lambda: link_capsules(panda, q), lambda: sphere_distance(panda, q, [0.5, 0, 0.5], 0.05)):
         with pytest.raises(InputError, match=r"has no collision capsules"):

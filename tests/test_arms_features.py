@@ -13,6 +13,7 @@ from baxter_redundancy.analysis import search as S
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.experiments.config import arm_key, config_arm, load_toml, validate
 from baxter_redundancy.experiments.runner import run_config
+from baxter_redundancy.geometry import link_capsules
 from baxter_redundancy.sim import BAXTER_RULES, SimulatedBaxter, SimulatedRobot, VelocityRules
 
 STEP = 60.0  # deg: a coarse grid (Panda: 6 * 4 * 6 * 3 * 6 * 4 * 6 = 62,208 configurations)
@@ -164,10 +165,21 @@ def test_robot_toml_table(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
+    "extra",
+    [{"obstacle": {"center": [0.5, 0.2, 0.3]}}, {"controller": {"resolver": "qp", "objective": "none"}}],
+)
+def test_avoidance_needs_capsules(extra: dict) -> None:
+    """A URDF arm has no capsule model: avoidance is refused; a built-in arm has its own and runs."""
+    urdf = br.robots.builtin.urdf_path("iiwa14")
+    data = {"robot": {"urdf": str(urdf), "base": "base_link", "tip": "tool0"}, **extra}
+    with pytest.raises(ConfigError, match="collision capsules"):
+        validate(data)
+    validate({"robot": {"name": "iiwa14"}, **extra})
+
+
+@pytest.mark.parametrize(
     ("extra", "message"),
     [
-        ({"obstacle": {"center": [0.5, 0.2, 0.3]}}, "collision capsules"),
-        ({"controller": {"resolver": "qp", "objective": "none"}}, "collision capsules"),
         ({"second_arm": {"task": "hold"}}, "two-arm robot"),
         ({"run": {"arm": "right"}}, "one arm"),
         ({"run": {"tool": "gripper"}}, "[robot].tool"),
@@ -204,12 +216,15 @@ def test_cli_track_robot_and_refusals(tmp_path: Path) -> None:
         assert bad.exit_code == 2, bad.output
         assert "runs Baxter only" in bad.output and len(bad.output.strip().splitlines()) == 1
     toml = tmp_path / "ob.toml"
-    toml.write_text('[robot]\nname = "iiwa14"\n[obstacle]\ncenter = [0.5, 0.2, 0.3]\n')
+    urdf = br.robots.builtin.urdf_path("iiwa14").as_posix()  # a URDF arm: no capsule model
+    toml.write_text(
+        f'[robot]\nurdf = "{urdf}"\nbase = "base_link"\ntip = "tool0"\n[obstacle]\ncenter = [0.5, 0.2, 0.3]\n'
+    )
     bad = _cli("track", "-c", str(toml), "--out", str(tmp_path / "no"))
     assert bad.exit_code == 2 and "collision capsules" in bad.output
     assert not (tmp_path / "no").exists()  # refused before any work
 
-    # the report of that run, data only: the arm rebuilt from its description, drawn from its joints
+    # the report of that run, data only: the arm rebuilt from its description, drawn from its capsules
     from baxter_redundancy.report.data import run_data
     from baxter_redundancy.report.folders import read_run_folder
 
@@ -218,6 +233,6 @@ def test_cli_track_robot_and_refusals(tmp_path: Path) -> None:
     arm = br.panda.arm()
     assert len(d["arms"]) == 1 and d["arms"][0]["side"] == "panda" and d["scene"] == []
     a, b = np.array(d["arms"][0]["a"]), np.array(d["arms"][0]["b"])
-    assert a.shape[1:] == (8, 3) and np.array_equal(a[:, 1:], b[:, :-1])
-    tool = arm.fk(frames.q[-1], frame="body")[:3, 3]
-    assert np.abs(b[-1, -1] - tool).max() <= 1e-4  # rounded to 4 decimals for the page
+    caps = link_capsules(arm, frames.q[-1], frame="body")
+    assert a.shape[1:] == (arm.capsules.K, 3) and d["arms"][0]["names"] == list(arm.capsules.names)
+    assert np.abs(b[-1] - caps.b).max() <= 1e-4 and np.abs(a[-1] - caps.a).max() <= 1e-4  # 4 decimals

@@ -243,3 +243,39 @@ def test_package_versions_recorded():
         pkg = d["package"]["name"]
         assert pkg in ("example-robot-data", "rtb-data") and d["package"]["version"]
         assert all(d["meshes"][n] for n in d["names"])
+
+
+def test_panda_qp_tracks_a_line_past_a_sphere_clear_by_coal():
+    """Panda, QP with collision dampers, a 20 cm line past a sphere its uncontrolled run goes through."""
+    coal = pytest.importorskip("coal")
+    from baxter_redundancy.experiments.runner import run_config
+
+    ball = ([0.127, 0.246, 0.762], 0.05)  # m, {0}: the closed form alone passes 3.4 cm into it
+    base = {
+        "robot": {"name": "panda"},
+        "run": {"q0": "ready", "dt": 0.01},
+        "trajectory": {"kind": "line", "axis": "y", "frame": "base", "speed": 0.05, "duration": 4.0},
+    }
+    free = run_config({**base, "controller": {"resolver": "closed_form", "objective": "none", "k1": 0.0}})
+    qp = run_config(
+        {
+            **base,
+            "controller": {"resolver": "qp", "objective": "none", "k1": 0.0, "d_i": 0.3, "d_s": 0.02},
+            "obstacle": {"center": ball[0], "frame": "base", "radius": ball[1]},
+        }
+    )
+    arm = br.robots.load("panda")
+
+    def coal_clearance(Q: np.ndarray) -> float:
+        caps = link_capsules(arm, Q, check_limits=False)  # (N, K, 3) in {0}
+        sphere, T = coal.Sphere(ball[1]), coal.Transform3s(np.eye(3), np.asarray(ball[0]))
+        return min(
+            _coal_d(*_coal_capsule(caps.a[i, k], caps.b[i, k], caps.radius[k]), sphere, T)
+            for i in range(0, len(Q), 5)
+            for k in range(arm.capsules.K)
+        )
+
+    assert coal_clearance(free.q) < -0.02  # the obstacle is in the way
+    assert qp.ok, qp.reason
+    assert qp.max_position_error < 1e-3  # m: the line is tracked
+    assert coal_clearance(qp.q) > 0.01  # and the arm stays clear (d_s = 2 cm)

@@ -6,7 +6,9 @@ frame of the last chain joint above the link, {0} for the base), as vertices; Pa
 taken at both ends of their travel. :func:`baxter_redundancy.robots.capsules.fit_capsule` then fits
 one capsule per link. Self-collision exclusions: pairs of capsules whose frames are at most one joint
 apart that overlap in some of ``SAMPLES`` random postures within the limits (they touch at their
-joint), and any pair that overlaps at one of the arm's named poses.
+joint), pairs at most two joints apart closer than ``START_MARGIN`` at a named pose (Panda's link5
+and link7 are 6 mm apart at "ready": a damper would hold the arm there), and any pair that overlaps
+at a named pose.
 
 The meshes come from installed packages, located at run time: example-robot-data (Panda, xArm7; PyPI,
 its ``cmeel.prefix/share/example-robot-data``) and rtb-data (iiwa14). They are not shipped; the
@@ -40,6 +42,9 @@ from baxter_redundancy.robots.capsules import CapsuleModel, fit_capsule
 
 SAMPLES = 4000  # random postures of the exclusion test
 SEED = 0
+# m: a pair at most two joints apart this close at a named pose (a start posture) is excluded: the
+# collision dampers' default stopping distance d_s is 5 cm, so such a pair would hold the arm at the start
+START_MARGIN = 0.05
 
 # arm -> (capsule name, [links]) in chain order; the links' geometry is merged into one capsule
 LINKS: dict[str, list[tuple[str, list[str]]]] = {
@@ -246,8 +251,10 @@ def fit(arm_name: str) -> tuple[CapsuleModel, dict[str, Any]]:
             near = abs(frames[i] - frames[j]) <= 1
             at_pose = False
             if capsp is not None:
-                dp = _segment_distance(capsp.a[:, i], capsp.b[:, i], capsp.a[:, j], capsp.b[:, j])
-                at_pose = bool(np.any(dp - R[i] - R[j] < 0.0))
+                dp = _segment_distance(capsp.a[:, i], capsp.b[:, i], capsp.a[:, j], capsp.b[:, j]) - R[i] - R[j]
+                at_pose = bool(np.any(dp < 0.0)) or (
+                    abs(frames[i] - frames[j]) <= 2 and bool(np.any(dp < START_MARGIN))
+                )
             if (near and np.any(d < 0.0)) or at_pose:
                 exclude.append((i, j))
     model = CapsuleModel(tuple(names), frames, A, frames, B, R, n=arm.n, exclude=tuple(exclude), source=src)
