@@ -251,7 +251,11 @@ def fit(arm_name: str) -> tuple[CapsuleModel, dict[str, Any]]:
             near = abs(frames[i] - frames[j]) <= 1
             at_pose = False
             if capsp is not None:
-                dp = _segment_distance(capsp.a[:, i], capsp.b[:, i], capsp.a[:, j], capsp.b[:, j]) - R[i] - R[j]
+                dp = (
+                    _segment_distance(capsp.a[:, i], capsp.b[:, i], capsp.a[:, j], capsp.b[:, j])
+                    - R[i]
+                    - R[j]
+                )
                 at_pose = bool(np.any(dp < 0.0)) or (
                     abs(frames[i] - frames[j]) <= 2 and bool(np.any(dp < START_MARGIN))
                 )
