@@ -127,6 +127,9 @@ def main() -> None:
     ap.add_argument("--scenes", type=int, default=A.N_SCENES, help="the first N scenes of the seed")
     ap.add_argument("--seed", type=int, default=A.SEED)
     ap.add_argument(
+        "--robot", default="baxter", choices=sorted(A.PROFILES), help="the arm (Baxter: its left)"
+    )
+    ap.add_argument(
         "--methods",
         default="k1=0,taught,gradient,mk,qp,qp-clearance,neo,neo-world,neo-world-ds,neo-world-ours",
     )
@@ -152,7 +155,9 @@ def main() -> None:
     if args.scenes < 1:
         ap.error(f"--scenes must be >= 1, got {args.scenes}")
 
-    arm = baxter.left_arm()
+    from baxter_redundancy import robots
+
+    arm = baxter.left_arm() if args.robot == "baxter" else robots.load(args.robot)
     t0 = time.perf_counter()
     scenes = A.generate_scenes(args.scenes, args.seed, arm)
     t_gen = time.perf_counter() - t0
@@ -160,6 +165,7 @@ def main() -> None:
     results: dict[str, Any] = {
         "machine": machine(),
         "seed": args.seed,
+        **({} if args.robot == "baxter" else {"robot": args.robot}),
         "scenes": len(scenes),
         "dt_s": A.DT,
         "success_path_error_m": A.SUCCESS_PATH_ERROR,

@@ -44,7 +44,6 @@ from baxter_redundancy.control import Clearance, Controller, Objective, Posture
 from baxter_redundancy.control.resolvers.buffer import N_DIAG
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.geometry import (
-    CAPSULE_NAMES,
     Obstacle,
     ProximityModel,
     Scene,
@@ -58,7 +57,7 @@ from baxter_redundancy.kinematics.transforms import to_base
 from baxter_redundancy.loop.trajectory import Circle, Line, Trajectory
 from baxter_redundancy.robots import baxter
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.sim import SimulatedBaxter
+from baxter_redundancy.sim import SimulatedBaxter, SimulatedRobot
 
 __all__ = [
     "DT",
@@ -97,6 +96,23 @@ PATH_LINKS = ("wrist", "hand")  # fixed by the tool pose
 # (capsule, fraction of its axis) where spheres are placed: the links the self-motion moves most
 TILT = 0.5  # random tilt of the offset direction away from the link's motion
 PLACE_LINKS = {"upper_arm": (0.5, 1.0), "elbow": (0.0, 1.0), "forearm": (0.0, 0.5)}
+# Per robot: (start pose, the capsules the tool pose fixes, the capsules spheres are placed on). Baxter's
+# are the constants above; Panda's: its "ready" pose, link7 and hand (frame 7, fixed by the tool pose),
+# spheres on link3 to link5 near the elbow (link5: its elbow half is b), which the self-motion moves most.
+PROFILES: dict[str, tuple[str, tuple[str, ...], dict[str, tuple[float, float]]]] = {
+    "baxter": ("thesis_start", PATH_LINKS, PLACE_LINKS),
+    "panda": ("ready", ("link7", "hand"), {"link3": (0.5, 1.0), "link4": (0.0, 1.0), "link5": (0.5, 1.0)}),
+}
+
+
+def _profile(arm: Arm) -> tuple[str, tuple[str, ...], dict[str, tuple[float, float]]]:
+    if arm.robot not in PROFILES:
+        raise InputError(
+            f"the avoidance benchmark's scenes are defined for {', '.join(PROFILES)}; got {arm.robot!r}"
+        )
+    return PROFILES[arm.robot]
+
+
 LIMIT_EVENTS = frozenset({"rejected", "saturated", "limit_clip"})
 _MAX_TRIES = 200  # paths drawn per scene
 _PLACE_TRIES = 300  # placements drawn per sphere and path
@@ -228,9 +244,10 @@ def generate_scene(index: int, seed: int = SEED, arm: Arm | None = None) -> Avoi
     """
     arm = arm if arm is not None else baxter.left_arm()
     rng = np.random.default_rng([seed, index])
-    q0 = np.array(arm.pose("thesis_start"))
-    names = list(CAPSULE_NAMES)
-    path_idx = [names.index(k) for k in PATH_LINKS]
+    start, path_links, place_links = _profile(arm)
+    q0 = np.array(arm.pose(start))
+    names = list(link_capsules(arm, q0).names)
+    path_idx = [names.index(k) for k in path_links]
     caps0 = link_capsules(arm, q0, frame="body")
     for _ in range(_MAX_TRIES):
         kind = "line" if rng.random() < 0.5 else "circle"
@@ -250,7 +267,7 @@ def generate_scene(index: int, seed: int = SEED, arm: Arm | None = None) -> Avoi
         if not _path_ok(run):
             continue
         caps = link_capsules(arm, run.q, frame="body")  # (N + 1, K, 3)
-        centers = [_place(rng, caps, caps0, path_idx, names) for _ in range(n_spheres)]
+        centers = [_place(rng, caps, caps0, path_idx, names, place_links) for _ in range(n_spheres)]
         if all(c is not None for c in centers):
             return AvoidanceScene(
                 index,
@@ -269,7 +286,12 @@ def generate_scene(index: int, seed: int = SEED, arm: Arm | None = None) -> Avoi
 
 
 def _place(
-    rng: np.random.Generator, caps: Any, caps0: Any, path_idx: list[int], names: list[str]
+    rng: np.random.Generator,
+    caps: Any,
+    caps0: Any,
+    path_idx: list[int],
+    names: list[str],
+    place_links: dict[str, tuple[float, float]] = PLACE_LINKS,
 ) -> tuple[NDArray[np.float64], float] | None:
     """One sphere (centre, radius) on the swept volume, clear of the start and the path; None if
     ``_PLACE_TRIES`` draws find none (the path is then drawn again)."""
@@ -278,9 +300,9 @@ def _place(
     for _ in range(_PLACE_TRIES):
         R = float(rng.uniform(*SPHERE_RADIUS))
         k = int(rng.integers(steps // 2, steps))
-        link = list(PLACE_LINKS)[int(rng.integers(len(PLACE_LINKS)))]
+        link = list(place_links)[int(rng.integers(len(place_links)))]
         li = names.index(link)
-        lo, hi = PLACE_LINKS[link]
+        lo, hi = place_links[link]
         s = rng.uniform(lo, hi)
         axis_point = caps.a[k, li] + s * (caps.b[k, li] - caps.a[k, li])
         # offset ahead of the link: along the motion of this point of the axis since the start
@@ -338,7 +360,10 @@ def run_scene(
     traj = scene.trajectory(arm)
     steps = round(traj.duration / dt)
     ref = traj.sample(np.arange(steps + 1) * dt)
-    robot = SimulatedBaxter({"left": scene.q0}, arms={"left": arm})
+    if arm.robot == "baxter":
+        robot: Any = SimulatedBaxter({"left": scene.q0}, arms={"left": arm})
+    else:  # another arm: its own limits and speed caps, the same velocity-mode rules' defaults
+        robot = SimulatedRobot({"left": arm}, {"left": scene.q0})
     n = arm.n
     Q = np.empty((steps + 1, n))
     QD = np.zeros((steps, n))
