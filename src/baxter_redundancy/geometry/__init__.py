@@ -13,8 +13,10 @@ and everything above them.
 * :mod:`.distance`: signed capsule-capsule / -sphere / -box distances with closest points (numba).
 * :mod:`.proximity`: :class:`ProximityModel`: every near pair of an arm (scene, body, own links, the
   other arm) with d, closest points, normal, ``grad = dd/dq`` and ``ddt``, in one compiled call.
-* :mod:`.capsules`: the links as 7 capsules (URDF collision radii), signed
-  link-sphere distances (negative = penetration) and their analytic gradients.
+* :mod:`.capsules`: the links as the arm's K capsules (its model,
+  :func:`baxter_redundancy.robots.capsules.model_of`: Baxter's 7 from the URDF collision radii, the
+  other built-in arms' fitted to their collision meshes), signed link-sphere distances (negative =
+  penetration) and their analytic gradients.
 * :mod:`.teach`: :func:`teach_posture`, theta_r for (4.1)-(4.2) by self-motion at a
   fixed tool pose.
 * :mod:`.scenarios`: the obstacle scenarios of thesis Figures 3.2 and 3.3.
