@@ -92,7 +92,9 @@ def test_cli_search_robot_panda(tmp_path: Path) -> None:
     from baxter_redundancy.report.data import search_data
 
     page = search_data(data)  # the report's search section, rebuilt from the description
-    assert page["arm"] == "panda" and len(page["postures"][0]["arm"]["a"][0]) == 8
+    assert (
+        page["arm"] == "panda" and len(page["postures"][0]["arm"]["a"][0]) == br.panda.arm().capsules.K
+    )  # drawn from its capsules
     bad = _cli("search", "--robot", "panda", "--arm", "right", "--dry-run")
     assert bad.exit_code == 2 and "one arm" in bad.output
     bad = _cli("search", "--urdf", "x.urdf", "--dry-run")
