@@ -279,3 +279,31 @@ def test_panda_qp_tracks_a_line_past_a_sphere_clear_by_coal():
     assert qp.ok, qp.reason
     assert qp.max_position_error < 1e-3  # m: the line is tracked
     assert coal_clearance(qp.q) > 0.01  # and the arm stays clear (d_s = 2 cm)
+
+
+@pytest.mark.parametrize(
+    "controller",
+    [
+        {"resolver": "closed_form", "objective": "clearance", "k1": 30.0},  # gradient projection (3.3)
+        {"resolver": "mk", "objective": "none", "k1": 0.0, "d_i": 0.3, "d_s": 0.02},  # Maciejewski-Klein
+    ],
+)
+def test_panda_other_avoidance_controllers_run_clear(controller):
+    """The closed-form clearance gradient and Maciejewski-Klein take Panda too (same line and sphere)."""
+    from baxter_redundancy.experiments.runner import run_config
+
+    ball = ([0.127, 0.246, 0.762], 0.05)
+    res = run_config(
+        {
+            "robot": {"name": "panda"},
+            "run": {"q0": "ready", "dt": 0.01},
+            "trajectory": {"kind": "line", "axis": "y", "frame": "base", "speed": 0.05, "duration": 4.0},
+            "controller": controller,
+            "obstacle": {"center": ball[0], "frame": "base", "radius": ball[1]},
+        }
+    )
+    arm = br.robots.load("panda")
+    d = sphere_distance_gradient(arm, res.q, ball[0], ball[1], check_limits=False)[0]
+    assert res.ok, res.reason
+    assert d.min() > 0.01  # m (measured: 5.3 cm and 7.0 cm)
+    assert res.max_position_error < 0.02  # m (measured: 0.04 mm and 8.2 mm)
