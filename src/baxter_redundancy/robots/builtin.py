@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.transforms import translation
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.capsules import CapsuleModel
 
 __all__ = ["ROBOTS", "Description", "from_description", "load", "urdf_path", "urdf_text"]
 
@@ -144,12 +145,13 @@ def _description(name: str) -> Description:
 
 @lru_cache(maxsize=32)
 def _arm(name: str, tool: str) -> Arm:
+    from baxter_redundancy.robots import capsules as _capsules
     from baxter_redundancy.robots import urdf as _urdf  # on first use: keeps `import baxter_redundancy` light
 
     d = _description(name)
     if tool not in d.tools:
         raise InputError(f"unknown tool {tool!r} for {name}; expected one of {', '.join(d.tools)}")
-    return _urdf.arm_from_urdf(
+    arm = _urdf.arm_from_urdf(
         Path(d.file),
         d.base_link,
         d.tools[tool],
@@ -165,6 +167,8 @@ def _arm(name: str, tool: str) -> Arm:
         },
         torque_limits=d.torque_limits,
     )
+    # the collision capsules fitted to the links' collision geometry (robots/data/<folder>/capsules.json)
+    return arm.with_capsules(_capsules.builtin(d.folder))
 
 
 def load(name: str, tool: str | None = None, offset: ArrayLike | None = None, side: str = "left") -> Arm:
@@ -233,6 +237,12 @@ def from_description(description: Mapping[str, Any]) -> Arm:
         arm = _urdf.arm_from_urdf(
             Path(source["path"]), source["base_link"], source["tip_link"], name=name, robot=robot
         )
+    if "capsules" in description:  # the recorded collision model (None: the run's arm had none)
+        caps = description["capsules"]
+        model = None if caps is None else CapsuleModel.from_dict(caps)
+        current = None if arm.capsules is None else arm.capsules.describe()
+        if (None if model is None else model.describe()) != current:
+            arm = arm.with_capsules(model)
     if arm.tool == tool and np.array_equal(arm.T_flange_tool, T):
         return arm
     return arm.with_tool(T, tool=tool)
