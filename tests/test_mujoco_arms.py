@@ -21,7 +21,7 @@ from baxter_redundancy.errors import InputError
 from baxter_redundancy.experiments.runner import run_config
 from baxter_redundancy.mujoco import MujocoRobot, StartContactError, build_model
 from baxter_redundancy.mujoco.model import DEFAULT_LINK_MASS, arm_dynamics
-from baxter_redundancy.robots import builtin, urdf
+from baxter_redundancy.robots import builtin, capsules, urdf
 from baxter_redundancy.robots.capsules import CapsuleModel
 
 ARMS = ["panda", "iiwa14", "xarm7", "sawyer"]
@@ -55,7 +55,8 @@ def test_body_poses_and_tool_site_equal_the_chain(name: str) -> None:
     assert np.array_equal(lo, arm.lower) and np.array_equal(hi, arm.upper)
     assert np.array_equal(m.jnt_actfrcrange[:, 1], arm.torque_limits)
     assert (m.body_gravcomp[bm.bodies[name]] == 1.0).all()
-    assert m.ngeom == 1  # the (visual) floor only: the built-in arms carry no capsule model here
+    # the (visual) floor and the arm's capsules, each one geom or more (split across joints)
+    assert m.ngeom >= 1 + capsules.model_of(arm).K
 
 
 @pytest.mark.parametrize("name", ["panda", "xarm7", "sawyer"])
@@ -323,9 +324,9 @@ def test_contact_events_and_start_in_contact_refusal_on_panda() -> None:
 
 
 def test_an_arm_without_capsules_has_no_collision_geoms() -> None:
-    """Until the built-in arms carry capsule models, their MuJoCo arm touches nothing: a ball through
-    the tool point starts no contact (documented in build_model)."""
-    arm = br.panda.arm()
+    """An arm without a capsule model (a URDF arm) touches nothing in MuJoCo: a ball through the
+    tool point starts no contact (documented in build_model)."""
+    arm = dataclasses.replace(br.panda.arm(), capsules=None)
     tip = arm.fk(br.sim.robot.start_pose(arm), frame="body")[:3, 3]
     robot = MujocoRobot(arm, spheres=[(tuple(tip), 0.05)])
     robot.step(0.01)
