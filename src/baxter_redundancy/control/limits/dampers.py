@@ -285,6 +285,39 @@ class CollisionDamper(Limit):
         h = self.xi * np.maximum(d - self.d_s, 0.0) / (self.d_i - self.d_s) + ddt
         return -g, h
 
+    def classified_rows(
+        self, arm: Arm, q: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+        """The rows of :meth:`inequalities` with which of them watch a moving shape (Python path).
+
+        For the QP's prioritised relaxation (``control.resolvers.qp``): a row is *moving* when its
+        other side is an obstacle of the scene with a velocity or waypoints (a model without a
+        ``scene``: an obstacle pair with ``ddt != 0``), or the other arm; rows of fixed obstacles,
+        Baxter's body and the arm's own links are not.
+
+        Returns:
+            ``(G (k, n), h (k,), moving (k,) bool)``, the rows in the model's pair order.
+        """
+        p = self._proximity(q)
+        d = np.asarray(p.d, dtype=np.float64)
+        n = arm.n
+        if d.shape[0] == 0:
+            return np.zeros((0, n)), np.zeros(0), np.zeros(0, dtype=bool)
+        kind = np.asarray(p.kind)
+        sel = self._take[kind] & (d < self.d_i)
+        scene = getattr(self.proximity, "scene", None)
+        other = np.asarray(p.other)
+        moving = kind == OTHER_ARM
+        obs = kind == OBSTACLE
+        if scene is None:  # a model without a scene: a pair whose other side moves now
+            moving = moving | (obs & (np.asarray(p.ddt) != 0.0))
+        elif obs.any():
+            moving_obs = np.array([bool(o.moving) for o in scene], dtype=bool)
+            moving = moving | (obs & moving_obs[np.where(obs, other, 0).clip(0, max(len(moving_obs) - 1, 0))])
+        g = np.asarray(p.grad, dtype=np.float64)[sel]
+        h = self.xi * np.maximum(d[sel] - self.d_s, 0.0) / (self.d_i - self.d_s) + np.asarray(p.ddt)[sel]
+        return -g, np.asarray(h, dtype=np.float64), np.asarray(moving[sel], dtype=bool)
+
     def box(
         self, arm: Arm, q: NDArray[np.float64], qdot_prev: NDArray[np.float64], dt: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -16,13 +16,28 @@ the closed form's command within ~1/(rho s_min^2).
 
 An infeasible or failed solve (or a solution that misses a row by more than 1e-7) gives a safe
 command instead, with ``SOLVER`` = 1 (infeasible) or 2 (failure) and ``FALLBACK`` = 1 in the
-buffer: for an infeasible step, the QP with the rows relaxed by one common margin (heavily
-penalised) and the box kept hard, i.e. the command that comes closest to the dampers within the
-speed caps, the acceleration bound and the joint limits (a moving obstacle faster than the arm
-can accelerate away, or a pair inside d_s approached at speed); if that fails too, or after a
-solver failure, the closed form's command if it satisfies the rows, else the command nearest
-to rest within the box (a stop within the acceleration bound). Every command is clipped into the
-box, so no speed or joint limit is ever exceeded.
+buffer. An infeasible step is relaxed in priority order (``last_outcome`` says which stage gave
+the command):
+
+1. the task goes first: it is already soft (its slack delta, weight rho), so an infeasible QP means
+   the box and the rows conflict, and the task gets only what the rows below leave;
+2. ``RELAXED``: the rows of *moving* shapes (scene obstacles with a velocity or waypoints, the
+   other arm) are relaxed, each by the least it needs (``min |s|^2`` with ``G_m qdot - s <= h_m``),
+   while the rows of fixed obstacles, Baxter's body and the arm's own links and the box stay hard;
+   the task QP is then solved on the rows relaxed by exactly that much. A moving obstacle that
+   pushes in faster than the arm can accelerate away thus gets the arm's best evasion, and the
+   task error grows instead of a fixed obstacle being entered;
+3. ``STOPPED``: if the fixed rows cannot be kept within the box either (a fixed pair approached
+   faster than the acceleration bound can stop), the task is dropped: the command within the
+   box that comes closest to every row (each its own slack, weight ``RELAX``) and otherwise nearest
+   to rest, i.e. a stop within the speed caps and the acceleration bound; if even that solve fails,
+   the previous command scaled down as far as the box allows (one scale for every joint: a
+   coordinated stop). The closed loop records a ``collision_stop`` event.
+
+After a solver failure (``FALLBACK``) the closed form's command if it satisfies the rows, else
+the command nearest to rest within the box. Every command is clipped into the box, so no speed or
+joint limit is ever exceeded. (Before this order, every row was relaxed by one shared margin, so
+a moving obstacle could push the arm up to 34 mm into a fixed one.)
 
 The dense solver is DAQP (Arnström, Bemporad, Axehill, IEEE TAC 2022), chosen by measurement on
 this problem (``benchmarks/bench_qp_solvers.py``); ``solver="proxsuite"`` or ``"quadprog"`` select
@@ -51,6 +66,8 @@ from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.validate import Real
 
 SOLVED, INFEASIBLE, FAILED = 0, 1, 2
+# a step's outcome (``QPResolver.last_outcome``; the run's per-step status, ``loop.result.STATUS_NAMES``)
+SOLVED_STEP, RELAXED, FALLBACK, STOPPED = 0, 1, 2, 3
 BIG = 1e20  # stands for an infinite bound in the solvers' arrays
 ROW_TOL = 1e-7  # a solution may miss a row by this much (rad/s-scaled units of h)
 RELAX = 1e6  # weight of the row margin in the relaxed QP (1e9: a 2 ms p99 with daqp)
@@ -192,6 +209,7 @@ class QPResolver(Resolver):
         )
         self._finish = qp_finish.compile((vec, sq, vec, vec, vec, types.float64, STEP_DATA, mat, vec, vec))
         self.last_status = SOLVED
+        self.last_outcome = SOLVED_STEP
 
     @property
     def params(self) -> Any:
@@ -227,6 +245,7 @@ class QPResolver(Resolver):
         self._setup(q, ref, cf._data, self._cfg, self.weights, self._want_gw, self._J, self._rdot, self._xi,
                     self._gw, H, f, lo, hi, self._diag)  # fmt: skip
         G, h, clear = self._rows(q)
+        self.last_outcome = SOLVED_STEP
         x, status = None, FAILED
         try:
             x, status = self._solve(H, f, lo, hi, G, h)
@@ -259,26 +278,109 @@ class QPResolver(Resolver):
         d[B.SOLVER] = status
         d[B.CLEARANCE] = clear
 
-    def _relaxed(self, G: NDArray[np.float64], h: NDArray[np.float64]) -> NDArray[np.float64] | None:
-        """The infeasible QP with every row relaxed by one margin s >= 0 (cost ``RELAX s^2 / 2``).
+    def _qp(self, H, f, lo, hi, G, h) -> NDArray[np.float64] | None:
+        """One solve that must succeed and satisfy its rows and box (else None)."""
+        try:
+            x, status = self._solve(H, f, lo, hi, G, h)
+        except Exception:  # any solver error: no command from this stage
+            return None
+        if x is None or status != SOLVED or x.shape != lo.shape or not np.isfinite(x).all():
+            return None
+        x = np.asarray(x, dtype=np.float64)
+        if np.any(x < lo - 1e-7) or np.any(x > hi + 1e-7) or (len(h) and np.any(G @ x > h + 1e-6)):
+            return None
+        return x
 
-        The box stays hard: the command closest to satisfying the dampers that the speed caps,
-        the acceleration bound and the joint limits allow. None if that fails too.
+    def _classified(
+        self, q: NDArray[np.float64], G: NDArray[np.float64], h: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+        """The step's rows with a flag per row: True for a moving obstacle's (or the other arm's).
+
+        The collision dampers' rows are recomputed on their Python path (the fallback is rare), the
+        other row limits' are taken as they are (never moving). If the recomputed rows do not match
+        the step's in number, every row is taken as fixed (nothing is relaxed before the stop).
         """
         n = self._n
-        H = np.zeros((n + 1, n + 1))
-        H[:n, :n] = self._H
-        H[n, n] = RELAX
-        f = np.append(self._f, 0.0)
-        Ga = np.hstack([G, -np.ones((G.shape[0], 1))])
-        lo, hi = np.append(self._lo, 0.0), np.append(self._hi, np.inf)
-        try:
-            x, status = self._solve(H, f, lo, hi, Ga, h)
-        except Exception:  # any solver error: no relaxed command
-            return None
-        if x is None or status != SOLVED or not np.isfinite(x).all() or x.shape != (n + 1,):
-            return None
-        return np.asarray(x[:n], dtype=np.float64)
+        prev, dt = self.fallback.params.prev, self.fallback.params.dt
+        Gs, hs, ms = [], [], []
+        for lim in self.rows:
+            cr = getattr(lim, "classified_rows", None)
+            if cr is not None:
+                Gl, hl, ml = cr(self.arm, q)
+            else:
+                Gl, hl = lim.inequalities(self.arm, q, prev, dt)
+                Gl = np.asarray(Gl, dtype=np.float64).reshape(-1, n)
+                hl = np.asarray(hl, dtype=np.float64)
+                ml = np.zeros(len(hl), dtype=bool)
+            Gs.append(Gl)
+            hs.append(hl)
+            ms.append(ml)
+        if not Gs or sum(len(x) for x in hs) != len(h):
+            return G, h, np.zeros(len(h), dtype=bool)
+        return np.concatenate(Gs), np.concatenate(hs), np.concatenate(ms)
+
+    def _prioritised(
+        self, q: NDArray[np.float64], G: NDArray[np.float64], h: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64] | None, int]:
+        """The infeasible step relaxed in priority order (module doc): ``(qdot or None, outcome)``.
+
+        1. The task is already soft (its slack, weight rho). 2. The moving-obstacle rows are
+        relaxed by the least each needs: ``min |s|^2`` with ``G_m qdot - s <= h_m``, ``s >= 0``, the
+        fixed rows (fixed obstacles, the body, own links) and the box hard; then the task QP is
+        solved on the rows relaxed by exactly that ``s`` (plus 1e-9). 3. If the fixed rows cannot
+        be kept within the box either: the stop, the command within the box that comes closest to
+        every row (the task dropped, each row its own slack) and otherwise nearest to rest.
+        """
+        n = self._n
+        lo, hi = self._lo, self._hi
+        G, h, moving = self._classified(q, G, h)
+        km = int(np.count_nonzero(moving))
+        if km:
+            fixed = ~moving
+            Gm, hm = G[moving], h[moving]
+            Ga = np.zeros((G.shape[0], n + km))
+            Ga[:, :n] = G
+            Ga[np.flatnonzero(moving), n + np.arange(km)] = -1.0
+            Hs = np.zeros((n + km, n + km))
+            Hs[:n, :n] = 1e-8 * np.eye(n)
+            Hs[n:, n:] = np.eye(km)
+            lo_s = np.concatenate([lo, np.zeros(km)])
+            hi_s = np.concatenate([hi, np.full(km, np.inf)])
+            xs = self._qp(Hs, np.zeros(n + km), lo_s, hi_s, Ga, h)
+            if xs is not None:
+                need = np.maximum(Gm @ xs[:n] - hm, 0.0) + 1e-9  # the least each moving row needs
+                h2 = h.copy()
+                h2[moving] = hm + need
+                x = self._qp(self._H, self._f, lo, hi, G, h2)
+                if x is None:
+                    x = xs[:n]
+                if not fixed.any() or np.all(G[fixed] @ x <= h[fixed] + 1e-6):
+                    return x, RELAXED
+        # the stop: every row its own slack (weight RELAX), the task dropped, then nearest to rest
+        k = G.shape[0]
+        Ga = np.hstack([G, -np.eye(k)])
+        Hs = np.zeros((n + k, n + k))
+        Hs[:n, :n] = np.diag(self.weights)
+        Hs[n:, n:] = RELAX * np.eye(k)
+        lo_s, hi_s = np.concatenate([lo, np.zeros(k)]), np.concatenate([hi, np.full(k, np.inf)])
+        xs = self._qp(Hs, np.zeros(n + k), lo_s, hi_s, Ga, h)
+        if xs is not None:
+            return xs[:n], STOPPED
+        return None, STOPPED
+
+    def _coordinated_stop(self) -> NDArray[np.float64]:
+        """The previous command scaled down as far as the box allows (one scale: the tool keeps its
+        path), i.e. a stop within the acceleration bound; clipped into the box."""
+        prev = self.fallback.params.prev
+        lo, hi = self._lo, self._hi
+        s = 0.0
+        for j in range(self._n):
+            v = prev[j]
+            if v > 0.0 and lo[j] > 0.0:
+                s = max(s, lo[j] / v)
+            elif v < 0.0 and hi[j] < 0.0:
+                s = max(s, hi[j] / v)
+        return np.minimum(np.maximum(min(s, 1.0) * prev, lo), hi)
 
     def _fall_back(
         self,
@@ -295,21 +397,26 @@ class QPResolver(Resolver):
         P = cf.params
         lo, hi = self._lo.copy(), self._hi.copy()
         saved = P.prev.copy()
+        x = None
         if status == INFEASIBLE and G.shape[0]:
-            x = self._relaxed(G, h)
-            if x is not None and np.all(x >= lo - 1e-7) and np.all(x <= hi + 1e-7):
-                x = np.minimum(np.maximum(x, lo), hi)
-                out[:n] = x
-                P.prev[:] = x
-                d = out[n:]
-                d[B.SCALE] = 0.0
-                d[B.K1] = self.k1
-                d[B.LAM] = self._lam
-                d[B.SING] = 0.0
-                d[B.CLAMPED] = float(np.count_nonzero((x <= lo) | (x >= hi)))
-                d[B.ACCEL] = float(np.any(np.abs(x - saved) >= P.amax * P.dt * (1.0 - 1e-9)))
-                d[B.FALLBACK] = 1.0
-                return
+            x, outcome = self._prioritised(q, G, h)
+            if x is None:
+                x = self._coordinated_stop()
+            self.last_outcome = outcome
+        if x is not None:
+            x = np.minimum(np.maximum(x, lo), hi)
+            out[:n] = x
+            P.prev[:] = x
+            d = out[n:]
+            d[B.SCALE] = 0.0
+            d[B.K1] = self.k1 if self.last_outcome == RELAXED else 0.0
+            d[B.LAM] = self._lam
+            d[B.SING] = 0.0
+            d[B.CLAMPED] = float(np.count_nonzero((x <= lo) | (x >= hi)))
+            d[B.ACCEL] = float(np.any(np.abs(x - saved) >= P.amax * P.dt * (1.0 - 1e-9)))
+            d[B.FALLBACK] = 1.0
+            return
+        self.last_outcome = FALLBACK
         cf._entry(q, ref, cf._data, out)  # the closed form: writes prev and its slots
         x = out[:n]
         if not (np.isfinite(x).all() and (len(h) == 0 or np.all(G @ x <= h + ROW_TOL))):
