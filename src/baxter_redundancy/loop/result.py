@@ -17,6 +17,12 @@ from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.so3 import so3_log
 from baxter_redundancy.robots.robot import Event
 
+# a step's status (the resolver's outcome; ``Result.status``): solved; an infeasible QP whose moving-obstacle
+# rows were relaxed (fixed obstacles, the body and own links kept); a fallback command (a solver failure, or
+# a closed form's task clamped at the joint boxes); a stop within the limits (no command kept the fixed rows)
+STATUS_SOLVED, STATUS_RELAXED, STATUS_FALLBACK, STATUS_STOPPED = 0, 1, 2, 3
+STATUS_NAMES = ("solved", "relaxed", "fallback", "stopped")
+
 TIMESERIES = "timeseries.csv"
 METADATA = "meta.json"
 
@@ -57,6 +63,14 @@ class Result:
         stats: whole-run figures over every control step (not only the samples), including
             the outcome ``ok`` (bool) and ``reason`` (None or a string, see
             :data:`baxter_redundancy.loop.runner.REASONS`).
+        status: each sample's step status (N,) int, an index into :data:`STATUS_NAMES`, or None
+            (a run written before it existed).
+        clearance: the smallest signed distance (m) of the pairs the controller's proximity model
+            watches at each sample (N,) (inf: none within its influence), or None.
+        nearest_pair: that pair (N,) int, an index into ``pair_names`` (-1: none), or None.
+        step_time: the controller's compute time of each sample's step (N,) (s): a record of this
+            machine's speed, never a bound; or None.
+        pair_names: the pair names ``nearest_pair`` indexes (e.g. ``"forearm / obstacle ball"``).
         timeseries: the ``timeseries.csv`` the samples were already streamed to (by a
             :class:`TimeseriesWriter`), or None; :meth:`save` into that folder keeps it.
         meta: configuration, versions and seed (JSON-able).
@@ -84,6 +98,11 @@ class Result:
     meta: dict[str, Any] = field(default_factory=dict)
     qdot_cmd: NDArray[np.float64] | None = None
     timeseries: Path | None = None
+    status: NDArray[np.int64] | None = None
+    clearance: NDArray[np.float64] | None = None
+    nearest_pair: NDArray[np.int64] | None = None
+    step_time: NDArray[np.float64] | None = None
+    pair_names: list[str] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.qdot_cmd is None:
@@ -103,6 +122,10 @@ class Result:
         "condition",
         "objective",
         "obstacle_distance",
+        "status",
+        "clearance",
+        "nearest_pair",
+        "step_time",
     )
 
     def take(self, index: NDArray[np.intp]) -> Result:
@@ -119,7 +142,10 @@ class Result:
         kw = {f.name: getattr(parts[0], f.name) for f in fields(parts[0])}
         for k in cls._SAMPLED:
             if kw[k] is not None:
-                kw[k] = np.concatenate([getattr(p, k) for p in parts])
+                if any(getattr(p, k) is None for p in parts):
+                    kw[k] = None
+                else:
+                    kw[k] = np.concatenate([getattr(p, k) for p in parts])
         return cls(**kw)
 
     @property
@@ -220,6 +246,15 @@ class Result:
         if self.obstacle_distance is not None:
             names.append("obstacle_distance_m")
             cols.append(self.obstacle_distance[:, None])
+        for name, v in (
+            ("status", self.status),
+            ("clearance_m", self.clearance),
+            ("nearest_pair", self.nearest_pair),
+            ("step_time_s", self.step_time),
+        ):
+            if v is not None:
+                names.append(name)
+                cols.append(np.asarray(v, dtype=np.float64)[:, None])
         return names, np.hstack(cols)
 
     def save(self, directory: str | Path) -> Path:
@@ -240,6 +275,8 @@ class Result:
             "upper": self.upper.tolist(),
             "velocity_limits": self.velocity_limits.tolist(),
             "events": [e._asdict() for e in self.events],
+            "pair_names": list(self.pair_names),
+            "status_names": list(STATUS_NAMES),
             **self.meta,
         }
         atomic_write_text(d / METADATA, json_text(meta))  # valid JSON: non-finite values are null
@@ -271,8 +308,15 @@ class Result:
             k: v
             for k, v in meta.items()
             if k
-            not in {"name", "summary", "stats", "joint_names", "lower", "upper", "velocity_limits", "events"}
-        }
+            not in {
+                "name", "summary", "stats", "joint_names", "lower", "upper", "velocity_limits", "events",
+                "pair_names", "status_names",
+            }
+        }  # fmt: skip
+
+        def ints(name: str) -> NDArray[np.int64] | None:
+            return col[name].astype(np.int64) if name in col else None
+
         return cls(
             name=meta["name"],
             t=col["t"],
@@ -292,6 +336,11 @@ class Result:
             upper=np.array(meta["upper"]),
             velocity_limits=np.array(meta["velocity_limits"]),
             obstacle_distance=col.get("obstacle_distance_m"),
+            status=ints("status"),
+            clearance=col.get("clearance_m"),
+            nearest_pair=ints("nearest_pair"),
+            step_time=col.get("step_time_s"),
+            pair_names=list(meta.get("pair_names", [])),
             events=[Event(**e) for e in meta["events"]],
             stats=meta["stats"],
             meta=extra,

@@ -37,6 +37,7 @@ Example:
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -47,7 +48,14 @@ from baxter_redundancy.control.controller import Controller
 from baxter_redundancy.control.params import MIN_DT  # noqa: F401 (s; re-exported, defined with the rule of dt)
 from baxter_redundancy.control.resolvers import buffer as S  # the public diagnostic slots
 from baxter_redundancy.errors import InputError
-from baxter_redundancy.loop.result import Result, versions
+from baxter_redundancy.loop.result import (
+    STATUS_FALLBACK,
+    STATUS_NAMES,
+    STATUS_RELAXED,
+    STATUS_SOLVED,
+    Result,
+    versions,
+)
 from baxter_redundancy.loop.trajectory import Trajectory
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.robot import Event, Robot, positive_real
@@ -344,6 +352,8 @@ class _ArmLoop:
         QCb = np.zeros((B, n))  # commanded
         QXb = np.zeros((B, n))  # executed
         Db = np.empty((B, S.N_DIAG))
+        Sb = np.zeros(B, dtype=np.int64)  # the step's status (loop.result.STATUS_NAMES)
+        Tb = np.zeros(B)  # the step's compute time (s): recorded, never a bound
         Rb = np.empty((B, 18)) if live is not None else None  # the live references, recorded
         nb = 0  # samples in the buffer
         i_rec = 0  # index of the next recorded sample
@@ -373,6 +383,16 @@ class _ArmLoop:
         Ct, Cq, Cqd = np.empty(Bc), np.empty((Bc, n)), np.zeros((Bc, n))
         nc = 0  # steps in the check's buffer
         step_into = controller.step_into
+        resolver = getattr(controller, "resolver", None)
+        outcome_of = resolver if hasattr(resolver, "last_outcome") else None  # the QP says its stage
+        brake_into = getattr(resolver, "brake_into", None)  # braking that keeps the collision rows
+        status_steps = [0] * len(STATUS_NAMES)
+        status_prev = STATUS_SOLVED
+        clock = time.perf_counter
+        st_k = STATUS_SOLVED
+        n_extra = 0  # braking steps past the plan: the rows kept the arm from being at rest
+        extra_max = max(1, round(2.0 / dt))
+        n_plan = 0
         other = self.other
         observe = getattr(controller, "observe", None)
         if observe is not None and not getattr(controller, "needs_time", True):
@@ -416,7 +436,10 @@ class _ArmLoop:
                 ref_k = live(k)
             if observe is not None:  # the time, and the other arm's state, for moving obstacles
                 observe(k * dt, None if other is None else _other_state(state(other)))
+            t_clock = clock()
             step_into(q, ref_k, out)
+            t_step = clock() - t_clock
+            st_k = outcome_of.last_outcome if outcome_of is not None else (2 if out[i_fallback] else 0)
             if k == steps:
                 q_task_end = np.array(q)
             if k == steps and stop and amax is not None:
@@ -438,17 +461,30 @@ class _ArmLoop:
                     post.nrec = nrec + n_stop
                 else:
                     n_stop = 0
+                n_plan = n_stop
             if n_stop and k >= steps:
                 i_brake = k - steps + 1  # 1 .. n_stop: the last command is 0
                 if coordinated:
                     # one scale for the whole velocity vector: the joints keep their proportions, so
                     # the tool stops on its path (its direction only turns as J does)
-                    out[:n] = v_stop * max(1.0 - i_brake / n_stop, 0.0)
+                    out[:n] = v_stop * max(1.0 - i_brake / n_plan, 0.0)
                 else:
                     # each joint at its own bound: the shortest stop of each joint, the fallback when
                     # a joint close to a limit could not take the coordinated stop's longer travel
                     dv = np.asarray(amax) * dt * i_brake
                     out[:n] = np.sign(v_stop) * np.maximum(np.abs(v_stop) - dv, 0.0)
+                if brake_into is not None:
+                    # the QP's collision rows stay in force: the command nearest to the braking one
+                    # that keeps them (a moving obstacle is evaded within the limits); while that is
+                    # not rest at the planned end, or a moving shape is closing in within the
+                    # influence distance, the braking goes on: the arm holds and evades (<= 2 s more)
+                    brake_into(q, np.array(out[:n]), out)
+                    st_k = outcome_of.last_outcome if outcome_of is not None else st_k
+                    threat = bool(getattr(resolver, "threat", False))
+                    if k == k_end and n_extra < extra_max and (threat or np.any(out[:n] != 0.0)):
+                        k_end += 1
+                        n_extra += 1
+                        post.nrec += 1
                 if reset is not None:
                     reset(out[:n])
             # the task ends at the duration: the braking after it is not scored as tracking
@@ -531,6 +567,8 @@ class _ArmLoop:
                 Db[nb] = diag_out
                 if Rb is not None:
                     Rb[nb] = ref_k
+                Sb[nb] = st_k
+                Tb[nb] = t_step
             if k == k_end:  # the final sample: measured, not commanded
                 q_final = np.array(q)
                 QCb[nb] = 0.0
@@ -540,6 +578,25 @@ class _ArmLoop:
                     Cqd[nc] = 0.0
                     nc += 1
                 break
+            status_steps[st_k] += 1
+            if st_k >= STATUS_RELAXED and st_k != status_prev and st_k != STATUS_FALLBACK:
+                what = (
+                    "moving-obstacle rows relaxed by the least each needs (fixed obstacles, the body and "
+                    "own links kept)"
+                    if st_k == STATUS_RELAXED
+                    else "no command keeps the fixed collision rows within the limits: stopping within "
+                    "the speed caps and the acceleration bound (task dropped)"
+                )
+                own_events.append(
+                    Event(
+                        k * dt,
+                        arm_name,
+                        "collision_relaxed" if st_k == STATUS_RELAXED else "collision_stop",
+                        -1,
+                        f"infeasible QP: {what}; nearest watched pair {out[i_clear] * 1e3:.1f} mm",
+                    )
+                )
+            status_prev = st_k
             if k < steps:  # the controller's diagnostics of commanded task steps (not the braking)
                 if out[i_scale] < 1.0:
                     scaled += 1
@@ -604,13 +661,29 @@ class _ArmLoop:
                 i_rec += 1
                 if nb == B:
                     post.block(
-                        Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb], None if Rb is None else Rb[:nb]
+                        Kb[:nb] * dt,
+                        Qb[:nb],
+                        QCb[:nb],
+                        QXb[:nb],
+                        Db[:nb],
+                        None if Rb is None else Rb[:nb],
+                        Sb[:nb],
+                        Tb[:nb],
                     )
                     nb = 0
             if progress is not None and k % every == 0:
                 progress(min(k, steps), steps)
         if nb:
-            post.block(Kb[:nb] * dt, Qb[:nb], QCb[:nb], QXb[:nb], Db[:nb], None if Rb is None else Rb[:nb])
+            post.block(
+                Kb[:nb] * dt,
+                Qb[:nb],
+                QCb[:nb],
+                QXb[:nb],
+                Db[:nb],
+                None if Rb is None else Rb[:nb],
+                Sb[:nb],
+                Tb[:nb],
+            )
         if nc:
             post._check(Ct[:nc], Cq[:nc], Cqd[:nc])
         if progress is not None:
@@ -625,8 +698,9 @@ class _ArmLoop:
             t_lost = t_first if t_lost is None else min(t_lost, t_first)
         stats: dict[str, Any] = {
             "steps": steps,
-            "stop_steps": n_stop,
-            "stop_time_s": n_stop * dt,
+            "stop_steps": n_stop + n_extra,
+            "stop_time_s": (n_stop + n_extra) * dt,
+            "stop_extra_steps": n_extra,
             "stop_coordinated": bool(coordinated),
             "stop_distance_m": float(
                 np.linalg.norm(
@@ -654,7 +728,9 @@ class _ArmLoop:
             "lost_steps": lost_steps,
             "position_tolerance_m": tol_p,
             "orientation_tolerance_rad": float(orientation_tolerance) if pose_task else None,
-            "recorded_samples": nrec + n_stop,
+            "recorded_samples": nrec + n_stop + n_extra,
+            "status_steps": dict(zip(STATUS_NAMES, status_steps, strict=True)),
+            **post.clearance_stats(),
             "samples_in_memory_every": stride,
         }
         info = {
@@ -744,6 +820,11 @@ class _Post:
         self.smin_min = math.inf
         self.cond_max = 0.0
         self.q0 = np.zeros(arm.n)
+        self.pair_names: list[str] = []  # the names nearest_pair indexes
+        self._pair_index: dict[str, int] = {}
+        self.min_clearance = math.inf
+        self.min_clearance_pair: str | None = None
+        self.min_clearance_t: float | None = None
 
     def block(
         self,
@@ -753,6 +834,8 @@ class _Post:
         QX: NDArray[np.float64],
         D: NDArray[np.float64],
         refs: NDArray[np.float64] | None = None,
+        status: NDArray[np.int64] | None = None,
+        step_time: NDArray[np.float64] | None = None,
     ) -> None:
         arm, ctl = self.arm, self.controller
         N = len(t)
@@ -787,7 +870,10 @@ class _Post:
             upper=np.asarray(arm.upper),
             velocity_limits=ctl.speed_limits.copy(),
             obstacle_distance=None if dist is None else np.asarray(dist, dtype=np.float64),
+            status=None if status is None else np.asarray(status, dtype=np.int64).copy(),
+            step_time=None if step_time is None else np.asarray(step_time, dtype=np.float64).copy(),
         )
+        res.clearance, res.nearest_pair = self._nearest(t, Q, D)
         if self.check_blocks:  # (else the loop checks every step itself)
             self._check(t, Q, QX)
         self.smin_min = min(self.smin_min, float(np.min(smin)))
@@ -800,6 +886,48 @@ class _Post:
                 res = res.take(np.flatnonzero(sel))
         self.kept.append(res)
         self.i0 += N
+
+    def _nearest(
+        self, t: NDArray[np.float64], Q: NDArray[np.float64], D: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64] | None]:
+        """Each sample's smallest clearance (m) and its pair (an index into :attr:`pair_names`, -1: none).
+
+        From the controller's proximity model (its public ``compute`` and ``pair_name``) at the
+        sample's time: every pair it watches within its influence. Without such a model (or with
+        another arm, whose state the samples do not hold): the dampers' clearance, no pair.
+        """
+        model = getattr(self.controller, "proximity", None)
+        if (
+            model is None
+            or not callable(getattr(model, "pair_name", None))
+            or getattr(model, "other_arm", None) is not None
+        ):
+            return D[:, S.CLEARANCE].copy(), None
+        N = len(t)
+        clear, idx = np.full(N, np.inf), np.full(N, -1, dtype=np.int64)
+        for i in range(N):
+            p = model.compute(Q[i], float(t[i]))
+            if len(p.d):
+                j = int(np.argmin(p.d))
+                clear[i] = float(p.d[j])
+                name = model.pair_name(p, j)
+                k = self._pair_index.get(name)
+                if k is None:
+                    k = self._pair_index[name] = len(self.pair_names)
+                    self.pair_names.append(name)
+                idx[i] = k
+                if clear[i] < self.min_clearance:
+                    self.min_clearance, self.min_clearance_pair = clear[i], name
+                    self.min_clearance_t = float(t[i])
+        return clear, idx
+
+    def clearance_stats(self) -> dict[str, Any]:
+        """The run's smallest recorded clearance, its pair and time (``Result.stats``)."""
+        return {
+            "min_clearance_m": self.min_clearance,
+            "min_clearance_pair": self.min_clearance_pair,
+            "t_min_clearance_s": self.min_clearance_t,
+        }
 
     def _check(self, t: NDArray[np.float64], Q: NDArray[np.float64], QX: NDArray[np.float64]) -> None:
         """Record the block's joints past a limit (``limit_exceeded``) and executed speeds past a cap
@@ -853,4 +981,5 @@ class _Post:
     def result(self, events: list[Event], stats: dict[str, Any], meta: dict[str, Any]) -> Result:
         out = Result.concatenate(self.kept)
         out.events, out.stats, out.meta = events, stats, meta
+        out.pair_names = list(self.pair_names)
         return out

@@ -318,6 +318,16 @@ class CollisionDamper(Limit):
         h = self.xi * np.maximum(d[sel] - self.d_s, 0.0) / (self.d_i - self.d_s) + np.asarray(p.ddt)[sel]
         return -g, np.asarray(h, dtype=np.float64), np.asarray(moving[sel], dtype=bool)
 
+    def closing(self, arm: Arm, q: NDArray[np.float64]) -> bool:
+        """Whether a moving shape of this damper's pairs is within d_i and closing in (``ddt < 0``)."""
+        p = self._proximity(q)
+        d = np.asarray(p.d, dtype=np.float64)
+        if d.shape[0] == 0:
+            return False
+        kind = np.asarray(p.kind)
+        sel = self._take[kind] & (d < self.d_i) & (np.asarray(p.ddt) < 0.0)
+        return bool(sel.any())
+
     def box(
         self, arm: Arm, q: NDArray[np.float64], qdot_prev: NDArray[np.float64], dt: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

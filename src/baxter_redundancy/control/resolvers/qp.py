@@ -210,6 +210,7 @@ class QPResolver(Resolver):
         self._finish = qp_finish.compile((vec, sq, vec, vec, vec, types.float64, STEP_DATA, mat, vec, vec))
         self.last_status = SOLVED
         self.last_outcome = SOLVED_STEP
+        self.threat = False  # set by brake_into: a moving shape closing in within d_i
 
     @property
     def params(self) -> Any:
@@ -429,6 +430,51 @@ class QPResolver(Resolver):
             d[B.CLAMPED] = float(np.count_nonzero((x <= lo) | (x >= hi)))
             d[B.ACCEL] = float(np.any(np.abs(x - saved) >= P.amax * P.dt * (1.0 - 1e-9)))
         out[n + B.FALLBACK] = 1.0
+
+    def brake_into(
+        self, q: NDArray[np.float64], target: NDArray[np.float64], out: NDArray[np.float64]
+    ) -> None:
+        """A braking step that keeps the collision rows: the command nearest to ``target`` (n,) (rad/s).
+
+        Called by the closed loop's braking right after :meth:`step_into` at the same q (so the
+        box of that step, from the previous command, is current): ``min |qdot - target|_W^2`` within
+        the box (speed caps, acceleration bound, joint limits) and the rows (dampers). Where no
+        command keeps every row, the rows get a slack each (weight ``RELAX``), moving-obstacle rows
+        first as in :meth:`_prioritised`. Writes ``out[:n]`` and the previous command; sets
+        :attr:`last_outcome` (SOLVED_STEP when the rows held, RELAXED or STOPPED otherwise). A
+        ``target`` that keeps every row is left as it is (``out`` untouched). :attr:`threat` says
+        whether a moving shape is closing in within the influence distance (the loop then keeps
+        braking, i.e. holding and evading, for up to 2 s more).
+        """
+        n = self._n
+        lo, hi = self._lo, self._hi
+        self.last_outcome = SOLVED_STEP
+        G, h, _ = self._rows(q)
+        self.threat = False
+        for lim in self.rows:
+            closing = getattr(lim, "closing", None)
+            if closing is not None and closing(self.arm, q):
+                self.threat = True
+        t_in = np.asarray(target, dtype=np.float64)
+        if not len(h) or np.all(G @ t_in <= h + ROW_TOL):
+            return  # the braking command keeps every row: it stands as it is
+        tgt = np.minimum(np.maximum(t_in, lo), hi)
+        Wd = np.diag(self.weights)
+        x = self._qp(Wd, -self.weights * tgt, lo, hi, G, h)
+        outcome = SOLVED_STEP
+        if x is None:
+            saved_H, saved_f = self._H, self._f
+            self._H, self._f = Wd, -self.weights * tgt
+            try:
+                x, outcome = self._prioritised(q, G, h)
+            finally:
+                self._H, self._f = saved_H, saved_f
+        if x is None:
+            x, outcome = tgt, STOPPED
+        x = np.minimum(np.maximum(x, lo), hi)
+        out[:n] = x
+        self.fallback.params.prev[:] = x
+        self.last_outcome = outcome
 
     def describe(self) -> dict:
         """A JSON-able description (for run metadata)."""
