@@ -146,3 +146,58 @@ def test_fixed_rows_that_cannot_be_kept_give_a_stop_within_the_limits() -> None:
     assert np.all(np.abs(x - prev) <= ctl.max_acceleration * ctl.dt * (1 + 1e-9))
     assert np.linalg.norm(x) < np.linalg.norm(prev)  # slowing down (it may bend away from the ball)
     assert g @ x > g @ prev  # and closing in slower than before
+
+
+def test_predictive_rows_are_the_distance_one_horizon_ahead_and_count_as_moving() -> None:
+    from baxter_redundancy.control.limits import PredictiveObstacleDamper
+
+    e = 0.5 * (CAP.a[4] + CAP.b[4])
+    ball = Obstacle("ball", Sphere(e - np.array([0.0, 0.0, 0.3]), 0.05), velocity=[0.0, 0.0, 0.3])
+    still = Obstacle("still", Sphere(e + np.array([0.0, 0.0, 0.2]), 0.05))
+    prox = ProximityModel(ARM, Scene([ball, still]))
+    lim = PredictiveObstacleDamper(prox, horizon=0.25, d_s=0.005)
+    lim.observe(0.3)
+    G, h = lim.inequalities(ARM, Q0, np.zeros(7), 0.01)
+    p = prox.compute(Q0, 0.3 + 0.25)
+    sel = (p.kind == 0) & (p.other == 0)  # the moving ball only: the still one is the damper's
+    np.testing.assert_array_equal(G, -p.grad[sel])
+    np.testing.assert_allclose(h, (p.d[sel] - 0.005) / 0.25, rtol=1e-12)
+    assert h.min() < 0.0  # the ball will be inside d_s: a retreat is asked for now
+    _, _, moving = lim.classified_rows(ARM, Q0)
+    assert moving.all() and len(moving) == len(h)
+    assert lim.clearance == np.inf  # the present clearance stays the damper's to report
+    ctl = Controller(ARM, resolver="qp", proximity=prox)
+    assert any(isinstance(x, PredictiveObstacleDamper) for x in ctl.resolver.rows)
+    fixed_only = ProximityModel(ARM, Scene([still]))
+    assert not any(
+        isinstance(x, PredictiveObstacleDamper)
+        for x in Controller(ARM, resolver="qp", proximity=fixed_only).resolver.rows
+    )
+    assert not any(
+        isinstance(x, PredictiveObstacleDamper)
+        for x in Controller(ARM, resolver="qp", proximity=prox, predict=None).resolver.rows
+    )
+
+
+def test_a_ball_crossing_the_forearm_at_0p3_m_s_is_not_entered_by_the_qp_with_clearance() -> None:
+    """A 5 cm ball rising through the forearm's place at 0.3 m/s while the tool moves 2 cm/s along y.
+
+    Measured: 11 mm the closest (with and without the predictive rows in this scene: the damper's rate
+    term already sees it coming; the rows mattered at 0.5 m/s across the upper arm, -33 -> -11 mm).
+    """
+    from baxter_redundancy.control import Clearance
+    from baxter_redundancy.experiments.avoidance import CLEARANCE_BETA
+
+    e = 0.5 * (CAP.a[4] + CAP.b[4])
+    v = np.array([0.0, 0.0, 0.3])
+    ball = Obstacle("ball", Sphere(e - v / 0.3 * 0.45, 0.05), velocity=v)
+    prox = ProximityModel(ARM, Scene([ball]))
+    ctl = Controller(
+        ARM, Clearance(prox, beta=CLEARANCE_BETA), k1=30.0, resolver="qp", proximity=prox, d_s=0.005
+    )
+    res = run(
+        SimulatedBaxter(q0={"left": Q0}), "left", ctl, Line.along(ARM, Q0, "y", speed=0.02, duration=3.0)
+    )
+    d = [prox.compute(q, t).d.min() for t, q in zip(res.t, res.q, strict=True) if len(prox.compute(q, t).d)]
+    assert min(d) > 0.0
+    assert res.stats["min_clearance_m"] == min(d)

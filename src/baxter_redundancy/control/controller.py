@@ -28,10 +28,11 @@ from baxter_redundancy.control.limits import (
     JointPositionLimit,
     Limit,
     ObstacleDamper,
+    PredictiveObstacleDamper,
     SelfCollisionDamper,
     VelocityLimit,
 )
-from baxter_redundancy.control.limits.dampers import damper_parameters
+from baxter_redundancy.control.limits.dampers import PREDICTION_HORIZON, damper_parameters
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.params import DT, ControllerParams
 from baxter_redundancy.control.resolvers import ClosedFormResolver, MaciejewskiKleinResolver, QPResolver
@@ -132,6 +133,10 @@ class Controller:
             or None (default).
         slack_weight, manipulability, qp_solver: the QP's task-slack penalty rho, the weight c_m of
             its ``-J_m^T qdot`` term and its solver (:class:`QPResolver`).
+        predict: the horizon tau (s) of the predictive rows on the scene's moving obstacles
+            (:class:`PredictiveObstacleDamper`: the distance to where each will be at t + tau stays
+            above d_s), added with ``resolver="qp"`` when the proximity model's scene has a moving
+            obstacle; None: off. Default 0.25 s (the acceleration time of a joint, see there).
 
     The controller keeps its previous command (the acceleration bound's reference);
     :meth:`reset` sets it (to rest by default) before a new run.
@@ -166,6 +171,7 @@ class Controller:
         slack_weight: float = 1e5,
         manipulability: float = 0.0,
         qp_solver: Literal["daqp", "proxsuite", "quadprog"] = "daqp",
+        predict: float | None = PREDICTION_HORIZON,
     ) -> None:
         if not isinstance(arm, Arm):
             raise ConfigError(
@@ -230,6 +236,12 @@ class Controller:
                 ObstacleDamper(proximity, *self.dampers),
                 SelfCollisionDamper(proximity, *self.dampers),
             ]
+            scene = getattr(proximity, "scene", None)
+            if predict is not None and resolver == "qp" and bool(getattr(scene, "moving", False)):
+                limits.append(PredictiveObstacleDamper(proximity, predict, *self.dampers))
+        self.predict = (
+            None if predict is None else Real(0.0, 10.0, open_lo=True).check(predict, "predict", ConfigError)
+        )
         self.joint_damper: tuple[float, float, float] | None = None
         if joint_damper is not None:
             try:

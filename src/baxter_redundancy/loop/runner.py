@@ -386,6 +386,9 @@ class _ArmLoop:
         resolver = getattr(controller, "resolver", None)
         outcome_of = resolver if hasattr(resolver, "last_outcome") else None  # the QP says its stage
         brake_into = getattr(resolver, "brake_into", None)  # braking that keeps the collision rows
+        threatened = getattr(resolver, "threatened", None)
+        n_hold = 0
+        hold = np.zeros(n)
         status_steps = [0] * len(STATUS_NAMES)
         status_prev = STATUS_SOLVED
         clock = time.perf_counter
@@ -439,6 +442,8 @@ class _ArmLoop:
             t_clock = clock()
             step_into(q, ref_k, out)
             t_step = clock() - t_clock
+            if n_extra:
+                hold = np.array(out[:n])  # the QP's step holding the final pose
             st_k = outcome_of.last_outcome if outcome_of is not None else (2 if out[i_fallback] else 0)
             if k == steps:
                 q_task_end = np.array(q)
@@ -474,14 +479,20 @@ class _ArmLoop:
                     dv = np.asarray(amax) * dt * i_brake
                     out[:n] = np.sign(v_stop) * np.maximum(np.abs(v_stop) - dv, 0.0)
                 if brake_into is not None:
-                    # the QP's collision rows stay in force: the command nearest to the braking one
-                    # that keeps them (a moving obstacle is evaded within the limits); while that is
-                    # not rest at the planned end, or a moving shape is closing in within the
-                    # influence distance, the braking goes on: the arm holds and evades (<= 2 s more)
-                    brake_into(q, np.array(out[:n]), out)
-                    st_k = outcome_of.last_outcome if outcome_of is not None else st_k
-                    threat = bool(getattr(resolver, "threat", False))
-                    if k == k_end and n_extra < extra_max and (threat or np.any(out[:n] != 0.0)):
+                    # the QP's collision rows stay in force while braking (a moving obstacle is evaded
+                    # within the limits): while a moving shape closes in within the influence distance
+                    # past the planned stop, the arm holds the final pose with the QP's own step
+                    # (dampers and objective); then it brakes to rest (each joint within its bound)
+                    threat = n_hold < extra_max and threatened(q)
+                    if n_extra and threat:
+                        n_hold += 1
+                        out[:n] = hold
+                    elif n_extra:
+                        brake_into(q, np.zeros(n), out, always=True)
+                    else:
+                        brake_into(q, np.array(out[:n]), out)
+                    st_k = outcome_of.last_outcome if outcome_of is not None and not threat else st_k
+                    if k == k_end and n_extra < 2 * extra_max and (threat or np.any(out[:n] != 0.0)):
                         k_end += 1
                         n_extra += 1
                         post.nrec += 1

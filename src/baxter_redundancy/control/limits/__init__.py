@@ -14,6 +14,7 @@ from baxter_redundancy.control.limits.dampers import (
     CollisionDamper,
     JointDamper,
     ObstacleDamper,
+    PredictiveObstacleDamper,
     SelfCollisionDamper,
 )
 from baxter_redundancy.control.limits.joint_position import JointPositionLimit
@@ -27,6 +28,7 @@ __all__ = [
     "JointPositionLimit",
     "Limit",
     "ObstacleDamper",
+    "PredictiveObstacleDamper",
     "SelfCollisionDamper",
     "VelocityLimit",
 ]

@@ -362,3 +362,92 @@ class SelfCollisionDamper(CollisionDamper):
 
     name = "self_collision_damper"
     kinds = (BODY, OWN_LINK, OTHER_ARM)
+
+
+PREDICTION_HORIZON = 0.25  # s: tau of PredictiveObstacleDamper (see there: the acceleration time of a joint)
+
+
+class PredictiveObstacleDamper(CollisionDamper):
+    """Rows on the distance to each *moving* obstacle of the scene one horizon ``tau`` ahead.
+
+    The damper sees a moving obstacle through its present rate ``ddt`` only, so an obstacle beyond
+    d_i, or one whose waypoints turn it towards the arm, is seen late. This limit places each
+    obstacle with a velocity or waypoints where its known motion puts it at ``t + tau`` and asks the
+    arm, continuing with its command for tau, to stay at least d_s from it there:
+
+        d(q + qdot tau, t + tau) ~ d_tau + g_tau . qdot tau >= d_s
+        i.e. the row  -g_tau qdot <= (d_tau - d_s) / tau     for every moving-obstacle pair with d_tau < D
+
+    (``d_tau``, ``g_tau``: the pair's distance and gradient with the arm at q and the obstacle at
+    ``t + tau``, from ``ProximityModel.compute(q, t + tau)``; D the model's influence). Unlike the
+    damper it is not clipped at d_s: where the obstacle will be inside d_s it asks for a retreat
+    now; where that cannot be had within the limits the QP relaxes these rows first (they are
+    moving rows), by the least each needs.
+
+    ``tau = 0.25 s`` by default (:data:`PREDICTION_HORIZON`): the time a joint needs to reach its
+    full speed under the default acceleration bound (``Controller``: speed caps / 0.25 s), i.e. the
+    warning the arm needs to get fully out of the way; it also equals the damper's own time
+    constant ``(d_i - d_s) / xi`` at NEO's defaults, so both rows ask for the same speeds for a
+    steady approach. A longer horizon over-constrains (the arm's motion is extrapolated linearly,
+    and an obstacle crossing far ahead would already push), a shorter one warns too late for the
+    acceleration bound (an obstacle at 0.5 m/s moves 12.5 cm in 0.25 s).
+
+    Args:
+        proximity: a ``ProximityModel`` (its ``scene`` says which obstacles move).
+        horizon: tau (s), > 0. d_s: the stopping distance (m). d_i, xi: as the damper's (only
+            d_i's bound by the model's influence is checked; the rows do not use them).
+    """
+
+    name = "predictive_obstacle_damper"
+    kinds = (OBSTACLE,)
+
+    def __init__(
+        self,
+        proximity: Any,
+        horizon: float = PREDICTION_HORIZON,
+        d_i: float = 0.3,
+        d_s: float = 0.05,
+        xi: float = 1.0,
+    ) -> None:
+        super().__init__(proximity, d_i, d_s, xi)
+        self.horizon = float(
+            Real(0.0, 10.0, open_lo=True).check(horizon, f"{self.name}.horizon", ConfigError)
+        )
+        scene = getattr(proximity, "scene", None)
+        self._moving = np.array([bool(o.moving) for o in scene] if scene is not None else [], dtype=bool)
+        self.clearance = np.inf  # the present distances are the damper's to report
+        self.predicted_clearance = np.inf  # the smallest d_tau at the last evaluation (m)
+
+    def compiled_state(self, q: Any) -> None:
+        return None  # the Python path only: one geometry call at t + tau
+
+    def _ahead(self, arm: Arm, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        qq = np.asarray(q, dtype=np.float64)
+        t = self.t + self.horizon
+        o = self.other
+        p = self.proximity.compute(qq, t) if o is None else self.proximity.compute(qq, t, o[0], o[1])
+        kind, other = np.asarray(p.kind), np.asarray(p.other)
+        if self._moving.shape[0] == 0 or kind.shape[0] == 0:
+            return np.zeros((0, arm.n)), np.zeros(0)
+        obs = kind == OBSTACLE
+        sel = obs & self._moving[np.where(obs, other, 0).clip(0, self._moving.shape[0] - 1)]
+        d = np.asarray(p.d, dtype=np.float64)[sel]
+        self.predicted_clearance = float(d.min()) if d.shape[0] else np.inf
+        return -np.asarray(p.grad, dtype=np.float64)[sel], (d - self.d_s) / self.horizon
+
+    def inequalities(
+        self, arm: Arm, q: NDArray[np.float64], qdot_prev: NDArray[np.float64], dt: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return self._ahead(arm, q)
+
+    def classified_rows(
+        self, arm: Arm, q: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+        G, h = self._ahead(arm, q)
+        return G, h, np.ones(len(h), dtype=bool)  # every row is a moving obstacle's
+
+    def closing(self, arm: Arm, q: NDArray[np.float64]) -> bool:
+        return False  # the present-time damper says it
+
+    def describe(self) -> dict:
+        return {"kind": self.name, "horizon": self.horizon, "d_s": self.d_s}

@@ -210,7 +210,6 @@ class QPResolver(Resolver):
         self._finish = qp_finish.compile((vec, sq, vec, vec, vec, types.float64, STEP_DATA, mat, vec, vec))
         self.last_status = SOLVED
         self.last_outcome = SOLVED_STEP
-        self.threat = False  # set by brake_into: a moving shape closing in within d_i
 
     @property
     def params(self) -> Any:
@@ -431,34 +430,43 @@ class QPResolver(Resolver):
             d[B.ACCEL] = float(np.any(np.abs(x - saved) >= P.amax * P.dt * (1.0 - 1e-9)))
         out[n + B.FALLBACK] = 1.0
 
+    def threatened(self, q: NDArray[np.float64]) -> bool:
+        """Whether a moving shape of the rows' pairs is within d_i and closing in at q (Python path)."""
+        for lim in self.rows:
+            closing = getattr(lim, "closing", None)
+            if closing is not None and closing(self.arm, q):
+                return True
+        return False
+
     def brake_into(
-        self, q: NDArray[np.float64], target: NDArray[np.float64], out: NDArray[np.float64]
+        self,
+        q: NDArray[np.float64],
+        target: NDArray[np.float64],
+        out: NDArray[np.float64],
+        always: bool = False,
     ) -> None:
         """A braking step that keeps the collision rows: the command nearest to ``target`` (n,) (rad/s).
 
         Called by the closed loop's braking right after :meth:`step_into` at the same q (so the
         box of that step, from the previous command, is current): ``min |qdot - target|_W^2`` within
         the box (speed caps, acceleration bound, joint limits) and the rows (dampers). Where no
-        command keeps every row, the rows get a slack each (weight ``RELAX``), moving-obstacle rows
-        first as in :meth:`_prioritised`. Writes ``out[:n]`` and the previous command; sets
+        command keeps every row, the rows get a slack each, moving-obstacle rows first as in
+        :meth:`_prioritised`. Writes ``out[:n]`` and the previous command; sets
         :attr:`last_outcome` (SOLVED_STEP when the rows held, RELAXED or STOPPED otherwise). A
-        ``target`` that keeps every row is left as it is (``out`` untouched). :attr:`threat` says
-        whether a moving shape is closing in within the influence distance (the loop then keeps
-        braking, i.e. holding and evading, for up to 2 s more).
+        ``target`` that keeps every row is left as it is (``out`` untouched) unless ``always``
+        (then it is clipped into the box: e.g. a stop at each joint's bound).
         """
         n = self._n
         lo, hi = self._lo, self._hi
         self.last_outcome = SOLVED_STEP
         G, h, _ = self._rows(q)
-        self.threat = False
-        for lim in self.rows:
-            closing = getattr(lim, "closing", None)
-            if closing is not None and closing(self.arm, q):
-                self.threat = True
         t_in = np.asarray(target, dtype=np.float64)
-        if not len(h) or np.all(G @ t_in <= h + ROW_TOL):
-            return  # the braking command keeps every row: it stands as it is
         tgt = np.minimum(np.maximum(t_in, lo), hi)
+        if not len(h) or np.all(G @ (tgt if always else t_in) <= h + ROW_TOL):
+            if always:  # the braking command keeps every row: it stands (clipped into the box)
+                out[:n] = tgt
+                self.fallback.params.prev[:] = tgt
+            return
         Wd = np.diag(self.weights)
         x = self._qp(Wd, -self.weights * tgt, lo, hi, G, h)
         outcome = SOLVED_STEP
