@@ -110,6 +110,9 @@ def summarise(per_scene: list[dict[str, Any]], step_s: np.ndarray) -> dict[str, 
         "success": ok,
         "success_rate": ok / n,
         "penetrations": sum(r["penetration"] for r in per_scene),
+        # everything the arm can hit (spheres, body, own links, the other arm): issue 20's honest score
+        "success_all": sum(r.get("success_all", False) for r in per_scene),
+        "hits_anything": sum(r.get("hit_anything", False) for r in per_scene),
         "limit_violations": sum(not r["limits_ok"] for r in per_scene),
         "path_error_over_5mm": sum(r["max_path_error_m"] >= A.SUCCESS_PATH_ERROR for r in per_scene),
         "errors": sum(bool(r["error"]) for r in per_scene),
@@ -195,6 +198,9 @@ def main() -> None:
                     "max_path_error_m": sc.max_path_error,
                     "limits_ok": sc.limits_ok,
                     "penetration": sc.penetration,
+                    "min_clearance_all_m": sc.min_clearance_all,
+                    "hit_anything": sc.hit_anything,
+                    "success_all": sc.success_all,
                     "error": run.error,
                 }
             )
@@ -224,6 +230,13 @@ def main() -> None:
             f"| {1e3 * row['min_clearance_m']:.1f} | {1e3 * row['max_path_error_m']:.2f} "
             f"| {row['step_median_us']:.1f} | {row['step_p99_us']:.1f} |"
         )
+    print("\nscored on everything the arm can hit (spheres, Baxter's body, own links, the other arm):")
+    for row in (results["methods"][k] for k in order):
+        if row["available"] and "success_all" in row:
+            print(
+                f"  {row['name']}: {row['success_all']}/{row['scenes']} succeed, "
+                f"{row['hits_anything']} hit something"
+            )
     ran = [k for k in order if results["methods"][k]["available"]]
     if ran:
         solved = np.array([[r["success"] for r in results["methods"][k]["per_scene"]] for k in ran])

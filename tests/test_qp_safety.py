@@ -201,3 +201,20 @@ def test_a_ball_crossing_the_forearm_at_0p3_m_s_is_not_entered_by_the_qp_with_cl
     d = [prox.compute(q, t).d.min() for t, q in zip(res.t, res.q, strict=True) if len(prox.compute(q, t).d)]
     assert min(d) > 0.0
     assert res.stats["min_clearance_m"] == min(d)
+
+
+def test_the_benchmark_scores_everything_the_arm_can_hit() -> None:
+    """The avoidance score counts Baxter's body, the arm's own links and the other arm, not only the spheres."""
+    import dataclasses
+
+    from baxter_redundancy.experiments import avoidance as A
+
+    scene = A.generate_scene(0)
+    Q = np.stack([scene.q0, ARM.pose("neutral")])
+    d_all, d_spheres = A.clearance_all(ARM, Q, scene), A.clearance(ARM, Q, scene)
+    assert np.all(d_all <= d_spheres)
+    empty = dataclasses.replace(scene, centers=np.zeros((0, 3)), radii=np.zeros(0))
+    model = ProximityModel(ARM, other_arm=br.baxter.right_arm(), influence=10.0)
+    q_right = SimulatedBaxter().joint_positions("right")
+    for q, d in zip(Q, A.clearance_all(ARM, Q, empty), strict=True):
+        assert d == model.compute(q, 0.0, q_right).d.min()  # the body and own links, with no sphere

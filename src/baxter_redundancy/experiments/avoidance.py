@@ -190,6 +190,11 @@ class SceneScore(NamedTuple):
         limits_ok: every command within the speed caps, every angle within the joint limits and no
             rejected, saturated or clipped command.
         penetration: min_clearance < 0.
+        min_clearance_all: the smallest signed distance (m) over the run of everything the arm can
+            hit (:func:`clearance_all`: the spheres, Baxter's body, its own links, the other arm at
+            rest in its start posture).
+        hit_anything: min_clearance_all < 0.
+        success_all: ``success`` with every such penetration counted (issue 20's honest score).
     """
 
     success: bool
@@ -197,6 +202,9 @@ class SceneScore(NamedTuple):
     max_path_error: float
     limits_ok: bool
     penetration: bool
+    min_clearance_all: float = float("nan")
+    hit_anything: bool = False
+    success_all: bool = False
 
 
 def _unit(rng: np.random.Generator) -> NDArray[np.float64]:
@@ -323,6 +331,30 @@ def clearance(arm: Arm, q: ArrayLike, scene: AvoidanceScene) -> NDArray[np.float
     return out
 
 
+def clearance_all(arm: Arm, q: ArrayLike, scene: AvoidanceScene) -> NDArray[np.float64]:
+    """The smallest signed distance (m) of everything the arm can hit, at each q (N, 7): (N,).
+
+    The default ``ProximityModel(arm, scene)`` (the spheres, Baxter's body, the arm's own links)
+    with the other arm as a shape at rest in its thesis start posture (as the benchmark's
+    SimulatedBaxter holds it); ``+inf`` where nothing is within 10 m. Public outputs only
+    (``ProximityModel.compute``).
+    """
+    other = baxter.right_arm() if arm.name == "left" else baxter.left_arm()
+    obstacles = [
+        Obstacle(f"sphere{j}", Sphere(c, float(R)))
+        for j, (c, R) in enumerate(zip(scene.centers, scene.radii, strict=True))
+    ]
+    model = ProximityModel(arm, Scene(obstacles), other_arm=other, influence=10.0)
+    q_other = SimulatedBaxter().joint_positions(other.name)
+    Q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    out = np.full(len(Q), np.inf)
+    for i, qi in enumerate(Q):
+        d = model.compute(qi, 0.0, q_other).d
+        if len(d):
+            out[i] = float(d.min())
+    return out
+
+
 def run_scene(
     arm: Arm,
     scene: AvoidanceScene,
@@ -386,7 +418,9 @@ def score(arm: Arm, scene: AvoidanceScene, run: SceneRun) -> SceneScore:
     )
     pen = dmin < 0.0
     ok = (not pen) and ep < SUCCESS_PATH_ERROR and limits_ok and not run.error
-    return SceneScore(bool(ok), dmin, ep, bool(limits_ok), bool(pen))
+    d_all = float(clearance_all(arm, run.q, scene).min()) if finite else -np.inf
+    hit = d_all < 0.0
+    return SceneScore(bool(ok), dmin, ep, bool(limits_ok), bool(pen), d_all, bool(hit), bool(ok and not hit))
 
 
 # ---- methods -----------------------------------------------------------------------------------
