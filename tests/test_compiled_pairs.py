@@ -158,6 +158,8 @@ def test_compiled_commands_equal_the_python_path(resolver: str, clearance: bool)
 
     def make(prox):
         kw = {} if resolver == "closed_form" else {"resolver": resolver, "proximity": prox, "d_s": 0.02}
+        if resolver == "qp":  # the predictive rows have one (Python) path and need the model's scene,
+            kw["predict"] = None  # which the duck does not show
         obj = Clearance(prox, beta=50.0) if clearance else None
         return Controller(LEFT, obj, k1=20.0 if clearance else 0.0, kp=5.0, ko=5.0, **kw)
 
