@@ -264,7 +264,8 @@ def test_cli_search_certify(tmp_path) -> None:
     args = ["search", "--step", "40", "--offsets", "0", "--top", "3", "--no-figures", "--certify"]
     r = runner.invoke(app, [*args, "--certify-tol", "1e-5", "--out", str(out)])
     assert r.exit_code == 0, r.output
-    assert "certified max w in [" in r.output and "refined max inside the interval" in r.output
+    text = " ".join(r.output.split())  # the console wraps lines at its width
+    assert "certified max w in [" in text and "refined max inside the interval" in text
     d = json.loads((out / "search.json").read_text())
     cm = d["certified_max"]
     assert cm["lower"] <= d["refined_max"]["w"] <= cm["upper"] <= cm["lower"] * (1 + 1e-5)

@@ -262,6 +262,104 @@ def bound_boxes(C, N, off, kind, freq, plan, T3, T4, S, LO, HI, e0, gamma):  # p
     return out
 
 
+@njit(cache=True)
+def _grid_max(G, gshape, X, lo, hi, ilo, ihi):  # pragma: no cover - compiled
+    """Largest stored grid value over the vertices of the grid cells that meet the box [lo, hi] (d,).
+
+    ``X`` (d, nmax): the grid coordinates per axis (increasing, the first ``gshape[a]`` entries used).
+    The vertex range of axis a is the smallest ``[i, j]`` with ``X[a, i] <= lo[a]`` and
+    ``X[a, j] >= hi[a]`` (exact float comparisons: the cells between consecutive stored coordinates
+    cover the box). ``ilo``, ``ihi`` (d,) are work arrays.
+    """
+    d = gshape.size
+    for a in range(d):
+        n = gshape[a]
+        if n == 1:
+            ilo[a] = 0
+            ihi[a] = 0
+            continue
+        x0 = X[a, 0]
+        dx = (X[a, n - 1] - x0) / (n - 1)
+        i = int(np.floor((lo[a] - x0) / dx))
+        i = min(max(i, 0), n - 1)
+        while i > 0 and X[a, i] > lo[a]:
+            i -= 1
+        while i + 1 < n and X[a, i + 1] <= lo[a]:
+            i += 1
+        j = int(np.ceil((hi[a] - x0) / dx))
+        j = min(max(j, i), n - 1)
+        while j + 1 < n and X[a, j] < hi[a]:
+            j += 1
+        while j > i and X[a, j - 1] >= hi[a]:
+            j -= 1
+        ilo[a] = i
+        ihi[a] = j
+    # strides (C order) and an odometer over the first d - 1 axes; the last axis is a contiguous run
+    best = -np.inf
+    idx = ilo.copy()
+    last = d - 1
+    while True:
+        base = 0
+        for a in range(last):
+            base = base * gshape[a] + idx[a]
+        base = base * gshape[last]
+        for t in range(ilo[last], ihi[last] + 1):
+            v = G[base + t]
+            if v > best:
+                best = v
+        a = last - 1
+        while a >= 0:
+            idx[a] += 1
+            if idx[a] <= ihi[a]:
+                break
+            idx[a] = ilo[a]
+            a -= 1
+        if a < 0:
+            break
+    return best
+
+
+@njit(cache=True, parallel=True)
+def bound_boxes_grid(C, N, off, kind, freq, plan, T3, T4, S, LO, HI, e0, gamma, G, gshape, X, gadd, M2, L):
+    """:func:`bound_boxes` with a second bound from a precomputed grid of values; (B, 3).
+
+    Grid bound of a box: the largest grid value over the vertices of the cells meeting it plus
+    ``gadd`` (the curvature term sum_a M2_a dx_a^2 / 8 and the margins, see :mod:`..certify`). If it
+    is below ``L`` (the incumbent) the box is dropped without the Taylor bound (out[0] = -inf, the
+    split axis the one with the largest M2_a h_a^2); otherwise the bound is the smaller of the two.
+    """
+    B = LO.shape[0]
+    out = np.empty((B, 3))
+    nslot = plan[3].max() + 1
+    R = C.size // N[0]
+    d = N.size
+    nchunk = min(B, 64)
+    for ch in prange(nchunk):
+        wa = np.empty((nslot, R))
+        wb = np.empty((nslot, R))
+        ilo = np.empty(d, np.int64)
+        ihi = np.empty(d, np.int64)
+        for b in range(ch * B // nchunk, (ch + 1) * B // nchunk):
+            gb = _grid_max(G, gshape, X, LO[b], HI[b], ilo, ihi) + gadd
+            if gb < L:
+                ax = 0
+                sc = -1.0
+                for a in range(d):
+                    hh = HI[b, a] - LO[b, a]
+                    t = M2[a] * hh * hh
+                    if t > sc:
+                        sc = t
+                        ax = a
+                out[b, 0] = -np.inf
+                out[b, 1] = gb
+                out[b, 2] = ax
+            else:
+                _bound_one(C, N, off, kind, freq, plan, T3, T4, S, LO[b], HI[b], e0, gamma, out[b], wa, wb)
+                if gb < out[b, 1]:
+                    out[b, 1] = gb
+    return out
+
+
 @njit(cache=True, parallel=True)
 def values(C, N, off, kind, freq, start, src, rr, dst, Q):  # pragma: no cover - compiled
     """Polynomial values at the points Q (M, d), in parallel (``start, src, rr, dst``: an order-0 plan)."""

@@ -798,6 +798,90 @@ def _local_best(
     return best_x, best_v
 
 
+GRID_POINTS = 1 << 23  # values of P stored for the grid bound (about 67 MB)
+
+
+@dataclass(frozen=True, eq=False)
+class _ValueGrid:
+    """sign * P on a tensor grid over a box, for the grid bound of :func:`_K.bound_boxes_grid`.
+
+    Attributes:
+        G: the values, flat in C order over ``shape`` (float64).
+        shape: points per axis (d,).
+        X: the coordinates per axis (d, max(shape)) (rad); the first and last of each axis are the
+            box's ends exactly.
+        add: what the kernel adds to the largest vertex value (w^2 units): the curvature term
+            ``sum_a M2_a dx_a^2 / 8``, ``eps`` and the values' rounding error.
+        M2: ``sum |coef| m_a^2`` >= |d^2 P / dq_a^2| everywhere (d,).
+        seconds: time to build it.
+    """
+
+    G: NDArray[np.float64]
+    shape: NDArray[np.int64]
+    X: NDArray[np.float64]
+    add: float
+    M2: NDArray[np.float64]
+    seconds: float
+
+
+def _value_grid(
+    poly: ManipulabilityPolynomial, lo: NDArray, hi: NDArray, sign: float, points: int = GRID_POINTS
+) -> _ValueGrid:
+    """sign * P on a grid over [lo, hi] (storage order) with about ``points`` points.
+
+    **The grid bound.** On a grid cell (widths dx_a), the multilinear interpolant I of P's vertex
+    values is at most their largest value, and ``P - I = sum_a I_1 .. I_{a-1} (P - I_a P)``
+    (I_a: linear interpolation along axis a, a convex combination), with ``|P - I_a P| <=
+    M2_a dx_a^2 / 8`` on the cell (the 1-D linear interpolation error), M2_a >= |d^2 P / dq_a^2|. So
+    on a box, P <= the largest value at the vertices of the cells that meet it + sum_a M2_a dx_a^2 / 8.
+    Points per axis are proportional to ``range_a sqrt(M2_a)`` (which balances the curvature terms).
+    The values come from a tensor contraction of the coefficients with the basis at the grid
+    coordinates: each errs by at most ``2 u sum_a (N_a + 3 + m_a max|x_a|) sum |coef|`` (the bound of
+    the module docstring with the grid's coordinates), added with ``eps`` to the bound.
+    """
+    t0 = time.perf_counter()
+    d = lo.size
+    Cr = poly.coef.reshape(poly.shape)
+    fr = _split(list(poly.freq), list(poly.shape))
+    kd = _split(list(poly.kind), list(poly.shape))
+    M2 = np.array([float((np.abs(Cr) * _axis_weight(fr, a, 2)).sum()) for a in range(d)]) * (1.0 + 1e-10)
+    rng = hi - lo
+    act = rng > 0
+    w = np.where(act, rng * np.sqrt(np.maximum(M2, 1e-300)), 1.0)
+    na = int(act.sum())
+    sc = (points / float(np.prod(w[act]))) ** (1.0 / max(na, 1)) if na else 0.0
+    shape = np.where(act, np.clip(np.rint(sc * w), 2, 4096), 1).astype(np.int64)
+    X = np.zeros((d, int(shape.max())))
+    vals = Cr * sign
+    gam = 0.0
+    add = 0.0
+    for a in range(d):
+        n = int(shape[a])
+        x = np.linspace(lo[a], hi[a], n) if n > 1 else np.array([lo[a]])
+        x[0] = lo[a]
+        x[-1] = hi[a]
+        X[a, :n] = x
+        m = np.array(fr[a])
+        k = np.array(kd[a])
+        Bm = np.where(k == 0, 1.0, np.where(k == 1, np.cos(np.outer(x, m)), np.sin(np.outer(x, m))))
+        vals = np.moveaxis(np.tensordot(Bm, vals, axes=([1], [a])), 0, a)
+        gam += poly.shape[a] + 3 + float(m.max()) * float(np.abs(x).max())
+        if n > 1:
+            dx = float(np.diff(x).max()) * (1.0 + 1e-12)
+            add += M2[a] * dx * dx / 8.0
+    gam *= 2.0 * U
+    add = (add + poly.eps + gam * poly.S0) * (1.0 + 1e-12) + 1e-15 * poly.S0
+    G = np.ascontiguousarray(vals).ravel()
+    return _ValueGrid(G, shape, X, add, M2, time.perf_counter() - t0)
+
+
+def _axis_weight(fr: list[list[float]], a: int, p: int) -> NDArray[np.float64]:
+    """|m_a|^p broadcast over the coefficient tensor."""
+    shape = [1] * len(fr)
+    shape[a] = len(fr[a])
+    return (np.abs(np.array(fr[a], dtype=np.float64)) ** p).reshape(shape)
+
+
 @dataclass
 class _BBResult:
     lower: float  # of max sign*P (w^2 units, margins applied)
@@ -832,7 +916,13 @@ def _branch_and_bound(
     margin = poly.gamma * poly.S0 + poly.eps  # the computed centre value errs by gamma S0; P vs w^2 by eps
     L = v0 - margin
     best_x = x0
-    out = _K.bound_boxes(*args, lo[None], hi[None], e0, poly.gamma)
+    grid = _value_grid(poly, lo, hi, sign)
+    gargs = (grid.G, grid.shape, grid.X, grid.add, grid.M2)
+
+    def bound(LO: NDArray, HI: NDArray, L: float) -> NDArray:
+        return _K.bound_boxes_grid(*args, LO, HI, e0, poly.gamma, *gargs, L)
+
+    out = bound(lo[None], hi[None], -math.inf)
     if out[0, 0] - margin > L:
         L, best_x = float(out[0, 0] - margin), 0.5 * (lo + hi)
     heap: list[tuple[float, int]] = [(-float(out[0, 1]), 0)]
@@ -870,7 +960,7 @@ def _branch_and_bound(
             LO[2 * r + 1, ax] = mid
             HI[2 * r + 1] = bh
             deps += [dep + 1, dep + 1]
-        out = _K.bound_boxes(*args, LO, HI, e0, poly.gamma)
+        out = bound(LO, HI, L)
         boxes += len(batch)
         evaluations += len(LO)
         i = int(np.argmax(out[:, 0]))
