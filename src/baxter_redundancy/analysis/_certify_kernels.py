@@ -148,10 +148,13 @@ def _bound_one(C, N, off, kind, freq, plan, T3, T4, S, lo, hi, e0, gamma, out, w
         f + Q + min(sum T3_ijk h_i h_j h_k / 6,  sum |D3_ijk| h_i h_j h_k / 6 + sum T4_ijkl h^4 / 24),
 
     (Taylor with the third- or the fourth-order remainder; T3, T4 global bounds of the third and
-    fourth derivatives), where Q >= max_{|delta_i| <= h_i} g.delta + delta^T H delta / 2 is the smaller
-    of two bounds of the quadratic: (a) per axis exactly (1-D) plus |H_ij| h_i h_j off the diagonal;
+    fourth derivatives), where Q >= max_{|delta_i| <= h_i} g.delta + delta^T H delta / 2 is the smallest
+    of three bounds of the quadratic: (a) per axis exactly (1-D) plus |H_ij| h_i h_j off the diagonal;
     (b) with s = max(0, lambda_max(H)) + eps, g^T (sI - H)^-1 g / 2 + s |h|^2 / 2 (the unconstrained
-    maximum of the shifted, negative definite quadratic). Rounding: the centre derivatives err by at
+    maximum of the shifted, negative definite quadratic); (c) the shifted quadratic phi's tangent
+    plane at an approximate maximiser x over the box (coordinate ascent), maximised over the box:
+    phi(x) + sum_i (|phi'_i(x)| h_i - phi'_i(x) x_i), plus s |h|^2 / 2 (exact for the box when x is
+    phi's maximiser over it). Rounding: the centre derivatives err by at
     most ``gamma`` times S[r] (the sums of |coefficient| times the derivative factors), added with
     the box's h, plus ``e0``; the final sum is enlarged relatively (see :mod:`..certify`).
 
@@ -208,7 +211,39 @@ def _bound_one(C, N, off, kind, freq, plan, T3, T4, S, lo, hi, e0, gamma, out, w
     for i in range(d):
         hh += h[i] * h[i]
     qb += 0.5 * s * hh
-    quad = min(qa, qb)
+    # (c) the concave part phi = g.delta + delta^T (H - sI) delta / 2 maximised over the box by
+    # coordinate ascent from the clipped unconstrained maximiser, then bounded by its tangent plane
+    # at that point (phi concave: phi(delta) <= phi(x) + grad phi(x).(delta - x) for every delta)
+    x = np.empty(d)
+    for i in range(d):
+        t = 0.0
+        for k in range(d):
+            pk = 0.0
+            for j in range(d):
+                pk += V[j, k] * g[j]
+            t += V[i, k] * pk / (s - lam[k])
+        x[i] = min(max(t, -h[i]), h[i])
+    for _sweep in range(6):
+        for i in range(d):
+            gr = g[i] - s * x[i]
+            for j in range(d):
+                gr += H[i, j] * x[j]
+            x[i] = min(max(x[i] + gr / (s - H[i, i]), -h[i]), h[i])
+    phi = 0.0
+    lin = 0.0
+    scale = s * hh
+    for i in range(d):
+        gr = g[i] - s * x[i]
+        xh = 0.0
+        for j in range(d):
+            gr += H[i, j] * x[j]
+            xh += H[i, j] * x[j]
+            scale += abs(H[i, j]) * h[i] * h[j]
+        phi += g[i] * x[i] + 0.5 * (xh - s * x[i]) * x[i]
+        lin += abs(gr) * h[i] - gr * x[i]
+        scale += abs(g[i]) * h[i]
+    qc = phi + lin + 0.5 * s * hh + 1e-12 * scale  # the last term: the rounding of these sums
+    quad = min(qa, qb, qc)
     cub3 = 0.0  # global third-derivative remainder
     cub = 0.0  # local third derivatives
     e3 = 0.0

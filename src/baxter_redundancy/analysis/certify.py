@@ -798,7 +798,8 @@ def _local_best(
     return best_x, best_v
 
 
-GRID_POINTS = 1 << 23  # values of P stored for the grid bound (about 67 MB)
+GRID_POINTS = 1 << 25  # values of P stored for the grid bound (268 MB)
+GRID_FLOOR = 1e-4  # ... at most as many as a curvature term of this share of sum |coef| needs
 
 
 @dataclass(frozen=True, eq=False)
@@ -850,7 +851,9 @@ def _value_grid(
     w = np.where(act, rng * np.sqrt(np.maximum(M2, 1e-300)), 1.0)
     na = int(act.sum())
     sc = (points / float(np.prod(w[act]))) ** (1.0 / max(na, 1)) if na else 0.0
-    shape = np.where(act, np.clip(np.rint(sc * w), 2, 4096), 1).astype(np.int64)
+    # no finer than a curvature term of GRID_FLOOR sum|coef| (a small box: the Taylor bound is better there)
+    need = np.ceil(rng * np.sqrt(M2 * na * 8.0 / (GRID_FLOOR * poly.S0))) + 1
+    shape = np.where(act, np.clip(np.minimum(np.rint(sc * w), need), 2, 4096), 1).astype(np.int64)
     X = np.zeros((d, int(shape.max())))
     vals = Cr * sign
     gam = 0.0
@@ -904,6 +907,7 @@ def _branch_and_bound(
     max_boxes: int,
     abs_tol: float = 0.0,
     L0: float = -math.inf,
+    grid_points: int = GRID_POINTS,
 ) -> _BBResult:
     """Maximise sign * P over [lo, hi] (storage order) to ``sqrt(U) <= (1 + rel_tol) sqrt(L)``.
 
@@ -916,7 +920,7 @@ def _branch_and_bound(
     margin = poly.gamma * poly.S0 + poly.eps  # the computed centre value errs by gamma S0; P vs w^2 by eps
     L = v0 - margin
     best_x = x0
-    grid = _value_grid(poly, lo, hi, sign)
+    grid = _value_grid(poly, lo, hi, sign, grid_points)
     gargs = (grid.G, grid.shape, grid.X, grid.add, grid.M2)
 
     def bound(LO: NDArray, HI: NDArray, L: float) -> NDArray:
@@ -1003,10 +1007,11 @@ def _piece(
     abs_tol: float,
     L0: float,
     threads: int | None,
+    grid_points: int = GRID_POINTS,
 ) -> _BBResult:
     """One Dask task: the branch and bound of one piece (on ``threads`` numba threads; None: all)."""
     with _threads(threads):
-        return _branch_and_bound(poly, lo, hi, 1.0, rel_tol, max_boxes, abs_tol, L0)
+        return _branch_and_bound(poly, lo, hi, 1.0, rel_tol, max_boxes, abs_tol, L0, grid_points)
 
 
 def _dask_branch_and_bound(
@@ -1033,7 +1038,19 @@ def _dask_branch_and_bound(
         # local worker processes share this machine's cores: one numba thread each
         threads = 1 if scheduler is None else None
         futures = [
-            client.submit(_piece, pf, bl, bh, rel_tol, max_boxes, abs_tol, L0, threads, pure=False)
+            client.submit(
+                _piece,
+                pf,
+                bl,
+                bh,
+                rel_tol,
+                max_boxes,
+                abs_tol,
+                L0,
+                threads,
+                max(1 << 20, GRID_POINTS // pieces),
+                pure=False,
+            )
             for bl, bh in boxes
         ]
         results = client.gather(futures)
