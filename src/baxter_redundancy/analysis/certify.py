@@ -42,10 +42,24 @@ Taylor's theorem gives on the box
                     + min(sum T_ijk h_i h_j h_k / 6,  sum |D3_ijk| h_i h_j h_k / 6 + sum T_ijkl h_i h_j h_k h_l / 24),
 
 with ``T_ijk = sum_k |c_k| |k_i k_j k_l|`` and ``T_ijkl`` (complex Fourier coefficients c_k) global
-bounds of the third and fourth derivatives. The quadratic's maximum is bounded by the smaller of (a)
-each axis exactly in 1-D plus ``|H_ij| h_i h_j`` off the diagonal, and (b) ``g^T (sI - H)^-1 g / 2 +
-s |h|^2 / 2`` with ``s > lambda_max(H)``, ``s >= 0`` (tight near a maximum, where H is negative
-definite). Branch and bound keeps a best-first queue of boxes by this bound, splits the boxes on top
+bounds of the third and fourth derivatives. The quadratic's maximum is bounded by the smallest of (a)
+each axis exactly in 1-D plus ``|H_ij| h_i h_j`` off the diagonal, (b) ``g^T (sI - H)^-1 g / 2 +
+s |h|^2 / 2`` with ``s > lambda_max(H)``, ``s >= 0``, and (c) with the concave ``phi(delta) = g.delta +
+delta^T (H - sI) delta / 2`` and any x in the box, ``phi(x) + sum_i (|phi'_i(x)| h_i - phi'_i(x) x_i) +
+s |h|^2 / 2`` (phi lies below its tangent plane at x; x from coordinate ascent on phi over the box,
+so (c) is the quadratic's exact maximum over the box near a maximum of P, where H is negative
+definite and s ~ 0; (a) is only first-order tight there, (b) ignores the box).
+
+**The grid bound** (:func:`_value_grid`) takes over on wide boxes, where the Taylor remainders are
+large: P is evaluated once on a tensor grid over the (reduced) box, 2^25 points, and on any box
+``P <= max over the vertices of the grid cells meeting the box + sum_a M2_a dx_a^2 / 8`` with
+``M2_a = sum |C| m_a^2 >= |d^2 P / dq_a^2|`` (multilinear interpolation of the vertex values, whose
+error is a sum of convex combinations of 1-D linear-interpolation errors). A box gets the smaller
+of the two bounds; one the grid bound already prunes is not Taylor-evaluated. On Sawyer, the Taylor
+bound alone splits every one of the 131,072 boxes of depth 17 (half-widths about 0.3 rad, where it
+overestimates by about 0.1 a maximum of w^2 of 0.06).
+
+Branch and bound keeps a best-first queue of boxes by this bound, splits the boxes on top
 (512 at a time, bounded in parallel by numba on all cores) in two along the axis with the largest
 share of the bound, and drops a box whose bound is below the best value found (a proved lower bound
 of the maximum). It stops when ``sqrt(upper) <= (1 + rel_tol) sqrt(lower)``, upper the largest
@@ -56,9 +70,10 @@ joint (``2 pi / gcd`` of its frequencies) is cut to one period, and exact symmet
 coefficients (maps q -> q + pi, -q, pi - q per joint, checked on the coefficients, any residue added
 to the upper bound) halve the box in a joint whose range they map onto itself. Each copy of the
 maximum costs the search about as much as the first, so this divides the boxes by the number of
-copies removed. At 1e-6: Baxter 17,611 splits (43,179 without the reduction), Panda 19,027 (44,693),
-iiwa14 47,089 (155,295), xArm7 88,288 (353,155), Sawyer 363,602 (no exact symmetry); CPU seconds per
-arm in ``benchmarks/certify.json`` (``benchmarks/bench_certify.py``).
+copies removed. At 1e-6 with the Taylor bound alone: Baxter 17,611 splits (43,179 without the reduction), Panda 19,027
+(44,693), iiwa14 47,089 (155,295), xArm7 88,288 (353,155), Sawyer 363,602 (no exact symmetry); with
+the grid bound and (c): Baxter 1,138, Panda 1,116, iiwa14 5,303, xArm7 9,950, Sawyer 23,570; CPU
+seconds per arm in ``benchmarks/certify.json`` (``benchmarks/bench_certify.py``).
 
 **Floating point.** Every bound is enlarged so that it holds for the computed numbers:
 
@@ -73,6 +88,10 @@ arm in ``benchmarks/certify.json`` (``benchmarks/bench_certify.py``).
   ``gamma sum |C| * (1, m_i, m_i m_j)`` with ``gamma = 2 u sum_j (N_j + 3 + m_j q_max)``
   (``u = 2^-53``; each of the d stages sums N_j products of basis values whose own error is
   ``(m q_max + 2) u``); this error times the box's h is added to each bound.
+* the grid bound: each grid value errs by at most ``2 u sum_a (N_a + 3 + m_a max|x_a|) sum |C|``
+  (the same argument at the grid's coordinates), added with eps, and the curvature term is
+  computed from the largest float cell width enlarged by 1e-12; bound (c) adds 1e-12 of the sum of
+  the absolute values of its terms.
 * the bound's own sum: a relative enlargement of 1e-12 (about 100 operations on numbers of one
   sign each rounding by u), and half-widths rounded up so that the box ``c +- h`` contains
   ``[lo, hi]``; children split at a float midpoint share it, so the boxes cover the box exactly.
@@ -1099,10 +1118,13 @@ def _rounding(poly: ManipulabilityPolynomial) -> dict[str, Any]:
 
 
 BOUND_TEXT = (
+    "the smaller of a grid bound (the largest value of P on a 2^25-point tensor grid at the vertices of the "
+    "cells meeting the box + sum M2_a dx_a^2 / 8, M2_a = sum |c| m_a^2) and "
     "Taylor at the box centre (value, gradient, Hessian, third derivatives exact from the Fourier "
     "coefficients) with the smaller of the third-order remainder sum T_ijk h_i h_j h_k / 6 and "
     "sum |D3_ijk| h_i h_j h_k / 6 + the fourth-order remainder sum T_ijkl h^4 / 24 (T = sum |c_k| |k_i k_j ...|); "
-    "the quadratic bounded per axis + |H_ij| h_i h_j, or by g^T (sI - H)^-1 g / 2 + s|h|^2/2, whichever is smaller"
+    "the quadratic bounded per axis + |H_ij| h_i h_j, by g^T (sI - H)^-1 g / 2 + s|h|^2/2, or by the tangent plane "
+    "of the concave g.d + d^T (H - sI) d / 2 at its maximiser over the box + s|h|^2/2, whichever is smallest"
 )
 
 
