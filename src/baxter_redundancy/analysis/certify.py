@@ -785,18 +785,42 @@ def _kernel_args(poly: ManipulabilityPolynomial, sign: float) -> tuple[Any, ...]
 
 
 def _local_best(
-    poly: ManipulabilityPolynomial, lo: NDArray, hi: NDArray, sign: float, n_starts: int = 12
+    poly: ManipulabilityPolynomial,
+    lo: NDArray,
+    hi: NDArray,
+    sign: float,
+    n_starts: int = 12,
+    grid: _ValueGrid | None = None,
 ) -> tuple[NDArray[np.float64], float]:
-    """A good point of sign * P on [lo, hi] (storage order): coarse grid, then L-BFGS-B."""
+    """A good point of sign * P on [lo, hi] (storage order): coarse grid, then L-BFGS-B.
+
+    With ``grid`` (a value grid of sign * P over the box), the starts are its best points, at most
+    ``n_starts // 2`` of them, each at least a tenth of the box's width from the others.
+    """
     from scipy.optimize import minimize
 
     d = lo.size
-    per = max(2, round(6000 ** (1.0 / d)))
-    axes = [np.linspace(lo[i], hi[i], per) if hi[i] > lo[i] else np.array([lo[i]]) for i in range(d)]
-    G = np.ascontiguousarray(np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, d))
     args = (sign * poly.coef, poly.shape, poly.off, poly.kind, poly.freq)
-    vals = _K.values(*args, *_plan(d, 0), G)
-    order = np.argsort(-vals)[: max(1, n_starts)]
+    if grid is None:
+        per = max(2, round(6000 ** (1.0 / d)))
+        axes = [np.linspace(lo[i], hi[i], per) if hi[i] > lo[i] else np.array([lo[i]]) for i in range(d)]
+        G = np.ascontiguousarray(np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, d))
+        vals = _K.values(*args, *_plan(d, 0), G)
+        order = np.argsort(-vals)[: max(1, n_starts)]
+    else:
+        top = np.argpartition(-grid.G, min(4096, grid.G.size - 1))[:4096]
+        top = top[np.argsort(-grid.G[top])]
+        idx = np.unravel_index(top, tuple(int(n) for n in grid.shape))
+        G = np.stack([grid.X[a, idx[a]] for a in range(d)], axis=1)
+        vals = grid.G[top]
+        sep = 0.1 * (hi - lo)
+        chosen: list[int] = []
+        for i in range(len(top)):
+            if all(np.any(np.abs(G[i] - G[j]) > sep) for j in chosen):
+                chosen.append(i)
+                if len(chosen) >= max(1, n_starts // 2):
+                    break
+        order = np.array(chosen)
     p1 = _plan(d, 1)
     wa, wb = _K.workspace(poly.shape, 1)
     bounds = list(zip(lo, hi, strict=True))
@@ -805,7 +829,8 @@ def _local_best(
         v = _K.taylor(*args, np.clip(x, lo, hi), *p1, wa, wb)
         return -float(v[0]), -v[1 : 1 + d]
 
-    best_x, best_v = G[order[0]].copy(), float(vals[order[0]])
+    best_x = np.ascontiguousarray(G[order[0]], dtype=np.float64)
+    best_v = float(_K.taylor(*args, best_x, *p1, wa, wb)[0])  # the kernel's value: its error bound applies
     for i in order:
         r = minimize(
             f, G[i], jac=True, method="L-BFGS-B", bounds=bounds, options={"ftol": 1e-15, "gtol": 1e-13}
@@ -874,10 +899,12 @@ def _value_grid(
     need = np.ceil(rng * np.sqrt(M2 * na * 8.0 / (GRID_FLOOR * poly.S0))) + 1
     shape = np.where(act, np.clip(np.minimum(np.rint(sc * w), need), 2, 4096), 1).astype(np.int64)
     X = np.zeros((d, int(shape.max())))
-    vals = Cr * sign
+    # contract the last axis by one matrix product, its grid axis becoming the first: after d steps
+    # the axes are back in order, with no transposed copies
+    vals = (Cr * sign).reshape(-1, int(poly.shape[-1]))
     gam = 0.0
     add = 0.0
-    for a in range(d):
+    for a in range(d - 1, -1, -1):
         n = int(shape[a])
         x = np.linspace(lo[a], hi[a], n) if n > 1 else np.array([lo[a]])
         x[0] = lo[a]
@@ -886,7 +913,9 @@ def _value_grid(
         m = np.array(fr[a])
         k = np.array(kd[a])
         Bm = np.where(k == 0, 1.0, np.where(k == 1, np.cos(np.outer(x, m)), np.sin(np.outer(x, m))))
-        vals = np.moveaxis(np.tensordot(Bm, vals, axes=([1], [a])), 0, a)
+        vals = Bm @ vals.T  # (n_a, rest)
+        if a > 0:
+            vals = vals.reshape(-1, int(poly.shape[a - 1]))
         gam += poly.shape[a] + 3 + float(m.max()) * float(np.abs(x).max())
         if n > 1:
             dx = float(np.diff(x).max()) * (1.0 + 1e-12)
@@ -935,11 +964,11 @@ def _branch_and_bound(
     """
     args = _kernel_args(poly, sign)
     e0 = poly.gamma * poly.S0 + poly.eps
-    x0, v0 = _local_best(poly, lo, hi, sign)
+    grid = _value_grid(poly, lo, hi, sign, grid_points)
+    x0, v0 = _local_best(poly, lo, hi, sign, grid=grid)
     margin = poly.gamma * poly.S0 + poly.eps  # the computed centre value errs by gamma S0; P vs w^2 by eps
     L = v0 - margin
     best_x = x0
-    grid = _value_grid(poly, lo, hi, sign, grid_points)
     gargs = (grid.G, grid.shape, grid.X, grid.add, grid.M2)
 
     def bound(LO: NDArray, HI: NDArray, L: float) -> NDArray:
