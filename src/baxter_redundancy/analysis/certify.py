@@ -72,7 +72,7 @@ to the upper bound) halve the box in a joint whose range they map onto itself. E
 maximum costs the search about as much as the first, so this divides the boxes by the number of
 copies removed. At 1e-6 with the Taylor bound alone: Baxter 17,611 splits (43,179 without the reduction), Panda 19,027
 (44,693), iiwa14 47,089 (155,295), xArm7 88,288 (353,155), Sawyer 363,602 (no exact symmetry); with
-the grid bound and (c): Baxter 1,138, Panda 1,116, iiwa14 5,303, xArm7 9,950, Sawyer 23,570; CPU
+the grid bound and (c): Baxter 1,138, Panda 1,116, iiwa14 4,779, xArm7 9,950, Sawyer 23,570; CPU
 seconds per arm in ``benchmarks/certify.json`` (``benchmarks/bench_certify.py``).
 
 **Floating point.** Every bound is enlarged so that it holds for the computed numbers:
