@@ -343,7 +343,7 @@ def test_urdf_arm_certified_max(name: str) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["xarm7", "sawyer"])
 def test_urdf_arm_certified_max_slow(name: str) -> None:
-    """xArm7 and Sawyer: about 10^5 boxes even at a loose tolerance (no exact symmetry to halve their box)."""
+    """xArm7 and Sawyer: 4,573 and 16,838 boxes even at 1e-2 (no exact symmetry halves their box)."""
     _urdf_arm_check(name, 1e-2)
 
 
