@@ -264,7 +264,8 @@ def test_cli_search_certify(tmp_path) -> None:
     args = ["search", "--step", "40", "--offsets", "0", "--top", "3", "--no-figures", "--certify"]
     r = runner.invoke(app, [*args, "--certify-tol", "1e-5", "--out", str(out)])
     assert r.exit_code == 0, r.output
-    assert "certified max w in [" in r.output and "refined max inside the interval" in r.output
+    text = " ".join(r.output.split())  # the console wraps lines at its width
+    assert "certified max w in [" in text and "refined max inside the interval" in text
     d = json.loads((out / "search.json").read_text())
     cm = d["certified_max"]
     assert cm["lower"] <= d["refined_max"]["w"] <= cm["upper"] <= cm["lower"] * (1 + 1e-5)
@@ -342,7 +343,7 @@ def test_urdf_arm_certified_max(name: str) -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["xarm7", "sawyer"])
 def test_urdf_arm_certified_max_slow(name: str) -> None:
-    """xArm7 and Sawyer: about 10^5 boxes even at a loose tolerance (no exact symmetry to halve their box)."""
+    """xArm7 and Sawyer: 4,573 and 16,838 boxes even at 1e-2 (no exact symmetry halves their box)."""
     _urdf_arm_check(name, 1e-2)
 
 

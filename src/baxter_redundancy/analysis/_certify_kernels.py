@@ -148,10 +148,13 @@ def _bound_one(C, N, off, kind, freq, plan, T3, T4, S, lo, hi, e0, gamma, out, w
         f + Q + min(sum T3_ijk h_i h_j h_k / 6,  sum |D3_ijk| h_i h_j h_k / 6 + sum T4_ijkl h^4 / 24),
 
     (Taylor with the third- or the fourth-order remainder; T3, T4 global bounds of the third and
-    fourth derivatives), where Q >= max_{|delta_i| <= h_i} g.delta + delta^T H delta / 2 is the smaller
-    of two bounds of the quadratic: (a) per axis exactly (1-D) plus |H_ij| h_i h_j off the diagonal;
+    fourth derivatives), where Q >= max_{|delta_i| <= h_i} g.delta + delta^T H delta / 2 is the smallest
+    of three bounds of the quadratic: (a) per axis exactly (1-D) plus |H_ij| h_i h_j off the diagonal;
     (b) with s = max(0, lambda_max(H)) + eps, g^T (sI - H)^-1 g / 2 + s |h|^2 / 2 (the unconstrained
-    maximum of the shifted, negative definite quadratic). Rounding: the centre derivatives err by at
+    maximum of the shifted, negative definite quadratic); (c) the shifted quadratic phi's tangent
+    plane at an approximate maximiser x over the box (coordinate ascent), maximised over the box:
+    phi(x) + sum_i (|phi'_i(x)| h_i - phi'_i(x) x_i), plus s |h|^2 / 2 (exact for the box when x is
+    phi's maximiser over it). Rounding: the centre derivatives err by at
     most ``gamma`` times S[r] (the sums of |coefficient| times the derivative factors), added with
     the box's h, plus ``e0``; the final sum is enlarged relatively (see :mod:`..certify`).
 
@@ -208,7 +211,39 @@ def _bound_one(C, N, off, kind, freq, plan, T3, T4, S, lo, hi, e0, gamma, out, w
     for i in range(d):
         hh += h[i] * h[i]
     qb += 0.5 * s * hh
-    quad = min(qa, qb)
+    # (c) the concave part phi = g.delta + delta^T (H - sI) delta / 2 maximised over the box by
+    # coordinate ascent from the clipped unconstrained maximiser, then bounded by its tangent plane
+    # at that point (phi concave: phi(delta) <= phi(x) + grad phi(x).(delta - x) for every delta)
+    x = np.empty(d)
+    for i in range(d):
+        t = 0.0
+        for k in range(d):
+            pk = 0.0
+            for j in range(d):
+                pk += V[j, k] * g[j]
+            t += V[i, k] * pk / (s - lam[k])
+        x[i] = min(max(t, -h[i]), h[i])
+    for _sweep in range(6):
+        for i in range(d):
+            gr = g[i] - s * x[i]
+            for j in range(d):
+                gr += H[i, j] * x[j]
+            x[i] = min(max(x[i] + gr / (s - H[i, i]), -h[i]), h[i])
+    phi = 0.0
+    lin = 0.0
+    scale = s * hh
+    for i in range(d):
+        gr = g[i] - s * x[i]
+        xh = 0.0
+        for j in range(d):
+            gr += H[i, j] * x[j]
+            xh += H[i, j] * x[j]
+            scale += abs(H[i, j]) * h[i] * h[j]
+        phi += g[i] * x[i] + 0.5 * (xh - s * x[i]) * x[i]
+        lin += abs(gr) * h[i] - gr * x[i]
+        scale += abs(g[i]) * h[i]
+    qc = phi + lin + 0.5 * s * hh + 1e-12 * scale  # the last term: the rounding of these sums
+    quad = min(qa, qb, qc)
     cub3 = 0.0  # global third-derivative remainder
     cub = 0.0  # local third derivatives
     e3 = 0.0
@@ -259,6 +294,104 @@ def bound_boxes(C, N, off, kind, freq, plan, T3, T4, S, LO, HI, e0, gamma):  # p
         wb = np.empty((nslot, R))
         for b in range(ch * B // nchunk, (ch + 1) * B // nchunk):
             _bound_one(C, N, off, kind, freq, plan, T3, T4, S, LO[b], HI[b], e0, gamma, out[b], wa, wb)
+    return out
+
+
+@njit(cache=True)
+def _grid_max(G, gshape, X, lo, hi, ilo, ihi):  # pragma: no cover - compiled
+    """Largest stored grid value over the vertices of the grid cells that meet the box [lo, hi] (d,).
+
+    ``X`` (d, nmax): the grid coordinates per axis (increasing, the first ``gshape[a]`` entries used).
+    The vertex range of axis a is the smallest ``[i, j]`` with ``X[a, i] <= lo[a]`` and
+    ``X[a, j] >= hi[a]`` (exact float comparisons: the cells between consecutive stored coordinates
+    cover the box). ``ilo``, ``ihi`` (d,) are work arrays.
+    """
+    d = gshape.size
+    for a in range(d):
+        n = gshape[a]
+        if n == 1:
+            ilo[a] = 0
+            ihi[a] = 0
+            continue
+        x0 = X[a, 0]
+        dx = (X[a, n - 1] - x0) / (n - 1)
+        i = int(np.floor((lo[a] - x0) / dx))
+        i = min(max(i, 0), n - 1)
+        while i > 0 and X[a, i] > lo[a]:
+            i -= 1
+        while i + 1 < n and X[a, i + 1] <= lo[a]:
+            i += 1
+        j = int(np.ceil((hi[a] - x0) / dx))
+        j = min(max(j, i), n - 1)
+        while j + 1 < n and X[a, j] < hi[a]:
+            j += 1
+        while j > i and X[a, j - 1] >= hi[a]:
+            j -= 1
+        ilo[a] = i
+        ihi[a] = j
+    # strides (C order) and an odometer over the first d - 1 axes; the last axis is a contiguous run
+    best = -np.inf
+    idx = ilo.copy()
+    last = d - 1
+    while True:
+        base = 0
+        for a in range(last):
+            base = base * gshape[a] + idx[a]
+        base = base * gshape[last]
+        for t in range(ilo[last], ihi[last] + 1):
+            v = G[base + t]
+            if v > best:
+                best = v
+        a = last - 1
+        while a >= 0:
+            idx[a] += 1
+            if idx[a] <= ihi[a]:
+                break
+            idx[a] = ilo[a]
+            a -= 1
+        if a < 0:
+            break
+    return best
+
+
+@njit(cache=True, parallel=True)
+def bound_boxes_grid(C, N, off, kind, freq, plan, T3, T4, S, LO, HI, e0, gamma, G, gshape, X, gadd, M2, L):
+    """:func:`bound_boxes` with a second bound from a precomputed grid of values; (B, 3).
+
+    Grid bound of a box: the largest grid value over the vertices of the cells meeting it plus
+    ``gadd`` (the curvature term sum_a M2_a dx_a^2 / 8 and the margins, see :mod:`..certify`). If it
+    is below ``L`` (the incumbent) the box is dropped without the Taylor bound (out[0] = -inf, the
+    split axis the one with the largest M2_a h_a^2); otherwise the bound is the smaller of the two.
+    """
+    B = LO.shape[0]
+    out = np.empty((B, 3))
+    nslot = plan[3].max() + 1
+    R = C.size // N[0]
+    d = N.size
+    nchunk = min(B, 64)
+    for ch in prange(nchunk):
+        wa = np.empty((nslot, R))
+        wb = np.empty((nslot, R))
+        ilo = np.empty(d, np.int64)
+        ihi = np.empty(d, np.int64)
+        for b in range(ch * B // nchunk, (ch + 1) * B // nchunk):
+            gb = _grid_max(G, gshape, X, LO[b], HI[b], ilo, ihi) + gadd
+            if gb < L:
+                ax = 0
+                sc = -1.0
+                for a in range(d):
+                    hh = HI[b, a] - LO[b, a]
+                    t = M2[a] * hh * hh
+                    if t > sc:
+                        sc = t
+                        ax = a
+                out[b, 0] = -np.inf
+                out[b, 1] = gb
+                out[b, 2] = ax
+            else:
+                _bound_one(C, N, off, kind, freq, plan, T3, T4, S, LO[b], HI[b], e0, gamma, out[b], wa, wb)
+                if gb < out[b, 1]:
+                    out[b, 1] = gb
     return out
 
 

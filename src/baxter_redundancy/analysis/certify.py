@@ -42,10 +42,24 @@ Taylor's theorem gives on the box
                     + min(sum T_ijk h_i h_j h_k / 6,  sum |D3_ijk| h_i h_j h_k / 6 + sum T_ijkl h_i h_j h_k h_l / 24),
 
 with ``T_ijk = sum_k |c_k| |k_i k_j k_l|`` and ``T_ijkl`` (complex Fourier coefficients c_k) global
-bounds of the third and fourth derivatives. The quadratic's maximum is bounded by the smaller of (a)
-each axis exactly in 1-D plus ``|H_ij| h_i h_j`` off the diagonal, and (b) ``g^T (sI - H)^-1 g / 2 +
-s |h|^2 / 2`` with ``s > lambda_max(H)``, ``s >= 0`` (tight near a maximum, where H is negative
-definite). Branch and bound keeps a best-first queue of boxes by this bound, splits the boxes on top
+bounds of the third and fourth derivatives. The quadratic's maximum is bounded by the smallest of (a)
+each axis exactly in 1-D plus ``|H_ij| h_i h_j`` off the diagonal, (b) ``g^T (sI - H)^-1 g / 2 +
+s |h|^2 / 2`` with ``s > lambda_max(H)``, ``s >= 0``, and (c) with the concave ``phi(delta) = g.delta +
+delta^T (H - sI) delta / 2`` and any x in the box, ``phi(x) + sum_i (|phi'_i(x)| h_i - phi'_i(x) x_i) +
+s |h|^2 / 2`` (phi lies below its tangent plane at x; x from coordinate ascent on phi over the box,
+so (c) is the quadratic's exact maximum over the box near a maximum of P, where H is negative
+definite and s ~ 0; (a) is only first-order tight there, (b) ignores the box).
+
+**The grid bound** (:func:`_value_grid`) takes over on wide boxes, where the Taylor remainders are
+large: P is evaluated once on a tensor grid over the (reduced) box, 2^25 points, and on any box
+``P <= max over the vertices of the grid cells meeting the box + sum_a M2_a dx_a^2 / 8`` with
+``M2_a = sum |C| m_a^2 >= |d^2 P / dq_a^2|`` (multilinear interpolation of the vertex values, whose
+error is a sum of convex combinations of 1-D linear-interpolation errors). A box gets the smaller
+of the two bounds; one the grid bound already prunes is not Taylor-evaluated. On Sawyer, the Taylor
+bound alone splits every one of the 131,072 boxes of depth 17 (half-widths about 0.3 rad, where it
+overestimates by about 0.1 a maximum of w^2 of 0.06).
+
+Branch and bound keeps a best-first queue of boxes by this bound, splits the boxes on top
 (512 at a time, bounded in parallel by numba on all cores) in two along the axis with the largest
 share of the bound, and drops a box whose bound is below the best value found (a proved lower bound
 of the maximum). It stops when ``sqrt(upper) <= (1 + rel_tol) sqrt(lower)``, upper the largest
@@ -56,9 +70,10 @@ joint (``2 pi / gcd`` of its frequencies) is cut to one period, and exact symmet
 coefficients (maps q -> q + pi, -q, pi - q per joint, checked on the coefficients, any residue added
 to the upper bound) halve the box in a joint whose range they map onto itself. Each copy of the
 maximum costs the search about as much as the first, so this divides the boxes by the number of
-copies removed. At 1e-6: Baxter 17,611 splits (43,179 without the reduction), Panda 19,027 (44,693),
-iiwa14 47,089 (155,295), xArm7 88,288 (353,155), Sawyer 363,602 (no exact symmetry); CPU seconds per
-arm in ``benchmarks/certify.json`` (``benchmarks/bench_certify.py``).
+copies removed. At 1e-6 with the Taylor bound alone: Baxter 17,611 splits (43,179 without the reduction), Panda 19,027
+(44,693), iiwa14 47,089 (155,295), xArm7 88,288 (353,155), Sawyer 363,602 (no exact symmetry); with
+the grid bound and (c): Baxter 1,138, Panda 1,116, iiwa14 4,779, xArm7 9,950, Sawyer 23,570; CPU
+seconds per arm in ``benchmarks/certify.json`` (``benchmarks/bench_certify.py``).
 
 **Floating point.** Every bound is enlarged so that it holds for the computed numbers:
 
@@ -73,6 +88,10 @@ arm in ``benchmarks/certify.json`` (``benchmarks/bench_certify.py``).
   ``gamma sum |C| * (1, m_i, m_i m_j)`` with ``gamma = 2 u sum_j (N_j + 3 + m_j q_max)``
   (``u = 2^-53``; each of the d stages sums N_j products of basis values whose own error is
   ``(m q_max + 2) u``); this error times the box's h is added to each bound.
+* the grid bound: each grid value errs by at most ``2 u sum_a (N_a + 3 + m_a max|x_a|) sum |C|``
+  (the same argument at the grid's coordinates), added with eps, and the curvature term is
+  computed from the largest float cell width enlarged by 1e-12; bound (c) adds 1e-12 of the sum of
+  the absolute values of its terms.
 * the bound's own sum: a relative enlargement of 1e-12 (about 100 operations on numbers of one
   sign each rounding by u), and half-widths rounded up so that the box ``c +- h`` contains
   ``[lo, hi]``; children split at a float midpoint share it, so the boxes cover the box exactly.
@@ -766,18 +785,42 @@ def _kernel_args(poly: ManipulabilityPolynomial, sign: float) -> tuple[Any, ...]
 
 
 def _local_best(
-    poly: ManipulabilityPolynomial, lo: NDArray, hi: NDArray, sign: float, n_starts: int = 12
+    poly: ManipulabilityPolynomial,
+    lo: NDArray,
+    hi: NDArray,
+    sign: float,
+    n_starts: int = 12,
+    grid: _ValueGrid | None = None,
 ) -> tuple[NDArray[np.float64], float]:
-    """A good point of sign * P on [lo, hi] (storage order): coarse grid, then L-BFGS-B."""
+    """A good point of sign * P on [lo, hi] (storage order): coarse grid, then L-BFGS-B.
+
+    With ``grid`` (a value grid of sign * P over the box), the starts are its best points, at most
+    ``n_starts // 2`` of them, each at least a tenth of the box's width from the others.
+    """
     from scipy.optimize import minimize
 
     d = lo.size
-    per = max(2, round(6000 ** (1.0 / d)))
-    axes = [np.linspace(lo[i], hi[i], per) if hi[i] > lo[i] else np.array([lo[i]]) for i in range(d)]
-    G = np.ascontiguousarray(np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, d))
     args = (sign * poly.coef, poly.shape, poly.off, poly.kind, poly.freq)
-    vals = _K.values(*args, *_plan(d, 0), G)
-    order = np.argsort(-vals)[: max(1, n_starts)]
+    if grid is None:
+        per = max(2, round(6000 ** (1.0 / d)))
+        axes = [np.linspace(lo[i], hi[i], per) if hi[i] > lo[i] else np.array([lo[i]]) for i in range(d)]
+        G = np.ascontiguousarray(np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, d))
+        vals = _K.values(*args, *_plan(d, 0), G)
+        order = np.argsort(-vals)[: max(1, n_starts)]
+    else:
+        top = np.argpartition(-grid.G, min(4096, grid.G.size - 1))[:4096]
+        top = top[np.argsort(-grid.G[top])]
+        idx = np.unravel_index(top, tuple(int(n) for n in grid.shape))
+        G = np.stack([grid.X[a, idx[a]] for a in range(d)], axis=1)
+        vals = grid.G[top]
+        sep = 0.1 * (hi - lo)
+        chosen: list[int] = []
+        for i in range(len(top)):
+            if all(np.any(np.abs(G[i] - G[j]) > sep) for j in chosen):
+                chosen.append(i)
+                if len(chosen) >= max(1, n_starts // 2):
+                    break
+        order = np.array(chosen)
     p1 = _plan(d, 1)
     wa, wb = _K.workspace(poly.shape, 1)
     bounds = list(zip(lo, hi, strict=True))
@@ -786,7 +829,8 @@ def _local_best(
         v = _K.taylor(*args, np.clip(x, lo, hi), *p1, wa, wb)
         return -float(v[0]), -v[1 : 1 + d]
 
-    best_x, best_v = G[order[0]].copy(), float(vals[order[0]])
+    best_x = np.ascontiguousarray(G[order[0]], dtype=np.float64)
+    best_v = float(_K.taylor(*args, best_x, *p1, wa, wb)[0])  # the kernel's value: its error bound applies
     for i in order:
         r = minimize(
             f, G[i], jac=True, method="L-BFGS-B", bounds=bounds, options={"ftol": 1e-15, "gtol": 1e-13}
@@ -796,6 +840,97 @@ def _local_best(
         if v > best_v:
             best_x, best_v = x, v
     return best_x, best_v
+
+
+GRID_POINTS = 1 << 25  # values of P stored for the grid bound (268 MB)
+GRID_FLOOR = 1e-4  # ... at most as many as a curvature term of this share of sum |coef| needs
+
+
+@dataclass(frozen=True, eq=False)
+class _ValueGrid:
+    """sign * P on a tensor grid over a box, for the grid bound of :func:`_K.bound_boxes_grid`.
+
+    Attributes:
+        G: the values, flat in C order over ``shape`` (float64).
+        shape: points per axis (d,).
+        X: the coordinates per axis (d, max(shape)) (rad); the first and last of each axis are the
+            box's ends exactly.
+        add: what the kernel adds to the largest vertex value (w^2 units): the curvature term
+            ``sum_a M2_a dx_a^2 / 8``, ``eps`` and the values' rounding error.
+        M2: ``sum |coef| m_a^2`` >= |d^2 P / dq_a^2| everywhere (d,).
+        seconds: time to build it.
+    """
+
+    G: NDArray[np.float64]
+    shape: NDArray[np.int64]
+    X: NDArray[np.float64]
+    add: float
+    M2: NDArray[np.float64]
+    seconds: float
+
+
+def _value_grid(
+    poly: ManipulabilityPolynomial, lo: NDArray, hi: NDArray, sign: float, points: int = GRID_POINTS
+) -> _ValueGrid:
+    """sign * P on a grid over [lo, hi] (storage order) with about ``points`` points.
+
+    **The grid bound.** On a grid cell (widths dx_a), the multilinear interpolant I of P's vertex
+    values is at most their largest value, and ``P - I = sum_a I_1 .. I_{a-1} (P - I_a P)``
+    (I_a: linear interpolation along axis a, a convex combination), with ``|P - I_a P| <=
+    M2_a dx_a^2 / 8`` on the cell (the 1-D linear interpolation error), M2_a >= |d^2 P / dq_a^2|. So
+    on a box, P <= the largest value at the vertices of the cells that meet it + sum_a M2_a dx_a^2 / 8.
+    Points per axis are proportional to ``range_a sqrt(M2_a)`` (which balances the curvature terms).
+    The values come from a tensor contraction of the coefficients with the basis at the grid
+    coordinates: each errs by at most ``2 u sum_a (N_a + 3 + m_a max|x_a|) sum |coef|`` (the bound of
+    the module docstring with the grid's coordinates), added with ``eps`` to the bound.
+    """
+    t0 = time.perf_counter()
+    d = lo.size
+    Cr = poly.coef.reshape(poly.shape)
+    fr = _split(list(poly.freq), list(poly.shape))
+    kd = _split(list(poly.kind), list(poly.shape))
+    M2 = np.array([float((np.abs(Cr) * _axis_weight(fr, a, 2)).sum()) for a in range(d)]) * (1.0 + 1e-10)
+    rng = hi - lo
+    act = rng > 0
+    w = np.where(act, rng * np.sqrt(np.maximum(M2, 1e-300)), 1.0)
+    na = int(act.sum())
+    sc = (points / float(np.prod(w[act]))) ** (1.0 / max(na, 1)) if na else 0.0
+    # no finer than a curvature term of GRID_FLOOR sum|coef| (a small box: the Taylor bound is better there)
+    need = np.ceil(rng * np.sqrt(M2 * na * 8.0 / (GRID_FLOOR * poly.S0))) + 1
+    shape = np.where(act, np.clip(np.minimum(np.rint(sc * w), need), 2, 4096), 1).astype(np.int64)
+    X = np.zeros((d, int(shape.max())))
+    # contract the last axis by one matrix product, its grid axis becoming the first: after d steps
+    # the axes are back in order, with no transposed copies
+    vals = (Cr * sign).reshape(-1, int(poly.shape[-1]))
+    gam = 0.0
+    add = 0.0
+    for a in range(d - 1, -1, -1):
+        n = int(shape[a])
+        x = np.linspace(lo[a], hi[a], n) if n > 1 else np.array([lo[a]])
+        x[0] = lo[a]
+        x[-1] = hi[a]
+        X[a, :n] = x
+        m = np.array(fr[a])
+        k = np.array(kd[a])
+        Bm = np.where(k == 0, 1.0, np.where(k == 1, np.cos(np.outer(x, m)), np.sin(np.outer(x, m))))
+        vals = Bm @ vals.T  # (n_a, rest)
+        if a > 0:
+            vals = vals.reshape(-1, int(poly.shape[a - 1]))
+        gam += poly.shape[a] + 3 + float(m.max()) * float(np.abs(x).max())
+        if n > 1:
+            dx = float(np.diff(x).max()) * (1.0 + 1e-12)
+            add += M2[a] * dx * dx / 8.0
+    gam *= 2.0 * U
+    add = (add + poly.eps + gam * poly.S0) * (1.0 + 1e-12) + 1e-15 * poly.S0
+    G = np.ascontiguousarray(vals).ravel()
+    return _ValueGrid(G, shape, X, add, M2, time.perf_counter() - t0)
+
+
+def _axis_weight(fr: list[list[float]], a: int, p: int) -> NDArray[np.float64]:
+    """|m_a|^p broadcast over the coefficient tensor."""
+    shape = [1] * len(fr)
+    shape[a] = len(fr[a])
+    return (np.abs(np.array(fr[a], dtype=np.float64)) ** p).reshape(shape)
 
 
 @dataclass
@@ -820,6 +955,7 @@ def _branch_and_bound(
     max_boxes: int,
     abs_tol: float = 0.0,
     L0: float = -math.inf,
+    grid_points: int = GRID_POINTS,
 ) -> _BBResult:
     """Maximise sign * P over [lo, hi] (storage order) to ``sqrt(U) <= (1 + rel_tol) sqrt(L)``.
 
@@ -828,11 +964,17 @@ def _branch_and_bound(
     """
     args = _kernel_args(poly, sign)
     e0 = poly.gamma * poly.S0 + poly.eps
-    x0, v0 = _local_best(poly, lo, hi, sign)
+    grid = _value_grid(poly, lo, hi, sign, grid_points)
+    x0, v0 = _local_best(poly, lo, hi, sign, grid=grid)
     margin = poly.gamma * poly.S0 + poly.eps  # the computed centre value errs by gamma S0; P vs w^2 by eps
     L = v0 - margin
     best_x = x0
-    out = _K.bound_boxes(*args, lo[None], hi[None], e0, poly.gamma)
+    gargs = (grid.G, grid.shape, grid.X, grid.add, grid.M2)
+
+    def bound(LO: NDArray, HI: NDArray, L: float) -> NDArray:
+        return _K.bound_boxes_grid(*args, LO, HI, e0, poly.gamma, *gargs, L)
+
+    out = bound(lo[None], hi[None], -math.inf)
     if out[0, 0] - margin > L:
         L, best_x = float(out[0, 0] - margin), 0.5 * (lo + hi)
     heap: list[tuple[float, int]] = [(-float(out[0, 1]), 0)]
@@ -870,7 +1012,7 @@ def _branch_and_bound(
             LO[2 * r + 1, ax] = mid
             HI[2 * r + 1] = bh
             deps += [dep + 1, dep + 1]
-        out = _K.bound_boxes(*args, LO, HI, e0, poly.gamma)
+        out = bound(LO, HI, L)
         boxes += len(batch)
         evaluations += len(LO)
         i = int(np.argmax(out[:, 0]))
@@ -913,10 +1055,11 @@ def _piece(
     abs_tol: float,
     L0: float,
     threads: int | None,
+    grid_points: int = GRID_POINTS,
 ) -> _BBResult:
     """One Dask task: the branch and bound of one piece (on ``threads`` numba threads; None: all)."""
     with _threads(threads):
-        return _branch_and_bound(poly, lo, hi, 1.0, rel_tol, max_boxes, abs_tol, L0)
+        return _branch_and_bound(poly, lo, hi, 1.0, rel_tol, max_boxes, abs_tol, L0, grid_points)
 
 
 def _dask_branch_and_bound(
@@ -943,7 +1086,19 @@ def _dask_branch_and_bound(
         # local worker processes share this machine's cores: one numba thread each
         threads = 1 if scheduler is None else None
         futures = [
-            client.submit(_piece, pf, bl, bh, rel_tol, max_boxes, abs_tol, L0, threads, pure=False)
+            client.submit(
+                _piece,
+                pf,
+                bl,
+                bh,
+                rel_tol,
+                max_boxes,
+                abs_tol,
+                L0,
+                threads,
+                max(1 << 20, GRID_POINTS // pieces),
+                pure=False,
+            )
             for bl, bh in boxes
         ]
         results = client.gather(futures)
@@ -992,10 +1147,13 @@ def _rounding(poly: ManipulabilityPolynomial) -> dict[str, Any]:
 
 
 BOUND_TEXT = (
+    "the smaller of a grid bound (the largest value of P on a 2^25-point tensor grid at the vertices of the "
+    "cells meeting the box + sum M2_a dx_a^2 / 8, M2_a = sum |c| m_a^2) and "
     "Taylor at the box centre (value, gradient, Hessian, third derivatives exact from the Fourier "
     "coefficients) with the smaller of the third-order remainder sum T_ijk h_i h_j h_k / 6 and "
     "sum |D3_ijk| h_i h_j h_k / 6 + the fourth-order remainder sum T_ijkl h^4 / 24 (T = sum |c_k| |k_i k_j ...|); "
-    "the quadratic bounded per axis + |H_ij| h_i h_j, or by g^T (sI - H)^-1 g / 2 + s|h|^2/2, whichever is smaller"
+    "the quadratic bounded per axis + |H_ij| h_i h_j, by g^T (sI - H)^-1 g / 2 + s|h|^2/2, or by the tangent plane "
+    "of the concave g.d + d^T (H - sI) d / 2 at its maximiser over the box + s|h|^2/2, whichever is smallest"
 )
 
 
