@@ -27,6 +27,7 @@ MODULES = [
     "baxter_redundancy.geometry.proximity",
     "baxter_redundancy.sim.velocity_mode",
     "baxter_redundancy.mujoco.baxter",
+    "baxter_redundancy.mujoco.torque",
 ]
 
 

@@ -65,7 +65,12 @@ def test_servo_caps_speed_and_subsets_keep_their_commands() -> None:
         with pytest.raises(emulation.CommandError):
             c.command(emulation.VELOCITY_MODE, *bad, q)
     with pytest.raises(emulation.CommandError):
-        c.command(emulation.TORQUE_MODE, ["left_s0"], [0.1], q)
+        c.command(5, ["left_s0"], [0.1], q)  # no such mode
+    c.command(emulation.TORQUE_MODE, ["left_s0"], [0.1], q)  # from another mode: the others get 0 N m
+    c.command(emulation.TORQUE_MODE, ["left_w2"], [-0.5], q)  # in torque mode: the others keep theirs
+    np.testing.assert_array_equal(c.torque, [0.1, 0, 0, 0, 0, 0, -0.5])
+    c.hold(q)
+    assert c.mode == emulation.POSITION_MODE and np.all(c.torque == 0.0)
 
 
 def test_gripper_calibrates_moves_at_its_velocity_and_echoes_commands() -> None:

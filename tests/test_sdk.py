@@ -409,6 +409,59 @@ def test_velocity_subset_torque_refusal_and_per_limb_timeouts(sim: Sim, sdk: Pat
     assert r["vl"] == pytest.approx(0.02, rel=STEADY[sim.backend]) and r["vr"] < REST[sim.backend]
 
 
+SPRING = {"s0": 10.0, "s1": 15.0, "e0": 5.0, "e1": 5.0, "w0": 3.0, "w1": 2.0, "w2": 1.5}  # Rethink's defaults
+DAMPING = {"s0": 2.0, "s1": 2.0, "e0": 1.0, "e1": 1.0, "w0": 0.3, "w1": 0.1, "w2": 0.05}  # ours (settles)
+
+
+def test_set_joint_torques_spring_law(sim: Sim, sdk: Path) -> None:
+    """A joint spring law (Rethink's joint_torque_springs.py's, with its default stiffness) through
+    ``Limb.set_joint_torques`` at 200 Hz: on MuJoCo the arm settles at the springs' rest (gravity
+    compensated, so no static sag); on the kinematic backend torque mode is refused and the arm holds."""
+    r = run_client(
+        sim,
+        sdk,
+        f"""
+        spring, damping = {SPRING!r}, {DAMPING!r}
+        baxter_interface.RobotEnable().enable()
+        limb = baxter_interface.Limb("left")
+        limb.exit_control_mode()
+        rospy.sleep(0.5)
+        names = limb.joint_names()
+        q0 = limb.joint_angles()
+        rest = dict(q0); rest["left_s0"] += 0.15; rest["left_e1"] += 0.15
+        rate = rospy.Rate(200)
+        vmax = 0.0
+        t_end = time.time() + 6.0
+        while time.time() < t_end:
+            q, v = limb.joint_angles(), limb.joint_velocities()
+            vmax = max(vmax, max(abs(x) for x in v.values()))
+            limb.set_joint_torques(
+                {{n: spring[n[-2:]] * (rest[n] - q[n]) - damping[n[-2:]] * v[n] for n in names}}
+            )
+            rate.sleep()
+        q1 = limb.joint_angles()
+        rospy.sleep(1.0)  # the commands stop: after the timeout the arm holds in position mode
+        q2 = limb.joint_angles()
+        limb.exit_control_mode()
+        result(q0=q0, rest=rest, q1=q1, q2=q2, vmax=vmax)
+        """,
+    )
+    names = list(br.baxter.arm("left").joint_names)
+    err = max(abs(r["q1"][n] - r["rest"][n]) for n in names)
+    moved = max(abs(r["q1"][n] - r["q0"][n]) for n in names)
+    warnings.warn(
+        f"{sim.backend}: spring law: {err:.4f} rad from the rest, {moved:.4f} rad moved, peak {r['vmax']:.3f} rad/s",
+        stacklevel=1,
+    )
+    if sim.backend == "mujoco":
+        assert err < 0.03, err  # at the springs' rest (0.15 rad away from the start)
+        vmax = br.baxter.arm("left").velocity_limits
+        assert r["vmax"] < float(vmax.min())  # a spring law well within Baxter's speeds
+    else:
+        assert moved < 1e-9  # refused: held
+    assert max(abs(r["q2"][n] - r["q1"][n]) for n in names) < 5e-3  # then held
+
+
 # ---- gripper, head, navigator, digital I/O ----------------------------------------------------------------
 def test_gripper_head_navigator_and_digital_io(sim: Sim, sdk: Path) -> None:
     r = run_client(

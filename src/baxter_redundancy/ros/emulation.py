@@ -129,6 +129,7 @@ class ArmCommand:
     speed_ratio: float = DEFAULT_SPEED_RATIO
     target: NDArray[np.float64] | None = None  # position mode: the target angles (rad); None: hold here
     velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros(7))
+    torque: NDArray[np.float64] = field(default_factory=lambda: np.zeros(7))  # torque mode (N m)
 
     def set_speed_ratio(self, ratio: float) -> float:
         """``set_speed_ratio`` (clipped into [0, 1], as the SDK documents); returns the ratio in force.
@@ -159,7 +160,10 @@ class ArmCommand:
     def command(
         self, mode: int, names: Sequence[str], values: Sequence[float], q: NDArray[np.float64]
     ) -> None:
-        """Apply a ``JointCommand`` (mode 1, 2 or 4) at the current angles ``q`` (rad, (7,)).
+        """Apply a ``JointCommand`` (mode 1, 2, 3 or 4) at the current angles ``q`` (rad, (7,)).
+
+        Torque mode (3): the joints not named get zero torque (gravity compensation alone) when the
+        arm comes from another mode; the torque limits are the backend's check.
 
         Raises:
             CommandError: the robot ignores it (the mode and commands stay as they were).
@@ -176,6 +180,10 @@ class ArmCommand:
             base = self.velocity if self.mode == VELOCITY_MODE else np.zeros(len(self.joints))
             self.velocity = self._merge(names, values, base)
             self.mode = VELOCITY_MODE
+        elif mode == TORQUE_MODE:
+            base = self.torque if self.mode == TORQUE_MODE else np.zeros(len(self.joints))
+            self.torque = self._merge(names, values, base)
+            self.mode = TORQUE_MODE
         else:
             raise CommandError(f"mode {mode} is not a mode this arm takes")
 
@@ -183,6 +191,7 @@ class ArmCommand:
         """Position mode at ``q`` (what the robot does after a command timeout, disable or e-stop)."""
         self.mode, self.target = POSITION_MODE, np.array(q, dtype=np.float64)
         self.velocity = np.zeros(len(self.joints))
+        self.torque = np.zeros(len(self.joints))
 
     def servo_velocity(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Position mode: the joint velocity (rad/s, (7,)) toward the target from ``q``.

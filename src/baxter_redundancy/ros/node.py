@@ -7,7 +7,9 @@ robot does, for the project's own clients and for Rethink's SDK (``baxter_interf
 * ``/robot/limb/<side>/joint_command`` (``baxter_core_msgs/JointCommand``): mode 2 (velocity) goes to
   the backend, which applies Baxter's rules (limit look-ahead, speed caps); modes 1 and 4 (position,
   raw position) drive a joint position servo within ``set_speed_ratio`` times Baxter's speed limits;
-  mode 3 (torque) is refused once per arm (the arm holds). A command may name a subset of the joints
+  mode 3 (torque) is simulated on the MuJoCo backend (:class:`~baxter_redundancy.mujoco.torque.TorqueDrive`:
+  gravity compensated, clipped to the peak torques, the limb's timeout back to a position hold) and
+  refused once per arm on the kinematic one (the arm holds). A command may name a subset of the joints
   (the others keep their last command in that mode). The robot's behaviour itself (modes, servo,
   e-stop, gripper, head) is :mod:`~baxter_redundancy.ros.emulation`'s, free of ROS.
 * per-limb ``joint_command_timeout``, ``set_speed_ratio``; ``/robot/set_super_enable``,
@@ -81,6 +83,10 @@ class SimNodeCore:
         enabled: whether the robot starts enabled (the real one starts disabled).
         horizon: look-ahead (s) of the limit check of an incoming command (default: one state period).
         on_event: called with each event of the backend or the node, as it happens.
+        torque: the torque-mode drive of the backend (``command``, ``release``, ``active``,
+            ``step``, ``expire`` as :class:`~baxter_redundancy.mujoco.torque.TorqueDrive`), None for
+            none (torque commands refused, once per arm), or ``"auto"``: a TorqueDrive on a MuJoCo
+            backend, none on another.
 
     Raises:
         InputError: a rate or horizon that is not a finite number > 0.
@@ -94,6 +100,7 @@ class SimNodeCore:
         enabled: bool = True,
         horizon: float | None = None,
         on_event: Callable[[Event], None] | None = None,
+        torque: Any = "auto",
     ) -> None:
         if backend is None:
             from baxter_redundancy.sim import SimulatedBaxter
@@ -129,6 +136,14 @@ class SimNodeCore:
         self._last_command = dict.fromkeys(backend.arms, -math.inf)  # backend time of the last command
         self._sent = dict.fromkeys(backend.arms, -math.inf)  # backend time a velocity was last forwarded
         self._refused_torque: set[str] = set()
+        if isinstance(torque, str) and torque == "auto":
+            torque = None
+            if hasattr(backend, "mj_model"):  # the MuJoCo Baxter: torque mode is simulated
+                from baxter_redundancy.mujoco.torque import TorqueDrive
+
+                torque = TorqueDrive(backend)
+        self.torque = torque
+        self._step = torque.step if torque is not None else backend.step
         self.grippers = {a: emulation.ElectricGripper() for a in backend.arms}
         self.head = emulation.HeadServo()
         self.lights: dict[str, bool] = dict.fromkeys(LIGHTS, False)
@@ -227,19 +242,19 @@ class SimNodeCore:
                     break
                 h = max(k, 1) * quantum
             self._drive()
-            self.backend.step(h)
+            self._step(h)
             for g in self.grippers.values():
                 g.step(h)
             self.head.step(h)
         self._flush_backend_events()
 
     def _until_expiry(self) -> float:
-        """Seconds until the first velocity command in force times out (inf when none)."""
+        """Seconds until the first velocity or torque command in force times out (inf when none)."""
         t = self.backend.time
         ends = [
             self._last_command[a] + self.timeout[a] - t
             for a, c in self.arm.items()
-            if c.mode == emulation.VELOCITY_MODE
+            if c.mode in (emulation.VELOCITY_MODE, emulation.TORQUE_MODE)
         ]
         left = [e for e in ends if e > 1e-9]
         return min(left) if left else math.inf
@@ -252,6 +267,20 @@ class SimNodeCore:
             if not self.assembly.ready:
                 self._hold(a)
                 continue
+            if cmd.mode == emulation.TORQUE_MODE and self.torque is not None:
+                if t - self._last_command[a] >= self.timeout[a] - 1e-9:
+                    cmd.hold(q)
+                    self._hold(a)
+                    self._note(
+                        Event(t, a, "timeout", -1, f"no command for {self.timeout[a]:g} s: holding position")
+                    )
+                    continue
+                # renewed before every step: the limb's timeout, not the drive's, ends torque mode
+                if not self.torque.command(a, cmd.torque):
+                    cmd.hold(q)
+                continue
+            if self.torque is not None and self.torque.active(a):
+                self.torque.release(a)
             if cmd.mode == emulation.VELOCITY_MODE:
                 if t - self._last_command[a] >= self.timeout[a] - 1e-9:
                     cmd.hold(q)
@@ -338,6 +367,16 @@ class SimNodeCore:
             return
         mode = int(fields.get("mode", 0))
         q = self.backend.joint_state(arm).position
+        if mode == emulation.TORQUE_MODE and self.torque is not None:
+            try:
+                self.arm[arm].command(mode, list(fields.get("names", ())), list(fields.get("command", ())), q)
+            except emulation.CommandError as exc:
+                self._note(Event(t, arm, "rejected", -1, f"joint command ignored: {exc}"))
+                return
+            self._last_command[arm] = t
+            if not self.torque.command(arm, self.arm[arm].torque):
+                self.arm[arm].hold(q)
+            return
         if mode == emulation.TORQUE_MODE:
             if arm not in self._refused_torque:
                 self._refused_torque.add(arm)
@@ -360,6 +399,8 @@ class SimNodeCore:
             self._note(Event(t, arm, "rejected", -1, f"joint command ignored: {exc}"))
             return
         self._last_command[arm] = t
+        if self.torque is not None and self.torque.active(arm):
+            self.torque.release(arm)  # another mode ends torque mode: the servos take over here
         if mode == emulation.VELOCITY_MODE:
             self._sent[arm] = t
             self.backend.command_velocity(arm, self.arm[arm].velocity, **self._kw)
@@ -391,6 +432,8 @@ class SimNodeCore:
             self._io_changed = True
 
     def _hold(self, arm: str) -> None:
+        if self.torque is not None and self.torque.active(arm):
+            self.torque.release(arm)
         n = len(self.joints[arm])
         self.backend.command_velocity(arm, np.zeros(n), **self._kw)  # zero velocity: the arm holds
 
