@@ -76,12 +76,11 @@ MD5 = {
 }
 #: How still "at rest" is (rad/s, m/s): exact on the kinematic backend; MuJoCo's servos hold against gravity.
 REST = {"kinematic": 1e-9, "mujoco": 1e-3}
-#: How far a measured joint speed may exceed the commanded one: none on the kinematic backend. The
-#: MuJoCo arm's servo tracks its velocity reference with a lag that overshoots, the more the more
-#: abruptly the reference changes (measured on a 0.2 rad/s cap on s0: 9-10 % on a quiet host, 19 %
-#: when a loaded host delivered the SDK's position stream in bursts; 0.1 % on a steady 0.02 rad/s):
-#: its peak is not bounded here, its average is (the move takes at least distance / cap).
-OVERSHOOT = {"kinematic": 1e-9, "mujoco": math.inf}
+#: How far a measured joint speed may exceed the position-mode cap: none on either backend. (The
+#: MuJoCo arm's servo overshoots a velocity step: 9-19 % of a 0.2 rad/s cap on s0 before the
+#: position servo ramped its speed (emulation.SERVO_RAMP) and kept the backend's servo margin free;
+#: now the largest measured is about 0.97 of the cap.)
+OVERSHOOT = {"kinematic": 1e-9, "mujoco": 0.0}
 STEADY = {"kinematic": 1e-9, "mujoco": 0.05}  # the same on a steady velocity command
 HANG = 300.0  # s: hang guard of a client process (not a bound of any test)
 
@@ -354,7 +353,7 @@ def test_move_to_joint_positions_within_baxters_speed(sim: Sim, sdk: Path) -> No
     # at the loop rate measured in the client
     rate = r["calls"] / r["elapsed"]
     n_filter = math.log(0.008726646 / d) / math.log(0.98751)
-    expected = t_cap + n_filter / rate + 5 * emulation.SERVO_TAU
+    expected = t_cap / 0.95 + emulation.SERVO_RAMP + n_filter / rate + 5 * emulation.SERVO_TAU
     warnings.warn(
         f"{sim.backend}: largest joint speed {r['vmax']:.4f} rad/s for a cap of {cap:g}", stacklevel=1
     )

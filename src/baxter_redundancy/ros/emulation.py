@@ -30,6 +30,11 @@ SDK_VERSION = "1.2.0"  # the rethink/software_version served (baxter_interface 1
 POSITION_MODE, VELOCITY_MODE, TORQUE_MODE, RAW_POSITION_MODE = 1, 2, 3, 4  # JointCommand.msg
 DEFAULT_SPEED_RATIO = 0.3  # baxter_interface: "The default ratio is 0.3"
 SERVO_TAU = 0.05  # s: time constant of the position servo's approach to its target (our choice)
+# s: the position servo reaches its speed cap in this time (its acceleration: cap / SERVO_RAMP), and
+# brakes at the same rate; a velocity step would have a physics backend's servo overshoot the cap
+# (measured on MuJoCo, s0 at 0.2 rad/s: 11 % with a step, 29 % at 0.6 rad/s). 0.25 s is the
+# closed loop's default (full speed in 0.25 s).
+SERVO_RAMP = 0.25
 
 # AssemblyState.msg
 ESTOP_BUTTON_UNPRESSED, ESTOP_BUTTON_PRESSED, ESTOP_BUTTON_RELEASED = 0, 1, 3
@@ -119,6 +124,9 @@ class ArmCommand:
         vmax: Baxter's joint speed limits (rad/s), (7,).
         lower: lower joint limits (rad), (7,); position targets are clipped into the limits.
         upper: upper joint limits (rad), (7,).
+        margin: the fraction of the position-mode speed cap the servo keeps free, in [0, 0.5)
+            (a physics backend's servo tracks a velocity with some overshoot: the sim node gives
+            the MuJoCo backend's ``servo_margin``; 0 on the kinematic one).
     """
 
     joints: tuple[str, ...]
@@ -129,6 +137,8 @@ class ArmCommand:
     speed_ratio: float = DEFAULT_SPEED_RATIO
     target: NDArray[np.float64] | None = None  # position mode: the target angles (rad); None: hold here
     velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros(7))
+    margin: float = 0.0
+    servo: NDArray[np.float64] | None = None  # the position servo's last output (rad/s), None: at rest
     torque: NDArray[np.float64] = field(default_factory=lambda: np.zeros(7))  # torque mode (N m)
 
     def set_speed_ratio(self, ratio: float) -> float:
@@ -175,6 +185,8 @@ class ArmCommand:
                 else q
             )
             target = np.clip(self._merge(names, values, base), self.lower, self.upper)
+            if self.mode not in (POSITION_MODE, RAW_POSITION_MODE):  # the servo starts from the
+                self.servo = self.velocity.copy() if self.mode == VELOCITY_MODE else None  # command
             self.mode, self.target = mode, target
         elif mode == VELOCITY_MODE:
             base = self.velocity if self.mode == VELOCITY_MODE else np.zeros(len(self.joints))
@@ -192,17 +204,32 @@ class ArmCommand:
         self.mode, self.target = POSITION_MODE, np.array(q, dtype=np.float64)
         self.velocity = np.zeros(len(self.joints))
         self.torque = np.zeros(len(self.joints))
+        self.servo = None
 
-    def servo_velocity(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    def servo_velocity(self, q: NDArray[np.float64], dt: float = 0.0) -> NDArray[np.float64]:
         """Position mode: the joint velocity (rad/s, (7,)) toward the target from ``q``.
 
-        A first-order approach (time constant :data:`SERVO_TAU`) capped at ``speed_ratio`` times
-        Baxter's speed limit of each joint; zero without a target.
+        Each joint at most ``cap = (1 - margin) speed_ratio vmax``, accelerating and braking at
+        ``a = cap / SERVO_RAMP``: the speed is ``min(cap, sqrt(2 a |e|), |e| / SERVO_TAU)`` toward
+        the target (``e`` rad away; the braking curve, then a first-order approach of time constant
+        :data:`SERVO_TAU`), and changes by at most ``a dt`` from the last output. ``dt`` is the time
+        (s) this output will be applied for; 0 asks without advancing the servo (no rate limit).
+        Zero without a target.
         """
+        n = len(self.joints)
         if self.target is None:
-            return np.zeros(len(self.joints))
-        cap = self.speed_ratio * self.vmax
-        return np.clip((self.target - q) / SERVO_TAU, -cap, cap)
+            return np.zeros(n)
+        cap = (1.0 - self.margin) * self.speed_ratio * self.vmax
+        accel = cap / SERVO_RAMP
+        e = self.target - q
+        mag = np.minimum(np.minimum(cap, np.sqrt(2.0 * accel * np.abs(e))), np.abs(e) / SERVO_TAU)
+        v = np.copysign(mag, e)
+        if dt > 0.0:
+            prev = self.servo if self.servo is not None else np.zeros(n)
+            step = accel * dt
+            v = np.clip(v, prev - step, prev + step)
+            self.servo = v
+        return v
 
 
 # --- the electric gripper ----------------------------------------------------------------------------

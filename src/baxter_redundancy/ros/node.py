@@ -123,12 +123,14 @@ class SimNodeCore:
         self.names = sorted(names)
         self._index = {a: np.array([self.names.index(n) for n in self.joints[a]]) for a in backend.arms}
         default_timeout = float(getattr(backend, "timeout", COMMAND_TIMEOUT))
+        margin = float(getattr(backend, "servo_margin", 0.0))  # MuJoCo's: its servo's overshoot room
         self.arm = {
             a: emulation.ArmCommand(
                 self.joints[a],
                 np.asarray(m.velocity_limits, dtype=np.float64),
                 np.asarray(m.lower, dtype=np.float64),
                 np.asarray(m.upper, dtype=np.float64),
+                margin=margin,
             )
             for a, m in self.models.items()
         }
@@ -241,7 +243,7 @@ class SimNodeCore:
                 if k < 1 and dt < quantum - 1e-12:
                     break
                 h = max(k, 1) * quantum
-            self._drive()
+            self._drive(h)
             self._step(h)
             for g in self.grippers.values():
                 g.step(h)
@@ -259,8 +261,8 @@ class SimNodeCore:
         left = [e for e in ends if e > 1e-9]
         return min(left) if left else math.inf
 
-    def _drive(self) -> None:
-        """Send each arm's command of this instant to the backend."""
+    def _drive(self, h: float) -> None:
+        """Send each arm's command of this instant to the backend (for the next ``h`` s)."""
         t = self.backend.time
         for a, cmd in self.arm.items():
             q = self.backend.joint_state(a).position
@@ -293,7 +295,7 @@ class SimNodeCore:
                     continue
                 else:
                     continue
-            self.backend.command_velocity(a, cmd.servo_velocity(q), **self._kw)
+            self.backend.command_velocity(a, cmd.servo_velocity(q, h), **self._kw)
 
     def receive(self, topic: str, fields: dict[str, Any], now: float) -> None:
         """Apply a message that arrived at ``now`` on ``topic``."""
