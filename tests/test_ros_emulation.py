@@ -191,3 +191,34 @@ def test_move_to_start_uses_position_mode_within_the_speed() -> None:
     assert {c["mode"] for c in commands[:-3]} == {msgs.POSITION_MODE}  # (the last three: the exit hold)
     assert ratios == [pytest.approx(0.3 / 4.0), 0.3]  # speed / the fastest joint limit, then the SDK default
     assert max(speeds) <= 0.3 + 1e-12
+
+
+def test_analog_io_and_the_ik_service_offline() -> None:
+    from baxter_redundancy.ros import ik_service
+
+    core = SimNodeCore(SimulatedBaxter(), enabled=True)
+    core.poll(0.0)
+    core.receive(msgs.ANALOG_OUTPUT_COMMAND, {"name": "torso_fan", "value": 70}, 0.1)
+    core.receive(msgs.ANALOG_OUTPUT_COMMAND, {"name": "left_hand_range", "value": 3}, 0.1)  # an input
+    states = dict(core.poll(0.2, force=True))
+    assert states[msgs.analog_io_topic("torso_fan")]["value"] == 70.0
+    assert states[msgs.analog_io_topic("left_hand_range")]["value"] == 65535.0
+    assert core.events[-1].kind == "ignored" and "not an analog output" in core.events[-1].detail
+    arm = core.models["left"]
+    q = arm.pose("neutral")
+    T = arm.fk(q, frame="body")
+    T[0, 3] -= 0.05
+    x, y, z, w = quaternion_xyzw(T[:3, :3])
+    pose = {"header": {"frame_id": "base"}, "pose": {"position": dict(zip("xyz", T[:3, 3], strict=True))}}
+    pose["pose"]["orientation"] = {"x": x, "y": y, "z": z, "w": w}
+    far = {"header": {"frame_id": "base"}, "pose": {"position": {"x": 5.0}, "orientation": {"w": 1.0}}}
+    zero_quat = {"header": {"frame_id": "base"}, "pose": {"position": {}, "orientation": {}}}
+    r = ik_service.solve_position_ik(arm, {"pose_stamp": [pose, far, zero_quat]}, q)
+    assert r["isValid"] == [True, False, False] and list(r["result_type"]) == [ik_service.SEED_CURRENT, 0, 0]
+    sol = np.array(r["joints"][0]["position"])
+    np.testing.assert_allclose(arm.fk(sol, frame="body"), T, atol=1e-5)
+    assert r["joints"][1] == {"name": [], "position": []}
+    # the null-space seed alone, and the same answer twice (seeded restarts)
+    a = ik_service.solve_position_ik(arm, {"pose_stamp": [pose], "seed_mode": ik_service.SEED_NS_MAP}, q)
+    b = ik_service.solve_position_ik(arm, {"pose_stamp": [pose], "seed_mode": ik_service.SEED_NS_MAP}, q)
+    assert list(a["result_type"]) == [ik_service.SEED_NS_MAP] and a == b

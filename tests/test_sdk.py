@@ -54,6 +54,19 @@ SYNTAX_FIXES = (
     # line 61: the rate is published as std_msgs/UInt16; Python 2's struct packed the float 500.0 into
     # an unsigned short, Python 3's refuses a float (genpy: "field data must be unsigned integer type")
     ("joint_velocity_wobbler.py", "self._rate = 500.0  # Hz", "self._rate = 500  # Hz"),
+    # ik_service_client.py lines 98, 116-118: Python 2's except and print statements
+    (
+        "ik_service_client.py",
+        "except (rospy.ServiceException, rospy.ROSException), e:",
+        "except (rospy.ServiceException, rospy.ROSException) as e:",
+    ),
+    (
+        "ik_service_client.py",
+        'print "\\nIK Joint Solution:\\n", limb_joints',
+        'print("\\nIK Joint Solution:\\n", limb_joints)',
+    ),
+    ("ik_service_client.py", 'print "------------------"', 'print("------------------")'),
+    ("ik_service_client.py", 'print "Response Message:\\n", resp', 'print("Response Message:\\n", resp)'),
 )
 #: The MD5 sums of baxter_core_msgs 1.2.0 (genmsg's, over Rethink's .msg files) the robot's messages carry.
 MD5 = {
@@ -106,7 +119,7 @@ def sdk(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("sdk")
     for pkg in ("baxter_interface", "baxter_dataflow"):
         shutil.copytree(SDK_SRC / pkg, out / pkg)
-    for script in ("joint_velocity_wobbler.py", "joint_position_waypoints.py"):
+    for script in ("joint_velocity_wobbler.py", "joint_position_waypoints.py", "ik_service_client.py"):
         if (EXAMPLES / script).exists():
             shutil.copy(EXAMPLES / script, out / script)
     _apply_fixes(out)
@@ -127,8 +140,8 @@ class Sim:
         self.tr = RospyTransport()
         self.tr.subscribe(msgs.JOINT_STATES, msgs.TYPES["joint_states"], self._cb)
         try:
-            _wait(
-                lambda: bool(self.js) or self.proc.poll() is not None, 120.0, "the node's first joint state"
+            _wait(  # (a cold kernel cache: the node compiles every kernel first, IK's too)
+                lambda: bool(self.js) or self.proc.poll() is not None, HANG, "the node's first joint state"
             )
         except AssertionError as exc:  # end the node: a node left serving would block the next fixture
             self.tr.close()
@@ -459,6 +472,110 @@ def test_set_joint_torques_spring_law(sim: Sim, sdk: Path) -> None:
     else:
         assert moved < 1e-9  # refused: held
     assert max(abs(r["q2"][n] - r["q1"][n]) for n in names) < 5e-3  # then held
+
+
+# ---- analog I/O, the IK service --------------------------------------------------------------------------
+def test_analog_io(sim: Sim, sdk: Path) -> None:
+    """analog_io_rampup.py's use of AnalogIO (the torso fan 0 -> 100 -> 0), and an input refusing output."""
+    r = run_client(
+        sim,
+        sdk,
+        """
+        import errno
+        fan = baxter_interface.AnalogIO("torso_fan")
+        out = {"start": fan.state(), "fan_output": fan.is_output(), "ramp": []}
+        for i in list(range(0, 101, 10)) + list(range(100, -1, -10)):
+            fan.set_output(i)  # waits (2 s at most) until the state says so
+            out["ramp"].append(fan.state())
+        rng = baxter_interface.AnalogIO("left_hand_range")
+        out["range"], out["range_output"] = rng.state(), rng.is_output()
+        try:
+            rng.set_output(5)
+            out["refused"] = False
+        except IOError as e:
+            out["refused"] = e.errno == errno.EACCES
+        out["wheel"] = baxter_interface.AnalogIO("left_wheel").state()
+        result(**out)
+        """,
+    )
+    assert r["start"] == 0.0 and r["fan_output"] is True
+    assert r["ramp"] == [float(v) for v in [*range(0, 101, 10), *range(100, -1, -10)]]
+    assert r["range"] == 65535.0 and r["range_output"] is False and r["refused"] is True
+    assert r["wheel"] == 0.0
+
+
+def test_ik_service_seed_modes(sim: Sim, sdk: Path) -> None:
+    """SolvePositionIK through rospy's ServiceProxy (as ik_service_client.py calls it): the current
+    endpoint pose from the current angles (SEED_CURRENT), a user seed, and an unreachable pose."""
+    r = run_client(
+        sim,
+        sdk,
+        """
+        import struct
+        from geometry_msgs.msg import PoseStamped, Pose, Point, Quaternion
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Header
+        from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
+        ns = "ExternalTools/left/PositionKinematicsNode/IKService"
+        rospy.wait_for_service(ns, 10.0)
+        iksvc = rospy.ServiceProxy(ns, SolvePositionIK)
+        limb = baxter_interface.Limb("left")
+        rospy.sleep(0.5)
+        p = limb.endpoint_pose()
+        q = limb.joint_angles()
+        hdr = Header(stamp=rospy.Time.now(), frame_id="base")
+        here = PoseStamped(header=hdr, pose=Pose(position=Point(*p["position"]), orientation=Quaternion(*p["orientation"])))
+        moved = PoseStamped(header=hdr, pose=Pose(position=Point(p["position"].x - 0.05, p["position"].y, p["position"].z), orientation=Quaternion(*p["orientation"])))
+        far = PoseStamped(header=hdr, pose=Pose(position=Point(5.0, 0.0, 0.0), orientation=Quaternion(0, 0, 0, 1)))
+        out = {"q": q}
+        for label, poses, mode, seeds in (
+            ("auto", [here, moved, far], SolvePositionIKRequest.SEED_AUTO, []),
+            ("current", [moved], SolvePositionIKRequest.SEED_CURRENT, []),
+            ("user", [moved], SolvePositionIKRequest.SEED_USER, [JointState(name=list(q), position=list(q.values()))]),
+            ("user_missing", [moved], SolvePositionIKRequest.SEED_USER, []),
+            ("other_frame", [PoseStamped(header=Header(frame_id="world"), pose=here.pose)], 0, []),
+        ):
+            req = SolvePositionIKRequest(pose_stamp=poses, seed_angles=seeds, seed_mode=mode)
+            resp = iksvc(req)
+            out[label] = {
+                "valid": list(resp.isValid),
+                "type": list(struct.unpack("<%dB" % len(resp.result_type), resp.result_type)),
+                "joints": [dict(zip(j.name, j.position)) for j in resp.joints],
+            }
+        out["target"] = [list(p["position"]), list(p["orientation"])]
+        result(**out)
+        """,
+    )
+    arm = br.baxter.arm("left", "electric_gripper")  # the endpoint the node reports and solves for
+    names = list(arm.joint_names)
+    auto = r["auto"]
+    assert auto["valid"] == [True, True, False] and auto["type"] == [2, 2, 0] and auto["joints"][2] == {}
+    # the current pose from the current angles: the current angles
+    assert max(abs(auto["joints"][0][n] - r["q"][n]) for n in names) < 1e-4
+    target = np.array(r["target"][0]) + [-0.05, 0.0, 0.0]  # 5 cm in: the neutral pose is stretched
+    for label in ("auto", "current", "user"):
+        k = 1 if label == "auto" else 0
+        q = np.array([r[label]["joints"][k][n] for n in names])
+        T = arm.fk(q, frame="body")
+        np.testing.assert_allclose(T[:3, 3], target, atol=1e-5)
+    assert r["current"]["type"] == [2] and r["user"]["type"] == [1]
+    assert r["user_missing"] == {"valid": [False], "type": [0], "joints": [{}]}
+    assert r["other_frame"]["valid"] == [False]
+
+
+def test_rethinks_ik_service_client(sim: Sim, sdk: Path) -> None:
+    """Rethink's ik_service_client.py (syntax fixes only) finds a solution for its own sample pose."""
+    for side in ("left", "right"):
+        p = _script(sim, sdk, "ik_service_client.py", "--limb", side)
+        try:
+            text, _ = p.communicate(timeout=HANG)
+        finally:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+        assert p.returncode == 0, text
+        assert "SUCCESS - Valid Joint Solution Found from Seed Type:" in text, text
+        assert "IK Joint Solution" in text and f"{side}_s0" in text
 
 
 # ---- gripper, head, navigator, digital I/O ----------------------------------------------------------------

@@ -41,6 +41,7 @@ HEAD_STATE = "/robot/head/head_state"
 HEAD_PAN_COMMAND = "/robot/head/command_head_pan"
 HEAD_NOD_COMMAND = "/robot/head/command_head_nod"
 DIGITAL_OUTPUT_COMMAND = "/robot/digital_io/command"
+ANALOG_OUTPUT_COMMAND = "/robot/analog_io/command"
 SOFTWARE_VERSION_PARAM = (
     "rethink/software_version"  # the robot's software version (RobotEnable.version_check)
 )
@@ -71,8 +72,9 @@ BAXTER_MSGS = (
     "NavigatorState",
     "RobustControllerStatus",
 )
-#: The services ``baxter_interface`` imports (its camera module), verbatim.
-BAXTER_SRVS = ("CloseCamera", "ListCameras", "OpenCamera")
+#: The services ``baxter_interface`` imports (its camera module) and the IK service the sim node
+#: serves (``ExternalTools/<side>/PositionKinematicsNode/IKService``), verbatim.
+BAXTER_SRVS = ("CloseCamera", "ListCameras", "OpenCamera", "SolvePositionIK")
 
 #: Message types used on Baxter's topics.
 TYPES = {
@@ -92,6 +94,9 @@ TYPES = {
     "navigator": "baxter_core_msgs/NavigatorState",
     "digital_io": "baxter_core_msgs/DigitalIOState",
     "digital_output": "baxter_core_msgs/DigitalOutputCommand",
+    "analog_io": "baxter_core_msgs/AnalogIOState",
+    "analog_output": "baxter_core_msgs/AnalogOutputCommand",
+    "solve_ik": "baxter_core_msgs/SolvePositionIK",
 }
 
 
@@ -128,6 +133,16 @@ def navigator_topic(name: str) -> str:
 def digital_io_topic(name: str) -> str:
     """``/robot/digital_io/<name>/state`` (baxter_core_msgs/DigitalIOState)."""
     return f"/robot/digital_io/{name}/state"
+
+
+def ik_service_name(side: str) -> str:
+    """``/ExternalTools/<side>/PositionKinematicsNode/IKService`` (baxter_core_msgs/SolvePositionIK)."""
+    return f"/ExternalTools/{side}/PositionKinematicsNode/IKService"
+
+
+def analog_io_topic(name: str) -> str:
+    """``/robot/analog_io/<name>/state`` (baxter_core_msgs/AnalogIOState)."""
+    return f"/robot/analog_io/{name}/state"
 
 
 def msg_text(name: str) -> str:
@@ -306,6 +321,21 @@ def baxter_msg(name: str) -> type:
     return cls
 
 
+@functools.cache
+def baxter_srv(name: str) -> ModuleType:
+    """The genpy module of the service ``baxter_core_msgs/<name>`` (``<name>``, ``<name>Request``,
+    ``<name>Response``), built from the carried ``.srv`` file.
+
+    Raises:
+        InputError: an unknown name. RosUnavailableError: genpy/genmsg missing.
+    """
+    source = srv_source(name).replace("import baxter_core_msgs.msg\n", "")
+    mod = ModuleType(f"baxter_redundancy.ros._generated_srv_{name}")
+    mod.__dict__["baxter_core_msgs"] = _OWN
+    exec(compile(source, f"<genpy baxter_core_msgs/{name}.srv>", "exec"), mod.__dict__)
+    return mod
+
+
 def ros_msg(type_name: str) -> type:
     """The message class of ``pkg/Name`` (``baxter_core_msgs`` from the carried files, others from ROS)."""
     pkg, _, name = type_name.partition("/")
@@ -341,6 +371,8 @@ def to_dict(msg: Any) -> dict[str, Any]:
         v = getattr(msg, slot)
         if hasattr(v, "__slots__") and hasattr(v, "_type"):
             out[slot] = to_dict(v)
+        elif isinstance(v, tuple | list) and v and hasattr(v[0], "__slots__") and hasattr(v[0], "_type"):
+            out[slot] = [to_dict(x) for x in v]
         elif hasattr(v, "secs") and hasattr(v, "nsecs"):
             out[slot] = {"secs": v.secs, "nsecs": v.nsecs}
         elif isinstance(v, tuple | list):

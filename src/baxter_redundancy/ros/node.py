@@ -14,12 +14,14 @@ robot does, for the project's own clients and for Rethink's SDK (``baxter_interf
   e-stop, gripper, head) is :mod:`~baxter_redundancy.ros.emulation`'s, free of ROS.
 * per-limb ``joint_command_timeout``, ``set_speed_ratio``; ``/robot/set_super_enable``,
   ``set_super_stop``, ``set_super_reset``; ``/robot/joint_state_publish_rate``; the head's pan and
-  nod commands; each gripper's ``command``; ``/robot/digital_io/command`` (the navigator lights).
+  nod commands; each gripper's ``command``; ``/robot/digital_io/command`` (the navigator lights);
+  ``/robot/analog_io/command`` (the torso fan, :data:`ANALOG_IO`).
 * publishes ``/robot/joint_states`` (both arms plus ``head_nod``, ``head_pan``, ``torso_t0``, sorted
   by name: clients map by name) and ``/robot/limb/<side>/endpoint_state`` at ``rate`` Hz (100 by
   default, as the robot); ``/robot/state`` (``AssemblyState``), the head's state and the grippers'
   states at ``state_rate`` Hz (10: our choice); the grippers' properties, the navigators' and the
-  digital I/O states latched (static but for the lights); the rosparam ``rethink/software_version``.
+  digital and analog I/O states latched (static but for the lights and the fan); the rosparam
+  ``rethink/software_version``.
 
 The backend's clock follows the node's monotonic clock: before a command is applied and before
 each publication the backend is stepped to "now" (in steps of at most :data:`SERVO_DT`, the servo
@@ -67,6 +69,15 @@ DIGITAL_IO = LIGHTS + tuple(
     for s in ("left", "right")
     for b in ("lower_button", "upper_button", "lower_cuff", "shoulder_button")
 )
+#: The analog I/O served: ``{name: (is_output, value at start)}``. ``torso_fan`` is the output
+#: Rethink's ``analog_io_rampup.py`` drives (0..100 %); the inputs are static: the navigators' wheels
+#: at 0 and the hands' range sensors at 65535 (our choice for "nothing in range").
+ANALOG_IO = {
+    "torso_fan": (True, 0.0),
+    "left_hand_range": (False, 65535.0),
+    "right_hand_range": (False, 65535.0),
+    **{f"{n}_wheel": (False, 0.0) for n in NAVIGATORS},
+}
 _EPS = 1e-9  # s: a message due within this of now is due now (the grid sums periods in floating point)
 
 
@@ -149,6 +160,7 @@ class SimNodeCore:
         self.grippers = {a: emulation.ElectricGripper() for a in backend.arms}
         self.head = emulation.HeadServo()
         self.lights: dict[str, bool] = dict.fromkeys(LIGHTS, False)
+        self.analog = {name: value for name, (_, value) in ANALOG_IO.items()}
         self._io_changed = True
         self._topics: dict[str, tuple[str, str]] = {}
         for a in backend.arms:
@@ -163,6 +175,7 @@ class SimNodeCore:
         self._topics[msgs.HEAD_PAN_COMMAND] = ("pan", "")
         self._topics[msgs.HEAD_NOD_COMMAND] = ("nod", "")
         self._topics[msgs.DIGITAL_OUTPUT_COMMAND] = ("output", "")
+        self._topics[msgs.ANALOG_OUTPUT_COMMAND] = ("analog_output", "")
         params = inspect.signature(backend.command_velocity).parameters
         self._kw = {"horizon": self.horizon} if "horizon" in params else {}
         self._quantum = float(getattr(backend, "timestep", 0.0) or 0.0)  # s: MuJoCo's physics step
@@ -189,6 +202,7 @@ class SimNodeCore:
         "nod": "bool",
         "gripper": "ee_command",
         "output": "digital_output",
+        "analog_output": "analog_output",
     }
 
     def subscriptions(self) -> dict[str, str]:
@@ -210,7 +224,26 @@ class SimNodeCore:
             out[msgs.navigator_topic(nav)] = (msgs.TYPES["navigator"], True)
         for io in DIGITAL_IO:
             out[msgs.digital_io_topic(io)] = (msgs.TYPES["digital_io"], True)
+        for io in ANALOG_IO:
+            out[msgs.analog_io_topic(io)] = (msgs.TYPES["analog_io"], True)
         return out
+
+    def services(self) -> dict[str, tuple[str, Callable[[dict[str, Any]], dict[str, Any]]]]:
+        """``{service: (type, handler)}`` the node answers: each arm's IK service.
+
+        A handler takes the request as plain data and returns the response; it reads the arm's
+        current angles once (call it under the node's lock, or from the thread that drives the node).
+        """
+        from baxter_redundancy.ros.ik_service import solve_position_ik
+
+        def ik(arm: str) -> Callable[[dict[str, Any]], dict[str, Any]]:
+            def answer(request: dict[str, Any]) -> dict[str, Any]:
+                q = self.backend.joint_state(arm).position
+                return solve_position_ik(self.models[arm], request, q)
+
+            return answer
+
+        return {msgs.ik_service_name(a): (msgs.TYPES["solve_ik"], ik(a)) for a in self.backend.arms}
 
     def _note(self, e: Event) -> None:
         self.events.append(e)
@@ -433,6 +466,15 @@ class SimNodeCore:
             self.lights[name] = bool(fields.get("value", False))
             self._io_changed = True
 
+    def _on_analog_output(self, arm: str, fields: dict[str, Any], t: float) -> None:
+        name = str(fields.get("name", ""))
+        value = fields.get("value", 0)
+        if not ANALOG_IO.get(name, (False, 0.0))[0]:
+            self._note(Event(t, "", "ignored", -1, f"analog_io/command: {name!r} is not an analog output"))
+        elif isinstance(value, int | float) and math.isfinite(value):
+            self.analog[name] = float(min(100, max(0, value)))  # the fan: 0..100 %
+            self._io_changed = True
+
     def _hold(self, arm: str) -> None:
         if self.torque is not None and self.torque.active(arm):
             self.torque.release(arm)
@@ -487,7 +529,7 @@ class SimNodeCore:
         """The ``/robot/state`` message now."""
         return self.assembly.message()
 
-    def _io_messages(self) -> list[tuple[str, dict[str, Any]]]:
+    def _io_messages(self, stamp: dict[str, int]) -> list[tuple[str, dict[str, Any]]]:
         out: list[tuple[str, dict[str, Any]]] = []
         for nav in NAVIGATORS:
             lights = [
@@ -510,6 +552,13 @@ class SimNodeCore:
             on = self.lights.get(io, False)
             out.append(
                 (msgs.digital_io_topic(io), {"state": 1 if on else 0, "isInputOnly": io not in LIGHTS})
+            )
+        for io, (is_output, _) in ANALOG_IO.items():
+            out.append(
+                (
+                    msgs.analog_io_topic(io),
+                    {"timestamp": dict(stamp), "value": self.analog[io], "isInputOnly": not is_output},
+                )
             )
         return out
 
@@ -534,7 +583,7 @@ class SimNodeCore:
                 self._io_changed = False
                 for a in self.backend.arms:
                     out.append((msgs.gripper_topic(a, "properties"), emulation.ElectricGripper.properties()))
-                out.extend(self._io_messages())
+                out.extend(self._io_messages(stamp))
             if due_rs:  # a forced message (a new subscriber) leaves the schedule alone
                 self._next_rs = _next(self._next_rs, self.state_period, now)
         if force or due_js:
@@ -560,6 +609,13 @@ class SimNodeCore:
             self.backend.command_velocity(a, np.zeros(len(self.joints[a])), **self._kw)
             self.endpoint_state_message(a, {"secs": 0, "nsecs": 0})
             self.arm[a].servo_velocity(q)
+            from baxter_redundancy.ros.ik_service import solve_position_ik
+
+            T = self.models[a].fk(q, frame="body")
+            x, y, z, w = quaternion_xyzw(T[:3, :3])
+            pose = {"position": dict(zip("xyz", T[:3, 3].tolist(), strict=True)), "orientation": {}}
+            pose["orientation"] = {"x": x, "y": y, "z": z, "w": w}
+            solve_position_ik(self.models[a], {"pose_stamp": [{"pose": pose}], "seed_mode": 2}, q)
         self.backend.step(self._quantum or 1e-6)
         self._t0 = None  # the clock starts at the first poll
         self._flush_backend_events()
@@ -707,6 +763,17 @@ class SimNode:
         }
         for topic, typ in self.core.subscriptions().items():
             transport.subscribe(topic, typ, self._callback(topic))
+        serve = getattr(transport, "serve", None)  # a transport that answers services (rospy)
+        if serve is not None:
+            for name, (typ, handler) in self.core.services().items():
+                serve(name, typ, self._locked(handler))
+
+    def _locked(self, handler: Callable[[dict[str, Any]], dict[str, Any]]) -> Callable[..., dict[str, Any]]:
+        def answer(request: dict[str, Any]) -> dict[str, Any]:
+            with self._lock:
+                return handler(request)
+
+        return answer
 
     def _callback(self, topic: str) -> Callable[[dict[str, Any]], None]:
         def cb(fields: dict[str, Any]) -> None:

@@ -149,6 +149,7 @@ class RospyTransport(Transport):
         self._pubs: list[Any] = []
         self._by_topic: dict[str, Any] = {}
         self._subs: list[Any] = []
+        self._services: list[Any] = []
 
     @property
     def where(self) -> str:
@@ -175,6 +176,18 @@ class RospyTransport(Transport):
     def set_param(self, name: str, value: Any) -> None:
         self.rospy.set_param(name, value)
 
+    def serve(self, name: str, srv_type: str, handler: Callable[[dict[str, Any]], dict[str, Any]]) -> None:
+        """Answer the service ``name`` (``baxter_core_msgs/<Srv>``): ``handler(request) -> response``,
+        both plain data (as :func:`~baxter_redundancy.ros.msgs.to_dict` gives)."""
+        mod = msgs.baxter_srv(srv_type.partition("/")[2])
+        srv = getattr(mod, srv_type.partition("/")[2])
+        build = _builder(srv._response_class)
+
+        def answer(req: Any) -> Any:
+            return build(handler(msgs.to_dict(req)))
+
+        self._services.append(self.rospy.Service(name, srv, answer))
+
     def wait_for_subscribers(self, topic: str, timeout: float) -> bool:
         pub = self._by_topic[topic]
         end = time.monotonic() + timeout
@@ -187,6 +200,9 @@ class RospyTransport(Transport):
     def close(self) -> None:
         for x in self._subs + self._pubs:
             x.unregister()
+        for x in self._services:
+            x.shutdown("closed")
+        self._services.clear()
         self._subs.clear()
         self._pubs.clear()
         self._by_topic.clear()
@@ -207,7 +223,11 @@ def _builder(cls: type) -> Callable[[dict[str, Any]], Any]:
             if name not in fields:
                 continue
             v = fields[name]
-            if isinstance(v, dict):
+            if isinstance(v, list) and typ.endswith("[]") and v and isinstance(v[0], dict):
+                item = typ[:-2]
+                build_item = _builder(msgs.ros_msg("std_msgs/Header" if item == "Header" else item))
+                v = [build_item(x) for x in v]
+            elif isinstance(v, dict):
                 if typ in ("time", "duration"):
                     v = (genpy.Time if typ == "time" else genpy.Duration)(v["secs"], v["nsecs"])
                 else:
