@@ -563,6 +563,25 @@ def test_ik_service_seed_modes(sim: Sim, sdk: Path) -> None:
     assert r["other_frame"]["valid"] == [False]
 
 
+def test_cameras_refused_clearly(sim: Sim, sdk: Path) -> None:
+    r = run_client(
+        sim,
+        sdk,
+        """
+        cam = baxter_interface.CameraController("left_hand_camera")  # listed, as on the robot
+        try:
+            cam.open()
+            out = {"opened": True}
+        except OSError as e:
+            out = {"opened": False, "errno": e.errno, "text": str(e)}
+        cam.close()  # not open: accepted
+        out["closed"] = True
+        result(**out)
+        """,
+    )
+    assert r == {"opened": False, "errno": 19, "text": "[Errno 19] Failed to open camera", "closed": True}
+
+
 def test_rethinks_ik_service_client(sim: Sim, sdk: Path) -> None:
     """Rethink's ik_service_client.py (syntax fixes only) finds a solution for its own sample pose."""
     for side in ("left", "right"):

@@ -42,6 +42,7 @@ HEAD_PAN_COMMAND = "/robot/head/command_head_pan"
 HEAD_NOD_COMMAND = "/robot/head/command_head_nod"
 DIGITAL_OUTPUT_COMMAND = "/robot/digital_io/command"
 ANALOG_OUTPUT_COMMAND = "/robot/analog_io/command"
+CAMERAS_LIST, CAMERAS_OPEN, CAMERAS_CLOSE = "/cameras/list", "/cameras/open", "/cameras/close"
 SOFTWARE_VERSION_PARAM = (
     "rethink/software_version"  # the robot's software version (RobotEnable.version_check)
 )
@@ -97,6 +98,9 @@ TYPES = {
     "analog_io": "baxter_core_msgs/AnalogIOState",
     "analog_output": "baxter_core_msgs/AnalogOutputCommand",
     "solve_ik": "baxter_core_msgs/SolvePositionIK",
+    "list_cameras": "baxter_core_msgs/ListCameras",
+    "open_camera": "baxter_core_msgs/OpenCamera",
+    "close_camera": "baxter_core_msgs/CloseCamera",
 }
 
 

@@ -39,6 +39,7 @@ that this is wanted.
 
 from __future__ import annotations
 
+import errno
 import inspect
 import math
 import threading
@@ -78,6 +79,12 @@ ANALOG_IO = {
     "right_hand_range": (False, 65535.0),
     **{f"{n}_wheel": (False, 0.0) for n in NAVIGATORS},
 }
+#: The cameras ``/cameras/list`` names (the robot's), so that ``CameraController(name)`` constructs as
+#: on the robot; ``/cameras/open`` refuses each with ENODEV (the SDK raises ``OSError(19, "Failed to
+#: open camera")``) and ``/cameras/close`` answers EINVAL (not open, which the SDK accepts). No image
+#: is published: a static picture would let a vision program run on an image that does not follow
+#: the arm, silently.
+CAMERAS = ("head_camera", "left_hand_camera", "right_hand_camera")
 _EPS = 1e-9  # s: a message due within this of now is due now (the grid sums periods in floating point)
 
 
@@ -243,7 +250,25 @@ class SimNodeCore:
 
             return answer
 
-        return {msgs.ik_service_name(a): (msgs.TYPES["solve_ik"], ik(a)) for a in self.backend.arms}
+        out = {msgs.ik_service_name(a): (msgs.TYPES["solve_ik"], ik(a)) for a in self.backend.arms}
+        out[msgs.CAMERAS_LIST] = (msgs.TYPES["list_cameras"], lambda req: {"cameras": list(CAMERAS)})
+        out[msgs.CAMERAS_OPEN] = (msgs.TYPES["open_camera"], self._open_camera)
+        out[msgs.CAMERAS_CLOSE] = (msgs.TYPES["close_camera"], lambda req: {"err": errno.EINVAL})
+        return out
+
+    def _open_camera(self, request: dict[str, Any]) -> dict[str, Any]:
+        """``/cameras/open``: refused with ENODEV (the simulators have no camera; see :data:`CAMERAS`)."""
+        name = str(request.get("name", ""))
+        self._note(
+            Event(
+                self.backend.time,
+                "",
+                "ignored",
+                -1,
+                f"/cameras/open {name!r}: the simulated Baxter has no cameras (refused: ENODEV)",
+            )
+        )
+        return {"err": errno.ENODEV}
 
     def _note(self, e: Event) -> None:
         self.events.append(e)
