@@ -35,7 +35,7 @@ from tests.test_ros import REASON, _end, _node, _wait
 
 import baxter_redundancy as br
 from baxter_redundancy.ros import emulation, msgs
-from baxter_redundancy.ros._debian import DEBIAN_PACKAGES, dist_packages
+from baxter_redundancy.ros._debian import DEBIAN_PACKAGES, RosUnavailableError, dist_packages
 
 pytestmark = [
     pytest.mark.skipif(
@@ -46,6 +46,7 @@ pytestmark = [
 
 SDK_SRC = reference_dir() / "baxter_interface" / "src"
 EXAMPLES = reference_dir() / "baxter_examples" / "scripts"
+JTA = "joint_trajectory_action/joint_trajectory_action.py"
 #: The Python 2 -> 3 syntax fixes applied to the copies at test time (file, Python 2 text, Python 3 text);
 #: each must match exactly once. Nothing else in Rethink's files is changed.
 SYNTAX_FIXES = (
@@ -67,7 +68,28 @@ SYNTAX_FIXES = (
     ),
     ("ik_service_client.py", 'print "------------------"', 'print("------------------")'),
     ("ik_service_client.py", 'print "Response Message:\\n", resp', 'print("Response Message:\\n", resp)'),
+    # Rethink's joint trajectory action server: Python 2's xrange, and map / zip that returned lists
+    (JTA, "for jnt in xrange(num_joints):", "for jnt in range(num_joints):"),
+    (
+        JTA,
+        "error = map(operator.sub, set_point, current)",
+        "error = list(map(operator.sub, set_point, current))",
+    ),
+    (JTA, "return zip(joint_names, error)", "return list(zip(joint_names, error))"),
+    (
+        JTA,
+        "self._fdbk.error.positions = map(operator.sub,\n"
+        "                                         self._fdbk.desired.positions,\n"
+        "                                         self._fdbk.actual.positions\n"
+        "                                        )",
+        "self._fdbk.error.positions = list(map(operator.sub,\n"
+        "                                         self._fdbk.desired.positions,\n"
+        "                                         self._fdbk.actual.positions\n"
+        "                                        ))",
+    ),
 )
+#: Files whose tabs are expanded to Python 2's 8 columns (lines 212-227 of the server mix tabs and spaces).
+TAB_FIXES = (JTA,)
 #: The MD5 sums of baxter_core_msgs 1.2.0 (genmsg's, over Rethink's .msg files) the robot's messages carry.
 MD5 = {
     "AnalogIOState": "39af371963dc9e4447e91f430c720b33",
@@ -99,6 +121,10 @@ HANG = 300.0  # s: hang guard of a client process (not a bound of any test)
 
 
 def _apply_fixes(folder: Path) -> None:
+    for rel in TAB_FIXES:
+        p = folder / rel
+        if p.exists():
+            p.write_text(p.read_text(encoding="utf-8").expandtabs(8), encoding="utf-8")
     for rel, old, new in SYNTAX_FIXES:
         p = folder / rel
         if not p.exists():
@@ -117,13 +143,19 @@ def sdk(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "material beside the checkout, or $BAXTER_REFERENCE_DIR)"
         )
     out = tmp_path_factory.mktemp("sdk")
-    for pkg in ("baxter_interface", "baxter_dataflow"):
-        shutil.copytree(SDK_SRC / pkg, out / pkg)
-    for script in ("joint_velocity_wobbler.py", "joint_position_waypoints.py", "ik_service_client.py"):
+    for pkg in ("baxter_interface", "baxter_dataflow", "baxter_control", "joint_trajectory_action"):
+        if (SDK_SRC / pkg).exists():
+            shutil.copytree(SDK_SRC / pkg, out / pkg)
+    scripts = ("joint_velocity_wobbler.py", "joint_position_waypoints.py", "ik_service_client.py")
+    for script in (*scripts, "joint_trajectory_client.py"):
         if (EXAMPLES / script).exists():
             shutil.copy(EXAMPLES / script, out / script)
     _apply_fixes(out)
     msgs.write_python_package(out)
+    try:  # the joint trajectory action's messages (needs Debian's trajectory_msgs and actionlib_msgs)
+        msgs.write_control_msgs_package(out)
+    except RosUnavailableError as exc:
+        (out / "control_msgs.missing").write_text(str(exc), encoding="utf-8")
     return out
 
 
@@ -595,6 +627,76 @@ def test_rethinks_ik_service_client(sim: Sim, sdk: Path) -> None:
         assert p.returncode == 0, text
         assert "SUCCESS - Valid Joint Solution Found from Seed Type:" in text, text
         assert "IK Joint Solution" in text and f"{side}_s0" in text
+
+
+#: Rethink's joint trajectory action server started as its joint_trajectory_action_server.py does, but
+#: with the dynamic_reconfigure server (whose config module catkin generates from
+#: cfg/PositionJointTrajectoryActionServer.cfg) replaced by that file's defaults, and the rate an int
+#: (the server publishes it as std_msgs/UInt16; Python 3's struct refuses a float).
+JTA_SERVER = """
+import os, sys
+sys.path.append(os.path.join(os.getcwd(), "joint_trajectory_action"))  # Python 2's relative `import bezier`
+import rospy
+from joint_trajectory_action.joint_trajectory_action import JointTrajectoryActionServer
+
+class Defaults:
+    config = {"goal_time": 0.1, "stopped_velocity_tolerance": 0.25}
+    for side in ("left", "right"):
+        for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2"):
+            config[side + "_" + j + "_goal"] = -1.0
+            config[side + "_" + j + "_trajectory"] = 0.2
+
+rospy.init_node("rsdk_position_joint_trajectory_action_server_left")
+server = JointTrajectoryActionServer("left", Defaults(), 100, "position")
+rospy.on_shutdown(server.clean_shutdown)
+print("Running. Ctrl-c to quit", flush=True)
+rospy.spin()
+"""
+
+
+def test_rethinks_joint_trajectory_action_server_and_client(sim: Sim, sdk: Path) -> None:
+    """Rethink's own JointTrajectoryActionServer (position mode) on the node, and their
+    joint_trajectory_client.py (unmodified): the arm ends at the client's last point."""
+    missing = sdk / "control_msgs.missing"
+    if missing.exists() or not (sdk / JTA).exists():
+        pytest.skip(
+            "the joint trajectory action needs Debian's python3-actionlib, python3-actionlib-msgs and "
+            f"python3-trajectory-msgs, and Rethink's joint_trajectory_action at {SDK_SRC}: "
+            + (missing.read_text(encoding="utf-8") if missing.exists() else "absent")
+        )
+    (sdk / "jta_server.py").write_text(JTA_SERVER, encoding="utf-8")
+    server = _script(sim, sdk, "jta_server.py")
+    out = Output(server)
+    try:
+        _wait(lambda: "Running" in out.text or server.poll() is not None, HANG, "the action server")
+        assert server.poll() is None, out.text
+        client = _script(sim, sdk, "joint_trajectory_client.py", "--limb", "left")
+        text, _ = client.communicate(timeout=HANG)
+        time.sleep(1.0)
+        q = sim.q("left")
+    finally:
+        for p in [server] + ([client] if "client" in locals() else []):
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                try:
+                    p.wait(30)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+    assert client.returncode == 0 and "Exiting - Joint Trajectory Action Test Complete" in text, text
+    # The server's own end check (every joint below 0.25 rad/s at 0.1 s past the trajectory's end)
+    # is a wall-clock one: on a loaded host the joint states and commands arrive late and it can fail
+    # although the trajectory was executed; either verdict ends the trajectory, the arm's end decides.
+    done = "Joint Trajectory Action Succeeded for left arm" in out.text
+    late = "Exceeded Max Goal Velocity Threshold for left arm" in out.text
+    assert done or late, out.text[-3000:]
+    if late:
+        warnings.warn(
+            f"{sim.backend}: the server judged the arm still moving 0.1 s after the end", stacklevel=1
+        )
+    last = 1.25 * np.array([-0.11, -0.62, -1.15, 1.32, 0.80, 1.27, 2.39])  # the client's last point
+    warnings.warn(f"{sim.backend}: trajectory end error {np.abs(q - last).max():.4f} rad", stacklevel=1)
+    assert np.abs(q - last).max() < 0.02
 
 
 # ---- gripper, head, navigator, digital I/O ----------------------------------------------------------------

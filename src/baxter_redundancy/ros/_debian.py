@@ -42,6 +42,8 @@ SERVED = frozenset(
         "std_msgs",
         "sensor_msgs",
         "geometry_msgs",
+        "trajectory_msgs",  # (the joint trajectory action: python3-trajectory-msgs)
+        "actionlib_msgs",  # (python3-actionlib-msgs)
         "yaml",
         "_yaml",
         "pyparsing",

@@ -30,11 +30,13 @@ SDK_VERSION = "1.2.0"  # the rethink/software_version served (baxter_interface 1
 POSITION_MODE, VELOCITY_MODE, TORQUE_MODE, RAW_POSITION_MODE = 1, 2, 3, 4  # JointCommand.msg
 DEFAULT_SPEED_RATIO = 0.3  # baxter_interface: "The default ratio is 0.3"
 SERVO_TAU = 0.05  # s: time constant of the position servo's approach to its target (our choice)
-# s: the position servo reaches its speed cap in this time (its acceleration: cap / SERVO_RAMP), and
-# brakes at the same rate; a velocity step would have a physics backend's servo overshoot the cap
-# (measured on MuJoCo, s0 at 0.2 rad/s: 11 % with a step, 29 % at 0.6 rad/s). 0.25 s is the
-# closed loop's default (full speed in 0.25 s).
+# s: the position servo reaches its speed cap in this time (its acceleration: cap / SERVO_RAMP); a
+# velocity step would have a physics backend's servo overshoot the cap (measured on MuJoCo, s0 at
+# 0.2 rad/s: 11 % with a step, 29 % at 0.6 rad/s). 0.25 s is the closed loop's default (full speed in
+# 0.25 s). It brakes four times as hard (SERVO_BRAKE): a stop as slow as the start failed Rethink's
+# trajectory action server's check (every joint below 0.25 rad/s 0.1 s after the trajectory's end).
 SERVO_RAMP = 0.25
+SERVO_BRAKE = SERVO_RAMP / 4
 
 # AssemblyState.msg
 ESTOP_BUTTON_UNPRESSED, ESTOP_BUTTON_PRESSED, ESTOP_BUTTON_RELEASED = 0, 1, 3
@@ -209,25 +211,28 @@ class ArmCommand:
     def servo_velocity(self, q: NDArray[np.float64], dt: float = 0.0) -> NDArray[np.float64]:
         """Position mode: the joint velocity (rad/s, (7,)) toward the target from ``q``.
 
-        Each joint at most ``cap = (1 - margin) speed_ratio vmax``, accelerating and braking at
-        ``a = cap / SERVO_RAMP``: the speed is ``min(cap, sqrt(2 a |e|), |e| / SERVO_TAU)`` toward
-        the target (``e`` rad away; the braking curve, then a first-order approach of time constant
-        :data:`SERVO_TAU`), and changes by at most ``a dt`` from the last output. ``dt`` is the time
-        (s) this output will be applied for; 0 asks without advancing the servo (no rate limit).
-        Zero without a target.
+        Each joint at most ``cap = (1 - margin) speed_ratio vmax``, accelerating at
+        ``a = cap / SERVO_RAMP`` and braking at ``b = cap / SERVO_BRAKE``: the speed is
+        ``min(cap, sqrt(2 b |e|), |e| / SERVO_TAU)`` toward the target (``e`` rad away; the braking
+        curve, then a first-order approach of time constant :data:`SERVO_TAU`); from the last output
+        it grows by at most ``a dt`` and falls by at most ``b dt``. ``dt`` is the time (s) this output
+        will be applied for; 0 asks without advancing the servo (no rate limit). Zero without a target.
         """
         n = len(self.joints)
         if self.target is None:
             return np.zeros(n)
         cap = (1.0 - self.margin) * self.speed_ratio * self.vmax
-        accel = cap / SERVO_RAMP
+        accel, brake = cap / SERVO_RAMP, cap / SERVO_BRAKE
         e = self.target - q
-        mag = np.minimum(np.minimum(cap, np.sqrt(2.0 * accel * np.abs(e))), np.abs(e) / SERVO_TAU)
+        mag = np.minimum(np.minimum(cap, np.sqrt(2.0 * brake * np.abs(e))), np.abs(e) / SERVO_TAU)
         v = np.copysign(mag, e)
         if dt > 0.0:
             prev = self.servo if self.servo is not None else np.zeros(n)
-            step = accel * dt
-            v = np.clip(v, prev - step, prev + step)
+            # away from zero at most a dt, toward it at most b dt (and past it at most a dt)
+            pos = prev >= 0.0
+            hi = np.where(pos, prev + accel * dt, np.minimum(prev + brake * dt, accel * dt))
+            lo = np.where(pos, np.maximum(prev - brake * dt, -accel * dt), prev - accel * dt)
+            v = np.clip(v, lo, hi)
             self.servo = v
         return v
 
