@@ -23,6 +23,11 @@ robot does, for the project's own clients and for Rethink's SDK (``baxter_interf
   digital and analog I/O states latched (static but for the lights and the fan); the rosparam
   ``rethink/software_version``.
 
+* answers each arm's IK service ``/ExternalTools/<side>/PositionKinematicsNode/IKService``
+  (``SolvePositionIK``, by :mod:`~baxter_redundancy.ros.ik_service`) and the camera services
+  (``/cameras/list`` names the robot's cameras; ``/cameras/open`` refuses: no camera is simulated),
+  on a transport that serves services (:meth:`~baxter_redundancy.ros.transport.RospyTransport.serve`).
+
 The backend's clock follows the node's monotonic clock: before a command is applied and before
 each publication the backend is stepped to "now" (in steps of at most :data:`SERVO_DT`, the servo
 updated before each), so a command acts from the moment it arrives. Every computation a message
