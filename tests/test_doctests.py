@@ -28,6 +28,7 @@ MODULES = [
     "baxter_redundancy.sim.velocity_mode",
     "baxter_redundancy.mujoco.baxter",
     "baxter_redundancy.mujoco.robot",
+    "baxter_redundancy.mujoco.torque",
 ]
 
 

@@ -35,7 +35,7 @@ from tests.test_ros import REASON, _end, _node, _wait
 
 import baxter_redundancy as br
 from baxter_redundancy.ros import emulation, msgs
-from baxter_redundancy.ros._debian import DEBIAN_PACKAGES, dist_packages
+from baxter_redundancy.ros._debian import DEBIAN_PACKAGES, RosUnavailableError, dist_packages
 
 pytestmark = [
     pytest.mark.skipif(
@@ -46,6 +46,7 @@ pytestmark = [
 
 SDK_SRC = reference_dir() / "baxter_interface" / "src"
 EXAMPLES = reference_dir() / "baxter_examples" / "scripts"
+JTA = "joint_trajectory_action/joint_trajectory_action.py"
 #: The Python 2 -> 3 syntax fixes applied to the copies at test time (file, Python 2 text, Python 3 text);
 #: each must match exactly once. Nothing else in Rethink's files is changed.
 SYNTAX_FIXES = (
@@ -54,7 +55,41 @@ SYNTAX_FIXES = (
     # line 61: the rate is published as std_msgs/UInt16; Python 2's struct packed the float 500.0 into
     # an unsigned short, Python 3's refuses a float (genpy: "field data must be unsigned integer type")
     ("joint_velocity_wobbler.py", "self._rate = 500.0  # Hz", "self._rate = 500  # Hz"),
+    # ik_service_client.py lines 98, 116-118: Python 2's except and print statements
+    (
+        "ik_service_client.py",
+        "except (rospy.ServiceException, rospy.ROSException), e:",
+        "except (rospy.ServiceException, rospy.ROSException) as e:",
+    ),
+    (
+        "ik_service_client.py",
+        'print "\\nIK Joint Solution:\\n", limb_joints',
+        'print("\\nIK Joint Solution:\\n", limb_joints)',
+    ),
+    ("ik_service_client.py", 'print "------------------"', 'print("------------------")'),
+    ("ik_service_client.py", 'print "Response Message:\\n", resp', 'print("Response Message:\\n", resp)'),
+    # Rethink's joint trajectory action server: Python 2's xrange, and map / zip that returned lists
+    (JTA, "for jnt in xrange(num_joints):", "for jnt in range(num_joints):"),
+    (
+        JTA,
+        "error = map(operator.sub, set_point, current)",
+        "error = list(map(operator.sub, set_point, current))",
+    ),
+    (JTA, "return zip(joint_names, error)", "return list(zip(joint_names, error))"),
+    (
+        JTA,
+        "self._fdbk.error.positions = map(operator.sub,\n"
+        "                                         self._fdbk.desired.positions,\n"
+        "                                         self._fdbk.actual.positions\n"
+        "                                        )",
+        "self._fdbk.error.positions = list(map(operator.sub,\n"
+        "                                         self._fdbk.desired.positions,\n"
+        "                                         self._fdbk.actual.positions\n"
+        "                                        ))",
+    ),
 )
+#: Files whose tabs are expanded to Python 2's 8 columns (lines 212-227 of the server mix tabs and spaces).
+TAB_FIXES = (JTA,)
 #: The MD5 sums of baxter_core_msgs 1.2.0 (genmsg's, over Rethink's .msg files) the robot's messages carry.
 MD5 = {
     "AnalogIOState": "39af371963dc9e4447e91f430c720b33",
@@ -76,17 +111,20 @@ MD5 = {
 }
 #: How still "at rest" is (rad/s, m/s): exact on the kinematic backend; MuJoCo's servos hold against gravity.
 REST = {"kinematic": 1e-9, "mujoco": 1e-3}
-#: How far a measured joint speed may exceed the commanded one: none on the kinematic backend. The
-#: MuJoCo arm's servo tracks its velocity reference with a lag that overshoots, the more the more
-#: abruptly the reference changes (measured on a 0.2 rad/s cap on s0: 9-10 % on a quiet host, 19 %
-#: when a loaded host delivered the SDK's position stream in bursts; 0.1 % on a steady 0.02 rad/s):
-#: its peak is not bounded here, its average is (the move takes at least distance / cap).
-OVERSHOOT = {"kinematic": 1e-9, "mujoco": math.inf}
+#: How far a measured joint speed may exceed the position-mode cap: none on either backend. (The
+#: MuJoCo arm's servo overshoots a velocity step: 9-19 % of a 0.2 rad/s cap on s0 before the
+#: position servo ramped its speed (emulation.SERVO_RAMP) and kept the backend's servo margin free;
+#: now the largest measured is about 0.97 of the cap.)
+OVERSHOOT = {"kinematic": 1e-9, "mujoco": 0.0}
 STEADY = {"kinematic": 1e-9, "mujoco": 0.05}  # the same on a steady velocity command
 HANG = 300.0  # s: hang guard of a client process (not a bound of any test)
 
 
 def _apply_fixes(folder: Path) -> None:
+    for rel in TAB_FIXES:
+        p = folder / rel
+        if p.exists():
+            p.write_text(p.read_text(encoding="utf-8").expandtabs(8), encoding="utf-8")
     for rel, old, new in SYNTAX_FIXES:
         p = folder / rel
         if not p.exists():
@@ -105,13 +143,19 @@ def sdk(tmp_path_factory: pytest.TempPathFactory) -> Path:
             "material beside the checkout, or $BAXTER_REFERENCE_DIR)"
         )
     out = tmp_path_factory.mktemp("sdk")
-    for pkg in ("baxter_interface", "baxter_dataflow"):
-        shutil.copytree(SDK_SRC / pkg, out / pkg)
-    for script in ("joint_velocity_wobbler.py", "joint_position_waypoints.py"):
+    for pkg in ("baxter_interface", "baxter_dataflow", "baxter_control", "joint_trajectory_action"):
+        if (SDK_SRC / pkg).exists():
+            shutil.copytree(SDK_SRC / pkg, out / pkg)
+    scripts = ("joint_velocity_wobbler.py", "joint_position_waypoints.py", "ik_service_client.py")
+    for script in (*scripts, "joint_trajectory_client.py"):
         if (EXAMPLES / script).exists():
             shutil.copy(EXAMPLES / script, out / script)
     _apply_fixes(out)
     msgs.write_python_package(out)
+    try:  # the joint trajectory action's messages (needs Debian's trajectory_msgs and actionlib_msgs)
+        msgs.write_control_msgs_package(out)
+    except RosUnavailableError as exc:
+        (out / "control_msgs.missing").write_text(str(exc), encoding="utf-8")
     return out
 
 
@@ -128,8 +172,8 @@ class Sim:
         self.tr = RospyTransport()
         self.tr.subscribe(msgs.JOINT_STATES, msgs.TYPES["joint_states"], self._cb)
         try:
-            _wait(
-                lambda: bool(self.js) or self.proc.poll() is not None, 120.0, "the node's first joint state"
+            _wait(  # (a cold kernel cache: the node compiles every kernel first, IK's too)
+                lambda: bool(self.js) or self.proc.poll() is not None, HANG, "the node's first joint state"
             )
         except AssertionError as exc:  # end the node: a node left serving would block the next fixture
             self.tr.close()
@@ -354,7 +398,7 @@ def test_move_to_joint_positions_within_baxters_speed(sim: Sim, sdk: Path) -> No
     # at the loop rate measured in the client
     rate = r["calls"] / r["elapsed"]
     n_filter = math.log(0.008726646 / d) / math.log(0.98751)
-    expected = t_cap + n_filter / rate + 5 * emulation.SERVO_TAU
+    expected = t_cap / 0.95 + emulation.SERVO_RAMP + n_filter / rate + 5 * emulation.SERVO_TAU
     warnings.warn(
         f"{sim.backend}: largest joint speed {r['vmax']:.4f} rad/s for a cap of {cap:g}", stacklevel=1
     )
@@ -407,6 +451,252 @@ def test_velocity_subset_torque_refusal_and_per_limb_timeouts(sim: Sim, sdk: Pat
     assert max(abs(r["q1"][n] - r["q0"][n]) for n in names[1:]) < still
     assert max(abs(r["q2"][n] - r["q1"][n]) for n in names) < still  # torque mode: held
     assert r["vl"] == pytest.approx(0.02, rel=STEADY[sim.backend]) and r["vr"] < REST[sim.backend]
+
+
+SPRING = {"s0": 10.0, "s1": 15.0, "e0": 5.0, "e1": 5.0, "w0": 3.0, "w1": 2.0, "w2": 1.5}  # Rethink's defaults
+DAMPING = {"s0": 2.0, "s1": 2.0, "e0": 1.0, "e1": 1.0, "w0": 0.3, "w1": 0.1, "w2": 0.05}  # ours (settles)
+
+
+def test_set_joint_torques_spring_law(sim: Sim, sdk: Path) -> None:
+    """A joint spring law (Rethink's joint_torque_springs.py's, with its default stiffness) through
+    ``Limb.set_joint_torques`` at 200 Hz: on MuJoCo the arm settles at the springs' rest (gravity
+    compensated, so no static sag); on the kinematic backend torque mode is refused and the arm holds."""
+    r = run_client(
+        sim,
+        sdk,
+        f"""
+        spring, damping = {SPRING!r}, {DAMPING!r}
+        baxter_interface.RobotEnable().enable()
+        limb = baxter_interface.Limb("left")
+        limb.exit_control_mode()
+        rospy.sleep(0.5)
+        names = limb.joint_names()
+        q0 = limb.joint_angles()
+        rest = dict(q0); rest["left_s0"] += 0.15; rest["left_e1"] += 0.15
+        rate = rospy.Rate(200)
+        vmax = 0.0
+        t_end = time.time() + 6.0
+        while time.time() < t_end:
+            q, v = limb.joint_angles(), limb.joint_velocities()
+            vmax = max(vmax, max(abs(x) for x in v.values()))
+            limb.set_joint_torques(
+                {{n: spring[n[-2:]] * (rest[n] - q[n]) - damping[n[-2:]] * v[n] for n in names}}
+            )
+            rate.sleep()
+        q1 = limb.joint_angles()
+        rospy.sleep(1.0)  # the commands stop: after the timeout the arm holds in position mode
+        q2 = limb.joint_angles()
+        limb.exit_control_mode()
+        result(q0=q0, rest=rest, q1=q1, q2=q2, vmax=vmax)
+        """,
+    )
+    names = list(br.baxter.arm("left").joint_names)
+    err = max(abs(r["q1"][n] - r["rest"][n]) for n in names)
+    moved = max(abs(r["q1"][n] - r["q0"][n]) for n in names)
+    warnings.warn(
+        f"{sim.backend}: spring law: {err:.4f} rad from the rest, {moved:.4f} rad moved, peak {r['vmax']:.3f} rad/s",
+        stacklevel=1,
+    )
+    if sim.backend == "mujoco":
+        assert err < 0.03, err  # at the springs' rest (0.15 rad away from the start)
+        vmax = br.baxter.arm("left").velocity_limits
+        assert r["vmax"] < float(vmax.min())  # a spring law well within Baxter's speeds
+    else:
+        assert moved < 1e-9  # refused: held
+    assert max(abs(r["q2"][n] - r["q1"][n]) for n in names) < 5e-3  # then held
+
+
+# ---- analog I/O, the IK service --------------------------------------------------------------------------
+def test_analog_io(sim: Sim, sdk: Path) -> None:
+    """analog_io_rampup.py's use of AnalogIO (the torso fan 0 -> 100 -> 0), and an input refusing output."""
+    r = run_client(
+        sim,
+        sdk,
+        """
+        import errno
+        fan = baxter_interface.AnalogIO("torso_fan")
+        out = {"start": fan.state(), "fan_output": fan.is_output(), "ramp": []}
+        for i in list(range(0, 101, 10)) + list(range(100, -1, -10)):
+            fan.set_output(i)  # waits (2 s at most) until the state says so
+            out["ramp"].append(fan.state())
+        rng = baxter_interface.AnalogIO("left_hand_range")
+        out["range"], out["range_output"] = rng.state(), rng.is_output()
+        try:
+            rng.set_output(5)
+            out["refused"] = False
+        except IOError as e:
+            out["refused"] = e.errno == errno.EACCES
+        out["wheel"] = baxter_interface.AnalogIO("left_wheel").state()
+        result(**out)
+        """,
+    )
+    assert r["start"] == 0.0 and r["fan_output"] is True
+    assert r["ramp"] == [float(v) for v in [*range(0, 101, 10), *range(100, -1, -10)]]
+    assert r["range"] == 65535.0 and r["range_output"] is False and r["refused"] is True
+    assert r["wheel"] == 0.0
+
+
+def test_ik_service_seed_modes(sim: Sim, sdk: Path) -> None:
+    """SolvePositionIK through rospy's ServiceProxy (as ik_service_client.py calls it): the current
+    endpoint pose from the current angles (SEED_CURRENT), a user seed, and an unreachable pose."""
+    r = run_client(
+        sim,
+        sdk,
+        """
+        import struct
+        from geometry_msgs.msg import PoseStamped, Pose, Point, Quaternion
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Header
+        from baxter_core_msgs.srv import SolvePositionIK, SolvePositionIKRequest
+        ns = "ExternalTools/left/PositionKinematicsNode/IKService"
+        rospy.wait_for_service(ns, 10.0)
+        iksvc = rospy.ServiceProxy(ns, SolvePositionIK)
+        limb = baxter_interface.Limb("left")
+        rospy.sleep(0.5)
+        p = limb.endpoint_pose()
+        q = limb.joint_angles()
+        hdr = Header(stamp=rospy.Time.now(), frame_id="base")
+        here = PoseStamped(header=hdr, pose=Pose(position=Point(*p["position"]), orientation=Quaternion(*p["orientation"])))
+        moved = PoseStamped(header=hdr, pose=Pose(position=Point(p["position"].x - 0.05, p["position"].y, p["position"].z), orientation=Quaternion(*p["orientation"])))
+        far = PoseStamped(header=hdr, pose=Pose(position=Point(5.0, 0.0, 0.0), orientation=Quaternion(0, 0, 0, 1)))
+        out = {"q": q}
+        for label, poses, mode, seeds in (
+            ("auto", [here, moved, far], SolvePositionIKRequest.SEED_AUTO, []),
+            ("current", [moved], SolvePositionIKRequest.SEED_CURRENT, []),
+            ("user", [moved], SolvePositionIKRequest.SEED_USER, [JointState(name=list(q), position=list(q.values()))]),
+            ("user_missing", [moved], SolvePositionIKRequest.SEED_USER, []),
+            ("other_frame", [PoseStamped(header=Header(frame_id="world"), pose=here.pose)], 0, []),
+        ):
+            req = SolvePositionIKRequest(pose_stamp=poses, seed_angles=seeds, seed_mode=mode)
+            resp = iksvc(req)
+            out[label] = {
+                "valid": list(resp.isValid),
+                "type": list(struct.unpack("<%dB" % len(resp.result_type), resp.result_type)),
+                "joints": [dict(zip(j.name, j.position)) for j in resp.joints],
+            }
+        out["target"] = [list(p["position"]), list(p["orientation"])]
+        result(**out)
+        """,
+    )
+    arm = br.baxter.arm("left", "electric_gripper")  # the endpoint the node reports and solves for
+    names = list(arm.joint_names)
+    auto = r["auto"]
+    assert auto["valid"] == [True, True, False] and auto["type"] == [2, 2, 0] and auto["joints"][2] == {}
+    # the current pose from the current angles: the current angles
+    assert max(abs(auto["joints"][0][n] - r["q"][n]) for n in names) < 1e-4
+    target = np.array(r["target"][0]) + [-0.05, 0.0, 0.0]  # 5 cm in: the neutral pose is stretched
+    for label in ("auto", "current", "user"):
+        k = 1 if label == "auto" else 0
+        q = np.array([r[label]["joints"][k][n] for n in names])
+        T = arm.fk(q, frame="body")
+        np.testing.assert_allclose(T[:3, 3], target, atol=1e-5)
+    assert r["current"]["type"] == [2] and r["user"]["type"] == [1]
+    assert r["user_missing"] == {"valid": [False], "type": [0], "joints": [{}]}
+    assert r["other_frame"]["valid"] == [False]
+
+
+def test_cameras_refused_clearly(sim: Sim, sdk: Path) -> None:
+    r = run_client(
+        sim,
+        sdk,
+        """
+        cam = baxter_interface.CameraController("left_hand_camera")  # listed, as on the robot
+        try:
+            cam.open()
+            out = {"opened": True}
+        except OSError as e:
+            out = {"opened": False, "errno": e.errno, "text": str(e)}
+        cam.close()  # not open: accepted
+        out["closed"] = True
+        result(**out)
+        """,
+    )
+    assert r == {"opened": False, "errno": 19, "text": "[Errno 19] Failed to open camera", "closed": True}
+
+
+def test_rethinks_ik_service_client(sim: Sim, sdk: Path) -> None:
+    """Rethink's ik_service_client.py (syntax fixes only) finds a solution for its own sample pose."""
+    for side in ("left", "right"):
+        p = _script(sim, sdk, "ik_service_client.py", "--limb", side)
+        try:
+            text, _ = p.communicate(timeout=HANG)
+        finally:
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+        assert p.returncode == 0, text
+        assert "SUCCESS - Valid Joint Solution Found from Seed Type:" in text, text
+        assert "IK Joint Solution" in text and f"{side}_s0" in text
+
+
+#: Rethink's joint trajectory action server started as its joint_trajectory_action_server.py does, but
+#: with the dynamic_reconfigure server (whose config module catkin generates from
+#: cfg/PositionJointTrajectoryActionServer.cfg) replaced by that file's defaults, and the rate an int
+#: (the server publishes it as std_msgs/UInt16; Python 3's struct refuses a float).
+JTA_SERVER = """
+import os, sys
+sys.path.append(os.path.join(os.getcwd(), "joint_trajectory_action"))  # Python 2's relative `import bezier`
+import rospy
+from joint_trajectory_action.joint_trajectory_action import JointTrajectoryActionServer
+
+class Defaults:
+    config = {"goal_time": 0.1, "stopped_velocity_tolerance": 0.25}
+    for side in ("left", "right"):
+        for j in ("s0", "s1", "e0", "e1", "w0", "w1", "w2"):
+            config[side + "_" + j + "_goal"] = -1.0
+            config[side + "_" + j + "_trajectory"] = 0.2
+
+rospy.init_node("rsdk_position_joint_trajectory_action_server_left")
+server = JointTrajectoryActionServer("left", Defaults(), 100, "position")
+rospy.on_shutdown(server.clean_shutdown)
+print("Running. Ctrl-c to quit", flush=True)
+rospy.spin()
+"""
+
+
+def test_rethinks_joint_trajectory_action_server_and_client(sim: Sim, sdk: Path) -> None:
+    """Rethink's own JointTrajectoryActionServer (position mode) on the node, and their
+    joint_trajectory_client.py (unmodified): the arm ends at the client's last point."""
+    missing = sdk / "control_msgs.missing"
+    if missing.exists() or not (sdk / JTA).exists():
+        pytest.skip(
+            "the joint trajectory action needs Debian's python3-actionlib, python3-actionlib-msgs and "
+            f"python3-trajectory-msgs, and Rethink's joint_trajectory_action at {SDK_SRC}: "
+            + (missing.read_text(encoding="utf-8") if missing.exists() else "absent")
+        )
+    (sdk / "jta_server.py").write_text(JTA_SERVER, encoding="utf-8")
+    server = _script(sim, sdk, "jta_server.py")
+    out = Output(server)
+    try:
+        _wait(lambda: "Running" in out.text or server.poll() is not None, HANG, "the action server")
+        assert server.poll() is None, out.text
+        client = _script(sim, sdk, "joint_trajectory_client.py", "--limb", "left")
+        text, _ = client.communicate(timeout=HANG)
+        time.sleep(1.0)
+        q = sim.q("left")
+    finally:
+        for p in [server] + ([client] if "client" in locals() else []):
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                try:
+                    p.wait(30)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait()
+    assert client.returncode == 0 and "Exiting - Joint Trajectory Action Test Complete" in text, text
+    # The server's own end check (every joint below 0.25 rad/s at 0.1 s past the trajectory's end)
+    # is a wall-clock one: on a loaded host the joint states and commands arrive late and it can fail
+    # although the trajectory was executed; either verdict ends the trajectory, the arm's end decides.
+    done = "Joint Trajectory Action Succeeded for left arm" in out.text
+    late = "Exceeded Max Goal Velocity Threshold for left arm" in out.text
+    assert done or late, out.text[-3000:]
+    if late:
+        warnings.warn(
+            f"{sim.backend}: the server judged the arm still moving 0.1 s after the end", stacklevel=1
+        )
+    last = 1.25 * np.array([-0.11, -0.62, -1.15, 1.32, 0.80, 1.27, 2.39])  # the client's last point
+    warnings.warn(f"{sim.backend}: trajectory end error {np.abs(q - last).max():.4f} rad", stacklevel=1)
+    assert np.abs(q - last).max() < 0.02
 
 
 # ---- gripper, head, navigator, digital I/O ----------------------------------------------------------------

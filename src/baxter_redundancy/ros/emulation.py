@@ -30,6 +30,13 @@ SDK_VERSION = "1.2.0"  # the rethink/software_version served (baxter_interface 1
 POSITION_MODE, VELOCITY_MODE, TORQUE_MODE, RAW_POSITION_MODE = 1, 2, 3, 4  # JointCommand.msg
 DEFAULT_SPEED_RATIO = 0.3  # baxter_interface: "The default ratio is 0.3"
 SERVO_TAU = 0.05  # s: time constant of the position servo's approach to its target (our choice)
+# s: the position servo reaches its speed cap in this time (its acceleration: cap / SERVO_RAMP); a
+# velocity step would have a physics backend's servo overshoot the cap (measured on MuJoCo, s0 at
+# 0.2 rad/s: 11 % with a step, 29 % at 0.6 rad/s). 0.25 s is the closed loop's default (full speed in
+# 0.25 s). It brakes four times as hard (SERVO_BRAKE): a stop as slow as the start failed Rethink's
+# trajectory action server's check (every joint below 0.25 rad/s 0.1 s after the trajectory's end).
+SERVO_RAMP = 0.25
+SERVO_BRAKE = SERVO_RAMP / 4
 
 # AssemblyState.msg
 ESTOP_BUTTON_UNPRESSED, ESTOP_BUTTON_PRESSED, ESTOP_BUTTON_RELEASED = 0, 1, 3
@@ -119,6 +126,9 @@ class ArmCommand:
         vmax: Baxter's joint speed limits (rad/s), (7,).
         lower: lower joint limits (rad), (7,); position targets are clipped into the limits.
         upper: upper joint limits (rad), (7,).
+        margin: the fraction of the position-mode speed cap the servo keeps free, in [0, 0.5)
+            (a physics backend's servo tracks a velocity with some overshoot: the sim node gives
+            the MuJoCo backend's ``servo_margin``; 0 on the kinematic one).
     """
 
     joints: tuple[str, ...]
@@ -129,6 +139,9 @@ class ArmCommand:
     speed_ratio: float = DEFAULT_SPEED_RATIO
     target: NDArray[np.float64] | None = None  # position mode: the target angles (rad); None: hold here
     velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros(7))
+    margin: float = 0.0
+    servo: NDArray[np.float64] | None = None  # the position servo's last output (rad/s), None: at rest
+    torque: NDArray[np.float64] = field(default_factory=lambda: np.zeros(7))  # torque mode (N m)
 
     def set_speed_ratio(self, ratio: float) -> float:
         """``set_speed_ratio`` (clipped into [0, 1], as the SDK documents); returns the ratio in force.
@@ -159,7 +172,10 @@ class ArmCommand:
     def command(
         self, mode: int, names: Sequence[str], values: Sequence[float], q: NDArray[np.float64]
     ) -> None:
-        """Apply a ``JointCommand`` (mode 1, 2 or 4) at the current angles ``q`` (rad, (7,)).
+        """Apply a ``JointCommand`` (mode 1, 2, 3 or 4) at the current angles ``q`` (rad, (7,)).
+
+        Torque mode (3): the joints not named get zero torque (gravity compensation alone) when the
+        arm comes from another mode; the torque limits are the backend's check.
 
         Raises:
             CommandError: the robot ignores it (the mode and commands stay as they were).
@@ -171,11 +187,17 @@ class ArmCommand:
                 else q
             )
             target = np.clip(self._merge(names, values, base), self.lower, self.upper)
+            if self.mode not in (POSITION_MODE, RAW_POSITION_MODE):  # the servo starts from the
+                self.servo = self.velocity.copy() if self.mode == VELOCITY_MODE else None  # command
             self.mode, self.target = mode, target
         elif mode == VELOCITY_MODE:
             base = self.velocity if self.mode == VELOCITY_MODE else np.zeros(len(self.joints))
             self.velocity = self._merge(names, values, base)
             self.mode = VELOCITY_MODE
+        elif mode == TORQUE_MODE:
+            base = self.torque if self.mode == TORQUE_MODE else np.zeros(len(self.joints))
+            self.torque = self._merge(names, values, base)
+            self.mode = TORQUE_MODE
         else:
             raise CommandError(f"mode {mode} is not a mode this arm takes")
 
@@ -183,17 +205,36 @@ class ArmCommand:
         """Position mode at ``q`` (what the robot does after a command timeout, disable or e-stop)."""
         self.mode, self.target = POSITION_MODE, np.array(q, dtype=np.float64)
         self.velocity = np.zeros(len(self.joints))
+        self.torque = np.zeros(len(self.joints))
+        self.servo = None
 
-    def servo_velocity(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+    def servo_velocity(self, q: NDArray[np.float64], dt: float = 0.0) -> NDArray[np.float64]:
         """Position mode: the joint velocity (rad/s, (7,)) toward the target from ``q``.
 
-        A first-order approach (time constant :data:`SERVO_TAU`) capped at ``speed_ratio`` times
-        Baxter's speed limit of each joint; zero without a target.
+        Each joint at most ``cap = (1 - margin) speed_ratio vmax``, accelerating at
+        ``a = cap / SERVO_RAMP`` and braking at ``b = cap / SERVO_BRAKE``: the speed is
+        ``min(cap, sqrt(2 b |e|), |e| / SERVO_TAU)`` toward the target (``e`` rad away; the braking
+        curve, then a first-order approach of time constant :data:`SERVO_TAU`); from the last output
+        it grows by at most ``a dt`` and falls by at most ``b dt``. ``dt`` is the time (s) this output
+        will be applied for; 0 asks without advancing the servo (no rate limit). Zero without a target.
         """
+        n = len(self.joints)
         if self.target is None:
-            return np.zeros(len(self.joints))
-        cap = self.speed_ratio * self.vmax
-        return np.clip((self.target - q) / SERVO_TAU, -cap, cap)
+            return np.zeros(n)
+        cap = (1.0 - self.margin) * self.speed_ratio * self.vmax
+        accel, brake = cap / SERVO_RAMP, cap / SERVO_BRAKE
+        e = self.target - q
+        mag = np.minimum(np.minimum(cap, np.sqrt(2.0 * brake * np.abs(e))), np.abs(e) / SERVO_TAU)
+        v = np.copysign(mag, e)
+        if dt > 0.0:
+            prev = self.servo if self.servo is not None else np.zeros(n)
+            # away from zero at most a dt, toward it at most b dt (and past it at most a dt)
+            pos = prev >= 0.0
+            hi = np.where(pos, prev + accel * dt, np.minimum(prev + brake * dt, accel * dt))
+            lo = np.where(pos, np.maximum(prev - brake * dt, -accel * dt), prev - accel * dt)
+            v = np.clip(v, lo, hi)
+            self.servo = v
+        return v
 
 
 # --- the electric gripper ----------------------------------------------------------------------------

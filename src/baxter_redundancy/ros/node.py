@@ -7,17 +7,26 @@ robot does, for the project's own clients and for Rethink's SDK (``baxter_interf
 * ``/robot/limb/<side>/joint_command`` (``baxter_core_msgs/JointCommand``): mode 2 (velocity) goes to
   the backend, which applies Baxter's rules (limit look-ahead, speed caps); modes 1 and 4 (position,
   raw position) drive a joint position servo within ``set_speed_ratio`` times Baxter's speed limits;
-  mode 3 (torque) is refused once per arm (the arm holds). A command may name a subset of the joints
+  mode 3 (torque) is simulated on the MuJoCo backend (:class:`~baxter_redundancy.mujoco.torque.TorqueDrive`:
+  gravity compensated, clipped to the peak torques, the limb's timeout back to a position hold) and
+  refused once per arm on the kinematic one (the arm holds). A command may name a subset of the joints
   (the others keep their last command in that mode). The robot's behaviour itself (modes, servo,
   e-stop, gripper, head) is :mod:`~baxter_redundancy.ros.emulation`'s, free of ROS.
 * per-limb ``joint_command_timeout``, ``set_speed_ratio``; ``/robot/set_super_enable``,
   ``set_super_stop``, ``set_super_reset``; ``/robot/joint_state_publish_rate``; the head's pan and
-  nod commands; each gripper's ``command``; ``/robot/digital_io/command`` (the navigator lights).
+  nod commands; each gripper's ``command``; ``/robot/digital_io/command`` (the navigator lights);
+  ``/robot/analog_io/command`` (the torso fan, :data:`ANALOG_IO`).
 * publishes ``/robot/joint_states`` (both arms plus ``head_nod``, ``head_pan``, ``torso_t0``, sorted
   by name: clients map by name) and ``/robot/limb/<side>/endpoint_state`` at ``rate`` Hz (100 by
   default, as the robot); ``/robot/state`` (``AssemblyState``), the head's state and the grippers'
   states at ``state_rate`` Hz (10: our choice); the grippers' properties, the navigators' and the
-  digital I/O states latched (static but for the lights); the rosparam ``rethink/software_version``.
+  digital and analog I/O states latched (static but for the lights and the fan); the rosparam
+  ``rethink/software_version``.
+
+* answers each arm's IK service ``/ExternalTools/<side>/PositionKinematicsNode/IKService``
+  (``SolvePositionIK``, by :mod:`~baxter_redundancy.ros.ik_service`) and the camera services
+  (``/cameras/list`` names the robot's cameras; ``/cameras/open`` refuses: no camera is simulated),
+  on a transport that serves services (:meth:`~baxter_redundancy.ros.transport.RospyTransport.serve`).
 
 The backend's clock follows the node's monotonic clock: before a command is applied and before
 each publication the backend is stepped to "now" (in steps of at most :data:`SERVO_DT`, the servo
@@ -35,6 +44,7 @@ that this is wanted.
 
 from __future__ import annotations
 
+import errno
 import inspect
 import math
 import threading
@@ -65,6 +75,21 @@ DIGITAL_IO = LIGHTS + tuple(
     for s in ("left", "right")
     for b in ("lower_button", "upper_button", "lower_cuff", "shoulder_button")
 )
+#: The analog I/O served: ``{name: (is_output, value at start)}``. ``torso_fan`` is the output
+#: Rethink's ``analog_io_rampup.py`` drives (0..100 %); the inputs are static: the navigators' wheels
+#: at 0 and the hands' range sensors at 65535 (our choice for "nothing in range").
+ANALOG_IO = {
+    "torso_fan": (True, 0.0),
+    "left_hand_range": (False, 65535.0),
+    "right_hand_range": (False, 65535.0),
+    **{f"{n}_wheel": (False, 0.0) for n in NAVIGATORS},
+}
+#: The cameras ``/cameras/list`` names (the robot's), so that ``CameraController(name)`` constructs as
+#: on the robot; ``/cameras/open`` refuses each with ENODEV (the SDK raises ``OSError(19, "Failed to
+#: open camera")``) and ``/cameras/close`` answers EINVAL (not open, which the SDK accepts). No image
+#: is published: a static picture would let a vision program run on an image that does not follow
+#: the arm, silently.
+CAMERAS = ("head_camera", "left_hand_camera", "right_hand_camera")
 _EPS = 1e-9  # s: a message due within this of now is due now (the grid sums periods in floating point)
 
 
@@ -81,6 +106,10 @@ class SimNodeCore:
         enabled: whether the robot starts enabled (the real one starts disabled).
         horizon: look-ahead (s) of the limit check of an incoming command (default: one state period).
         on_event: called with each event of the backend or the node, as it happens.
+        torque: the torque-mode drive of the backend (``command``, ``release``, ``active``,
+            ``step``, ``expire`` as :class:`~baxter_redundancy.mujoco.torque.TorqueDrive`), None for
+            none (torque commands refused, once per arm), or ``"auto"``: a TorqueDrive on a MuJoCo
+            backend, none on another.
 
     Raises:
         InputError: a rate or horizon that is not a finite number > 0.
@@ -94,6 +123,7 @@ class SimNodeCore:
         enabled: bool = True,
         horizon: float | None = None,
         on_event: Callable[[Event], None] | None = None,
+        torque: Any = "auto",
     ) -> None:
         if backend is None:
             from baxter_redundancy.sim import SimulatedBaxter
@@ -116,12 +146,14 @@ class SimNodeCore:
         self.names = sorted(names)
         self._index = {a: np.array([self.names.index(n) for n in self.joints[a]]) for a in backend.arms}
         default_timeout = float(getattr(backend, "timeout", COMMAND_TIMEOUT))
+        margin = float(getattr(backend, "servo_margin", 0.0))  # MuJoCo's: its servo's overshoot room
         self.arm = {
             a: emulation.ArmCommand(
                 self.joints[a],
                 np.asarray(m.velocity_limits, dtype=np.float64),
                 np.asarray(m.lower, dtype=np.float64),
                 np.asarray(m.upper, dtype=np.float64),
+                margin=margin,
             )
             for a, m in self.models.items()
         }
@@ -129,9 +161,18 @@ class SimNodeCore:
         self._last_command = dict.fromkeys(backend.arms, -math.inf)  # backend time of the last command
         self._sent = dict.fromkeys(backend.arms, -math.inf)  # backend time a velocity was last forwarded
         self._refused_torque: set[str] = set()
+        if isinstance(torque, str) and torque == "auto":
+            torque = None
+            if hasattr(backend, "mj_model"):  # the MuJoCo Baxter: torque mode is simulated
+                from baxter_redundancy.mujoco.torque import TorqueDrive
+
+                torque = TorqueDrive(backend)
+        self.torque = torque
+        self._step = torque.step if torque is not None else backend.step
         self.grippers = {a: emulation.ElectricGripper() for a in backend.arms}
         self.head = emulation.HeadServo()
         self.lights: dict[str, bool] = dict.fromkeys(LIGHTS, False)
+        self.analog = {name: value for name, (_, value) in ANALOG_IO.items()}
         self._io_changed = True
         self._topics: dict[str, tuple[str, str]] = {}
         for a in backend.arms:
@@ -146,6 +187,7 @@ class SimNodeCore:
         self._topics[msgs.HEAD_PAN_COMMAND] = ("pan", "")
         self._topics[msgs.HEAD_NOD_COMMAND] = ("nod", "")
         self._topics[msgs.DIGITAL_OUTPUT_COMMAND] = ("output", "")
+        self._topics[msgs.ANALOG_OUTPUT_COMMAND] = ("analog_output", "")
         params = inspect.signature(backend.command_velocity).parameters
         self._kw = {"horizon": self.horizon} if "horizon" in params else {}
         self._quantum = float(getattr(backend, "timestep", 0.0) or 0.0)  # s: MuJoCo's physics step
@@ -172,6 +214,7 @@ class SimNodeCore:
         "nod": "bool",
         "gripper": "ee_command",
         "output": "digital_output",
+        "analog_output": "analog_output",
     }
 
     def subscriptions(self) -> dict[str, str]:
@@ -193,7 +236,44 @@ class SimNodeCore:
             out[msgs.navigator_topic(nav)] = (msgs.TYPES["navigator"], True)
         for io in DIGITAL_IO:
             out[msgs.digital_io_topic(io)] = (msgs.TYPES["digital_io"], True)
+        for io in ANALOG_IO:
+            out[msgs.analog_io_topic(io)] = (msgs.TYPES["analog_io"], True)
         return out
+
+    def services(self) -> dict[str, tuple[str, Callable[[dict[str, Any]], dict[str, Any]]]]:
+        """``{service: (type, handler)}`` the node answers: each arm's IK service.
+
+        A handler takes the request as plain data and returns the response; it reads the arm's
+        current angles once (call it under the node's lock, or from the thread that drives the node).
+        """
+        from baxter_redundancy.ros.ik_service import solve_position_ik
+
+        def ik(arm: str) -> Callable[[dict[str, Any]], dict[str, Any]]:
+            def answer(request: dict[str, Any]) -> dict[str, Any]:
+                q = self.backend.joint_state(arm).position
+                return solve_position_ik(self.models[arm], request, q)
+
+            return answer
+
+        out = {msgs.ik_service_name(a): (msgs.TYPES["solve_ik"], ik(a)) for a in self.backend.arms}
+        out[msgs.CAMERAS_LIST] = (msgs.TYPES["list_cameras"], lambda req: {"cameras": list(CAMERAS)})
+        out[msgs.CAMERAS_OPEN] = (msgs.TYPES["open_camera"], self._open_camera)
+        out[msgs.CAMERAS_CLOSE] = (msgs.TYPES["close_camera"], lambda req: {"err": errno.EINVAL})
+        return out
+
+    def _open_camera(self, request: dict[str, Any]) -> dict[str, Any]:
+        """``/cameras/open``: refused with ENODEV (the simulators have no camera; see :data:`CAMERAS`)."""
+        name = str(request.get("name", ""))
+        self._note(
+            Event(
+                self.backend.time,
+                "",
+                "ignored",
+                -1,
+                f"/cameras/open {name!r}: the simulated Baxter has no cameras (refused: ENODEV)",
+            )
+        )
+        return {"err": errno.ENODEV}
 
     def _note(self, e: Event) -> None:
         self.events.append(e)
@@ -226,32 +306,46 @@ class SimNodeCore:
                 if k < 1 and dt < quantum - 1e-12:
                     break
                 h = max(k, 1) * quantum
-            self._drive()
-            self.backend.step(h)
+            self._drive(h)
+            self._step(h)
             for g in self.grippers.values():
                 g.step(h)
             self.head.step(h)
         self._flush_backend_events()
 
     def _until_expiry(self) -> float:
-        """Seconds until the first velocity command in force times out (inf when none)."""
+        """Seconds until the first velocity or torque command in force times out (inf when none)."""
         t = self.backend.time
         ends = [
             self._last_command[a] + self.timeout[a] - t
             for a, c in self.arm.items()
-            if c.mode == emulation.VELOCITY_MODE
+            if c.mode in (emulation.VELOCITY_MODE, emulation.TORQUE_MODE)
         ]
         left = [e for e in ends if e > 1e-9]
         return min(left) if left else math.inf
 
-    def _drive(self) -> None:
-        """Send each arm's command of this instant to the backend."""
+    def _drive(self, h: float) -> None:
+        """Send each arm's command of this instant to the backend (for the next ``h`` s)."""
         t = self.backend.time
         for a, cmd in self.arm.items():
             q = self.backend.joint_state(a).position
             if not self.assembly.ready:
                 self._hold(a)
                 continue
+            if cmd.mode == emulation.TORQUE_MODE and self.torque is not None:
+                if t - self._last_command[a] >= self.timeout[a] - 1e-9:
+                    cmd.hold(q)
+                    self._hold(a)
+                    self._note(
+                        Event(t, a, "timeout", -1, f"no command for {self.timeout[a]:g} s: holding position")
+                    )
+                    continue
+                # renewed before every step: the limb's timeout, not the drive's, ends torque mode
+                if not self.torque.command(a, cmd.torque):
+                    cmd.hold(q)
+                continue
+            if self.torque is not None and self.torque.active(a):
+                self.torque.release(a)
             if cmd.mode == emulation.VELOCITY_MODE:
                 if t - self._last_command[a] >= self.timeout[a] - 1e-9:
                     cmd.hold(q)
@@ -264,7 +358,7 @@ class SimNodeCore:
                     continue
                 else:
                     continue
-            self.backend.command_velocity(a, cmd.servo_velocity(q), **self._kw)
+            self.backend.command_velocity(a, cmd.servo_velocity(q, h), **self._kw)
 
     def receive(self, topic: str, fields: dict[str, Any], now: float) -> None:
         """Apply a message that arrived at ``now`` on ``topic``."""
@@ -338,6 +432,16 @@ class SimNodeCore:
             return
         mode = int(fields.get("mode", 0))
         q = self.backend.joint_state(arm).position
+        if mode == emulation.TORQUE_MODE and self.torque is not None:
+            try:
+                self.arm[arm].command(mode, list(fields.get("names", ())), list(fields.get("command", ())), q)
+            except emulation.CommandError as exc:
+                self._note(Event(t, arm, "rejected", -1, f"joint command ignored: {exc}"))
+                return
+            self._last_command[arm] = t
+            if not self.torque.command(arm, self.arm[arm].torque):
+                self.arm[arm].hold(q)
+            return
         if mode == emulation.TORQUE_MODE:
             if arm not in self._refused_torque:
                 self._refused_torque.add(arm)
@@ -360,6 +464,8 @@ class SimNodeCore:
             self._note(Event(t, arm, "rejected", -1, f"joint command ignored: {exc}"))
             return
         self._last_command[arm] = t
+        if self.torque is not None and self.torque.active(arm):
+            self.torque.release(arm)  # another mode ends torque mode: the servos take over here
         if mode == emulation.VELOCITY_MODE:
             self._sent[arm] = t
             self.backend.command_velocity(arm, self.arm[arm].velocity, **self._kw)
@@ -390,7 +496,18 @@ class SimNodeCore:
             self.lights[name] = bool(fields.get("value", False))
             self._io_changed = True
 
+    def _on_analog_output(self, arm: str, fields: dict[str, Any], t: float) -> None:
+        name = str(fields.get("name", ""))
+        value = fields.get("value", 0)
+        if not ANALOG_IO.get(name, (False, 0.0))[0]:
+            self._note(Event(t, "", "ignored", -1, f"analog_io/command: {name!r} is not an analog output"))
+        elif isinstance(value, int | float) and math.isfinite(value):
+            self.analog[name] = float(min(100, max(0, value)))  # the fan: 0..100 %
+            self._io_changed = True
+
     def _hold(self, arm: str) -> None:
+        if self.torque is not None and self.torque.active(arm):
+            self.torque.release(arm)
         n = len(self.joints[arm])
         self.backend.command_velocity(arm, np.zeros(n), **self._kw)  # zero velocity: the arm holds
 
@@ -442,7 +559,7 @@ class SimNodeCore:
         """The ``/robot/state`` message now."""
         return self.assembly.message()
 
-    def _io_messages(self) -> list[tuple[str, dict[str, Any]]]:
+    def _io_messages(self, stamp: dict[str, int]) -> list[tuple[str, dict[str, Any]]]:
         out: list[tuple[str, dict[str, Any]]] = []
         for nav in NAVIGATORS:
             lights = [
@@ -465,6 +582,13 @@ class SimNodeCore:
             on = self.lights.get(io, False)
             out.append(
                 (msgs.digital_io_topic(io), {"state": 1 if on else 0, "isInputOnly": io not in LIGHTS})
+            )
+        for io, (is_output, _) in ANALOG_IO.items():
+            out.append(
+                (
+                    msgs.analog_io_topic(io),
+                    {"timestamp": dict(stamp), "value": self.analog[io], "isInputOnly": not is_output},
+                )
             )
         return out
 
@@ -489,7 +613,7 @@ class SimNodeCore:
                 self._io_changed = False
                 for a in self.backend.arms:
                     out.append((msgs.gripper_topic(a, "properties"), emulation.ElectricGripper.properties()))
-                out.extend(self._io_messages())
+                out.extend(self._io_messages(stamp))
             if due_rs:  # a forced message (a new subscriber) leaves the schedule alone
                 self._next_rs = _next(self._next_rs, self.state_period, now)
         if force or due_js:
@@ -515,6 +639,13 @@ class SimNodeCore:
             self.backend.command_velocity(a, np.zeros(len(self.joints[a])), **self._kw)
             self.endpoint_state_message(a, {"secs": 0, "nsecs": 0})
             self.arm[a].servo_velocity(q)
+            from baxter_redundancy.ros.ik_service import solve_position_ik
+
+            T = self.models[a].fk(q, frame="body")
+            x, y, z, w = quaternion_xyzw(T[:3, :3])
+            pose = {"position": dict(zip("xyz", T[:3, 3].tolist(), strict=True)), "orientation": {}}
+            pose["orientation"] = {"x": x, "y": y, "z": z, "w": w}
+            solve_position_ik(self.models[a], {"pose_stamp": [{"pose": pose}], "seed_mode": 2}, q)
         self.backend.step(self._quantum or 1e-6)
         self._t0 = None  # the clock starts at the first poll
         self._flush_backend_events()
@@ -662,6 +793,17 @@ class SimNode:
         }
         for topic, typ in self.core.subscriptions().items():
             transport.subscribe(topic, typ, self._callback(topic))
+        serve = getattr(transport, "serve", None)  # a transport that answers services (rospy)
+        if serve is not None:
+            for name, (typ, handler) in self.core.services().items():
+                serve(name, typ, self._locked(handler))
+
+    def _locked(self, handler: Callable[[dict[str, Any]], dict[str, Any]]) -> Callable[..., dict[str, Any]]:
+        def answer(request: dict[str, Any]) -> dict[str, Any]:
+            with self._lock:
+                return handler(request)
+
+        return answer
 
     def _callback(self, topic: str) -> Callable[[dict[str, Any]], None]:
         def cb(fields: dict[str, Any]) -> None:
