@@ -218,6 +218,162 @@ def run_reactive(
     return pending
 
 
+# Cold start (nothing compiled cached yet): numba compiles one kernel at a time, and the closed-form step
+# (the thesis runs' kernel) with what it calls is most of a cold demo. Its callees are compiled on their
+# own first (numba types the step's calls by compiling them, and loads one from its on-disk cache when
+# there), so a second process compiles some callees, and then the kernels the runs' summaries call,
+# while this one compiles the others and then the step. The cache files are the same either way (a
+# kernel's machine code does not depend on which process compiled it), and so are the numbers.
+_PREWARM_TIMEOUT_S = 300.0
+
+
+def _kernel_signatures() -> tuple[list[tuple[str, str, tuple[Any, ...]]], ...]:
+    """The demo's kernels as ``(module, function, numba argument types)``, in three groups.
+
+    ``(here, worker_first, worker_then)``: the callees of the closed-form step compiled here (with
+    the kernels the runs' set-up calls), those the worker compiles meanwhile, and those it compiles
+    next (the integrator's, the summaries' and figures', every specialisation the demo uses). The
+    types are the ones the demo's calls have (``dispatcher.signatures`` after a demo run shows
+    them); a wrong one costs a needless compilation, never a different number.
+
+    numba's cache is safe for two processes saving the same specialisation at once (the same file
+    contents), not two different specialisations of one function (both may take the same data
+    file's name): so the first two groups share no function (callees included), and the worker
+    starts its third group only when this process has finished its own.
+    """
+    from numba import types as t
+
+    f8, b1 = t.float64, t.boolean
+
+    def a(ndim: int, readonly: bool = False, dtype: Any = f8) -> Any:
+        return t.Array(dtype, ndim, "C", readonly=readonly)
+
+    C1, C2, C3, C4, R1, R2, R3 = a(1), a(2), a(3), a(4), a(1, True), a(2, True), a(3, True)
+    I1 = a(1, dtype=t.int64)
+    kin, so3, lin = "kinematics._kernels", "kinematics._so3", "control.resolvers._linalg"
+    here = [
+        (kin, "check_q", (C2, R1, R1, b1)),
+        (kin, "jacobian_single", (C1, R2, R2, R1, R1, b1)),
+        (kin, "jacobian_one", (C3, C1, C2)),
+        (kin, "hessian_one", (C3, C2, C3)),
+        (so3, "so3_log", (C2, C1)),
+        (lin, "svd_solve", (C2, C1, f8, f8, f8, C1)),
+        (lin, "reorthonormalise", (C2, C2, f8)),
+        (lin, "project_null", (C2, C1, C1)),
+    ]
+    first = [  # sns calls fits_unscaled, exact_solve2, svd_solve2, gram_lower; the gradient gram_lower
+        (lin, "fits_unscaled", (C1, C1, C1, C1)),  # the step's own call (sns' has other layouts)
+        (lin, "sns", (C2, C1, C1, C1, C1, C1, f8, f8, f8, f8, C1, t.literal(False))),
+        (kin, "manipulability_gradient_one", (C2, C3, C2, C2, C2, C1)),
+    ]
+    caps = "geometry._kernels", "capsule_sphere_many"
+    then = [  # in the order the demo first calls them
+        ("sim._kernels", "check_command", (C1, C1, R1, R1, R1, f8, C1)),
+        ("sim._kernels", "integrate", (C1, C1, f8, f8, R1, R1, C1)),
+        (kin, "fk_many", (C2, R2, R2, C3)),
+        (kin, "jacobian_many", (C2, R2, R2, C3, C3)),
+        (kin, "state_many", (C2, R2, R2, b1, C3, C3, C1, C2)),
+        (kin, "check_q", (R2, R1, R1, b1)),
+        (kin, "frames_many", (R2, R2, C4)),
+        (*caps, (C4, R2, f8, C2, f8, R1, I1, I1, b1, C2, C3)),
+        (so3, "pose_error_many", (R3, R3, C2)),
+        (*caps, (C4, R2, f8, R2, f8, R1, I1, I1, b1, C2, C3)),
+        (so3, "so3_log_many", (C3, C2)),
+        (kin, "frames_many", (C2, R2, C4)),
+    ]
+    return here, first, then
+
+
+def _compile(sigs: Sequence[tuple[str, str, tuple[Any, ...]]]) -> None:
+    """Compile (or load from numba's cache) each ``(module, function, types)`` of ``sigs``."""
+    import importlib
+
+    for mod, name, types in sigs:
+        try:
+            getattr(importlib.import_module(f"baxter_redundancy.{mod}"), name).compile(types)
+        except Exception:  # a stale entry only costs its compilation on first use
+            continue
+
+
+def prewarm_worker() -> None:
+    """The worker process of :class:`Prewarm`: compiles its kernels, says ``first`` and ``done`` on stdout."""
+    import sys
+
+    _, first, then = _kernel_signatures()
+    _compile(first)
+    print("first", flush=True)
+    sys.stdin.readline()  # "go" (or the end: the demo ended) when the demo has compiled its group
+    _compile(then)
+    print("done", flush=True)
+    sys.stdout.close()
+
+
+def _cold_cache() -> bool:
+    """Whether numba has no cache index of the closed-form step yet (a fresh install's first run)."""
+    try:
+        from baxter_redundancy.control.resolvers import _step
+
+        return not Path(_step.closed_form_step._cache._cache_file._index_path).exists()
+    except Exception:  # numba internals moved: behave as warm (compile as needed)
+        return False
+
+
+class Prewarm:
+    """On a cold numba cache: a worker process compiling half the closed-form step's callees.
+
+    :meth:`wait_first` compiles this process's half and waits for the worker's, so that compiling
+    the step (on its first call) loads the callees from the cache instead of compiling them again.
+    On a warm cache, with one usable core, or with ``BAXTER_REDUNDANCY_PREWARM=0``, nothing happens.
+    """
+
+    def __init__(self) -> None:
+        import subprocess
+        import sys
+        import threading
+
+        self._proc: Any = None
+        self._first = threading.Event()
+        if os.environ.get("BAXTER_REDUNDANCY_PREWARM", "1") == "0" or usable_cores() < 2 or not _cold_cache():
+            return
+        code = "from baxter_redundancy.experiments.demo import prewarm_worker; prewarm_worker()"
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", code],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                text=True,
+            )
+        except OSError:
+            return
+        threading.Thread(target=self._listen, daemon=True).start()
+
+    def _listen(self) -> None:
+        for line in self._proc.stdout:
+            if line.strip() == "first":
+                self._first.set()
+        self._first.set()  # the worker ended (or failed): stop waiting
+
+    def wait_first(self) -> None:
+        """Compile this process's callees, then wait (bounded) for the worker's first group."""
+        if self._proc is None:
+            return
+        _compile(_kernel_signatures()[0])
+        try:
+            self._proc.stdin.write("go\n")
+            self._proc.stdin.close()
+        except OSError:  # the worker ended
+            pass
+        self._first.wait(_PREWARM_TIMEOUT_S)
+
+    def close(self) -> None:
+        """End the worker if it is still compiling (the demo is done, or failed: nothing waits for it)."""
+        proc, self._proc = self._proc, None
+        if proc is not None and proc.poll() is None:
+            proc.terminate()
+            proc.wait(timeout=5)
+
+
 def run_demo(
     out: str | Path,
     quick: bool = False,
@@ -256,11 +412,15 @@ def run_demo(
     if backend == "ros":
         reactive_runs = False
     chosen = _reactive_selection(scenes) if reactive_runs else []
+    # a cold cache: a second process compiles too (not beside the reactive pool, which has the cores)
+    prewarm = Prewarm() if thesis_runs and not chosen else None
     with RunFolder(out, kind="demo") as folder:
         pending = run_reactive(  # started first: the pool works while the thesis runs go on here
             chosen, backend, backend_options, folder.tmp if video else None, workers, progress
         )
         try:
+            if prewarm is not None:
+                prewarm.wait_first()
             entries = _run_into(
                 folder.tmp,
                 pending,
@@ -278,6 +438,8 @@ def run_demo(
             )
         finally:
             pending.close()
+            if prewarm is not None:
+                prewarm.close()
     return entries
 
 

@@ -101,6 +101,9 @@ class StepParams(NamedTuple):
 
 _2D = ("dh", "tool")  # the chain and tool tables; every other array field is a vector (n,) or (n + 1,)
 _NUMBA_TYPE = {int: types.int64, float: types.float64, bool: types.boolean}
+# The chain's tables are read-only arrays (the arm's): typed so here too, the step's calls of the
+# kinematics kernels share the specialisations the rest of the package compiles (one compilation less).
+_READONLY_2D = types.Array(types.float64, 2, "C", readonly=True)
 
 
 @structref.register
@@ -120,9 +123,7 @@ STEP_DATA = StepDataType(
     [
         (
             name,
-            (types.float64[:, ::1] if name in _2D else types.float64[::1])
-            if ann is np.ndarray
-            else _NUMBA_TYPE[ann],
+            (_READONLY_2D if name in _2D else types.float64[::1]) if ann is np.ndarray else _NUMBA_TYPE[ann],
         )
         for name, ann in get_type_hints(StepParams).items()
     ]
@@ -397,8 +398,8 @@ def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, pullback=False, exact_fir
         beta = 0.0
         for c in range(n):
             nul[c] = 0.0
-        best_s, nclamp, lam1, sing1, partial = sns(
-            Jm, rdot, qdot, nul, lo, hi, lam, P_lam_max, P_eps, P_rcond, cmd
+        best_s, nclamp, lam1, sing1, partial = sns(  # False spelt out: the first call's specialisation
+            Jm, rdot, qdot, nul, lo, hi, lam, P_lam_max, P_eps, P_rcond, cmd, False
         )
     if best_s >= 0.0:
         return best_s, nclamp, lam1, sing1, partial, beta
