@@ -13,6 +13,10 @@ for comparison, from every sample.
     python benchmarks/bench_demo.py                               # demo and demo --quick, cold and warm
     python benchmarks/bench_demo.py --commands "demo --all"       # any demo options, ';'-separated
     python benchmarks/bench_demo.py --json benchmarks/demo.json   # the docs' table (docs/benchmarks/demo.md)
+    python benchmarks/bench_demo.py --commands demo --repeat 3    # three cold starts (a loaded machine varies)
+
+Wall time on a shared machine follows its load; the CPU time (the demo's and its child processes')
+and the load average before each run are reported beside it.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import argparse
 import json
 import os
 import platform
+import resource
 import shutil
 import subprocess
 import sys
@@ -52,16 +57,23 @@ def fresh_copy(into: Path) -> Path:
     return dest
 
 
-def time_demo(args: list[str], src: Path, cache: Path, out: Path) -> tuple[float, int]:
-    """Wall time (s) and exit status of one ``demo`` process on the source ``src`` with ``cache``."""
+def time_demo(args: list[str], src: Path, cache: Path, out: Path) -> tuple[float, float, int]:
+    """Wall time (s), CPU time (s) and exit status of one ``demo`` process on ``src`` with ``cache``.
+
+    The CPU time is the process's and its children's (the cold start's compiling worker, the
+    reactive pool), user plus system.
+    """
     env = {**os.environ, "PYTHONPATH": str(src), "NUMBA_CACHE_DIR": str(cache), "COLUMNS": "80"}
     cmd = [sys.executable, "-m", "baxter_redundancy.cli", *args, "--no-show", "--out", str(out)]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     res = subprocess.run(cmd, env=env, capture_output=True, text=True)
     dt = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
     if res.returncode not in (0, 3):
         raise SystemExit(f"{' '.join(args)} exited {res.returncode}:\n{res.stderr[-2000:]}")
-    return dt, res.returncode
+    return dt, cpu, res.returncode
 
 
 def figure_time(duration: float = 30.0, dt: float = 0.001, repeat: int = 3) -> dict[str, Any]:
@@ -101,6 +113,9 @@ def figure_time(duration: float = 30.0, dt: float = 0.001, repeat: int = 3) -> d
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--commands", default="demo;demo --quick", help="';'-separated demo command lines")
+    ap.add_argument(
+        "--repeat", type=int, default=1, help="cold (and warm) runs per command, each from scratch"
+    )
     ap.add_argument("--no-figures-bench", action="store_true", help="skip the figure timing")
     ap.add_argument("--json", type=Path, help="write the results here")
     a = ap.parse_args()
@@ -109,14 +124,27 @@ def main() -> None:
     print(f"{report['machine']}, load average {load:.1f}")
     for line in [c.strip() for c in a.commands.split(";") if c.strip()]:
         args = line.split()
-        with tempfile.TemporaryDirectory(prefix="bench-demo-") as d:
-            tmp = Path(d)
-            src, cache = fresh_copy(tmp), tmp / "numba-cache"
-            cache.mkdir()
-            for kind in ("cold", "warm"):
-                sec, code = time_demo(args, src, cache, tmp / f"out-{kind}")
-                print(f"{line:<28} {kind:<5} {sec:7.1f} s  (exit {code})", flush=True)
-                report["runs"].append({"command": f"baxter-redundancy {line}", "cache": kind, "seconds": sec})
+        for _ in range(max(1, a.repeat)):
+            with tempfile.TemporaryDirectory(prefix="bench-demo-") as d:
+                tmp = Path(d)
+                src, cache = fresh_copy(tmp), tmp / "numba-cache"
+                cache.mkdir()
+                for kind in ("cold", "warm"):
+                    before = os.getloadavg()[0]
+                    sec, cpu, code = time_demo(args, src, cache, tmp / f"out-{kind}")
+                    print(
+                        f"{line:<28} {kind:<5} {sec:7.1f} s  CPU {cpu:6.1f} s  load {before:4.1f}  (exit {code})",
+                        flush=True,
+                    )
+                    report["runs"].append(
+                        {
+                            "command": f"baxter-redundancy {line}",
+                            "cache": kind,
+                            "seconds": sec,
+                            "cpu_seconds": cpu,
+                            "load_average": before,
+                        }
+                    )
     if not a.no_figures_bench:
         f = figure_time()
         report["figures"] = f
