@@ -80,10 +80,14 @@ def demo_bench_table(path: Path = ROOT / "benchmarks" / "demo.json") -> str:
     rows = [
         f"Machine: {d['machine']}; load average {d['load_average']:.1f} at the start, "
         f"{d.get('load_average_end', d['load_average']):.1f} at the end (the machine was shared).\n",
-        "| command | cache | wall time (s) |",
-        "|---|---|---:|",
+        "| command | cache | wall time (s) | CPU time (s) | load average |",
+        "|---|---|---:|---:|---:|",
     ]
-    rows += [f"| `{r['command']}` | {r['cache']} | {r['seconds']:.1f} |" for r in d["runs"]]
+    rows += [
+        f"| `{r['command']}` | {r['cache']} | {r['seconds']:.1f} | "
+        + (f"{r['cpu_seconds']:.1f} | {r['load_average']:.1f} |" if "cpu_seconds" in r else "| |")
+        for r in d["runs"]
+    ]
     if "figures" in d:
         f = d["figures"]
         rows.append(
