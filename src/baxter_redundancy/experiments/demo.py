@@ -354,8 +354,8 @@ class Prewarm:
                 self._first.set()
         self._first.set()  # the worker ended (or failed): stop waiting
 
-    def wait_first(self) -> None:
-        """Compile this process's callees, then wait (bounded) for the worker's first group."""
+    def wait_first(self, meanwhile: Callable[[], None] | None = None) -> None:
+        """Compile this process's callees, run ``meanwhile``, then wait (bounded) for the worker's first group."""
         if self._proc is None:
             return
         _compile(_kernel_signatures()[0])
@@ -364,6 +364,8 @@ class Prewarm:
             self._proc.stdin.close()
         except OSError:  # the worker ended
             pass
+        if meanwhile is not None:
+            meanwhile()
         self._first.wait(_PREWARM_TIMEOUT_S)
 
     def close(self) -> None:
@@ -420,7 +422,7 @@ def run_demo(
         )
         try:
             if prewarm is not None:
-                prewarm.wait_first()
+                prewarm.wait_first(_import_figure_modules if figures else None)
             entries = _run_into(
                 folder.tmp,
                 pending,
@@ -519,6 +521,13 @@ def _run_into(
 
         write_report_file(tmp / "report" / INDEX, demo_report(results))
     return entries
+
+
+def _import_figure_modules() -> None:
+    """Import what :func:`_figures` draws with (matplotlib's start-up: done while the worker compiles)."""
+    import baxter_redundancy.plots.arm3d
+    import baxter_redundancy.plots.control
+    import baxter_redundancy.plots.save  # noqa: F401
 
 
 def _reactive_figures(d: Path, scenes: dict[str, dict[str, list[Result]]]) -> None:
