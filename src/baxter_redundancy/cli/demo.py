@@ -244,7 +244,7 @@ def demo(
         bool, typer.Option("--report", help="also write report/index.html, the interactive page of the runs")
     ] = False,
     all_runs: Annotated[
-        bool, typer.Option("--all", help="also the reactive-avoidance suite (in parallel over the cores)")
+        bool, typer.Option("--all", help="also the reactive-avoidance suite (--workers N: in N processes)")
     ] = False,
     group: Annotated[
         list[str] | None,
@@ -254,7 +254,11 @@ def demo(
     ] = None,
     workers: Annotated[
         int | None,
-        typer.Option("--workers", min=1, help="processes for the reactive suite [default: the usable cores]"),
+        typer.Option(
+            "--workers",
+            min=1,
+            help="processes for the reactive suite [default: 1; the pool was slower on 2 cores]",
+        ),
     ] = None,
 ) -> None:
     """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter (or --backend).

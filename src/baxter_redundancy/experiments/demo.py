@@ -1,9 +1,10 @@
 """The demo: both thesis experiments on the simulated Baxter, written into one run folder.
 
 The thesis experiments run first, in this process; the reactive-avoidance suite (``reactive_runs``,
-``scenes``) runs in worker processes over the cores (:func:`run_reactive`), started before the
-thesis runs so that both proceed together. Every run is a pure function of its config, so the
-results are those of a serial run (tested), in the serial order.
+``scenes``) runs after them, here, or with ``workers`` > 1 partly in worker processes
+(:func:`run_reactive`) started before the thesis runs so that both proceed together. Every run is a
+pure function of its config, so the results are those of a serial run (tested), in the serial order.
+On a cold numba cache a second process compiles kernels beside the thesis runs (:class:`Prewarm`).
 
 Layout of the run folder::
 
@@ -150,7 +151,9 @@ def run_reactive(
 ) -> Pending:
     """Start the reactive runs of ``configs``; :meth:`Pending.result` waits for them, in order.
 
-    With ``workers`` > 1 (default: :func:`usable_cores`) the methods other than the closed-form ones
+    With ``workers`` > 1 (default 1: on 2 cores the pool was measured slower, warm and cold, than
+    one process: a spawned worker's start-up and kernel loading cost more than the few seconds of
+    runs it takes over; ``workers=usable_cores()`` is the parallel mode) the methods other than the closed-form ones
     (:data:`LOCAL_METHODS`, which share the thesis runs' compiled step) run in a pool of ``workers - 1``
     fresh (spawned) processes, one job per method (a worker compiles a method's kernels once), all
     submitted at once so that this process can run the thesis meanwhile; the closed-form ones run here
@@ -182,7 +185,7 @@ def run_reactive(
     for i, (_, method, _) in enumerate(configs):
         if method not in LOCAL_METHODS:
             batches.setdefault(method, []).append(i)
-    n = usable_cores() if workers is None else max(1, int(workers))
+    n = 1 if workers is None else max(1, int(workers))
     if n <= 1 or not batches or (backend_options or {}).get("viewer"):  # a live viewer: one process
         return Pending(lambda: here(range(len(configs))))
     import multiprocessing
