@@ -335,7 +335,7 @@ class Prewarm:
         import threading
 
         self._proc: Any = None
-        self._first = threading.Event()
+        self._first, self._done = threading.Event(), threading.Event()
         if os.environ.get("BAXTER_REDUNDANCY_PREWARM", "1") == "0" or usable_cores() < 2 or not _cold_cache():
             return
         code = "from baxter_redundancy.experiments.demo import prewarm_worker; prewarm_worker()"
@@ -355,7 +355,10 @@ class Prewarm:
         for line in self._proc.stdout:
             if line.strip() == "first":
                 self._first.set()
+            elif line.strip() == "done":
+                self._done.set()
         self._first.set()  # the worker ended (or failed): stop waiting
+        self._done.set()
 
     def wait_first(self, meanwhile: Callable[[], None] | None = None) -> None:
         """Compile this process's callees, run ``meanwhile``, then wait (bounded) for the worker's first group."""
@@ -370,6 +373,12 @@ class Prewarm:
         if meanwhile is not None:
             meanwhile()
         self._first.wait(_PREWARM_TIMEOUT_S)
+
+    def wait_done(self) -> None:
+        """Wait (bounded) for the worker's last group: before this process compiles kernels of its own
+        again (the reactive suite's), so that no two processes save one function's cache at once."""
+        if self._proc is not None:
+            self._done.wait(_PREWARM_TIMEOUT_S)
 
     def close(self) -> None:
         """End the worker if it is still compiling (the demo is done, or failed: nothing waits for it)."""
@@ -418,7 +427,8 @@ def run_demo(
         reactive_runs = False
     chosen = _reactive_selection(scenes) if reactive_runs else []
     # a cold cache: a second process compiles too (not beside the reactive pool, which has the cores)
-    prewarm = Prewarm() if thesis_runs and not chosen else None
+    pool = bool(chosen) and workers is not None and workers > 1
+    prewarm = Prewarm() if thesis_runs and not pool else None
     with RunFolder(out, kind="demo") as folder:
         pending = run_reactive(  # started first: the pool works while the thesis runs go on here
             chosen, backend, backend_options, folder.tmp if video else None, workers, progress
@@ -440,6 +450,7 @@ def run_demo(
                 thesis_runs,
                 results,
                 extra,
+                prewarm,
             )
         finally:
             pending.close()
@@ -462,6 +473,7 @@ def _run_into(
     thesis_runs: bool,
     results: list[Result],
     extra: dict[str, Any],
+    prewarm: Prewarm | None = None,
 ) -> list[dict[str, Any]]:
     """The body of :func:`run_demo`: the thesis runs here, the reactive ones from ``pending``, into ``tmp``."""
 
@@ -500,6 +512,8 @@ def _run_into(
         }
     by_scene: dict[str, dict[str, list[Result]]] = {}
     if chosen:
+        if prewarm is not None:
+            prewarm.wait_done()
         for (scene, method, _cfg), runs in zip(chosen, pending.result(), strict=True):
             results += runs
             by_scene.setdefault(scene, {})[method] = runs
