@@ -1,9 +1,10 @@
 """The demo: both thesis experiments on the simulated Baxter, written into one run folder.
 
 The thesis experiments run first, in this process; the reactive-avoidance suite (``reactive_runs``,
-``scenes``) runs in worker processes over the cores (:func:`run_reactive`), started before the
-thesis runs so that both proceed together. Every run is a pure function of its config, so the
-results are those of a serial run (tested), in the serial order.
+``scenes``) runs after them, here, or with ``workers`` > 1 partly in worker processes
+(:func:`run_reactive`) started before the thesis runs so that both proceed together. Every run is a
+pure function of its config, so the results are those of a serial run (tested), in the serial order.
+On a cold numba cache a second process compiles kernels beside the thesis runs (:class:`Prewarm`).
 
 Layout of the run folder::
 
@@ -150,7 +151,9 @@ def run_reactive(
 ) -> Pending:
     """Start the reactive runs of ``configs``; :meth:`Pending.result` waits for them, in order.
 
-    With ``workers`` > 1 (default: :func:`usable_cores`) the methods other than the closed-form ones
+    With ``workers`` > 1 (default 1: on 2 cores the pool was measured slower, warm and cold, than
+    one process: a spawned worker's start-up and kernel loading cost more than the few seconds of
+    runs it takes over; ``workers=usable_cores()`` is the parallel mode) the methods other than the closed-form ones
     (:data:`LOCAL_METHODS`, which share the thesis runs' compiled step) run in a pool of ``workers - 1``
     fresh (spawned) processes, one job per method (a worker compiles a method's kernels once), all
     submitted at once so that this process can run the thesis meanwhile; the closed-form ones run here
@@ -182,7 +185,7 @@ def run_reactive(
     for i, (_, method, _) in enumerate(configs):
         if method not in LOCAL_METHODS:
             batches.setdefault(method, []).append(i)
-    n = usable_cores() if workers is None else max(1, int(workers))
+    n = 1 if workers is None else max(1, int(workers))
     if n <= 1 or not batches or (backend_options or {}).get("viewer"):  # a live viewer: one process
         return Pending(lambda: here(range(len(configs))))
     import multiprocessing
@@ -216,6 +219,173 @@ def run_reactive(
         pending.close()
         raise
     return pending
+
+
+# Cold start (nothing compiled cached yet): numba compiles one kernel at a time, and the closed-form step
+# (the thesis runs' kernel) with what it calls is most of a cold demo. Its callees are compiled on their
+# own first (numba types the step's calls by compiling them, and loads one from its on-disk cache when
+# there), so a second process compiles some callees, and then the kernels the runs' summaries call,
+# while this one compiles the others and then the step. The cache files are the same either way (a
+# kernel's machine code does not depend on which process compiled it), and so are the numbers.
+_PREWARM_TIMEOUT_S = 300.0
+
+
+def _kernel_signatures() -> tuple[list[tuple[str, str, tuple[Any, ...]]], ...]:
+    """The demo's kernels as ``(module, function, numba argument types)``, in three groups.
+
+    ``(here, worker_first, worker_then)``: the callees of the closed-form step compiled here (with
+    the kernels the runs' set-up calls), those the worker compiles meanwhile, and those it compiles
+    next (the integrator's, the summaries' and figures', every specialisation the demo uses). The
+    types are the ones the demo's calls have (``dispatcher.signatures`` after a demo run shows
+    them); a wrong one costs a needless compilation, never a different number.
+
+    numba's cache is safe for two processes saving the same specialisation at once (the same file
+    contents), not two different specialisations of one function (both may take the same data
+    file's name): so the first two groups share no function (callees included), and the worker
+    starts its third group only when this process has finished its own.
+    """
+    from numba import types as t
+
+    f8, b1 = t.float64, t.boolean
+
+    def a(ndim: int, readonly: bool = False, dtype: Any = f8) -> Any:
+        return t.Array(dtype, ndim, "C", readonly=readonly)
+
+    C1, C2, C3, C4, R1, R2, R3 = a(1), a(2), a(3), a(4), a(1, True), a(2, True), a(3, True)
+    I1 = a(1, dtype=t.int64)
+    kin, so3, lin = "kinematics._kernels", "kinematics._so3", "control.resolvers._linalg"
+    here = [
+        (kin, "check_q", (C2, R1, R1, b1)),
+        (kin, "jacobian_single", (C1, R2, R2, R1, R1, b1)),
+        (kin, "jacobian_one", (C3, C1, C2)),
+        (kin, "hessian_one", (C3, C2, C3)),
+        (so3, "so3_log", (C2, C1)),
+        (lin, "svd_solve", (C2, C1, f8, f8, f8, C1)),
+        (lin, "reorthonormalise", (C2, C2, f8)),
+        (lin, "project_null", (C2, C1, C1)),
+    ]
+    first = [  # sns calls fits_unscaled, exact_solve2, svd_solve2, gram_lower; the gradient gram_lower
+        (lin, "fits_unscaled", (C1, C1, C1, C1)),  # the step's own call (sns' has other layouts)
+        (lin, "sns", (C2, C1, C1, C1, C1, C1, f8, f8, f8, f8, C1, t.literal(False))),
+        (kin, "manipulability_gradient_one", (C2, C3, C2, C2, C2, C1)),
+    ]
+    caps = "geometry._kernels", "capsule_sphere_many"
+    then = [  # in the order the demo first calls them
+        ("sim._kernels", "check_command", (C1, C1, R1, R1, R1, f8, C1)),
+        ("sim._kernels", "integrate", (C1, C1, f8, f8, R1, R1, C1)),
+        (kin, "fk_many", (C2, R2, R2, C3)),
+        (kin, "jacobian_many", (C2, R2, R2, C3, C3)),
+        (kin, "state_many", (C2, R2, R2, b1, C3, C3, C1, C2)),
+        (kin, "check_q", (R2, R1, R1, b1)),
+        (kin, "frames_many", (R2, R2, C4)),
+        (*caps, (C4, R2, f8, C2, f8, R1, I1, I1, b1, C2, C3)),
+        (so3, "pose_error_many", (R3, R3, C2)),
+        (*caps, (C4, R2, f8, R2, f8, R1, I1, I1, b1, C2, C3)),
+        (so3, "so3_log_many", (C3, C2)),
+        (kin, "frames_many", (C2, R2, C4)),
+    ]
+    return here, first, then
+
+
+def _compile(sigs: Sequence[tuple[str, str, tuple[Any, ...]]]) -> None:
+    """Compile (or load from numba's cache) each ``(module, function, types)`` of ``sigs``."""
+    import importlib
+
+    for mod, name, types in sigs:
+        try:
+            getattr(importlib.import_module(f"baxter_redundancy.{mod}"), name).compile(types)
+        except Exception:  # a stale entry only costs its compilation on first use
+            continue
+
+
+def prewarm_worker() -> None:
+    """The worker process of :class:`Prewarm`: compiles its kernels, says ``first`` and ``done`` on stdout."""
+    import sys
+
+    _, first, then = _kernel_signatures()
+    _compile(first)
+    print("first", flush=True)
+    sys.stdin.readline()  # "go" (or the end: the demo ended) when the demo has compiled its group
+    _compile(then)
+    print("done", flush=True)
+    sys.stdout.close()
+
+
+def _cold_cache() -> bool:
+    """Whether numba has no cache index of the closed-form step yet (a fresh install's first run)."""
+    try:
+        from baxter_redundancy.control.resolvers import _step
+
+        return not Path(_step.closed_form_step._cache._cache_file._index_path).exists()
+    except Exception:  # numba internals moved: behave as warm (compile as needed)
+        return False
+
+
+class Prewarm:
+    """On a cold numba cache: a worker process compiling half the closed-form step's callees.
+
+    :meth:`wait_first` compiles this process's half and waits for the worker's, so that compiling
+    the step (on its first call) loads the callees from the cache instead of compiling them again.
+    On a warm cache, with one usable core, or with ``BAXTER_REDUNDANCY_PREWARM=0``, nothing happens.
+    """
+
+    def __init__(self) -> None:
+        import subprocess
+        import sys
+        import threading
+
+        self._proc: Any = None
+        self._first, self._done = threading.Event(), threading.Event()
+        if os.environ.get("BAXTER_REDUNDANCY_PREWARM", "1") == "0" or usable_cores() < 2 or not _cold_cache():
+            return
+        code = "from baxter_redundancy.experiments.demo import prewarm_worker; prewarm_worker()"
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-c", code],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
+                text=True,
+            )
+        except OSError:
+            return
+        threading.Thread(target=self._listen, daemon=True).start()
+
+    def _listen(self) -> None:
+        for line in self._proc.stdout:
+            if line.strip() == "first":
+                self._first.set()
+            elif line.strip() == "done":
+                self._done.set()
+        self._first.set()  # the worker ended (or failed): stop waiting
+        self._done.set()
+
+    def wait_first(self, meanwhile: Callable[[], None] | None = None) -> None:
+        """Compile this process's callees, run ``meanwhile``, then wait (bounded) for the worker's first group."""
+        if self._proc is None:
+            return
+        _compile(_kernel_signatures()[0])
+        try:
+            self._proc.stdin.write("go\n")
+            self._proc.stdin.close()
+        except OSError:  # the worker ended
+            pass
+        if meanwhile is not None:
+            meanwhile()
+        self._first.wait(_PREWARM_TIMEOUT_S)
+
+    def wait_done(self) -> None:
+        """Wait (bounded) for the worker's last group: before this process compiles kernels of its own
+        again (the reactive suite's), so that no two processes save one function's cache at once."""
+        if self._proc is not None:
+            self._done.wait(_PREWARM_TIMEOUT_S)
+
+    def close(self) -> None:
+        """End the worker if it is still compiling (the demo is done, or failed: nothing waits for it)."""
+        proc, self._proc = self._proc, None
+        if proc is not None and proc.poll() is None:
+            proc.terminate()
+            proc.wait(timeout=5)
 
 
 def run_demo(
@@ -256,11 +426,16 @@ def run_demo(
     if backend == "ros":
         reactive_runs = False
     chosen = _reactive_selection(scenes) if reactive_runs else []
+    # a cold cache: a second process compiles too (not beside the reactive pool, which has the cores)
+    pool = bool(chosen) and workers is not None and workers > 1
+    prewarm = Prewarm() if thesis_runs and not pool else None
     with RunFolder(out, kind="demo") as folder:
         pending = run_reactive(  # started first: the pool works while the thesis runs go on here
             chosen, backend, backend_options, folder.tmp if video else None, workers, progress
         )
         try:
+            if prewarm is not None:
+                prewarm.wait_first(_import_figure_modules if figures else None)
             entries = _run_into(
                 folder.tmp,
                 pending,
@@ -275,9 +450,12 @@ def run_demo(
                 thesis_runs,
                 results,
                 extra,
+                prewarm,
             )
         finally:
             pending.close()
+            if prewarm is not None:
+                prewarm.close()
     return entries
 
 
@@ -295,6 +473,7 @@ def _run_into(
     thesis_runs: bool,
     results: list[Result],
     extra: dict[str, Any],
+    prewarm: Prewarm | None = None,
 ) -> list[dict[str, Any]]:
     """The body of :func:`run_demo`: the thesis runs here, the reactive ones from ``pending``, into ``tmp``."""
 
@@ -333,6 +512,8 @@ def _run_into(
         }
     by_scene: dict[str, dict[str, list[Result]]] = {}
     if chosen:
+        if prewarm is not None:
+            prewarm.wait_done()
         for (scene, method, _cfg), runs in zip(chosen, pending.result(), strict=True):
             results += runs
             by_scene.setdefault(scene, {})[method] = runs
@@ -357,6 +538,13 @@ def _run_into(
 
         write_report_file(tmp / "report" / INDEX, demo_report(results))
     return entries
+
+
+def _import_figure_modules() -> None:
+    """Import what :func:`_figures` draws with (matplotlib's start-up: done while the worker compiles)."""
+    import baxter_redundancy.plots.arm3d
+    import baxter_redundancy.plots.control
+    import baxter_redundancy.plots.save  # noqa: F401
 
 
 def _reactive_figures(d: Path, scenes: dict[str, dict[str, list[Result]]]) -> None:
