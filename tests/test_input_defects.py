@@ -588,3 +588,22 @@ def test_search_dry_run_within_the_cap_says_the_chunks() -> None:
     r = _cli("search", "--dry-run", "--step", "20")
     assert r.exit_code == 0, r.output
     assert "chunks: 8 of --chunk-size 4,194,304 (within the maximum 2,000,000)" in " ".join(r.output.split())
+
+
+@pytest.mark.parametrize(
+    ("args", "text"),
+    [
+        (["--stale-after", "0.5"], "--stale-after need --backend ros"),
+        (
+            ["--backend", "ros", "--dry-run", "--stale-after", "0"],
+            "--stale-after must be a number of seconds",
+        ),
+        (
+            ["--backend", "ros", "--dry-run", "--stale-after", "nan"],
+            "--stale-after must be a number of seconds",
+        ),
+    ],
+)
+def test_track_stale_after_is_checked(args: list[str], text: str) -> None:
+    line = _one_error_line(_cli("track", "--duration", "0.1", *args))
+    assert text in line

@@ -388,6 +388,10 @@ def test_cli_track_over_ros_and_dry_run(node, master, tmp_path: Path) -> None:
         "--no-figures",
         "--backend",
         "ros",
+        # the CLI flow is tested here, not the stale-state stop (test_killing_...): a loaded host can
+        # delay a joint state past Baxter's 0.1 s default while this test shares it with the node
+        "--stale-after",
+        "2",
     ]
     dry = subprocess.run(
         [*cmd, "--dry-run", "--out", str(tmp_path / "dry")], env=e, capture_output=True, text=True

@@ -182,6 +182,14 @@ EnableOpt = Annotated[bool, typer.Option("--enable", help="--backend ros: enable
 MoveToStartOpt = Annotated[
     bool, typer.Option("--move-to-start", help="--backend ros: drive the arm to the start posture first")
 ]
+StaleAfterOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--stale-after",
+        help="--backend ros: stop the run when the joint state is older than this (s; default 0.1, "
+        "ten periods of Baxter's 100 Hz state)",
+    ),
+]
 
 
 def check_backend(backend: str, video: bool, viewer: bool) -> None:
@@ -240,6 +248,7 @@ def demo(
     dry_run: DryRunOpt = False,
     enable: EnableOpt = False,
     move_to_start: MoveToStartOpt = False,
+    stale_after: StaleAfterOpt = None,
     report: Annotated[
         bool, typer.Option("--report", help="also write report/index.html, the interactive page of the runs")
     ] = False,
@@ -280,7 +289,9 @@ def demo(
         thesis_runs, reactive_runs, scenes = demo_selection(all_runs, group)
         names = _demo.planned_runs(quick, reactive_runs and backend != "ros", scenes, thesis_runs)
         check_backend(backend, video, viewer)
-        bk, printer = backend_options(backend, ros_master_uri, dry_run, enable, move_to_start, viewer)
+        bk, printer = backend_options(
+            backend, ros_master_uri, dry_run, enable, move_to_start, viewer, stale_after
+        )
         check_output_place(out, "demo")  # before any work
     except BaxterRedundancyError as exc:
         raise fail(str(exc)) from exc
@@ -411,6 +422,7 @@ def track(
     dry_run: DryRunOpt = False,
     enable: EnableOpt = False,
     move_to_start: MoveToStartOpt = False,
+    stale_after: StaleAfterOpt = None,
 ) -> None:
     """One closed-loop run from options or from a TOML experiment file.
 
@@ -460,7 +472,9 @@ def track(
                 f"--backend ros runs Baxter only; {arm_key(cfg)} runs on --backend kinematic or mujoco"
             )
         check_backend(backend, video, viewer)
-        bk, printer = backend_options(backend, ros_master_uri, dry_run, enable, move_to_start, viewer)
+        bk, printer = backend_options(
+            backend, ros_master_uri, dry_run, enable, move_to_start, viewer, stale_after
+        )
         con = Console()
         out_folder = RunFolder(out, kind="track")  # checks the output place before any work
         with _progress() as bar:

@@ -3,6 +3,7 @@ ROS options shared by ``track`` and ``demo`` (``--backend ros``)."""
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any
 
 import typer
@@ -115,6 +116,7 @@ def backend_options(
     enable: bool,
     move_to_start: bool,
     viewer: bool = False,
+    stale_after: float | None = None,
 ) -> tuple[dict[str, Any] | None, DryRunPrinter | None]:
     """The ``backend_options`` of :func:`~baxter_redundancy.experiments.backends.open_robot` from the options."""
     from baxter_redundancy.experiments.backends import BACKENDS
@@ -122,10 +124,14 @@ def backend_options(
     if backend not in BACKENDS:
         raise fail(f"--backend {backend!r} is unknown; expected one of {', '.join(BACKENDS)}")
     if backend != "ros":
-        if master_uri or dry_run or enable or move_to_start:
-            raise fail("--ros-master-uri, --dry-run, --enable and --move-to-start need --backend ros")
+        if master_uri or dry_run or enable or move_to_start or stale_after is not None:
+            raise fail(
+                "--ros-master-uri, --dry-run, --enable, --move-to-start and --stale-after need --backend ros"
+            )
         return ({"viewer": viewer} if backend == "mujoco" else None), None
     check_master_uri(master_uri)
+    if stale_after is not None and not (math.isfinite(stale_after) and 0 < stale_after <= 10):
+        raise fail(f"--stale-after must be a number of seconds in (0, 10], got {stale_after!r}")
     printer = DryRunPrinter() if dry_run else None
     opts = {
         "master_uri": master_uri,
@@ -134,6 +140,8 @@ def backend_options(
         "enable": enable,
         "move_to_start": move_to_start,
     }
+    if stale_after is not None:
+        opts["stale_after"] = float(stale_after)
     return opts, printer
 
 
