@@ -384,8 +384,14 @@ class Prewarm:
         """End the worker if it is still compiling (the demo is done, or failed: nothing waits for it)."""
         proc, self._proc = self._proc, None
         if proc is not None and proc.poll() is None:
+            import subprocess
+
             proc.terminate()
-            proc.wait(timeout=5)
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:  # a worker deaf to SIGTERM: no traceback, no orphan
+                proc.kill()
+                proc.wait()
 
 
 def run_demo(
