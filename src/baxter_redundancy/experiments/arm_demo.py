@@ -69,8 +69,7 @@ TOOL_CLEARANCE_M = 0.05  # m: the tool path's least clearance of the ball
 START_CLEARANCE_M = 0.02  # m: the start posture's least clearance of the ball
 CLEAR_MARGIN_M = 0.01  # m: the controlled run's least clearance for a placement to be kept
 ELBOW_JOINT = 4  # the elbow of a 7-joint S-R-S arm
-
-_BASELINE = thesis.obstacle_avoidance  # the Baxter scenarios' settings (k1, teach clearance, gains)
+OBSTACLE_GAIN = 5.0  # 1/s: kp and ko of Baxter's obstacle runs (experiments/thesis.py)
 
 Progress = Callable[[str, int, int], None]  # (run name, step, steps)
 
@@ -275,53 +274,60 @@ def _min_distance(
     return sphere_distance(arm, Q, center, radius, frame="body", check_limits=False).min(axis=-1)
 
 
-def _segment_distance(p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
-    ab = b - a
-    s = float(np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-300), 0.0, 1.0))
-    return float(np.linalg.norm(p - (a + s * ab)))
-
-
 @functools.cache
 def _obstacle_pair(robot: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The (uncontrolled, controlled) configs of the ball beside the elbow (module docstring)."""
     arm = _arm(robot)
-    (sc,) = [s for s in _scenarios() if s.name == "body_y"]
-    pose, goal, _ = _singularity_line(robot)
-    p0 = arm.fk(_q0(arm, pose), frame="body")[:3, 3]
-    u = np.array(goal) - p0
-    u /= np.linalg.norm(u)
-    end = p0 + OBSTACLE_LENGTH_M * u
-    base = _line(robot, pose, end, sc.speed, f"obstacle_{robot}", 0.0)
-    base["controller"].update({"kp": 5.0, "ko": 5.0, "objective": "none"})
+    try:
+        line: tuple[Any, ...] | None = _singularity_line(robot)
+    except ConfigError:
+        line = None
+    starts = [(line[0], _q0(arm, line[0]))] if line is not None else _starts(arm)[:1]
+    for start, q0 in starts:
+        p0 = arm.fk(q0, frame="body")[:3, 3]
+        dirs = _directions(arm, q0)
+        if line is not None:  # the singularity line's direction first
+            u = np.array(line[1]) - p0
+            dirs.insert(0, u / np.linalg.norm(u))
+        for d in dirs:
+            pair = _obstacle_along(robot, arm, start, p0, d)
+            if pair is not None:
+                return pair
+    raise ConfigError(f"{robot}: no ball beside the elbow that the taught run clears")
+
+
+def _obstacle_along(
+    robot: str, arm: Arm, start: str | tuple[float, ...], p0: NDArray[np.float64], u: NDArray[np.float64]
+) -> tuple[dict[str, Any], dict[str, Any]] | None:
+    """The obstacle configs along direction ``u`` (unit, {B}) from ``start``, or None."""
+    sc = _baxter_scenario()
+    base = _line(robot, start, p0 + OBSTACLE_LENGTH_M * u, sc.speed, f"obstacle_{robot}", 0.0)
+    base["controller"].update({"kp": OBSTACLE_GAIN, "ko": OBSTACLE_GAIN, "objective": "none"})
     plain_run = run_config(base)
+    if not plain_run.ok:
+        return None
     Q = plain_run.q
     k_mid = len(Q) // 2
     e = _elbow_capsule(arm)
     A, B = _capsule_ends(arm, Q, e)
     r_cap = float(arm.capsules.radius[e])  # type: ignore[union-attr]
-    mid = 0.5 * (A[k_mid] + B[k_mid])
-    axis = B[k_mid] - A[k_mid]
-    axis /= np.linalg.norm(axis)
-    motion = 0.5 * (A[min(k_mid + 1, len(Q) - 1)] + B[min(k_mid + 1, len(Q) - 1)]) - 0.5 * (
-        A[k_mid - 1] + B[k_mid - 1]
-    )
+    C = 0.5 * (A + B)  # (N, 3) the capsule's middle
+    mid = C[k_mid]
+    axis = (B[k_mid] - A[k_mid]) / np.linalg.norm(B[k_mid] - A[k_mid])
+    motion = C[-1] - C[0]
     motion -= np.dot(motion, axis) * axis
-    m_dir = motion / np.linalg.norm(motion) if np.linalg.norm(motion) > 1e-12 else np.cross(axis, [0, 0, 1.0])
+    if np.linalg.norm(motion) < 2 * START_CLEARANCE_M:  # the elbow hardly moves: nothing to avoid
+        return None
+    m_dir = motion / np.linalg.norm(motion)
     side = np.cross(axis, m_dir)
     R = sc.radius
-    tool = plain_run.T_des[:, :3, 3]
-    tool = (tool @ arm.T_body_base[:3, :3].T) + arm.T_body_base[:3, 3]  # {0} -> {B}
-    for ang in np.radians([90.0, -90.0, 135.0, -135.0, 45.0, -45.0, 180.0, 0.0]):
-        n = math.cos(ang) * m_dir + math.sin(ang) * side  # 90: beside the motion, 180: behind it
+    tool = plain_run.T_des[:, :3, 3] @ arm.T_body_base[:3, :3].T + arm.T_body_base[:3, 3]  # {0} -> {B}
+    for ang in np.radians([0.0, 45.0, -45.0, 90.0, -90.0]):  # 0: in the elbow's way, 90: beside it
+        n = math.cos(ang) * m_dir + math.sin(ang) * side
         center = _place(arm, Q, mid, n, r_cap, R)
         if center is None:
             continue
-        tool_clear = (
-            min(
-                _segment_distance(center, tool[0], tool[-1]),
-                float(np.min(np.linalg.norm(tool - center, axis=1))),
-            )
-            - R
-        )
+        tool_clear = float(np.min(np.linalg.norm(tool - center, axis=1))) - R
         if tool_clear < TOOL_CLEARANCE_M or _min_distance(arm, Q[:1], center, R)[0] < START_CLEARANCE_M:
             continue
         ob = {"center": [float(x) for x in center], "frame": "body", "radius": R}
@@ -338,20 +344,20 @@ def _obstacle_pair(robot: str) -> tuple[dict[str, Any], dict[str, Any]]:
         )
         plain_v, ctl_v = validate(plain, plain["run"]["name"]), validate(ctl, ctl["run"]["name"])
         try:
-            res = run_config(plain_v)
-            taught = teach_from(res, arm, ctl_v)
+            taught = teach_from(run_config(plain_v), arm, ctl_v)
             c_res = run_config(ctl_v, theta_r=taught["theta_r"])
         except ConfigError:
             continue
         if c_res.ok and (c_res.min_obstacle_distance or -1.0) > CLEAR_MARGIN_M:
             return plain_v, ctl_v
-    raise ConfigError(f"{robot}: no ball beside the elbow that the taught run clears")
+    return None
 
 
-def _scenarios() -> list[Any]:
+def _baxter_scenario() -> Any:
+    """Baxter's obstacle scenario whose speed, radius, k1 and teach clearance the arm demo takes."""
     from baxter_redundancy.geometry import obstacle_scenarios
 
-    return list(obstacle_scenarios().values())
+    return obstacle_scenarios()["body_y"]
 
 
 def _place(
@@ -391,7 +397,7 @@ def obstacle_configs(robot: str) -> list[tuple[dict[str, Any], dict[str, Any]]]:
 
 def planned_runs(robot: str, quick: bool = False) -> list[str]:
     """Names of the runs :func:`run_arm_demo` makes, in order (nothing is computed)."""
-    sc = next(s for s in _scenarios() if s.name == "body_y")
+    sc = _baxter_scenario()
     ks = thesis.SINGULARITY_K1_QUICK if quick else thesis.SINGULARITY_K1
     return [f"singularity_k1_{k:g}" for k in ks] + [
         f"obstacle_{robot}_k1_0",
