@@ -13,17 +13,21 @@ arm:
    (the point of joint 1's axis nearest the origin of frame {2}), along which the uncontrolled run
    (k1 = 0) loses the most manipulability while it stays tracked: each candidate is run once,
    uncontrolled, out to the reach bound; the line ends where it stops being tracked with a margin
-   (position error below :data:`TRACKED_M`, sigma_min above :data:`SIGMA_TRACKED`), the
-   end pose's IK is checked within the limits, and the candidate is kept only when w falls by
-   :data:`MIN_FALL` or more and the smallest and largest k1 of Baxter's set raise the minimum of w by
-   :data:`MIN_GAIN` or more while they stay tracked.
+   (position error below :data:`TRACKED_M`, sigma_min above :data:`SIGMA_TRACKED`), the end pose's
+   IK is checked within the limits, and the candidate is kept only when w falls by :data:`MIN_FALL`
+   or more and every k1 > 0 of Baxter's set keeps the minimum of w :data:`MIN_GAIN` higher while it
+   stays tracked. When no direction qualifies the next start is tried (:func:`_starts`: the middle of
+   the joint range, then the largest-margin posture on its self-motion); xArm7 needs the third, its
+   named poses sitting on a symmetric maximum of w (or near a singularity) where k1 finds no slope.
 2. Obstacle avoidance: the first :data:`OBSTACLE_LENGTH_M` of the same line at Baxter's obstacle
-   speed (0.05 m/s), uncontrolled, is run once; a ball of Baxter's radius is placed beside the elbow
-   capsule (the capsule moved by joint 4, the elbow joint) at mid-run, on the side away from its
-   motion, so that the run penetrates it by :data:`PENETRATION_M` while the tool path stays
-   :data:`TOOL_CLEARANCE_M` clear of it; the controlled run has the posture objective taught at the
-   first contact (``teach = true``) with Baxter's teach clearance and k1. A placement is kept only
-   when the controlled run stays clear (the run is made).
+   speed (0.05 m/s, kp = ko = 5), uncontrolled, is run once; a ball of Baxter's radius (0.05 m) is
+   placed by the elbow capsule (the capsule moved by joints 1..4, the elbow joint being joint 4) at
+   mid-run, in the way of the capsule's motion over the run (else 45 or 90 deg around it), at the
+   offset where the run's least link-ball distance is ``-PENETRATION_M``, with the tool path
+   :data:`TOOL_CLEARANCE_M` and the start :data:`START_CLEARANCE_M` clear of it; the controlled run
+   has the posture objective taught at the first contact (``teach = true``) with Baxter's teach
+   clearance (0.12 m) and k1 (1). A placement is kept only when the controlled run (made here) stays
+   :data:`CLEAR_MARGIN_M` clear and tracked; else the next placement, then the next direction.
 
 Everything is a pure function of the arm's description: the same arm gives the same configs.
 """
@@ -32,7 +36,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -82,15 +86,30 @@ def _arm(robot: str) -> Arm:
     return robots.load(robot)
 
 
-def _starts(arm: Arm) -> list[tuple[str | tuple[float, ...], NDArray[np.float64]]]:
+def _starts(arm: Arm) -> Iterator[tuple[str | tuple[float, ...], NDArray[np.float64]]]:
     """The start postures tried, in order, each as (its config value, q (rad)): the run's default
-    start (a named pose), then the middle of the joint range (within +-pi; ``q0_deg``)."""
+    start (a named pose), the middle of the joint range (within +-pi; ``q0_deg``), and the posture of
+    the largest joint-limit margin on the self-motion of that middle's tool pose (computed only when
+    asked for: the first two sit on a symmetric maximum of w for some arms, where k1 finds no slope)."""
     from baxter_redundancy.sim.robot import start_pose
 
     q0 = start_pose(arm)
-    name = next(p for p in arm.poses if np.array_equal(arm.pose(p), q0))
+    yield next(p for p in arm.poses if np.array_equal(arm.pose(p), q0)), q0
     mid = 0.5 * (np.maximum(arm.lower, -math.pi) + np.minimum(arm.upper, math.pi))
-    return [(name, q0), (tuple(float(x) for x in np.degrees(mid)), mid)]
+    yield _degrees(mid), mid
+    from baxter_redundancy.analysis.selfmotion import best_posture
+    from baxter_redundancy.errors import InputError
+
+    try:
+        best, _ = best_posture(arm, arm.fk(mid), criterion="margin", rng=0)
+    except InputError:
+        return
+    q = np.radians(_degrees(best.q))  # the start as the config gives it
+    yield _degrees(best.q), q
+
+
+def _degrees(q: NDArray[np.float64]) -> tuple[float, ...]:
+    return tuple(float(x) for x in np.degrees(q))
 
 
 def _q0(arm: Arm, start: str | Sequence[float]) -> NDArray[np.float64]:
@@ -245,7 +264,7 @@ def _elbow_capsule(arm: Arm) -> int:
     idx = np.flatnonzero(moved == ELBOW_JOINT)
     if not idx.size:
         raise ConfigError(f"{arm.robot}: no capsule is moved by joint {ELBOW_JOINT} (the elbow)")
-    q = _starts(arm)[0][1]
+    q = next(_starts(arm))[1]
     lengths = [float(np.linalg.norm(np.subtract(*_capsule_ends(arm, q[None], int(i))))) for i in idx]
     return int(idx[int(np.argmax(lengths))])
 
@@ -282,7 +301,7 @@ def _obstacle_pair(robot: str) -> tuple[dict[str, Any], dict[str, Any]]:
         line: tuple[Any, ...] | None = _singularity_line(robot)
     except ConfigError:
         line = None
-    starts = [(line[0], _q0(arm, line[0]))] if line is not None else _starts(arm)[:1]
+    starts = [(line[0], _q0(arm, line[0]))] if line is not None else [next(_starts(arm))]
     for start, q0 in starts:
         p0 = arm.fk(q0, frame="body")[:3, 3]
         dirs = _directions(arm, q0)
