@@ -81,7 +81,8 @@ def test_run_arm_demo_writes_a_run_folder(tmp_path) -> None:
     assert exp["robot"] == "panda"
     sing = exp["experiments"]["singularity_avoidance"]
     assert sing["w_fall_uncontrolled"] >= arm_demo.MIN_FALL
-    assert (out / "figures" / "singularity_w.png").is_file()
+    for fig in ("singularity_w", "singularity_path", "obstacle_panda_distance", "obstacle_panda_3d"):
+        assert (out / "figures" / f"{fig}.png").is_file(), fig
     d = {e["name"]: e["min_obstacle_distance_m"] for e in entries if e["min_obstacle_distance_m"] is not None}
     assert d["obstacle_panda_k1_0"] < 0 < d["obstacle_panda_k1_1"]
 

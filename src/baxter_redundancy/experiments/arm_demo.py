@@ -434,7 +434,15 @@ def run_arm_demo(
     """Both experiments for ``robot`` into the run folder ``out`` (as Baxter's demo: ``summary.json``,
     ``experiment.json``, one folder per run, ``figures/``); returns the ``summary.json`` entries.
 
-    The folder appears only when complete (:class:`~baxter_redundancy.experiments.runner.RunFolder`).
+    Figures (with ``figures``): ``singularity_w.png``, ``singularity_path.png``, the joints of k1 = 0 and
+    the largest k1, and per obstacle pair ``obstacle_<robot>_{distance,path,3d}.png``. ``progress`` hears
+    ``(run name, step, steps)``. The folder appears only when complete
+    (:class:`~baxter_redundancy.experiments.runner.RunFolder`); the configs are computed first
+    (:func:`singularity_configs`, :func:`obstacle_configs`), so a robot without a line or a ball fails
+    before the folder is touched.
+
+    Raises:
+        ConfigError: an unknown robot, no line or no ball found, or ``out`` not this program's folder.
     """
 
     def cb(name: str) -> Callable[[int, int], None] | None:
@@ -475,27 +483,56 @@ def run_arm_demo(
             }
         entries = write_results(folder.tmp, results, extra)
         if figures:
-            _figures(folder.tmp / "figures", sing, results[len(sing) :])
+            _figures(folder.tmp / "figures", arm, sing, results[len(sing) :])
     return entries
 
 
-def _figures(d: Path, sing: Sequence[Result], obstacle: Sequence[Result]) -> None:
-    """w(t) per k1, the tool paths, the obstacle distances (the plot functions take any arm's Result)."""
-    from baxter_redundancy.plots.control import figure_manipulability, figure_obstacle_distance, figure_path
+def _figures(d: Path, arm: Arm, sing: Sequence[Result], obstacle: Sequence[Result]) -> None:
+    """Baxter's demo figures, from the plot functions that take any arm: w(t) per k1, the tool paths,
+    the joints, and per obstacle pair the link-ball distance, the tool path and both runs in 3D."""
+    from baxter_redundancy.experiments.runner import first_contact
+    from baxter_redundancy.plots.arm3d import figure_compare
+    from baxter_redundancy.plots.control import (
+        figure_joints,
+        figure_manipulability,
+        figure_obstacle_distance,
+        figure_path,
+    )
     from baxter_redundancy.plots.save import save_png
 
     d.mkdir(parents=True, exist_ok=True)
-    save_png(
-        figure_manipulability(list(sing), "Singularity avoidance: w along the line, (3.3)+(3.5)"),
-        d / "singularity_w.png",
-    )
-    save_png(
-        figure_path(list(sing), "Singularity avoidance: desired vs actual tool path"),
-        d / "singularity_path.png",
-    )
+    figs = {
+        "singularity_w.png": figure_manipulability(
+            list(sing), f"Singularity avoidance ({arm.robot}): w along the line, (3.3)+(3.5)"
+        ),
+        "singularity_path.png": figure_path(list(sing), f"Singularity avoidance ({arm.robot}): tool path"),
+        "singularity_joints_k1_0.png": figure_joints(sing[0]),
+        f"singularity_joints_{sing[-1].name.removeprefix('singularity_')}.png": figure_joints(sing[-1]),
+    }
     for i in range(0, len(obstacle), 2):
-        pair = list(obstacle[i : i + 2])
-        save_png(
-            figure_obstacle_distance(pair, "Obstacle beside the elbow: minimum link-ball distance"),
-            d / f"{pair[1].name}_distance.png",
+        plain, ctl = obstacle[i], obstacle[i + 1]
+        key = ctl.name.split("_k1_")[0]
+        ob = ctl.meta["config"]["obstacle"]
+        figs[f"{key}_distance.png"] = figure_obstacle_distance(
+            [plain, ctl], f"Obstacle beside the elbow ({arm.robot}): minimum link-ball distance"
         )
+        figs[f"{key}_path.png"] = figure_path(
+            [plain, ctl], f"Obstacle beside the elbow ({arm.robot}): tool path"
+        )
+        path = ctl.T_des[:, :3, 3] @ arm.T_body_base[:3, :3].T + arm.T_body_base[:3, 3]  # {0} -> {B}
+        figs[f"{key}_3d.png"] = figure_compare(
+            arm,
+            plain.q,
+            ctl.q,
+            obstacle=(np.asarray(ob["center"]), ob["radius"]),
+            frame="body",
+            desired_path=path,
+            titles=(
+                f"uncontrolled ($k_1 = 0$): min distance {plain.min_obstacle_distance * 1e3:.0f} mm",
+                f"controlled ($k_1 = {ctl.meta['controller']['k1']:g}$): min distance "
+                f"{ctl.min_obstacle_distance * 1e3:.0f} mm",
+            ),
+            mark=(first_contact(plain), None),
+        )
+    for name, fig in figs.items():
+        save_png(fig, d / name)
