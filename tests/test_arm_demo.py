@@ -90,3 +90,21 @@ def test_run_arm_demo_writes_a_run_folder(tmp_path) -> None:
 def test_unknown_robot_is_refused() -> None:
     with pytest.raises(ConfigError, match="baxter"):
         arm_demo.singularity_configs("baxter")
+
+
+def test_cli_demo_robot_runs_the_arm_demo_and_refuses_baxter_only_options(tmp_path) -> None:
+    import json
+
+    from tests._cli import cli, one_error_line
+
+    r = cli("demo", "--robot", "sawyer", "--quick", "--no-figures", "--no-show", "--out", str(tmp_path / "d"))
+    assert r.exit_code == 0, r.output
+    names = [e["name"] for e in json.loads((tmp_path / "d" / "summary.json").read_text())]
+    assert names == arm_demo.planned_runs("sawyer", quick=True)
+    for bad in (["--all"], ["--backend", "mujoco"], ["--report"]):
+        line = one_error_line(cli("demo", "--robot", "panda", *bad, "--out", str(tmp_path / "x")))
+        assert "demo --robot runs on the kinematic backend" in line
+    assert "--robot 'ur5' is unknown" in one_error_line(
+        cli("demo", "--robot", "ur5", "--out", str(tmp_path / "y"))
+    )
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()

@@ -269,8 +269,19 @@ def demo(
             help="processes for the reactive suite [default: 1; the pool was slower on 2 cores]",
         ),
     ] = None,
+    robot: Annotated[
+        str,
+        typer.Option(
+            "--robot",
+            help="the thesis experiments re-posed for another built-in arm (panda, iiwa14, xarm7, "
+            "sawyer): a line toward a singularity, a ball beside the elbow; kinematic backend",
+        ),
+    ] = "baxter",
 ) -> None:
     """Run the thesis experiments (singularity and obstacle avoidance) on the simulated Baxter (or --backend).
+
+    With --robot NAME, the same two experiments re-posed for that arm (found by computation from its
+    geometry: the line along which w falls most, a ball where the uncontrolled elbow passes).
 
     Exits 0 when every run met its expectation: a baseline's collision or miss is its expected
     outcome (labelled "baseline: ..."); 3 when any other run collided or missed its tracking
@@ -285,6 +296,11 @@ def demo(
     from baxter_redundancy.ros.baxter import RobotStoppedError
 
     con = Console()
+    if robot != "baxter":
+        _arm_demo(
+            robot, out, quick, figures, show, con, backend, video, viewer, report, all_runs, group, workers
+        )
+        return
     try:
         thesis_runs, reactive_runs, scenes = demo_selection(all_runs, group)
         names = _demo.planned_runs(quick, reactive_runs and backend != "ros", scenes, thesis_runs)
@@ -337,6 +353,52 @@ def demo(
         show_figures(sorted((out / "figures").glob("*.png")), show, con)
     if not reactive_runs:
         con.print("(the reactive-avoidance suite: demo --all, or --group reactive)")
+    _demo_exit(entries)
+
+
+def _arm_demo(
+    robot: str,
+    out: Path,
+    quick: bool,
+    figures: bool,
+    show: bool,
+    con: Any,
+    backend: str,
+    *others: Any,
+) -> None:
+    """``demo --robot NAME``: the two experiments re-posed for another built-in arm (kinematic backend)."""
+    from baxter_redundancy._io import check_output_place
+    from baxter_redundancy.errors import BaxterRedundancyError
+    from baxter_redundancy.experiments import arm_demo
+
+    if robot not in arm_demo.ROBOTS:
+        raise fail(f"--robot {robot!r} is unknown; expected baxter or one of {', '.join(arm_demo.ROBOTS)}")
+    video, viewer, report, all_runs, group, workers = others
+    if backend != "kinematic" or video or viewer or report or all_runs or group or workers is not None:
+        raise fail(
+            "demo --robot runs on the kinematic backend, without --video, --viewer, --report, --all, "
+            "--group or --workers (those are Baxter's demo)"
+        )
+    try:
+        names = arm_demo.planned_runs(robot, quick)
+        check_output_place(out, "demo")  # before any work
+    except BaxterRedundancyError as exc:
+        raise fail(str(exc)) from exc
+    with _progress() as bar:
+        total = bar.add_task("runs", total=len(names))
+        try:
+            entries = arm_demo.run_arm_demo(
+                robot, out, quick=quick, progress=_demo_progress(bar, total), figures=figures
+            )
+        except BaxterRedundancyError as exc:
+            raise fail(str(exc)) from exc
+        except OSError as exc:
+            raise fail(f"cannot write {out}: {exc.strerror or exc}") from exc
+        bar.update(total, completed=len(names), description="done")
+    con.print(demo_table(entries, f"baxter-redundancy demo: simulated {robot}"))
+    con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
+    if figures:
+        show_figures(sorted((out / "figures").glob("*.png")), show, con)
     _demo_exit(entries)
 
 
