@@ -37,8 +37,25 @@ __all__ = ["PACK_COLUMNS", "CapsuleModel", "baxter", "builtin", "fit_capsule", "
 PACK_COLUMNS = 11
 
 
+def _whole(v: Any) -> bool:
+    """Whether ``v`` is a whole number (an int, or a float such as 2.0 read from JSON) of moderate size."""
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+        return False
+    if isinstance(v, (int, np.integer)):
+        return abs(int(v)) < 2**31
+    return bool(np.isfinite(v)) and float(v).is_integer() and abs(v) < 2**31
+
+
 def _frozen(x: ArrayLike, shape: tuple[int, ...], what: str, dtype: type = np.float64) -> NDArray[Any]:
-    arr = np.array(x, dtype=dtype)
+    if dtype is np.int64:  # frame indices: whole numbers only (1.5 is an error, not frame 1)
+        raw = np.array(x, dtype=object)
+        if raw.shape != shape:
+            raise InputError(f"capsule {what} must have shape {shape}, got {raw.shape}")
+        flat = raw.reshape(-1).tolist()
+        if not all(_whole(v) for v in flat):
+            raise InputError(f"capsule {what} must be whole frame indices, got {flat!r}"[:200])
+        x = [int(v) for v in flat]
+    arr = np.array(x, dtype=dtype).reshape(shape)
     if arr.shape != shape:
         raise InputError(f"capsule {what} must have shape {shape}, got {arr.shape}")
     if dtype is np.float64 and not np.isfinite(arr).all():
@@ -73,10 +90,15 @@ class CapsuleModel:
     _moved: tuple[NDArray[np.int64], NDArray[np.int64]] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        if isinstance(self.names, str) or not all(isinstance(s, str) and s for s in self.names):
+            raise InputError(f"capsule names must be non-empty strings, got {self.names!r}"[:200])
         K = len(self.names)
         if K == 0 or len(set(self.names)) != K:
             raise InputError(f"capsule names must be distinct and not empty, got {self.names!r}")
-        object.__setattr__(self, "names", tuple(str(s) for s in self.names))
+        object.__setattr__(self, "names", tuple(self.names))
+        if isinstance(self.n, bool) or not isinstance(self.n, (int, np.integer)) or self.n < 1:
+            raise InputError(f"capsule model joint count n must be an integer >= 1, got {self.n!r}")
+        object.__setattr__(self, "n", int(self.n))
         for attr in ("a_frame", "b_frame"):
             f = _frozen(getattr(self, attr), (K,), attr, np.int64)
             if np.any((f < 0) | (f > self.n + 1)):
@@ -89,8 +111,11 @@ class CapsuleModel:
             raise InputError(f"capsule radii must be > 0, got {r.tolist()}")
         object.__setattr__(self, "radius", r)
         pairs = []
-        for i, j in self.exclude:
-            i, j = int(min(i, j)), int(max(i, j))
+        for p in self.exclude:
+            ok = len(p) == 2 and all(_whole(v) for v in p)
+            if not ok:
+                raise InputError(f"excluded capsule pair {tuple(p)!r} is not two capsule indices"[:200])
+            i, j = int(min(p)), int(max(p))
             if not (0 <= i < j < K):
                 raise InputError(f"excluded capsule pair ({i}, {j}) is not two of the {K} capsules")
             pairs.append((i, j))
@@ -150,17 +175,17 @@ class CapsuleModel:
         """The model from :meth:`describe`'s data."""
         try:
             return cls(
-                names=tuple(d["names"]),
+                names=d["names"] if isinstance(d["names"], str) else tuple(d["names"]),
                 a_frame=d["a_frame"],
                 a=d["a"],
                 b_frame=d["b_frame"],
                 b=d["b"],
                 radius=d["radius"],
-                n=int(d.get("n", 7)),
+                n=d.get("n", 7),
                 exclude=tuple(tuple(p) for p in d.get("exclude", ())),
                 source=str(d.get("source", "")),
             )
-        except (KeyError, TypeError, ValueError) as e:
+        except (KeyError, TypeError, ValueError, OverflowError) as e:
             raise InputError(f"not a capsule model description: {e}") from None
 
 
