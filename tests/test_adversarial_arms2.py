@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
+from tests._cli import cli
 
 import baxter_redundancy as br
-from baxter_redundancy.errors import InputError
+from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.robots import from_description
 from baxter_redundancy.robots.capsules import CapsuleModel
 
@@ -61,3 +64,56 @@ def test_direct_constructor_refuses_string_exclusions_with_an_input_error() -> N
             radius=[0.05, 0.05],
             exclude=(("a", "b"),),  # type: ignore[arg-type]
         )
+
+
+PANDA_SELF_COLLIDING_DEG = [45.5, -46.5, -152.4, -173.2, 104.0, 196.2, 35.4]  # hand 17 cm inside link0
+
+
+def test_an_avoidance_run_from_a_self_colliding_start_is_refused(tmp_path: Path) -> None:
+    # was: the QP ran it to "ok", exit 0, with the hand 166.7 mm inside link0 the whole run
+    (tmp_path / "sc.toml").write_text(
+        '[robot]\nname = "panda"\n[run]\nq0_deg = ' + repr(PANDA_SELF_COLLIDING_DEG) + "\n"
+        "[trajectory]\nduration = 0.3\nspeed = 0.05\n"
+        '[controller]\nresolver = "qp"\nobjective = "none"\nd_s = 0.005\n'
+    )
+    r = cli("track", "-c", str(tmp_path / "sc.toml"), "--out", str(tmp_path / "out"))
+    assert r.exit_code == 2, r.output  # one error line (after the progress bar's first frame)
+    assert r.exception is None or isinstance(r.exception, SystemExit)
+    assert [ln for ln in r.output.splitlines() if ln.startswith("error: ")] == [
+        r.output.strip().splitlines()[-1]
+    ]
+    assert "start posture is in collision" in r.output and "own link0" in r.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_start_check_passes_clear_and_touching_starts() -> None:
+    from baxter_redundancy.experiments.runner import (
+        check_start_clear,
+        config_arm,
+        initial_configuration,
+        proximity_of,
+        validate,
+    )
+
+    base = {"trajectory": {"duration": 0.3}, "controller": {"resolver": "qp", "objective": "none"}}
+    # Baxter's thesis start (body and own links watched) and the Panda's default start are clear
+    for robot in ("baxter", "panda", "iiwa14", "xarm7", "sawyer"):
+        cfg = validate({**base, "robot": {"name": robot}})
+        arm = config_arm(cfg)
+        check_start_clear(cfg, arm, initial_configuration(arm, cfg["run"]))
+    # a sphere moved onto the hand (d = 0 up to rounding) is touching, not a collision
+    sphere = {"shape": "sphere", "center": [0.5, 0.2, 0.5], "radius": 0.05}
+    cfg = validate({**base, "robot": {"name": "panda"}, "obstacle": [sphere]})
+    arm = config_arm(cfg)
+    q0 = initial_configuration(arm, cfg["run"])
+    p = proximity_of(cfg, arm).compute(q0)
+    i = int(np.flatnonzero(p.kind == 0)[np.argmin(p.d[p.kind == 0])])
+    touching = {**sphere, "center": (np.array(sphere["center"]) + p.d[i] * p.normal[i]).tolist()}
+    cfg = validate({**base, "robot": {"name": "panda"}, "obstacle": [touching]})
+    d = proximity_of(cfg, arm).compute(q0).d
+    assert abs(d.min()) < 1e-9
+    check_start_clear(cfg, arm, q0)
+    inside = {**sphere, "center": (np.array(sphere["center"]) + (p.d[i] + 0.001) * p.normal[i]).tolist()}
+    cfg = validate({**base, "robot": {"name": "panda"}, "obstacle": [inside]})
+    with pytest.raises(ConfigError, match="obstacle0"):
+        check_start_clear(cfg, arm, q0)

@@ -163,6 +163,33 @@ def proximity_of(cfg: dict[str, Any], arm: Arm, other_arm: Arm | None = None) ->
     )
 
 
+START_TOUCH = 1e-6  # m: a start posture this far inside a shape counts as touching it, not in collision
+
+
+def check_start_clear(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64]) -> None:
+    """Refuse an avoidance run (``qp``, ``mk``, ``clearance``) whose start posture is in collision.
+
+    The avoidance keeps a distance from growing negative; it cannot undo a penetration it starts
+    in (a self-colliding start posture ran to an ``ok`` with its links 17 cm inside each other).
+    Touching (d = 0, to :data:`START_TOUCH` = 1 um of rounding) is allowed.
+
+    Raises:
+        ConfigError: some pair of the controller's proximity model (scene, Baxter's body, own links)
+            has a negative signed distance at q0, t = 0; the message names the deepest one.
+    """
+    model = proximity_of(cfg, arm)
+    if model is None:
+        return
+    prox = model.compute(q0, 0.0)
+    if prox.d.size == 0 or float(prox.d.min()) >= -START_TOUCH:
+        return
+    i = int(np.argmin(prox.d))
+    raise ConfigError(
+        f"[run]: the start posture is in collision: {model.pair_name(prox, i)} "
+        f"d = {1e3 * float(prox.d[i]):.4g} mm (< 0); start the avoidance run from a clear posture"
+    )
+
+
 def clearance_function(scene: Any) -> DistanceFn3 | None:
     """``f(arm, Q, t) -> (N,)``: the smallest signed distance of the arm's links to the scene's
     obstacles at the samples' times (the obstacles move), or None for an empty scene."""
@@ -286,6 +313,7 @@ def run_config(
     traj = build_trajectory(arm, q0, cfg["trajectory"])
     if c["teach"] and theta_r is None:
         theta_r = teach(arm, cfg)["theta_r"]
+    check_start_clear(cfg, arm, q0)
     plan = plan_of(cfg, arm, q0, traj) if c["plan"] else None
     ctl = build_controller(arm, cfg, theta_r, plan=plan)
     meta: dict[str, Any] = {"config": cfg}
