@@ -117,3 +117,20 @@ def test_the_start_check_passes_clear_and_touching_starts() -> None:
     cfg = validate({**base, "robot": {"name": "panda"}, "obstacle": [inside]})
     with pytest.raises(ConfigError, match="obstacle0"):
         check_start_clear(cfg, arm, q0)
+
+
+def test_plan_of_an_hour_long_path_is_refused_before_any_work(tmp_path: Path) -> None:
+    # was: 360,001 instants x 64 samples = 23 million postures (1.3 GB of joint values, then the
+    # clearance of each) allocated and computed on a shared machine: an effective hang
+    from baxter_redundancy.planning import planner
+
+    (tmp_path / "long.toml").write_text(
+        '[robot]\nname = "panda"\n[trajectory]\nduration = 3600.0\nspeed = 0.0001\n'
+        '[controller]\nresolver = "qp"\nobjective = "none"\nk1 = 5.0\nd_s = 0.005\nplan = true\n'
+    )
+    r = cli("track", "-c", str(tmp_path / "long.toml"), "--out", str(tmp_path / "out"))
+    assert r.exit_code == 2, r.output
+    last = r.output.strip().splitlines()[-1]
+    assert last.startswith("error: [controller].plan: the plan would hold 360001 instants x 64 samples"), last
+    assert not (tmp_path / "out").exists()
+    assert 360_001 * 64 > planner.MAX_POSTURES >= 501 * 4096  # the benchmark's 5 s path at 4096 samples fits

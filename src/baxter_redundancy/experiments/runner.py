@@ -22,7 +22,13 @@ from numpy.typing import NDArray
 
 from baxter_redundancy._io import RunFolder, atomic_write_text, check_component, json_text  # noqa: F401 (RunFolder re-exported)
 from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
-from baxter_redundancy.errors import BaxterRedundancyError, ConfigError, JointLimitError, digits_apart
+from baxter_redundancy.errors import (
+    BaxterRedundancyError,
+    ConfigError,
+    InputError,
+    JointLimitError,
+    digits_apart,
+)
 from baxter_redundancy.experiments.backends import open_robot
 from baxter_redundancy.experiments.config import (
     MAX_SAMPLES,
@@ -257,9 +263,18 @@ def plan_of(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64], traj: Trajec
     model = ProximityModel(
         arm, scene_of(cfg, arm), body=c["avoid_body"], self_collision=c["avoid_self"], influence=c["d_i"]
     )
-    plan = plan_path(
-        arm, traj, q0, model, rate=1.0 / cfg["run"]["dt"], samples=c["plan_samples"], d_min=c["plan_d_min"]
-    )
+    try:
+        plan = plan_path(
+            arm,
+            traj,
+            q0,
+            model,
+            rate=1.0 / cfg["run"]["dt"],
+            samples=c["plan_samples"],
+            d_min=c["plan_d_min"],
+        )
+    except InputError as e:  # e.g. a path too long to plan at this rate
+        raise ConfigError(f"[controller].plan: {e}") from None
     if not plan.feasible:
         raise ConfigError(f"[controller].plan: the path cannot be planned: {plan.message}")
     return plan

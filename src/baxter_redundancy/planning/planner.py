@@ -234,6 +234,11 @@ class Infeasible:
     feasible = False
 
 
+MAX_POSTURES = 4_000_000
+"""The most postures ((K + 1) instants x M samples) a plan may hold: 224 MB of joint values for a
+7-joint arm, about a minute of planning; an hour's path at 100 Hz (23 million) would take gigabytes."""
+
+
 def _check_inputs(
     arm: Arm, trajectory: Trajectory, q0: ArrayLike, proximity: ProximityModel
 ) -> NDArray[np.float64]:
@@ -317,6 +322,13 @@ def plan_path(
     q0 = _check_inputs(arm, trajectory, q0, proximity)
     dt = 1.0 / opt.rate
     K = max(1, math.ceil(trajectory.duration * opt.rate - 1e-9))
+    M = int(opt.samples)
+    if (K + 1) * M > MAX_POSTURES:
+        raise InputError(
+            f"the plan would hold {K + 1} instants x {M} samples = {(K + 1) * M:,} postures "
+            f"(about {(K + 1) * M * arm.n * 8 / 1e6:,.0f} MB for the postures alone; at most {MAX_POSTURES:,}): "
+            "plan a shorter path, at a lower rate or with fewer samples"
+        )
     times = np.arange(K + 1) * dt
     Ts = np.ascontiguousarray(trajectory.sample(times).poses())
     dp, ang = pose_errors(arm, q0, Ts[0])
@@ -325,7 +337,6 @@ def plan_path(
             f"q0 is not on the path's first pose (position error {float(dp):.3g} m, orientation error "
             f"{float(ang):.3g} rad; need <= 1e-4)"
         )
-    M = int(opt.samples)
     c = arm.chain
     Q0, closed, j0, on0 = _start_samples(arm, q0, Ts[0], M, opt.tol, opt.max_iter)
     Q = np.empty((K + 1, M, arm.n))
