@@ -134,3 +134,45 @@ def test_plan_of_an_hour_long_path_is_refused_before_any_work(tmp_path: Path) ->
     assert last.startswith("error: [controller].plan: the plan would hold 360001 instants x 64 samples"), last
     assert not (tmp_path / "out").exists()
     assert 360_001 * 64 > planner.MAX_POSTURES >= 501 * 4096  # the benchmark's 5 s path at 4096 samples fits
+
+
+def _seven_joint_urdf(inertia: str) -> str:
+    links = "".join(
+        f'<link name="l{i}">'
+        + (f'<inertial><mass value="1"/><inertia {inertia}/></inertial>' if i else "")
+        + "</link>"
+        for i in range(8)
+    )
+    joints = "".join(
+        f'<joint name="j{i + 1}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+        f'<axis xyz="{"0 1 0" if i % 2 else "0 0 1"}"/><origin xyz="0 0 {0.2 if i % 2 else 0.1}"/>'
+        '<limit lower="-2.8" upper="2.8" velocity="2" effort="50"/></joint>'
+        for i in range(7)
+    )
+    return f'<robot name="r7">{links}{joints}</robot>'
+
+
+@pytest.mark.parametrize(
+    "inertia",
+    [
+        'ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"',  # a point mass
+        'ixx="-0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"',
+        'ixx="0.01" iyy="0.01" izz="0.05" ixy="0" ixz="0" iyz="0"',  # A + B < C
+    ],
+)
+def test_a_urdf_inertia_mujoco_cannot_compile_is_one_line_naming_the_link(
+    tmp_path: Path, inertia: str
+) -> None:
+    # was: "MuJoCo could not compile the model: Error: ... in fullinertia\nElement name 'arm_1', id 2":
+    # two lines, naming MuJoCo's body instead of the URDF link
+    pytest.importorskip("mujoco")
+    (tmp_path / "r7.urdf").write_text(_seven_joint_urdf(inertia))
+    (tmp_path / "r7.toml").write_text(
+        f'[robot]\nurdf = "{(tmp_path / "r7.urdf").as_posix()}"\nbase = "l0"\ntip = "l7"\n[run]\nq0_deg = [0, 30, 0, 40, 0, 30, 0]\n'
+        '[trajectory]\nduration = 0.1\nspeed = 0.05\n[controller]\ntask = "position"\n'
+    )
+    r = cli("track", "-c", str(tmp_path / "r7.toml"), "--backend", "mujoco", "--out", str(tmp_path / "out"))
+    assert r.exit_code == 2, r.output
+    errors = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("run ")]
+    assert len(errors) == 1 and errors[0].startswith("error: "), r.output
+    assert "link(s) l1 " in errors[0] and "A + B >= C" in errors[0]

@@ -421,6 +421,24 @@ def _axis_point(
     return o + float((c - o) @ u) * u
 
 
+def _check_inertia(arm: Arm, links: tuple[str, ...], I: NDArray[np.float64]) -> None:
+    """Refuse, naming the URDF links, an inertia tensor (3, 3) (kg m^2) MuJoCo cannot compile.
+
+    MuJoCo needs positive principal moments that satisfy the triangle inequality (A + B >= C); a
+    URDF link with a mass but a zero or non-physical ``<inertia>`` otherwise ends in MuJoCo's
+    multi-line compiler error naming its own body (``arm_1``), not the link.
+    """
+    ev = np.linalg.eigvalsh(0.5 * (I + I.T))
+    scale = max(float(np.abs(ev).max()), 1e-300)
+    ok = bool(np.isfinite(ev).all()) and ev[0] > 1e-12 * scale and ev[0] + ev[1] >= ev[2] * (1.0 - 1e-9)
+    if not ok:
+        raise InputError(
+            f"arm {arm.name!r}: the URDF inertia of link(s) {', '.join(links)} has principal moments "
+            f"{', '.join(f'{v:.4g}' for v in ev)} kg m^2; MuJoCo needs them positive with A + B >= C "
+            "(fix the <inertia> or remove the <inertial> to get the default)"
+        )
+
+
 def _generic_parts(arm: Arm, dyn: Any, caps: Any) -> _ArmParts:
     """The parts of any arm: chain placements, URDF inertials, the capsule model's geoms."""
     n = arm.n
@@ -431,6 +449,7 @@ def _generic_parts(arm: Arm, dyn: Any, caps: Any) -> _ArmParts:
     for i in range(1, n + 1):
         ine = dyn.inertials[i]
         if ine.mass > 0.0:
+            _check_inertia(arm, dyn.links[i], np.asarray(ine.inertia, dtype=np.float64))
             inertials.append(
                 (float(ine.mass), np.asarray(ine.com, dtype=np.float64), np.asarray(ine.inertia))
             )
