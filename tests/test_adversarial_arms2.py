@@ -176,3 +176,17 @@ def test_a_urdf_inertia_mujoco_cannot_compile_is_one_line_naming_the_link(
     errors = [ln for ln in r.output.splitlines() if ln.strip() and not ln.startswith("run ")]
     assert len(errors) == 1 and errors[0].startswith("error: "), r.output
     assert "link(s) l1 " in errors[0] and "A + B >= C" in errors[0]
+
+
+@pytest.mark.parametrize(
+    ("points", "words"),
+    [
+        ([[1e300, 0.0, 0.0], [-1e300, 0.0, 0.0]], "within"),  # was: a capsule of nan ends and radius
+        ([["a", "b", "c"]], "array of numbers"),  # was: numpy's bare ValueError
+    ],
+)
+def test_fit_capsule_refuses_points_it_cannot_fit(points: Any, words: str) -> None:
+    from baxter_redundancy.robots.capsules import fit_capsule
+
+    with pytest.raises(InputError, match=words):
+        fit_capsule(points)

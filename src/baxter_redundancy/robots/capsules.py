@@ -235,6 +235,9 @@ def _capsule_around(
     return c + t0 * u, c + t1 * u, r
 
 
+MAX_FIT_COORDINATE = 1e6  # m: fit_capsule's points (a link's mesh) lie well within this of its frame
+
+
 def fit_capsule(
     points: ArrayLike, axis_hint: ArrayLike | None = None, margin: float = 0.0
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
@@ -261,9 +264,16 @@ def fit_capsule(
     """
     from scipy.optimize import minimize
 
-    P = np.asarray(points, dtype=np.float64)
+    try:
+        P = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"points must be a finite (M, 3) array of numbers, got {points!r}"[:200]) from None
     if P.ndim != 2 or P.shape[1] != 3 or len(P) == 0 or not np.isfinite(P).all():
         raise InputError(f"points must be a finite (M, 3) array, M >= 1, got shape {P.shape}")
+    if np.abs(P).max() > MAX_FIT_COORDINATE:  # squared distances would overflow to inf and nan
+        raise InputError(
+            f"points must be within {MAX_FIT_COORDINATE:g} m of the origin, got {np.abs(P).max():g} m"
+        )
     c0 = P.mean(axis=0)
     _, _, Vt = np.linalg.svd(P - c0, full_matrices=False)
     axes = [Vt[0]]
