@@ -190,3 +190,12 @@ def test_fit_capsule_refuses_points_it_cannot_fit(points: Any, words: str) -> No
 
     with pytest.raises(InputError, match=words):
         fit_capsule(points)
+
+
+def test_the_waypoints_rule_in_the_docs_gives_each_entry_its_own_range() -> None:
+    # was: "each entry real in [0.0, 1000000.0]" (the time's rule): a waypoint at x = -0.5 m, which the
+    # parser accepts, read as not allowed
+    from baxter_redundancy.geometry.scene import scene_keys_markdown
+
+    row = next(ln for ln in scene_keys_markdown().splitlines() if ln.startswith("| [[obstacle]].waypoints"))
+    assert "t real in [0.0, 1000000.0], x real in [-10.0, 10.0]" in row

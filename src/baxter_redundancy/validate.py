@@ -333,6 +333,8 @@ class Vectors(Rule):
         return [self.vector.convert(x) for x in v]
 
     def describe(self) -> str:
+        if isinstance(self.vector.entry, tuple):  # per-entry rules (waypoints: t, x, y, z)
+            return f"non-empty list of {self.vector.describe()}"
         return f"non-empty list of {self.vector.n}-vectors, each entry {self.vector._rule(0).describe()}"
 
     def samples(self) -> tuple[list[Any], list[Any]]:
