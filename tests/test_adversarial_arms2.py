@@ -113,10 +113,14 @@ def test_the_start_check_passes_clear_and_touching_starts() -> None:
     d = proximity_of(cfg, arm).compute(q0).d
     assert abs(d.min()) < 1e-9
     check_start_clear(cfg, arm, q0)
+    # 1 mm inside a scene obstacle runs (its obstacle distance, reported, is negative); the own links are clear
     inside = {**sphere, "center": (np.array(sphere["center"]) + (p.d[i] + 0.001) * p.normal[i]).tolist()}
     cfg = validate({**base, "robot": {"name": "panda"}, "obstacle": [inside]})
-    with pytest.raises(ConfigError, match="obstacle0"):
-        check_start_clear(cfg, arm, q0)
+    check_start_clear(cfg, arm, q0)
+    # the self-colliding start is refused with or without a scene
+    cfg = validate({**base, "robot": {"name": "panda"}, "run": {"q0_deg": PANDA_SELF_COLLIDING_DEG}})
+    with pytest.raises(ConfigError, match="own link0"):
+        check_start_clear(cfg, arm, initial_configuration(arm, cfg["run"]))
 
 
 def test_plan_of_an_hour_long_path_is_refused_before_any_work(tmp_path: Path) -> None:

@@ -173,23 +173,27 @@ START_TOUCH = 1e-6  # m: a start posture this far inside a shape counts as touch
 
 
 def check_start_clear(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64]) -> None:
-    """Refuse an avoidance run (``qp``, ``mk``, ``clearance``) whose start posture is in collision.
+    """Refuse an avoidance run (``qp``, ``mk``, ``clearance``) that starts with its links in each other.
 
     The avoidance keeps a distance from growing negative; it cannot undo a penetration it starts
-    in (a self-colliding start posture ran to an ``ok`` with its links 17 cm inside each other).
-    Touching (d = 0, to :data:`START_TOUCH` = 1 um of rounding) is allowed.
+    in, and the run's results measure the scene's obstacles only: a self-colliding start posture ran
+    to an ``ok`` with the Panda's hand 17 cm inside its link0. So a start whose own links (or
+    Baxter's body) overlap is refused; a start inside a scene obstacle runs and its negative
+    obstacle distance is reported (MuJoCo refuses any start in contact). Touching (d = 0, to
+    :data:`START_TOUCH` = 1 um of rounding) is allowed.
 
     Raises:
-        ConfigError: some pair of the controller's proximity model (scene, Baxter's body, own links)
-            has a negative signed distance at q0, t = 0; the message names the deepest one.
+        ConfigError: an own-link or body pair of the controller's proximity model has a negative
+            signed distance at q0; the message names the deepest one.
     """
     model = proximity_of(cfg, arm)
     if model is None:
         return
     prox = model.compute(q0, 0.0)
-    if prox.d.size == 0 or float(prox.d.min()) >= -START_TOUCH:
+    inside = np.flatnonzero((prox.kind != 0) & (prox.d < -START_TOUCH))
+    if inside.size == 0:
         return
-    i = int(np.argmin(prox.d))
+    i = int(inside[np.argmin(prox.d[inside])])
     raise ConfigError(
         f"[run]: the start posture is in collision: {model.pair_name(prox, i)} "
         f"d = {1e3 * float(prox.d[i]):.4g} mm (< 0); start the avoidance run from a clear posture"
