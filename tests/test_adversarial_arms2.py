@@ -203,3 +203,21 @@ def test_the_waypoints_rule_in_the_docs_gives_each_entry_its_own_range() -> None
 
     row = next(ln for ln in scene_keys_markdown().splitlines() if ln.startswith("| [[obstacle]].waypoints"))
     assert "t real in [0.0, 1000000.0], x real in [-10.0, 10.0]" in row
+
+
+def test_report_reads_the_search_of_a_panda(tmp_path: Path) -> None:
+    # was: "search.json: 'arm' must be 'left' or 'right', got 'panda'": `report --search` refused every
+    # non-Baxter search, though the page draws it from its arm_description
+    import json
+
+    from baxter_redundancy.report.folders import read_search_folder
+
+    r = cli("search", "--robot", "panda", "--step", "90", "--out", str(tmp_path / "s"))
+    assert r.exit_code == 0, r.output
+    s = read_search_folder(tmp_path / "s")
+    assert s["arm"] == "panda" and s["arm_description"]["robot"] == "panda"
+    bad = {**s, "arm_description": {**s["arm_description"], "robot": "nope", "source": {}}}
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "search.json").write_text(json.dumps(bad))
+    with pytest.raises(InputError, match="arm_description"):
+        read_search_folder(tmp_path / "bad")

@@ -464,8 +464,18 @@ def read_search_folder(path: str | Path) -> dict[str, Any]:
     _need(s, "mode", p, "", lambda x: isinstance(x, str), "a string")
     _need(s, "mean_w", p, "", lambda x: x is None or _is_num(x), "a number")
     _need(s, "offsets_deg", p, "", _numbers(), "a list of numbers")
-    if "arm" in s and s["arm"] not in ("left", "right"):
+    described = isinstance(s.get("arm_description"), dict)  # a non-Baxter search names its arm there
+    if described:
+        try:
+            from baxter_redundancy.robots import from_description
+
+            from_description(s["arm_description"])
+        except InputError as exc:
+            raise _bad(p, f"'arm_description': {exc}") from None
+    if "arm" in s and not described and s["arm"] not in ("left", "right"):
         raise _bad(p, f"'arm' must be 'left' or 'right', got {_short(s['arm'])}")
+    if "arm" in s and described and not isinstance(s["arm"], str):
+        raise _bad(p, f"'arm' must be a string, got {_short(s['arm'])}")
     if "tool" in s and not isinstance(s["tool"], str):
         raise _bad(p, f"'tool' must be a string, got {_short(s['tool'])}")
     for key in ("max", "min"):
