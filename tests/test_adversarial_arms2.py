@@ -221,3 +221,18 @@ def test_report_reads_the_search_of_a_panda(tmp_path: Path) -> None:
     (tmp_path / "bad" / "search.json").write_text(json.dumps(bad))
     with pytest.raises(InputError, match="arm_description"):
         read_search_folder(tmp_path / "bad")
+
+
+def test_report_reads_the_ik_self_motion_of_a_panda(tmp_path: Path) -> None:
+    # was: "manifold.csv: names 0 joints of Baxter's arms": `report --ik` refused every non-Baxter folder
+    from baxter_redundancy.report.folders import read_ik_folder
+
+    r = cli("ik", "--robot", "panda", "--all-postures", "--pose", *"0.4 0.1 0.5 1 0 0 0".split(),
+            "--out", str(tmp_path / "ik"))  # fmt: skip
+    assert r.exit_code == 0, r.output
+    comps, arm = read_ik_folder(tmp_path / "ik")
+    assert arm.robot == "panda" and comps
+    q = comps[0]["q"]
+    assert q.shape[1] == 7
+    T = arm.fk(q[0])  # the self-motion is of the asked pose
+    assert np.allclose(T[:3, 3], [0.4, 0.1, 0.5], atol=1e-6)

@@ -514,11 +514,25 @@ def read_search_folder(path: str | Path) -> dict[str, Any]:
 JOINT_SUFFIXES = ("_s0", "_s1", "_e0", "_e1", "_w0", "_w1", "_w2")
 
 
+def _builtin_arm_of(names: Sequence[str]) -> Arm | None:
+    """The built-in non-Baxter arm (its default tool) whose 7 joint names are all columns ``names``, or None."""
+    from baxter_redundancy.robots import ROBOTS, load
+
+    for robot in ROBOTS:
+        if robot == "baxter":
+            continue
+        arm = load(robot)
+        if set(arm.joint_names) <= set(names):
+            return arm
+    return None
+
+
 def read_ik_folder(path: str | Path, tool: str = "hand") -> tuple[list[dict[str, Any]], Arm]:
     """The self-motion components of an ``ik --all-postures`` folder (``manifold.csv``) and the arm.
 
     The arm's side comes from the joint names of the CSV header; the folder does not record
-    the tool, so it is ``tool`` (``hand`` by default, as the ``ik`` command's default).
+    the tool, so it is ``tool`` (``hand`` by default, as the ``ik`` command's default). A folder of
+    another built-in arm (its joint names: ``panda_joint1``, ...) gives that arm with its default tool.
 
     Raises:
         InputError: the file missing or malformed (named, with what is wrong).
@@ -541,8 +555,16 @@ def read_ik_folder(path: str | Path, tool: str = "hand") -> tuple[list[dict[str,
     names = header.strip().split(",")
     joints = [n for n in names if n.endswith(JOINT_SUFFIXES)]
     sides = {j.split("_")[0] for j in joints}
+    arm: Arm | None = None
     if len(joints) != 7 or len(sides) != 1 or not sides <= {"left", "right"}:
-        raise _bad(p, f"names {len(joints)} joints of Baxter's arms, expected the 7 of one arm")
+        arm = _builtin_arm_of(names)  # a Panda's, iiwa14's, ... folder: its joints name the arm
+        if arm is None:
+            raise _bad(
+                p,
+                f"names {len(joints)} joints of Baxter's arms and not the joints of another built-in arm, "
+                "expected the 7 of one arm",
+            )
+        joints = list(arm.joint_names)
     for k in ("component", "s_rad", "w"):
         if k not in names:
             raise _bad(p, f"has no column {k!r}; its header is {_short(header.strip())}")
@@ -551,7 +573,8 @@ def read_ik_folder(path: str | Path, tool: str = "hand") -> tuple[list[dict[str,
     if not lines:
         raise _bad(p, "has a header but no rows")
     data = _parse(p, lines, len(names), 0)
-    arm = baxter.arm(joints[0].split("_")[0], tool=tool)
+    if arm is None:
+        arm = baxter.arm(joints[0].split("_")[0], tool=tool)
     col = {n: i for i, n in enumerate(names)}
     comps = []
     for c in np.unique(data[:, col["component"]]):
