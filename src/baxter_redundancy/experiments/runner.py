@@ -22,7 +22,13 @@ from numpy.typing import NDArray
 
 from baxter_redundancy._io import RunFolder, atomic_write_text, check_component, json_text  # noqa: F401 (RunFolder re-exported)
 from baxter_redundancy.control import Controller, JointLimits, Manipulability, Objective, Posture, WeightedSum
-from baxter_redundancy.errors import BaxterRedundancyError, ConfigError, JointLimitError, digits_apart
+from baxter_redundancy.errors import (
+    BaxterRedundancyError,
+    ConfigError,
+    InputError,
+    JointLimitError,
+    digits_apart,
+)
 from baxter_redundancy.experiments.backends import open_robot
 from baxter_redundancy.experiments.config import (
     MAX_SAMPLES,
@@ -163,6 +169,37 @@ def proximity_of(cfg: dict[str, Any], arm: Arm, other_arm: Arm | None = None) ->
     )
 
 
+START_TOUCH = 1e-6  # m: a start posture this far inside a shape counts as touching it, not in collision
+
+
+def check_start_clear(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64]) -> None:
+    """Refuse an avoidance run (``qp``, ``mk``, ``clearance``) that starts with its links in each other.
+
+    The avoidance keeps a distance from growing negative; it cannot undo a penetration it starts
+    in, and the run's results measure the scene's obstacles only: a self-colliding start posture ran
+    to an ``ok`` with the Panda's hand 17 cm inside its link0. So a start whose own links (or
+    Baxter's body) overlap is refused; a start inside a scene obstacle runs and its negative
+    obstacle distance is reported (MuJoCo refuses any start in contact). Touching (d = 0, to
+    :data:`START_TOUCH` = 1 um of rounding) is allowed.
+
+    Raises:
+        ConfigError: an own-link or body pair of the controller's proximity model has a negative
+            signed distance at q0; the message names the deepest one.
+    """
+    model = proximity_of(cfg, arm)
+    if model is None:
+        return
+    prox = model.compute(q0, 0.0)
+    inside = np.flatnonzero((prox.kind != 0) & (prox.d < -START_TOUCH))
+    if inside.size == 0:
+        return
+    i = int(inside[np.argmin(prox.d[inside])])
+    raise ConfigError(
+        f"[run]: the start posture is in collision: {model.pair_name(prox, i)} "
+        f"d = {1e3 * float(prox.d[i]):.4g} mm (< 0); start the avoidance run from a clear posture"
+    )
+
+
 def clearance_function(scene: Any) -> DistanceFn3 | None:
     """``f(arm, Q, t) -> (N,)``: the smallest signed distance of the arm's links to the scene's
     obstacles at the samples' times (the obstacles move), or None for an empty scene."""
@@ -230,9 +267,18 @@ def plan_of(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64], traj: Trajec
     model = ProximityModel(
         arm, scene_of(cfg, arm), body=c["avoid_body"], self_collision=c["avoid_self"], influence=c["d_i"]
     )
-    plan = plan_path(
-        arm, traj, q0, model, rate=1.0 / cfg["run"]["dt"], samples=c["plan_samples"], d_min=c["plan_d_min"]
-    )
+    try:
+        plan = plan_path(
+            arm,
+            traj,
+            q0,
+            model,
+            rate=1.0 / cfg["run"]["dt"],
+            samples=c["plan_samples"],
+            d_min=c["plan_d_min"],
+        )
+    except InputError as e:  # e.g. a path too long to plan at this rate
+        raise ConfigError(f"[controller].plan: {e}") from None
     if not plan.feasible:
         raise ConfigError(f"[controller].plan: the path cannot be planned: {plan.message}")
     return plan
@@ -286,6 +332,7 @@ def run_config(
     traj = build_trajectory(arm, q0, cfg["trajectory"])
     if c["teach"] and theta_r is None:
         theta_r = teach(arm, cfg)["theta_r"]
+    check_start_clear(cfg, arm, q0)
     plan = plan_of(cfg, arm, q0, traj) if c["plan"] else None
     ctl = build_controller(arm, cfg, theta_r, plan=plan)
     meta: dict[str, Any] = {"config": cfg}
