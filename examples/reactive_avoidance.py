@@ -1,7 +1,7 @@
 """Reactive avoidance: what is there is avoided, nothing is taught (NEO's QP on Baxter).
 
 The same line as the thesis's Figure 3.2, in a cluttered scene: the thesis's ball beside the forearm,
-a ball falling onto the elbow and a pole beside the hand's path. The QP resolver keeps every link at
+a ball falling onto the elbow and a pole beside the hand's path. Along the line the QP resolver keeps every link at
 least d_s = 5 cm from everything (NEO's velocity dampers, Haviland & Corke 2021), with the clearance
 gradient in its cost so that it moves away before a damper has to stop it; the uncontrolled arm
 (k1 = 0) goes through the ball.
@@ -50,7 +50,11 @@ for name, r in (("k1 = 0", plain), ("QP", qp)):
     print(
         f"{name:7s} min clearance {np.min(r.obstacle_distance) * 1e3:+6.1f} mm, path error {r.max_position_error * 1e3:.2f} mm"
     )
-assert np.min(plain.obstacle_distance) < 0 < 0.049 < np.min(qp.obstacle_distance)
+# d_s holds along the line; after it the arm holds its pose with the QP's collision rows while the
+# ball keeps falling (up to 2 s), then comes to rest: the ball gets closer than d_s, never touches
+during = np.asarray(qp.t) <= line.duration
+assert np.min(plain.obstacle_distance) < 0 < 0.049 < np.min(np.asarray(qp.obstacle_distance)[during])
+assert np.min(qp.obstacle_distance) > 0
 assert qp.max_position_error < 5e-3  # the benchmark's success bound
 
 # carrying a box: the left hand moves it 15 cm forward and 10 cm up, the right hand keeps the grasp
