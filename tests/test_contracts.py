@@ -20,6 +20,7 @@ from baxter_redundancy.control.limits import (
     JointPositionLimit,
     Limit,
     ObstacleDamper,
+    PredictiveObstacleDamper,
     SelfCollisionDamper,
     VelocityLimit,
 )
@@ -38,9 +39,28 @@ PROX = SphereProximity(
 )
 
 
+def _plan() -> object:
+    """A short plan (0.5 s of the thesis's line, 16 samples, the scene-free model) for PlannedPosture."""
+    from baxter_redundancy.geometry import ProximityModel, Scene
+    from baxter_redundancy.loop import Line
+    from baxter_redundancy.planning import plan_path
+
+    q0 = ARM.pose("thesis_start")
+    line = Line.along(ARM, q0, axis="y", frame="body", speed=0.1, duration=0.5)
+    plan = plan_path(ARM, line, q0, ProximityModel(ARM, Scene([])), samples=16)
+    assert plan.feasible, plan
+    return plan
+
+
 def _objectives() -> list[Objective]:
+    from baxter_redundancy.planning import PlannedPosture
+
     theta = ARM.pose("thesis_start")
+    # without the feed-forward (the plan's velocity added to xi, not a gradient of the value)
+    planned = PlannedPosture(_plan(), h2=1.0)
+    planned.observe(0.25)
     return [
+        planned,
         Manipulability(),
         Posture(theta),
         Posture(theta, h2=np.linspace(0.5, 2.0, 7)),
@@ -63,7 +83,19 @@ def _limits() -> list[Limit]:
         CollisionDamper(PROX, 0.3, 0.05, 1.0),
         ObstacleDamper(PROX, 0.3, 0.05, 1.0),
         SelfCollisionDamper(PROX, 0.25, 0.02, 0.5),
+        PredictiveObstacleDamper(_moving_model(), 0.25, 0.3, 0.05, 1.0),
     ]
+
+
+def _moving_model() -> object:
+    """PROX's three obstacle spheres, moving (a real model: the predictive rows read its scene)."""
+    from baxter_redundancy.geometry import Obstacle, ProximityModel, Scene, Sphere
+
+    balls = [([0.6, 0.3, 0.2], 0.1), ([0.3, 0.7, 0.4], 0.08), ([0.5, 0.5, 0.7], 0.06)]
+    scene = Scene(
+        [Obstacle(f"ball{i}", Sphere(c, r), velocity=[0.0, -0.2, 0.1]) for i, (c, r) in enumerate(balls)]
+    )
+    return ProximityModel(ARM, scene, body=False, self_collision=False)
 
 
 def _concrete(base: type) -> set[type]:

@@ -542,7 +542,9 @@ def check_limit(
 
     Checked at random configurations (seeded) and at :func:`singular_configurations`:
     shapes, no NaN, ``lower <= 0 <= upper`` (stopping is always allowed), ``h >= 0``
-    within ``atol``; every velocity in the box satisfies ``G qdot <= h`` (exactly: the
+    within ``atol`` on every row but those the limit's ``classified_rows`` marks relaxable (a
+    moving obstacle's: the QP relaxes them by the least each needs, so a predicted approach may
+    ask for a retreat); every velocity in the box satisfies ``G qdot <= h`` (exactly: the
     maximum of each row over the box is computed); with ``exact=True`` (a limit that is
     a box), ``samples`` random velocities outside the box (within twice its size) each
     violate some inequality, and so does each face centre pushed out by 1e-6.
@@ -597,10 +599,20 @@ def check_limit(
         if np.any(lo > atol) or np.any(up < -atol):
             j = int(np.argmax(np.maximum(lo, -up)))
             _fail(what, limit, f"joint {j} box [{lo[j]:.6g}, {up[j]:.6g}] rad/s excludes qdot = 0 {at}")
-        if np.any(h < -atol):
-            r = int(np.argmin(h))
+        # rows the limit marks relaxable (``classified_rows``: a moving obstacle's, which the QP relaxes
+        # by the least each needs) may exclude rest (a predicted approach asks for a retreat); the
+        # contract below holds for every other row
+        hard = np.ones(len(h), dtype=bool)
+        classify = getattr(limit, "classified_rows", None)
+        if classify is not None and len(h):
+            moving = np.asarray(classify(arm, qk)[2], dtype=bool)
+            if moving.shape == h.shape:
+                hard = ~moving
+        if np.any((h < -atol) & hard):
+            r = int(np.argmin(np.where(hard, h, np.inf)))
             _fail(what, limit, f"inequality {r} has h = {h[r]:.6g} < 0: qdot = 0 violates it {at}")
         rows += len(h)
+        G, h = G[hard], h[hard]
         if len(h):
             # max of G_r qdot over the box, taking 0 * inf as 0
             with np.errstate(invalid="ignore"):
