@@ -721,7 +721,7 @@ def test_a_streamed_two_arm_run_gives_the_unstreamed_runs_results_and_files(tmp_
         for k in Result._SAMPLED:
             x, y = getattr(a, k), getattr(b, k)
             assert (x is None) == (y is None), k
-            if x is not None:
+            if x is not None and k != "step_time":  # the compute time: this machine's, run by run
                 np.testing.assert_array_equal(x, y, err_msg=k)
         assert a.stats == b.stats and a.events == b.events
         a.save(tmp_path / "p" / a.name)

@@ -69,7 +69,8 @@ class Result:
             watches at each sample (N,) (inf: none within its influence), or None.
         nearest_pair: that pair (N,) int, an index into ``pair_names`` (-1: none), or None.
         step_time: the controller's compute time of each sample's step (N,) (s): a record of this
-            machine's speed, never a bound; or None.
+            machine's speed, never a bound; in memory only (not written to the run folder, which
+            stays a pure function of the config); or None.
         pair_names: the pair names ``nearest_pair`` indexes (e.g. ``"forearm / obstacle ball"``).
         timeseries: the ``timeseries.csv`` the samples were already streamed to (by a
             :class:`TimeseriesWriter`), or None; :meth:`save` into that folder keeps it.
@@ -250,7 +251,7 @@ class Result:
             ("status", self.status),
             ("clearance_m", self.clearance),
             ("nearest_pair", self.nearest_pair),
-            ("step_time_s", self.step_time),
+            # (step_time is not written: a run folder is a pure function of its config, byte for byte)
         ):
             if v is not None:
                 names.append(name)

@@ -388,7 +388,6 @@ class _ArmLoop:
         brake_into = getattr(resolver, "brake_into", None)  # braking that keeps the collision rows
         threatened = getattr(resolver, "threatened", None)
         n_hold = 0
-        t_sum = t_max = 0.0  # s: the steps' compute time (recorded, never a bound)
         hold = np.zeros(n)
         status_steps = [0] * len(STATUS_NAMES)
         status_prev = STATUS_SOLVED
@@ -443,9 +442,6 @@ class _ArmLoop:
             t_clock = clock()
             step_into(q, ref_k, out)
             t_step = clock() - t_clock
-            t_sum += t_step
-            if t_step > t_max:
-                t_max = t_step
             if n_extra:
                 hold = np.array(out[:n])  # the QP's step holding the final pose
             st_k = outcome_of.last_outcome if outcome_of is not None else (2 if out[i_fallback] else 0)
@@ -745,8 +741,6 @@ class _ArmLoop:
             "orientation_tolerance_rad": float(orientation_tolerance) if pose_task else None,
             "recorded_samples": nrec + n_stop + n_extra,
             "status_steps": dict(zip(STATUS_NAMES, status_steps, strict=True)),
-            "step_time_mean_s": t_sum / (k + 1),
-            "step_time_max_s": t_max,
             **post.clearance_stats(),
             "samples_in_memory_every": stride,
         }
