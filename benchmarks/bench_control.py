@@ -33,6 +33,7 @@ from baxter_redundancy.control import Controller, Manipulability, pack_reference
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.loop import Line, run
 from baxter_redundancy.sim import SimulatedBaxter
+from baxter_redundancy.sim.robot import start_pose
 
 
 def machine() -> str:
@@ -159,6 +160,27 @@ def main() -> None:
         print(f"  ratio pinocchio / ours: {t_pin / t_ours:.1f}x   (commands agree to {agree:.1e} rad/s)")
     except ImportError:
         print("  pinocchio not installed (pip install pin): comparison skipped")
+
+    # the same step on every built-in arm, alternated in one run (issue goal: Panda <= 1.2x Baxter)
+    steps = {}
+    for name in ("baxter", "panda", "iiwa14", "xarm7", "sawyer"):
+        a = br.robots.load(name)
+        # each arm's default start (iiwa14's and xArm7's first named poses are singular)
+        qa = q if name == "baxter" else np.ascontiguousarray(start_pose(a) + 0.05)
+        Ta = a.fk(qa)
+        refa = pack_reference(
+            Ta[:3, 3] + [0.001, -0.002, 0.001], Ta[:3, :3], [0.0, 0.1, 0.0], [0.0, 0.0, 0.05]
+        )
+        ca, oa = Controller(a, Manipulability(), k1=k1, dt=0.001), np.empty(a.n + B.N_DIAG)
+        steps[name] = lambda c=ca, qq=qa, rr=refa, oo=oa: c.step_into(qq, rr, oo)
+    per_arm: dict[str, list[float]] = {k: [] for k in steps}
+    for _ in range(args.rounds):
+        for k, fn in steps.items():
+            per_arm[k].append(median_ns(fn, args.repeat))
+    base = float(np.median(per_arm["baxter"]))
+    print("the same step, every built-in arm (alternated rounds), and its ratio to Baxter's:")
+    for k, v in per_arm.items():
+        print(f"  {k:8s} {np.median(v) / 1e3:8.2f} us   {np.median(v) / base:.2f}x")
 
     q0 = arm.pose("thesis_start")
     traj = Line.along(arm, q0, "y", "body", speed=0.04, duration=10.0)
