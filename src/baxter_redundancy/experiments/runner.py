@@ -255,10 +255,13 @@ def plan_of(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64], traj: Trajec
 
     The planner sees the scene, Baxter's body (``avoid_body``) and the arm's own links (``avoid_self``)
     within ``d_i``, at the run's rate (1 / ``[run].dt``), with ``plan_samples`` samples per instant and
-    ``plan_d_min`` of clearance.
+    ``plan_d_min`` of clearance. When no continuous plan exists but stops for reconfiguration pass the
+    path (fixed obstacles), the plan with the fewest stops is returned: the run tracks
+    ``plan.retimed(trajectory)`` (the path with its pauses) and records an event per stop.
 
     Raises:
-        ConfigError: no continuous plan exists (the message names the first instant and the reason).
+        ConfigError: no plan exists, with or without stops (the message names the first instant and
+            the reason).
     """
     from baxter_redundancy.geometry import ProximityModel
     from baxter_redundancy.planning import plan_path
@@ -276,6 +279,7 @@ def plan_of(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64], traj: Trajec
             rate=1.0 / cfg["run"]["dt"],
             samples=c["plan_samples"],
             d_min=c["plan_d_min"],
+            allow_stops=True,
         )
     except InputError as e:  # e.g. a path too long to plan at this rate
         raise ConfigError(f"[controller].plan: {e}") from None
@@ -291,10 +295,14 @@ def plan_meta(plan: Any) -> dict[str, Any]:
         "stride": plan.stride,
         "rate_hz": plan.options.rate,
         "cost": plan.cost,
-        "min_clearance_m": float(plan.clearance.min()),
+        "min_clearance_m": plan.min_clearance,
         "min_w": float(plan.w.min()),
         "min_limit_margin_rad": float(plan.limit_margin.min()),
         "speed_ratio": plan.speed_ratio,
+        "stops": len(plan.stops),
+        "stop_times_s": [s.t for s in plan.stops],
+        "stop_durations_s": [s.duration for s in plan.stops],
+        "run_duration_s": plan.run_duration,
     }
 
 
@@ -336,8 +344,12 @@ def run_config(
     plan = plan_of(cfg, arm, q0, traj) if c["plan"] else None
     ctl = build_controller(arm, cfg, theta_r, plan=plan)
     meta: dict[str, Any] = {"config": cfg}
+    duration = r.get("duration")
     if plan is not None:
         meta["plan"] = plan_meta(plan)
+        if plan.stops:  # the path with its pauses; a set duration grows by them
+            traj = plan.retimed(traj)
+            duration = None if duration is None else duration + plan.run_duration - plan.duration
     path = None if stream_to is None else Path(stream_to) / TIMESERIES
     with (
         open_robot(
@@ -355,7 +367,7 @@ def run_config(
             key,
             ctl,
             traj,
-            r.get("duration"),
+            duration,
             record_every=record_every(cfg),
             obstacle_distance=obstacle_function(cfg),
             name=r["name"],
@@ -370,10 +382,26 @@ def run_config(
         timing = getattr(robot, "timing", None)  # a real-time robot (BaxterROS): its step timing
     if timing is not None:
         res.stats.update(timing_stats(timing))
+    if plan is not None and plan.stops:
+        _record_stops(res, plan, key)
     res.timeseries = path
     if backend != "kinematic":
         res.meta["backend"] = backend
     return res
+
+
+def _record_stops(res: Result, plan: Any, arm_name: str) -> None:
+    """A planned run's stops: one ``plan_stop`` event each (in time order with the robot's) and
+    ``plan_stops`` (their number) in the stats, beside the run's outcome."""
+    from baxter_redundancy.robots.robot import Event
+
+    for s in plan.stops:
+        what = (f"planned stop for reconfiguration at path time {s.path_time:.3f} s: the tool holds its pose for "
+                f"{s.duration:.2f} s while the arm moves along its self-motion (samples {s.from_sample} -> "
+                f"{s.to_sample})")  # fmt: skip
+        res.events.append(Event(s.t, arm_name, "plan_stop", -1, what))
+    res.events.sort(key=lambda e: e.t)
+    res.stats["plan_stops"] = len(plan.stops)
 
 
 def build_controller(

@@ -63,6 +63,7 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from dataclasses import dataclass, field
 from typing import Literal
@@ -76,10 +77,11 @@ from baxter_redundancy.geometry.proximity import ProximityModel
 from baxter_redundancy.kinematics.ik import pose_errors
 from baxter_redundancy.loop.trajectory import Trajectory
 from baxter_redundancy.planning import _kernels as _P
+from baxter_redundancy.planning.retiming import Paused, TimeMap
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.validate import Int, Real
 
-__all__ = ["Infeasible", "Plan", "PlanOptions", "plan_path"]
+__all__ = ["Infeasible", "Plan", "PlanOptions", "Stop", "plan_path"]
 
 Reason = Literal["no clear posture", "unreachable", "start not clear"]
 
@@ -103,6 +105,15 @@ class PlanOptions:
         max_stride: the largest automatic stride.
         smoothness: the tie-break's weight of joint-space motion (1/rad).
         max_stops: the most reconfiguration stops searched for when no continuous plan exists.
+        allow_stops: when no continuous plan exists but stops pass the path (fixed obstacles only),
+            answer with a :class:`Plan` that stops the fewest times (:attr:`Plan.stops`) instead of
+            :class:`Infeasible`.
+        accel_time: a stop's self-motion reaches ``speed_fraction`` of a joint's speed cap no faster
+            than in this time (s): the acceleration cap is ``speed_fraction * v_max / accel_time``
+            (the controller's default ``max_acceleration`` is ``v_max / 0.25 s``).
+        stop_ramp: the path slows to rest over this time (s) before a stop and speeds up over it
+            after (:class:`~baxter_redundancy.planning.retiming.TimeMap`); shorter where stops are
+            close together or near the start.
         tol: IK tolerance of every planned posture (m and rad).
         max_iter: corrector iterations per pose.
     """
@@ -118,16 +129,22 @@ class PlanOptions:
     max_stride: int = 50
     smoothness: float = 0.01
     max_stops: int = 5
+    allow_stops: bool = False
+    accel_time: float = 0.25
+    stop_ramp: float = 0.5
     tol: float = 1e-9
     max_iter: int = 20
 
     def __post_init__(self) -> None:
         pos = Real(0.0, open_lo=True)
-        for name in ("rate", "d_ref", "w_ref", "m_ref", "tol"):
+        for name in ("rate", "d_ref", "w_ref", "m_ref", "tol", "accel_time"):
             pos.check(getattr(self, name), name, InputError)
         Real().check(self.d_min, "d_min", InputError)
         Real(0.0, 1.0, open_lo=True).check(self.speed_fraction, "speed_fraction", InputError)
         Real(0.0).check(self.smoothness, "smoothness", InputError)
+        Real(0.0).check(self.stop_ramp, "stop_ramp", InputError)
+        if not isinstance(self.allow_stops, bool):
+            raise InputError(f"allow_stops must be True or False, got {self.allow_stops!r}")
         Int(4, what="an integer >= 4").check(self.samples, "samples", InputError)
         Int(1, what="a positive integer").check(self.max_stride, "max_stride", InputError)
         Int(1, what="a positive integer").check(self.max_iter, "max_iter", InputError)
@@ -137,25 +154,64 @@ class PlanOptions:
 
 
 @dataclass(frozen=True, eq=False)
+class Stop:
+    """One stop for reconfiguration of a :class:`Plan`: the tool holds the pose of path instant
+    ``index`` while the arm moves along its self-motion from the arriving to the departing posture.
+
+    Attributes:
+        index: the path instant k of the stop. path_time: its time on the path, t_k (s).
+        t: the run time (s) the pause begins (the path slowed to rest over ``ramp`` s before).
+        duration: the pause (s): the move's time at ``speed_fraction`` of the speed and acceleration
+            caps, a whole number of planning steps. ramp: the path's slow-down (and speed-up) time (s).
+        q: the move's postures every planning step (m + 1, n) (rad), on the pose of instant k:
+            ``q[0]`` the arriving posture, ``q[-1]`` the departing one (``Plan.q_samples[index]``).
+        clearance: their smallest signed distance (m + 1,) (m).
+        from_sample, to_sample: the self-motion samples the move joins.
+        speed_ratio: the move's largest ``|dq| / (v_max dt)`` (<= speed_fraction).
+        accel_ratio: its largest ``|d2q| / (a_max dt^2)``, a_max = v_max / accel_time (<= speed_fraction).
+    """
+
+    index: int
+    path_time: float
+    t: float
+    duration: float
+    ramp: float
+    q: NDArray[np.float64]
+    clearance: NDArray[np.float64]
+    from_sample: int
+    to_sample: int
+    speed_ratio: float
+    accel_ratio: float
+
+
+@dataclass(frozen=True, eq=False)
 class Plan:
-    """A planned posture sequence along a path (K + 1 instants).
+    """A planned posture sequence along a path (K + 1 instants), with stops if it needs them.
 
     Attributes:
         arm: the arm.
-        times: the instants t_k (K + 1,) (s).
-        q_samples: the posture at every instant (K + 1, n) (rad), on the path's pose to ``tol``.
+        times: the path's instants t_k (K + 1,) (s).
+        q_samples: the posture at every instant (K + 1, n) (rad), on the path's pose to ``tol``
+            (at a stop's instant: the posture it departs with).
         clearance: its smallest signed distance to the proximity model's shapes (K + 1,) (m),
             capped at the model's influence distance.
         w: its manipulability (K + 1,).
         limit_margin: its distance to the nearest joint limit (K + 1,) (rad).
         score: the per-instant score ``min((d - d_min) / d_ref, w / w_ref, m / m_ref)`` (K + 1,).
-        cost: the plan's bottleneck: the smallest score of its edges (the quantity maximised).
-        speed_ratio: the largest ``|dq| / (v_max dt)`` over the steps and joints (<= 1: within caps).
+        cost: the plan's bottleneck: the smallest score of its edges (the quantity maximised; with
+            stops, the smallest over the segments between them).
+        speed_ratio: the largest ``|dq| / (v_max dt)`` over the steps and joints (<= 1: within caps),
+            the stops' moves included.
         position_error: |p_k - p(q_k)| of every planned posture (K + 1,) (m), recomputed by FK.
         orientation_error: the rotation angle to the path's orientation (K + 1,) (rad).
         stride: instants per transition. samples: M. nodes: the chosen sample at every stride
-            boundary (K // stride + 1 or + 2,) int.
+            boundary (K // stride + 1 or + 2,) int (after the stop, at a stop).
         options: the settings used.
+        stops: the stops for reconfiguration (:class:`Stop`), () for a continuous plan (the fewest
+            that pass the path: made only with ``allow_stops``).
+        time_map: the run time -> path time map of the stops
+            (:class:`~baxter_redundancy.planning.retiming.TimeMap`), None without stops. The plan's
+            :meth:`q` and :meth:`qdot` take the run's time; :meth:`retimed` gives the path to track.
     """
 
     arm: Arm
@@ -173,23 +229,54 @@ class Plan:
     samples: int
     nodes: NDArray[np.int64]
     options: PlanOptions = field(repr=False)
+    stops: tuple[Stop, ...] = ()
+    time_map: TimeMap | None = field(default=None, repr=False)
 
     feasible = True
 
     @property
     def duration(self) -> float:
-        """The last instant (s)."""
+        """The path's last instant (s)."""
         return float(self.times[-1])
 
+    @property
+    def run_duration(self) -> float:
+        """The run's length (s): the path's plus every stop's pause and ramp."""
+        return self.duration + (0.0 if self.time_map is None else self.time_map.extra)
+
+    @property
+    def min_clearance(self) -> float:
+        """The smallest clearance (m) of the planned postures, the stops' moves included."""
+        return float(min([self.clearance.min(), *(s.clearance.min() for s in self.stops)]))
+
+    def retimed(self, trajectory: Trajectory) -> Trajectory:
+        """The trajectory to track with this plan: ``trajectory`` itself, or with the plan's pauses
+        inserted (:class:`~baxter_redundancy.planning.retiming.Paused`) when it stops."""
+        return trajectory if self.time_map is None else Paused(trajectory, self.time_map)
+
     def q(self, t: float) -> NDArray[np.float64]:
-        """The planned posture (n,) at time t (s): linear between instants, held outside."""
+        """The planned posture (n,) at run time t (s): linear between instants, held outside."""
         return self._interp(t)[0]
 
     def qdot(self, t: float) -> NDArray[np.float64]:
-        """The planned joint velocity (n,) (rad/s) at time t: the slope of the step holding t (0 outside)."""
+        """The planned joint velocity (n,) (rad/s) at run time t: the slope of the step holding t (0 outside)."""
         return self._interp(t)[1]
 
     def _interp(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        if self.time_map is None:
+            return self._on_path(t)
+        i, since = self.time_map.pause_at(t)
+        if i >= 0:
+            Qs, dt = self.stops[i].q, 1.0 / self.options.rate
+            m = Qs.shape[0] - 1
+            x = min(since / dt, float(m))
+            k = min(int(x), m - 1)
+            return Qs[k] + (x - k) * (Qs[k + 1] - Qs[k]), (Qs[k + 1] - Qs[k]) / dt
+        tau, rate = self.time_map.path_time(t)
+        q, v = self._on_path(float(tau[0]))
+        return q, v * float(rate[0])
+
+    def _on_path(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         ts, Q = self.times, self.q_samples
         if not t > ts[0]:
             return Q[0].copy(), np.zeros(Q.shape[1])
@@ -198,8 +285,12 @@ class Plan:
         dt = ts[1] - ts[0]
         k = min(int((t - ts[0]) / dt), len(ts) - 2)
         f = (t - ts[k]) / dt
-        v = (Q[k + 1] - Q[k]) / dt
-        return Q[k] + f * (Q[k + 1] - Q[k]), v
+        end = Q[k + 1]
+        for s in self.stops:  # the step arriving at a stop ends at the arriving posture
+            if s.index == k + 1:
+                end = s.q[0]
+        v = (end - Q[k]) / dt
+        return Q[k] + f * (end - Q[k]), v
 
 
 @dataclass(frozen=True)
@@ -362,15 +453,22 @@ def plan_path(
     if fail is not None:
         v = _verdict(fail, Q, ok, d, valid, bounds, times, vmax * opt.speed_fraction * dt, closed, j0)
         if v.reason == "unreachable" and opt.max_stops > 0:
-            stops = _fewest_stops(Q, ok, bounds, vmax * opt.speed_fraction * dt, closed, j0, opt.max_stops)
-            if stops is not None:
+            found = _fewest_stops(Q, ok, bounds, vmax * opt.speed_fraction * dt, closed, j0, opt.max_stops)
+            if found is not None:
+                stops = [int(bounds[s]) for s, _, _ in found[0]]
+                if opt.allow_stops and not proximity.scene.moving:
+                    return _stopped(
+                        arm, proximity, Ts, times, Q, ok, score, bounds, S, closed, j0, found, opt
+                    )
+                note = (" (a plan with stops is made for fixed obstacles only: their motion during the pauses "
+                        "is not checked)" if opt.allow_stops else "")  # fmt: skip
                 v = dataclasses.replace(
                     v, stops=len(stops), stop_times=tuple(float(times[k]) for k in stops),
                     message=f"{v.message}; {len(stops)} stop(s) for reconfiguration would pass it "
-                    f"(at t = {', '.join(f'{times[k]:.2f}' for k in stops)} s)",
+                    f"(at t = {', '.join(f'{times[k]:.2f}' for k in stops)} s){note}",
                 )  # fmt: skip
         return v
-    return _dense(arm, proximity, Ts, times, Q, nodes, bounds, cost, S, opt)
+    return _dense(arm, proximity, Ts, times, Q, nodes, nodes, bounds, cost, S, opt)
 
 
 def _measure(
@@ -470,8 +568,11 @@ def _fewest_stops(
     closed: bool,
     j0: int,
     max_stops: int,
-) -> list[int] | None:
-    """The instants of the fewest stops that pass the whole path, or None (more than ``max_stops``).
+) -> tuple[list[tuple[int, int, int]], NDArray[np.int64], NDArray[np.int64]] | None:
+    """The fewest stops that pass the whole path, or None (more than ``max_stops``, or none needed).
+
+    Returns ``(moves, n_in, n_out)``: per stop (boundary index s, from sample, to sample), in order;
+    the sample arriving at and departing from every boundary (equal where no stop is).
 
     Reachable sets per number of stops L = 0..max_stops at every stride boundary: a stride grows each
     set by one edge (:func:`._kernels.grow_once`); at the boundary a stop floods a set of L stops
@@ -502,14 +603,153 @@ def _fewest_stops(
         return None
     L = done[0]
     j = int(np.flatnonzero(R[B - 1, L])[0])
-    stops: list[int] = []
+    moves: list[tuple[int, int, int]] = []
+    n_in, n_out = np.zeros(B, dtype=np.int64), np.zeros(B, dtype=np.int64)
     for s in range(B - 1, -1, -1):
+        n_out[s] = j
         while L > 0 and stop_pred[s, L, j] >= 0 and not G[s, L, j]:
-            stops.append(int(bounds[s]))
-            j, L = int(stop_pred[s, L, j]), L - 1
+            i = int(stop_pred[s, L, j])
+            moves.append((s, i, j))
+            j, L = i, L - 1
+        n_in[s] = j
         if s:
             j = int(grow_pred[s, L, j])
-    return stops[::-1]
+    return moves[::-1], n_in, n_out
+
+
+def _run_path(okk: NDArray[np.bool_], i: int, j: int, closed: bool) -> list[int]:
+    """The samples from i to j along the self-motion through ``okk`` samples only (the shorter way
+    round on a closed curve): a stop's move."""
+    M = okk.shape[0]
+    best: list[int] | None = None
+    for sgn in (1, -1):
+        idx, k = [i], i
+        while k != j:
+            k = k + sgn
+            if closed:
+                k %= M
+            elif k < 0 or k >= M:
+                break
+            if not okk[k] or len(idx) > M:
+                break
+            idx.append(k)
+        if idx[-1] == j and (best is None or len(idx) < len(best)):
+            best = idx
+    if best is None:  # cannot happen: the stop search joined i and j through clear samples
+        raise AssertionError(f"samples {i} and {j} are not joined by clear samples")
+    return best
+
+
+def _stop_move(
+    arm: Arm, T: NDArray[np.float64], P: NDArray[np.float64], dt: float, opt: PlanOptions
+) -> tuple[NDArray[np.float64], float, float]:
+    """A move through the postures P (m, n) of one pose T at rest at both ends: a quintic in the
+    joint-space arc length over the polyline, sampled every dt and re-projected onto T, its time the
+    least (a whole number of steps) within ``speed_fraction`` of the speed and acceleration caps.
+    Returns (postures (steps + 1, n), speed ratio, acceleration ratio)."""
+    vmax = arm.velocity_limits
+    amax = vmax / opt.accel_time
+    f = opt.speed_fraction
+    seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    lam = np.r_[0.0, np.cumsum(seg)] / max(float(seg.sum()), 1e-300)
+    slope = np.max(np.abs(np.diff(P, axis=0)) / np.maximum(np.diff(lam), 1e-300)[:, None], axis=0)
+    D = max(15.0 / 8.0 * float(np.max(slope / (f * vmax))), math.sqrt(10.0 / math.sqrt(3.0) * float(np.max(slope / (f * amax)))), dt)  # fmt: skip
+    c = arm.chain
+    for _ in range(40):
+        m = max(2, math.ceil(D / dt - 1e-9))
+        x = np.arange(m + 1) / m
+        phi = x**3 * (10 - 15 * x + 6 * x * x)
+        idx = np.clip(np.searchsorted(lam, phi, side="right") - 1, 0, len(lam) - 2)
+        g = ((phi - lam[idx]) / np.maximum(lam[idx + 1] - lam[idx], 1e-300))[:, None]
+        out = np.ascontiguousarray((1.0 - g) * P[idx] + g * P[idx + 1])
+        good = np.zeros(m + 1, dtype=np.bool_)
+        _P.project_many(np.broadcast_to(T, (m + 1, 4, 4)).copy(), out, c.table, c.T_flange_tool, arm.lower,
+                        arm.upper, opt.tol, opt.max_iter, good)  # fmt: skip
+        out[0], out[-1] = P[0], P[-1]
+        v = float(np.max(np.abs(np.diff(out, axis=0)) / (vmax * dt)))
+        a = float(np.max(np.abs(np.diff(out, 2, axis=0)) / (amax * dt * dt)))
+        if v <= f and a <= f and good[1:-1].all():
+            break
+        D = 1.2 * m * dt
+    return out, v, a
+
+
+def _stopped(
+    arm: Arm,
+    proximity: ProximityModel,
+    Ts: NDArray[np.float64],
+    times: NDArray[np.float64],
+    Q: NDArray[np.float64],
+    ok: NDArray[np.bool_],
+    score: NDArray[np.float64],
+    bounds: NDArray[np.int64],
+    S: int,
+    closed: bool,
+    j0: int,
+    found: tuple[list[tuple[int, int, int]], NDArray[np.int64], NDArray[np.int64]],
+    opt: PlanOptions,
+) -> Plan:
+    """The plan with the fewest stops: each segment between stops optimised by the same DP as a
+    continuous plan (from the sample the last stop departs from, to the clear run of samples the
+    next stop moves through), the moves along the self-motion timed within the caps, the pauses
+    inserted into the run's time."""
+    moves, n_in, n_out = found
+    M = Q.shape[1]
+    step = arm.velocity_limits * opt.speed_fraction * dt_of(times)
+    cuts = [0, *(s for s, _, _ in moves), len(bounds) - 1]
+    nodes_in, nodes_out = n_in.copy(), n_out.copy()
+    costs = []
+    for a_s, b_s in itertools.pairwise(cuts):
+        if b_s == a_s:
+            continue
+        a, b = int(bounds[a_s]), int(bounds[b_s])
+        okseg = ok[a : b + 1].copy()
+        last = b_s == len(bounds) - 1
+        if not last:  # end in the clear run of samples the stop's move starts from
+            run = np.zeros(M, dtype=np.bool_)
+            run[int(n_in[b_s])] = True
+            tmp, pred = np.zeros(M, dtype=np.bool_), np.zeros(M, dtype=np.int64)
+            _P.flood(ok[b], closed, run, tmp, pred)
+            okseg[-1] &= tmp
+        nodes, cost, fail = _dp(Q[a : b + 1], okseg, np.ascontiguousarray(score[a : b + 1]),
+                                np.ascontiguousarray(bounds[a_s : b_s + 1] - a), step, closed, opt.smoothness,
+                                int(nodes_out[a_s]))  # fmt: skip
+        if fail is not None:  # cannot happen: the back-tracked path is one such sequence
+            raise AssertionError(f"segment {a}-{b} of a stopped plan has no sequence")
+        nodes_in[a_s + 1 : b_s + 1] = nodes[1:]
+        nodes_out[a_s + 1 : b_s] = nodes[1:-1]
+        costs.append(cost)
+    plan = _dense(arm, proximity, Ts, times, Q, nodes_in, nodes_out, bounds, min(costs), S, opt)
+    dt = dt_of(times)
+    K = len(times) - 1
+    raw = []
+    for s, _, j in moves:
+        k = int(bounds[s])
+        path = _run_path(ok[k], int(nodes_in[s]), int(j), closed)
+        q, v, a = _stop_move(arm, Ts[k], Q[k, path], dt, opt)
+        raw.append((k, q, v, a, path[0], path[-1]))
+    taus = [float(times[k]) for k, *_ in raw]
+    ramps = []
+    for i, tau in enumerate(taus):
+        r = min(opt.stop_ramp, 2.0 * tau, 2.0 * (float(times[K]) - tau))
+        if i:
+            r = min(r, tau - taus[i - 1])
+        if i + 1 < len(taus):
+            r = min(r, taus[i + 1] - tau)
+        ramps.append(max(r, 0.0))
+    tm = TimeMap([(tau, (len(q) - 1) * dt, r) for tau, (_, q, *_), r in zip(taus, raw, ramps, strict=True)])
+    stops = []
+    for i, (k, q, v, a, i0, i1) in enumerate(raw):
+        d, _ = _measure(arm, proximity, q, np.full(len(q), times[k]))
+        stops.append(Stop(k, float(times[k]), float(tm.start[i]), float(tm.pause[i]), float(tm.ramp[i]), q, d,
+                          int(i0), int(i1), v, a))  # fmt: skip
+    ratio = max([plan.speed_ratio, *(s.speed_ratio for s in stops)])
+    return dataclasses.replace(plan, stops=tuple(stops), time_map=tm, speed_ratio=ratio)
+
+
+def dt_of(times: NDArray[np.float64]) -> float:
+    """The planning step (s) of the instants ``times``."""
+    return float(times[1] - times[0])
 
 
 def _dense(
@@ -518,19 +758,22 @@ def _dense(
     Ts: NDArray[np.float64],
     times: NDArray[np.float64],
     Q: NDArray[np.float64],
+    nodes_in: NDArray[np.int64],
     nodes: NDArray[np.int64],
     bounds: NDArray[np.int64],
     cost: float,
     S: int,
     opt: PlanOptions,
 ) -> Plan:
-    """The posture at every instant: the chosen samples interpolated over each stride, re-projected."""
+    """The posture at every instant: the chosen samples interpolated over each stride, re-projected.
+    ``nodes_in`` / ``nodes``: the sample arriving at / departing from each boundary (they differ at a
+    stop only); the posture at a boundary is the departing one."""
     K1, n = Q.shape[0], arm.n
     out = np.empty((K1, n))
     for s in range(len(bounds) - 1):
         a, b = int(bounds[s]), int(bounds[s + 1])
-        qa, qb = Q[a, nodes[s]], Q[b, nodes[s + 1]]
-        if nodes[s] == nodes[s + 1]:
+        qa, qb = Q[a, nodes[s]], Q[b, nodes_in[s + 1]]
+        if nodes[s] == nodes_in[s + 1]:
             out[a : b + 1] = Q[a : b + 1, nodes[s]]
             continue
         f = ((np.arange(a, b + 1) - a) / (b - a))[:, None]
@@ -549,6 +792,9 @@ def _dense(
     margin = np.minimum(out - arm.lower, arm.upper - out).min(axis=-1)
     score = np.minimum(np.minimum((d - opt.d_min) / opt.d_ref, w / opt.w_ref), margin / opt.m_ref)
     dt = float(times[1] - times[0])
-    ratio = float(np.max(np.abs(np.diff(out, axis=0)) / (arm.velocity_limits * dt))) if K1 > 1 else 0.0
+    arrive = out.copy()  # the posture each step ends at: at a stop, the arriving one
+    for s in np.flatnonzero(nodes_in != nodes):
+        arrive[bounds[s]] = Q[bounds[s], nodes_in[s]]
+    ratio = float(np.max(np.abs(arrive[1:] - out[:-1]) / (arm.velocity_limits * dt))) if K1 > 1 else 0.0
     ep, eo = pose_errors(arm, out, Ts)
     return Plan(arm, times, out, d, w, margin, score, cost, ratio, ep, eo, S, int(Q.shape[1]), nodes, opt)
