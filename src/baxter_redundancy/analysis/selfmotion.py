@@ -134,6 +134,55 @@ class SelfMotion:
         """Joint-space length of the traced curve (rad)."""
         return float(self.s[-1]) if len(self) else 0.0
 
+    @property
+    def loop_length(self) -> float:
+        """The curve's length (rad) with the closing gap from the last sample back to the first on a
+        closed curve (the period of its arc length); :attr:`length` on an open one."""
+        if not self.closed:
+            return self.length
+        return float(self.s[-1] + np.linalg.norm(self.q[0] - self.q[-1]))
+
+    def at_arc(
+        self, s: ArrayLike, tol: float | None = None, max_iter: int = 30, accept: float | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+        """Postures at arc lengths s (N,) (rad) along the curve, between the samples.
+
+        Each is linear between the two samples around it (on a closed curve across the closing gap
+        too, s taken modulo :attr:`loop_length`), then re-projected onto ``T_target`` by the
+        minimum-norm corrector (orthogonal to the self-motion).
+
+        Args:
+            s: arc lengths (N,) (rad), within ``[0, length]`` (``[0, loop_length)`` when closed).
+            tol: the corrector's tolerance (m and rad); default the trace's. max_iter: its iterations.
+            accept: the pose error (m and rad) a posture may keep to count as reached; default ``tol``.
+
+        Returns:
+            (postures (N, n) (rad), reached (N,) bool: within ``accept`` of the pose and the limits).
+        """
+        tol = self.tol if tol is None else float(tol)
+        accept = tol if accept is None else float(accept)
+        want = np.atleast_1d(np.asarray(s, dtype=np.float64))
+        if self.closed:
+            L = self.loop_length
+            Qc, sc = np.vstack([self.q, self.q[:1]]), np.append(self.s, L)
+            want = want % L
+        else:
+            Qc, sc = self.q, self.s
+        idx = np.clip(np.searchsorted(sc, want) - 1, 0, len(sc) - 2)
+        f = ((want - sc[idx]) / np.maximum(sc[idx + 1] - sc[idx], 1e-300))[:, None]
+        out = np.ascontiguousarray((1.0 - f) * Qc[idx] + f * Qc[idx + 1])
+        ok = np.zeros(len(out), dtype=np.bool_)
+        c, arm = self.arm.chain, self.arm
+        for k in range(len(out)):
+            dp, th, _ = _K.newton_project(self.T_target, out[k], c.table, c.T_flange_tool, c.lower, c.upper, tol,
+                                          max_iter, False)  # fmt: skip
+            ok[k] = (
+                dp <= accept
+                and th <= accept
+                and not (np.any(out[k] < arm.lower) or np.any(out[k] > arm.upper))
+            )
+        return out, ok
+
     def posture(self, k: int) -> Posture:
         """Sample ``k`` as a :class:`Posture`."""
         return Posture(
@@ -174,18 +223,13 @@ class SelfMotion:
             return best
         from scipy.optimize import minimize_scalar
 
-        arm, c = self.arm, self.arm.chain
+        arm = self.arm
 
         def at(s: float) -> tuple[NDArray[np.float64], float]:
-            j = int(np.clip(np.searchsorted(self.s, s) - 1, 0, len(self) - 2))
-            f = (s - self.s[j]) / max(self.s[j + 1] - self.s[j], 1e-300)
-            q = (1.0 - f) * self.q[j] + f * self.q[j + 1]
-            dp, th, _ = _K.newton_project(
-                self.T_target, q, c.table, c.T_flange_tool, c.lower, c.upper, self.tol, 30, False
-            )
-            if dp > 1e-9 or th > 1e-9 or np.any(q < arm.lower) or np.any(q > arm.upper):
-                return q, -np.inf
-            return q, float(self._score_one(q, criterion))
+            Q, ok = self.at_arc(np.array([s]), accept=1e-9)
+            if not ok[0]:
+                return Q[0], -np.inf
+            return Q[0], float(self._score_one(Q[0], criterion))
 
         r = minimize_scalar(
             lambda s: -at(s)[1],

@@ -45,7 +45,11 @@ posture's self-motion component, sampled M times: other IK components of the pos
 by a stop (a reconfiguration) and are not searched; a finer sampling may find a narrow passage the M
 samples miss. For ``"unreachable"`` the verdict adds the fewest stops for reconfiguration that pass the
 whole path (a stop: the task waits at a stride boundary while the arm moves along its self-motion
-through clear samples), found over reachable sets per number of stops.
+through clear samples), found over reachable sets per number of stops. With ``allow_stops`` (fixed
+obstacles) the answer is then a :class:`Plan` with those stops (:attr:`Plan.stops`): the segments
+between them optimised as above, each stop a move along the self-motion at the stop's pose timed
+within ``speed_fraction`` of the speed and acceleration caps, and the path's time paused for it
+(:class:`~baxter_redundancy.planning.retiming.TimeMap`; :meth:`Plan.retimed` gives the path to track).
 
 Example:
     >>> import numpy as np, baxter_redundancy as br
@@ -71,7 +75,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.analysis.selfmotion import trace_self_motion
+from baxter_redundancy.analysis.selfmotion import joint_limit_margin, trace_self_motion
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry.proximity import ProximityModel
 from baxter_redundancy.kinematics.ik import pose_errors
@@ -254,6 +258,12 @@ class Plan:
         inserted (:class:`~baxter_redundancy.planning.retiming.Paused`) when it stops."""
         return trajectory if self.time_map is None else Paused(trajectory, self.time_map)
 
+    def sampled(self, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The planned postures every dt (s) of the run: (times (N,) from 0 to :attr:`run_duration`,
+        postures (N, n) (rad)), the stops' moves included (for records and figures)."""
+        t = np.arange(0.0, self.run_duration + 0.5 * dt, dt)
+        return t, np.array([self._interp(float(x))[0] for x in t])
+
     def q(self, t: float) -> NDArray[np.float64]:
         """The planned posture (n,) at run time t (s): linear between instants, held outside."""
         return self._interp(t)[0]
@@ -354,25 +364,17 @@ def _start_samples(
     """M postures of q0's self-motion at T0, evenly spaced in arc length: (postures (M, n), closed?,
     the index of q0 among them (0 on a closed curve), on the pose within the limits (M,))."""
     sm = trace_self_motion(arm, q0, T0, step=0.05)
-    s, Q = sm.s, sm.q
+    s = sm.s
     if sm.closed:
-        L = float(s[-1] + np.linalg.norm(Q[0] - Q[-1]))
-        Qc, sc = np.vstack([Q, Q[:1]]), np.append(s, L)
-        want = (s[sm.start_index] + L * np.arange(M) / M) % L
+        want = (s[sm.start_index] + sm.loop_length * np.arange(M) / M) % sm.loop_length
+        i0 = 0
     else:
-        Qc, sc = Q, s
         h = (s[-1] - s[0]) / (M - 1)  # an even grid through the start: q0 is a sample, no uneven gap
         if not h > 0:
             raise InputError("the start posture's self-motion is a single point (at the joint limits)")
         i0 = int(np.floor((s[sm.start_index] - s[0]) / h))
         want = np.minimum(s[sm.start_index] + (np.arange(M) - i0) * h, s[-1])
-    idx = np.clip(np.searchsorted(sc, want) - 1, 0, len(sc) - 2)
-    f = ((want - sc[idx]) / np.maximum(sc[idx + 1] - sc[idx], 1e-300))[:, None]
-    out = np.ascontiguousarray((1.0 - f) * Qc[idx] + f * Qc[idx + 1])
-    c = arm.chain
-    ok = np.zeros(M, dtype=np.bool_)
-    _P.project_many(np.broadcast_to(T0, (M, 4, 4)).copy(), out, c.table, c.T_flange_tool, arm.lower, arm.upper,
-                    tol, max_iter, ok)  # fmt: skip
+    out, ok = sm.at_arc(want, tol=tol, max_iter=max_iter)
     j0 = 0 if sm.closed else i0
     out[j0] = q0
     ok[j0] = True
@@ -437,7 +439,7 @@ def plan_path(
     _P.continue_nodes(Ts, Q, c.table, c.T_flange_tool, arm.lower, arm.upper, opt.tol, opt.max_iter, valid)
     d, w = _measure(arm, proximity, Q.reshape(-1, arm.n), np.repeat(times, M))
     d, w = d.reshape(K + 1, M), w.reshape(K + 1, M)
-    margin = np.minimum(Q - arm.lower, arm.upper - Q).min(axis=-1)
+    margin = joint_limit_margin(arm, Q)
     score = np.minimum(np.minimum((d - opt.d_min) / opt.d_ref, w / opt.w_ref), margin / opt.m_ref)
     ok = valid & (d >= opt.d_min)
     score = np.where(ok, score, -np.inf)
@@ -717,7 +719,7 @@ def _stopped(
         if fail is not None:  # cannot happen: the back-tracked path is one such sequence
             raise AssertionError(f"segment {a}-{b} of a stopped plan has no sequence")
         nodes_in[a_s + 1 : b_s + 1] = nodes[1:]
-        nodes_out[a_s + 1 : b_s] = nodes[1:-1]
+        nodes_out[a_s + 1 : b_s + 1 if last else b_s] = nodes[1:] if last else nodes[1:-1]
         costs.append(cost)
     plan = _dense(arm, proximity, Ts, times, Q, nodes_in, nodes_out, bounds, min(costs), S, opt)
     dt = dt_of(times)
@@ -789,7 +791,7 @@ def _dense(
                         opt.tol, opt.max_iter, ok)  # fmt: skip
         out[idx] = sub
     d, w = _measure(arm, proximity, out, times)
-    margin = np.minimum(out - arm.lower, arm.upper - out).min(axis=-1)
+    margin = joint_limit_margin(arm, out)
     score = np.minimum(np.minimum((d - opt.d_min) / opt.d_ref, w / opt.w_ref), margin / opt.m_ref)
     dt = float(times[1] - times[0])
     arrive = out.copy()  # the posture each step ends at: at a stop, the arriving one

@@ -84,7 +84,8 @@ class PlannedPosture(Objective):
 
     def describe(self) -> dict:
         return {"kind": self.name, "h2": self.h2, "feedforward": self.feedforward, "lead": self.lead,
-                "plan": {"duration": self.plan.duration, "samples": self.plan.samples, "cost": self.plan.cost}}  # fmt: skip
+                "plan": {"duration": self.plan.duration, "samples": self.plan.samples, "cost": self.plan.cost,
+                         "stops": len(self.plan.stops)}}  # fmt: skip
 
 
 # Kept for code written against the first planner: a WeightedSum now forwards observe() itself.
