@@ -120,6 +120,16 @@ def test_plan_true_tracks_the_stopped_plan_to_the_end_clear_of_everything() -> N
     assert np.linalg.norm(res.T[-1, :3, 3] - res.T_des[-1, :3, 3]) < 2.5e-3
     off = np.cross(res.T_des[:, :3, 3] - path.sample(np.array([0.0])).p[0], path.direction)
     assert np.linalg.norm(off, axis=1).max() < 1e-9
+    # the report draws the plan: the planned arm at the shown frames, its elbow path, the stop marked
+    from baxter_redundancy.report import run_data
+
+    page = run_data(res)["plan"]
+    assert len(page["arm"]["a"]) == len(run_data(res)["t"]) and len(page["elbow"]) == len(meta["q"])
+    assert [s["t"] for s in page["stops"]] == pytest.approx(meta["stop_times_s"])
+    planned = np.asarray(meta["q"])
+    assert np.abs(planned[0] - ARM.pose("thesis_start")).max() < 1e-5
+    k = np.searchsorted(meta["t"], meta["stop_times_s"][0] + meta["stop_durations_s"][0] - 1e-9)
+    assert np.abs(res.q[k] - planned[k]).max() < 0.05  # the run followed the plan through the stop
     # no penetration of anything: every pair of the full model over the run
     d = np.array([model.compute(q).d.min(initial=np.inf) for q in res.q])
     assert d.min() > 0.005

@@ -288,8 +288,17 @@ def plan_of(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64], traj: Trajec
     return plan
 
 
-def plan_meta(plan: Any) -> dict[str, Any]:
-    """A plan's summary for run metadata."""
+PLAN_RECORD = 600  # most planned postures kept in a run's metadata (evenly thinned, for the report)
+
+
+def plan_meta(plan: Any, dt: float | None = None) -> dict[str, Any]:
+    """A plan's summary for run metadata; with ``dt`` (the run's period, s) also the planned postures
+    at most :data:`PLAN_RECORD` of the run's times (``t`` (s), ``q`` (rad), 1e-5 rad), for the report."""
+    extra: dict[str, Any] = {}
+    if dt is not None:
+        t, q = plan.sampled(dt)
+        k = np.unique(np.round(np.linspace(0, len(t) - 1, min(len(t), PLAN_RECORD))).astype(np.intp))
+        extra = {"t": np.round(t[k], 6).tolist(), "q": np.round(q[k], 5).tolist()}
     return {
         "samples": plan.samples,
         "stride": plan.stride,
@@ -303,6 +312,7 @@ def plan_meta(plan: Any) -> dict[str, Any]:
         "stop_times_s": [s.t for s in plan.stops],
         "stop_durations_s": [s.duration for s in plan.stops],
         "run_duration_s": plan.run_duration,
+        **extra,
     }
 
 
@@ -346,7 +356,7 @@ def run_config(
     meta: dict[str, Any] = {"config": cfg}
     duration = r.get("duration")
     if plan is not None:
-        meta["plan"] = plan_meta(plan)
+        meta["plan"] = plan_meta(plan, r["dt"])
         if plan.stops:  # the path with its pauses; a set duration grows by them
             traj = plan.retimed(traj)
             duration = None if duration is None else duration + plan.run_duration - plan.duration

@@ -286,6 +286,7 @@ def run_data(
     ]
     ctl = result.meta.get("controller", {}) or result.meta.get("config", {}).get("controller", {})
     return {
+        **_plan_data(result, arm, r.t),
         "name": result.name,
         "t": _r(r.t, 4),
         "arms": [arm_frames(arm, r.q)] + ([second] if second is not None else []),
@@ -318,6 +319,32 @@ def run_data(
             "samples": samples,
             "shown": len(k),
         },
+    }
+
+
+def _plan_data(result: Result, arm: Arm, t: NDArray[np.float64]) -> dict[str, Any]:
+    """A planned run's plan (``[controller] plan = true``: the postures its metadata records) for the
+    page: ``{"plan": ...}`` with the planned arm at the shown frames' times (capsules as
+    :func:`arm_frames`), the planned elbow path (the origin of frame 4, in {B}) and the stops (run
+    time, pause, elbow); ``{}`` for a run without a recorded plan."""
+    meta = result.meta.get("plan")
+    if not isinstance(meta, dict) or "q" not in meta:
+        return {}
+    tp, Q = np.asarray(meta["t"], dtype=np.float64), np.asarray(meta["q"], dtype=np.float64)
+    at = Q[np.clip(np.searchsorted(tp, t - 1e-9), 0, len(tp) - 1)]
+    elbow = arm.frames(Q, frame="body", check_limits=False)[:, min(4, arm.n), :3, 3]
+    stops = []
+    for ts, dur in zip(meta.get("stop_times_s", []), meta.get("stop_durations_s", []), strict=True):
+        j = int(np.clip(np.searchsorted(tp, ts - 1e-9), 0, len(tp) - 1))
+        stops.append({"t": _g(ts), "duration": _g(dur), "elbow": _r(elbow[j], 4)})
+    return {
+        "plan": {
+            "arm": arm_frames(arm, at),
+            "t": _r(tp, 4),
+            "elbow": _r(elbow, 4),
+            "stops": stops,
+            "min_clearance_mm": _g(meta["min_clearance_m"] * 1e3) if "min_clearance_m" in meta else None,
+        }
     }
 
 
