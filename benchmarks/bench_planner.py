@@ -14,7 +14,9 @@ average (the machine is shared: the wall time grows with the load, the CPU time 
 Run: ``python benchmarks/bench_planner.py`` (``--repeats 10``, ``--samples 64``, ``--rate 100``,
 ``--scene 172 --seed 1``, ``--json out.json``). ``--sweep N``: plan + track the first N scenes of
 ``--seed`` instead (4 s paths; the planner's verdict, plan + track on the feasible ones scored on
-everything the model holds, QP + clearance beside it).
+everything the model holds, QP + clearance beside it). ``--stops``: time the plan with stops of
+``tests/test_planning_stops.py`` instead (the thesis sphere passed at 0.6 m/s with a second sphere by
+the lower elbow postures: no continuous plan, one stop), beside its verdict without stops.
 """
 
 from __future__ import annotations
@@ -98,6 +100,39 @@ def sweep(arm: br.Arm, n: int, seed: int) -> dict:
     }  # fmt: skip
 
 
+def stops_scene(arm: br.Arm) -> tuple[Trajectory, np.ndarray, ProximityModel]:
+    """The scene of ``tests/test_planning_stops.py``: the thesis start, a 0.2 m line along y of {B} at
+    0.6 m/s, the thesis sphere and a 4 cm sphere by the lower elbow postures."""
+    from baxter_redundancy.loop import Line
+
+    q0 = arm.pose("thesis_start")
+    balls = [Obstacle("thesis", Sphere([0.5, 0.45, 0.52], 0.05)), Obstacle("elbow", Sphere([0.381, -0.032, 0.447], 0.04))]  # fmt: skip
+    return (
+        Line.along(arm, q0, axis="y", frame="body", speed=0.6, duration=0.2 / 0.6),
+        q0,
+        ProximityModel(arm, Scene(balls)),
+    )
+
+
+def time_stops(arm: br.Arm, repeats: int) -> None:
+    """Print the stopped plan's wall time beside the verdict's (no stops), alternated."""
+    path, q0, model = stops_scene(arm)
+    plan_path(arm, path, q0, model, allow_stops=True)  # compile
+    walls: dict[bool, list[float]] = {False: [], True: []}
+    load0 = os.getloadavg()
+    for _ in range(repeats):
+        for allow in (False, True):
+            w0 = time.perf_counter()
+            p = plan_path(arm, path, q0, model, allow_stops=allow)
+            walls[allow].append(time.perf_counter() - w0)
+    s = p.stops[0]
+    print(f"stopped plan: {len(p.stops)} stop at path time {s.path_time:.2f} s (run time {s.t:.2f} s), pause "
+          f"{s.duration:.2f} s + ramps {s.ramp:.2f} s, run {p.run_duration:.2f} s for a {p.duration:.2f} s path, "
+          f"smallest clearance {1e3 * p.min_clearance:.1f} mm")  # fmt: skip
+    print(f"  wall per plan: with stops median {np.median(walls[True]):.3f} s, verdict without stops "
+          f"{np.median(walls[False]):.3f} s (over {repeats}); load {load0[0]:.1f} / {os.getloadavg()[0]:.1f}")  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeats", type=int, default=10)
@@ -107,8 +142,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1, help="avoidance scene seed")
     ap.add_argument("--json", default=None, help="write the figures here")
     ap.add_argument("--sweep", type=int, default=0, help="also plan + track the first N scenes of --seed")
+    ap.add_argument("--stops", action="store_true", help="time the plan with stops of test_planning_stops")
     args = ap.parse_args()
     arm = br.baxter.left_arm()
+    if args.stops:
+        time_stops(arm, args.repeats)
+        return
     if args.sweep:
         out = sweep(arm, args.sweep, args.seed)
         for r in out["rows"]:
