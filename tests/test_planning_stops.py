@@ -155,3 +155,25 @@ def test_the_time_map_pauses_the_path_and_keeps_its_velocity_continuous() -> Non
     assert tm.pause_at(float(tm.start[1]) + 0.1) == (1, pytest.approx(0.1))
     with pytest.raises(InputError, match="order"):
         TimeMap([(0.5, 0.1, 0.4), (0.6, 0.1, 0.4)])
+
+
+def test_a_slow_arm_stops_once_on_the_thesis_obstacle_run_where_the_verdict_said() -> None:
+    """The thesis's obstacle run with 5 % of the speed caps (test_planning's verdict: unreachable, one
+    stop): the stopped plan stops there, its move within 5 % of the speed and acceleration caps, the
+    path slowed over the full 0.5 s ramp, the segments clear."""
+    q0 = ARM.pose("thesis_start")
+    path = Line.along(ARM, q0, axis="y", frame="body", speed=0.05, duration=4.0)
+    model = ProximityModel(ARM, Scene([Obstacle("o", Sphere([0.5, 0.45, 0.52], 0.05))]))
+    v = plan_path(ARM, path, q0, model, speed_fraction=0.05)
+    plan = plan_path(ARM, path, q0, model, speed_fraction=0.05, allow_stops=True)
+    assert isinstance(v, Infeasible) and isinstance(plan, Plan)
+    assert [s.path_time for s in plan.stops] == pytest.approx(list(v.stop_times))
+    (s,) = plan.stops
+    assert s.ramp == pytest.approx(0.5) and s.speed_ratio <= 0.05 and s.accel_ratio <= 0.05
+    assert s.t == pytest.approx(s.path_time + s.ramp / 2)
+    assert plan.min_clearance >= plan.options.d_min - 1e-6
+    arrive = plan.q_samples.copy()
+    arrive[s.index] = s.q[0]
+    steps = np.abs(arrive[1:] - plan.q_samples[:-1])
+    assert np.all(steps <= ARM.velocity_limits / plan.options.rate * (1 + 1e-9))
+    assert plan.speed_ratio <= 1.0
