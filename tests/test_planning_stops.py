@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.experiments import validate
@@ -177,3 +179,29 @@ def test_a_slow_arm_stops_once_on_the_thesis_obstacle_run_where_the_verdict_said
     steps = np.abs(arrive[1:] - plan.q_samples[:-1])
     assert np.all(steps <= ARM.velocity_limits / plan.options.rate * (1 + 1e-9))
     assert plan.speed_ratio <= 1.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    gaps=st.lists(st.floats(0.05, 2.0), min_size=1, max_size=4),
+    pauses=st.lists(st.floats(0.0, 3.0), min_size=4, max_size=4),
+    ramp=st.floats(0.0, 1.0),
+)
+def test_the_time_map_is_monotone_continuous_and_lengthens_by_its_pauses(gaps, pauses, ramp) -> None:  # type: ignore[no-untyped-def]
+    """Property: stops placed as the planner places them (ramps clipped to the gaps): tau(t) never
+    goes back, stays within one step's pace of t's, holds at each stop's tau for its pause, and ends
+    ``sum(duration + ramp)`` s late."""
+    taus = np.cumsum(gaps)
+    gap = np.diff(np.r_[-np.inf, taus, np.inf])  # to the previous and the next stop
+    ramps = np.minimum.reduce([np.full(len(taus), ramp), 2 * taus, gap[:-1], gap[1:]])
+    tm = TimeMap([(float(t), float(d), float(r)) for t, d, r in zip(taus, pauses, ramps, strict=False)])
+    end = float(taus[-1] + 1.0)
+    t = np.linspace(0.0, end + tm.extra, 20001)
+    tau, rate = tm.path_time(t)
+    h = t[1] - t[0]
+    assert np.all(np.diff(tau) >= -1e-12) and np.all(np.diff(tau) <= h * (1 + 1e-9))
+    assert np.all((rate >= 0) & (rate <= 1))
+    assert tau[-1] == pytest.approx(end, abs=1e-9)
+    for i in range(len(tm)):
+        mid = 0.5 * (tm.start[i] + tm.end[i])
+        assert tm.path_time(np.array([mid]))[0][0] == pytest.approx(taus[i]) or tm.pause[i] == 0.0
