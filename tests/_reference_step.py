@@ -18,6 +18,9 @@ than from the compiled code's arithmetic:
   others, the others win);
 * task first: the null motion is scaled by the largest ``beta`` in [0, 1] that keeps every joint
   whose task part is inside its box inside it;
+* where saturation (below) finds no command with that null motion, it is tried once more scaled
+  by the largest ``beta`` that also keeps every joint whose task part is outside its box, the null
+  motion pulling it back, from running past the box's other side; then it is dropped;
 * saturation in the null space (Flacco, Khatib, De Luca 2012): the largest task scale s in [0, 1]
   that fits; if s < 1 the most critical joint is clamped at its bound and the task resolved again
   with the others, the best scaled solution kept; without any, the null motion is dropped and
@@ -261,9 +264,14 @@ def reference_step(
         inside = (lo <= qdot) & (qdot <= hi)
         with np.errstate(divide="ignore", invalid="ignore"):
             room = np.where(nul > 0.0, (hi - qdot) / nul, np.where(nul < 0.0, (lo - qdot) / nul, np.inf))
+        # pulled back: a joint whose task part is outside its box, the null motion pulling it back,
+        # may not run past the box's other side either
+        back = ((qdot < lo) & (nul > 0.0)) | ((qdot > hi) & (nul < 0.0))
+        room_back = np.where(inside | back, room, np.inf)
         room = np.where(inside, room, np.inf)
         beta = min(1.0, float(np.min(room)))
         nul_crit = abs(nul[np.argmin(room)]) if beta < 1.0 else np.inf
+        nul_full = nul
         nul = beta * nul
         cmd = qdot + nul
         acc["size"].append(max(np.abs(qdot).max(), np.abs(nul).max(), np.abs(cmd).max()))
@@ -272,6 +280,19 @@ def reference_step(
             best, nclamp, lam1, svd1, partial, cmd, a_crit = sns(
                 J, rdot, qdot, nul, lo, hi, lam, P, ties, acc, slack
             )
+            beta_back = min(1.0, float(np.min(room_back)))
+            if best < 0.0 and beta_back < beta:  # before dropping the null motion: pulled back
+                beta = beta_back
+                nul = beta * nul_full
+                cmd = qdot + nul
+                tol = slack * np.maximum(1.0, np.abs(cmd))
+                if not P.sns_always and np.all((lo - tol <= cmd) & (cmd <= hi + tol)):
+                    best, nclamp, partial, a_crit, lam1 = 1.0, 0, 0.0, np.inf, lam
+                else:
+                    best, nclamp, lam1, svd2, partial, cmd, a_crit = sns(
+                        J, rdot, qdot, nul, lo, hi, lam, P, ties, acc, slack
+                    )
+                    svd1 = max(svd1, svd2)
             if best < 0.0:  # no room for the null motion: the task alone
                 beta = 0.0
                 best, nclamp, lam1, svd1, partial, cmd, a_crit = sns(

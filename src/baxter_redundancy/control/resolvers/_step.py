@@ -356,21 +356,10 @@ def joint_box(P, q, lo, hi):  # pragma: no cover - compiled
 
 
 @njit(cache=True, inline="always")
-def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, pullback=False, exact_first=False):  # pragma: no cover
-    """cmd within [lo, hi]: the null motion scaled into the room the task leaves, then SNS.
-
-    With ``pullback``, a joint whose task part lies outside its box while the null motion pulls it
-    back bounds the null motion's scale too (without it, the null motion can run past the box's
-    other side and SNS then drops it altogether: the "SNS rounding flaw", left in the closed form
-    because mending it there changes the thesis figures; the Maciejewski-Klein step, whose large
-    avoidance motion meets it often, asks for it). ``exact_first``: as :func:`._linalg.sns` (the
-    Maciejewski-Klein step too).
-
-    Returns (scale, clamped, lam, svd_ran, fallback, k1 factor).
-    """
-    P_eps = P.eps
-    P_lam_max = P.lam_max
-    P_rcond = P.rcond
+def task_first_scale(qdot, nul, lo, hi, pullback):  # pragma: no cover - compiled
+    """The largest beta in [0, 1] that keeps every joint whose task part ``qdot`` is inside its box
+    [lo, hi] inside it with the null motion ``beta nul``; with ``pullback`` also a joint whose task
+    part lies outside its box while ``nul`` pulls it back (it may not run past the box's other side)."""
     n = qdot.shape[0]
     beta = 1.0
     for c in range(n):
@@ -385,15 +374,61 @@ def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, pullback=False, exact_fir
                 beta = (hi[c] - tc) / nul[c]
             elif tc > hi[c] and nul[c] < 0.0 and tc + nul[c] * beta < lo[c]:
                 beta = (lo[c] - tc) / nul[c]
+    return beta
+
+
+@njit(cache=True, inline="always")
+def saturate(P, Jm, rdot, qdot, nul, lo, hi, lam, cmd, pullback=False, exact_first=False):  # pragma: no cover
+    """cmd within [lo, hi]: the null motion scaled into the room the task leaves, then SNS.
+
+    With ``pullback``, a joint whose task part lies outside its box while the null motion pulls it
+    back bounds the null motion's scale too (without it, the null motion can run past the box's
+    other side and SNS then drops it altogether: the "SNS rounding flaw", left in the closed form
+    because mending it there changes the thesis figures; the Maciejewski-Klein step, whose large
+    avoidance motion meets it often, asks for it). ``exact_first``: as :func:`._linalg.sns` (the
+    Maciejewski-Klein step too).
+
+    Without ``pullback``, where SNS finds no command with the null motion (the flaw's case: it would
+    be dropped altogether), the null motion scaled with the pullback is tried before it is dropped.
+    Where the flaw bit, the command otherwise alternated from step to step between the task alone
+    and the task with the null motion, the acceleration bound's width apart (a 2-cycle with SNS on
+    every other step: Sawyer held at its default start, 5.7x Baxter's step time); the steps that
+    reach a command without dropping the null motion are unchanged, bit for bit.
+
+    Returns (scale, clamped, lam, svd_ran, fallback, k1 factor).
+    """
+    P_eps = P.eps
+    P_lam_max = P.lam_max
+    P_rcond = P.rcond
+    n = qdot.shape[0]
+    beta = task_first_scale(qdot, nul, lo, hi, pullback)
     for c in range(n):
-        nul[c] *= beta
-    if not P.sns_always and fits_unscaled(qdot, nul, lo, hi):  # common case: nothing clamped
+        cmd[c] = nul[c] * beta
+    if not P.sns_always and fits_unscaled(qdot, cmd, lo, hi):  # common case: nothing clamped
         for c in range(n):
-            cmd[c] = nul[c] + qdot[c]
+            nul[c] = cmd[c]
+            cmd[c] = cmd[c] + qdot[c]
         return 1.0, 0, lam, 0.0, 0.0, beta
+    nul0 = nul.copy()  # the unscaled null motion (SNS modifies nul), for the pulled-back retry
+    for c in range(n):
+        nul[c] = cmd[c]
     best_s, nclamp, lam1, sing1, partial = sns(
         Jm, rdot, qdot, nul, lo, hi, lam, P_lam_max, P_eps, P_rcond, cmd, exact_first
     )
+    if best_s < 0.0 and not pullback:  # before dropping the null motion: scaled with the pullback
+        beta2 = task_first_scale(qdot, nul0, lo, hi, True)
+        if beta2 < beta:
+            beta = beta2
+            for c in range(n):
+                nul[c] = nul0[c] * beta
+            if not P.sns_always and fits_unscaled(qdot, nul, lo, hi):
+                for c in range(n):
+                    cmd[c] = nul[c] + qdot[c]
+                return 1.0, 0, lam, sing1, 0.0, beta
+            best_s, nclamp, lam1, sing2, partial = sns(  # False spelt out: the first call's specialisation
+                Jm, rdot, qdot, nul, lo, hi, lam, P_lam_max, P_eps, P_rcond, cmd, False
+            )
+            sing1 = max(sing1, sing2)
     if best_s < 0.0:  # no room for the null motion: the task alone
         beta = 0.0
         for c in range(n):
