@@ -6,7 +6,8 @@ computed by ``_distance_kernels.proximity_cached`` (once per state for all users
 reads them: :func:`clearance_pairs` and :func:`clearance_finish` (the
 :class:`~baxter_redundancy.control.objectives.Clearance` soft-min and its gradient, numpy's ``expm1``
 between them), :func:`damper_pairs` (a collision damper's active pairs and rows) and
-:func:`closest_active` (the Maciejewski-Klein resolver's closest pair over its dampers). The
+:func:`closest_active` (the Maciejewski-Klein resolver's closest pair over its dampers) and :func:`qp_rows`
+(every damper's rows of the QP resolver with the solver's bounds, in one call). The
 arithmetic is that of the Python references beside them (``Clearance._one``,
 ``CollisionDamper.pairs`` / ``inequalities``, ``MaciejewskiKleinResolver`` without the compiled
 path); ``tests/test_compiled_pairs.py`` compares them. A negative count is the proximity kernel's
@@ -422,6 +423,74 @@ def soft_min_pairs(q, t, D):  # pragma: no cover - compiled
 def soft_min_add(k, D, weight, out):  # pragma: no cover - compiled
     """:func:`clearance_finish` on a :class:`PairsData` D (``e`` of D holds numpy's expm1 of u[:k])."""
     clearance_finish(k, D.u, D.e, D.G, D.beta, D.influence, weight, D.scratch, out)
+
+
+BIG = 1e20  # an infinite bound in the QP solver's arrays (control.resolvers.qp.BIG)
+
+
+@njit(cache=True, error_model="numpy")
+def qp_rows(q, t, D, lo, hi, G, h, bu, bl):  # pragma: no cover - compiled
+    """Every collision damper's rows of a QP on one model, with the solver's bounds, in one call.
+
+    The dampers are ``D.table``'s rows (kind mask, d_i, d_s, xi), in the resolver's order; each
+    contributes :func:`damper_rows`' rows (its pairs of its kinds with ``d < d_i``, in the model's
+    order: ``G = -grad``, ``h = xi max(d - d_s, 0) / (d_i - d_s) + ddt``, the same arithmetic),
+    one after the other, as ``QPResolver`` stacks the dampers' ``inequalities``.
+
+    Args:
+        q, t: the state (the other arm's in ``D.other``). lo, hi: the joint box (n,).
+        G: (R_max, n) and h (R_max,) receive the rows. bu, bl: (n + R_max,) receive DAQP's bounds:
+            the box ``min(hi, BIG)``, ``max(lo, -BIG)``, then ``min(h, BIG)`` and ``-BIG`` per row.
+
+    Returns:
+        The number k of rows, or the proximity kernel's negative code. ``D.work[1 + j]``: damper j's
+        smallest d of its kinds, active or not (inf: none).
+    """
+    o = D.other
+    rows = D.rows
+    c = proximity_cached(q, D.static, t, o[14] != 0.0, o[0:7], o[7:14], D.influence, rows, D.key)
+    res = D.work
+    tab = D.table
+    nd = tab.shape[0]
+    res[0] = c
+    for j in range(nd):
+        res[1 + j] = np.inf
+    if c < 0:
+        return c
+    n = lo.shape[0]
+    for i in range(n):  # numpy's minimum / maximum (a NaN stays NaN)
+        v = hi[i]
+        bu[i] = BIG if v > BIG else v
+        v = lo[i]
+        bl[i] = -BIG if v < -BIG else v
+    iv = rows.view(np.int64)
+    k = 0
+    for j in range(nd):
+        d_i = tab[j, N_KINDS]
+        d_s = tab[j, N_KINDS + 1]
+        xi = tab[j, N_KINDS + 2]
+        clear = np.inf
+        for r in range(c):
+            if tab[j, iv[r, KIND_COL]] != 0.0:
+                d = rows[r, 0]
+                if d < clear:
+                    clear = d
+                if d < d_i:
+                    for col in range(n):
+                        G[k, col] = -rows[r, 1 + col]
+                    hk = xi * max(d - d_s, 0.0) / (d_i - d_s) + rows[r, 8]
+                    h[k] = hk
+                    bu[n + k] = BIG if hk > BIG else hk
+                    bl[n + k] = -BIG
+                    k += 1
+        res[1 + j] = clear
+    return k
+
+
+@functools.cache
+def qp_rows_entry() -> Any:
+    """The compiled :func:`qp_rows` (q, t, D, lo, hi, G, h, bu, bl) for C-contiguous float64 arrays."""
+    return qp_rows.compile((_V, _F, PAIRS_DATA, _V, _V, _M, _V, _V, _V))
 
 
 @functools.cache

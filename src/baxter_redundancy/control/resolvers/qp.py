@@ -53,7 +53,9 @@ import numpy as np
 from numba import typeof, types
 from numpy.typing import ArrayLike, NDArray
 
+from baxter_redundancy.control import _pairs
 from baxter_redundancy.control.limits import Limit
+from baxter_redundancy.control.limits.dampers import CollisionDamper, ObstacleDamper, SelfCollisionDamper
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._step import STEP_DATA
@@ -62,6 +64,7 @@ from baxter_redundancy.control.resolvers.closed_form import ClosedFormResolver
 from baxter_redundancy.control.resolvers.resolver import Resolver
 from baxter_redundancy.control.tasks import Task
 from baxter_redundancy.errors import ConfigError
+from baxter_redundancy.geometry.proximity import ProximityModel
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.validate import Real
 
@@ -210,6 +213,82 @@ class QPResolver(Resolver):
         self._finish = qp_finish.compile((vec, sq, vec, vec, vec, types.float64, STEP_DATA, mat, vec, vec))
         self.last_status = SOLVED
         self.last_outcome = SOLVED_STEP
+        self._rows_fast: Any = None
+        self._init_fast_rows()
+
+    def _init_fast_rows(self) -> None:
+        """The compiled rows (``control._pairs.qp_rows``: every damper's rows and DAQP's bounds in one
+        call, into buffers kept here) where every row limit is a plain collision damper on one
+        ``ProximityModel``; other rows keep the Python path (:meth:`_rows`)."""
+        dampers = self.rows
+        plain = (CollisionDamper, ObstacleDamper, SelfCollisionDamper)
+        if not dampers or any(type(lim) not in plain for lim in dampers):
+            return
+        model = dampers[0]._model  # type: ignore[attr-defined]
+        if not isinstance(model, ProximityModel) or any(lim.proximity is not model for lim in dampers):
+            return
+        table = np.array([[*lim._mask, lim.d_i, lim.d_s, lim.xi] for lim in dampers])  # type: ignore[attr-defined]
+        self._pp, self._pairs_data = _pairs.pack_pairs(model, table=table)
+        n, rmax = self._n, len(dampers) * model.compiled[1].shape[0]
+        self._Gb, self._hb = np.zeros((rmax, n)), np.zeros(rmax)
+        self._bu, self._bl = np.zeros(n + rmax), np.zeros(n + rmax)
+        self._sense = np.zeros(n + rmax, dtype=np.int32)
+        self._rows_fast = _pairs.qp_rows_entry()
+        self._rows_t = 0.0
+        self._rows_seen = -1  # the dampers' observation count at the last _sync_rows (-1: the Python path)
+        self._sync_rows()
+
+    def _sync_rows(self) -> None:
+        """Take the dampers' observed state for the compiled rows (the Python path where they differ)."""
+        from baxter_redundancy.control.resolvers.maciejewski_klein import _same_other
+
+        d0 = self.rows[0]
+        st, t0, o0 = d0._state, d0.t, d0.other  # type: ignore[attr-defined]
+        self._rows_t = t0
+        self._rows_seen = -1
+        total = 0
+        for lim in self.rows:
+            if lim._state is None or lim.t != t0 or not _same_other(lim.other, o0):  # type: ignore[attr-defined]
+                return
+            total += lim.version  # type: ignore[attr-defined]
+        if st[0]:
+            _pairs.set_other(self._pp, st)
+        else:
+            self._pp.other[14] = 0.0
+        self._rows_seen = total
+
+    def observe(self, t: float, other: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> None:
+        super().observe(t, other)
+        if self._rows_fast is not None:
+            self._sync_rows()
+
+    def _fast_rows(
+        self, q: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], float, int] | None:
+        """The step's rows from the compiled path (after the cost and box of the step are set):
+        ``(G (k, n), h (k,), clearance, k)``, views of this resolver's buffers; None where the
+        Python path runs (another kind of row limit, a damper observed on its own, an unusual q)."""
+        if self._rows_fast is None or not (
+            type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (7,) and q.flags.c_contiguous
+        ):
+            return None
+        total = 0
+        for lim in self.rows:
+            total += lim.version  # type: ignore[attr-defined]
+        if total != self._rows_seen:
+            return None
+        k = self._rows_fast(q, self._rows_t, self._pairs_data, self._lo, self._hi, self._Gb, self._hb,
+                            self._bu, self._bl)  # fmt: skip
+        if k < 0:
+            st = self.rows[0]._state  # type: ignore[attr-defined]
+            raise ProximityModel.kernel_error(k, q, st[1], st[2])
+        res = self._pp.work
+        clear = np.inf
+        for j, lim in enumerate(self.rows):
+            c = float(res[1 + j])
+            lim.clearance = c  # type: ignore[attr-defined]
+            clear = min(clear, c)
+        return self._Gb[:k], self._hb[:k], clear, k
 
     @property
     def params(self) -> Any:
@@ -244,13 +323,31 @@ class QPResolver(Resolver):
         lo, hi, H, f = self._lo, self._hi, self._H, self._f
         self._setup(q, ref, cf._data, self._cfg, self.weights, self._want_gw, self._J, self._rdot, self._xi,
                     self._gw, H, f, lo, hi, self._diag)  # fmt: skip
-        G, h, clear = self._rows(q)
+        fast = self._fast_rows(q)
         self.last_outcome = SOLVED_STEP
         x, status = None, FAILED
-        try:
-            x, status = self._solve(H, f, lo, hi, G, h)
-        except Exception:  # any solver error is a failed solve: fall back safely
-            x, status = None, FAILED
+        if fast is not None:
+            G, h, clear, k = fast
+            try:
+                if self.solver == "daqp":  # _daqp on the bounds qp_rows wrote (the same arrays, no copies)
+                    import daqp
+
+                    m = self._n + k
+                    x, _, flag, _ = daqp.solve(H, f, G, self._bu[:m], self._bl[:m], self._sense[:m])
+                    if flag in (1, 2):
+                        x, status = np.asarray(x, dtype=np.float64), SOLVED
+                    else:
+                        x, status = None, INFEASIBLE if flag in (-1, -6) else FAILED
+                else:
+                    x, status = self._solve(H, f, lo, hi, G, h)
+            except Exception:  # any solver error is a failed solve: fall back safely
+                x, status = None, FAILED
+        else:
+            G, h, clear = self._rows(q)
+            try:
+                x, status = self._solve(H, f, lo, hi, G, h)
+            except Exception:  # any solver error is a failed solve: fall back safely
+                x, status = None, FAILED
         if (
             x is None
             or x.shape != lo.shape
