@@ -61,6 +61,7 @@ from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._step import STEP_DATA
 from baxter_redundancy.control.resolvers._terms import qp_finish, qp_setup
 from baxter_redundancy.control.resolvers.closed_form import ClosedFormResolver
+from baxter_redundancy.control.resolvers.maciejewski_klein import _same_other
 from baxter_redundancy.control.resolvers.resolver import Resolver
 from baxter_redundancy.control.tasks import Task
 from baxter_redundancy.errors import ConfigError
@@ -213,6 +214,7 @@ class QPResolver(Resolver):
         self._finish = qp_finish.compile((vec, sq, vec, vec, vec, types.float64, STEP_DATA, mat, vec, vec))
         self.last_status = SOLVED
         self.last_outcome = SOLVED_STEP
+        self._observers = [lim for lim in lims if type(lim).observe is not Limit.observe]
         self._rows_fast: Any = None
         self._init_fast_rows()
 
@@ -240,8 +242,6 @@ class QPResolver(Resolver):
 
     def _sync_rows(self) -> None:
         """Take the dampers' observed state for the compiled rows (the Python path where they differ)."""
-        from baxter_redundancy.control.resolvers.maciejewski_klein import _same_other
-
         d0 = self.rows[0]
         st, t0, o0 = d0._state, d0.t, d0.other  # type: ignore[attr-defined]
         self._rows_t = t0
@@ -258,7 +258,8 @@ class QPResolver(Resolver):
         self._rows_seen = total
 
     def observe(self, t: float, other: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None) -> None:
-        super().observe(t, other)
+        for lim in self._observers:  # the limits that watch the time or the other arm (others: no-ops)
+            lim.observe(t, other)
         if self._rows_fast is not None:
             self._sync_rows()
 
