@@ -216,6 +216,7 @@ class QPResolver(Resolver):
         self.last_outcome = SOLVED_STEP
         self._observers = [lim for lim in lims if type(lim).observe is not Limit.observe]
         self._rows_fast: Any = None
+        self._daqp_solve: Any = None
         self._init_fast_rows()
 
     def _init_fast_rows(self) -> None:
@@ -236,6 +237,10 @@ class QPResolver(Resolver):
         self._bu, self._bl = np.zeros(n + rmax), np.zeros(n + rmax)
         self._sense = np.zeros(n + rmax, dtype=np.int32)
         self._rows_fast = _pairs.qp_rows_entry()
+        if self.solver == "daqp":
+            import daqp
+
+            self._daqp_solve = daqp.solve
         self._rows_t = 0.0
         self._rows_seen = -1  # the dampers' observation count at the last _sync_rows (-1: the Python path)
         self._sync_rows()
@@ -283,12 +288,13 @@ class QPResolver(Resolver):
         if k < 0:
             st = self.rows[0]._state  # type: ignore[attr-defined]
             raise ProximityModel.kernel_error(k, q, st[1], st[2])
-        res = self._pp.work
+        res = self._pp.work.tolist()
         clear = np.inf
         for j, lim in enumerate(self.rows):
-            c = float(res[1 + j])
+            c = res[1 + j]
             lim.clearance = c  # type: ignore[attr-defined]
-            clear = min(clear, c)
+            if c < clear:
+                clear = c
         return self._Gb[:k], self._hb[:k], clear, k
 
     @property
@@ -330,13 +336,11 @@ class QPResolver(Resolver):
         if fast is not None:
             G, h, clear, k = fast
             try:
-                if self.solver == "daqp":  # _daqp on the bounds qp_rows wrote (the same arrays, no copies)
-                    import daqp
-
+                if self._daqp_solve is not None:  # _daqp on the bounds qp_rows wrote (no copies)
                     m = self._n + k
-                    x, _, flag, _ = daqp.solve(H, f, G, self._bu[:m], self._bl[:m], self._sense[:m])
+                    x, _, flag, _ = self._daqp_solve(H, f, G, self._bu[:m], self._bl[:m], self._sense[:m])
                     if flag in (1, 2):
-                        x, status = np.asarray(x, dtype=np.float64), SOLVED
+                        status = SOLVED
                     else:
                         x, status = None, INFEASIBLE if flag in (-1, -6) else FAILED
                 else:
