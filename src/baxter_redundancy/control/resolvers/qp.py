@@ -57,6 +57,7 @@ from baxter_redundancy.control import _pairs
 from baxter_redundancy.control.limits import Limit
 from baxter_redundancy.control.limits.dampers import CollisionDamper, ObstacleDamper, SelfCollisionDamper
 from baxter_redundancy.control.objective import Objective
+from baxter_redundancy.control.resolvers import _qp_kernels as _qpk
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._step import STEP_DATA
 from baxter_redundancy.control.resolvers._terms import qp_finish, qp_setup
@@ -205,7 +206,7 @@ class QPResolver(Resolver):
         self._n = n
         self._G0, self._h0 = np.zeros((0, n)), np.zeros(0)
         self._lam = 1.0 / np.sqrt(self.slack_weight)
-        self._cfg = np.array([self.slack_weight, self.k1, self.manipulability])
+        self._cfg = np.array([self.slack_weight, self.k1, self.manipulability, self._lam])
         self._want_gw = self.manipulability != 0.0
         vec, mat, sq = typeof(np.zeros(n)), typeof(np.zeros((6, n))), typeof(np.zeros((n, n)))
         self._setup = qp_setup.compile(
@@ -217,6 +218,7 @@ class QPResolver(Resolver):
         self._observers = [lim for lim in lims if type(lim).observe is not Limit.observe]
         self._rows_fast: Any = None
         self._daqp_solve: Any = None
+        self._assemble: Any = None
         self._init_fast_rows()
 
     def _init_fast_rows(self) -> None:
@@ -241,6 +243,13 @@ class QPResolver(Resolver):
             import daqp
 
             self._daqp_solve = daqp.solve
+            work = _qpk.QPWorkParams(
+                cfg=self._cfg, W=self.weights, want_gw=np.array([1.0 if self._want_gw else 0.0]), J=self._J,
+                rdot=self._rdot, xi=self._xi, gw=self._gw, H=self._H, f=self._f, lo=self._lo, hi=self._hi,
+                diag=self._diag, G=self._Gb, h=self._hb, bu=self._bu, bl=self._bl,
+            )  # fmt: skip
+            self._work = _qpk.pack_work(work)
+            self._assemble, self._done = _qpk.entries()
         self._rows_t = 0.0
         self._rows_seen = -1  # the dampers' observation count at the last _sync_rows (-1: the Python path)
         self._sync_rows()
@@ -274,17 +283,27 @@ class QPResolver(Resolver):
         """The step's rows from the compiled path (after the cost and box of the step are set):
         ``(G (k, n), h (k,), clearance, k)``, views of this resolver's buffers; None where the
         Python path runs (another kind of row limit, a damper observed on its own, an unusual q)."""
-        if self._rows_fast is None or not (
-            type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (7,) and q.flags.c_contiguous
-        ):
-            return None
-        total = 0
-        for lim in self.rows:
-            total += lim.version  # type: ignore[attr-defined]
-        if total != self._rows_seen:
+        if not self._fast_state(q):
             return None
         k = self._rows_fast(q, self._rows_t, self._pairs_data, self._lo, self._hi, self._Gb, self._hb,
                             self._bu, self._bl)  # fmt: skip
+        return self._Gb[:k], self._hb[:k], self._clearances(q, k), k
+
+    def _fast_state(self, q: NDArray[np.float64]) -> bool:
+        """Whether the compiled rows have the dampers' current state (their observation counts sum to
+        that of the last :meth:`_sync_rows`) and q is (7,) float64 C-contiguous."""
+        if self._rows_fast is None or not (
+            type(q) is np.ndarray and q.dtype == np.float64 and q.shape == (7,) and q.flags.c_contiguous
+        ):
+            return False
+        total = 0
+        for lim in self.rows:
+            total += lim.version  # type: ignore[attr-defined]
+        return total == self._rows_seen
+
+    def _clearances(self, q: NDArray[np.float64], k: int) -> float:
+        """After a compiled rows call that returned k: each damper's clearance set, their least returned
+        (a negative k: the proximity kernel's error raised)."""
         if k < 0:
             st = self.rows[0]._state  # type: ignore[attr-defined]
             raise ProximityModel.kernel_error(k, q, st[1], st[2])
@@ -295,7 +314,7 @@ class QPResolver(Resolver):
             lim.clearance = c  # type: ignore[attr-defined]
             if c < clear:
                 clear = c
-        return self._Gb[:k], self._hb[:k], clear, k
+        return clear
 
     @property
     def params(self) -> Any:
@@ -327,6 +346,32 @@ class QPResolver(Resolver):
         cf = self.fallback
         if cf.python_path:
             cf._python_inputs(q)
+        if self._assemble is not None and self._fast_state(q):  # the default setup: two compiled calls
+            k = self._assemble(q, ref, cf._data, self._pairs_data, self._work, self._rows_t)
+            clear = self._clearances(q, k)
+            self.last_outcome = SOLVED_STEP
+            G, h, m = self._Gb[:k], self._hb[:k], self._n + k
+            try:
+                x, _, flag, _ = self._daqp_solve(
+                    self._H, self._f, G, self._bu[:m], self._bl[:m], self._sense[:m]
+                )
+                status = SOLVED if flag in (1, 2) else (INFEASIBLE if flag in (-1, -6) else FAILED)
+            except Exception:  # any solver error is a failed solve: fall back safely
+                x, status = None, FAILED
+            if status == SOLVED and x.shape == self._lo.shape:
+                if self._done(
+                    np.ascontiguousarray(x, dtype=np.float64), k, ROW_TOL, cf._data, self._work, clear, out
+                ):
+                    self.last_status = SOLVED
+                    return
+                status = FAILED
+            self._fall_back(q, ref, out, G, h, status)
+            self.last_status = status
+            d = out[self._n :]
+            d[B.W], d[B.P], d[B.EP], d[B.EO] = self._diag
+            d[B.SOLVER] = status
+            d[B.CLEARANCE] = clear
+            return
         lo, hi, H, f = self._lo, self._hi, self._H, self._f
         self._setup(q, ref, cf._data, self._cfg, self.weights, self._want_gw, self._J, self._rdot, self._xi,
                     self._gw, H, f, lo, hi, self._diag)  # fmt: skip
