@@ -327,7 +327,8 @@ def step_benchmark(n_scenes: int, rounds: int, neo: bool = True) -> None:
                     f"{k} {pieces[k] * us:.1f}"
                     for k in ("observe", "geometry", "setup", "rows", "solve", "finish")
                 )
-                + f", the rest (Python between them) {rest * us:.1f}   (rows include the geometry)"
+                + f", the step less these (Python between them) {rest * us:.1f}   (rows include the geometry; the "
+                "fused step's two compiled calls can cost less than these pieces called one by one: < 0)"
             )
             peers = {}
             for solver in ("quadprog", "proxsuite"):
