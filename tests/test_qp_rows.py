@@ -86,3 +86,34 @@ def test_compiled_rows_give_the_python_paths_commands_exactly() -> None:
         q = q + 0.01 * a[:N]
     fast.resolver.rows[0].observe(1.0)  # one damper observed on its own: the Python path, same rows
     assert fast.resolver._fast_rows(q) is None
+
+
+def test_infeasible_steps_fall_back_as_on_the_python_path() -> None:
+    """States where the acceleration bound cannot stop in time (random previous commands up to 90 % of
+    the speed caps beside a ball): the compiled path's fallback gives the Python path's command."""
+    model = _model()
+    fast = Controller(LEFT, resolver="qp", proximity=model, d_s=0.02, predict=None)
+    slow = Controller(LEFT, resolver="qp", proximity=model, d_s=0.02, predict=None)
+    slow.resolver._assemble = slow.resolver._rows_fast = None  # the Python path
+    rng = np.random.default_rng(1)
+    vmax = np.asarray(LEFT.velocity_limits)
+    a, b = np.empty(N + N_DIAG), np.empty(N + N_DIAG)
+    outcomes = set()
+    for _ in range(80):
+        q = np.ascontiguousarray(np.clip(Q0 + rng.normal(scale=0.15, size=N), LEFT.lower, LEFT.upper))
+        T = LEFT.fk(q)
+        ref = pack_reference(T[:3, 3] + rng.normal(scale=0.01, size=3), T[:3, :3], rng.normal(scale=0.1, size=3),
+                             [0.0, 0.0, 0.0])  # fmt: skip
+        prev = rng.uniform(-0.9, 0.9, N) * vmax
+        for ctl in (fast, slow):
+            ctl.reset(prev)
+            ctl.observe(0.0, (QR, np.zeros(N)))
+        fast.step_into(q, ref, a)
+        slow.step_into(q, ref, b)
+        np.testing.assert_array_equal(a, b)
+        assert (fast.resolver.last_status, fast.resolver.last_outcome) == (
+            slow.resolver.last_status,
+            slow.resolver.last_outcome,
+        )
+        outcomes.add(fast.resolver.last_outcome)
+    assert qpmod.SOLVED_STEP in outcomes and len(outcomes) > 1  # solved and fallen-back steps both seen
