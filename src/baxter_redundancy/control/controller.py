@@ -310,6 +310,47 @@ class Controller:
         """
         self.resolver.reset(qdot)
 
+    # ---- what the closed loop asks besides step_into, observe, needs_time and reset (loop.runner) ----
+    @property
+    def brakes_with_rows(self) -> bool:
+        """Whether the resolver has a braking step that keeps its collision rows (:meth:`brake_into`,
+        :meth:`threatened`): the QP's. False (the closed forms): the loop's braking command stands."""
+        return isinstance(self.resolver, QPResolver)
+
+    def brake_into(
+        self,
+        q: NDArray[np.float64],
+        target: NDArray[np.float64],
+        out: NDArray[np.float64],
+        always: bool = False,
+    ) -> None:
+        """A braking step at ``q`` (n,) (rad) nearest to ``target`` (n,) (rad/s) that keeps the collision
+        rows (:meth:`QPResolver.brake_into`), written into ``out[:n]``; called right after
+        :meth:`step_into` at the same q.
+
+        Default (:attr:`brakes_with_rows` False: no rows to keep): ``out`` is left as it is, or set to
+        ``target`` when ``always``.
+        """
+        if isinstance(self.resolver, QPResolver):
+            self.resolver.brake_into(q, target, out, always=always)
+        elif always:
+            out[: self.arm.n] = target
+
+    def threatened(self, q: NDArray[np.float64]) -> bool:
+        """Whether a moving shape of the collision rows is within their influence distance and closing
+        in at ``q`` (n,) (rad) (:meth:`QPResolver.threatened`). Default (no rows): False."""
+        return isinstance(self.resolver, QPResolver) and self.resolver.threatened(q)
+
+    def step_status(self, out: NDArray[np.float64]) -> int:
+        """The status of the step just written into ``out`` (an index into
+        :data:`~baxter_redundancy.loop.result.STATUS_NAMES`): the QP's stage
+        (:attr:`QPResolver.last_outcome`: solved, relaxed, fallback, stopped); for the closed forms
+        2 (fallback) when the step's ``fallback`` diagnostic is set, else 0 (solved)."""
+        r = self.resolver
+        if isinstance(r, QPResolver):
+            return int(r.last_outcome)
+        return 2 if out[self.arm.n + B.FALLBACK] else 0
+
     @property
     def previous_command(self) -> NDArray[np.float64]:
         """The last command (n,) (rad/s), a copy."""

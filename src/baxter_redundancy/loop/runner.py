@@ -29,7 +29,7 @@ Example:
     >>> q0 = arm.pose("thesis_start")
     >>> robot = SimulatedBaxter({"left": q0})
     >>> ctl = Controller(arm, Manipulability(), k1=2.0, dt=0.01)
-    >>> res = run(robot, "left", ctl, Line.along(arm, q0, "y", speed=0.05, duration=1.0))
+    >>> res = run(robot, ctl, Line.along(arm, q0, "y", speed=0.05, duration=1.0))
     >>> res.max_position_error < 1e-3, len(res.t), res.stats["ok"]
     (True, 103, True)
 """
@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -196,11 +197,11 @@ def braking_plan(
 
 def run(
     robot: Robot,
-    arm_name: str,
     controller: Controller,
     trajectory: Trajectory,
+    *args: Any,
     duration: float | None = None,
-    *,
+    arm: str | None = None,
     record_every: int = 1,
     obstacle_distance: DistanceFn | None = None,
     name: str = "run",
@@ -215,11 +216,18 @@ def run(
 ) -> Result:
     """Run the loop for ``duration`` s (default: the trajectory's) at the controller's dt.
 
+    ``run(robot, controller, trajectory[, duration])`` drives the arm the controller's model
+    describes: the robot's arm named ``controller.arm.name`` (``"left"``, ``"panda"``, ...), or
+    ``arm``. The earlier form ``run(robot, arm_name, controller, trajectory[, duration])`` still
+    works and warns (DeprecationWarning).
+
     Args:
         robot: the robot (e.g. a :class:`~baxter_redundancy.sim.SimulatedBaxter`).
-        arm_name: the arm to drive; the controller's arm model must describe it.
-        controller: computes each command.
+        controller: computes each command; its arm model describes the arm driven.
         trajectory: the desired tool trajectory in {0}.
+        duration: the run length (s), also the fourth positional argument; default: the
+            trajectory's.
+        arm: the arm's name on the robot when it is not ``controller.arm.name``.
         record_every: keep every k-th sample in the Result (the whole-run extrema in
             ``Result.stats`` and the tracking check still cover every step).
         obstacle_distance: ``f(arm, Q (N, n)) -> (N,)`` minimum link-obstacle distance (m), or
@@ -245,8 +253,12 @@ def run(
 
     Raises:
         InputError: a duration that is not positive or shorter than dt, more than
-            :data:`MAX_STEPS` steps, ``record_every`` below 1 or a tolerance not positive.
+            :data:`MAX_STEPS` steps, ``record_every`` below 1 or a tolerance not positive; an arm
+            the robot does not have; arguments of neither form.
     """
+    arm_name, controller, trajectory, duration = _run_arguments(
+        robot, controller, trajectory, args, duration, arm
+    )
     loop = _ArmLoop(
         robot, arm_name, controller, trajectory, duration, record_every, obstacle_distance, name, meta,
         seed, progress, position_tolerance, orientation_tolerance, sink, keep, stop,
@@ -258,12 +270,55 @@ def run(
     return loop.result
 
 
+def _run_arguments(
+    robot: Robot,
+    controller: Any,
+    trajectory: Any,
+    args: tuple[Any, ...],
+    duration: float | None,
+    arm: str | None,
+) -> tuple[str, Controller, Trajectory, float | None]:
+    """``run``'s arguments of either form as ``(arm_name, controller, trajectory, duration)``."""
+    if isinstance(
+        controller, str
+    ):  # the earlier form: run(robot, arm_name, controller, trajectory[, duration])
+        warnings.warn(
+            "run(robot, arm_name, controller, trajectory) is deprecated: use run(robot, controller, "
+            "trajectory), which drives the controller's arm (arm= names it when the robot calls it otherwise)",
+            DeprecationWarning,
+            stacklevel=3,
+        )
+        if len(args) > 2 or not args or (len(args) == 2 and duration is not None) or arm is not None:
+            raise InputError(
+                "run(robot, arm_name, controller, trajectory[, duration]) takes one trajectory and one duration"
+            )
+        arm_name, controller, trajectory = controller, trajectory, args[0]
+        if len(args) == 2:
+            duration = args[1]
+        return arm_name, controller, trajectory, duration
+    if len(args) > 1 or (args and duration is not None):
+        raise InputError("run(robot, controller, trajectory[, duration]) takes one duration")
+    if args:
+        duration = args[0]
+    if arm is None:
+        arm = controller.arm.name
+        if arm not in robot.arms:
+            raise InputError(
+                f"the controller's arm {arm!r} is not one of the robot's arms {robot.arms}: "
+                "name the robot's arm with run(..., arm=NAME)"
+            )
+    return arm, controller, trajectory, duration
+
+
 class _ArmLoop:
     """One arm's share of the loop: the checked arguments, then :meth:`steps`, a generator.
 
     The generator reads the state, computes and sends the command, and yields: the caller then
     advances the robot (once for all the arms it drives) and resumes it, which records what was
-    executed. Its locals stay fast locals, so one arm costs what the single loop always did.
+    executed. Its parts: :class:`_ReferenceStream` (the reference of each step),
+    :class:`_TrackingMonitor` (the tracking check and its events), :class:`_StepOutcomes` (the
+    controller's diagnostics, counted, and their events), :class:`_Brake` (the stop at the end)
+    and :class:`_Recorder` (the recorded samples, a block at a time, to :class:`_Post`).
     """
 
     def __init__(
@@ -332,430 +387,593 @@ class _ArmLoop:
         self.done = False
 
     def steps(self) -> Iterator[None]:
-        """Run the arm's steps; yields after each command is sent (the caller advances the robot)."""
-        robot, arm_name, controller, trajectory = self.robot, self.arm_name, self.controller, self.trajectory
-        dt, steps, record_every, nrec, post = self.dt, self.steps_n, self.record_every, self.nrec, self.post
-        tol_p, tol_o, orientation_tolerance, pose_task = self.tol
-        meta, seed, progress, stop, stride = self.meta, self.seed, self.progress, self.stop, self.stride
-        arm = controller.arm
-        n = arm.n
-        chunk = 4096  # the reference is sampled chunk by chunk: memory stays flat for long runs
-        live = self.live_reference  # or computed at each step (a relative task: from the other arm)
-        if live is None:
-            ref = trajectory.sample(np.arange(0, min(chunk, steps + 1)) * dt).packed()  # (chunk, 18)
-        else:
-            ref = np.empty((0, 18))  # not used: the live reference replaces the chunks
-        k0 = 0
-        B = min(_BLOCK, nrec)
-        Kb = np.empty(B, dtype=np.int64)  # step index of each buffered sample
-        Qb = np.empty((B, n))
-        QCb = np.zeros((B, n))  # commanded
-        QXb = np.zeros((B, n))  # executed
-        Db = np.empty((B, S.N_DIAG))
-        Sb = np.zeros(B, dtype=np.int64)  # the step's status (loop.result.STATUS_NAMES)
-        Tb = np.zeros(B)  # the step's compute time (s): recorded, never a bound
-        Rb = np.empty((B, 18)) if live is not None else None  # the live references, recorded
-        nb = 0  # samples in the buffer
-        i_rec = 0  # index of the next recorded sample
+        """Run the arm's steps; yields after each command is sent (the caller advances the robot).
+
+        Each step: read the angles, take the step's reference (:class:`_ReferenceStream`), compute
+        the command, brake after the duration (:class:`_Brake`), watch the tracking
+        (:class:`_TrackingMonitor`) and the step's status (:class:`_StepOutcomes`), record the
+        sample (:class:`_Recorder`), send the command and yield; resumed, record what was executed.
+        """
+        robot, arm_name, controller = self.robot, self.arm_name, self.controller
+        dt, steps, record_every = self.dt, self.steps_n, self.record_every
+        n = controller.arm.n
+        exact = robot.executes_exactly  # a robot that executes its accepted commands exactly
+        # a robot that does not execute its commands exactly (MuJoCo, ROS) is checked against its
+        # limits and caps at every step, also those that record_every leaves out of the written run
+        every_step = not exact and record_every > 1
+        reference = _ReferenceStream(self.trajectory, dt, steps, self.live_reference)
+        recorder = _Recorder(self.post, n, dt, self.nrec, self.live_reference is not None, every_step)
+        n_events0 = len(robot.events)
+        own_events: list[Event] = []  # the loop's events, in the order they happen
+        monitor = _TrackingMonitor(
+            controller, arm_name, robot.events, n_events0, own_events, self.tol, steps, dt
+        )
+        outcomes = _StepOutcomes(n, arm_name, steps, dt, own_events)
+        brake = _Brake(controller, steps, self.stop, self.post, self.nrec)
 
         out = np.empty(n + S.N_DIAG)
         cmd_out, diag_out = out[:n], out[n:]  # views: the command, the diagnostics
-        # the diagnostics' places in out, as locals (the loop reads them at every step)
-        i_ep, i_eo, i_w, i_scale = n + S.EP, n + S.EO, n + S.W, n + S.SCALE
-        i_sing, i_clamped, i_accel, i_fallback = n + S.SING, n + S.CLAMPED, n + S.ACCEL, n + S.FALLBACK
-        i_clear = n + S.CLEARANCE
-        dampers = getattr(controller, "dampers", None)
-        influence = float(dampers[0]) if dampers is not None else 0.0  # m: the collision dampers' d_i
-        n_events0 = len(robot.events)
-        own_events: list[Event] = []
-        positions = getattr(robot, "joint_positions", None)  # a robot that executes commands exactly
-        send = robot.command_velocity
-        state = robot.joint_state
-        # live views of the measured angles and velocities (MujocoBaxter), else the joint state
-        read_q = positions if positions is not None else getattr(robot, "positions", None)
-        read_qd = getattr(robot, "velocities", None)
-        kw = {"horizon": dt} if positions is not None else {}  # SimulatedBaxter: check one step ahead
-        # a robot that does not execute its commands exactly (MuJoCo, ROS) is checked against its
-        # limits and caps at every step, also those that record_every leaves out of the written run
-        every_step = positions is None and record_every > 1
-        post.check_blocks = not every_step
-        Bc = _BLOCK if every_step else 0
-        Ct, Cq, Cqd = np.empty(Bc), np.empty((Bc, n)), np.zeros((Bc, n))
-        nc = 0  # steps in the check's buffer
-        step_into = controller.step_into
-        resolver = getattr(controller, "resolver", None)
-        outcome_of = resolver if hasattr(resolver, "last_outcome") else None  # the QP says its stage
-        brake_into = getattr(resolver, "brake_into", None)  # braking that keeps the collision rows
-        threatened = getattr(resolver, "threatened", None)
-        n_hold = 0
-        hold = np.zeros(n)
-        status_steps = [0] * len(STATUS_NAMES)
-        status_prev = STATUS_SOLVED
-        clock = time.perf_counter
-        st_k = STATUS_SOLVED
-        n_extra = 0  # braking steps past the plan: the rows kept the arm from being at rest
-        extra_max = max(1, round(2.0 / dt))
-        n_plan = 0
-        other = self.other
-        observe = getattr(controller, "observe", None)
-        if observe is not None and not getattr(controller, "needs_time", True):
-            observe = None  # nothing of the controller's watches the time or the other arm: skip the call
-        ep_max = eo_max = 0.0
-        w_min = np.inf
-        scaled = svd_steps = rejected = lost_steps = 0
-        clamped_steps = accel_steps = infeasible_steps = 0
-        infeasible = False
-        feasible_for = 0
-        settle = max(1, round(0.1 / dt))
-        i_lost = -1  # index in own_events of the current loss's event
-        reset = getattr(controller, "reset", None)
-        if reset is not None:  # the acceleration bound starts from the robot's executed velocity
-            reset(state(arm_name).velocity)
-        lost = False
-        reason: str | None = None
-        t_lost: float | None = None
-        last_reject = -(10**18)
-        recent = max(1, round(0.2 / dt))  # a rejection within the last 0.2 s explains a loss
+        read_q, read_qd = robot.positions, robot.velocities
+        send, state = robot.command_velocity, robot.joint_state
+        kw = {"horizon": dt} if exact else {}  # SimulatedRobot: check one step ahead
+        step_into, status_of, reset = controller.step_into, controller.step_status, controller.reset
+        # the time, and the other arm's state, for moving obstacles (skipped when nothing watches them)
+        observe = controller.observe if controller.needs_time else None
+        other, progress = self.other, self.progress
         every = max(1, steps // 100)
-        amax = getattr(controller, "max_acceleration", None)
-        k_end = steps  # the final, measured sample; a braking phase moves it later
-        v_stop = np.zeros(n)
-        n_stop = 0
-        coordinated = True
-        last_cmd: NDArray[np.float64] | None = None  # the task's last command, when taken as sent
+        clock = time.perf_counter
+        reset(state(arm_name).velocity)  # the acceleration bound starts from the robot's executed velocity
+        rejected = 0
         k = -1
         while True:
             k += 1
-            q = read_q(arm_name) if read_q is not None else state(arm_name).position
+            q = read_q(arm_name)
             if every_step:
-                Ct[nc] = k * dt
-                Cq[nc] = q
-            if live is None:
-                if k - k0 == len(ref):
-                    k0 = k
-                    ref = trajectory.sample(np.arange(k0, k0 + chunk) * dt).packed()  # holds after the end
-                ref_k = ref[k - k0]
-            else:
-                ref_k = live(k)
-            if observe is not None:  # the time, and the other arm's state, for moving obstacles
+                recorder.check_position(k, q)
+            ref_k = reference.at(k)
+            if observe is not None:
                 observe(k * dt, None if other is None else _other_state(state(other)))
             t_clock = clock()
             step_into(q, ref_k, out)
             t_step = clock() - t_clock
-            if n_extra:
-                hold = np.array(out[:n])  # the QP's step holding the final pose
-            st_k = outcome_of.last_outcome if outcome_of is not None else (2 if out[i_fallback] else 0)
+            if brake.n_extra:
+                brake.hold = np.array(out[:n])  # the QP's step holding the final pose
+            st_k = status_of(out)
             if k == steps:
-                q_task_end = np.array(q)
-            if k == steps and stop and amax is not None:
-                # brake from the last command (its change within the bound), or from what the robot
-                # executed when it did not take that command as sent (rejected, capped, a contact):
-                # n_stop steps, coordinated when it can be. (A physics backend or a real robot executes
-                # a lagging velocity: braking from that made the first braking command jump, 2.1x the
-                # bound on MuJoCo from a joint at its cap.)
-                v_stop = (
-                    last_cmd if last_cmd is not None else np.array(state(arm_name).velocity, dtype=np.float64)
-                )
-                # (a physics backend may have executed more than a cap: start within the caps, one scale)
-                over = float(np.max(np.abs(v_stop) / controller.speed_limits, initial=0.0))
-                if over > 1.0:
-                    v_stop /= over
-                n_stop, coordinated = braking_plan(v_stop, np.array(q), amax, arm.lower, arm.upper, dt)
-                if n_stop > 1:
-                    k_end = steps + n_stop
-                    post.nrec = nrec + n_stop
-                else:
-                    n_stop = 0
-                n_plan = n_stop
-            if n_stop and k >= steps:
-                i_brake = k - steps + 1  # 1 .. n_stop: the last command is 0
-                if coordinated:
-                    # one scale for the whole velocity vector: the joints keep their proportions, so
-                    # the tool stops on its path (its direction only turns as J does)
-                    out[:n] = v_stop * max(1.0 - i_brake / n_plan, 0.0)
-                else:
-                    # each joint at its own bound: the shortest stop of each joint, the fallback when
-                    # a joint close to a limit could not take the coordinated stop's longer travel
-                    dv = np.asarray(amax) * dt * i_brake
-                    out[:n] = np.sign(v_stop) * np.maximum(np.abs(v_stop) - dv, 0.0)
-                if brake_into is not None:
-                    # the QP's collision rows stay in force while braking (a moving obstacle is evaded
-                    # within the limits): while a moving shape closes in within the influence distance
-                    # past the planned stop, the arm holds the final pose with the QP's own step
-                    # (dampers and objective); then it brakes to rest (each joint within its bound)
-                    threat = n_hold < extra_max and threatened(q)
-                    if n_extra and threat:
-                        n_hold += 1
-                        out[:n] = hold
-                    elif n_extra:
-                        brake_into(q, np.zeros(n), out, always=True)
-                    else:
-                        brake_into(q, np.array(out[:n]), out)
-                    st_k = outcome_of.last_outcome if outcome_of is not None and not threat else st_k
-                    if k == k_end and n_extra < 2 * extra_max and (threat or np.any(out[:n] != 0.0)):
-                        k_end += 1
-                        n_extra += 1
-                        post.nrec += 1
-                if reset is not None:
-                    reset(out[:n])
-            # the task ends at the duration: the braking after it is not scored as tracking
-            task_k = k <= steps
-            ep = out[i_ep] if task_k else 0.0
-            eo = out[i_eo] if task_k else 0.0
-            if ep > ep_max:
-                ep_max = ep
-            if eo > eo_max:
-                eo_max = eo
-            if task_k and out[i_w] < w_min:
-                w_min = out[i_w]
-            if ep > tol_p or eo > tol_o:
-                lost_steps += 1
-                if not lost:
-                    lost = True
-                    why, detail = diagnose(
-                        arm,
-                        np.array(q),
-                        ref_k[:3],
-                        out[i_scale],
-                        k - last_reject <= recent,
-                        bool(out[i_accel]),
-                        bool(out[i_fallback]),
-                        out[i_clear],
-                        influence,
-                        int(out[i_clamped]),
-                        _touching(robot.events, n_events0, arm_name),
-                    )
-                    reason = why  # the latest loss: the one in force at the end, if any
-                    if t_lost is None:
-                        t_lost = k * dt
-                    i_lost = len(own_events)
-                    own_events.append(
-                        Event(
-                            k * dt,
-                            arm_name,
-                            "tracking_lost",
-                            -1,
-                            f"{why}: position error {ep:.4g} m (tolerance {tol_p:g} m), orientation error "
-                            f"{eo:.4g} rad (tolerance {tol_o:g} rad); {detail}",
-                        )
-                    )
-                elif reason == "acceleration" and not out[i_accel]:
-                    # the start-up lag is over but the task is still missed: say what holds it now
-                    why, detail = diagnose(
-                        arm,
-                        np.array(q),
-                        ref_k[:3],
-                        out[i_scale],
-                        k - last_reject <= recent,
-                        False,
-                        bool(out[i_fallback]),
-                        out[i_clear],
-                        influence,
-                        int(out[i_clamped]),
-                        _touching(robot.events, n_events0, arm_name),
-                    )
-                    if why != "tracking":
-                        reason = why
-                        e0 = own_events[i_lost]
-                        own_events[i_lost] = e0._replace(
-                            detail=f"{why}: {e0.detail.partition(': ')[2]}; at t = {k * dt:g} s still lost: {detail}"
-                        )
-            elif lost and task_k and ep < RECOVER_FRACTION * tol_p and eo < RECOVER_FRACTION * tol_o:
-                lost = False
-                own_events.append(
-                    Event(
-                        k * dt,
-                        arm_name,
-                        "tracking_recovered",
-                        -1,
-                        f"position error {ep:.4g} m, orientation error {eo:.4g} rad: back within tolerance",
-                    )
-                )
+                brake.q_task_end = np.array(q)
+                if brake.stop:
+                    brake.plan(q, brake.last_cmd if brake.last_cmd is not None else state(arm_name).velocity)
+            if brake.n_stop and k >= steps:
+                st_k = brake.command(k, q, out, st_k)
+            monitor.update(k, q, ref_k, out)
             is_rec = k % record_every == 0 or k >= steps  # every braking step is recorded
             if is_rec:
-                Kb[nb] = k
-                Qb[nb] = q
-                Db[nb] = diag_out
-                if Rb is not None:
-                    Rb[nb] = ref_k
-                Sb[nb] = st_k
-                Tb[nb] = t_step
-            if k == k_end:  # the final sample: measured, not commanded
-                q_final = np.array(q)
-                QCb[nb] = 0.0
-                QXb[nb] = 0.0
-                nb += 1
-                if every_step:
-                    Cqd[nc] = 0.0
-                    nc += 1
+                recorder.sample(k, q, diag_out, ref_k, st_k, t_step)
+            if k == brake.k_end:  # the final sample: measured, not commanded
+                brake.q_final = np.array(q)
+                recorder.final()
                 break
-            status_steps[st_k] += 1
-            if st_k >= STATUS_RELAXED and st_k != status_prev and st_k != STATUS_FALLBACK:
-                what = (
-                    "moving-obstacle rows relaxed by the least each needs (fixed obstacles, the body and "
-                    "own links kept)"
-                    if st_k == STATUS_RELAXED
-                    else "no command keeps the fixed collision rows within the limits: stopping within "
-                    "the speed caps and the acceleration bound (task dropped)"
-                )
-                own_events.append(
-                    Event(
-                        k * dt,
-                        arm_name,
-                        "collision_relaxed" if st_k == STATUS_RELAXED else "collision_stop",
-                        -1,
-                        f"infeasible QP: {what}; nearest watched pair {out[i_clear] * 1e3:.1f} mm",
-                    )
-                )
-            status_prev = st_k
-            if k < steps:  # the controller's diagnostics of commanded task steps (not the braking)
-                if out[i_scale] < 1.0:
-                    scaled += 1
-                if out[i_sing]:
-                    svd_steps += 1
-                if out[i_clamped] > 0:
-                    clamped_steps += 1
-                if out[i_accel]:
-                    accel_steps += 1
-            if out[i_fallback] and k < steps:
-                infeasible_steps += 1
-                if not infeasible:
-                    infeasible = True
-                    own_events.append(
-                        Event(
-                            k * dt,
-                            arm_name,
-                            "task_infeasible",
-                            -1,
-                            "the task direction cannot be kept within the joint position, speed and "
-                            f"acceleration limits ({int(out[i_clamped])} joint(s) clamped at a bound); "
-                            "the command realises what the free joints can",
-                        )
-                    )
-                feasible_for = 0
-            elif infeasible and k < steps:
-                feasible_for += 1
-                if feasible_for >= settle:  # hysteresis: feasible again for 0.1 s
-                    infeasible = False
-                    own_events.append(
-                        Event(k * dt, arm_name, "task_feasible", -1, "the task direction is kept again")
-                    )
+            outcomes.update(k, st_k, out)
             n_ev = len(robot.events)
             accepted = send(arm_name, cmd_out, **kw)
             if not accepted:
                 rejected += 1
-                last_reject = k
+                monitor.last_reject = k
             yield
-            if reset is not None and (not accepted or len(robot.events) != n_ev):
+            # the robot did not take the command as sent: rejected, or an event (capped, timed out)
+            evented = not accepted or len(robot.events) != n_ev
+            if evented:
                 reset(state(arm_name).velocity)  # the next change is bounded from what was executed
             if k == steps - 1:  # the braking starts from the last command, as the acceleration bound would
-                last_cmd = np.array(cmd_out) if accepted and len(robot.events) == n_ev else None
+                brake.last_cmd = None if evented else np.array(cmd_out)
             if every_step:
-                qd_k = read_qd(arm_name) if read_qd is not None else state(arm_name).velocity
-                Cqd[nc] = qd_k
-                nc += 1
-                if nc == Bc:
-                    post._check(Ct, Cq, Cqd)
-                    nc = 0
+                qd_k = read_qd(arm_name)
+                recorder.check_velocity(qd_k)
             if is_rec:
-                QCb[nb] = cmd_out
                 # what the robot executed (0 if rejected or timed out): its joint state after the step.
-                # SimulatedBaxter executes an accepted command exactly unless it records an event
+                # SimulatedRobot executes an accepted command exactly unless it records an event
                 # (capped, rejected, timed out), so there the state is read only when one was recorded.
                 if every_step:
-                    QXb[nb] = qd_k
-                elif positions is None or not accepted or len(robot.events) != n_ev:
-                    QXb[nb] = read_qd(arm_name) if read_qd is not None else state(arm_name).velocity
+                    recorder.executed(cmd_out, qd_k)
+                elif not exact or evented:
+                    recorder.executed(cmd_out, read_qd(arm_name))
                 else:
-                    QXb[nb] = cmd_out
-                nb += 1
-                i_rec += 1
-                if nb == B:
-                    post.block(
-                        Kb[:nb] * dt,
-                        Qb[:nb],
-                        QCb[:nb],
-                        QXb[:nb],
-                        Db[:nb],
-                        None if Rb is None else Rb[:nb],
-                        Sb[:nb],
-                        Tb[:nb],
-                    )
-                    nb = 0
+                    recorder.executed(cmd_out, cmd_out)
             if progress is not None and k % every == 0:
                 progress(min(k, steps), steps)
-        if nb:
-            post.block(
-                Kb[:nb] * dt,
-                Qb[:nb],
-                QCb[:nb],
-                QXb[:nb],
-                Db[:nb],
-                None if Rb is None else Rb[:nb],
-                Sb[:nb],
-                Tb[:nb],
-            )
-        if nc:
-            post._check(Ct[:nc], Cq[:nc], Cqd[:nc])
+        recorder.flush()
         if progress is not None:
             progress(steps, steps)
+        self.result = self._finish(monitor, outcomes, brake, own_events, n_events0, rejected)
+        self.done = True
 
+    def _finish(
+        self,
+        monitor: _TrackingMonitor,
+        outcomes: _StepOutcomes,
+        brake: _Brake,
+        own_events: list[Event],
+        n_events0: int,
+        rejected: int,
+    ) -> Result:
+        """The run's Result: its events in time order, its stats and metadata."""
+        robot, arm_name, controller, post = self.robot, self.arm_name, self.controller, self.post
+        arm, dt, steps = controller.arm, self.dt, self.steps_n
+        tol_p, _, orientation_tolerance, pose_task = self.tol
         robot_events = [e for e in robot.events[n_events0:] if e.arm == arm_name]
         # stable: robot events first at a tie, then the loop's, then the written run's checks
         events = sorted(robot_events + own_events + post.breaches, key=lambda e: e.t)
+        reason, t_lost = monitor.reason, monitor.t_lost
         if post.breaches:  # the written run holds a joint past its limit or a speed past its cap
             reason = "exceeded"
             t_first = min(e.t for e in post.breaches)
             t_lost = t_first if t_lost is None else min(t_lost, t_first)
+        n_brake = brake.n_stop + brake.n_extra
         stats: dict[str, Any] = {
             "steps": steps,
-            "stop_steps": n_stop + n_extra,
-            "stop_time_s": (n_stop + n_extra) * dt,
-            "stop_extra_steps": n_extra,
-            "stop_coordinated": bool(coordinated),
+            "stop_steps": n_brake,
+            "stop_time_s": n_brake * dt,
+            "stop_extra_steps": brake.n_extra,
+            "stop_coordinated": bool(brake.coordinated),
             "stop_distance_m": float(
                 np.linalg.norm(
-                    arm.fk(q_final, check_limits=False)[:3, 3] - arm.fk(q_task_end, check_limits=False)[:3, 3]
+                    arm.fk(brake.q_final, check_limits=False)[:3, 3]
+                    - arm.fk(brake.q_task_end, check_limits=False)[:3, 3]
                 )
             ),
             "dt": dt,
-            "max_position_error_m": float(ep_max),
-            "max_orientation_error_rad": float(eo_max),
-            "min_w": float(w_min),
+            "max_position_error_m": float(monitor.ep_max),
+            "max_orientation_error_rad": float(monitor.eo_max),
+            "min_w": float(monitor.w_min),
             "min_sigma": post.smin_min,
             "max_condition_number": post.cond_max,
-            "scaled_steps": scaled,
-            "svd_branch_steps": svd_steps,
+            "scaled_steps": outcomes.scaled,
+            "svd_branch_steps": outcomes.svd_steps,
             "rejected_commands": rejected,
-            "clamped_steps": clamped_steps,
-            "acceleration_limited_steps": accel_steps,
-            "infeasible_steps": infeasible_steps,
+            "clamped_steps": outcomes.clamped_steps,
+            "acceleration_limited_steps": outcomes.accel_steps,
+            "infeasible_steps": outcomes.infeasible_steps,
             "ok": reason is None,
             "limits_exceeded": len(post.breaches),
             "max_limit_excess_rad": post.max_excess,
             "max_speed_ratio": post.max_speed_ratio,
             "reason": reason,
             "t_tracking_lost_s": t_lost,
-            "lost_steps": lost_steps,
+            "lost_steps": monitor.lost_steps,
             "position_tolerance_m": tol_p,
             "orientation_tolerance_rad": float(orientation_tolerance) if pose_task else None,
-            "recorded_samples": nrec + n_stop + n_extra,
-            "status_steps": dict(zip(STATUS_NAMES, status_steps, strict=True)),
+            "recorded_samples": self.nrec + n_brake,
+            "status_steps": dict(zip(STATUS_NAMES, outcomes.status_steps, strict=True)),
             **post.clearance_stats(),
-            "samples_in_memory_every": stride,
+            "samples_in_memory_every": self.stride,
         }
         info = {
             "controller": controller.describe(),
-            "trajectory": trajectory.describe(),
+            "trajectory": self.trajectory.describe(),
             "arm": {**arm.describe(), "name": arm_name},  # rebuilds the arm (robots.from_description)
             "q0": post.q0.tolist(),
-            "record_every": record_every,
-            "seed": seed,
+            "record_every": self.record_every,
+            "seed": self.seed,
             "versions": versions(),
-            **(meta or {}),
+            **(self.meta or {}),
         }
-        self.result = post.result(events, stats, info)
-        self.done = True
+        return post.result(events, stats, info)
+
+
+class _ReferenceStream:
+    """The task's packed reference (18,) at each step k (time k dt): sampled from the trajectory
+    chunk by chunk (memory stays flat for long runs; past the end it holds its final pose), or
+    computed at each step by ``live(k)`` (a relative task: from the other arm's state)."""
+
+    CHUNK = 4096
+
+    def __init__(
+        self,
+        trajectory: Trajectory,
+        dt: float,
+        steps: int,
+        live: Callable[[int], NDArray[np.float64]] | None,
+    ) -> None:
+        self.trajectory, self.dt, self.live = trajectory, dt, live
+        self.k0 = 0  # the step of the chunk's first row
+        if live is None:
+            self.ref = trajectory.sample(
+                np.arange(0, min(self.CHUNK, steps + 1)) * dt
+            ).packed()  # (chunk, 18)
+        else:
+            self.ref = np.empty((0, 18))  # not used: the live reference replaces the chunks
+
+    def at(self, k: int) -> NDArray[np.float64]:
+        """The reference (18,) of step ``k``; steps are asked for in order."""
+        if self.live is not None:
+            return self.live(k)
+        if k - self.k0 == len(self.ref):
+            self.k0 = k
+            self.ref = self.trajectory.sample(np.arange(k, k + self.CHUNK) * self.dt).packed()
+        return self.ref[k - self.k0]
+
+
+class _TrackingMonitor:
+    """The tracking check of every step: the run's largest errors and smallest w, and the
+    ``tracking_lost`` (with its reason, :func:`diagnose`) and ``tracking_recovered`` events.
+
+    The task ends at the duration (step ``steps``): the braking after it is not scored. Set
+    :attr:`last_reject` to the step of a rejected command (a rejection within the last 0.2 s
+    explains a loss).
+    """
+
+    def __init__(
+        self,
+        controller: Controller,
+        arm_name: str,
+        robot_events: list[Event],
+        n_events0: int,
+        events: list[Event],
+        tol: tuple[float, float, float, bool],
+        steps: int,
+        dt: float,
+    ) -> None:
+        n = controller.arm.n
+        self.arm, self.arm_name, self.robot_events, self.n_events0 = (
+            controller.arm,
+            arm_name,
+            robot_events,
+            n_events0,
+        )
+        self.events, self.steps, self.dt = events, steps, dt
+        self.tol_p, self.tol_o = tol[0], tol[1]
+        self.influence = float(controller.dampers[0])  # m: the collision dampers' d_i
+        self.i_ep, self.i_eo, self.i_w, self.i_scale = n + S.EP, n + S.EO, n + S.W, n + S.SCALE
+        self.i_clamped, self.i_accel, self.i_fallback = n + S.CLAMPED, n + S.ACCEL, n + S.FALLBACK
+        self.i_clear = n + S.CLEARANCE
+        self.ep_max = self.eo_max = 0.0
+        self.w_min = np.inf
+        self.lost_steps = 0
+        self.lost = False
+        self.reason: str | None = None  # the latest loss's: the one in force at the end, if any
+        self.t_lost: float | None = None  # s: the first loss
+        self.i_lost = -1  # index in events of the current loss's event
+        self.last_reject = -(10**18)
+        self.recent = max(1, round(0.2 / dt))  # a rejection within the last 0.2 s explains a loss
+
+    def update(
+        self, k: int, q: NDArray[np.float64], ref_k: NDArray[np.float64], out: NDArray[np.float64]
+    ) -> None:
+        """Step ``k``'s errors (in the controller's output ``out``) at ``q`` against the reference ``ref_k``."""
+        task_k = k <= self.steps
+        ep = out[self.i_ep] if task_k else 0.0
+        eo = out[self.i_eo] if task_k else 0.0
+        if ep > self.ep_max:
+            self.ep_max = ep
+        if eo > self.eo_max:
+            self.eo_max = eo
+        if task_k and out[self.i_w] < self.w_min:
+            self.w_min = out[self.i_w]
+        tol_p, tol_o = self.tol_p, self.tol_o
+        if ep > tol_p or eo > tol_o:
+            self.lost_steps += 1
+            if not self.lost:
+                self.lost = True
+                why, detail = self._diagnose(k, q, ref_k, out, bool(out[self.i_accel]))
+                self.reason = why
+                if self.t_lost is None:
+                    self.t_lost = k * self.dt
+                self.i_lost = len(self.events)
+                self.events.append(
+                    Event(
+                        k * self.dt,
+                        self.arm_name,
+                        "tracking_lost",
+                        -1,
+                        f"{why}: position error {ep:.4g} m (tolerance {tol_p:g} m), orientation error "
+                        f"{eo:.4g} rad (tolerance {tol_o:g} rad); {detail}",
+                    )
+                )
+            elif self.reason == "acceleration" and not out[self.i_accel]:
+                # the start-up lag is over but the task is still missed: say what holds it now
+                why, detail = self._diagnose(k, q, ref_k, out, False)
+                if why != "tracking":
+                    self.reason = why
+                    e0 = self.events[self.i_lost]
+                    self.events[self.i_lost] = e0._replace(
+                        detail=f"{why}: {e0.detail.partition(': ')[2]}; at t = {k * self.dt:g} s still lost: {detail}"
+                    )
+        elif self.lost and task_k and ep < RECOVER_FRACTION * tol_p and eo < RECOVER_FRACTION * tol_o:
+            self.lost = False
+            self.events.append(
+                Event(
+                    k * self.dt,
+                    self.arm_name,
+                    "tracking_recovered",
+                    -1,
+                    f"position error {ep:.4g} m, orientation error {eo:.4g} rad: back within tolerance",
+                )
+            )
+
+    def _diagnose(
+        self,
+        k: int,
+        q: NDArray[np.float64],
+        ref_k: NDArray[np.float64],
+        out: NDArray[np.float64],
+        accel: bool,
+    ) -> tuple[str, str]:
+        return diagnose(
+            self.arm,
+            np.array(q),
+            ref_k[:3],
+            out[self.i_scale],
+            k - self.last_reject <= self.recent,
+            accel,
+            bool(out[self.i_fallback]),
+            out[self.i_clear],
+            self.influence,
+            int(out[self.i_clamped]),
+            _touching(self.robot_events, self.n_events0, self.arm_name),
+        )
+
+
+class _StepOutcomes:
+    """The controller's diagnostics of each commanded step: the run's counts (scaled, SVD branch,
+    clamped, acceleration-limited, infeasible steps; steps per status) and the events
+    ``collision_relaxed`` / ``collision_stop`` (the QP's stage changed) and ``task_infeasible`` /
+    ``task_feasible`` (the latter after 0.1 s feasible again)."""
+
+    def __init__(self, n: int, arm_name: str, steps: int, dt: float, events: list[Event]) -> None:
+        self.arm_name, self.steps, self.dt, self.events = arm_name, steps, dt, events
+        self.i_scale, self.i_sing, self.i_clamped = n + S.SCALE, n + S.SING, n + S.CLAMPED
+        self.i_accel, self.i_fallback, self.i_clear = n + S.ACCEL, n + S.FALLBACK, n + S.CLEARANCE
+        self.status_steps = [0] * len(STATUS_NAMES)
+        self.status_prev = STATUS_SOLVED
+        self.scaled = self.svd_steps = self.clamped_steps = self.accel_steps = self.infeasible_steps = 0
+        self.infeasible = False
+        self.feasible_for = 0
+        self.settle = max(1, round(0.1 / dt))
+
+    def update(self, k: int, st_k: int, out: NDArray[np.float64]) -> None:
+        """Step ``k`` of status ``st_k`` (:data:`~baxter_redundancy.loop.result.STATUS_NAMES`),
+        the controller's output ``out``; the task's steps are those before ``steps`` (not the braking)."""
+        self.status_steps[st_k] += 1
+        if st_k >= STATUS_RELAXED and st_k != self.status_prev and st_k != STATUS_FALLBACK:
+            what = (
+                "moving-obstacle rows relaxed by the least each needs (fixed obstacles, the body and "
+                "own links kept)"
+                if st_k == STATUS_RELAXED
+                else "no command keeps the fixed collision rows within the limits: stopping within "
+                "the speed caps and the acceleration bound (task dropped)"
+            )
+            self.events.append(
+                Event(
+                    k * self.dt,
+                    self.arm_name,
+                    "collision_relaxed" if st_k == STATUS_RELAXED else "collision_stop",
+                    -1,
+                    f"infeasible QP: {what}; nearest watched pair {out[self.i_clear] * 1e3:.1f} mm",
+                )
+            )
+        self.status_prev = st_k
+        if k >= self.steps:
+            return
+        if out[self.i_scale] < 1.0:
+            self.scaled += 1
+        if out[self.i_sing]:
+            self.svd_steps += 1
+        if out[self.i_clamped] > 0:
+            self.clamped_steps += 1
+        if out[self.i_accel]:
+            self.accel_steps += 1
+        if out[self.i_fallback]:
+            self.infeasible_steps += 1
+            if not self.infeasible:
+                self.infeasible = True
+                self.events.append(
+                    Event(
+                        k * self.dt,
+                        self.arm_name,
+                        "task_infeasible",
+                        -1,
+                        "the task direction cannot be kept within the joint position, speed and "
+                        f"acceleration limits ({int(out[self.i_clamped])} joint(s) clamped at a bound); "
+                        "the command realises what the free joints can",
+                    )
+                )
+            self.feasible_for = 0
+        elif self.infeasible:
+            self.feasible_for += 1
+            if self.feasible_for >= self.settle:  # hysteresis: feasible again for 0.1 s
+                self.infeasible = False
+                self.events.append(
+                    Event(k * self.dt, self.arm_name, "task_feasible", -1, "the task direction is kept again")
+                )
+
+
+class _Brake:
+    """The stop at the end of a run (``stop``): planned at the duration (step ``steps``) from the last
+    command (:attr:`last_cmd`, when the robot took it as sent) or the executed velocity, within the
+    controller's acceleration bound (:func:`braking_plan`), then one braking command per step.
+
+    With a controller that keeps its collision rows while braking (:attr:`Controller.brakes_with_rows`)
+    a moving obstacle is evaded within the limits: while a moving shape closes in within the
+    influence distance past the planned stop, the arm holds the final pose with the QP's own step
+    (:attr:`hold`), then brakes to rest; each such step past the plan moves :attr:`k_end` later
+    (:attr:`n_extra`, at most 4 s of them).
+    """
+
+    def __init__(self, controller: Controller, steps: int, stop: bool, post: _Post, nrec: int) -> None:
+        self.controller, self.steps, self.post, self.nrec = controller, steps, post, nrec
+        self.arm, self.dt, n = controller.arm, controller.dt, controller.arm.n
+        self.amax = controller.max_acceleration  # rad/s^2 (n,)
+        self.stop = bool(stop) and self.amax is not None  # brake after the duration (plan, then command)
+        self.rows = controller.brakes_with_rows  # braking that keeps the collision rows (the QP)
+        self.k_end = steps  # the final, measured sample; a braking phase moves it later
+        self.v_stop = np.zeros(n)
+        self.n_stop = 0  # the planned braking steps (0: none)
+        self.coordinated = True
+        self.n_extra = 0  # braking steps past the plan: the rows kept the arm from being at rest
+        self.extra_max = max(1, round(2.0 / self.dt))
+        self.n_hold = 0
+        self.hold = np.zeros(n)
+        self.last_cmd: NDArray[np.float64] | None = None  # the task's last command, when taken as sent
+        self.q_task_end = np.zeros(n)  # rad: the angles at the duration
+        self.q_final = np.zeros(n)  # rad: the final, measured angles
+
+    def plan(self, q: NDArray[np.float64], v: ArrayLike) -> None:
+        """Plan the stop at ``q`` (n,) (rad) from the velocity ``v`` (n,) (rad/s).
+
+        Brake from the last command (its change within the bound), or from what the robot executed
+        when it did not take that command as sent (rejected, capped, a contact): n_stop steps,
+        coordinated when it can be. (A physics backend or a real robot executes a lagging velocity:
+        braking from that made the first braking command jump, 2.1x the bound on MuJoCo from a
+        joint at its cap.)
+        """
+        v_stop = v if v is self.last_cmd else np.array(v, dtype=np.float64)
+        # (a physics backend may have executed more than a cap: start within the caps, one scale)
+        over = float(np.max(np.abs(v_stop) / self.controller.speed_limits, initial=0.0))
+        if over > 1.0:
+            v_stop /= over
+        arm = self.arm
+        n_stop, self.coordinated = braking_plan(v_stop, np.array(q), self.amax, arm.lower, arm.upper, self.dt)
+        if n_stop > 1:
+            self.k_end = self.steps + n_stop
+            self.post.nrec = self.nrec + n_stop
+        else:
+            n_stop = 0
+        self.v_stop, self.n_stop = v_stop, n_stop
+
+    def command(self, k: int, q: NDArray[np.float64], out: NDArray[np.float64], st_k: int) -> int:
+        """Write braking step ``k``'s command (k >= steps) into ``out[:n]``; returns the step's status."""
+        n = self.arm.n
+        i_brake = k - self.steps + 1  # 1 .. n_stop: the last command is 0
+        v_stop = self.v_stop
+        if self.coordinated:
+            # one scale for the whole velocity vector: the joints keep their proportions, so
+            # the tool stops on its path (its direction only turns as J does)
+            out[:n] = v_stop * max(1.0 - i_brake / self.n_stop, 0.0)
+        else:
+            # each joint at its own bound: the shortest stop of each joint, the fallback when
+            # a joint close to a limit could not take the coordinated stop's longer travel
+            dv = np.asarray(self.amax) * self.dt * i_brake
+            out[:n] = np.sign(v_stop) * np.maximum(np.abs(v_stop) - dv, 0.0)
+        ctl = self.controller
+        if self.rows:
+            # the QP's collision rows stay in force while braking (a moving obstacle is evaded
+            # within the limits): while a moving shape closes in within the influence distance
+            # past the planned stop, the arm holds the final pose with the QP's own step
+            # (dampers and objective); then it brakes to rest (each joint within its bound)
+            threat = self.n_hold < self.extra_max and ctl.threatened(q)
+            if self.n_extra and threat:
+                self.n_hold += 1
+                out[:n] = self.hold
+            elif self.n_extra:
+                ctl.brake_into(q, np.zeros(n), out, always=True)
+            else:
+                ctl.brake_into(q, np.array(out[:n]), out)
+            if not threat:
+                st_k = ctl.step_status(out)
+            if k == self.k_end and self.n_extra < 2 * self.extra_max and (threat or np.any(out[:n] != 0.0)):
+                self.k_end += 1
+                self.n_extra += 1
+                self.post.nrec += 1
+        ctl.reset(out[:n])
+        return st_k
+
+
+class _Recorder:
+    """The recorded samples, buffered and handed to :class:`_Post` a block at a time (memory stays
+    flat), and, on a robot that does not execute its commands exactly with ``record_every`` > 1
+    (``every_step``), every step's angles and executed velocities for the limit and cap check."""
+
+    def __init__(self, post: _Post, n: int, dt: float, nrec: int, live: bool, every_step: bool) -> None:
+        self.post, self.dt = post, dt
+        B = self.B = min(_BLOCK, nrec)
+        self.K = np.empty(B, dtype=np.int64)  # step index of each buffered sample
+        self.Q = np.empty((B, n))
+        self.QC = np.zeros((B, n))  # commanded
+        self.QX = np.zeros((B, n))  # executed
+        self.D = np.empty((B, S.N_DIAG))
+        self.S = np.zeros(B, dtype=np.int64)  # the step's status (loop.result.STATUS_NAMES)
+        self.T = np.zeros(B)  # the step's compute time (s): recorded, never a bound
+        self.R = np.empty((B, 18)) if live else None  # the live references, recorded
+        self.nb = 0  # samples in the buffer
+        post.check_blocks = not every_step
+        self.every_step = every_step
+        Bc = self.Bc = _BLOCK if every_step else 0
+        self.Ct, self.Cq, self.Cqd = np.empty(Bc), np.empty((Bc, n)), np.zeros((Bc, n))
+        self.nc = 0  # steps in the check's buffer
+
+    def sample(
+        self,
+        k: int,
+        q: NDArray[np.float64],
+        diag: NDArray[np.float64],
+        ref_k: NDArray[np.float64],
+        status: int,
+        t_step: float,
+    ) -> None:
+        """Step ``k``'s recorded sample, before its command is sent (then :meth:`executed` or :meth:`final`)."""
+        nb = self.nb
+        self.K[nb] = k
+        self.Q[nb] = q
+        self.D[nb] = diag
+        if self.R is not None:
+            self.R[nb] = ref_k
+        self.S[nb] = status
+        self.T[nb] = t_step
+
+    def executed(self, cmd: NDArray[np.float64], qx: NDArray[np.float64]) -> None:
+        """The sample's command (n,) and what the robot executed (n,) (rad/s): the sample is complete."""
+        nb = self.nb
+        self.QC[nb] = cmd
+        self.QX[nb] = qx
+        self.nb = nb = nb + 1
+        if nb == self.B:
+            self._block()
+
+    def final(self) -> None:
+        """The final sample: measured, not commanded (command and executed velocity 0)."""
+        nb = self.nb
+        self.QC[nb] = 0.0
+        self.QX[nb] = 0.0
+        self.nb = nb + 1
+        if self.every_step:
+            self.Cqd[self.nc] = 0.0
+            self.nc += 1
+
+    def check_position(self, k: int, q: NDArray[np.float64]) -> None:
+        """Step ``k``'s angles for the every-step check (then :meth:`check_velocity`)."""
+        self.Ct[self.nc] = k * self.dt
+        self.Cq[self.nc] = q
+
+    def check_velocity(self, qd: NDArray[np.float64]) -> None:
+        """The executed velocity of the step whose angles :meth:`check_position` took."""
+        nc = self.nc
+        self.Cqd[nc] = qd
+        self.nc = nc = nc + 1
+        if nc == self.Bc:
+            self.post._check(self.Ct, self.Cq, self.Cqd)
+            self.nc = 0
+
+    def flush(self) -> None:
+        """Hand over what the buffers still hold (the run has ended)."""
+        if self.nb:
+            self._block()
+        nc = self.nc
+        if nc:
+            self.post._check(self.Ct[:nc], self.Cq[:nc], self.Cqd[:nc])
+
+    def _block(self) -> None:
+        nb = self.nb
+        self.post.block(
+            self.K[:nb] * self.dt,
+            self.Q[:nb],
+            self.QC[:nb],
+            self.QX[:nb],
+            self.D[:nb],
+            None if self.R is None else self.R[:nb],
+            self.S[:nb],
+            self.T[:nb],
+        )
+        self.nb = 0
 
 
 def _timed(f: Callable[..., Any]) -> bool:

@@ -361,8 +361,7 @@ class MujocoRobot(Robot):
     def positions(self, arm: str) -> NDArray[np.float64]:
         """Measured joint angles (n,) (rad): a live read-only view when possible (the fast path).
 
-        (Not named ``joint_positions``: the loop takes that name for a robot that executes its
-        commands exactly, and this one does not.)
+        (This robot does not execute its commands exactly: :attr:`Robot.executes_exactly` is False.)
         """
         s = self._get(arm)
         return s.q_view if s.q_view is not None else self.mj_data.qpos[s.qpos]

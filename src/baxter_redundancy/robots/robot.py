@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -77,7 +77,40 @@ class Event(NamedTuple):
 
 
 class Robot(ABC):
-    """Read joint state, send a joint-velocity command, advance time."""
+    """Read joint state, send a joint-velocity command, advance time.
+
+    Six members are abstract: :attr:`arms`, :attr:`time`, :meth:`joint_state`,
+    :meth:`command_velocity`, :meth:`step`, :attr:`events`. The closed loop
+    (:func:`~baxter_redundancy.loop.run`) also uses three members declared here with defaults
+    built from those six, so a robot that implements only the six (a hardware adapter) runs
+    unchanged; a backend overrides them for speed:
+
+    * :attr:`executes_exactly` (default False): True for a robot whose joints follow an
+      accepted command exactly over a step unless it records an event (the kinematic simulator).
+      The loop then takes the executed velocity to be the command when no event was recorded,
+      checks the written run's samples only (not every step), and sends each command with
+      ``command_velocity(arm, qdot, horizon=dt)`` (such a robot must accept ``horizon``: the
+      look-ahead (s) of its limit check).
+    * :meth:`positions` (default ``joint_state(arm).position``): the measured angles.
+    * :meth:`velocities` (default ``joint_state(arm).velocity``): the executed velocities.
+    """
+
+    executes_exactly: ClassVar[bool] = False
+
+    def positions(self, arm: str) -> NDArray[np.float64]:
+        """Measured joint angles (n,) (rad) of ``arm`` now.
+
+        A backend may return a live read-only view (no copy; it changes as the robot steps):
+        copy it to keep it. Default: ``joint_state(arm).position``.
+        """
+        return self.joint_state(arm).position
+
+    def velocities(self, arm: str) -> NDArray[np.float64]:
+        """Executed joint velocities (n,) (rad/s) of ``arm`` over the last step.
+
+        A backend may return a live read-only view. Default: ``joint_state(arm).velocity``.
+        """
+        return self.joint_state(arm).velocity
 
     @property
     @abstractmethod

@@ -137,6 +137,8 @@ class SimulatedRobot(Robot):
         JointLimitError: a start posture outside the limits.
     """
 
+    executes_exactly = True  # an accepted command without an event is executed exactly (the loop's fast path)
+
     def __init__(
         self,
         arms: Arm | Mapping[str, Arm],
@@ -225,6 +227,10 @@ class SimulatedRobot(Robot):
 
     def joint_positions(self, arm: str) -> NDArray[np.float64]:
         """Current joint angles (n,) (rad): a live read-only view (no copy: the fast path)."""
+        return self._get(arm).q_view
+
+    def positions(self, arm: str) -> NDArray[np.float64]:
+        """Current joint angles (n,) (rad): a live read-only view (as :meth:`joint_positions`)."""
         return self._get(arm).q_view
 
     def in_velocity_mode(self, arm: str) -> bool:
