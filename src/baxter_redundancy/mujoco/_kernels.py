@@ -1,12 +1,12 @@
 """The compiled command path of :class:`~baxter_redundancy.mujoco.MujocoBaxter`: the velocity-mode check
-(:func:`baxter_redundancy.sim._kernels.check_command`, the one implementation) and the actuator writes
+(:func:`baxter_redundancy.robots._command_kernels.check_command`, the one implementation) and the actuator writes
 in one call, so that a 1 kHz loop of two arms pays one dispatch per command."""
 
 from __future__ import annotations
 
 from numba import njit
 
-from baxter_redundancy.sim._kernels import OK, check_command
+from baxter_redundancy.robots._command_kernels import OK, check_command
 
 
 @njit(cache=True)

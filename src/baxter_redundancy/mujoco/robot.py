@@ -1,7 +1,7 @@
 """Any arm (or arms) in the MuJoCo physics engine, in joint-velocity mode: :class:`MujocoRobot`.
 
 It implements :class:`~baxter_redundancy.robots.Robot` with the same velocity-mode rules as
-:class:`~baxter_redundancy.sim.SimulatedRobot` (:mod:`baxter_redundancy.sim.velocity_mode`: the
+:class:`~baxter_redundancy.sim.SimulatedRobot` (:mod:`baxter_redundancy.robots.velocity_mode`: the
 command timeout, whole-command rejection past a limit, speed caps, events), but the joints are
 driven by actuators under gravity, inertia, damping and contact instead of following the
 command exactly (the model: :mod:`.model`, built from each arm's description).
@@ -48,14 +48,19 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
-from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.mujoco import _kernels as _mk
 from baxter_redundancy.mujoco.model import TIMESTEP, MujocoModel, Servo, Sphere, build_model
+from baxter_redundancy.robots._command_kernels import OK as _OK
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
-from baxter_redundancy.sim._kernels import OK as _OK
-from baxter_redundancy.sim.robot import VelocityRules, start_pose
-from baxter_redundancy.sim.velocity_mode import ArmMode, VelocityMode
+from baxter_redundancy.robots.velocity_mode import (
+    ArmMode,
+    VelocityMode,
+    VelocityRules,
+    arm_arguments,
+    as_command,
+    scale_within,
+)
 
 __all__ = ["SERVO_MARGIN", "Contact", "MujocoRobot", "StartContactError"]
 
@@ -219,34 +224,16 @@ class MujocoRobot(Robot):
         ):
             raise InputError(f"servo_margin must be a number in [0, 0.5), got {servo_margin!r}")
         self.servo_margin = float(servo_margin)
-        models = {arms.name: arms} if isinstance(arms, Arm) else dict(arms)
-        if not models or not all(isinstance(m, Arm) for m in models.values()):
-            raise InputError("arms must be an Arm or a non-empty mapping of names to Arms")
-        if q0 is None:
-            q0 = {}
-        elif not isinstance(q0, Mapping):
-            if len(models) != 1:
-                raise InputError(f"q0 must be a mapping {{name: q}} for the arms {sorted(models)}")
-            q0 = {next(iter(models)): q0}
-        q0 = dict(q0)
-        unknown = set(q0) - set(models)
-        if unknown:
-            raise InputError(f"unknown arm(s) {sorted(unknown)}; expected {sorted(models)}")
-        if rules is None:
-            rules = VelocityRules()
-        elif not isinstance(rules, VelocityRules):
-            rules = VelocityRules.from_mapping(rules)
+        models, start, rules = arm_arguments(arms, q0, rules)  # InputError, JointLimitError
         if timeout is not None:
             rules = VelocityRules(_seconds(timeout, "timeout"), rules.robot, rules.source)
         self.rules = rules
-        start = {n: a.check(q0[n] if n in q0 else start_pose(a)) for n, a in models.items()}
         self._bm = build_model(models, spheres, servo, timestep, scene=scene, body=body, dynamics=dynamics)
         self.mj_model = self._bm.model
         self.mj_data = mujoco.MjData(self.mj_model)
         self._ts = float(self.mj_model.opt.timestep)
         self._events: list[Event] = []
-        self._mode = VelocityMode(rules.timeout, self._events)
-        self.horizon = horizon
+        self._mode = VelocityMode(rules.timeout, self._events, horizon)  # the shared rules and check
         self._arms: dict[str, _MjArm] = {}
         self._feed = bool(self._bm.feed[next(iter(models))].size)
         for name, arm in models.items():
@@ -285,7 +272,6 @@ class MujocoRobot(Robot):
                     s.fast = (s.q_view, d.ctrl[s.servo.start : s.servo.start + 2 * n], s.act_view)
         self._t = 0.0
         self._k = 0  # physics steps done
-        self._next_dt = 0.01
         self._active: dict[tuple[int, int], tuple[Contact, list[int]]] = {}
         self.contacts: list[Contact] = []
         self._last_dt, self._last_n = -1.0, 0
@@ -327,11 +313,11 @@ class MujocoRobot(Robot):
     @property
     def horizon(self) -> float | None:
         """The look-ahead (s) of the limit check of a command (None: the last step's dt)."""
-        return self._horizon
+        return self._mode.horizon
 
     @horizon.setter
     def horizon(self, value: float | None) -> None:
-        self._horizon = None if value is None else _seconds(value, "horizon")
+        self._mode.horizon = value  # checked: a finite real number of seconds > 0, or None
 
     @property
     def timestep(self) -> float:
@@ -397,11 +383,8 @@ class MujocoRobot(Robot):
         s = self._arms.get(arm)
         if s is None:
             s = self._get(arm)  # raises
-        v = qdot if type(qdot) is np.ndarray and qdot.dtype == np.float64 else as_real(qdot, "qdot")
-        if horizon is None:
-            h = self._horizon if self._horizon is not None else self._next_dt
-        else:
-            h = _seconds(horizon, "horizon")  # a float > 0 takes its fast path
+        v = as_command(qdot)
+        h = self._mode.look_ahead(horizon)
         fast = s.fast
         if fast is not None and v.shape == fast[0].shape:
             # the fast path: check and actuator writes compiled in one call; an accepted, uncapped
@@ -426,12 +409,7 @@ class MujocoRobot(Robot):
         if hold:
             d.act[s.act] = d.qpos[s.qpos]
         else:
-            with np.errstate(divide="ignore"):
-                scale = float(
-                    np.min(np.where(s.qdot != 0.0, s.limits[4] / np.abs(s.qdot), np.inf), initial=1.0)
-                )
-            if scale < 1.0:
-                s.qdot = s.qdot * scale
+            s.qdot = scale_within(s.qdot, s.limits[4])
             act = np.array(d.act[s.act])
             _mk.wind_up(np.array(d.qpos[s.qpos]), s.qdot, s.limits, act)
             d.act[s.act] = act
@@ -447,18 +425,13 @@ class MujocoRobot(Robot):
                 whole number of physics steps.
         """
         if dt != self._last_dt or type(dt) is not float:
-            dt = _seconds(dt, "dt")
-            if dt >= self._mode.timeout:
-                raise InputError(
-                    f"dt = {dt} s is not below the {self._mode.timeout} s command timeout: "
-                    "every step would time out"
-                )
+            dt = self._mode.step_length(dt, self.rules.robot)
             n = round(dt / self._ts)
             if n < 1 or abs(n * self._ts - dt) > 1e-9 * max(1.0, dt):
                 raise InputError(f"dt = {dt} s is not a whole number of {self._ts} s physics steps")
             self._last_dt, self._last_n = dt, n
         n = self._last_n
-        self._next_dt = dt
+        self._mode.next_dt = dt
         m, d = self.mj_model, self.mj_data
         t_next = self._t + dt
         if n == 1 and self._plain:

@@ -1,6 +1,6 @@
 """A generic simulated arm (or arms) in joint-velocity mode: :class:`SimulatedRobot`.
 
-Each arm runs the velocity-mode rules of :mod:`baxter_redundancy.sim.velocity_mode` with its own
+Each arm runs the velocity-mode rules of :mod:`baxter_redundancy.robots.velocity_mode` with its own
 limits and speed caps (``arm.lower``, ``arm.upper``, ``arm.velocity_limits``); what differs between
 robots is given as data, a :class:`VelocityRules`:
 
@@ -35,77 +35,25 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
-from baxter_redundancy.kinematics.chain import as_real
+from baxter_redundancy.robots import _command_kernels as _k
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
-from baxter_redundancy.sim import _kernels as _k
-from baxter_redundancy.sim.velocity_mode import ArmMode, VelocityMode
+from baxter_redundancy.robots.velocity_mode import (
+    DEFAULT_TIMEOUT,
+    ArmMode,
+    VelocityMode,
+    VelocityRules,
+    arm_arguments,
+    start_pose,
+)
 
-DEFAULT_TIMEOUT = 0.2  # s: a generic arm's command timeout (Baxter's 5 Hz rule, thesis §1.3)
-
-
-@dataclass(frozen=True)
-class VelocityRules:
-    """The velocity-mode rules of a robot, as data.
-
-    Attributes:
-        timeout: the command timeout (s), finite and > 0: an arm whose command is not renewed within
-            it leaves velocity mode and holds its angles.
-        robot: who the rules are (named in messages), e.g. ``"Baxter"``.
-        source: where the figures come from (for the record).
-    """
-
-    timeout: float = DEFAULT_TIMEOUT
-    robot: str = "the robot"
-    source: str = "generic velocity mode (Baxter's rules, thesis §1.3)"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "timeout", _seconds(self.timeout, "timeout"))
-
-    @classmethod
-    def from_mapping(cls, data: Mapping[str, Any]) -> VelocityRules:
-        """Rules from a mapping (``{"timeout": 0.2, ...}``, e.g. a TOML table).
-
-        Raises:
-            InputError: an unknown key or a bad value.
-        """
-        unknown = set(data) - {"timeout", "robot", "source"}
-        if unknown:
-            raise InputError(
-                f"unknown velocity-mode rule(s) {sorted(unknown)}; expected timeout, robot, source"
-            )
-        return cls(**dict(data))
-
-    def to_json(self) -> dict[str, Any]:
-        """The rules as JSON-ready data (for run metadata)."""
-        return {"timeout": self.timeout, "robot": self.robot, "source": self.source}
-
-
-def start_pose(arm: Arm) -> NDArray[np.float64]:
-    """An arm's default start posture (rad), (n,): its ``neutral`` pose, else the named pose of the
-    largest manipulability (iiwa14's ``ready``, not its stretched-out ``zeros``), else the middle of
-    its joint range."""
-    if "neutral" in arm.poses:
-        return np.asarray(arm.pose("neutral"), dtype=np.float64)
-    if arm.poses:
-        best = max(arm.poses, key=lambda p: float(arm.manipulability(arm.pose(p), check_limits=False)))
-        return np.asarray(arm.pose(best), dtype=np.float64)
-    return 0.5 * (np.asarray(arm.lower) + np.asarray(arm.upper))
-
-
-def _seconds(value: float, name: str) -> float:
-    return positive_real(value, name, "s")  # refuses str, bool, complex, non-finite, <= 0
-
-
-def _check_horizon(value: float) -> float:
-    return _seconds(value, "horizon")
+__all__ = ["DEFAULT_TIMEOUT", "SimulatedRobot", "VelocityRules", "start_pose"]
 
 
 class _ArmState(ArmMode):
@@ -146,33 +94,14 @@ class SimulatedRobot(Robot):
         rules: VelocityRules | Mapping[str, Any] | None = None,
         horizon: float | None = None,
     ) -> None:
-        models = {arms.name: arms} if isinstance(arms, Arm) else dict(arms)
-        if not models or not all(isinstance(m, Arm) for m in models.values()):
-            raise InputError("arms must be an Arm or a non-empty mapping of names to Arms")
-        if q0 is None:
-            q0 = {}
-        elif not isinstance(q0, Mapping):
-            if len(models) != 1:
-                raise InputError(f"q0 must be a mapping {{name: q}} for the arms {sorted(models)}")
-            q0 = {next(iter(models)): q0}
-        q0 = dict(q0)
-        unknown = set(q0) - set(models)
-        if unknown:
-            raise InputError(f"unknown arm(s) {sorted(unknown)}; expected {sorted(models)}")
-        if rules is None:
-            rules = VelocityRules()
-        elif not isinstance(rules, VelocityRules):
-            rules = VelocityRules.from_mapping(rules)
+        models, start, rules = arm_arguments(arms, q0, rules)  # InputError, JointLimitError
         self.rules = rules
-        self._arms: dict[str, _ArmState] = {}
-        for name, model in models.items():
-            q = model.check(q0[name] if name in q0 else start_pose(model))  # InputError, JointLimitError
-            self._arms[name] = _ArmState(model, np.asarray(q, dtype=np.float64))
+        self._arms: dict[str, _ArmState] = {
+            name: _ArmState(model, start[name]) for name, model in models.items()
+        }
         self._t = 0.0
         self._events: list[Event] = []
-        self._mode = VelocityMode(rules.timeout, self._events)  # the shared rules
-        self.horizon = horizon  # validated by the setter
-        self._next_dt = 0.01
+        self._mode = VelocityMode(rules.timeout, self._events, horizon)  # the shared rules and check
 
     @property
     def timeout(self) -> float:
@@ -181,17 +110,17 @@ class SimulatedRobot(Robot):
 
     @timeout.setter
     def timeout(self, value: float) -> None:
-        self._mode.timeout = _seconds(value, "timeout")
+        self._mode.timeout = positive_real(value, "timeout", "s")
         self.rules = dataclasses.replace(self.rules, timeout=self._mode.timeout)
 
     @property
     def horizon(self) -> float | None:
         """The look-ahead (s) of the joint-limit check of a command (None: the last step's dt)."""
-        return self._horizon
+        return self._mode.horizon
 
     @horizon.setter
     def horizon(self, value: float | None) -> None:
-        self._horizon = None if value is None else _check_horizon(value)
+        self._mode.horizon = value  # checked: a finite real number of seconds > 0, or None
 
     # ---- protocol ---------------------------------------------------------------
     @property
@@ -249,21 +178,7 @@ class SimulatedRobot(Robot):
                 would drop an imaginary part with only a warning), or an invalid ``horizon``.
         """
         s = self._get(arm)
-        if type(qdot) is np.ndarray and qdot.dtype == np.float64:  # the loop's case, already real
-            v = qdot
-        else:
-            v = as_real(qdot, "qdot")  # a programming error, not a robot rejection: str, bool, complex
-        if v.shape != s.q.shape:
-            self._reject(s, arm, -1, f"command must have shape {s.q.shape}, got {v.shape}")
-            return False
-        if horizon is not None:
-            h = _check_horizon(horizon)
-        else:
-            h = self._horizon if self._horizon is not None else self._next_dt
-        return self._mode.command(s, arm, s.q, v, float(h), self._t)
-
-    def _reject(self, s: _ArmState, arm: str, joint: int, detail: str) -> None:
-        self._mode.reject(s, arm, joint, detail, self._t)
+        return self._mode.command(s, arm, s.q, qdot, horizon, self._t)
 
     def step(self, dt: float) -> None:
         """Advance by ``dt`` s: integrate each arm's accepted command, apply the timeout.
@@ -273,13 +188,7 @@ class SimulatedRobot(Robot):
                 complex numbers are refused), or not below the command
                 timeout (a step that long would time the arm out every time).
         """
-        dt = _seconds(dt, "dt")
-        if dt >= self.timeout:
-            raise InputError(
-                f"dt = {dt} s is not below the {self.timeout} s command timeout: {self.rules.robot} stops an arm "
-                "whose command is not renewed within the timeout, so every step would time out"
-            )
-        self._next_dt = dt
+        dt = self._mode.step_length(dt, self.rules.robot)
         t_next = self._t + dt
         for name, s in self._arms.items():
             if not s.velocity_mode:
