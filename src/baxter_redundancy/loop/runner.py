@@ -1125,7 +1125,7 @@ class _Post:
         sample's time: every pair it watches within its influence. Without such a model (or with
         another arm, whose state the samples do not hold): the dampers' clearance, no pair.
         """
-        model = getattr(self.controller, "proximity", None)
+        model = self.controller.proximity
         if (
             model is None
             or not callable(getattr(model, "pair_name", None))

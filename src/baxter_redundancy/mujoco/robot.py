@@ -163,7 +163,7 @@ class MujocoRobot(Robot):
         arms: the arm, or ``{name: Arm}`` (a single arm is named by ``arm.name``); Baxter's arms are
             named ``"left"``/``"right"``.
         q0: initial joint angles: one (n,) array for a single arm, or ``{name: q}`` (default:
-            :func:`~baxter_redundancy.sim.robot.start_pose`); within the limits.
+            :func:`~baxter_redundancy.robots.velocity_mode.start_pose`); within the limits.
         spheres: sphere obstacles in {B} (:class:`~baxter_redundancy.mujoco.model.Sphere` or
             ``(center, radius[, velocity])``); a moving one follows its velocity (a mocap body).
         scene: a :class:`~baxter_redundancy.geometry.Scene` (spheres, capsules, boxes; fixed or
@@ -173,7 +173,7 @@ class MujocoRobot(Robot):
         servo: the actuator gains (:class:`~baxter_redundancy.mujoco.model.Servo`).
         timestep: the physics step (s); every :meth:`step` must be a whole number of them.
         horizon: the look-ahead (s) of the limit check (None: the last step's dt, 0.01 s at first).
-        rules: the velocity-mode rules (:class:`~baxter_redundancy.sim.robot.VelocityRules` or a
+        rules: the velocity-mode rules (:class:`~baxter_redundancy.robots.velocity_mode.VelocityRules` or a
             mapping of its fields; default: a 0.2 s timeout).
         timeout: the command timeout (s), replacing the rules' (None: the rules').
         video: an MP4 file to record the run to (rendered off-screen, ``video_fps`` frames per
