@@ -111,9 +111,7 @@ def test_run_names_the_arm_when_the_robot_calls_it_otherwise() -> None:
 def test_the_reference_stream_crosses_its_chunks_as_the_trajectory_samples() -> None:
     line = Line.along(ARM, Q0, "y", "body", 0.05, 50.0)
     dt = 0.01
-    stream = _ReferenceStream(line, dt, 5000, None)
-    stream.CHUNK = 1000  # several chunks (the class's 4096 would need a long run)
-    stream.ref = line.sample(np.arange(0, 1000) * dt).packed()
+    stream = _ReferenceStream(line, dt, 5000, None, chunk=1000)  # several chunks (of 4096 in a run)
     got = np.array([stream.at(k) for k in range(3500)])
     want = line.sample(np.arange(3500) * dt).packed()
     assert np.array_equal(got, want)

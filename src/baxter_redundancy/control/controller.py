@@ -271,6 +271,9 @@ class Controller:
         else:
             self.resolver = ClosedFormResolver(arm, primary, objective, limits, **common)
         self._prev = self.resolver.params.prev  # the previous command (rad/s): the acceleration bound's
+        # the resolver with braking rows and a per-step stage (the loop's hooks below), or None
+        self._qp: QPResolver | None = self.resolver if isinstance(self.resolver, QPResolver) else None
+        self._i_fallback = n + B.FALLBACK  # the fallback diagnostic's place in step_into's out
 
     def step_into(self, q: NDArray[np.float64], ref: NDArray[np.float64], out: NDArray[np.float64]) -> None:
         """The fast path: q (n,) and ref (18,) float64, contiguous; writes out (n + N_DIAG,).
@@ -315,7 +318,7 @@ class Controller:
     def brakes_with_rows(self) -> bool:
         """Whether the resolver has a braking step that keeps its collision rows (:meth:`brake_into`,
         :meth:`threatened`): the QP's. False (the closed forms): the loop's braking command stands."""
-        return isinstance(self.resolver, QPResolver)
+        return self._qp is not None
 
     def brake_into(
         self,
@@ -331,25 +334,25 @@ class Controller:
         Default (:attr:`brakes_with_rows` False: no rows to keep): ``out`` is left as it is, or set to
         ``target`` when ``always``.
         """
-        if isinstance(self.resolver, QPResolver):
-            self.resolver.brake_into(q, target, out, always=always)
+        if self._qp is not None:
+            self._qp.brake_into(q, target, out, always=always)
         elif always:
             out[: self.arm.n] = target
 
     def threatened(self, q: NDArray[np.float64]) -> bool:
         """Whether a moving shape of the collision rows is within their influence distance and closing
         in at ``q`` (n,) (rad) (:meth:`QPResolver.threatened`). Default (no rows): False."""
-        return isinstance(self.resolver, QPResolver) and self.resolver.threatened(q)
+        return self._qp is not None and self._qp.threatened(q)
 
     def step_status(self, out: NDArray[np.float64]) -> int:
         """The status of the step just written into ``out`` (an index into
         :data:`~baxter_redundancy.loop.result.STATUS_NAMES`): the QP's stage
         (:attr:`QPResolver.last_outcome`: solved, relaxed, fallback, stopped); for the closed forms
         2 (fallback) when the step's ``fallback`` diagnostic is set, else 0 (solved)."""
-        r = self.resolver
-        if isinstance(r, QPResolver):
-            return int(r.last_outcome)
-        return 2 if out[self.arm.n + B.FALLBACK] else 0
+        qp = self._qp
+        if qp is not None:
+            return qp.last_outcome  # type: ignore[no-any-return]
+        return 2 if out[self._i_fallback] else 0
 
     @property
     def previous_command(self) -> NDArray[np.float64]:

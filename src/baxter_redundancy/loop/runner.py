@@ -422,6 +422,7 @@ class _ArmLoop:
         other, progress = self.other, self.progress
         every = max(1, steps // 100)
         clock = time.perf_counter
+        reference_at, watch, count = reference.at, monitor.update, outcomes.update  # called at every step
         reset(state(arm_name).velocity)  # the acceleration bound starts from the robot's executed velocity
         rejected = 0
         k = -1
@@ -430,7 +431,7 @@ class _ArmLoop:
             q = read_q(arm_name)
             if every_step:
                 recorder.check_position(k, q)
-            ref_k = reference.at(k)
+            ref_k = reference_at(k)
             if observe is not None:
                 observe(k * dt, None if other is None else _other_state(state(other)))
             t_clock = clock()
@@ -445,7 +446,7 @@ class _ArmLoop:
                     brake.plan(q, brake.last_cmd if brake.last_cmd is not None else state(arm_name).velocity)
             if brake.n_stop and k >= steps:
                 st_k = brake.command(k, q, out, st_k)
-            monitor.update(k, q, ref_k, out)
+            watch(k, q, ref_k, out)
             is_rec = k % record_every == 0 or k >= steps  # every braking step is recorded
             if is_rec:
                 recorder.sample(k, q, diag_out, ref_k, st_k, t_step)
@@ -453,7 +454,7 @@ class _ArmLoop:
                 brake.q_final = np.array(q)
                 recorder.final()
                 break
-            outcomes.update(k, st_k, out)
+            count(k, st_k, out)
             n_ev = len(robot.events)
             accepted = send(arm_name, cmd_out, **kw)
             if not accepted:
@@ -565,7 +566,14 @@ class _ReferenceStream:
     chunk by chunk (memory stays flat for long runs; past the end it holds its final pose), or
     computed at each step by ``live(k)`` (a relative task: from the other arm's state)."""
 
-    CHUNK = 4096
+    __slots__ = (
+        "chunk",
+        "dt",
+        "k0",
+        "live",
+        "ref",
+        "trajectory",
+    )
 
     def __init__(
         self,
@@ -573,12 +581,13 @@ class _ReferenceStream:
         dt: float,
         steps: int,
         live: Callable[[int], NDArray[np.float64]] | None,
+        chunk: int = 4096,
     ) -> None:
-        self.trajectory, self.dt, self.live = trajectory, dt, live
+        self.trajectory, self.dt, self.live, self.chunk = trajectory, dt, live, chunk
         self.k0 = 0  # the step of the chunk's first row
         if live is None:
             self.ref = trajectory.sample(
-                np.arange(0, min(self.CHUNK, steps + 1)) * dt
+                np.arange(0, min(self.chunk, steps + 1)) * dt
             ).packed()  # (chunk, 18)
         else:
             self.ref = np.empty((0, 18))  # not used: the live reference replaces the chunks
@@ -589,7 +598,7 @@ class _ReferenceStream:
             return self.live(k)
         if k - self.k0 == len(self.ref):
             self.k0 = k
-            self.ref = self.trajectory.sample(np.arange(k, k + self.CHUNK) * self.dt).packed()
+            self.ref = self.trajectory.sample(np.arange(k, k + self.chunk) * self.dt).packed()
         return self.ref[k - self.k0]
 
 
@@ -601,6 +610,37 @@ class _TrackingMonitor:
     :attr:`last_reject` to the step of a rejected command (a rejection within the last 0.2 s
     explains a loss).
     """
+
+    __slots__ = (
+        "arm",
+        "arm_name",
+        "dt",
+        "eo_max",
+        "ep_max",
+        "events",
+        "i_accel",
+        "i_clamped",
+        "i_clear",
+        "i_eo",
+        "i_ep",
+        "i_fallback",
+        "i_lost",
+        "i_scale",
+        "i_w",
+        "influence",
+        "last_reject",
+        "lost",
+        "lost_steps",
+        "n_events0",
+        "reason",
+        "recent",
+        "robot_events",
+        "steps",
+        "t_lost",
+        "tol_o",
+        "tol_p",
+        "w_min",
+    )
 
     def __init__(
         self,
@@ -640,45 +680,21 @@ class _TrackingMonitor:
         self, k: int, q: NDArray[np.float64], ref_k: NDArray[np.float64], out: NDArray[np.float64]
     ) -> None:
         """Step ``k``'s errors (in the controller's output ``out``) at ``q`` against the reference ``ref_k``."""
-        task_k = k <= self.steps
-        ep = out[self.i_ep] if task_k else 0.0
-        eo = out[self.i_eo] if task_k else 0.0
+        if k > self.steps:
+            return  # the braking after the task is not scored
+        ep = out[self.i_ep]
+        eo = out[self.i_eo]
         if ep > self.ep_max:
             self.ep_max = ep
         if eo > self.eo_max:
             self.eo_max = eo
-        if task_k and out[self.i_w] < self.w_min:
-            self.w_min = out[self.i_w]
+        w = out[self.i_w]
+        if w < self.w_min:
+            self.w_min = w
         tol_p, tol_o = self.tol_p, self.tol_o
         if ep > tol_p or eo > tol_o:
-            self.lost_steps += 1
-            if not self.lost:
-                self.lost = True
-                why, detail = self._diagnose(k, q, ref_k, out, bool(out[self.i_accel]))
-                self.reason = why
-                if self.t_lost is None:
-                    self.t_lost = k * self.dt
-                self.i_lost = len(self.events)
-                self.events.append(
-                    Event(
-                        k * self.dt,
-                        self.arm_name,
-                        "tracking_lost",
-                        -1,
-                        f"{why}: position error {ep:.4g} m (tolerance {tol_p:g} m), orientation error "
-                        f"{eo:.4g} rad (tolerance {tol_o:g} rad); {detail}",
-                    )
-                )
-            elif self.reason == "acceleration" and not out[self.i_accel]:
-                # the start-up lag is over but the task is still missed: say what holds it now
-                why, detail = self._diagnose(k, q, ref_k, out, False)
-                if why != "tracking":
-                    self.reason = why
-                    e0 = self.events[self.i_lost]
-                    self.events[self.i_lost] = e0._replace(
-                        detail=f"{why}: {e0.detail.partition(': ')[2]}; at t = {k * self.dt:g} s still lost: {detail}"
-                    )
-        elif self.lost and task_k and ep < RECOVER_FRACTION * tol_p and eo < RECOVER_FRACTION * tol_o:
+            self._missed(k, q, ref_k, out, ep, eo)
+        elif self.lost and ep < RECOVER_FRACTION * tol_p and eo < RECOVER_FRACTION * tol_o:
             self.lost = False
             self.events.append(
                 Event(
@@ -689,6 +705,44 @@ class _TrackingMonitor:
                     f"position error {ep:.4g} m, orientation error {eo:.4g} rad: back within tolerance",
                 )
             )
+
+    def _missed(
+        self,
+        k: int,
+        q: NDArray[np.float64],
+        ref_k: NDArray[np.float64],
+        out: NDArray[np.float64],
+        ep: float,
+        eo: float,
+    ) -> None:
+        """A step beyond the tolerances: the loss's event, or its reason revised (see :meth:`update`)."""
+        self.lost_steps += 1
+        if not self.lost:
+            self.lost = True
+            why, detail = self._diagnose(k, q, ref_k, out, bool(out[self.i_accel]))
+            self.reason = why
+            if self.t_lost is None:
+                self.t_lost = k * self.dt
+            self.i_lost = len(self.events)
+            self.events.append(
+                Event(
+                    k * self.dt,
+                    self.arm_name,
+                    "tracking_lost",
+                    -1,
+                    f"{why}: position error {ep:.4g} m (tolerance {self.tol_p:g} m), orientation error "
+                    f"{eo:.4g} rad (tolerance {self.tol_o:g} rad); {detail}",
+                )
+            )
+        elif self.reason == "acceleration" and not out[self.i_accel]:
+            # the start-up lag is over but the task is still missed: say what holds it now
+            why, detail = self._diagnose(k, q, ref_k, out, False)
+            if why != "tracking":
+                self.reason = why
+                e0 = self.events[self.i_lost]
+                self.events[self.i_lost] = e0._replace(
+                    detail=f"{why}: {e0.detail.partition(': ')[2]}; at t = {k * self.dt:g} s still lost: {detail}"
+                )
 
     def _diagnose(
         self,
@@ -719,6 +773,29 @@ class _StepOutcomes:
     ``collision_relaxed`` / ``collision_stop`` (the QP's stage changed) and ``task_infeasible`` /
     ``task_feasible`` (the latter after 0.1 s feasible again)."""
 
+    __slots__ = (
+        "accel_steps",
+        "arm_name",
+        "clamped_steps",
+        "dt",
+        "events",
+        "feasible_for",
+        "i_accel",
+        "i_clamped",
+        "i_clear",
+        "i_fallback",
+        "i_scale",
+        "i_sing",
+        "infeasible",
+        "infeasible_steps",
+        "scaled",
+        "settle",
+        "status_prev",
+        "status_steps",
+        "steps",
+        "svd_steps",
+    )
+
     def __init__(self, n: int, arm_name: str, steps: int, dt: float, events: list[Event]) -> None:
         self.arm_name, self.steps, self.dt, self.events = arm_name, steps, dt, events
         self.i_scale, self.i_sing, self.i_clamped = n + S.SCALE, n + S.SING, n + S.CLAMPED
@@ -734,7 +811,7 @@ class _StepOutcomes:
         """Step ``k`` of status ``st_k`` (:data:`~baxter_redundancy.loop.result.STATUS_NAMES`),
         the controller's output ``out``; the task's steps are those before ``steps`` (not the braking)."""
         self.status_steps[st_k] += 1
-        if st_k >= STATUS_RELAXED and st_k != self.status_prev and st_k != STATUS_FALLBACK:
+        if st_k != self.status_prev and st_k >= STATUS_RELAXED and st_k != STATUS_FALLBACK:
             what = (
                 "moving-obstacle rows relaxed by the least each needs (fixed obstacles, the body and "
                 "own links kept)"
@@ -798,6 +875,29 @@ class _Brake:
     (:attr:`hold`), then brakes to rest; each such step past the plan moves :attr:`k_end` later
     (:attr:`n_extra`, at most 4 s of them).
     """
+
+    __slots__ = (
+        "amax",
+        "arm",
+        "controller",
+        "coordinated",
+        "dt",
+        "extra_max",
+        "hold",
+        "k_end",
+        "last_cmd",
+        "n_extra",
+        "n_hold",
+        "n_stop",
+        "nrec",
+        "post",
+        "q_final",
+        "q_task_end",
+        "rows",
+        "steps",
+        "stop",
+        "v_stop",
+    )
 
     def __init__(self, controller: Controller, steps: int, stop: bool, post: _Post, nrec: int) -> None:
         self.controller, self.steps, self.post, self.nrec = controller, steps, post, nrec
@@ -882,6 +982,27 @@ class _Recorder:
     """The recorded samples, buffered and handed to :class:`_Post` a block at a time (memory stays
     flat), and, on a robot that does not execute its commands exactly with ``record_every`` > 1
     (``every_step``), every step's angles and executed velocities for the limit and cap check."""
+
+    __slots__ = (
+        "B",
+        "Bc",
+        "Cq",
+        "Cqd",
+        "Ct",
+        "D",
+        "K",
+        "Q",
+        "QC",
+        "QX",
+        "R",
+        "S",
+        "T",
+        "dt",
+        "every_step",
+        "nb",
+        "nc",
+        "post",
+    )
 
     def __init__(self, post: _Post, n: int, dt: float, nrec: int, live: bool, every_step: bool) -> None:
         self.post, self.dt = post, dt
