@@ -25,6 +25,7 @@ MODULES = [
     "baxter_redundancy.geometry.body",
     "baxter_redundancy.geometry.distance",
     "baxter_redundancy.geometry.proximity",
+    "baxter_redundancy.robots.velocity_mode",
     "baxter_redundancy.sim.velocity_mode",
     "baxter_redundancy.mujoco.baxter",
     "baxter_redundancy.mujoco.robot",
