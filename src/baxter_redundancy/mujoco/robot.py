@@ -52,10 +52,11 @@ from baxter_redundancy.mujoco import _kernels as _mk
 from baxter_redundancy.mujoco.model import TIMESTEP, MujocoModel, Servo, Sphere, build_model
 from baxter_redundancy.robots._command_kernels import OK as _OK
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
+from baxter_redundancy.robots.robot import Event, JointState, positive_real
 from baxter_redundancy.robots.velocity_mode import (
     ArmMode,
     VelocityMode,
+    VelocityModeRobot,
     VelocityRules,
     arm_arguments,
     as_command,
@@ -156,7 +157,7 @@ def _seconds(value: float, name: str) -> float:
     return positive_real(value, name, "s")
 
 
-class MujocoRobot(Robot):
+class MujocoRobot(VelocityModeRobot):
     """One or more arms of any robot in the MuJoCo physics engine, in joint-velocity mode.
 
     Args:
@@ -294,32 +295,6 @@ class MujocoRobot(Robot):
 
     # ---- protocol ---------------------------------------------------------------
     @property
-    def arms(self) -> tuple[str, ...]:
-        return tuple(self._arms)
-
-    @property
-    def time(self) -> float:
-        return self._t
-
-    @property
-    def events(self) -> list[Event]:
-        return self._events
-
-    @property
-    def timeout(self) -> float:
-        """The command timeout (s)."""
-        return self._mode.timeout
-
-    @property
-    def horizon(self) -> float | None:
-        """The look-ahead (s) of the limit check of a command (None: the last step's dt)."""
-        return self._mode.horizon
-
-    @horizon.setter
-    def horizon(self, value: float | None) -> None:
-        self._mode.horizon = value  # checked: a finite real number of seconds > 0, or None
-
-    @property
     def timestep(self) -> float:
         """The physics step (s)."""
         return self._ts
@@ -328,16 +303,6 @@ class MujocoRobot(Robot):
     def obstacles(self) -> tuple[Any, ...]:
         """The obstacles of the model (geometry Obstacles: the spheres first, then the scene's)."""
         return self._bm.obstacles
-
-    def _get(self, arm: str) -> _MjArm:
-        try:
-            return self._arms[arm]
-        except KeyError:
-            raise InputError(f"unknown arm {arm!r}; expected one of {', '.join(self._arms)}") from None
-
-    def model(self, arm: str) -> Arm:
-        """The kinematic model of ``arm``."""
-        return self._get(arm).arm
 
     def joint_state(self, arm: str) -> JointState:
         """Measured joint angles (rad) and velocities (rad/s) (n,) after the last step."""
@@ -357,14 +322,6 @@ class MujocoRobot(Robot):
         possible (the loop's fast path for recording what was executed)."""
         s = self._get(arm)
         return s.qd_view if s.qd_view is not None else self.mj_data.qvel[s.dof]
-
-    def commanded_velocity(self, arm: str) -> NDArray[np.float64]:
-        """The accepted command now running on ``arm`` (n,) (rad/s), after speed caps (0: none)."""
-        return self._get(arm).qdot.copy()
-
-    def in_velocity_mode(self, arm: str) -> bool:
-        """Whether ``arm`` is in velocity mode (False before the first command and after a timeout)."""
-        return self._get(arm).velocity_mode
 
     def tool_pose(self, arm: str) -> NDArray[np.float64]:
         """MuJoCo's pose of the tool site in {B} (4, 4)."""

@@ -42,13 +42,14 @@ from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots import _command_kernels as _k
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.robots.robot import Event, positive_real
+from baxter_redundancy.robots.robot import Event, Robot, positive_real
 
 __all__ = [
     "DEFAULT_TIMEOUT",
     "ArmMode",
     "CommandCheck",
     "VelocityMode",
+    "VelocityModeRobot",
     "VelocityRules",
     "arm_arguments",
     "as_command",
@@ -412,3 +413,62 @@ class VelocityMode:
         self.events.append(
             Event(t_out, name, "timeout", -1, f"no command for {self.timeout} s: holding position")
         )
+
+
+class VelocityModeRobot(Robot):
+    """What the simulated velocity-mode backends share (:class:`~baxter_redundancy.sim.SimulatedRobot`,
+    :class:`~baxter_redundancy.mujoco.MujocoRobot`): their arms, time, events, timeout and horizon,
+    and each arm's model, running command and mode.
+
+    A subclass sets ``_arms`` (``{name: ArmMode}``), ``_t`` (s), ``_events`` and ``_mode`` (a
+    :class:`VelocityMode` on ``_events``) and checks every command with ``_mode.command``.
+    """
+
+    _arms: Mapping[str, Any]
+    _t: float
+    _events: list[Event]
+    _mode: VelocityMode
+
+    @property
+    def arms(self) -> tuple[str, ...]:
+        return tuple(self._arms)
+
+    @property
+    def time(self) -> float:
+        return self._t
+
+    @property
+    def events(self) -> list[Event]:
+        return self._events
+
+    @property
+    def timeout(self) -> float:
+        """The command timeout (s): 0.2 on the real Baxter."""
+        return self._mode.timeout
+
+    @property
+    def horizon(self) -> float | None:
+        """The look-ahead (s) of the joint-limit check of a command (None: the last step's dt)."""
+        return self._mode.horizon
+
+    @horizon.setter
+    def horizon(self, value: float | None) -> None:
+        self._mode.horizon = value  # checked: a finite real number of seconds > 0, or None
+
+    def _get(self, arm: str) -> Any:
+        try:
+            return self._arms[arm]
+        except KeyError:
+            raise InputError(f"unknown arm {arm!r}; expected one of {', '.join(self._arms)}") from None
+
+    def model(self, arm: str) -> Arm:
+        """The kinematic model of ``arm``."""
+        return self._get(arm).arm  # type: ignore[no-any-return]
+
+    def commanded_velocity(self, arm: str) -> NDArray[np.float64]:
+        """The accepted command now running on ``arm`` (n,) (rad/s), after speed caps (0: none)."""
+        return self._get(arm).qdot.copy()  # type: ignore[no-any-return]
+
+    def in_velocity_mode(self, arm: str) -> bool:
+        """Whether ``arm`` is in velocity mode (False before the first command and after a timeout)."""
+        return bool(self._get(arm).velocity_mode)

@@ -40,14 +40,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.errors import InputError
 from baxter_redundancy.robots import _command_kernels as _k
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
+from baxter_redundancy.robots.robot import Event, JointState, positive_real
 from baxter_redundancy.robots.velocity_mode import (
     DEFAULT_TIMEOUT,
     ArmMode,
     VelocityMode,
+    VelocityModeRobot,
     VelocityRules,
     arm_arguments,
     start_pose,
@@ -67,7 +67,7 @@ class _ArmState(ArmMode):
         self.executed = np.zeros(arm.n)  # mean velocity over the last step (rad/s)
 
 
-class SimulatedRobot(Robot):
+class SimulatedRobot(VelocityModeRobot):
     """One or more arms in simulated joint-velocity mode, each with its own limits and speed caps.
 
     Args:
@@ -113,46 +113,11 @@ class SimulatedRobot(Robot):
         self._mode.timeout = positive_real(value, "timeout", "s")
         self.rules = dataclasses.replace(self.rules, timeout=self._mode.timeout)
 
-    @property
-    def horizon(self) -> float | None:
-        """The look-ahead (s) of the joint-limit check of a command (None: the last step's dt)."""
-        return self._mode.horizon
-
-    @horizon.setter
-    def horizon(self, value: float | None) -> None:
-        self._mode.horizon = value  # checked: a finite real number of seconds > 0, or None
-
     # ---- protocol ---------------------------------------------------------------
-    @property
-    def arms(self) -> tuple[str, ...]:
-        return tuple(self._arms)
-
-    @property
-    def time(self) -> float:
-        return self._t
-
-    @property
-    def events(self) -> list[Event]:
-        return self._events
-
-    def _get(self, arm: str) -> _ArmState:
-        try:
-            return self._arms[arm]
-        except KeyError:
-            raise InputError(f"unknown arm {arm!r}; expected one of {', '.join(self._arms)}") from None
-
-    def model(self, arm: str) -> Arm:
-        """The kinematic model of ``arm``."""
-        return self._get(arm).arm
-
     def joint_state(self, arm: str) -> JointState:
         """Joint angles now and the velocity executed over the last step (not the command)."""
         s = self._get(arm)
         return JointState(s.q.copy(), s.executed.copy(), self._t)
-
-    def commanded_velocity(self, arm: str) -> NDArray[np.float64]:
-        """The accepted command now running on ``arm`` (n,) (rad/s), after speed caps (0: none)."""
-        return self._get(arm).qdot.copy()
 
     def joint_positions(self, arm: str) -> NDArray[np.float64]:
         """Current joint angles (n,) (rad): a live read-only view (no copy: the fast path)."""
@@ -161,10 +126,6 @@ class SimulatedRobot(Robot):
     def positions(self, arm: str) -> NDArray[np.float64]:
         """Current joint angles (n,) (rad): a live read-only view (as :meth:`joint_positions`)."""
         return self._get(arm).q_view
-
-    def in_velocity_mode(self, arm: str) -> bool:
-        """Whether ``arm`` is in velocity mode (False before the first command and after a timeout)."""
-        return self._get(arm).velocity_mode
 
     def command_velocity(self, arm: str, qdot: ArrayLike, horizon: float | None = None) -> bool:
         """Send a joint-velocity command; False (and a ``rejected`` event) if invalid.
