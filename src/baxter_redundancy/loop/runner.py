@@ -423,6 +423,7 @@ class _ArmLoop:
         every = max(1, steps // 100)
         clock = time.perf_counter
         reference_at, watch, count = reference.at, monitor.update, outcomes.update  # called at every step
+        record, check_q, check_qd = recorder.sample, recorder.check_position, recorder.check_velocity
         reset(state(arm_name).velocity)  # the acceleration bound starts from the robot's executed velocity
         rejected = 0
         k = -1
@@ -430,7 +431,7 @@ class _ArmLoop:
             k += 1
             q = read_q(arm_name)
             if every_step:
-                recorder.check_position(k, q)
+                check_q(k, q)
             ref_k = reference_at(k)
             if observe is not None:
                 observe(k * dt, None if other is None else _other_state(state(other)))
@@ -449,7 +450,7 @@ class _ArmLoop:
             watch(k, q, ref_k, out)
             is_rec = k % record_every == 0 or k >= steps  # every braking step is recorded
             if is_rec:
-                recorder.sample(k, q, diag_out, ref_k, st_k, t_step)
+                record(k, q, diag_out, ref_k, st_k, t_step)
             if k == brake.k_end:  # the final sample: measured, not commanded
                 brake.q_final = np.array(q)
                 recorder.final()
@@ -469,7 +470,7 @@ class _ArmLoop:
                 brake.last_cmd = None if evented else np.array(cmd_out)
             if every_step:
                 qd_k = read_qd(arm_name)
-                recorder.check_velocity(qd_k)
+                check_qd(qd_k)
             if is_rec:
                 # what the robot executed (0 if rejected or timed out): its joint state after the step.
                 # SimulatedRobot executes an accepted command exactly unless it records an event
