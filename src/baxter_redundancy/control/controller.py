@@ -271,6 +271,9 @@ class Controller:
         else:
             self.resolver = ClosedFormResolver(arm, primary, objective, limits, **common)
         self._prev = self.resolver.params.prev  # the previous command (rad/s): the acceleration bound's
+        # the resolver with braking rows and a per-step stage (the loop's hooks below), or None
+        self._qp: QPResolver | None = self.resolver if isinstance(self.resolver, QPResolver) else None
+        self._i_fallback = n + B.FALLBACK  # the fallback diagnostic's place in step_into's out
 
     def step_into(self, q: NDArray[np.float64], ref: NDArray[np.float64], out: NDArray[np.float64]) -> None:
         """The fast path: q (n,) and ref (18,) float64, contiguous; writes out (n + N_DIAG,).
@@ -309,6 +312,47 @@ class Controller:
         the last command (a rejected command, a timeout).
         """
         self.resolver.reset(qdot)
+
+    # ---- what the closed loop asks besides step_into, observe, needs_time and reset (loop.runner) ----
+    @property
+    def brakes_with_rows(self) -> bool:
+        """Whether the resolver has a braking step that keeps its collision rows (:meth:`brake_into`,
+        :meth:`threatened`): the QP's. False (the closed forms): the loop's braking command stands."""
+        return self._qp is not None
+
+    def brake_into(
+        self,
+        q: NDArray[np.float64],
+        target: NDArray[np.float64],
+        out: NDArray[np.float64],
+        always: bool = False,
+    ) -> None:
+        """A braking step at ``q`` (n,) (rad) nearest to ``target`` (n,) (rad/s) that keeps the collision
+        rows (:meth:`QPResolver.brake_into`), written into ``out[:n]``; called right after
+        :meth:`step_into` at the same q.
+
+        Default (:attr:`brakes_with_rows` False: no rows to keep): ``out`` is left as it is, or set to
+        ``target`` when ``always``.
+        """
+        if self._qp is not None:
+            self._qp.brake_into(q, target, out, always=always)
+        elif always:
+            out[: self.arm.n] = target
+
+    def threatened(self, q: NDArray[np.float64]) -> bool:
+        """Whether a moving shape of the collision rows is within their influence distance and closing
+        in at ``q`` (n,) (rad) (:meth:`QPResolver.threatened`). Default (no rows): False."""
+        return self._qp is not None and self._qp.threatened(q)
+
+    def step_status(self, out: NDArray[np.float64]) -> int:
+        """The status of the step just written into ``out`` (an index into
+        :data:`~baxter_redundancy.loop.result.STATUS_NAMES`): the QP's stage
+        (:attr:`QPResolver.last_outcome`: solved, relaxed, fallback, stopped); for the closed forms
+        2 (fallback) when the step's ``fallback`` diagnostic is set, else 0 (solved)."""
+        qp = self._qp
+        if qp is not None:
+            return qp.last_outcome  # type: ignore[no-any-return]
+        return 2 if out[self._i_fallback] else 0
 
     @property
     def previous_command(self) -> NDArray[np.float64]:
