@@ -184,11 +184,11 @@ def main() -> None:
 
     q0 = arm.pose("thesis_start")
     traj = Line.along(arm, q0, "y", "body", speed=0.04, duration=10.0)
-    run(SimulatedBaxter({"left": q0}), "left", ctl, traj, duration=0.1)  # warm up
+    run(SimulatedBaxter({"left": q0}), ctl, traj, duration=0.1)  # warm up
     times = []
     for _ in range(args.runs):
         t0 = time.perf_counter()
-        res = run(SimulatedBaxter({"left": q0}), "left", ctl, traj)
+        res = run(SimulatedBaxter({"left": q0}), ctl, traj)
         times.append(time.perf_counter() - t0)
     per_step = np.median(times) / res.stats["steps"] * 1e6
     print(

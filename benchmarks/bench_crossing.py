@@ -67,7 +67,7 @@ def scene(arm, q0, rng):
             arm, Clearance(free, beta=CLEARANCE_BETA), k1=QP_CLEARANCE_K1, resolver="qp", proximity=free,
             d_s=0.005,
         )  # fmt: skip
-        if run(SimulatedBaxter(q0={"left": q0}), "left", ctl, traj, position_tolerance=5e-3).ok:
+        if run(SimulatedBaxter(q0={"left": q0}), ctl, traj, position_tolerance=5e-3).ok:
             return Scene([Obstacle("ball", Sphere(start, r), velocity=u * speed)]), traj
 
 
@@ -95,7 +95,7 @@ def main() -> None:
                 arm, Clearance(prox, beta=CLEARANCE_BETA), k1=QP_CLEARANCE_K1, resolver="qp",
                 proximity=prox, d_s=0.005, predict=predict,
             )  # fmt: skip
-            res = run(SimulatedBaxter(q0={"left": q0}), "left", ctl, traj, position_tolerance=5e-3)
+            res = run(SimulatedBaxter(q0={"left": q0}), ctl, traj, position_tolerance=5e-3)
             ok, dmin = score(arm, prox, res)
             tally[name][0] += ok
             tally[name][1] += dmin < 0.0

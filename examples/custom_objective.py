@@ -63,7 +63,7 @@ line = Line.along(arm, q0, axis="y", frame="body", speed=0.05, duration=4.0)
 height = {}
 for k1 in (0.0, 2.0):
     ctl = Controller(arm, objective=elbow, k1=k1, kp=5.0, ko=5.0, dt=0.01)
-    res = run(SimulatedBaxter({"left": q0}), "left", ctl, line)
+    res = run(SimulatedBaxter({"left": q0}), ctl, line)
     assert res.stats["ok"], res.stats["reason"]  # the hand stays on the line either way
     height[k1] = res.objective  # p(q) at every sample: the elbow height (m)
     print(

@@ -37,7 +37,7 @@ def ball_distance(arm, Q):
 def drive(objective, k1):
     """One run of the line on a fresh simulated Baxter, recording the ball distance."""
     ctl = Controller(arm, objective=objective, k1=k1, kp=5.0, ko=5.0, dt=0.01)
-    return run(SimulatedBaxter({"left": q0}), "left", ctl, line, obstacle_distance=ball_distance)
+    return run(SimulatedBaxter({"left": q0}), ctl, line, obstacle_distance=ball_distance)
 
 
 # 1. uncontrolled: the forearm enters the ball

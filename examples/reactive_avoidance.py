@@ -40,7 +40,7 @@ def clearance(arm, Q, t):
 
 def drive(**kw):
     ctl = Controller(left, kp=5.0, ko=5.0, dt=0.01, **kw)
-    return run(SimulatedBaxter({"left": q0}), "left", ctl, line, obstacle_distance=clearance)
+    return run(SimulatedBaxter({"left": q0}), ctl, line, obstacle_distance=clearance)
 
 
 plain = drive()

@@ -22,7 +22,7 @@ for k1 in (0.0, 20.0):
     robot = SimulatedBaxter({"left": q0})  # a fresh simulated robot per run, at q0
     line = Line.along(arm, q0, axis="y", frame="body", speed=0.1, duration=4.4)
     ctl = Controller(arm, objective=Manipulability(), k1=k1, kp=10.0, ko=10.0, dt=0.01)
-    res = run(robot, "left", ctl, line)  # 100 Hz closed loop; a Result with w(t), errors, events
+    res = run(robot, ctl, line)  # 100 Hz closed loop; a Result with w(t), errors, events
     assert res.stats["ok"], res.stats["reason"]  # the hand stayed on the line (within 1 cm, 0.05 rad)
     min_w[k1] = res.min_w
     print(

@@ -30,10 +30,8 @@ def test_two_independent_arms_give_what_each_gives_alone() -> None:
             ArmPlan("right", Controller(RIGHT, dt=0.01), tr),
         ],
     )
-    alone_l = run(
-        SimulatedBaxter({"left": QL}), "left", Controller(LEFT, Manipulability(), k1=5.0, dt=0.01), tl
-    )
-    alone_r = run(SimulatedBaxter({"right": QR}), "right", Controller(RIGHT, dt=0.01), tr)
+    alone_l = run(SimulatedBaxter({"left": QL}), Controller(LEFT, Manipulability(), k1=5.0, dt=0.01), tl)
+    alone_r = run(SimulatedBaxter({"right": QR}), Controller(RIGHT, dt=0.01), tr)
     np.testing.assert_array_equal(both["left"].q, alone_l.q)
     # the right arm's task is shorter: the same steps, then held at rest until the left arm stops
     np.testing.assert_array_equal(both["right"].q, alone_r.q)

@@ -205,7 +205,7 @@ def test_soak_one_million_control_steps() -> None:
     circ = Circle(arm.fk(q0), radius=0.1, normal=(0, 0, 1), speed=2 * np.pi * 0.1 / period, duration=1000.0)
     ctl = Controller(arm, Manipulability(), k1=5.0, dt=0.001)
     # one sample per turn; no braking tail, so that every sample is a turn (tested in test_sim)
-    res = run(SimulatedBaxter({"left": q0}), "left", ctl, circ, record_every=5000, stop=False)
+    res = run(SimulatedBaxter({"left": q0}), ctl, circ, record_every=5000, stop=False)
     assert res.stats["steps"] == 1_000_000 and len(res.t) == 201  # (no wall-clock bound: benchmarks time it)
     # over every step: the circle starts at full speed with the arm at rest, and the
     # acceleration bound (8 rad/s^2) lags the tool by 2.8 mm while it speeds up (t < 0.1 s)

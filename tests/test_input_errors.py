@@ -546,8 +546,8 @@ def test_trajectory_numeric_arguments_typed(left: br.Arm) -> None:
         ({"orientation_tolerance": 0.0}, "orientation_tolerance must be one number > 0 (inf allowed) (rad)"),
     ]:
         with pytest.raises(InputError, match=re.escape(text)):
-            run(SimulatedBaxter({"left": q0}), "left", ctl, line, **kw)
-    assert run(SimulatedBaxter({"left": q0}), "left", ctl, line, orientation_tolerance=math.inf).t[-1] > 0
+            run(SimulatedBaxter({"left": q0}), ctl, line, **kw)
+    assert run(SimulatedBaxter({"left": q0}), ctl, line, orientation_tolerance=math.inf).t[-1] > 0
 
 
 def test_ik_cli_refuses_non_unit_quaternion() -> None:

@@ -33,7 +33,7 @@ def _start(kind: str) -> np.ndarray:
 def _run(q0, axis, frame, speed, duration, k1, method, objective, amax=None):
     ctl = Controller(ARM, objective, k1=k1, dt=DT, method=method, max_acceleration=amax)
     robot = SimulatedBaxter({"left": q0})
-    res = run(robot, "left", ctl, Line.along(ARM, q0, axis, frame, speed, duration))
+    res = run(robot, ctl, Line.along(ARM, q0, axis, frame, speed, duration))
     return res, ctl
 
 

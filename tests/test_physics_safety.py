@@ -59,7 +59,7 @@ def test_the_thesis_run_brakes_on_its_line() -> None:
 def test_braking_stays_on_the_path_of_other_lines(axis: str) -> None:
     robot = SimulatedBaxter({"left": Q0})
     ctl = Controller(ARM, Manipulability(), k1=2.0, dt=0.01)
-    res = run(robot, "left", ctl, Line.along(ARM, Q0, axis, "body", 0.1, 1.0))
+    res = run(robot, ctl, Line.along(ARM, Q0, axis, "body", 0.1, 1.0))
     ns = res.stats["stop_steps"]
     assert ns > 1 and res.stats["stop_coordinated"]
     # measured 0.010, 0.012, 0.006 mm (per-joint braking: 6.9, 0.23, 1.9 mm)

@@ -48,9 +48,7 @@ def _pusher_scene() -> Scene:
 def pushed() -> tuple[ProximityModel, Result]:
     prox = ProximityModel(ARM, _pusher_scene())
     ctl = Controller(ARM, resolver="qp", proximity=prox, d_s=0.005)
-    res = run(
-        SimulatedBaxter(q0={"left": Q0}), "left", ctl, Line.along(ARM, Q0, "y", speed=1e-6, duration=2.0)
-    )
+    res = run(SimulatedBaxter(q0={"left": Q0}), ctl, Line.along(ARM, Q0, "y", speed=1e-6, duration=2.0))
     return prox, res
 
 
@@ -114,9 +112,7 @@ def test_braking_keeps_the_collision_rows_and_holds_while_an_obstacle_closes_in(
     ball = Obstacle("ball", Sphere(start, rm), waypoints=[[0.0, *start], [1.3, *end], [20.0, *end]])
     prox = ProximityModel(ARM, Scene([ball]))
     ctl = Controller(ARM, resolver="qp", proximity=prox, d_s=0.005)
-    res = run(
-        SimulatedBaxter(q0={"left": Q0}), "left", ctl, Line.along(ARM, Q0, "y", speed=0.05, duration=1.0)
-    )
+    res = run(SimulatedBaxter(q0={"left": Q0}), ctl, Line.along(ARM, Q0, "y", speed=0.05, duration=1.0))
     assert res.stats["stop_extra_steps"] > 0 and res.t[-1] > 1.2
     assert np.all(res.qdot_cmd[-1] == 0.0)
     parked = prox.compute(res.q[-1], 20.0)
@@ -195,9 +191,7 @@ def test_a_ball_crossing_the_forearm_at_0p3_m_s_is_not_entered_by_the_qp_with_cl
     ctl = Controller(
         ARM, Clearance(prox, beta=CLEARANCE_BETA), k1=30.0, resolver="qp", proximity=prox, d_s=0.005
     )
-    res = run(
-        SimulatedBaxter(q0={"left": Q0}), "left", ctl, Line.along(ARM, Q0, "y", speed=0.02, duration=3.0)
-    )
+    res = run(SimulatedBaxter(q0={"left": Q0}), ctl, Line.along(ARM, Q0, "y", speed=0.02, duration=3.0))
     d = [prox.compute(q, t).d.min() for t, q in zip(res.t, res.q, strict=True) if len(prox.compute(q, t).d)]
     assert min(d) > 0.0
     assert res.stats["min_clearance_m"] == min(d)

@@ -283,7 +283,7 @@ def test_killing_the_sim_node_stops_the_loop_once_its_state_is_stale(node) -> No
 
             threading.Thread(target=kill, daemon=True).start()
             with pytest.raises(RobotStoppedError, match="old"):
-                run(robot, "left", ctl, traj)
+                run(robot, ctl, traj)
             stale = [e for e in robot.events if e.kind == "stale_state"]
             last = robot._latest["left"].t - robot._t0  # when the last joint state arrived (robot time)
             late, bound = robot.timing.worst_late, robot.stale_after
@@ -452,7 +452,7 @@ def test_robot_disabled_mid_run_stops_the_loop_with_a_hold(node) -> None:
     with _robot() as robot:
         threading.Timer(1.0, lambda: disable({"data": False})).start()
         with pytest.raises(RobotStoppedError, match="enabled=False"):
-            run(robot, "left", ctl, Line.along(arm, q0, "y", "body", 0.05, 10.0))
+            run(robot, ctl, Line.along(arm, q0, "y", "body", 0.05, 10.0))
         assert [e.kind for e in robot.events][-1] == "robot_stopped"
     # the hold reaches the wire's subscriber (a loaded host delivers late: wait for it, no fixed sleep)
     _wait(lambda: any(m["mode"] == msgs.POSITION_MODE for _, m in wire.msgs), 60.0, "the exit hold")

@@ -182,7 +182,7 @@ def test_tolerance_defaults() -> None:
     assert r["position_tolerance_m"] == 0.01 and r["orientation_tolerance_rad"] == 0.05
     with pytest.raises(InputError, match="position_tolerance"):
         ctl = Controller(ARM, Manipulability(), dt=0.01)
-        run(SimulatedBaxter({"left": Q0}), "left", ctl, Line.along(ARM, Q0, "y"), position_tolerance=0.0)
+        run(SimulatedBaxter({"left": Q0}), ctl, Line.along(ARM, Q0, "y"), position_tolerance=0.0)
 
 
 # ---- item 8: executed beside commanded ------------------------------------------------
@@ -202,7 +202,7 @@ def test_executed_and_commanded_differ_exactly_where_a_command_was_rejected(tmp_
     bad = {3, 40, 41, 150}
     robot = RejectingBaxter(bad, q0={"left": Q0})
     ctl = Controller(ARM, Manipulability(), k1=5.0, dt=0.01)
-    res = run(robot, "left", ctl, Line.along(ARM, Q0, "y", "body", 0.1, 2.0))
+    res = run(robot, ctl, Line.along(ARM, Q0, "y", "body", 0.1, 2.0))
     assert res.stats["rejected_commands"] == len(bad) and res.event_counts()["rejected"] == len(bad)
     d = res.save(tmp_path / "run")
     lines = (d / "timeseries.csv").read_text().splitlines()
@@ -267,9 +267,9 @@ def test_run_rules_are_refused_with_one_line(tmp_path, toml: str | None, args: l
 def test_the_runner_refuses_a_duration_shorter_than_dt() -> None:
     ctl = Controller(ARM, Manipulability(), dt=0.01)
     with pytest.raises(InputError, match=r"duration 0\.004 s is shorter than dt 0\.01 s"):
-        run(SimulatedBaxter({"left": Q0}), "left", ctl, Line.along(ARM, Q0, "y"), 0.004)
+        run(SimulatedBaxter({"left": Q0}), ctl, Line.along(ARM, Q0, "y"), 0.004)
     with pytest.raises(InputError, match="record_every"):
-        run(SimulatedBaxter({"left": Q0}), "left", ctl, Line.along(ARM, Q0, "y"), record_every=1e26)  # type: ignore[arg-type]
+        run(SimulatedBaxter({"left": Q0}), ctl, Line.along(ARM, Q0, "y"), record_every=1e26)  # type: ignore[arg-type]
 
 
 # ---- item 13: memory stays bounded --------------------------------------------------------
@@ -295,7 +295,6 @@ def test_streamed_samples_go_to_disk_and_the_result_keeps_a_bounded_subset(tmp_p
     with TimeseriesWriter(path) as sink:
         res = run(
             SimulatedBaxter({"left": Q0}),
-            "left",
             ctl,
             Line.along(ARM, Q0, "y", "body", 0.04, 10.0),
             sink=sink,

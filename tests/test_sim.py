@@ -174,7 +174,7 @@ def test_circle_and_waypoints() -> None:
 def _run(k1: float = 5.0, **kw) -> Result:
     robot = SimulatedBaxter({"left": Q0})
     ctl = Controller(ARM, Manipulability(), k1=k1, dt=0.01)
-    return run(robot, "left", ctl, Line.along(ARM, Q0, "y", "body", 0.1, 2.0), name="t", **kw)
+    return run(robot, ctl, Line.along(ARM, Q0, "y", "body", 0.1, 2.0), name="t", **kw)
 
 
 def test_runner_is_deterministic_and_tracks() -> None:
@@ -256,7 +256,7 @@ class MinimalRobot(Robot):
 
 def test_runner_drives_any_robot_of_the_protocol() -> None:
     ctl = Controller(ARM, Manipulability(), k1=5.0, dt=0.01)
-    res = run(MinimalRobot(Q0), "left", ctl, Line.along(ARM, Q0, "y", "body", 0.1, 2.0))
+    res = run(MinimalRobot(Q0), ctl, Line.along(ARM, Q0, "y", "body", 0.1, 2.0))
     assert np.allclose(res.q, _run().q, atol=1e-12)
 
 
@@ -265,6 +265,6 @@ def test_ten_seconds_at_one_kilohertz_runs_every_step() -> None:
     benchmarks/bench_control.py, not a timed test)."""
     ctl = Controller(ARM, Manipulability(), k1=5.0, dt=0.001)
     traj = Line.along(ARM, Q0, "y", "body", 0.04, 10.0)
-    res = run(SimulatedBaxter({"left": Q0}), "left", ctl, traj)
+    res = run(SimulatedBaxter({"left": Q0}), ctl, traj)
     assert res.stats["steps"] == 10_000
     assert np.max(res.position_error) < 1e-3

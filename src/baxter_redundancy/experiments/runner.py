@@ -374,10 +374,10 @@ def run_config(
     ):
         res = run(
             robot,
-            key,
             ctl,
             traj,
             duration,
+            arm=key,
             record_every=record_every(cfg),
             obstacle_distance=obstacle_function(cfg),
             name=r["name"],

@@ -114,7 +114,7 @@ def run_same_trajectory(
             # no acceleration bound: the same kinematic resolution as the lstsq integration
             ctl = Controller(arm, objective=None, k1=0.0, kp=gain, ko=gain, dt=dt, max_acceleration=np.inf)
             line = Line(arm.fk(q0), d, float(np.linalg.norm(d)) / duration, duration)
-            res = run(robot, arm.name, ctl, line, name=f"selfmotion-{i}")
+            res = run(robot, ctl, line, name=f"selfmotion-{i}")
             t, Q, p_des = res.t, res.q, res.T_des[:, :3, 3].copy()
             hit = res.event_counts().get("rejected", 0) > 0  # a command past a joint limit
             how = "control.Controller (J+, no null-space term) + sim.SimulatedBaxter"

@@ -26,7 +26,7 @@ Example (the sim node or the robot on $ROS_MASTER_URI)::
 
     from baxter_redundancy.ros import BaxterROS, RospyTransport
     with BaxterROS(RospyTransport(), arms=("left",)) as robot:
-        res = loop.run(robot, "left", controller, trajectory)
+        res = loop.run(robot, controller, trajectory)
 """
 
 from __future__ import annotations
