@@ -6,7 +6,7 @@ this module adds, found by reading its source (rtb 1.5.0, spatialgeometry 1.4.2)
 * rtb's only Baxter is ``rtb.models.DH.Baxter``: a standard-DH ``DHRobot`` with the numbers of
   Ju et al. (2015) and no collision shapes, so it is neither our kinematics nor collidable. We build
   an rtb ``Robot`` from rtb's own ``ETS``/``Link`` classes with our modified-DH table
-  (``robots/baxter_data.py``): base = ``T_body_base`` (rtb's world is our body frame {B}), one
+  (``robots/baxter/data.py``): base = ``T_body_base`` (rtb's world is our body frame {B}), one
   ``Link`` per joint, the hand frame {7} as its end (FK equal to ours to 1e-15, checked in
   tests/test_bench_neo.py).
 * Link collision shapes: spatialgeometry has no capsule, so each of our capsules (the URDF's
@@ -52,8 +52,8 @@ from baxter_redundancy.geometry import link_capsules
 from baxter_redundancy.kinematics.so3 import so3_log
 from baxter_redundancy.kinematics.transforms import to_body
 from baxter_redundancy.loop.trajectory import Trajectory
-from baxter_redundancy.robots import baxter_data as D
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.baxter import data as D
 
 Y = 0.01  # NEO's joint-velocity weight (examples/neo.py)
 PS, PI = 0.05, 0.9  # rad: NEO's joint damper (examples/neo.py)

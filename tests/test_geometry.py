@@ -26,7 +26,7 @@ from baxter_redundancy.geometry import (
     teach_posture,
 )
 from baxter_redundancy.kinematics import pose_error
-from baxter_redundancy.robots import baxter_data
+from baxter_redundancy.robots.baxter import data as baxter_data
 from baxter_redundancy.testing import numjac
 
 ARM = br.baxter.left_arm()

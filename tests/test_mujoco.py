@@ -13,7 +13,7 @@ import baxter_redundancy as br
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.mujoco import SERVO_MARGIN, MujocoBaxter, Servo, build_model
 from baxter_redundancy.mujoco.model import excluded_pairs, link_inertials
-from baxter_redundancy.robots import baxter_data as data
+from baxter_redundancy.robots.baxter import data
 from baxter_redundancy.sim.velocity_mode import check_command
 
 LEFT = br.baxter.left_arm()

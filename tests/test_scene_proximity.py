@@ -32,7 +32,7 @@ from baxter_redundancy.geometry import (
     shape_distance,
 )
 from baxter_redundancy.geometry.scene import scene_keys_markdown
-from baxter_redundancy.robots import baxter_data
+from baxter_redundancy.robots.baxter import data as baxter_data
 from baxter_redundancy.testing import numjac, sample_configurations
 
 LEFT, RIGHT = br.baxter.left_arm(), br.baxter.right_arm()

@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from baxter_redundancy.errors import InputError
-from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT  # s, thesis §1.3
+from baxter_redundancy.robots.description import robot as _robot
 from baxter_redundancy.validate import Choice, Error, Real, Vector, spec
 
 MIN_DT = 1e-6  # s: the shortest control period accepted
+COMMAND_TIMEOUT = _robot("baxter").command_timeout  # s: Baxter's velocity mode (robots/baxter), thesis §1.3
 DT = Real(
     MIN_DT,
     COMMAND_TIMEOUT,

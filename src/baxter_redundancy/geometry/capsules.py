@@ -41,7 +41,6 @@ from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry import _kernels
 from baxter_redundancy.kinematics.chain import PoseFrame
 from baxter_redundancy.kinematics.transforms import to_base, to_body
-from baxter_redundancy.robots import baxter_data as _data
 from baxter_redundancy.robots import capsules as _models
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.capsules import CapsuleModel
@@ -60,7 +59,7 @@ __all__ = [
 
 # Baxter's capsule names (the model of :func:`baxter_redundancy.robots.capsules.baxter`); any arm's
 # are its model's ``names`` (:func:`link_capsules` returns them).
-CAPSULE_NAMES: tuple[str, ...] = _data.CAPSULE_NAMES
+CAPSULE_NAMES: tuple[str, ...] = _models.baxter().names
 
 
 class Capsules(NamedTuple):

@@ -50,7 +50,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry import _distance_kernels as _dk
-from baxter_redundancy.geometry.body import BODY_NAMES, body_obstacles
+from baxter_redundancy.geometry.body import body_exclusions, body_obstacles
 from baxter_redundancy.geometry.capsules import CAPSULE_NAMES
 from baxter_redundancy.geometry.scene import Obstacle, Scene
 from baxter_redundancy.geometry.shapes import Box, Capsule, Sphere
@@ -168,7 +168,8 @@ class ProximityModel:
     Args:
         arm: the driven arm.
         scene: the obstacles (a :class:`Scene`, or a sequence of :class:`Obstacle`); None: none.
-        body: include the robot's body: Baxter's (:func:`body_obstacles`) for its arms; other robots have none.
+        body: include the robot's body shapes where its description has them (:func:`body_obstacles`:
+            Baxter's torso, head and pedestal; Sawyer's pedestal and head); other robots have none.
         self_collision: include the own-link pairs :data:`OWN_PAIRS`.
         other_arm: the other arm (its capsules are moving obstacles); then :meth:`compute` needs
             ``q_other``.
@@ -206,9 +207,16 @@ class ProximityModel:
         self.self_collision = bool(self_collision)
         K = self.capsules.K
         env_links, body_links = _env_links(self.capsules), _body_links(self.capsules)
-        has_body = self.body and self.arm.robot == "baxter"  # the body shapes are Baxter's
-        shapes: list[Obstacle] = list(scene.obstacles) + (list(body_obstacles()) if has_body else [])
+        body_shapes = body_obstacles(self.arm.robot) if self.body else ()  # the robot's description's
+        shapes: list[Obstacle] = list(scene.obstacles) + list(body_shapes)
         n_scene = len(scene)
+        # each shape's links: the scene's meet env_links; a body shape meets body_links less the capsules
+        # its description excludes (they overlap it at every posture, e.g. Sawyer's l1 under its head)
+        skip = body_exclusions(self.arm.robot) if self.body else ()
+        names = self.capsules.names
+        shape_links = [env_links] * n_scene + [
+            np.array([k for k in body_links if names[k] not in ex], dtype=np.int64) for ex in skip
+        ]
         geo = np.zeros((len(shapes), _dk.G_MASK + K))
         wps = [np.zeros((1, 4))]
         start = 1
@@ -225,8 +233,7 @@ class ProximityModel:
                 start += len(o.waypoints)
             geo[m, _dk.G_GROUP] = _dk.KIND_OBSTACLE if m < n_scene else _dk.KIND_BODY
             geo[m, _dk.G_INDEX] = m if m < n_scene else m - n_scene
-            links = env_links if m < n_scene else body_links
-            geo[m, _dk.G_MASK + links] = 1.0
+            geo[m, _dk.G_MASK + shape_links[m]] = 1.0
         self._geo = geo
         self._wp = np.ascontiguousarray(np.concatenate(wps))
         # own pairs as (link, other) = (distal, proximal)
@@ -234,7 +241,7 @@ class ProximityModel:
             [(j, i) for i, j in self.capsules.own_pairs] if self_collision else [], dtype=np.int64
         ).reshape(-1, 2)
         n_other = len(env_links) * caps_o.K if self.other_arm is not None else 0
-        n_shape = sum(len(env_links) if m < n_scene else len(body_links) for m in range(len(shapes)))
+        n_shape = sum(len(links) for links in shape_links)
         self._pmax = max(1, n_shape + len(self._own) + n_other)
         arm_o = self.other_arm if self.other_arm is not None else self.arm
         self._static = _dk.pack_static(
@@ -246,7 +253,7 @@ class ProximityModel:
         self._rows = np.empty((self._pmax, _dk.NCOL + 3))
         self._key = np.zeros(_dk.KEY_SIZE)
         self.obstacle_names: tuple[str, ...] = scene.names
-        self.body_names: tuple[str, ...] = BODY_NAMES if has_body else ()
+        self.body_names: tuple[str, ...] = tuple(o.name for o in body_shapes)
 
     @staticmethod
     def _joints(x: ArrayLike, name: str) -> NDArray[np.float64]:

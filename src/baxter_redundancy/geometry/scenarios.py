@@ -30,11 +30,11 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from baxter_redundancy.robots.baxter_data import POSES
+from baxter_redundancy.robots.description import robot as _robot
 
 __all__ = ["Scenario", "obstacle_scenarios"]
 
-THESIS_START = POSES["thesis_start"]  # the one copy: robots/baxter_data.py
+THESIS_START = _robot("baxter").poses["thesis_start"]  # the one copy: robots/baxter/data.py
 
 
 @dataclass(frozen=True)

@@ -29,8 +29,7 @@ from baxter_redundancy.mujoco.model import TIMESTEP, Servo, Sphere
 from baxter_redundancy.mujoco.robot import SERVO_MARGIN, Contact, MujocoRobot, StartContactError
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT
-from baxter_redundancy.sim.baxter import BAXTER_RULES
+from baxter_redundancy.sim import baxter as _sim_baxter
 
 __all__ = ["SERVO_MARGIN", "Contact", "MujocoBaxter", "StartContactError"]
 
@@ -65,7 +64,7 @@ class MujocoBaxter(MujocoRobot):
         servo: Servo | None = None,
         timestep: float = TIMESTEP,
         horizon: float | None = None,
-        timeout: float = COMMAND_TIMEOUT,
+        timeout: float = _sim_baxter.COMMAND_TIMEOUT,
         video: str | Path | None = None,
         video_fps: float = 30.0,
         viewer: bool = False,
@@ -90,7 +89,7 @@ class MujocoBaxter(MujocoRobot):
             servo=servo,
             timestep=timestep,
             horizon=horizon,
-            rules=BAXTER_RULES,
+            rules=_sim_baxter.BAXTER_RULES,
             timeout=timeout,
             video=video,
             video_fps=video_fps,

@@ -13,8 +13,9 @@ fixed frame {0} at ``T_body_base``. The tool frame is the site ``<side>_tool``.
   limit (room for their softness: an arm driven onto a stop stays within the limit), the peak
   torques (Table 1.7) bound the sum of the joint's actuator forces (``actuatorfrcrange``).
 * Inertials: the URDF's link inertials and joint damping
-  (:data:`~baxter_redundancy.robots.baxter_data.LINK_INERTIALS`, ``JOINT_DAMPING``), moved into
-  the DH frames by ``URDF_LINK_IN_DH``; the hand's inertial is merged into body 7.
+  (Baxter's description :data:`~baxter_redundancy.robots.baxter.ROBOT`: ``link_inertials``,
+  ``joint_damping``; the numbers in :mod:`baxter_redundancy.robots.baxter.data`), moved into
+  the DH frames by ``link_in_dh``; the hand's inertial is merged into body 7.
 * Gravity compensation: every arm body has ``gravcomp = 1`` (Baxter's controller compensates
   gravity from its own model; MuJoCo's body gravcomp applies the same model's weight back).
 * Collision geometry: the link capsules of :mod:`baxter_redundancy.geometry.capsules`
@@ -54,7 +55,6 @@ from baxter_redundancy.geometry.capsules import CAPSULE_NAMES, link_capsules
 from baxter_redundancy.kinematics.chain import SerialChain
 from baxter_redundancy.kinematics.transforms import rot_x, rot_z, translation
 from baxter_redundancy.robots import baxter as _baxter
-from baxter_redundancy.robots import baxter_data as _data
 from baxter_redundancy.robots.arm import Arm
 
 __all__ = [
@@ -86,7 +86,7 @@ _GEOMS: tuple[tuple[str, int, int, int | None, int | None], ...] = (
     ("wrist_b", 6, 5, 6, None),  # o6 -> w2
     ("hand", 7, 6, None, None),
 )
-_RADIUS = np.array([_data.CAPSULE_RADIUS[name] for name in CAPSULE_NAMES])  # geometry.capsules' radii
+_RADIUS = np.array([_baxter.ROBOT.capsule_radius[name] for name in CAPSULE_NAMES])  # geometry.capsules' radii
 # The joint limits' constraint: stiffer than a contact (MuJoCo's default solref (0.02, 1), solimp
 # (0.9, 0.95, ...)), so that an obstacle pushing the arm against a limit penetrates the arm rather
 # than carrying the joint through its stop.
@@ -202,12 +202,12 @@ def _dh_local(chain: object, i: int) -> NDArray[np.float64]:
 def link_inertials() -> dict[int, tuple[float, NDArray[np.float64], NDArray[np.float64]]]:
     """The inertial of each DH body {1}..{7}: ``{i: (mass (kg), com (3,) (m), inertia (3, 3) (kg m^2))}``.
 
-    From :data:`~baxter_redundancy.robots.baxter_data.LINK_INERTIALS` (the URDF), each moved into
-    its DH frame by ``URDF_LINK_IN_DH``; links sharing a frame are merged (parallel axes).
+    From Baxter's description (:data:`~baxter_redundancy.robots.baxter.ROBOT` ``.link_inertials``, the
+    URDF), each moved into its DH frame by ``.link_in_dh``; links sharing a frame are merged (parallel axes).
     """
     parts: dict[int, list[tuple[float, NDArray[np.float64], NDArray[np.float64]]]] = {}
-    for name, (m, com, I6) in _data.LINK_INERTIALS.items():
-        i, gamma, z = _data.URDF_LINK_IN_DH[name]
+    for name, (m, com, I6) in _baxter.ROBOT.link_inertials.items():
+        i, gamma, z = _baxter.ROBOT.link_in_dh[name]
         R = rot_z(gamma)[:3, :3]
         ixx, ixy, ixz, iyy, iyz, izz = I6
         I = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
@@ -321,7 +321,7 @@ def _baxter_parts(arm: Arm, inertials: dict[int, Any]) -> _ArmParts:
     return _ArmParts(
         [_dh_local(arm.chain, i) for i in range(1, 8)],
         [inertials[i] for i in range(1, 8)],
-        np.asarray(_data.JOINT_DAMPING, dtype=np.float64),
+        np.asarray(_baxter.ROBOT.joint_damping, dtype=np.float64),
         geoms,
         list(excluded_pairs(arm)),
         (),

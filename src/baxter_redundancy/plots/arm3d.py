@@ -29,9 +29,9 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry.capsules import link_capsules
 from baxter_redundancy.kinematics.transforms import to_body
-from baxter_redundancy.robots import baxter_data as _data
 from baxter_redundancy.robots import capsules as _capsule_models
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.description import robot as _robot
 
 __all__ = [
     "arm_points",
@@ -82,8 +82,8 @@ def arm_points(arm: Arm, q: ArrayLike, frame: Frame = "base") -> NDArray[np.floa
         tool = (F[..., -1, :, :] @ arm.T_flange_tool)[..., None, :3, 3]
         return np.concatenate([F[..., :3, 3], tool], axis=-2)
     caps = link_capsules(arm, q, frame=frame, check_limits=False)
-    # URDF joint <side>_s0: arm_mount -> o0 is S0_ORIGIN_XYZ, so the mount is at -S0_ORIGIN_XYZ in {0}
-    mount = -np.asarray(_data.S0_ORIGIN_XYZ, dtype=np.float64)
+    # the arm mount on the torso (URDF <side>_arm_mount), in {0}: Baxter's description
+    mount = np.asarray(_robot(arm.robot).mount_in_base, dtype=np.float64)
     if frame == "body":
         mount = to_body(arm.T_body_base, mount)
     first = np.broadcast_to(mount, caps.a.shape[:-2] + (1, 3))

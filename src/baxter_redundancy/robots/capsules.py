@@ -196,11 +196,11 @@ def baxter() -> CapsuleModel:
     Segments between the modified-DH frame origins o_0..o_7 (each the origin of its own frame), the
     wrist split at the w2 joint (on the z axis of frame {7}, ``L6 - W1_TO_W2`` before the hand frame),
     the hand ending at the tool point; radii from the URDF's collision cylinders
-    (:data:`~baxter_redundancy.robots.baxter_data.CAPSULE_RADIUS`). Self-collision exclusions:
+    (:data:`~baxter_redundancy.robots.baxter.data.CAPSULE_RADIUS`). Self-collision exclusions:
     the adjacent pairs and the three pairs one short link apart that overlap at every posture or at
     the thesis start (:mod:`baxter_redundancy.geometry.proximity`).
     """
-    from baxter_redundancy.robots import baxter_data as data
+    from baxter_redundancy.robots.baxter import data
 
     w2 = (0.0, 0.0, -(data.L6 - data.W1_TO_W2))
     zero = (0.0, 0.0, 0.0)

@@ -41,7 +41,6 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import BaxterRedundancyError, InputError
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT
 from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
 from baxter_redundancy.ros import msgs
 from baxter_redundancy.ros.transport import RosConnectionError, Transport
@@ -98,7 +97,7 @@ class BaxterROS(Robot):
         transport: Transport,
         arms: Sequence[str] | Mapping[str, Arm] = _baxter.SIDES,
         *,
-        timeout: float = COMMAND_TIMEOUT,
+        timeout: float = _baxter.ROBOT.command_timeout,  # type: ignore[assignment]
         stale_after: float = STALE_AFTER,
         horizon: float | None = None,
         enable: bool = False,

@@ -56,10 +56,10 @@ from numpy.typing import NDArray
 
 from baxter_redundancy.errors import BaxterRedundancyError, InputError
 from baxter_redundancy.robots import baxter as _baxter
-from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT
 from baxter_redundancy.robots.robot import Event, Robot, positive_real
 from baxter_redundancy.ros import emulation, msgs
 from baxter_redundancy.ros.transport import RosConnectionError, Transport
+from baxter_redundancy.sim.baxter import COMMAND_TIMEOUT  # Baxter's description (robots/baxter)
 
 EXTRA_JOINTS = ("head_nod", "head_pan", "torso_t0")  # published at 0: a client must pick its joints by name
 STATE_RATE = 10.0  # Hz of /robot/state (our choice)

@@ -41,10 +41,11 @@ from numpy.typing import ArrayLike
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots.arm import Arm
-from baxter_redundancy.robots.baxter_data import COMMAND_TIMEOUT  # s, thesis §1.3
 from baxter_redundancy.sim.robot import SimulatedRobot, VelocityRules
 
-BAXTER_RULES = VelocityRules(COMMAND_TIMEOUT, "Baxter", "Baxter's motor controller, thesis §1.3")
+COMMAND_TIMEOUT: float = _baxter.ROBOT.command_timeout  # type: ignore[assignment]  # s, thesis §1.3
+#: Baxter's velocity-mode rules, from its description (:data:`baxter_redundancy.robots.baxter.ROBOT`).
+BAXTER_RULES = VelocityRules(COMMAND_TIMEOUT, "Baxter", _baxter.ROBOT.timeout_source)
 
 
 class SimulatedBaxter(SimulatedRobot):

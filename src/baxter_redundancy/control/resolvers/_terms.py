@@ -38,9 +38,8 @@ from baxter_redundancy.kinematics._kernels import (
     manipulability_gradient_one,
     tool_pose,
 )
-from baxter_redundancy.robots import baxter_data as _data
 
-_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step, _pairs, _dk, _capsules, _data)
+_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step, _pairs, _dk, _capsules)
 
 
 @njit(cache=True)

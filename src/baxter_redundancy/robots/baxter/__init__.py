@@ -1,4 +1,8 @@
-"""The Rethink Baxter: left and right arms built from :mod:`.baxter_data`.
+"""The Rethink Baxter: left and right arms built from :mod:`.data`, and the robot's description.
+
+:data:`ROBOT` is Baxter's :class:`~baxter_redundancy.robots.description.RobotDescription`: its two arms,
+its body shapes (torso, upper torso, head, pedestal), the velocity mode's command timeout, the named
+poses, and the link inertials of the MuJoCo model; every number is in :mod:`.data` with its source.
 
 Example:
     >>> import baxter_redundancy as br
@@ -14,9 +18,10 @@ from numpy.typing import ArrayLike
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.chain import DHChain
 from baxter_redundancy.kinematics.transforms import rot_z, translation
-from baxter_redundancy.robots import baxter_data as data
 from baxter_redundancy.robots import capsules as _capsules
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.baxter import data
+from baxter_redundancy.robots.description import BodyShape, RobotDescription
 
 SIDES = ("left", "right")
 TOOLS = tuple(data.TOOL_Z)
@@ -26,6 +31,36 @@ SOURCE = {
     "package": "baxter_common (Rethink Robotics)",
     "licence": "BSD-3-Clause",
 }
+
+
+def _body() -> tuple[BodyShape, ...]:
+    out = []
+    for name in data.BODY_NAMES:
+        if name in data.BODY_BOXES:
+            center, half = data.BODY_BOXES[name]
+            out.append(BodyShape(name, "box", center, half, data.BODY_SOURCE[name]))
+        else:
+            center, radius = data.BODY_SPHERES[name]
+            out.append(BodyShape(name, "sphere", center, (radius,), data.BODY_SOURCE[name]))
+    return tuple(out)
+
+
+#: Baxter as data: everything a consumer outside ``robots/`` needs besides the :class:`Arm` of each side.
+ROBOT = RobotDescription(
+    name="baxter",
+    arms=SIDES,
+    body=_body(),
+    command_timeout=data.COMMAND_TIMEOUT,
+    timeout_source="Baxter's motor controller, thesis §1.3",
+    poses=data.POSES,
+    # URDF joint <side>_s0: <side>_arm_mount -> o0 is S0_ORIGIN_XYZ, so the mount is at -S0_ORIGIN_XYZ in {0}
+    mount_in_base=(-data.S0_ORIGIN_XYZ[0], -data.S0_ORIGIN_XYZ[1], -data.S0_ORIGIN_XYZ[2]),
+    link_inertials=data.LINK_INERTIALS,
+    link_in_dh=data.URDF_LINK_IN_DH,
+    joint_damping=data.JOINT_DAMPING,
+    capsule_radius=data.CAPSULE_RADIUS,
+    source=SOURCE["description"],
+)
 
 
 def body_to_base(side: str):
