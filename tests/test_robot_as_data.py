@@ -43,7 +43,13 @@ def _rel(p: Path) -> str:
 def test_the_scan_sees_the_consumers() -> None:
     """The scan covers the modules that used to import Baxter's numbers (a wrong root would pass vacuously)."""
     names = {_rel(p) for p in OUTSIDE}
-    assert {"control/params.py", "geometry/body.py", "sim/baxter.py", "mujoco/model.py", "ros/node.py"} <= names
+    assert {
+        "control/params.py",
+        "geometry/body.py",
+        "sim/baxter.py",
+        "mujoco/model.py",
+        "ros/node.py",
+    } <= names
     assert not any(n.startswith("robots/") for n in names)
 
 
