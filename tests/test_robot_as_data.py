@@ -142,3 +142,143 @@ def test_a_body_shape_is_checked() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert description.BodyShape("x", "sphere", (0, 0, 0), (0.5,)).size == (0.5,)
+
+
+# ------------------------------------------------------------------------------------------ Sawyer's body
+def _coal_capsule(coal, a: np.ndarray, b: np.ndarray, r: float):
+    L = float(np.linalg.norm(b - a))
+    if L < 1e-9:  # a sphere (Sawyer's l1, l3, l5 are the URDF's spheres)
+        return coal.Sphere(r), coal.Transform3s(np.eye(3), (a + b) / 2)
+    z = (b - a) / L
+    x = np.cross(z, [1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.cross(z, [0.0, 1.0, 0.0])
+    x /= np.linalg.norm(x)
+    return coal.Capsule(r, L), coal.Transform3s(np.column_stack([x, np.cross(z, x), z]), (a + b) / 2)
+
+
+def _coal_distance(coal, g1, T1, g2, T2) -> float:
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    req.enable_signed_distance = True
+    coal.distance(g1, T1, g2, T2, req, res)
+    return float(res.min_distance)
+
+
+def test_sawyer_body_distances_equal_coal_on_the_urdf_primitives() -> None:
+    """ProximityModel on Sawyer includes its body; each distance equals coal's between the link capsule and
+    the URDF's collision primitive placed by yourdfpy (head_pan random too), the pedestal's box contains
+    its cylinder (never farther than coal's distance to the cylinder)."""
+    coal = pytest.importorskip("coal")
+    yourdfpy = pytest.importorskip("yourdfpy")
+    import baxter_redundancy as br
+    from baxter_redundancy.geometry import link_capsules
+    from baxter_redundancy.geometry.proximity import KIND_BODY, ProximityModel
+    from baxter_redundancy.robots.builtin import urdf_path
+
+    arm = br.robots.load("sawyer")
+    urdf = yourdfpy.URDF.load(
+        str(urdf_path("sawyer")),
+        load_meshes=False,
+        build_collision_scene_graph=False,
+        load_collision_meshes=False,
+    )
+    model = ProximityModel(arm, None, self_collision=False, influence=10.0)
+    assert model.body_names == ("pedestal", "controller_box", "pedestal_feet", "head")
+    names = arm.capsules.names
+    moved = np.maximum(arm.capsules.a_moved_by, arm.capsules.b_moved_by) > 1
+    rng = np.random.default_rng(19)
+    checked = {"exact": 0, "pedestal": 0, "inside": 0}
+    for _ in range(60):
+        q = rng.uniform(arm.lower, arm.upper)
+        urdf.update_cfg({**dict(zip(arm.joint_names, q, strict=True)), "head_pan": rng.uniform(-5.0, 0.9)})
+        prox = model.compute(q)
+        caps = link_capsules(arm, q, frame="body")
+        pairs = {(int(prox.link[i]), int(prox.other[i])): float(prox.d[i]) for i in range(len(prox.d))}
+        assert set(prox.kind.tolist()) == {KIND_BODY}
+        for m, body in enumerate(model.body_names):
+            excluded = {"l1", "l1_2", "l2"} if body == "head" else set()
+            want = {k for k in range(len(names)) if moved[k] and names[k] not in excluded}
+            assert {k for k, mm in pairs if mm == m} == want  # every checked link, no excluded one
+            col = urdf.link_map[body].collisions[0]
+            T = urdf.get_transform(body, "base") @ col.origin
+            place = coal.Transform3s(T[:3, :3], T[:3, 3])
+            g = col.geometry
+            for k in want:
+                cap, Tc = _coal_capsule(coal, caps.a[k], caps.b[k], float(caps.radius[k]))
+                ours = pairs[(k, m)]
+                if g.box is not None:
+                    theirs = _coal_distance(coal, cap, Tc, coal.Box(*g.box.size), place)
+                elif g.sphere is not None:
+                    theirs = _coal_distance(coal, cap, Tc, coal.Sphere(g.sphere.radius), place)
+                else:  # the pedestal's cylinder: our box (its bounding box) is never farther
+                    theirs = _coal_distance(
+                        coal, cap, Tc, coal.Cylinder(g.cylinder.radius, g.cylinder.length), place
+                    )
+                    box = _coal_distance(coal, cap, Tc, coal.Box(0.36, 0.36, 0.62), place)
+                    np.testing.assert_allclose(ours, box, atol=1e-9)
+                    if theirs > 0.0:  # (coal's penetration depth of a cylinder is EPA's, approximate)
+                        assert ours <= theirs + 1e-9
+                    checked["pedestal"] += 1
+                    checked["inside"] += ours < 0
+                    continue
+                np.testing.assert_allclose(ours, theirs, atol=1e-9)
+                checked["exact"] += 1
+                checked["inside"] += ours < 0
+    assert checked["exact"] > 1000 and checked["pedestal"] > 300 and checked["inside"] > 50  # penetration too
+
+
+def test_the_excluded_head_links_overlap_it_everywhere_but_l2() -> None:
+    """Sawyer's l1 and l1_2 overlap the head at every posture (why they are excluded); l2 crosses its surface."""
+    import baxter_redundancy as br
+    from baxter_redundancy.geometry import Obstacle, Sphere
+    from baxter_redundancy.geometry.proximity import ProximityModel
+
+    arm = br.robots.load("sawyer")
+    head = next(s for s in description.robot("sawyer").body if s.name == "head")
+    model = ProximityModel(
+        arm,
+        [Obstacle("head", Sphere(head.center, head.size[0]))],
+        body=False,
+        self_collision=False,
+        influence=10.0,
+    )
+    rng = np.random.default_rng(7)
+    d: dict[str, list[float]] = {}
+    for q in rng.uniform(arm.lower, arm.upper, (300, 7)):
+        p = model.compute(q)
+        for i in range(len(p.d)):
+            d.setdefault(arm.capsules.names[int(p.link[i])], []).append(float(p.d[i]))
+    assert max(d["l1"]) < -0.01 and max(d["l1_2"]) < -0.08
+    assert min(d["l2"]) < -0.02 < 0.02 < max(d["l2"])
+    # the named neutral pose: in contact with the head only through l2 besides the excluded ones (and l0,
+    # which only joint 1 moves: never checked against the body)
+    p = model.compute(arm.pose("neutral"))
+    inside = {arm.capsules.names[int(p.link[i])] for i in range(len(p.d)) if p.d[i] < 0}
+    assert inside == {"l0", "l1", "l1_2", "l2"}
+
+
+def test_capsule_box_outside_a_face_the_segment_is_parallel_to_equals_coal() -> None:
+    """The defect Sawyer's body found: a point capsule (Sawyer's sphere links) or a segment parallel to a face
+    plane, outside that face, was taken as inside the box (wrong distance, witness and gradient)."""
+    coal = pytest.importorskip("coal")
+    from baxter_redundancy.geometry.distance import capsule_box
+
+    rng = np.random.default_rng(5)
+    h = np.array([0.18, 0.18, 0.31])
+    A, B, r = [], [], []
+    for _ in range(400):
+        a = rng.uniform(-0.8, 0.8, 3)
+        u = rng.uniform(-0.3, 0.3, 3)
+        u[rng.integers(3)] = 0.0  # parallel to a pair of faces
+        if rng.random() < 0.3:
+            u[:] = 0.0  # a sphere
+        A.append(a), B.append(a + u), r.append(rng.uniform(0.01, 0.1))
+    A, B, r = np.array(A), np.array(B), np.array(r)
+    ours = capsule_box(A, B, r, np.zeros(3), h)
+    theirs = []
+    for k in range(len(r)):
+        cap, Tc = _coal_capsule(coal, A[k], B[k], float(r[k]))
+        theirs.append(
+            _coal_distance(coal, cap, Tc, coal.Box(*(2 * h)), coal.Transform3s(np.eye(3), np.zeros(3)))
+        )
+    theirs = np.array(theirs)
+    np.testing.assert_allclose(ours.d, theirs, atol=1e-9)
+    assert (theirs > 0).sum() > 200 and (theirs < 0).sum() > 10

@@ -162,6 +162,7 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
         tm = 0.5 * (t0 + t1)
         A = 0.0
         B = 0.0
+        out = False  # the piece is outside some face (A alone cannot tell: u_i = 0 there adds nothing)
         for i in range(3):
             ai = bp[8 + i]
             ui = bp[11 + i]
@@ -170,10 +171,12 @@ def seg_box_local(a0, a1, a2, u0, u1, u2, h0, h1, h2, bp):  # pragma: no cover -
             if x > hi:
                 A += ui * ui
                 B += (ai - hi) * ui
+                out = True
             elif x < -hi:
                 A += ui * ui
                 B += (ai + hi) * ui
-        if A == 0.0 and t1 > t0:  # the piece lies inside the box (or on a face): they meet
+                out = True
+        if not out and t1 > t0:  # the piece lies inside the box (or on a face): they meet
             inside = True
             tin = tm
             break
