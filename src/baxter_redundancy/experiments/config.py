@@ -293,8 +293,10 @@ class RobotTable:
     """``[robot]`` (optional): which robot; Baxter when absent.
 
     ``name`` is a built-in robot (``[robot].tool`` one of its tool frames), or ``urdf``, ``base`` and
-    ``tip`` load any other 7-joint arm from its URDF file (a relative path is taken from the
-    current folder). A one-arm robot ignores ``[run].arm``; its start pose ``[run].q0`` is one of its
+    ``tip`` load any other 7-joint arm from its URDF file. A relative ``urdf`` in an experiment file
+    (:func:`load_toml`) is taken from that file's folder, so a TOML file and its URDF can move together;
+    given to :func:`validate` as data, or as ``--urdf`` on the command line, from the current folder.
+    A one-arm robot ignores ``[run].arm``; its start pose ``[run].q0`` is one of its
     own named poses (default: its first).
     """
 
@@ -303,7 +305,10 @@ class RobotTable:
         metadata=spec(Choice(("baxter", "panda", "iiwa14", "xarm7", "sawyer")), "", "a built-in robot"),
     )
     tool: str | None = field(default=None, metadata=spec(Choice(()), "", "a tool frame of that robot"))
-    urdf: str | None = field(default=None, metadata=spec(Choice(()), "", "any other arm: its URDF file"))
+    urdf: str | None = field(
+        default=None,
+        metadata=spec(Choice(()), "", "any other arm: its URDF file (relative: to the TOML file's folder)"),
+    )
     base: str | None = field(default=None, metadata=spec(Choice(()), "", "urdf: the chain's base link"))
     tip: str | None = field(default=None, metadata=spec(Choice(()), "", "urdf: the chain's tip link"))
 
@@ -632,7 +637,11 @@ def _read_config(p: Path) -> str:
 
 
 def load_toml(path: str | Path) -> dict[str, dict[str, Any]]:
-    """Read and validate an experiment file (a regular file of at most :data:`MAX_CONFIG_BYTES` bytes)."""
+    """Read and validate an experiment file (a regular file of at most :data:`MAX_CONFIG_BYTES` bytes).
+
+    A relative ``[robot].urdf`` is taken from the file's folder (it becomes that folder joined with it:
+    ``configs/arm.toml`` with ``urdf = "arm.urdf"`` gives ``configs/arm.urdf``); an absolute one is kept.
+    """
     p = Path(path)
     try:
         raw = tomllib.loads(_read_config(p))
@@ -649,6 +658,11 @@ def load_toml(path: str | Path) -> dict[str, dict[str, Any]]:
         raise ConfigError(f"cannot read experiment file {p}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: invalid TOML: {exc}") from exc
+    rb = raw.get("robot")
+    if isinstance(rb, dict) and isinstance(rb.get("urdf"), str) and rb["urdf"]:
+        urdf = Path(rb["urdf"])
+        if not urdf.is_absolute():  # from the file's folder, not the current one
+            raw["robot"] = {**rb, "urdf": str(p.parent / urdf)}
     return validate(raw, str(p))
 
 
