@@ -96,9 +96,20 @@ ROBOTS: dict[str, Description | None] = {
         base_link="link_base",
         # The file's link_eef is commented out with an unexpanded ${prefix}: the chain ends at link7.
         tools={"flange": "link7"},
-        poses={  # xarm7.srdf group states
+        poses={
+            # xarm7.srdf group states
             "home": (0.0,) * 7,
             "hold-up": (0.0, 0.0, 0.0, 0.0, 0.0, -1.5708, 0.0),
+            # Chosen here as the default start (sim.robot.start_pose: the named pose of the largest w), as
+            # "hold-up" is 2.6 mm from its own links (link5 to link2) and nearly singular (w 0.0075): the
+            # elbow-up posture (0, -20, 0, 70, 0, 90, 0) deg, the tool pointing straight down at
+            # (0.368, 0, 0.541) m. Found on a 0.05 rad grid of (j2, j4, j6) (the other joints 0, the tool
+            # down, >= 0.15 m high, >= 0.3 rad inside every limit): the most own-link clearance besides
+            # link2-base (7.47 cm, link5-link3), then the largest w, rounded to whole degrees with j2 at
+            # -20 deg. Link2-base is 4.8 cm apart there; it is at most 5.03 cm apart at any j2 (the QP's
+            # default d_s is 5 cm), so tools/fit_capsules.py's START_MARGIN rule excludes it from
+            # self-collision. w 0.0652, sigma_min 0.177, >= 1.41 rad inside every limit.
+            "ready": tuple(math.radians(v) for v in (0.0, -20.0, 0.0, 70.0, 0.0, 90.0, 0.0)),
         },
         licence="BSD-3-Clause (xarm_ros2); example-robot-data is BSD-2-Clause",
         source="example-robot-data 6.0.0 (PyPI), xarm_description/urdf/xarm7.urdf; upstream xarm_ros2",
