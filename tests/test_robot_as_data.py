@@ -282,3 +282,58 @@ def test_capsule_box_outside_a_face_the_segment_is_parallel_to_equals_coal() -> 
     theirs = np.array(theirs)
     np.testing.assert_allclose(ours.d, theirs, atol=1e-9)
     assert (theirs > 0).sum() > 200 and (theirs < 0).sum() > 10
+
+
+# ------------------------------------------------------------------------------------------ xArm7's start
+def test_xarm7_default_start_is_clear_of_its_links_limits_and_singularity() -> None:
+    import baxter_redundancy as br
+    from baxter_redundancy.geometry.proximity import ProximityModel
+    from baxter_redundancy.sim.robot import start_pose
+
+    arm = br.robots.load("xarm7")
+    q = start_pose(arm)
+    np.testing.assert_array_equal(q, arm.pose("ready"))
+    np.testing.assert_allclose(np.degrees(q), [0, -20, 0, 70, 0, 90, 0], atol=1e-12)
+    model = ProximityModel(arm, None, self_collision=True, influence=10.0)
+    p = model.compute(q)
+    assert p.d.min() > 0.045  # every checked own-link pair (the old 'hold-up': 2.6 mm, link5 / link2)
+    assert min(d for d, k in zip(p.d, p.link, strict=True) if int(k) != 2) > 0.074  # all but link2-base
+    assert np.min(np.minimum(q - arm.lower, arm.upper - q)) > 1.4  # rad inside every limit
+    assert arm.manipulability(q) > 8 * arm.manipulability(arm.pose("hold-up"))
+    assert np.linalg.svd(arm.jacobian(q), compute_uv=False).min() > 0.17
+    # link2-base, excluded from self-collision: within the QP's default d_s (5 cm) + 0.4 mm at every j2
+    assert (0, 2) in arm.capsules.exclude
+    full = ProximityModel(arm.with_capsules(type(arm.capsules)(**{**_fields(arm.capsules), "exclude": ()})),
+                          None, self_collision=True, influence=10.0)  # fmt: skip
+    worst = []
+    for j2 in np.linspace(arm.lower[1], arm.upper[1], 41):
+        qq = q.copy()
+        qq[1] = j2
+        pp = full.compute(qq)
+        worst.append(
+            max(
+                float(d)
+                for d, a, b in zip(pp.d, pp.link, pp.other, strict=True)
+                if {int(a), int(b)} == {0, 2}
+            )
+        )
+    assert max(worst) < 0.0504
+
+
+def _fields(m) -> dict:
+    return {
+        k: getattr(m, k)
+        for k in ("names", "a_frame", "a", "b_frame", "b", "radius", "n", "exclude", "source")
+    }
+
+
+def test_track_xarm7_with_the_qp_exits_0(tmp_path: Path) -> None:
+    """``track --robot xarm7`` with the QP resolver (default d_s) tracks from the default start (it missed, exit 3,
+    from 'hold-up')."""
+    from tests._cli import cli
+
+    cfg = tmp_path / "x.toml"
+    cfg.write_text('[robot]\nname = "xarm7"\n[controller]\nresolver = "qp"\n', encoding="utf-8")
+    r = cli("track", "--config", str(cfg), "--out", str(tmp_path / "run"), "--no-figures")
+    assert r.exit_code == 0, r.output
+    assert '"q0": "ready"' in (tmp_path / "run" / "experiment.json").read_text("utf-8")
