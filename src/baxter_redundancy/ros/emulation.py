@@ -228,6 +228,11 @@ class ArmCommand:
         v = np.copysign(mag, e)
         if dt > 0.0:
             prev = self.servo if self.servo is not None else np.zeros(n)
+            # never from faster than the joint can move (a velocity-mode command past the caps), and
+            # braking at least as hard as from the last output's own speed: an output above the cap
+            # (a lowered speed ratio, ratio 0) stops within SERVO_BRAKE s instead of running on
+            prev = np.clip(prev, -self.vmax, self.vmax)
+            brake = np.maximum(brake, np.abs(prev) / SERVO_BRAKE)
             # away from zero at most a dt, toward it at most b dt (and past it at most a dt)
             pos = prev >= 0.0
             hi = np.where(pos, prev + accel * dt, np.minimum(prev + brake * dt, accel * dt))

@@ -1,0 +1,76 @@
+"""An adversarial review of the planner, the QP's fallback order, per-step status, torque mode, the sim
+node's position servo, the certified extrema and the new CLI options: each test failed before its fix
+(or is marked xfail, strict, for its owner's area)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+import baxter_redundancy as br
+from baxter_redundancy.ros import SimNodeCore, emulation, msgs
+from baxter_redundancy.sim import SimulatedBaxter
+
+ARM = br.baxter.left_arm()
+NAMES = list(ARM.joint_names)
+
+
+def _core() -> SimNodeCore:
+    core = SimNodeCore(SimulatedBaxter({"left": ARM.pose("neutral")}), enabled=True)
+    core.advance(0.0)
+    return core
+
+
+def _q(core: SimNodeCore) -> np.ndarray:
+    return np.array(core.backend.joint_state("left").position)
+
+
+def test_position_hold_after_a_fast_velocity_command_stops_the_arm() -> None:
+    """Velocity mode at 50 rad/s on s0 (the backend caps it), then a position command holding where the
+    arm is, at speed ratio 0.1: the servo started from the 50 rad/s command and braked at the small
+    ratio's rate, so the arm ran 1.6 rad on into s0's limit. It must stop near where it was told to hold."""
+    core = _core()
+    v = np.zeros(7)
+    v[0] = 50.0
+    core.receive(msgs.joint_command_topic("left"), {"mode": 2, "command": list(v), "names": NAMES}, 0.0)
+    core.advance(0.05)
+    core.receive(msgs.speed_ratio_topic("left"), {"data": 0.1}, 0.05)
+    hold = _q(core)
+    core.receive(msgs.joint_command_topic("left"), {"mode": 1, "command": list(hold), "names": NAMES}, 0.05)
+    for t in np.arange(0.1, 2.0, 0.05):
+        core.advance(float(t))
+    # from s0's cap (2 rad/s) a stop within SERVO_BRAKE s travels at most cap * SERVO_BRAKE / 2 ~ 0.06 rad
+    assert abs(_q(core)[0] - hold[0]) < 0.1
+    assert abs(float(core.arm["left"].servo[0])) <= ARM.velocity_limits[0]
+
+
+def test_speed_ratio_zero_while_moving_stops_the_servo() -> None:
+    """set_speed_ratio(0) while the servo moves s0 at full speed: the acceleration and braking rates
+    (cap / SERVO_RAMP, cap / SERVO_BRAKE) became 0, so the servo kept its last output for ever and the
+    arm drove on past its target into the joint limit. Ratio 0 must stop the arm."""
+    core = _core()
+    q0 = _q(core)
+    target = q0.copy()
+    target[0] += 1.0
+    core.receive(msgs.speed_ratio_topic("left"), {"data": 1.0}, 0.0)
+    core.receive(msgs.joint_command_topic("left"), {"mode": 1, "command": list(target), "names": NAMES}, 0.0)
+    core.advance(0.2)
+    core.receive(msgs.speed_ratio_topic("left"), {"data": 0.0}, 0.2)
+    at = _q(core)
+    for t in np.arange(0.25, 3.0, 0.05):
+        core.advance(float(t))
+    assert abs(float(core.arm["left"].servo[0])) < 1e-9
+    assert abs(_q(core)[0] - at[0]) < 0.15  # braked from <= 2 rad/s within about SERVO_BRAKE s
+    assert _q(core)[0] < target[0]
+
+
+def test_servo_within_its_cap_is_unchanged() -> None:
+    """The fix above leaves the servo as it was when its last output is within the cap: the same
+    outputs, step by step, as the documented ramp (accelerate at cap / SERVO_RAMP)."""
+    a = emulation.ArmCommand(tuple(NAMES), ARM.velocity_limits, ARM.lower, ARM.upper)
+    q = np.zeros(7)
+    a.command(emulation.POSITION_MODE, NAMES[:1], [1.0], q)
+    cap = emulation.DEFAULT_SPEED_RATIO * ARM.velocity_limits[0]
+    v1 = a.servo_velocity(q, 0.01)[0]
+    v2 = a.servo_velocity(q, 0.01)[0]
+    assert v1 == cap / emulation.SERVO_RAMP * 0.01
+    assert v2 == v1 + cap / emulation.SERVO_RAMP * 0.01
