@@ -74,3 +74,20 @@ def test_servo_within_its_cap_is_unchanged() -> None:
     v2 = a.servo_velocity(q, 0.01)[0]
     assert v1 == cap / emulation.SERVO_RAMP * 0.01
     assert v2 == v1 + cap / emulation.SERVO_RAMP * 0.01
+
+
+def test_a_low_joint_state_rate_does_not_change_which_velocity_commands_are_taken() -> None:
+    """``sim-node --rate 0.5``: the limit look-ahead of an incoming velocity command was one state
+    period (2 s), so 1.5 rad/s on s0 from the neutral pose (1.7 rad from its limit) was rejected, while
+    at 100 Hz it moves the arm. The look-ahead is the backend's step, whatever the publish rate."""
+    moved = {}
+    for rate in (100.0, 0.5):
+        core = SimNodeCore(SimulatedBaxter({"left": ARM.pose("neutral")}), rate=rate, enabled=True)
+        core.advance(0.0)
+        v = np.zeros(7)
+        v[0] = 1.5
+        core.receive(msgs.joint_command_topic("left"), {"mode": 2, "command": list(v), "names": NAMES}, 0.0)
+        core.advance(0.1)
+        moved[rate] = float(_q(core)[0] - ARM.pose("neutral")[0])
+        assert not [e for e in core.events if e.kind == "rejected"], rate
+    assert moved[0.5] == moved[100.0] and moved[100.0] > 0.1

@@ -104,7 +104,8 @@ class SimNodeCore:
         rate: joint-state rate (Hz), > 0 (``/robot/joint_state_publish_rate`` changes it).
         state_rate: ``/robot/state`` rate (Hz), > 0.
         enabled: whether the robot starts enabled (the real one starts disabled).
-        horizon: look-ahead (s) of the limit check of an incoming command (default: one state period).
+        horizon: look-ahead (s) of the limit check of an incoming command (default: one state period,
+            at most :data:`SERVO_DT`).
         on_event: called with each event of the backend or the node, as it happens.
         torque: the torque-mode drive of the backend (``command``, ``release``, ``active``,
             ``step``, ``expire`` as :class:`~baxter_redundancy.mujoco.torque.TorqueDrive`), None for
@@ -132,7 +133,11 @@ class SimNodeCore:
         self.backend = backend
         self.period = 1.0 / positive_real(rate, "rate", "Hz")
         self.state_period = 1.0 / positive_real(state_rate, "state_rate", "Hz")
-        self.horizon = self.period if horizon is None else positive_real(horizon, "horizon", "s")
+        # one state period, but no longer than the backend's step: a low --rate must not reject the
+        # commands a 100 Hz node takes (at 0.5 Hz a 2 s look-ahead refused 1.5 rad/s 1.7 rad from a limit)
+        self.horizon = (
+            min(self.period, SERVO_DT) if horizon is None else positive_real(horizon, "horizon", "s")
+        )
         self.assembly = emulation.AssemblyStateMachine(enabled=bool(enabled))
         self.on_event = on_event
         self.events: list[Event] = []
