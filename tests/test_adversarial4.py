@@ -5,6 +5,7 @@ node's position servo, the certified extrema and the new CLI options: each test 
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import baxter_redundancy as br
 from baxter_redundancy.ros import SimNodeCore, emulation, msgs
@@ -91,3 +92,48 @@ def test_a_low_joint_state_rate_does_not_change_which_velocity_commands_are_take
         moved[rate] = float(_q(core)[0] - ARM.pose("neutral")[0])
         assert not [e for e in core.events if e.kind == "rejected"], rate
     assert moved[0.5] == moved[100.0] and moved[100.0] > 0.1
+
+
+def _full_torque_run() -> tuple[list, float]:
+    """Peak torque on every joint of the MuJoCo Baxter's left arm, renewed every 10 ms for 0.5 s:
+    the speed_exceeded events and the largest joint speed seen at a physics step, over its limit."""
+    from baxter_redundancy.mujoco import MujocoBaxter
+    from baxter_redundancy.mujoco.torque import TorqueDrive
+
+    robot = MujocoBaxter()
+    drive = TorqueDrive(robot)
+    tau = np.array([50.0, 50.0, 50.0, 50.0, 15.0, 15.0, 15.0])
+    seen = 0.0
+    dof = drive._get("left").dof
+    step = drive.check_speed
+
+    def watch() -> None:  # the speed at every check, before the check acts on it
+        nonlocal seen
+        seen = max(seen, float(np.max(np.abs(robot.mj_data.qvel[dof]) / ARM.velocity_limits)))
+        step()
+
+    drive.check_speed = watch  # type: ignore[method-assign]
+    for k in range(50):
+        if k == 0 or drive.active("left"):
+            drive.command("left", tau)
+        drive.step(0.01)
+    return [e for e in robot.events if e.kind == "speed_exceeded"], seen
+
+
+def test_torque_mode_checks_the_speed_at_every_physics_step() -> None:
+    """Peak torque from rest: the speed check ran after each 10 ms robot step, so w2 was at 21.2 rad/s
+    (5.3 times its 4 rad/s limit) when torque mode ended. Checked at every physics step (1 ms) it
+    ends one physics step after the limit is passed: at 11.8 rad/s here (see the xfail below)."""
+    exceeded, seen = _full_torque_run()
+    assert len(exceeded) == 1 and exceeded[0].joint == 6
+    assert seen < 4.0  # 21.2 / 4 = 5.3 before; 11.79 / 4 = 2.95 now
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="torque mode: 15 N m on w2 from rest passes its speed limit within one 1 ms physics step "
+    "(11.8 rad/s vs 4 rad/s); needs a speed-dependent torque limit in TorqueDrive, not a check after",
+)
+def test_torque_mode_never_runs_a_joint_far_past_its_speed_limit() -> None:
+    _, seen = _full_torque_run()
+    assert seen <= 1.5

@@ -15,7 +15,7 @@ Checked before a command reaches the physics:
 * each joint within its peak torque (thesis Table 1.7: 50 N m for s0..e1, 15 N m for w0..w2):
   a larger value is clipped to the limit, with a ``saturated`` event naming the joints (once per
   new command: a command renewed unchanged says nothing again);
-* after every step, the measured speed of each joint in torque mode against Baxter's speed
+* after every physics step, the measured speed of each joint in torque mode against Baxter's speed
   limit: past it, torque mode ends (a ``speed_exceeded`` event) and the arm holds (no speed is
   commanded in torque mode, so the executed one is checked);
 * the command timeout: a torque command not renewed within ``timeout`` s (the robot's
@@ -216,8 +216,19 @@ class TorqueDrive:
                 )
 
     def step(self, dt: float) -> None:
-        """Advance the robot by ``dt`` s: the timeout before, the speed check after the robot's step."""
+        """Advance the robot by ``dt`` s: the timeout before, the speed check after the robot's step.
+
+        While an arm is in torque mode the step is taken one physics step at a time, the speed checked
+        after each: a 15 N m wrist command reached 5.3 times its speed limit within one 10 ms step.
+        """
         self.expire()
+        ts = float(self._m.opt.timestep)
+        n = round(dt / ts) if ts > 0.0 else 0
+        if n > 1 and abs(n * ts - dt) <= 1e-9 * max(1.0, dt) and any(s.active for s in self._arms.values()):
+            for _ in range(n):
+                self.robot.step(ts)
+                self.check_speed()
+            return
         self.robot.step(dt)
         self.check_speed()
 
