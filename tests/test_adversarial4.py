@@ -137,3 +137,23 @@ def test_torque_mode_checks_the_speed_at_every_physics_step() -> None:
 def test_torque_mode_never_runs_a_joint_far_past_its_speed_limit() -> None:
     _, seen = _full_torque_run()
     assert seen <= 1.5
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="planning/_dense: the re-projection onto each instant's pose moves postures past what the DP "
+    "checked, and the plan is returned feasible with speed_ratio > 1 (owner: planning)",
+)
+def test_a_feasible_plan_never_exceeds_the_speed_caps() -> None:
+    """``speed_fraction = 1.0`` (allowed: (0, 1]) on benchmark scene 3 (seed 1), 8 samples at 100 Hz:
+    a feasible plan whose steps use 101 % of a joint's speed cap (``Plan.speed_ratio`` 1.01, documented
+    as <= 1: within caps). A feasible plan must fit the caps, or the planner must say it cannot."""
+    from baxter_redundancy.experiments import avoidance as A
+    from baxter_redundancy.geometry import Obstacle, ProximityModel, Scene, Sphere
+    from baxter_redundancy.planning import plan_path
+
+    s = A.generate_scene(3, seed=1, arm=ARM)
+    scene = Scene([Obstacle(f"s{j}", Sphere(c, float(R))) for j, (c, R) in enumerate(zip(s.centers, s.radii, strict=True))])  # fmt: skip
+    model = ProximityModel(ARM, scene, influence=A.INFLUENCE)
+    plan = plan_path(ARM, s.trajectory(ARM), s.q0, model, samples=8, rate=100.0, speed_fraction=1.0)
+    assert not plan.feasible or plan.speed_ratio <= 1.0
