@@ -157,3 +157,19 @@ def test_a_feasible_plan_never_exceeds_the_speed_caps() -> None:
     model = ProximityModel(ARM, scene, influence=A.INFLUENCE)
     plan = plan_path(ARM, s.trajectory(ARM), s.q0, model, samples=8, rate=100.0, speed_fraction=1.0)
     assert not plan.feasible or plan.speed_ratio <= 1.0
+
+
+@pytest.mark.parametrize("kw", [{"abs_tol": -1.0}, {"abs_tol": float("nan")}, {"abs_tol": float("inf")},
+                                {"max_boxes": 0}, {"max_boxes": 2.5}])  # fmt: skip
+def test_certify_refuses_a_tolerance_or_budget_that_is_not_one(kw: dict) -> None:
+    """``certify_max(arm, abs_tol=-1.0)`` squared the tolerance and returned Baxter's max certified to
+    [0.140135, 0.142043] (1.4 % wide, while rel_tol asked 1e-6) as converged; max_boxes 0 ran the whole
+    set-up and said 'did not reach rel_tol within 0 boxes'. Both are refused at once, by name."""
+    from baxter_redundancy.analysis.certify import certify_max, certify_min
+    from baxter_redundancy.errors import InputError
+
+    name = next(iter(kw))
+    with pytest.raises(InputError, match=name):
+        certify_max(ARM, **kw)
+    with pytest.raises(InputError, match=name):
+        certify_min(ARM, **kw)

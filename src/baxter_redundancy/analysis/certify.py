@@ -779,6 +779,15 @@ def _check_box(arm: Arm, box: ArrayLike | None) -> NDArray[np.float64]:
     return B
 
 
+def _check_budget(abs_tol: float, max_boxes: int) -> None:
+    """abs_tol a finite number >= 0 (a negative one squared was a loose tolerance: abs_tol = -1 certified
+    Baxter's max to 1.4 % instead of 1e-6) and max_boxes an integer >= 1."""
+    if not (isinstance(abs_tol, int | float) and math.isfinite(abs_tol) and abs_tol >= 0):
+        raise InputError(f"abs_tol must be a finite number >= 0, got {abs_tol!r}")
+    if isinstance(max_boxes, bool) or not isinstance(max_boxes, int | np.integer) or max_boxes < 1:
+        raise InputError(f"max_boxes must be an integer >= 1, got {max_boxes!r}")
+
+
 def _kernel_args(poly: ManipulabilityPolynomial, sign: float) -> tuple[Any, ...]:
     S = (poly.S1, poly.S2, poly.S3)
     return (sign * poly.coef, poly.shape, poly.off, poly.kind, poly.freq, poly.plan, poly.T3, poly.T4, S)
@@ -1192,11 +1201,12 @@ def certify_max(
         :class:`CertifiedExtreme` with ``lower <= max w <= upper`` and ``w(q) >= lower``.
 
     Raises:
-        InputError: a bad ``rel_tol``, ``box`` or ``workers``.
+        InputError: a bad ``rel_tol``, ``abs_tol``, ``max_boxes``, ``box`` or ``workers``.
         ConfigError: the bound did not reach ``rel_tol`` within ``max_boxes``.
     """
     if not (math.isfinite(rel_tol) and rel_tol > 0):
         raise InputError(f"rel_tol must be a positive number, got {rel_tol!r}")
+    _check_budget(abs_tol, max_boxes)
     t0 = time.perf_counter()
     B = _check_box(arm, box)
     with _threads(workers) as threads:
@@ -1249,6 +1259,7 @@ def certify_min(
     """
     if not (math.isfinite(rel_tol) and rel_tol > 0):
         raise InputError(f"rel_tol must be a positive number, got {rel_tol!r}")
+    _check_budget(abs_tol, max_boxes)
     t0 = time.perf_counter()
     B = _check_box(arm, box)
     with _threads(workers) as threads:
