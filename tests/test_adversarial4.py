@@ -173,3 +173,13 @@ def test_certify_refuses_a_tolerance_or_budget_that_is_not_one(kw: dict) -> None
         certify_max(ARM, **kw)
     with pytest.raises(InputError, match=name):
         certify_min(ARM, **kw)
+
+
+def test_certified_joint_map_refuses_a_joint_that_is_not_an_index() -> None:
+    """``certified_joint_map(arm, 1.5, ...)`` passed the range check and raised numpy's IndexError."""
+    from baxter_redundancy.analysis.certify import certified_joint_map
+    from baxter_redundancy.errors import InputError
+
+    for joint in (1.5, True, -1, 7):
+        with pytest.raises(InputError, match="joint must be an integer"):
+            certified_joint_map(ARM, joint, [0.0])  # type: ignore[arg-type]

@@ -1511,8 +1511,8 @@ def certified_joint_map(
         worst: also certify the worst w (a verified singularity gives 0).
     """
     B = _check_box(arm, box)
-    if not 0 <= joint < arm.n:
-        raise InputError(f"joint must be between 0 and {arm.n - 1}, got {joint}")
+    if isinstance(joint, bool) or not isinstance(joint, int | np.integer) or not 0 <= joint < arm.n:
+        raise InputError(f"joint must be an integer between 0 and {arm.n - 1}, got {joint!r}")
     vals = np.atleast_1d(np.asarray(values, dtype=np.float64))
     bests: list[CertifiedExtreme] = []
     worsts: list[CertifiedExtreme] = []
