@@ -183,3 +183,23 @@ def test_certified_joint_map_refuses_a_joint_that_is_not_an_index() -> None:
     for joint in (1.5, True, -1, 7):
         with pytest.raises(InputError, match="joint must be an integer"):
             certified_joint_map(ARM, joint, [0.0])  # type: ignore[arg-type]
+
+
+def test_a_joint_state_that_is_not_finite_is_not_taken_as_the_robots_state() -> None:
+    """A /robot/joint_states message with a NaN angle was stored as the arm's fresh state, and the limit
+    look-ahead of the next command compared NaN (always False): a command toward the limits was taken.
+    Such a message is not a state: the last finite one stays (and goes stale if nothing better comes)."""
+    from baxter_redundancy.ros import BaxterROS, DryRunTransport
+
+    core = SimNodeCore(SimulatedBaxter({"left": ARM.pose("neutral")}), enabled=True)
+    with BaxterROS(DryRunTransport(core), arms=("left",)) as robot:
+        before = robot.joint_state("left").position
+        pos = np.zeros(len(core.names))
+        pos[core.names.index("left_s0")] = np.nan
+        robot._on_joint_states(
+            {"name": list(core.names), "position": list(pos), "velocity": [0.0] * len(pos)}
+        )
+        assert np.array_equal(robot.joint_state("left").position, before)
+        robot._on_joint_states({"name": list(core.names), "position": [0.0] * len(pos),
+                                "velocity": [np.inf] * len(pos)})  # fmt: skip
+        assert np.isfinite(robot.joint_state("left").velocity).all()

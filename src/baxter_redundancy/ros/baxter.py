@@ -258,6 +258,8 @@ class BaxterROS(Robot):
             if ix is None or pos.shape[0] != len(names):
                 continue
             v = vel[ix] if vel.shape[0] == len(names) else np.zeros(len(ix))
+            if not (np.isfinite(pos[ix]).all() and np.isfinite(v).all()):
+                continue  # not a state (the limit check would compare NaN): the last one ages, then stale
             self._latest[a] = _Latest(pos[ix], v, t)  # one assignment: readers see old or new
 
     def _on_robot_state(self, m: dict[str, Any]) -> None:
