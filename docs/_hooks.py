@@ -4,6 +4,8 @@
   itself (the text a user sees, at 100 columns).
 * ``<!-- generated: avoidance -->``: the table of ``benchmarks/avoidance.json`` (the benchmark's output).
 * ``<!-- generated: demo-bench -->``: the table of ``benchmarks/demo.json`` (``benchmarks/bench_demo.py``).
+* ``<!-- generated: families -->``: the tables of ``benchmarks/families.json`` (tuning seed) and
+  ``benchmarks/families_heldout.json`` (held-out seed), ``benchmarks/bench_families.py``'s output.
 """
 
 from __future__ import annotations
@@ -99,10 +101,88 @@ def demo_bench_table(path: Path = ROOT / "benchmarks" / "demo.json") -> str:
     return "\n".join(rows)
 
 
+FAMILY_METHODS = ("k1=0", "gradient", "mk", "qp", "qp-clearance")
+
+
+def _family_table(path: Path) -> str:
+    """One seed of ``benchmarks/bench_families.py``: per family the planner's verdict beside each method."""
+    if not path.exists():
+        return f"*(not measured yet: `{path.name}`)*"
+    d: dict[str, Any] = json.loads(path.read_text(encoding="utf-8"))
+    fams = d.get("families", {})
+    if not fams:
+        return f"*(no family measured yet in `{path.name}`)*"
+    names = {}
+    for fam in fams.values():
+        names.update({k: m["name"] for k, m in fam["methods"].items()})
+    keys = [k for k in FAMILY_METHODS if k in names]
+    c = d["controller"]
+    rows = [
+        f"Seed {d['seed']} ({d['role']}), {d['robot']}, dt = {d['dt_s'] * 1e3:g} ms, d_i = {c['d_i']:g} m, "
+        f"d_s = {c['d_s'] * 1e3:g} mm, xi = {c['xi']:g} m/s; load average {d['load_average_start']:.1f} at the "
+        f"start, {d.get('load_average_end', d['load_average_start']):.1f} at the end; {d['machine']}. "
+        "Each cell: success of all scenes / of the scenes the planner calls feasible.\n",
+        "| family | scenes | planner: feasible | " + " | ".join(names[k] for k in keys) + " | plan + track |",
+        "|---|---:|---:|" + "---|" * len(keys) + "---|",
+    ]
+
+    def cell(ok: int, n: int) -> str:
+        return f"{100 * ok / n:.0f} % ({ok}/{n})" if n else "-"
+
+    tot = {k: [0, 0] for k in [*keys, "plan+track"]}
+    n_all = n_feas = 0
+    for f, fam in fams.items():
+        n, nf = fam["n"], fam["feasible"]
+        n_all, n_feas = n_all + n, n_feas + nf
+        cells = []
+        for k in keys:
+            m = fam["methods"].get(k)
+            if m is None:
+                cells.append("")
+                continue
+            tot[k][0] += m["success"]
+            tot[k][1] += m["success_feasible"]
+            cells.append(f"{cell(m['success'], n)} / {cell(m['success_feasible'], nf)}")
+        pt = fam["methods"].get("plan+track")
+        if pt is not None:
+            tot["plan+track"][1] += pt["success_feasible"]
+        rows.append(
+            f"| {f} | {n} | {nf} | "
+            + " | ".join(cells)
+            + f" | {cell(pt['success_feasible'], nf) if pt else ''} |"
+        )
+    rows.append(
+        f"| **all** | {n_all} | {n_feas} | "
+        + " | ".join(f"{cell(tot[k][0], n_all)} / {cell(tot[k][1], n_feas)}" for k in keys)
+        + f" | {cell(tot['plan+track'][1], n_feas)} |"
+    )
+    rows.append(
+        "\nFailures of QP + clearance by category (first thing that went wrong; "
+        "'(infeasible)': on a scene the planner calls infeasible):\n"
+    )
+    for f, fam in fams.items():
+        m = fam["methods"].get("qp-clearance")
+        if m is not None:
+            cats = ", ".join(f"{k} {v}" for k, v in m["categories"].items()) or "none"
+            rows.append(
+                f"* {f}: {cats}; entered a fixed obstacle or the body after a relaxed QP: "
+                f"{m['entered_after_relaxed_qp']}"
+            )
+    return "\n".join(rows)
+
+
+def families_tables() -> str:
+    """The family benchmark's tables: the tuning seed, then the held-out seed."""
+    return "\n\n".join(
+        _family_table(ROOT / "benchmarks" / name) for name in ("families.json", "families_heldout.json")
+    )
+
+
 GENERATORS = {
     "<!-- generated: cli -->": cli_reference,
     "<!-- generated: avoidance -->": avoidance_table,
     "<!-- generated: demo-bench -->": demo_bench_table,
+    "<!-- generated: families -->": families_tables,
 }
 
 
