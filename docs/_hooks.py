@@ -171,11 +171,22 @@ def _family_table(path: Path) -> str:
     return "\n".join(rows)
 
 
+# (JSON of benchmarks/bench_families.py, its heading): the shipped defaults, then d_s chosen on the tuning seed
+FAMILY_FILES = (
+    ("families.json", "Shipped defaults (d_s = 5 cm), tuning seed"),
+    ("families_heldout.json", "Shipped defaults (d_s = 5 cm), held-out seed"),
+    ("families_ds10.json", "d_s = 1 cm (chosen on the tuning seed), tuning seed"),
+    ("families_ds10_heldout.json", "d_s = 1 cm, held-out seed"),
+)
+
+
 def families_tables() -> str:
-    """The family benchmark's tables: the tuning seed, then the held-out seed."""
-    return "\n\n".join(
-        _family_table(ROOT / "benchmarks" / name) for name in ("families.json", "families_heldout.json")
-    )
+    """The family benchmark's tables: each of :data:`FAMILY_FILES` that exists."""
+    out = []
+    for name, title in FAMILY_FILES:
+        if (ROOT / "benchmarks" / name).exists():
+            out.append(f"### {title}\n\n" + _family_table(ROOT / "benchmarks" / name))
+    return "\n\n".join(out) or "*(not measured yet: run `python benchmarks/bench_families.py`)*"
 
 
 GENERATORS = {
