@@ -103,6 +103,7 @@ METHODS: dict[str, tuple[str, dict[str, Any]]] = {
     ),
 }
 KINDS = ("obstacle", "body", "own link", "other arm")
+MOVING = ("crossing", "below")  # the families whose obstacle moves
 
 
 @dataclass(frozen=True, eq=False)
@@ -493,12 +494,29 @@ def run_family(
             f"{t_plan:.1f} s] " + " | ".join(row),
             flush=True,
         )
-        summarise(fam)
+        summarise(fam, plan_cfg["controller"]["d_s"], family in MOVING)
         write()
 
 
-def summarise(fam: dict[str, Any]) -> None:
-    """Per method: success of all scenes and of the planner-feasible ones, the failure categories."""
+def why(r: dict[str, Any], d_s: float, moving: bool) -> str:
+    """A failure's category: what went wrong first, and for a path given up the nearest pair then (held
+    at d_s by its damper, 3 mm tolerance; or farther, where a moving obstacle's rows held or pushed it)."""
+    cat = r["category"]
+    if cat != "gave up the path":
+        return cat
+    n = r.get("nearest_at_path_error")
+    if n is None:
+        return cat + ": nothing near"
+    if n["d_m"] <= d_s + 0.003:
+        return f"{cat}: held at d_s ({n['kind']})"
+    if moving:
+        return f"{cat}: {n['kind']} above d_s, a moving obstacle near"
+    return f"{cat}: {n['kind']} above d_s"
+
+
+def summarise(fam: dict[str, Any], d_s: float, moving: bool) -> None:
+    """Per method: success of all scenes and of the planner-feasible ones, the failure categories
+    (:func:`why`; ``moving``: the family's obstacles move)."""
     feas = [v["feasible"] for v in fam["verdicts"]]
     fam["n"] = len(feas)
     fam["feasible"] = int(sum(feas))
@@ -510,7 +528,7 @@ def summarise(fam: dict[str, Any]) -> None:
         cats: dict[str, int] = {}
         for r, f in zip(per, feas, strict=False):
             if r["category"] and r["category"] != "not planned":
-                key = r["category"] + ("" if f else " (infeasible)")
+                key = why(r, d_s, moving) + ("" if f else " (infeasible)")
                 cats[key] = cats.get(key, 0) + 1
         rec["categories"] = dict(sorted(cats.items(), key=lambda kv: -kv[1]))
         rec["entered_after_relaxed_qp"] = sum(

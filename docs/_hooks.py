@@ -171,12 +171,14 @@ def _family_table(path: Path) -> str:
     return "\n".join(rows)
 
 
-# (JSON of benchmarks/bench_families.py, its heading): the shipped defaults, then d_s chosen on the tuning seed
+# (JSON of benchmarks/bench_families.py, its heading): the shipped defaults, then smaller stopping distances
 FAMILY_FILES = (
     ("families.json", "Shipped defaults (d_s = 5 cm), tuning seed"),
     ("families_heldout.json", "Shipped defaults (d_s = 5 cm), held-out seed"),
-    ("families_ds10.json", "d_s = 1 cm (chosen on the tuning seed), tuning seed"),
+    ("families_ds10.json", "d_s = 1 cm (the planner's d_min), tuning seed"),
     ("families_ds10_heldout.json", "d_s = 1 cm, held-out seed"),
+    ("families_ds5.json", "d_s = 5 mm (the old benchmark's), tuning seed"),
+    ("families_ds5_heldout.json", "d_s = 5 mm, held-out seed"),
 )
 
 
