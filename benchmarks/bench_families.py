@@ -61,6 +61,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from baxter_redundancy import robots
 from baxter_redundancy._io import atomic_write_text
 from baxter_redundancy.analysis.selfmotion import trace_self_motion
 from baxter_redundancy.experiments import avoidance as A
@@ -81,6 +82,11 @@ FAMILIES = ("clutter", "shapes", "p2p", "crossing", "below")
 TUNING_SEED, HELDOUT_SEED = 1, 2
 LINKS = {"upper_arm": 2, "elbow": 3, "forearm": 4}
 PATH_LINKS = (5, 6)  # wrist, hand: fixed by the tool pose
+# Per robot: (start pose, the capsules obstacles cut into, the capsules the tool pose fixes, the elbow's)
+ROBOTS: dict[str, tuple[str, dict[str, int], tuple[int, ...], str]] = {
+    "baxter": ("thesis_start", LINKS, PATH_LINKS, "elbow"),
+    "panda": ("ready", {"link3": 3, "link4": 4, "link5": 5}, (7, 8), "link4"),
+}
 DEPTH = (0.01, 0.04)  # m: how deep the uncontrolled run goes into each shape
 PATH_CLEARANCE = 0.05  # m: every obstacle this far from the wrist and hand along the uncontrolled run
 START_CLEARANCE = 0.05  # m: every obstacle this far from every link at the start
@@ -161,7 +167,7 @@ def _start(arm: Arm, rng: np.random.Generator, self_motion: bool) -> NDArray[np.
     """A reachable start: the thesis start, every joint moved by up to 0.2 rad; with ``self_motion``, a
     random point (0.1 rad from the limits) of its self-motion."""
     q = np.clip(
-        np.array(arm.pose("thesis_start")) + rng.uniform(-0.2, 0.2, 7), arm.lower + 0.1, arm.upper - 0.1
+        np.array(arm.pose(ROBOTS[arm.robot][0])) + rng.uniform(-0.2, 0.2, 7), arm.lower + 0.1, arm.upper - 0.1
     )
     if self_motion:
         try:
@@ -266,7 +272,7 @@ def generate(arm: Arm, family: str, index: int, seed: int) -> FamilyScene:
         sub = slice(None, None, 5)
         Qs, tss = run.q[sub], ts[sub]
         body_near = _pair_min(free, Qs, tss)  # the wrist and hand must not meet the body on the path
-        if any(d < START_FREE for (kind, _, link), d in body_near.items() if link in PATH_LINKS):
+        if any(d < START_FREE for (kind, _, link), d in body_near.items() if link in ROBOTS[arm.robot][2]):
             continue
         caps = link_capsules(arm, run.q, frame="body", check_limits=False)
         n_obs = {"clutter": (3, 5), "shapes": (1, 2), "p2p": (1, 3)}.get(family, (1, 1))
@@ -291,7 +297,8 @@ def _place(
     and the start; None if 40 draws find none."""
     steps = len(Q)
     for _ in range(40):
-        link = LINKS["elbow"] if family == "below" else int(rng.choice(list(LINKS.values())))
+        _, links, path_links, elbow = ROBOTS[arm.robot]
+        link = links[elbow] if family == "below" else int(rng.choice(list(links.values())))
         if family in ("crossing", "below"):
             k = int(rng.integers(round(1.0 / A.DT), round(3.0 / A.DT) + 1))
         else:
@@ -326,8 +333,8 @@ def _place(
             continue
         model = ProximityModel(arm, scene, body=False, self_collision=False, influence=1.0)
         near = _pair_min(model, Q[::2], ts[::2])
-        d_path = min((d for (_, _, lk), d in near.items() if lk in PATH_LINKS), default=np.inf)
-        d_arm = min((d for (_, _, lk), d in near.items() if lk in LINKS.values()), default=np.inf)
+        d_path = min((d for (_, _, lk), d in near.items() if lk in path_links), default=np.inf)
+        d_arm = min((d for (_, _, lk), d in near.items() if lk in links.values()), default=np.inf)
         p0 = model.compute(Q[0], 0.0)
         d_start = float(p0.d.min()) if len(p0.d) else np.inf
         if d_path < PATH_CLEARANCE or d_start < START_CLEARANCE:
@@ -392,9 +399,9 @@ def score(arm: Arm, s: FamilyScene, run: A.SceneRun, outcomes: list[int]) -> dic
     """success_all and what failed (the first entry, its kind, the path error, the QP's outcomes)."""
     empty = type("NoSpheres", (), {"centers": np.zeros((0, 3)), "radii": np.zeros(0)})()
     sc = A.score(arm, empty, run)  # type: ignore[arg-type]  # limits, path error, body/own/other arm at rest
-    other = baxter.right_arm()
+    other = baxter.right_arm() if arm.robot == "baxter" else None  # the other arm at rest (Baxter's)
     model = ProximityModel(arm, s.scene, other_arm=other, influence=10.0)
-    q_other = SimulatedBaxter().joint_positions(other.name)
+    q_other = SimulatedBaxter().joint_positions(other.name) if other is not None else None
     moving = {i for i, ob in enumerate(s.obstacles) if "velocity" in ob or "waypoints" in ob}
     dmin = {k: np.inf for k in KINDS}
     first_hit: dict[str, Any] | None = None
@@ -547,6 +554,7 @@ def main() -> None:
     ap.add_argument("--scenes", type=int, default=20, help="per family")
     ap.add_argument("--families", default=",".join(FAMILIES))
     ap.add_argument("--methods", default=",".join(METHODS))
+    ap.add_argument("--robot", default="baxter", choices=sorted(ROBOTS), help="the arm (Baxter: its left)")
     ap.add_argument("--d-s", type=float, default=None, help="override [controller].d_s (m) for every method")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
@@ -555,12 +563,12 @@ def main() -> None:
     bad = [f for f in fams if f not in FAMILIES] + [m for m in methods if m not in METHODS]
     if bad:
         ap.error(f"unknown {bad}; families {FAMILIES}, methods {tuple(METHODS)}")
-    arm = baxter.left_arm()
+    arm = baxter.left_arm() if args.robot == "baxter" else robots.load(args.robot)
     out: dict[str, Any] = {
         "machine": machine(),
         "seed": args.seed,
         "role": "tuning" if args.seed == TUNING_SEED else "held-out",
-        "robot": "baxter left",
+        "robot": "baxter left" if args.robot == "baxter" else args.robot,
         "dt_s": A.DT,
         "success_path_error_m": A.SUCCESS_PATH_ERROR,
         "controller": {k: v for k, v in config("qp")["controller"].items() if k in ("d_i", "d_s", "xi", "kp", "ko")}
@@ -569,7 +577,11 @@ def main() -> None:
     }  # fmt: skip
     if args.json and Path(args.json).exists():  # keep the other families of the same seed
         old = json.loads(Path(args.json).read_text())
-        if old.get("seed") == args.seed and old.get("controller") == out["controller"]:
+        if (old.get("seed"), old.get("robot"), old.get("controller")) == (
+            args.seed,
+            out["robot"],
+            out["controller"],
+        ):
             out["families"] = {k: v for k, v in old.get("families", {}).items() if k not in fams}
 
     def write() -> None:
