@@ -179,6 +179,10 @@ FAMILY_FILES = (
     ("families_ds10_heldout.json", "d_s = 1 cm, held-out seed"),
     ("families_ds5.json", "d_s = 5 mm (the old benchmark's), tuning seed"),
     ("families_ds5_heldout.json", "d_s = 5 mm, held-out seed"),
+    ("families_panda_seed1.json", "Panda, shipped defaults, tuning seed"),
+    ("families_panda_seed2.json", "Panda, shipped defaults, held-out seed"),
+    ("families_panda_ds10_seed1.json", "Panda, d_s = 1 cm, tuning seed"),
+    ("families_panda_ds10_seed2.json", "Panda, d_s = 1 cm, held-out seed"),
 )
 
 
