@@ -468,7 +468,12 @@ def run_family(
     fam = out.setdefault("families", {}).setdefault(family, {"scenes": [], "verdicts": [], "methods": {}})
     for i in range(n):
         t0 = time.perf_counter()
-        s = generate(arm, family, i, seed)
+        try:
+            s = generate(arm, family, i, seed)
+        except RuntimeError as exc:  # no admissible scene at this index: recorded, and the next one is run
+            print(exc, flush=True)
+            fam.setdefault("not_generated", []).append(i)
+            continue
         t_gen = time.perf_counter() - t0
         plan, t_plan = plan_of(arm, s, plan_cfg)
         verdict = {
