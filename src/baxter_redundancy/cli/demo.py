@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -217,16 +219,56 @@ def check_backend(backend: str, video: bool, viewer: bool) -> None:
             raise ConfigError(problem)
 
 
-def _progress() -> Any:
+def check_pose(cfg: dict[str, Any], pose: str | None, source: str = "options") -> None:
+    """Refuse a ``--pose`` that is not one of the configured arm's named poses.
+
+    The config maps Baxter's default start (``thesis_start``) onto another arm's own default, so a
+    ``--pose thesis_start`` given for such an arm would otherwise run from a start it did not ask for.
+
+    Raises:
+        ConfigError: naming the arm and its named poses.
+    """
+    from baxter_redundancy.errors import ConfigError
+    from baxter_redundancy.experiments.config import config_arm, is_baxter
+
+    if pose is None or is_baxter(cfg):  # Baxter's poses are checked by the config itself
+        return
+    arm = config_arm(cfg)
+    if pose not in arm.poses:
+        known = ", ".join(arm.poses) or "none (give [run].q0_deg in a config file)"
+        raise ConfigError(f"{source}: --pose: unknown pose {pose!r} for {arm.robot}; known poses: {known}")
+
+
+@contextmanager
+def _progress() -> Iterator[Any]:
+    """The runs' progress bar, shown while the block runs and left on screen when it succeeds.
+
+    On an error (or Ctrl-C) the bar is taken away before the error is printed, so that the error
+    is the one line the command leaves (exit-status rules: ``error: ...`` on stderr and nothing else).
+    """
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    return Progress(
+    bar = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
         TextColumn("{task.percentage:>3.0f}%"),
         TimeElapsedColumn(),
         transient=False,
     )
+    con, done = bar.console, False
+    bar.start()
+    try:
+        yield bar
+        done = True
+    finally:
+        quiet = con.quiet
+        if not done:
+            bar.live.transient = True  # a terminal: the bar is erased when it stops
+            con.quiet = quiet or not con.is_terminal  # captured output: no last frame printed
+        try:
+            bar.stop()
+        finally:
+            con.quiet = quiet
 
 
 @app.command()
@@ -311,15 +353,13 @@ def demo(
         check_output_place(out, "demo")  # before any work
     except BaxterRedundancyError as exc:
         raise fail(str(exc)) from exc
-    with _progress() as bar:
-        total = bar.add_task("runs", total=len(names))
-        progress = _demo_progress(bar, total)
-
-        try:
+    try:
+        with _progress() as bar:
+            total = bar.add_task("runs", total=len(names))
             entries = _demo.run_demo(
                 out,
                 quick=quick,
-                progress=progress,
+                progress=_demo_progress(bar, total),
                 figures=figures,
                 backend=backend,
                 backend_options=bk,
@@ -330,14 +370,14 @@ def demo(
                 workers=workers,
                 thesis_runs=thesis_runs,
             )
-        except RobotStoppedError as exc:
-            typer.secho(f"error: {exc}", err=True, fg="red")
-            raise typer.Exit(code=ROBOT_STOPPED) from exc
-        except BaxterRedundancyError as exc:
-            raise fail(str(exc)) from exc
-        except OSError as exc:
-            raise fail(f"cannot write {out}: {exc.strerror or exc}") from exc
-        bar.update(total, completed=len(names), description="done")
+            bar.update(total, completed=len(names), description="done")
+    except RobotStoppedError as exc:  # printed once the bar is gone: the one line left
+        typer.secho(f"error: {exc}", err=True, fg="red")
+        raise typer.Exit(code=ROBOT_STOPPED) from exc
+    except BaxterRedundancyError as exc:
+        raise fail(str(exc)) from exc
+    except OSError as exc:
+        raise fail(f"cannot write {out}: {exc.strerror or exc}") from exc
     if printer is not None:
         printer.finish()
     robot = (
@@ -384,17 +424,17 @@ def _arm_demo(
         check_output_place(out, "demo")  # before any work
     except BaxterRedundancyError as exc:
         raise fail(str(exc)) from exc
-    with _progress() as bar:
-        total = bar.add_task("runs", total=len(names))
-        try:
+    try:
+        with _progress() as bar:
+            total = bar.add_task("runs", total=len(names))
             entries = arm_demo.run_arm_demo(
                 robot, out, quick=quick, progress=_demo_progress(bar, total), figures=figures
             )
-        except BaxterRedundancyError as exc:
-            raise fail(str(exc)) from exc
-        except OSError as exc:
-            raise fail(f"cannot write {out}: {exc.strerror or exc}") from exc
-        bar.update(total, completed=len(names), description="done")
+            bar.update(total, completed=len(names), description="done")
+    except BaxterRedundancyError as exc:  # printed once the bar is gone: the one line left
+        raise fail(str(exc)) from exc
+    except OSError as exc:
+        raise fail(f"cannot write {out}: {exc.strerror or exc}") from exc
     con.print(demo_table(entries, f"baxter-redundancy demo: simulated {robot}"))
     con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
     if figures:
@@ -529,6 +569,7 @@ def track(
             if value is not None:
                 overrides[table][key] = value
         cfg = validate(merged(data, **overrides), str(config) if config else "options")
+        check_pose(cfg, pose, str(config) if config else "options")
         if not is_baxter(cfg) and backend == "ros":  # before any work
             raise BaxterRedundancyError(
                 f"--backend ros runs Baxter only; {arm_key(cfg)} runs on --backend kinematic or mujoco"
