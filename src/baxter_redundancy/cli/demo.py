@@ -633,11 +633,13 @@ def _track_figures(d: Path, res: Any) -> None:
         figure_obstacle_distance,
         figure_path,
     )
-    from baxter_redundancy.plots.save import save_png
+    from baxter_redundancy.plots.save import save_pngs
 
-    d.mkdir(parents=True, exist_ok=True)
-    save_png(figure_manipulability([res]), d / "w.png")
-    save_png(figure_path([res]), d / "path.png")
-    save_png(figure_joints(res), d / "joints.png")
+    jobs = [
+        ("w.png", lambda: figure_manipulability([res]), 110, 1.0),
+        ("path.png", lambda: figure_path([res]), 110, 1.2),
+        ("joints.png", lambda: figure_joints(res), 110, 1.0),
+    ]
     if res.obstacle_distance is not None:
-        save_png(figure_obstacle_distance([res]), d / "obstacle_distance.png")
+        jobs.append(("obstacle_distance.png", lambda: figure_obstacle_distance([res]), 110, 1.0))
+    save_pngs(d, jobs)

@@ -488,51 +488,25 @@ def run_arm_demo(
 
 
 def _figures(d: Path, arm: Arm, sing: Sequence[Result], obstacle: Sequence[Result]) -> None:
-    """Baxter's demo figures, from the plot functions that take any arm: w(t) per k1, the tool paths,
-    the joints, and per obstacle pair the link-ball distance, the tool path and both runs in 3D."""
-    from baxter_redundancy.experiments.runner import first_contact
-    from baxter_redundancy.plots.arm3d import figure_compare
-    from baxter_redundancy.plots.control import (
-        figure_joints,
-        figure_manipulability,
-        figure_obstacle_distance,
-        figure_path,
-    )
-    from baxter_redundancy.plots.save import save_png
+    """Baxter's demo figures (:func:`~baxter_redundancy.experiments.figures.experiment_figures`) with
+    this arm's titles: the obstacle results come in (uncontrolled, controlled) pairs."""
+    from baxter_redundancy.experiments.figures import ObstaclePair, experiment_figures
 
-    d.mkdir(parents=True, exist_ok=True)
-    figs = {
-        "singularity_w.png": figure_manipulability(
-            list(sing), f"Singularity avoidance ({arm.robot}): w along the line, (3.3)+(3.5)"
-        ),
-        "singularity_path.png": figure_path(list(sing), f"Singularity avoidance ({arm.robot}): tool path"),
-        "singularity_joints_k1_0.png": figure_joints(sing[0]),
-        f"singularity_joints_{sing[-1].name.removeprefix('singularity_')}.png": figure_joints(sing[-1]),
-    }
-    for i in range(0, len(obstacle), 2):
-        plain, ctl = obstacle[i], obstacle[i + 1]
-        key = ctl.name.split("_k1_")[0]
-        ob = ctl.meta["config"]["obstacle"]
-        figs[f"{key}_distance.png"] = figure_obstacle_distance(
-            [plain, ctl], f"Obstacle beside the elbow ({arm.robot}): minimum link-ball distance"
+    pairs = [
+        ObstaclePair(
+            prefix=ctl.name.split("_k1_")[0],
+            title=f"Obstacle beside the elbow ({arm.robot})",
+            arm=arm,
+            plain=plain,
+            ctl=ctl,
+            obstacle=ctl.meta["config"]["obstacle"],
         )
-        figs[f"{key}_path.png"] = figure_path(
-            [plain, ctl], f"Obstacle beside the elbow ({arm.robot}): tool path"
-        )
-        path = ctl.T_des[:, :3, 3] @ arm.T_body_base[:3, :3].T + arm.T_body_base[:3, 3]  # {0} -> {B}
-        figs[f"{key}_3d.png"] = figure_compare(
-            arm,
-            plain.q,
-            ctl.q,
-            obstacle=(np.asarray(ob["center"]), ob["radius"]),
-            frame="body",
-            desired_path=path,
-            titles=(
-                f"uncontrolled ($k_1 = 0$): min distance {plain.min_obstacle_distance * 1e3:.0f} mm",
-                f"controlled ($k_1 = {ctl.meta['controller']['k1']:g}$): min distance "
-                f"{ctl.min_obstacle_distance * 1e3:.0f} mm",
-            ),
-            mark=(first_contact(plain), None),
-        )
-    for name, fig in figs.items():
-        save_png(fig, d / name)
+        for plain, ctl in zip(obstacle[0::2], obstacle[1::2], strict=True)
+    ]
+    experiment_figures(
+        d,
+        sing,
+        f"Singularity avoidance ({arm.robot}): w along the line, (3.3)+(3.5)",
+        f"Singularity avoidance ({arm.robot}): tool path",
+        pairs,
+    )

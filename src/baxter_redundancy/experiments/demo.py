@@ -18,13 +18,12 @@ Layout of the run folder::
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from baxter_redundancy.experiments import reactive, thesis
 from baxter_redundancy.experiments.runner import (
@@ -35,7 +34,6 @@ from baxter_redundancy.experiments.runner import (
     teach_from,
     write_results,
 )
-from baxter_redundancy.kinematics.transforms import to_body
 from baxter_redundancy.loop.result import Result, versions
 from baxter_redundancy.robots import baxter
 
@@ -252,7 +250,6 @@ def _kernel_signatures() -> tuple[list[tuple[str, str, tuple[Any, ...]]], ...]:
         return t.Array(dtype, ndim, "C", readonly=readonly)
 
     C1, C2, C3, C4, R1, R2, R3 = a(1), a(2), a(3), a(4), a(1, True), a(2, True), a(3, True)
-    I1 = a(1, dtype=t.int64)
     kin, so3, lin = "kinematics._kernels", "kinematics._so3", "control.resolvers._linalg"
     here = [
         (kin, "check_q", (C2, R1, R1, b1)),
@@ -269,20 +266,17 @@ def _kernel_signatures() -> tuple[list[tuple[str, str, tuple[Any, ...]]], ...]:
         (lin, "sns", (C2, C1, C1, C1, C1, C1, f8, f8, f8, f8, C1, t.literal(False))),
         (kin, "manipulability_gradient_one", (C2, C3, C2, C2, C2, C1)),
     ]
-    caps = "geometry._kernels", "capsule_sphere_many"
+    caps = "geometry._kernels"
     then = [  # in the order the demo first calls them
         ("sim._kernels", "check_command", (C1, C1, R1, R1, R1, f8, C1)),
         ("sim._kernels", "integrate", (C1, C1, f8, f8, R1, R1, C1)),
         (kin, "fk_many", (C2, R2, R2, C3)),
         (kin, "jacobian_many", (C2, R2, R2, C3, C3)),
         (kin, "state_many", (C2, R2, R2, b1, C3, C3, C1, C2)),
-        (kin, "check_q", (R2, R1, R1, b1)),
-        (kin, "frames_many", (R2, R2, C4)),
-        (*caps, (C4, R2, f8, C2, f8, R1, I1, I1, b1, C2, C3)),
+        (kin, "frames_many", (C2, R2, C4)),  # a read-only q is copied (Chain.prepare): one specialisation
+        (caps, "capsule_sphere_many", (C4, R2, C2, C2, f8, b1, C2, C3)),
         (so3, "pose_error_many", (R3, R3, C2)),
-        (*caps, (C4, R2, f8, R2, f8, R1, I1, I1, b1, C2, C3)),
         (so3, "so3_log_many", (C3, C2)),
-        (kin, "frames_many", (C2, R2, C4)),
     ]
     return here, first, then
 
@@ -557,27 +551,28 @@ def _reactive_figures(d: Path, scenes: dict[str, dict[str, list[Result]]]) -> No
     """Per reactive scene: the clearance of every method over time, and the postures at the closest approach."""
     from baxter_redundancy.experiments.runner import scene_of
     from baxter_redundancy.plots.avoidance import figure_clearance, figure_scene_postures
-    from baxter_redundancy.plots.save import save_png
+    from baxter_redundancy.plots.save import save_pngs
 
-    d.mkdir(parents=True, exist_ok=True)
+    jobs = []
     for scene, by in scenes.items():
         first = next(iter(by.values()))[0]
         cfg = first.meta["config"]
-        ds = cfg["controller"]["d_s"]
-        fig = figure_clearance(
-            {m: rs[0] for m, rs in by.items()}, f"Reactive avoidance ({scene}): clearance", ds
-        )
-        save_png(fig, d / f"reactive_{scene}_clearance.png")
         arms = {
             m: [(baxter.arm(r.meta["arm"]["name"], tool=r.meta["arm"]["tool"]), r) for r in rs]
             for m, rs in by.items()
         }
         sc = scene_of(cfg, arms[next(iter(arms))][0][0])
-        save_png(
-            figure_scene_postures(arms, sc, f"Reactive avoidance ({scene}): closest approach"),
-            d / f"reactive_{scene}_3d.png",
-            dpi=90,
+        title = f"Reactive avoidance ({scene})"
+        ds = cfg["controller"]["d_s"]
+        clearance = functools.partial(
+            figure_clearance, {m: rs[0] for m, rs in by.items()}, f"{title}: clearance", ds
         )
+        postures = functools.partial(figure_scene_postures, arms, sc, f"{title}: closest approach")
+        jobs += [
+            (f"reactive_{scene}_clearance.png", clearance, 110, 1.0),
+            (f"reactive_{scene}_3d.png", postures, 90, 2.0),
+        ]
+    save_pngs(d, jobs)
 
 
 def _stills(d: Path, pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]]) -> None:
@@ -602,49 +597,29 @@ def _stills(d: Path, pairs: list[tuple[Result, Result, dict[str, Any], dict[str,
 def _figures(
     d: Path, sing: list[Result], pairs: list[tuple[Result, Result, dict[str, Any], dict[str, Any]]]
 ) -> None:
-    from baxter_redundancy.plots.arm3d import figure_compare
-    from baxter_redundancy.plots.control import (
-        figure_joints,
-        figure_manipulability,
-        figure_obstacle_distance,
-        figure_path,
-    )
-    from baxter_redundancy.plots.save import save_png
+    """The thesis experiments' figures (:func:`~baxter_redundancy.experiments.figures.experiment_figures`)."""
+    from baxter_redundancy.experiments.figures import ObstaclePair, experiment_figures
 
-    d.mkdir(parents=True, exist_ok=True)
-    figs = {
-        "singularity_w.png": figure_manipulability(
-            sing, "Singularity avoidance: left arm along Y of the base (body) frame, (3.3)+(3.5)"
-        ),
-        "singularity_path.png": figure_path(sing, "Singularity avoidance: desired vs actual tool path"),
-        "singularity_joints_k1_0.png": figure_joints(sing[0]),
-        f"singularity_joints_{sing[-1].name.removeprefix('singularity_')}.png": figure_joints(sing[-1]),
-    }
+    obstacle = []
     for plain, ctl, cfg, _ in pairs:
         key = ctl.name.removeprefix("obstacle_").split("_k1_")[0]
-        figs[f"obstacle_{key}_distance.png"] = figure_obstacle_distance(
-            [plain, ctl], f"Obstacle avoidance ({key}): minimum link-sphere distance"
+        obstacle.append(
+            ObstaclePair(
+                prefix=f"obstacle_{key}",
+                title=f"Obstacle avoidance ({key})",
+                arm=baxter.arm(cfg["run"]["arm"], tool=cfg["run"]["tool"]),
+                plain=plain,
+                ctl=ctl,
+                obstacle=cfg["obstacle"],
+                distance="minimum link-sphere distance",
+                joints=True,
+                layout="row" if key.endswith("y") else "column",
+            )
         )
-        figs[f"obstacle_{key}_path.png"] = figure_path([plain, ctl], f"Obstacle avoidance ({key}): tool path")
-        figs[f"obstacle_{key}_joints.png"] = figure_joints(ctl)
-        arm = baxter.arm(cfg["run"]["arm"], tool=cfg["run"]["tool"])
-        ob = cfg["obstacle"]
-        path = ctl.T_des[:, :3, 3] if ob["frame"] == "base" else to_body(arm.T_body_base, ctl.T_des[:, :3, 3])
-        k = first_contact(plain)
-        figs[f"obstacle_{key}_3d.png"] = figure_compare(
-            arm,
-            plain.q,
-            ctl.q,
-            obstacle=(np.asarray(ob["center"]), ob["radius"]),
-            frame=ob["frame"],
-            desired_path=path,
-            titles=(
-                f"uncontrolled ($k_1 = 0$): min distance {plain.min_obstacle_distance * 1e3:.0f} mm",
-                f"controlled ($k_1 = {ctl.meta['controller']['k1']:g}$): min distance "
-                f"{ctl.min_obstacle_distance * 1e3:.0f} mm",
-            ),
-            layout="row" if key.endswith("y") else "column",
-            mark=(k, None),
-        )
-    for name, fig in figs.items():
-        save_png(fig, d / name)
+    experiment_figures(
+        d,
+        sing,
+        "Singularity avoidance: left arm along Y of the base (body) frame, (3.3)+(3.5)",
+        "Singularity avoidance: desired vs actual tool path",
+        obstacle,
+    )

@@ -194,7 +194,8 @@ def _prepare(
     Q = arm.check(q, check_limits)
     batch = np.broadcast_shapes(Q.shape[:-1], c.shape[:-1])
     Q = np.broadcast_to(Q, batch + (arm.n,)).reshape(-1, arm.n)
-    C = np.ascontiguousarray(np.broadcast_to(c, batch + (3,)).reshape(-1, 3))
+    # a writable copy whether or not c was broadcast: one specialisation of the kernel serves every call
+    C = np.array(np.broadcast_to(c, batch + (3,)).reshape(-1, 3), dtype=np.float64, order="C")
     F = np.ascontiguousarray(arm.frames(Q, check_limits=False))  # (N, n+1, 4, 4) in {0}
     return F, C, r, batch
 

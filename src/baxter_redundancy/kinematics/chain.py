@@ -121,6 +121,8 @@ class _ChainBase:
             raise InputError(f"joint configuration must have shape (..., {n}), got shape {Q.shape}")
         batch = Q.shape[:-1]
         Q2 = np.ascontiguousarray(Q.reshape(-1, n))
+        if not Q2.flags.writeable:  # a read-only input (a Result's q): one kernel specialisation for both
+            Q2 = Q2.copy()
         status, row, j = _kernels.check_q(Q2, self.lower, self.upper, check_limits)
         if status != _kernels.OK:
             raise self.input_error(status, Q2, row, j, bool(batch))

@@ -1,21 +1,97 @@
-"""Write a figure as a PNG, quickly: fast zlib compression (level 1) instead of PIL's default (6).
+"""Write figures as PNG files, quickly.
 
-At 110 dpi the encoding at level 6 is the largest single cost of saving a figure (about 0.1 s of
-CPU per figure); level 1 makes it several times faster for files about 1.3 times larger.
+* :func:`save_png`: one figure, with fast zlib compression (level 1) instead of PIL's default (6). At
+  110 dpi the encoding at level 6 is the largest single cost of saving a figure (about 0.1 s of CPU
+  per figure); level 1 makes it several times faster for files about 1.3 times larger.
+* :func:`save_pngs`: several figures, drawn by this process and (on Linux, with a second core) a
+  forked copy of it at once: a figure is drawn from data already in memory, so the copy needs no
+  start-up, and every file is the same as when drawn here.
 """
 
 from __future__ import annotations
 
+import os
+import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
-__all__ = ["PNG_COMPRESS_LEVEL", "save_png"]
+__all__ = ["PNG_COMPRESS_LEVEL", "FigureJob", "save_png", "save_pngs"]
 
 PNG_COMPRESS_LEVEL = 1
+
+FigureJob = tuple[str, Callable[[], Figure], float, float]  # (file name, make the figure, dpi, cost weight)
 
 
 def save_png(fig: Figure, path: str | Path, dpi: float = 110) -> Path:
     """Save ``fig`` to ``path`` (PNG) at ``dpi``; returns the path."""
     fig.savefig(path, dpi=dpi, format="png", pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return Path(path)
+
+
+def _draw(d: Path, jobs: Sequence[FigureJob]) -> None:
+    for name, make, dpi, _ in jobs:
+        save_png(make(), d / name, dpi)
+
+
+def _cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _split(jobs: Sequence[FigureJob]) -> tuple[list[FigureJob], list[FigureJob]]:
+    """Two shares of about equal cost (the heaviest first, each to the lighter share)."""
+    mine: list[FigureJob] = []
+    other: list[FigureJob] = []
+    load = [0.0, 0.0]
+    for job in sorted(jobs, key=lambda j: -j[3]):
+        k = 0 if load[0] <= load[1] else 1
+        (mine, other)[k].append(job)
+        load[k] += job[3]
+    return mine, other
+
+
+def save_pngs(d: str | Path, jobs: Sequence[FigureJob], parallel: bool | None = None) -> list[Path]:
+    """Draw and save each ``(name, make, dpi, weight)`` of ``jobs`` as ``d / name``; returns the paths.
+
+    With ``parallel`` (default: on Linux with two usable cores and at least four figures) a forked
+    child draws about half of them (by ``weight``, a figure's relative cost) while this process
+    draws the rest; if the child fails, this process draws its share too. Files are only written
+    under ``d`` (created), by the child's share or this process's, never both at once.
+    """
+    d = Path(d)
+    d.mkdir(parents=True, exist_ok=True)
+    paths = [d / j[0] for j in jobs]
+    if parallel is None:
+        parallel = sys.platform == "linux" and hasattr(os, "fork") and _cores() >= 2 and len(jobs) >= 4
+    if not parallel:
+        _draw(d, jobs)
+        return paths
+    mine, other = _split(jobs)
+    import warnings
+
+    with warnings.catch_warnings():  # Python >= 3.12 warns about fork() beside threads (a progress bar's):
+        warnings.simplefilter("ignore", DeprecationWarning)  # the child only draws and exits at once
+        pid = os.fork()
+    if pid == 0:  # the child: draw, then leave at once (no atexit, no flushing of the parent's buffers)
+        code = 1
+        try:
+            _draw(d, other)
+            code = 0
+        finally:
+            os._exit(code)
+    try:
+        _draw(d, mine)
+    except BaseException:  # an error or Ctrl-C here: the child ends before anyone cleans up after us
+        import signal
+
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        raise
+    _, status = os.waitpid(pid, 0)
+    if not (os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0):
+        _draw(d, other)  # the child failed (or was killed): its share here
+    return paths
