@@ -14,6 +14,7 @@ for comparison, from every sample.
     python benchmarks/bench_demo.py --commands "demo --all"       # any demo options, ';'-separated
     python benchmarks/bench_demo.py --json benchmarks/demo.json   # the docs' table (docs/benchmarks/demo.md)
     python benchmarks/bench_demo.py --commands demo --repeat 3    # three cold starts (a loaded machine varies)
+    python benchmarks/bench_demo.py --commands demo --compare REV # alternately git revision REV and this tree
 
 Wall time on a shared machine follows its load; the CPU time (the demo's and its child processes')
 and the load average before each run are reported beside it.
@@ -50,10 +51,19 @@ def machine() -> str:
         return f"{platform.processor()}, Python {platform.python_version()}"
 
 
-def fresh_copy(into: Path) -> Path:
-    """A copy of the package's source without any ``__pycache__`` (so without numba's cache files)."""
+def fresh_copy(into: Path, rev: str | None = None) -> Path:
+    """A copy of the package's source without any ``__pycache__`` (so without numba's cache files).
+
+    ``rev``: the source of that git revision instead of the working tree's (``git archive``).
+    """
     dest = into / "src"
-    shutil.copytree(SRC, dest, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc", "*.egg-info"))
+    if rev is None:
+        shutil.copytree(
+            SRC, dest, ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc", "*.egg-info")
+        )
+        return dest
+    tar = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src"], capture_output=True, check=True)
+    subprocess.run(["tar", "-x", "-C", str(into)], input=tar.stdout, check=True)
     return dest
 
 
@@ -116,6 +126,11 @@ def main() -> None:
     ap.add_argument(
         "--repeat", type=int, default=1, help="cold (and warm) runs per command, each from scratch"
     )
+    ap.add_argument(
+        "--compare",
+        metavar="REV",
+        help="also time git revision REV's source, alternating with the working tree's (REV first)",
+    )
     ap.add_argument("--no-figures-bench", action="store_true", help="skip the figure timing")
     ap.add_argument("--json", type=Path, help="write the results here")
     a = ap.parse_args()
@@ -125,26 +140,29 @@ def main() -> None:
     for line in [c.strip() for c in a.commands.split(";") if c.strip()]:
         args = line.split()
         for _ in range(max(1, a.repeat)):
-            with tempfile.TemporaryDirectory(prefix="bench-demo-") as d:
-                tmp = Path(d)
-                src, cache = fresh_copy(tmp), tmp / "numba-cache"
-                cache.mkdir()
-                for kind in ("cold", "warm"):
-                    before = os.getloadavg()[0]
-                    sec, cpu, code = time_demo(args, src, cache, tmp / f"out-{kind}")
-                    print(
-                        f"{line:<28} {kind:<5} {sec:7.1f} s  CPU {cpu:6.1f} s  load {before:4.1f}  (exit {code})",
-                        flush=True,
-                    )
-                    report["runs"].append(
-                        {
-                            "command": f"baxter-redundancy {line}",
-                            "cache": kind,
-                            "seconds": sec,
-                            "cpu_seconds": cpu,
-                            "load_average": before,
-                        }
-                    )
+            for rev in [a.compare, None] if a.compare else [None]:
+                label = line if rev is None else f"{line} (at {rev})"
+                with tempfile.TemporaryDirectory(prefix="bench-demo-") as d:
+                    tmp = Path(d)
+                    src, cache = fresh_copy(tmp, rev), tmp / "numba-cache"
+                    cache.mkdir()
+                    for kind in ("cold", "warm"):
+                        before = os.getloadavg()[0]
+                        sec, cpu, code = time_demo(args, src, cache, tmp / f"out-{kind}")
+                        print(
+                            f"{label:<28} {kind:<5} {sec:7.1f} s  CPU {cpu:6.1f} s  load {before:4.1f}"
+                            f"  (exit {code})",
+                            flush=True,
+                        )
+                        report["runs"].append(
+                            {
+                                "command": f"baxter-redundancy {label}",
+                                "cache": kind,
+                                "seconds": sec,
+                                "cpu_seconds": cpu,
+                                "load_average": before,
+                            }
+                        )
     if not a.no_figures_bench:
         f = figure_time()
         report["figures"] = f
