@@ -86,6 +86,12 @@ def time_demo(args: list[str], src: Path, cache: Path, out: Path) -> tuple[float
     return dt, cpu, res.returncode
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and its ended children (a figure's forked copy), user plus system."""
+    me, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def figure_time(duration: float = 30.0, dt: float = 0.001, repeat: int = 3) -> dict[str, Any]:
     """Seconds to draw and save `track`'s figures of a ``duration`` s run at ``1 / dt`` Hz (best of ``repeat``)."""
     sys.path.insert(0, str(SRC))
@@ -112,9 +118,9 @@ def figure_time(duration: float = 30.0, dt: float = 0.001, repeat: int = 3) -> d
             D.MAX_POINTS = cap
             best, cpu = float("inf"), float("inf")
             for _ in range(repeat):
-                t0, c0 = time.perf_counter(), time.process_time()
+                t0, c0 = time.perf_counter(), _cpu()
                 _track_figures(Path(d) / label, res)
-                best, cpu = min(best, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+                best, cpu = min(best, time.perf_counter() - t0), min(cpu, _cpu() - c0)
             out[label], out[label.replace("seconds", "cpu_seconds")] = best, cpu
         D.MAX_POINTS = orig
     return out
