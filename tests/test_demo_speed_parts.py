@@ -72,3 +72,29 @@ def test_a_failing_child_share_is_drawn_here(tmp_path: Path) -> None:
     jobs = [(n, broken_in_child(m), dpi, w) for n, m, dpi, w in jobs]
     paths = save_pngs(tmp_path / "d", jobs, parallel=True)
     assert all(p.is_file() and p.stat().st_size > 0 for p in paths)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork") or sys.platform != "linux", reason="fork: Linux only")
+def test_a_hung_child_is_killed_and_its_share_drawn_here(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A forked copy that never finishes does not hang the command: after ``CHILD_TIMEOUT_S`` it is
+    killed and this process draws its share."""
+    import time
+
+    import baxter_redundancy.plots.save as S
+
+    monkeypatch.setattr(S, "CHILD_TIMEOUT_S", 1.0)
+    parent = os.getpid()
+
+    def hangs_in_child(make):
+        def f() -> Figure:
+            if os.getpid() != parent:
+                time.sleep(3600)
+            return make()
+
+        return f
+
+    jobs = [(n, hangs_in_child(m), dpi, w) for n, m, dpi, w in _jobs(4)]
+    paths = save_pngs(tmp_path / "d", jobs, parallel=True)
+    assert all(p.is_file() and p.stat().st_size > 0 for p in paths)

@@ -35,6 +35,17 @@ def _draw(d: Path, jobs: Sequence[FigureJob]) -> None:
         save_png(make(), d / name, dpi)
 
 
+def _own_streams() -> None:
+    """The forked child's own ``sys.stdout`` (discarded) and ``sys.stderr`` (a new stream on a copy of
+    file descriptor 2): the parent's may be a progress bar's proxies, whose locks another thread of
+    the parent may have held at the fork (a warning printed through them could then never return)."""
+    sys.stdout = open(os.devnull, "w", encoding="utf-8")
+    try:
+        sys.stderr = os.fdopen(os.dup(2), "w", encoding="utf-8", errors="replace")
+    except OSError:  # no stderr: discard warnings too
+        sys.stderr = sys.stdout
+
+
 def _cores() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -79,19 +90,44 @@ def save_pngs(d: str | Path, jobs: Sequence[FigureJob], parallel: bool | None = 
     if pid == 0:  # the child: draw, then leave at once (no atexit, no flushing of the parent's buffers)
         code = 1
         try:
+            _own_streams()
             _draw(d, other)
             code = 0
         finally:
             os._exit(code)
     try:
         _draw(d, mine)
+        ok = _child_ok(pid, CHILD_TIMEOUT_S)
     except BaseException:  # an error or Ctrl-C here: the child ends before anyone cleans up after us
         import signal
 
-        os.kill(pid, signal.SIGKILL)
-        os.waitpid(pid, 0)
+        try:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+        except OSError:  # already reaped
+            pass
         raise
-    _, status = os.waitpid(pid, 0)
-    if not (os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0):
-        _draw(d, other)  # the child failed (or was killed): its share here
+    if not ok:
+        _draw(d, other)  # the child failed, was killed or hung: its share here
     return paths
+
+
+# A forked copy still drawing after this long is taken to hang: it is killed and its share drawn here.
+CHILD_TIMEOUT_S = 300.0
+
+
+def _child_ok(pid: int, timeout: float) -> bool:
+    """Wait (at most ``timeout`` s) for the child ``pid``; whether it exited 0 (else it is killed)."""
+    import signal
+    import time
+
+    end = time.monotonic() + timeout
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            return os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+        if time.monotonic() > end:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            return False
+        time.sleep(0.01)
