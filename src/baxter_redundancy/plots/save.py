@@ -53,11 +53,12 @@ def _cores() -> int:
         return os.cpu_count() or 1
 
 
-def _split(jobs: Sequence[FigureJob]) -> tuple[list[FigureJob], list[FigureJob]]:
-    """Two shares of about equal cost (the heaviest first, each to the lighter share)."""
+def _split(jobs: Sequence[FigureJob], mine0: float = 0.0) -> tuple[list[FigureJob], list[FigureJob]]:
+    """Two shares of about equal cost (the heaviest first, each to the lighter share); ``mine0``: the
+    cost the first share has already."""
     mine: list[FigureJob] = []
     other: list[FigureJob] = []
-    load = [0.0, 0.0]
+    load = [mine0, 0.0]
     for job in sorted(jobs, key=lambda j: -j[3]):
         k = 0 if load[0] <= load[1] else 1
         (mine, other)[k].append(job)
@@ -81,7 +82,10 @@ def save_pngs(d: str | Path, jobs: Sequence[FigureJob], parallel: bool | None = 
     if not parallel:
         _draw(d, jobs)
         return paths
-    mine, other = _split(jobs)
+    # The first figure here, before the fork: matplotlib's caches (fonts, text layout, mathtext's
+    # parser) are filled once and the child inherits them, instead of filling its own.
+    _draw(d, jobs[:1])
+    mine, other = _split(jobs[1:], jobs[0][3])
     import warnings
 
     with warnings.catch_warnings():  # Python >= 3.12 warns about fork() beside threads (a progress bar's):
