@@ -86,11 +86,22 @@ def save_pngs(d: str | Path, jobs: Sequence[FigureJob], parallel: bool | None = 
     # parser) are filled once and the child inherits them, instead of filling its own.
     _draw(d, jobs[:1])
     mine, other = _split(jobs[1:], jobs[0][3])
+    import gc
     import warnings
 
-    with warnings.catch_warnings():  # Python >= 3.12 warns about fork() beside threads (a progress bar's):
-        warnings.simplefilter("ignore", DeprecationWarning)  # the child only draws and exits at once
-        pid = os.fork()
+    # Every object so far out of the collector's reach for both processes (gc.freeze): a collection
+    # would otherwise write to every object's header, copying nearly all of the shared memory.
+    gc.freeze()
+    try:
+        with warnings.catch_warnings():  # Python >= 3.12 warns about fork() beside threads (a progress
+            warnings.simplefilter("ignore", DeprecationWarning)  # bar's): the child only draws and exits
+            pid = os.fork()
+    except OSError:  # no fork (memory, process limit): everything here
+        gc.unfreeze()
+        _draw(d, [*mine, *other])
+        return paths
+    if pid != 0:
+        gc.unfreeze()
     if pid == 0:  # the child: draw, then leave at once (no atexit, no flushing of the parent's buffers)
         code = 1
         try:
