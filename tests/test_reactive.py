@@ -42,7 +42,7 @@ def test_uncontrolled_collides_and_the_qp_with_clearance_does_not(runs: dict, sc
 
 @pytest.mark.parametrize("scene", ["thesis_body_y", "cluttered", "moving"])
 def test_neo_qp_holds_the_stopping_distance(runs: dict, scene: str) -> None:
-    """NEO's dampers alone never let the clearance fall below d_s (5 cm) in these scenes."""
+    """NEO's dampers alone never let the clearance fall below d_s in these scenes."""
     (r,) = runs[(scene, "qp")]
     assert float(np.min(r.obstacle_distance)) > 0.05 - 1e-3
     assert r.stats["max_position_error_m"] < 5e-3

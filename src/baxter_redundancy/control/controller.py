@@ -34,7 +34,7 @@ from baxter_redundancy.control.limits import (
 )
 from baxter_redundancy.control.limits.dampers import PREDICTION_HORIZON, damper_parameters
 from baxter_redundancy.control.objective import Objective
-from baxter_redundancy.control.params import DT, ControllerParams
+from baxter_redundancy.control.params import DAMPER_GAIN, DT, INFLUENCE, STOP_DISTANCE, ControllerParams
 from baxter_redundancy.control.resolvers import ClosedFormResolver, MaciejewskiKleinResolver, QPResolver
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers.buffer import N_DIAG
@@ -128,7 +128,8 @@ class Controller:
             :class:`SelfCollisionDamper` with ``d_i``, ``d_s``, ``xi`` (the closed form refuses
             it: use ``objective=Clearance(proximity)`` there).
         d_i, d_s, xi: the dampers' influence distance (m), stopping distance (m, ``0 <= d_s < d_i``)
-            and approach speed at d_i (m/s); NEO's defaults (0.3, 0.05, 1.0).
+            and approach speed at d_i (m/s); the recommended set of ``control.params`` (0.3, 0.005, 1.0:
+            NEO's d_i and xi, a 5 mm stopping distance chosen on the avoidance benchmarks).
         joint_damper: ``(rho_i, rho_s, gain)`` to add NEO's :class:`JointDamper` (rad, rad, rad/s),
             or None (default).
         slack_weight, manipulability, qp_solver: the QP's task-slack penalty rho, the weight c_m of
@@ -164,9 +165,9 @@ class Controller:
         max_acceleration: ArrayLike | None = None,
         resolver: ResolverKind = "closed_form",
         proximity: Any = None,
-        d_i: float = 0.3,
-        d_s: float = 0.05,
-        xi: float = 1.0,
+        d_i: float = INFLUENCE,
+        d_s: float = STOP_DISTANCE,
+        xi: float = DAMPER_GAIN,
         joint_damper: tuple[float, float, float] | None = None,
         slack_weight: float = 1e5,
         manipulability: float = 0.0,

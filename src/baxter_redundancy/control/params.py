@@ -27,6 +27,20 @@ DT = Real(
 )
 STABLE = "must be < 1 for a stable loop (H1 dt < 1, (4.3))"
 
+# The recommended damper parameters, used by Controller, the [controller] table, the demo's
+# reactive suite and the avoidance benchmarks alike (one set; issue 20).
+INFLUENCE = 0.3  # m: d_i of the dampers and the proximity model's influence (NEO's value)
+# m: d_s of the dampers (NEO's is 0.05). A margin, not the goal (success is d >= 0 in the same capsules):
+# a damper keeps its pair at d_s or more, so it narrows every gap the elbow must pass between obstacles
+# by d_s on each side, and a pair held at d_s while the path pushes it closer blocks the task (which
+# slips). 0.005 chosen on the avoidance benchmark's seeds 1, 2 and 3 (200 scenes each, never seed 0):
+# QP + clearance solves 194, 198, 198 there against 192, 196, 192 with 0.02; 0.002 solved no more,
+# 0.01 fewer (193 on seed 1). On the held-out families of benchmarks/bench_families.py (seed 2)
+# 0.005 and 0.01 solve the same 76 of 87 feasible scenes, and NEO's 0.05 solves 48: the upper
+# arm is held 5 cm from an obstacle or the torso where the planner finds postures 1 cm clear.
+STOP_DISTANCE = 0.005
+DAMPER_GAIN = 1.0  # m/s: xi of the dampers (NEO's value)
+
 
 @dataclass
 class ControllerParams:

@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.control import Clearance, Controller, Objective, Posture
+from baxter_redundancy.control.params import DAMPER_GAIN, INFLUENCE, STOP_DISTANCE
 from baxter_redundancy.control.resolvers.buffer import N_DIAG
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.geometry import (
@@ -529,16 +530,7 @@ def taught_posture(arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float)
 
 
 # ---- the methods on a proximity model (geometry.ProximityModel, control's dampers and resolvers) --
-INFLUENCE = 0.3  # m: d_i of the dampers and the proximity model's influence (NEO's value)
-# m: d_s of the dampers (NEO's is 0.05). A margin, not the goal (success is d >= 0 in the same capsules):
-# a damper keeps its pair at d_s or more, so it narrows every gap the elbow must pass between spheres by
-# d_s on each side, and a pair held at d_s while the path pushes it closer blocks the task (which slips).
-# The damper's own discretisation does not cross d_s (d - d_s shrinks by at most xi dt / (d_i - d_s),
-# 3.6 % a step). 0.005 chosen on seeds 1, 2 and 3 (200 scenes each, never seed 0): QP + clearance solves
-# 194, 198, 198 there against 192, 196, 192 with the earlier 0.02 (itself chosen on seed 1, scenes 0-19);
-# 0.002 solved no more (seeds 1, 2), 0.01 fewer (193 on seed 1).
-STOP_DISTANCE = 0.005
-DAMPER_GAIN = 1.0  # m/s: xi of the dampers (NEO's value)
+# INFLUENCE, STOP_DISTANCE, DAMPER_GAIN: the recommended damper parameters (control/params.py).
 CLEARANCE_K1 = 20.0  # 1/s: the gain of the Clearance gradient (best of 5, 20, 50, 100 on seed 1, scenes 0-19)
 CLEARANCE_BETA = 50.0  # 1/m: its sharpness (control.Clearance's default)
 

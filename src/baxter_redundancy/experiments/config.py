@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from baxter_redundancy.control.params import DT, ControllerParams
+from baxter_redundancy.control.params import DAMPER_GAIN, DT, INFLUENCE, STOP_DISTANCE, ControllerParams
 from baxter_redundancy.errors import ConfigError
 from baxter_redundancy.loop.runner import MAX_STEPS
 from baxter_redundancy.validate import (
@@ -169,11 +169,15 @@ class ControllerTable(ControllerParams):
         ),
     )
     d_i: float = field(
-        default=0.3, metadata=spec(Real(0.0, 2.0, open_lo=True), "m", "qp, mk, clearance: influence distance")
+        default=INFLUENCE,
+        metadata=spec(Real(0.0, 2.0, open_lo=True), "m", "qp, mk, clearance: influence distance"),
     )
-    d_s: float = field(default=0.05, metadata=spec(Real(0.0, 1.0), "m", "qp, mk: stopping distance (< d_i)"))
+    d_s: float = field(
+        default=STOP_DISTANCE, metadata=spec(Real(0.0, 1.0), "m", "qp, mk: stopping distance (< d_i)")
+    )
     xi: float = field(
-        default=1.0, metadata=spec(Real(0.0, 10.0, open_lo=True), "m/s", "qp, mk: approach speed at d_i")
+        default=DAMPER_GAIN,
+        metadata=spec(Real(0.0, 10.0, open_lo=True), "m/s", "qp, mk: approach speed at d_i"),
     )
     avoid_body: bool = field(
         default=True, metadata=spec(Bool(), "", "qp, mk, clearance: avoid Baxter's torso, head, pedestal")

@@ -8,7 +8,7 @@ all from the same start with the same dt, gains and speed caps (``[controller]``
 * ``clearance``: gradient projection of the clearance (a smooth minimum of the link distances,
   ``control.Clearance``) with the closed form, ``k1 = 4``;
 * ``mk``: Maciejewski & Klein (1985): task priority with the closest point's Jacobian;
-* ``qp``: NEO's QP (Haviland & Corke 2021): velocity dampers per near pair (d_i 0.3 m, d_s 0.05 m);
+* ``qp``: NEO's QP (Haviland & Corke 2021): velocity dampers per near pair (d_i 0.3 m, d_s 5 mm: control.params);
 * ``qp_clearance``: the same QP with the clearance gradient in its cost (``k1 = 30``): it moves
   away before a damper has to stop it, where the dampers alone can leave the task a dead end
   (the body-Z scene, the crossing arms: the recorded numbers show it).
