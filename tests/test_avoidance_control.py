@@ -35,6 +35,9 @@ from baxter_redundancy.errors import ConfigError
 from baxter_redundancy.geometry import link_capsules, sphere_distance
 
 ARM = br.baxter.left_arm()
+NEO_D_S = (
+    0.05  # m: NEO's stopping distance (the default is 5 mm): these tests check the dampers at d_s = 5 cm
+)
 N = ARM.n
 VMAX = np.asarray(ARM.velocity_limits)
 AMAX = VMAX / 0.25
@@ -85,7 +88,7 @@ def test_moving_sphere_adds_its_approach_rate_and_observe_reaches_the_damper() -
     pr0 = SphereProximity(ARM, [c], [r]).compute(Q0)
     towards = pr0.normal[np.argmin(pr0.d)] * 0.1  # the sphere moves at 0.1 m/s towards the closest link
     prox = SphereProximity(ARM, [c], [r], velocities=[towards])
-    ctl = Controller(ARM, resolver="qp", proximity=prox)
+    ctl = Controller(ARM, resolver="qp", proximity=prox, d_s=NEO_D_S)
     ctl.observe(0.5)
     dmp = next(lim for lim in ctl.resolver.limits if isinstance(lim, ObstacleDamper))
     assert dmp.t == 0.5
@@ -232,7 +235,7 @@ def test_a_crossing_sphere_hits_the_uncontrolled_arm_and_not_the_qp_or_mk_arm() 
     steps = 500  # 5 s: the ball passes through the elbow's place
     free, _, _ = _run(Controller(ARM), prox, Q0, steps=steps)
     qp, status, qend = _run(
-        Controller(ARM, resolver="qp", proximity=prox, objective=Manipulability(), k1=1.0),
+        Controller(ARM, resolver="qp", proximity=prox, d_s=NEO_D_S, objective=Manipulability(), k1=1.0),
         prox,
         Q0,
         steps=steps,
@@ -241,7 +244,7 @@ def test_a_crossing_sphere_hits_the_uncontrolled_arm_and_not_the_qp_or_mk_arm() 
     # in 20 below d_s = 5 cm, none of 92 in contact); its median over 7 starts is what every rounding keeps
     gen = np.random.default_rng(20261222)
     mk_runs = [
-        _run(Controller(ARM, resolver="mk", proximity=prox), prox, q, steps=steps)
+        _run(Controller(ARM, resolver="mk", proximity=prox, d_s=NEO_D_S), prox, q, steps=steps)
         for q in [Q0] + [Q0 + gen.normal(0.0, 1e-9, N) for _ in range(6)]
     ]
     assert free.min() < -0.1  # the ball passes through the still arm
@@ -265,8 +268,14 @@ def test_a_ball_faster_than_the_arm_can_dodge_defeats_mk_not_the_qp_damper() -> 
     prox = _crossing_sphere(0.4)
     gen = np.random.default_rng(20261222)
     starts = [Q0] + [Q0 + gen.normal(0.0, 1e-9, N) for _ in range(7)]
-    qp = [_run(Controller(ARM, resolver="qp", proximity=prox), prox, q, steps=250)[0].min() for q in starts]
-    mk = [_run(Controller(ARM, resolver="mk", proximity=prox), prox, q, steps=250)[0].min() for q in starts]
+    qp = [
+        _run(Controller(ARM, resolver="qp", proximity=prox, d_s=NEO_D_S), prox, q, steps=250)[0].min()
+        for q in starts
+    ]
+    mk = [
+        _run(Controller(ARM, resolver="mk", proximity=prox, d_s=NEO_D_S), prox, q, steps=250)[0].min()
+        for q in starts
+    ]
     assert min(qp) > 0.045, qp
     assert min(mk) < min(qp) - 0.05 and min(mk) < 0.0, mk
 
@@ -440,7 +449,7 @@ def test_dampers_on_the_real_model_pass_the_limit_contract(cls) -> None:
 
 def test_the_qp_on_the_real_model_dodges_the_ball_and_keeps_clear_of_the_body_and_itself() -> None:
     model = _real_model(0.1)
-    ctl = Controller(ARM, resolver="qp", proximity=model, objective=Manipulability(), k1=1.0)
+    ctl = Controller(ARM, resolver="qp", proximity=model, d_s=NEO_D_S, objective=Manipulability(), k1=1.0)
     q, out = Q0.copy(), np.empty(N + N_DIAG)
     T0 = ARM.fk(Q0)
     ref = _hold_ref(Q0)

@@ -44,7 +44,8 @@ def test_uncontrolled_collides_and_the_qp_with_clearance_does_not(runs: dict, sc
 def test_neo_qp_holds_the_stopping_distance(runs: dict, scene: str) -> None:
     """NEO's dampers alone never let the clearance fall below d_s in these scenes."""
     (r,) = runs[(scene, "qp")]
-    assert float(np.min(r.obstacle_distance)) > 0.05 - 1e-3
+    ds = r.meta["config"]["controller"]["d_s"]
+    assert float(np.min(r.obstacle_distance)) > ds - 1e-3
     assert r.stats["max_position_error_m"] < 5e-3
 
 
