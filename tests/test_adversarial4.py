@@ -139,15 +139,7 @@ def test_torque_mode_never_runs_a_joint_far_past_its_speed_limit() -> None:
     assert seen <= 1.5
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="planning/_dense: the re-projection onto each instant's pose moves postures past what the DP "
-    "checked, and the plan is returned feasible with speed_ratio > 1 (owner: planning)",
-)
-def test_a_feasible_plan_never_exceeds_the_speed_caps() -> None:
-    """``speed_fraction = 1.0`` (allowed: (0, 1]) on benchmark scene 3 (seed 1), 8 samples at 100 Hz:
-    a feasible plan whose steps use 101 % of a joint's speed cap (``Plan.speed_ratio`` 1.01, documented
-    as <= 1: within caps). A feasible plan must fit the caps, or the planner must say it cannot."""
+def _scene3_plan(**kw: object):  # type: ignore[no-untyped-def]
     from baxter_redundancy.experiments import avoidance as A
     from baxter_redundancy.geometry import Obstacle, ProximityModel, Scene, Sphere
     from baxter_redundancy.planning import plan_path
@@ -155,8 +147,35 @@ def test_a_feasible_plan_never_exceeds_the_speed_caps() -> None:
     s = A.generate_scene(3, seed=1, arm=ARM)
     scene = Scene([Obstacle(f"s{j}", Sphere(c, float(R))) for j, (c, R) in enumerate(zip(s.centers, s.radii, strict=True))])  # fmt: skip
     model = ProximityModel(ARM, scene, influence=A.INFLUENCE)
-    plan = plan_path(ARM, s.trajectory(ARM), s.q0, model, samples=8, rate=100.0, speed_fraction=1.0)
-    assert not plan.feasible or plan.speed_ratio <= 1.0
+    return plan_path(ARM, s.trajectory(ARM), s.q0, model, samples=8, rate=100.0, speed_fraction=1.0, **kw)
+
+
+def test_a_feasible_plan_never_exceeds_the_speed_caps() -> None:
+    """``speed_fraction = 1.0`` (allowed: (0, 1]) on benchmark scene 3 (seed 1), 8 samples at 100 Hz:
+    a feasible plan whose steps used 101 % of a joint's speed cap (``Plan.speed_ratio`` 1.0104,
+    documented as <= 1: within caps): the re-projection onto each instant's pose moved postures past
+    what the DP checked. The planner now searches again within 0.99 / 1.0104 of the caps and finds a
+    plan within them (0.9903); the options it reports are the ones asked for."""
+    plan = _scene3_plan()
+    assert plan.feasible and plan.speed_ratio <= 1.0
+    assert plan.speed_ratio > 0.98  # (0.9903: the repaired search used 0.98 of the caps)
+    assert plan.options.speed_fraction == 1.0
+    dt = 1.0 / plan.options.rate
+    assert np.all(np.abs(np.diff(plan.q_samples, axis=0)) <= ARM.velocity_limits * dt)
+    assert plan.position_error.max() <= 10 * plan.options.tol
+
+
+def test_a_plan_still_past_the_caps_after_the_repairs_is_infeasible(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without a repair (REPAIRS = 0) the plan above passes a cap, and is answered Infeasible
+    ("unreachable", at the first step past a cap), not returned as feasible."""
+    from baxter_redundancy.planning import planner
+
+    monkeypatch.setattr(planner, "REPAIRS", 0)
+    v = _scene3_plan()
+    assert not v.feasible and v.reason == "unreachable"
+    assert (
+        "speed ratio 1.0104 > 1" in v.message and 0 < v.index < 200 and v.t == pytest.approx(v.index / 100.0)
+    )
 
 
 @pytest.mark.parametrize("kw", [{"abs_tol": -1.0}, {"abs_tol": float("nan")}, {"abs_tol": float("inf")},

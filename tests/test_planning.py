@@ -133,6 +133,25 @@ def test_bad_inputs_are_refused() -> None:
         plan_path(ARM, path, q0, None)  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="feasible Plan"):
         PlannedPosture(None)  # type: ignore[arg-type]
+    # rate=1e-9 gave a 2-instant plan whose last instant was 1e9 s away: the 0.5 s path needs >= 2 Hz
+    for rate in (1e-9, 1.9):
+        with pytest.raises(InputError, match="need rate >= 1 / duration = 2 Hz"):
+            plan_path(ARM, path, q0, model, rate=rate, samples=8)
+    assert plan_path(ARM, path, q0, model, rate=2.0, samples=8).times.tolist() == [0.0, 0.5]
+
+
+@pytest.mark.parametrize("kw", [{"max_iter": 1}, {"tol": 1e-300}])
+def test_samples_that_do_not_converge_are_reported_as_such(kw: dict) -> None:
+    """A corrector that cannot reach its tolerance (one iteration, or tol 1e-300) left no valid sample
+    at the second instant, reported as 'no clear posture ... the best sample clears by -inf mm'."""
+    q0 = ARM.pose("thesis_start")
+    v = plan_path(
+        ARM, Line.along(ARM, q0, duration=0.5), q0, ProximityModel(ARM), rate=20.0, samples=16, **kw
+    )
+    assert isinstance(v, Infeasible) and v.reason == "no clear posture" and v.index == 1
+    assert v.best_clearance == -np.inf and "-inf" not in v.message
+    assert "no valid posture" in v.message and "did not converge onto the pose" in v.message
+    assert f"max_iter = {kw.get('max_iter', 20)} " in v.message
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -36,7 +36,11 @@ do with a redundancy parameter):
 5. **The plan.** The chosen samples, linearly interpolated over each stride and re-projected onto
    the pose of every instant, give the posture at every ``t_k`` (the result checks that every step
    fits the caps and reports the largest fraction it uses). Between instants :meth:`Plan.q`
-   interpolates linearly.
+   interpolates linearly. The re-projection can move a posture past what step 3 checked: where a
+   step then passes a joint's cap (``speed_ratio > 1``, seen with ``speed_fraction`` near 1), steps
+   3-5 run again within a smaller share of the caps (the last ``speed_fraction`` times
+   ``REPAIR_MARGIN / speed_ratio``, at most ``REPAIRS`` times), and a plan that still passes a cap
+   is answered :class:`Infeasible` (``"unreachable"``): a feasible plan's steps fit the caps.
 
 When no sequence exists the answer is :class:`Infeasible` with the first instant and the reason:
 ``"no clear posture"`` (no valid clear sample at ``t``) or ``"unreachable"`` (clear samples exist at
@@ -95,7 +99,8 @@ class PlanOptions:
     """Settings of :func:`plan_path` (units: s, m, rad).
 
     Attributes:
-        rate: planning rate (Hz): the path is sampled every 1 / rate s.
+        rate: planning rate (Hz): the path is sampled every 1 / rate s (at least one step within the
+            path: rate >= 1 / its duration).
         samples: M, self-motion samples per instant (>= 4).
         d_min: the clearance a posture needs (m) to count as clear (hard); 0 = touching allowed.
         d_ref: clearance (m) above ``d_min`` worth one unit of score.
@@ -103,7 +108,8 @@ class PlanOptions:
             singularities).
         m_ref: joint-limit margin (rad) worth one unit of score.
         speed_fraction: the share of each joint's speed cap an edge may use (< 1 leaves room for the
-            re-projection between samples and for the controller's corrections).
+            re-projection between samples and for the controller's corrections; a plan whose
+            re-projected steps pass a cap is searched again within a smaller share, see step 5).
         stride: instants per transition; None: the smallest that lets a neighbouring sample be
             reached within the caps (at most ``max_stride``).
         max_stride: the largest automatic stride.
@@ -414,6 +420,11 @@ def plan_path(
         opt = PlanOptions(**{**{k: getattr(opt, k) for k in known}, **overrides})  # type: ignore[arg-type]
     q0 = _check_inputs(arm, trajectory, q0, proximity)
     dt = 1.0 / opt.rate
+    if 0.0 < trajectory.duration * opt.rate < 1.0 - 1e-9:  # (a path of no duration: one step, held)
+        raise InputError(
+            f"rate = {opt.rate:g} Hz gives no planning step within the path's {trajectory.duration:g} s (its one "
+            f"step would end at {dt:g} s): need rate >= 1 / duration = {1.0 / trajectory.duration:g} Hz"
+        )
     K = max(1, math.ceil(trajectory.duration * opt.rate - 1e-9))
     M = int(opt.samples)
     if (K + 1) * M > MAX_POSTURES:
@@ -448,12 +459,71 @@ def plan_path(
             0.0, 0, "start not clear", float(d[0, j0]), 0.0,
             f"the start posture is not clear: d = {1e3 * d[0, j0]:.1f} mm < d_min = {1e3 * opt.d_min:.1f} mm",
         )  # fmt: skip
+    grid = (arm, proximity, Ts, times, Q, ok, d, valid, score, closed, j0)
+    out = _search(*grid, opt)
+    sopt, tried = opt, []
+    for _ in range(REPAIRS):  # the re-projection moved the postures past the caps: search tighter
+        if not isinstance(out, Plan) or out.speed_ratio <= 1.0:
+            break
+        tried.append((sopt.speed_fraction, out.speed_ratio))
+        sopt = dataclasses.replace(sopt, speed_fraction=sopt.speed_fraction * REPAIR_MARGIN / out.speed_ratio)
+        out = _search(*grid, sopt)
+    how = ", ".join(f"{f:.4g} used {r:.4f}" for f, r in tried)
+    note = (f" (searched within {sopt.speed_fraction:.4g} of the speed caps: re-projected onto the path, the "
+            f"plans found at speed fraction {how} of a cap)" if tried else "")  # fmt: skip
+    if isinstance(out, Plan) and out.speed_ratio > 1.0:
+        return _over_caps(out, d, valid, note)
+    if not tried:
+        return out
+    if isinstance(out, Infeasible):
+        return dataclasses.replace(out, message=out.message + note)
+    return dataclasses.replace(out, options=opt)
+
+
+REPAIRS = 4
+"""How often :func:`plan_path` searches again, within a smaller share of the speed caps, when the dense
+plan's re-projection onto the path's poses moved a step past a joint's cap (``speed_ratio > 1``)."""
+
+REPAIR_MARGIN = 0.99
+"""Such a new search's speed fraction: the last one's times this, divided by the speed ratio it gave."""
+
+
+def _over_caps(plan: Plan, d: NDArray[np.float64], valid: NDArray[np.bool_], note: str) -> Infeasible:
+    """The verdict on a plan whose steps still pass a joint's speed cap after the repairs: unreachable
+    at the first instant a step passing a cap arrives at."""
+    dt = dt_of(plan.times)
+    over = np.abs(np.diff(plan.q_samples, axis=0)) / (plan.arm.velocity_limits * dt) > 1.0
+    k = int(np.flatnonzero(over.any(axis=1))[0]) + 1 if over.any() else len(plan.times) - 1
+    best = float(np.where(valid[k], d[k], -np.inf).max())
+    msg = (f"clear postures exist at t = {plan.times[k]:.3f} s, but the step there passes a joint's speed cap "
+           f"once re-projected onto the path (speed ratio {plan.speed_ratio:.4f} > 1){note}")  # fmt: skip
+    return Infeasible(float(plan.times[k]), k, "unreachable", best, float(plan.times[k - 1]), msg)
+
+
+def _search(
+    arm: Arm,
+    proximity: ProximityModel,
+    Ts: NDArray[np.float64],
+    times: NDArray[np.float64],
+    Q: NDArray[np.float64],
+    ok: NDArray[np.bool_],
+    d: NDArray[np.float64],
+    valid: NDArray[np.bool_],
+    score: NDArray[np.float64],
+    closed: bool,
+    j0: int,
+    opt: PlanOptions,
+) -> Plan | Infeasible:
+    """Steps 3-5 of the module docstring on the sampled grid: the DP, the verdict (and stops), the plan."""
+    dt, K = dt_of(times), len(times) - 1
     vmax = arm.velocity_limits
     S = opt.stride if opt.stride is not None else _auto_stride(Q[0], vmax, dt, opt, closed)
     bounds = np.unique(np.r_[np.arange(0, K, S), K])
     nodes, cost, fail = _dp(Q, ok, score, bounds, vmax * opt.speed_fraction * dt, closed, opt.smoothness, j0)
     if fail is not None:
-        v = _verdict(fail, Q, ok, d, valid, bounds, times, vmax * opt.speed_fraction * dt, closed, j0)
+        v = _verdict(
+            fail, Q, ok, d, valid, bounds, times, vmax * opt.speed_fraction * dt, closed, j0, arm, opt
+        )
         if v.reason == "unreachable" and opt.max_stops > 0:
             found = _fewest_stops(Q, ok, bounds, vmax * opt.speed_fraction * dt, closed, j0, opt.max_stops)
             if found is not None:
@@ -533,6 +603,8 @@ def _verdict(
     step: NDArray[np.float64],
     closed: bool,
     j0: int,
+    arm: Arm,
+    opt: PlanOptions,
 ) -> Infeasible:
     """Where the reachable set empties, at the resolution of the instants (not the stride)."""
     clear_any = ok.any(axis=1)
@@ -553,7 +625,13 @@ def _verdict(
     dv = np.where(valid[k], d[k], -np.inf)
     best = float(dv.max())
     reached = float(times[max(k - 1, 0)])
-    if reason == "no clear posture":
+    if reason == "no clear posture" and not valid[k].any():
+        inside = ((Q[k] >= arm.lower) & (Q[k] <= arm.upper)).all(axis=1)
+        msg = (f"no valid posture of the start posture's self-motion at t = {times[k]:.3f} s: of its "
+               f"{Q.shape[1]} samples, {int(inside.sum())} did not converge onto the pose (to tol = {opt.tol:g} "
+               f"within max_iter = {opt.max_iter} corrector iterations) and {int((~inside).sum())} left the "
+               "joint limits")  # fmt: skip
+    elif reason == "no clear posture":
         msg = (f"no clear posture of the start posture's self-motion at t = {times[k]:.3f} s "
                f"(the best sample clears by {1e3 * best:.1f} mm)")  # fmt: skip
     else:
