@@ -1,6 +1,5 @@
 """An adversarial review of the planner, the QP's fallback order, per-step status, torque mode, the sim
-node's position servo, the certified extrema and the new CLI options: each test failed before its fix
-(or is marked xfail, strict, for its owner's area)."""
+node's position servo, the certified extrema and the new CLI options: each test failed before its fix."""
 
 from __future__ import annotations
 
@@ -123,20 +122,22 @@ def _full_torque_run() -> tuple[list, float]:
 def test_torque_mode_checks_the_speed_at_every_physics_step() -> None:
     """Peak torque from rest: the speed check ran after each 10 ms robot step, so w2 was at 21.2 rad/s
     (5.3 times its 4 rad/s limit) when torque mode ended. Checked at every physics step (1 ms) it
-    ends one physics step after the limit is passed: at 11.8 rad/s here (see the xfail below)."""
+    ended one physics step after the limit was passed: at 11.8 rad/s (see the next test)."""
     exceeded, seen = _full_torque_run()
     assert len(exceeded) == 1 and exceeded[0].joint == 6
-    assert seen < 4.0  # 21.2 / 4 = 5.3 before; 11.79 / 4 = 2.95 now
+    assert seen < 4.0  # 21.2 / 4 = 5.3 before; 11.79 / 4 = 2.95 checked every 1 ms; 1.0 limited
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="torque mode: 15 N m on w2 from rest passes its speed limit within one 1 ms physics step "
-    "(11.8 rad/s vs 4 rad/s); needs a speed-dependent torque limit in TorqueDrive, not a check after",
-)
 def test_torque_mode_never_runs_a_joint_far_past_its_speed_limit() -> None:
-    _, seen = _full_torque_run()
-    assert seen <= 1.5
+    """15 N m on w2 from rest passed its 4 rad/s limit within one 1 ms physics step (11.79 rad/s):
+    a check after the step cannot help. The drive now predicts each joint's speed after the step
+    (the implicit integrator's (M + h D) dv = h f) and limits the torque of a joint that would pass
+    its limit to the one that takes it to the limit; then torque mode ends, as before. w2 stops at
+    its limit (4 rad/s, to 1e-9 of it), the event naming the 11.79 rad/s the command would have
+    given."""
+    exceeded, seen = _full_torque_run()
+    assert 0.99 < seen <= 1.0  # 2.95 before: the torque limited, not cut off
+    assert len(exceeded) == 1 and exceeded[0].joint == 6 and "would reach 11.79 rad/s" in exceeded[0].detail
 
 
 def _scene3_plan(**kw: object):  # type: ignore[no-untyped-def]

@@ -15,9 +15,15 @@ Checked before a command reaches the physics:
 * each joint within its peak torque (thesis Table 1.7: 50 N m for s0..e1, 15 N m for w0..w2):
   a larger value is clipped to the limit, with a ``saturated`` event naming the joints (once per
   new command: a command renewed unchanged says nothing again);
-* after every physics step, the measured speed of each joint in torque mode against Baxter's speed
-  limit: past it, torque mode ends (a ``speed_exceeded`` event) and the arm holds (no speed is
-  commanded in torque mode, so the executed one is checked);
+* before every physics step, each joint's speed after the step, predicted from the present
+  accelerations (MuJoCo's forward dynamics with the torque applied) and the inverse mass matrix: a
+  joint that would pass Baxter's speed limit gets the torque that takes it to the limit instead (a
+  speed-dependent torque limit, the coupling of the arm's joints included, within the peak
+  torques), and after that step torque mode ends (a ``speed_exceeded`` event) and the arm holds.
+  On the light wrist 15 N m from rest passes w2's 4 rad/s within one 1 ms step (11.8 rad/s), so
+  a check after the step cannot keep the joint within its limit;
+* after every physics step, the measured speed of each joint in torque mode against the limit (for
+  what the prediction does not see, such as a new contact): past it, torque mode ends the same way;
 * the command timeout: a torque command not renewed within ``timeout`` s (the robot's
   ``joint_command_timeout``, 0.2 s by default) ends torque mode with a ``timeout`` event and the
   arm holds its position. That is what Rethink's ``baxter_interface`` 1.2.0 documents for
@@ -48,6 +54,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -215,18 +222,74 @@ class TorqueDrive:
                     "limit: torque mode ended, holding position",
                 )
 
-    def step(self, dt: float) -> None:
-        """Advance the robot by ``dt`` s: the timeout before, the speed check after the robot's step.
+    def limit_speed(self) -> list[tuple[str, int, float]]:
+        """Limit the torques of the arms in torque mode so that no joint passes its speed limit in the
+        next physics step (the module docstring); returns (arm, joint, predicted speed (rad/s)) of each
+        arm whose torque was limited, the joint the one most past its limit (the command unchanged)."""
+        m, d = self._m, self._d
+        act = [(name, s) for name, s in self._arms.items() if s.active]
+        if not act:
+            return []
+        h = float(m.opt.timestep)
+        mujoco.mj_forward(m, d)  # the accelerations at this state with the torques applied (mj_step
+        # recomputes the same from the same state: the step is unchanged where nothing is limited)
+        M = np.empty((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        out = []
+        for name, s in act:
+            # the implicit-fast integrator's velocity step: (M + h D) dv = h f, f = M qacc (the forces of
+            # the explicit step, constraints included), D the joint damping (the arm's servos are off);
+            # the arms' joints do not share a mass matrix entry, so the arm's block is its own
+            Ma = M[np.ix_(s.dof, s.dof)]
+            A = h * np.linalg.inv(Ma + h * np.diag(m.dof_damping[s.dof]))  # (n, n) rad/s per N m
+            v = d.qvel[s.dof] + A @ (M @ d.qacc)[s.dof]  # (n,) the predicted speed after the step
+            over = np.abs(v) > s.vmax
+            if not over.any():
+                continue
+            j = int(np.argmax(np.abs(v) / s.vmax))
+            out.append((name, j, float(v[j])))
+            tau = np.array(d.qfrc_applied[s.dof])
+            for _ in range(len(s.dof)):  # joints newly past their limit (the coupling) join the set
+                S = np.flatnonzero(over)
+                lim = s.vmax[S] * (1.0 - 1e-9)  # (inside by more than the rounding of the step)
+                goal = np.clip(v[S], -lim, lim)
+                new = np.clip(tau[S] + np.linalg.solve(A[np.ix_(S, S)], goal - v[S]), -s.limit[S], s.limit[S])
+                v = v + A[:, S] @ (new - tau[S])
+                tau[S] = new
+                more = over | (np.abs(v) > s.vmax * (1.0 + 1e-9))
+                if np.array_equal(more, over):
+                    break
+                over = more
+            d.qfrc_applied[s.dof] = tau
+        return out
 
-        While an arm is in torque mode the step is taken one physics step at a time, the speed checked
-        after each: a 15 N m wrist command reached 5.3 times its speed limit within one 10 ms step.
+    def step(self, dt: float) -> None:
+        """Advance the robot by ``dt`` s: the timeout before, the speed limit and check around the step.
+
+        While an arm is in torque mode the step is taken one physics step at a time: before each the
+        torques are limited so that no joint passes its speed limit (:meth:`limit_speed`; a torque so
+        limited ends torque mode after the step), after each the speeds are checked. Checked after
+        each 10 ms step only, a 15 N m wrist command reached 5.3 times its speed limit; checked after
+        each 1 ms physics step, 2.9 times.
         """
         self.expire()
         ts = float(self._m.opt.timestep)
         n = round(dt / ts) if ts > 0.0 else 0
-        if n > 1 and abs(n * ts - dt) <= 1e-9 * max(1.0, dt) and any(s.active for s in self._arms.values()):
+        if n >= 1 and abs(n * ts - dt) <= 1e-9 * max(1.0, dt) and any(s.active for s in self._arms.values()):
             for _ in range(n):
+                limited = self.limit_speed()
                 self.robot.step(ts)
+                for name, j, v in limited:
+                    s = self._arms[name]
+                    self.release(name)
+                    self._event(
+                        name,
+                        "speed_exceeded",
+                        j,
+                        f"{s.names[j]} would reach {v:.4g} rad/s in torque mode, past its {s.vmax[j]:g} rad/s "
+                        f"limit: the torque limited to reach the limit in this {ts * 1e3:g} ms physics step, then "
+                        "torque mode ended, holding position",
+                    )
                 self.check_speed()
             return
         self.robot.step(dt)
