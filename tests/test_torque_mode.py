@@ -90,6 +90,34 @@ def test_a_joint_past_its_speed_limit_ends_torque_mode() -> None:
     assert abs(robot.joint_state("left").velocity[6]) < 1e-2
 
 
+def test_a_stiff_spring_law_never_runs_a_joint_past_its_speed_limit() -> None:
+    """Three times the springs toward a rest 0.3-0.6 rad away, renewed every 10 ms for 3 s: e1 reaches
+    its speed limit mid-motion. Checked after the physics step only, it was at 1.0068 of its limit at
+    a physics step before torque mode ended; the drive's speed-dependent torque limit stops it at the
+    limit (within 1e-9 of it), then ends torque mode (the command renewed enters it again)."""
+    robot = MujocoBaxter()
+    drive = TorqueDrive(robot)
+    vmax = robot.model("left").velocity_limits
+    dof = drive._get("left").dof
+    seen = np.zeros(7)
+    check = drive.check_speed
+
+    def watch() -> None:  # the speeds after every physics step
+        nonlocal seen
+        seen = np.maximum(seen, np.abs(robot.mj_data.qvel[dof]) / vmax)
+        check()
+
+    drive.check_speed = watch  # type: ignore[method-assign]
+    rest = robot.joint_state("left").position + np.array([0.4, -0.3, 0.3, 0.4, 0.5, 0.3, 0.6])
+    for _ in range(300):
+        s = robot.joint_state("left")
+        drive.command("left", 3.0 * SPRING * (rest - s.position) - DAMPING * s.velocity)
+        drive.step(0.01)
+    ev = [e for e in robot.events if e.kind == "speed_exceeded"]
+    assert ev and all(e.joint == 3 and "would reach" in e.detail for e in ev)
+    assert seen.max() <= 1.0 and seen[3] > 0.99  # 1.0068 before
+
+
 def _spin(core: SimNodeCore, t0: float, t1: float, command=None, every: float = 0.01) -> float:
     t = t0
     while t < t1 - 1e-9:
