@@ -15,8 +15,9 @@ Checked before a command reaches the physics:
 * each joint within its peak torque (thesis Table 1.7: 50 N m for s0..e1, 15 N m for w0..w2):
   a larger value is clipped to the limit, with a ``saturated`` event naming the joints (once per
   new command: a command renewed unchanged says nothing again);
-* before every physics step, each joint's speed after the step, predicted from the present
-  accelerations (MuJoCo's forward dynamics with the torque applied) and the inverse mass matrix: a
+* before every physics step, each joint's speed after the step, predicted from the present forces
+  (MuJoCo's forward dynamics with the torque applied) as the implicit-fast integrator steps them,
+  ``(M + h D) dv = h f`` (mass matrix M, joint damping D, step h; exact to rounding here): a
   joint that would pass Baxter's speed limit gets the torque that takes it to the limit instead (a
   speed-dependent torque limit, the coupling of the arm's joints included, within the peak
   torques), and after that step torque mode ends (a ``speed_exceeded`` event) and the arm holds.
