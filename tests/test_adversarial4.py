@@ -1,6 +1,5 @@
 """An adversarial review of the planner, the QP's fallback order, per-step status, torque mode, the sim
-node's position servo, the certified extrema and the new CLI options: each test failed before its fix
-(or is marked xfail, strict, for its owner's area)."""
+node's position servo, the certified extrema and the new CLI options: each test failed before its fix."""
 
 from __future__ import annotations
 
@@ -123,31 +122,25 @@ def _full_torque_run() -> tuple[list, float]:
 def test_torque_mode_checks_the_speed_at_every_physics_step() -> None:
     """Peak torque from rest: the speed check ran after each 10 ms robot step, so w2 was at 21.2 rad/s
     (5.3 times its 4 rad/s limit) when torque mode ended. Checked at every physics step (1 ms) it
-    ends one physics step after the limit is passed: at 11.8 rad/s here (see the xfail below)."""
+    ended one physics step after the limit was passed: at 11.8 rad/s (see the next test)."""
     exceeded, seen = _full_torque_run()
     assert len(exceeded) == 1 and exceeded[0].joint == 6
-    assert seen < 4.0  # 21.2 / 4 = 5.3 before; 11.79 / 4 = 2.95 now
+    assert seen < 4.0  # 21.2 / 4 = 5.3 before; 11.79 / 4 = 2.95 checked every 1 ms; 1.0 limited
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="torque mode: 15 N m on w2 from rest passes its speed limit within one 1 ms physics step "
-    "(11.8 rad/s vs 4 rad/s); needs a speed-dependent torque limit in TorqueDrive, not a check after",
-)
 def test_torque_mode_never_runs_a_joint_far_past_its_speed_limit() -> None:
-    _, seen = _full_torque_run()
-    assert seen <= 1.5
+    """15 N m on w2 from rest passed its 4 rad/s limit within one 1 ms physics step (11.79 rad/s):
+    a check after the step cannot help. The drive now predicts each joint's speed after the step
+    (the implicit integrator's (M + h D) dv = h f) and limits the torque of a joint that would pass
+    its limit to the one that takes it to the limit; then torque mode ends, as before. w2 stops at
+    its limit (4 rad/s, to 1e-9 of it), the event naming the 11.79 rad/s the command would have
+    given."""
+    exceeded, seen = _full_torque_run()
+    assert 0.99 < seen <= 1.0  # 2.95 before: the torque limited, not cut off
+    assert len(exceeded) == 1 and exceeded[0].joint == 6 and "would reach 11.79 rad/s" in exceeded[0].detail
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="planning/_dense: the re-projection onto each instant's pose moves postures past what the DP "
-    "checked, and the plan is returned feasible with speed_ratio > 1 (owner: planning)",
-)
-def test_a_feasible_plan_never_exceeds_the_speed_caps() -> None:
-    """``speed_fraction = 1.0`` (allowed: (0, 1]) on benchmark scene 3 (seed 1), 8 samples at 100 Hz:
-    a feasible plan whose steps use 101 % of a joint's speed cap (``Plan.speed_ratio`` 1.01, documented
-    as <= 1: within caps). A feasible plan must fit the caps, or the planner must say it cannot."""
+def _scene3_plan(**kw: object):  # type: ignore[no-untyped-def]
     from baxter_redundancy.experiments import avoidance as A
     from baxter_redundancy.geometry import Obstacle, ProximityModel, Scene, Sphere
     from baxter_redundancy.planning import plan_path
@@ -155,8 +148,35 @@ def test_a_feasible_plan_never_exceeds_the_speed_caps() -> None:
     s = A.generate_scene(3, seed=1, arm=ARM)
     scene = Scene([Obstacle(f"s{j}", Sphere(c, float(R))) for j, (c, R) in enumerate(zip(s.centers, s.radii, strict=True))])  # fmt: skip
     model = ProximityModel(ARM, scene, influence=A.INFLUENCE)
-    plan = plan_path(ARM, s.trajectory(ARM), s.q0, model, samples=8, rate=100.0, speed_fraction=1.0)
-    assert not plan.feasible or plan.speed_ratio <= 1.0
+    return plan_path(ARM, s.trajectory(ARM), s.q0, model, samples=8, rate=100.0, speed_fraction=1.0, **kw)
+
+
+def test_a_feasible_plan_never_exceeds_the_speed_caps() -> None:
+    """``speed_fraction = 1.0`` (allowed: (0, 1]) on benchmark scene 3 (seed 1), 8 samples at 100 Hz:
+    a feasible plan whose steps used 101 % of a joint's speed cap (``Plan.speed_ratio`` 1.0104,
+    documented as <= 1: within caps): the re-projection onto each instant's pose moved postures past
+    what the DP checked. The planner now searches again within 0.99 / 1.0104 of the caps and finds a
+    plan within them (0.9903); the options it reports are the ones asked for."""
+    plan = _scene3_plan()
+    assert plan.feasible and plan.speed_ratio <= 1.0
+    assert plan.speed_ratio > 0.98  # (0.9903: the repaired search used 0.98 of the caps)
+    assert plan.options.speed_fraction == 1.0
+    dt = 1.0 / plan.options.rate
+    assert np.all(np.abs(np.diff(plan.q_samples, axis=0)) <= ARM.velocity_limits * dt)
+    assert plan.position_error.max() <= 10 * plan.options.tol
+
+
+def test_a_plan_still_past_the_caps_after_the_repairs_is_infeasible(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without a repair (REPAIRS = 0) the plan above passes a cap, and is answered Infeasible
+    ("unreachable", at the first step past a cap), not returned as feasible."""
+    from baxter_redundancy.planning import planner
+
+    monkeypatch.setattr(planner, "REPAIRS", 0)
+    v = _scene3_plan()
+    assert not v.feasible and v.reason == "unreachable"
+    assert (
+        "speed ratio 1.0104 > 1" in v.message and 0 < v.index < 200 and v.t == pytest.approx(v.index / 100.0)
+    )
 
 
 @pytest.mark.parametrize("kw", [{"abs_tol": -1.0}, {"abs_tol": float("nan")}, {"abs_tol": float("inf")},
