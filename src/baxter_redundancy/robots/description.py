@@ -25,7 +25,15 @@ from typing import Any
 
 from baxter_redundancy.errors import InputError
 
-__all__ = ["BodyShape", "RobotDescription", "robot"]
+__all__ = ["DEFAULT_COMMAND_TIMEOUT", "DEFAULT_TIMEOUT_SOURCE", "BodyShape", "RobotDescription", "robot"]
+
+#: s: the command timeout of a robot whose description gives none (every URDF arm): Baxter's rule
+#: (a joint-velocity command not renewed within 0.2 s stops the arm, thesis §1.3; the default of Rethink's
+#: SDK, ``baxter_interface.Limb.exit_control_mode(timeout=0.2)``), a conservative 5 Hz floor for any arm.
+DEFAULT_COMMAND_TIMEOUT = 0.2
+DEFAULT_TIMEOUT_SOURCE = (
+    "default: the description gives no command timeout (Baxter's 0.2 s rule, thesis §1.3)"
+)
 
 _KINDS = {"box": 3, "sphere": 1}
 
@@ -106,6 +114,14 @@ class RobotDescription:
     def body_names(self) -> tuple[str, ...]:
         """The body shapes' names, in order."""
         return tuple(s.name for s in self.body)
+
+    @property
+    def timeout(self) -> tuple[float, str]:
+        """The velocity mode's command timeout (s) and its source: :attr:`command_timeout`, or
+        :data:`DEFAULT_COMMAND_TIMEOUT` when the description gives none."""
+        if self.command_timeout is None:
+            return DEFAULT_COMMAND_TIMEOUT, DEFAULT_TIMEOUT_SOURCE
+        return float(self.command_timeout), self.timeout_source
 
 
 def robot(name: str) -> RobotDescription:

@@ -5,7 +5,11 @@ limits and speed caps (``arm.lower``, ``arm.upper``, ``arm.velocity_limits``); w
 robots is given as data, a :class:`VelocityRules`:
 
 * **Timeout**: a command not renewed within ``rules.timeout`` s times the arm out: it leaves
-  velocity mode and holds its current joint angles until a new command (Baxter: 0.2 s).
+  velocity mode and holds its current joint angles until a new command. Without ``rules`` it is the
+  robot's own, from its description (:func:`rules_of`: :attr:`RobotDescription.command_timeout
+  <baxter_redundancy.robots.description.RobotDescription.command_timeout>`, Baxter's 0.2 s), or
+  :data:`~baxter_redundancy.robots.description.DEFAULT_COMMAND_TIMEOUT` (0.2 s) for an arm whose
+  description gives none (every URDF arm).
 * **Invalid commands**: a command that would carry any joint past its limit within the next step is
   rejected whole and no joint is commanded (the arm holds still); the rejection is recorded.
 * **Speed caps**: each joint speed is capped at the arm's maximum; a capped command is recorded as
@@ -42,9 +46,10 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.robots import _command_kernels as _k
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.description import DEFAULT_COMMAND_TIMEOUT
+from baxter_redundancy.robots.description import robot as _description
 from baxter_redundancy.robots.robot import Event, JointState, positive_real
 from baxter_redundancy.robots.velocity_mode import (
-    DEFAULT_TIMEOUT,
     ArmMode,
     VelocityMode,
     VelocityModeRobot,
@@ -53,7 +58,34 @@ from baxter_redundancy.robots.velocity_mode import (
     start_pose,
 )
 
-__all__ = ["DEFAULT_TIMEOUT", "SimulatedRobot", "VelocityRules", "start_pose"]
+__all__ = ["DEFAULT_TIMEOUT", "SimulatedRobot", "VelocityRules", "rules_of", "start_pose"]
+
+#: s: the command timeout of an arm whose robot's description gives none (see :func:`rules_of`).
+DEFAULT_TIMEOUT = DEFAULT_COMMAND_TIMEOUT
+
+
+def rules_of(arms: Arm | Mapping[str, Arm]) -> VelocityRules:
+    """The velocity-mode rules of the arms' robot, from its description.
+
+    The timeout is :attr:`RobotDescription.command_timeout
+    <baxter_redundancy.robots.description.RobotDescription.command_timeout>` with its source (Baxter:
+    0.2 s, thesis §1.3), or :data:`DEFAULT_TIMEOUT` (0.2 s) where the description gives none (every URDF
+    arm, Sawyer's included). Arms of several robots in one simulator share the shortest of their timeouts
+    (the strictest rule).
+
+    Args:
+        arms: an arm, or ``{name: Arm}``.
+
+    Example:
+        >>> import baxter_redundancy as br
+        >>> rules_of(br.baxter.left_arm()).timeout, rules_of(br.panda.arm()).source[:8]
+        (0.2, 'default:')
+    """
+    models = [arms] if isinstance(arms, Arm) else list(dict(arms).values())
+    robots = list(dict.fromkeys(str(a.robot) for a in models))
+    found = sorted((*_description(r).timeout, r) for r in robots)
+    timeout, source, _ = found[0]
+    return VelocityRules(timeout, " and ".join(robots) or "the robot", source)
 
 
 class _ArmState(ArmMode):
@@ -75,7 +107,7 @@ class SimulatedRobot(VelocityModeRobot):
         q0: initial joint angles: one (n,) array for a single arm, or ``{name: q}`` (default:
             :func:`start_pose`); must lie within the limits.
         rules: the velocity-mode rules (a :class:`VelocityRules` or a mapping of its fields;
-            default: a 0.2 s timeout).
+            default: the robot's, from its description: :func:`rules_of`).
         horizon: the look-ahead (s) of the joint-limit check of a command, finite and > 0;
             None uses the duration of the last :meth:`step` (0.01 s before the first).
 
@@ -94,7 +126,10 @@ class SimulatedRobot(VelocityModeRobot):
         rules: VelocityRules | Mapping[str, Any] | None = None,
         horizon: float | None = None,
     ) -> None:
+        given = rules
         models, start, rules = arm_arguments(arms, q0, rules)  # InputError, JointLimitError
+        if given is None:  # the robot's own rules, from its description
+            rules = rules_of(models)
         self.rules = rules
         self._arms: dict[str, _ArmState] = {
             name: _ArmState(model, start[name]) for name, model in models.items()
@@ -105,7 +140,7 @@ class SimulatedRobot(VelocityModeRobot):
 
     @property
     def timeout(self) -> float:
-        """The command timeout (s): 0.2 on the real Baxter."""
+        """The command timeout (s): the rules' (0.2 on the real Baxter)."""
         return self._mode.timeout
 
     @timeout.setter
