@@ -24,7 +24,7 @@ fixed frame {0} at ``T_body_base``. The tool frame is the site ``<side>_tool``.
   union differs from the one capsule by less than 1 cm at the w1 end).
 * Contacts: every pair of geoms of different bodies collides (MuJoCo's parent filter is off),
   except the adjacent links that overlap (:func:`excluded_pairs`).
-* Baxter's body (torso, upper torso, head, pedestal): the shapes of
+* Baxter's body (torso, upper torso, head, pedestal; another robot's: see :func:`build_model`): the shapes of
   :func:`baxter_redundancy.geometry.body_obstacles` (URDF head spheres, inertia-equivalent boxes),
   fixed geoms; the shoulder link, mounted on the torso, does not collide with the body shapes it
   overlaps (found by MuJoCo's own collision test over the s0 range).
@@ -56,6 +56,7 @@ from baxter_redundancy.kinematics.chain import SerialChain
 from baxter_redundancy.kinematics.transforms import rot_x, rot_z, translation
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.description import robot as _description
 
 __all__ = [
     "DEFAULT_LINK_MASS",
@@ -570,7 +571,10 @@ def build_model(
       limits: a point on a joint axis is fixed in both bodies it joins). The model's ``exclude``
       pairs, and the pieces of one capsule, do not collide; parent and child bodies never do
       (MuJoCo's parent filter: adjacent links meet at their joint);
-    * no body shapes (Baxter's torso, head and pedestal are Baxter's): ``body`` must be False or None.
+    * the robot's body shapes from its description (:func:`_robot_body`: Sawyer's pedestal, controller
+      box, feet and head; none for an arm whose description has none), static geoms meeting the
+      capsules :class:`~baxter_redundancy.geometry.ProximityModel` checks against them, with the
+      description's exclusions (``BodyShape.exclude``).
 
     Args:
         arms: the arm models by name (default both of Baxter's, hand tool). Baxter's must be named
@@ -580,14 +584,15 @@ def build_model(
         timestep: the physics step (s).
         scene: a :class:`~baxter_redundancy.geometry.Scene` of obstacles (spheres, capsules, boxes;
             fixed or moving), or None.
-        body: put Baxter's body shapes (torso, upper torso, head, pedestal) in the model (None:
-            when every arm is Baxter's).
+        body: put the robot's body shapes in the model (Baxter's torso, upper torso, head and
+            pedestal; Sawyer's pedestal, controller box, feet and head; from its description). None:
+            when every arm is of one robot (whose description has a body).
         dynamics: per arm name, a :class:`~baxter_redundancy.robots.urdf.ChainDynamics` to use
             instead of the one read from the arm's URDF (an arm built in code).
 
     Raises:
         InputError: a Baxter arm not named left/right, an arm name that is not a plain name, body
-            shapes with another robot's arm, an arm whose URDF cannot be read, a bad sphere, timestep
+            shapes with arms of several robots, an arm whose URDF cannot be read, a bad sphere, timestep
             or scene, or two obstacles of one name.
     """
     from baxter_redundancy.robots.capsules import model_of
@@ -607,10 +612,15 @@ def build_model(
             raise InputError(
                 f"arm name {name!r} must be a plain identifier, not one of {', '.join(_RESERVED)}"
             )
+    robots = tuple(dict.fromkeys(str(a.robot) for a in models.values()))
     if body is None:
-        body = baxter_only
-    elif body and not baxter_only:
-        raise InputError("body=True adds Baxter's body shapes: only for a model of Baxter's arms")
+        body = len(robots) == 1 and bool(_description(robots[0]).body)
+    elif body and len(robots) != 1:
+        raise InputError(
+            f"body=True adds one robot's body shapes: the arms are of several robots ({', '.join(robots)})"
+        )
+    elif body and not _description(robots[0]).body:
+        raise InputError(f"body=True: robot {robots[0]!r} has no body shapes in its description")
     dynamics = dict(dynamics or {})
     unknown = set(dynamics) - set(models)
     if unknown:
@@ -622,6 +632,7 @@ def build_model(
     obstacles = _obstacles(spheres_ok, scene)
 
     parts: dict[str, _ArmParts] = {}
+    body_checked: dict[str, frozenset[str]] = {}  # per non-Baxter arm: its capsules checked against the body
     baxter_inertials = link_inertials() if any(a.robot == "baxter" for a in models.values()) else {}
     for name, arm in models.items():
         if arm.robot == "baxter":
@@ -632,7 +643,11 @@ def build_model(
                 raise InputError(
                     f"dynamics of arm {name!r} must cover its {arm.n} joints and frames 0..{arm.n}"
                 )
-            parts[name] = _generic_parts(arm, dyn, model_of(arm))
+            caps = model_of(arm)
+            parts[name] = _generic_parts(arm, dyn, caps)
+            if caps is not None:  # as ProximityModel: the capsules some joint after the first moves
+                moved = np.maximum(caps.a_moved_by, caps.b_moved_by) > 1
+                body_checked[name] = frozenset(n for n, m in zip(caps.names, moved, strict=True) if m)
 
     spec = mujoco.MjSpec()
     spec.modelname = "baxter" if baxter_only else "_".join(dict.fromkeys(a.robot for a in models.values()))
@@ -651,6 +666,7 @@ def build_model(
 
     excluded: list[tuple[str, str]] = []
     owners: dict[str, tuple[str, str]] = {}
+    arm_geoms: dict[str, Any] = {}  # geom name -> its spec (a non-Baxter arm's: its body-contact bits)
     part_joint: dict[tuple[str, str], int] = {}
     for side, arm in models.items():
         pa = parts[side]
@@ -675,6 +691,7 @@ def build_model(
                     g.group = _GROUP_ARM
                     part = gname.split("/")[0]
                     owners[f"{side}_{gname}"] = (side, part)
+                    arm_geoms[f"{side}_{gname}"] = g
                     part_joint[(side, part)] = max(part_joint.get((side, part), -1), i - 1)
 
         base = spec.worldbody.add_body(name=f"{side}_base")
@@ -724,7 +741,9 @@ def build_model(
         if ob.moving:
             moving.append(k)
     body_names: list[str] = []
-    if body:
+    if body and not baxter_only and _description(robots[0]).body:
+        _robot_body(spec, robots[0], models, arm_geoms, owners, body_checked)
+    elif body and baxter_only:
         from baxter_redundancy.geometry.body import body_obstacles
 
         for ob in body_obstacles():  # one static body each, so that an exclusion names one shape
@@ -823,6 +842,64 @@ def build_model(
         part_joint=part_joint,
         defaulted={s: parts[s].defaulted for s in models},
     )
+
+
+def _robot_body(
+    spec: mujoco.MjSpec,
+    robot: str,
+    arms: Mapping[str, Arm],
+    arm_geoms: Mapping[str, Any],
+    owners: Mapping[str, tuple[str, str]],
+    checked: Mapping[str, frozenset[str]],
+) -> None:
+    """A (non-Baxter) robot's body shapes from its description, and the floor under them.
+
+    Each shape (:attr:`RobotDescription.body <baxter_redundancy.robots.description.RobotDescription.body>`,
+    a box or a sphere in {B}) is one static body ``body_<name>``. It meets exactly the arm capsules
+    :class:`~baxter_redundancy.geometry.ProximityModel` checks against it: those some joint after the
+    first moves (``checked``), less the ones the shape's ``exclude`` names (Sawyer's ``l1``, ``l1_2``
+    and ``l2`` under its head). That is a geom-level rule (``l2`` shares its MuJoCo body with ``l2_2``,
+    which meets the head), so it is MuJoCo's contact bits, not a body-pair exclusion: every arm geom
+    keeps ``contype`` 1 (it meets the arms' geoms and the obstacles as before); a shape that meets every
+    capsule keeps the default bits; the shapes that do not are grouped by the capsules they skip, each
+    group a bit b of its own (``contype = conaffinity = b``), and ``b`` is added to the ``conaffinity``
+    of every arm geom that group meets. (The arms' base bodies are static: MuJoCo never checks them
+    against the static shapes.)
+
+    Raises:
+        InputError: more than 30 distinct exclusion groups (MuJoCo has 32 contact bits).
+    """
+    shapes = _description(robot).body
+    groups: dict[frozenset[str], int] = {}
+    for sh in shapes:
+        skip = frozenset(
+            gname
+            for gname, (side, part) in owners.items()
+            if part not in checked.get(side, frozenset()) or part in sh.exclude
+        )
+        holder = spec.worldbody.add_body(name=f"body_{sh.name}")
+        g = holder.add_geom(name=f"body_{sh.name}")
+        g.pos = list(sh.center)
+        if sh.kind == "box":
+            g.type = mujoco.mjtGeom.mjGEOM_BOX
+            g.size = list(sh.size)
+        else:
+            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            g.size = [sh.size[0], 0.0, 0.0]
+        g.rgba = [0.45, 0.45, 0.48, 1.0]
+        g.group = _GROUP_BODY
+        if skip:
+            if skip not in groups:
+                if len(groups) >= 30:
+                    raise InputError(f"robot {robot!r}: more than 30 body-shape exclusion groups")
+                groups[skip] = 1 << (len(groups) + 1)
+                for gname, ag in arm_geoms.items():
+                    if gname not in skip:
+                        ag.conaffinity = int(ag.conaffinity) | groups[skip]
+            g.contype = g.conaffinity = groups[skip]
+    lowest = min(sh.center[2] - (sh.size[2] if sh.kind == "box" else sh.size[0]) for sh in shapes)
+    low_base = min(float(a.T_body_base[2, 3]) for a in arms.values())
+    spec.geom("floor").pos = [0.0, 0.0, min(lowest, low_base)]  # the pedestal stands on it
 
 
 def _compile(spec: mujoco.MjSpec) -> mujoco.MjModel:
