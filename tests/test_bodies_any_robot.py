@@ -203,3 +203,80 @@ def test_sawyer_mujoco_robot_starts_clear_of_its_body():
     robot = MujocoRobot(br.sawyer.arm())  # refuses a start in contact
     assert robot.mj_data.ncon == 0
     assert robot.rules.timeout == 0.2
+
+
+# ---- the report draws the run's robot's body -----------------------------------------------------
+@pytest.fixture(scope="module")
+def sawyer_run_folder(tmp_path_factory):
+    """A short Sawyer run written by the CLI (``track --robot sawyer``), as a user makes one."""
+    import subprocess
+    import sys
+
+    out = tmp_path_factory.mktemp("sawyer") / "track"
+    cmd = [sys.executable, "-m", "baxter_redundancy.cli", "track", "--robot", "sawyer"]
+    r = subprocess.run(
+        [*cmd, "--duration", "0.3", "--out", str(out)], capture_output=True, text=True, timeout=600
+    )
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_report_data_of_a_sawyer_run_has_sawyer_s_body(sawyer_run_folder):
+    from baxter_redundancy import report as rp
+
+    res = rp.read_run_folder(sawyer_run_folder / "run")
+    assert res.meta["arm"]["robot"] == "sawyer"
+    d = rp.run_data(res)
+    shapes = description.robot("sawyer").body
+    assert [s["label"] for s in d["scene"]] == [s.name for s in shapes]
+    for drawn, s in zip(d["scene"], shapes, strict=True):
+        assert drawn["kind"] == s.kind
+        np.testing.assert_allclose(drawn["center"], s.center, rtol=0, atol=1e-9)
+        if s.kind == "box":
+            np.testing.assert_allclose(drawn["size"], 2 * np.asarray(s.size), rtol=0, atol=1e-9)
+        else:
+            assert drawn["radius"] == pytest.approx(s.size[0], abs=1e-9)
+    assert len(d["arms"]) == 1  # one arm: no Baxter's other arm, no Baxter's body
+    assert not {"torso", "upper_torso", "head_1", "head_2"} & {s["label"] for s in d["scene"]}
+    assert [s["label"] for s in rp.body_shapes()] == list(description.robot("baxter").body_names)
+    assert rp.body_shapes("panda") == []
+
+
+def _report_helpers():
+    """tests/test_report.py's headless-Chromium harness (pytest imports test files by path, not by name)."""
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("_report_harness", Path(__file__).parent / "test_report.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+_harness = _report_helpers()
+HAVE_CHROMIUM, Browser, _offline = _harness.HAVE_CHROMIUM, _harness.Browser, _harness._offline
+
+
+@pytest.mark.skipif(not HAVE_CHROMIUM, reason="no Chromium (see tests/test_report.py)")
+@pytest.mark.integration
+def test_report_page_of_a_sawyer_run_draws_sawyer_s_body(sawyer_run_folder, tmp_path):
+    from playwright.sync_api import sync_playwright
+
+    from baxter_redundancy import report as rp
+
+    d = rp.run_data(rp.read_run_folder(sawyer_run_folder / "run"))
+    page = rp.write_report_file(tmp_path / "p" / rp.INDEX, rp.build_report([d]))
+    shapes = description.robot("sawyer").body
+    with sync_playwright() as pw:
+        b = Browser(pw, tmp_path / "chromium-profile")
+        try:
+            b.open(page)
+            np.testing.assert_allclose(b.state("shapes"), [s.center for s in shapes], rtol=0, atol=1e-9)
+            img = b.shot("#runs canvas")
+            r, g, bl = img[..., 0], img[..., 1], img[..., 2]
+            grey = (np.abs(r - g) < 12) & (np.abs(g - bl) < 14) & (r > 60) & (r < 200)  # #9a9a9a, shaded
+            assert grey.sum() > 2000, grey.sum()
+            _offline(b)
+        finally:
+            b.ctx.close()

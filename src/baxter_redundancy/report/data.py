@@ -170,12 +170,17 @@ def scene_shapes(obstacles: Iterable[Any], t: ArrayLike, color: str = "#d9822b")
     return out
 
 
-def body_shapes() -> list[dict[str, Any]]:
-    """Baxter's body (torso, head, pedestal) when the geometry layer provides it, else ``[]``."""
-    from baxter_redundancy import geometry
+def body_shapes(robot: str = "baxter") -> list[dict[str, Any]]:
+    """A robot's body shapes from its description (:func:`~baxter_redundancy.geometry.body_obstacles`:
+    Baxter's torso, head and pedestal; Sawyer's pedestal, controller box, feet and head), ``[]`` for a
+    robot whose description has none.
 
-    body = getattr(geometry, "body_obstacles", None)  # geometry.body (the multi-obstacle scenes)
-    return [] if body is None else scene_shapes(body(), [0.0], color="#9a9a9a")
+    Args:
+        robot: the robot (:attr:`Arm.robot <baxter_redundancy.robots.Arm.robot>`).
+    """
+    from baxter_redundancy.geometry import body_obstacles
+
+    return scene_shapes(body_obstacles(robot), [0.0], color="#9a9a9a")
 
 
 # --------------------------------------------------------------------------- arms
@@ -252,7 +257,7 @@ def run_data(
         max_frames: most samples kept (>= 2).
         other: the other arm's Result of the same run (its samples taken at the nearest times).
         scene: obstacles (see :func:`scene_shapes`); default: the run config's ``[obstacle]``
-            sphere (:func:`obstacle_shapes`). Baxter's body is added when the geometry layer has it.
+            sphere (:func:`obstacle_shapes`). The robot's body (:func:`body_shapes`) is added.
     """
     if max_frames < 2:
         raise InputError(f"max_frames must be >= 2, got {max_frames}")
@@ -290,7 +295,7 @@ def run_data(
         "name": result.name,
         "t": _r(r.t, 4),
         "arms": [arm_frames(arm, r.q)] + ([second] if second is not None else []),
-        "scene": shapes + (body_shapes() if arm.robot == "baxter" else []),
+        "scene": shapes + body_shapes(arm.robot),  # the run's robot's body, from its description
         "path_desired": _r(to_b(r.T_des[:, :3, 3]), 4),
         "path_actual": _r(to_b(r.T[:, :3, 3]), 4),
         "series": {
