@@ -277,6 +277,55 @@ def test_report_page_of_a_sawyer_run_draws_sawyer_s_body(sawyer_run_folder, tmp_
             r, g, bl = img[..., 0], img[..., 1], img[..., 2]
             grey = (np.abs(r - g) < 12) & (np.abs(g - bl) < 14) & (r > 60) & (r < 200)  # #9a9a9a, shaded
             assert grey.sum() > 2000, grey.sum()
+            assert "sawyer arm drawn from its capsules" in b.page.locator("#run-info").inner_text()
             _offline(b)
         finally:
             b.ctx.close()
+
+
+@pytest.mark.skipif(not HAVE_CHROMIUM, reason="no Chromium (see tests/test_report.py)")
+@pytest.mark.integration
+def test_report_page_draws_a_planned_runs_elbow_path_and_stops(sawyer_run_folder, tmp_path):
+    """The page draws ``run_data``'s ``plan`` entry: the planned elbow path and a marker at each stop.
+
+    The plan is the run's own recorded postures with one stop at its middle sample, written into the
+    run's metadata as a planned run records it (``[controller] plan = true``: ``t``, ``q``,
+    ``stop_times_s``, ``stop_durations_s``); the planner's own runs are tested in test_planning_stops.py.
+    """
+    from playwright.sync_api import sync_playwright
+
+    from baxter_redundancy import report as rp
+
+    res = rp.read_run_folder(sawyer_run_folder / "run")
+    mid = len(res.t) // 2
+    res.meta["plan"] = {
+        "t": res.t.tolist(),
+        "q": res.q.tolist(),
+        "stop_times_s": [float(res.t[mid])],
+        "stop_durations_s": [0.25],
+    }
+    d = rp.run_data(res)
+    plan = d["plan"]
+    elbow = np.asarray(plan["elbow"])
+    assert elbow.shape == (len(res.t), 3) and len(plan["stops"]) == 1
+    np.testing.assert_allclose(plan["stops"][0]["elbow"], elbow[mid], rtol=0, atol=1e-12)
+    page = rp.write_report_file(tmp_path / "p" / rp.INDEX, rp.build_report([d]))
+    with sync_playwright() as pw:
+        b = Browser(pw, tmp_path / "chromium-profile")
+        try:
+            b.open(page)
+            drawn = b.state("plan")
+            np.testing.assert_allclose(drawn["elbow"], elbow, rtol=0, atol=1e-6)  # float32 vertices
+            np.testing.assert_allclose(drawn["stops"], [elbow[mid]], rtol=0, atol=1e-9)
+            info = b.page.locator("#run-info").inner_text()
+            assert "purple: planned elbow path, orange: its 1 stop(s)" in info
+            assert f"t={plan['stops'][0]['t']}s for 0.25s" in info
+            img = b.shot("#runs canvas")
+            r, g, bl = img[..., 0], img[..., 1], img[..., 2]
+            orange = (r > 180) & (g > 90) & (g < 190) & (bl < 110)  # the stop ball's #e08a00, shaded
+            assert orange.sum() > 200, orange.sum()
+            _offline(b)
+        finally:
+            b.ctx.close()
+    # a run without a plan draws none
+    assert "plan" not in rp.run_data(rp.read_run_folder(sawyer_run_folder / "run"))

@@ -9,6 +9,8 @@ const state = { run: 0, frame: 0, playing: false, speed: 1, search: 0, sm: 0, sm
 window.reportState = state;
 const COLORS = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#8c564b', '#e377c2', '#17becf'];
 const ARM_COLOR = { left: 0x3b78c2, right: 0xc24b3b };
+const OTHER_ARM_COLOR = 0x2a8f86;  // teal: apart from the grey body and the orange obstacles
+const PLAN_COLOR = 0x9467bd, STOP_COLOR = 0xe08a00;  // a planned run's elbow path and its stops
 
 function el(tag, attrs = {}, ...kids) {
   const e = document.createElement(tag);
@@ -135,7 +137,7 @@ function shapePoints(s) {
 class ArmView {
   constructor(viewer, arm, opacity = 1) {
     this.arm = arm;
-    const color = ARM_COLOR[arm.side] ?? 0x777777;
+    const color = ARM_COLOR[arm.side] ?? OTHER_ARM_COLOR;  // Baxter's sides, else any robot's arm
     this.caps = arm.radius.map((r) => viewer.addCapsule(r, color, opacity));
   }
   set(k) {
@@ -254,7 +256,17 @@ function runsSection(main) {
     viewer.addLine(r.path_desired, 0x111111, true);
     viewer.addLine(r.path_actual, 0x2ca02c);
     marker = viewer.addMarker(0x111111);
-    viewer.fit([...r.arms.flatMap((a) => armPoints(a)), ...r.scene.flatMap(shapePoints)]);
+    // a planned run's plan: its elbow path (purple) and its stops for reconfiguration (orange balls)
+    state.plan = null;
+    if (r.plan) {
+      // drawn over the arm (the elbow path runs inside the arm's own capsules)
+      const overlay = (o) => { o.material.depthTest = false; o.renderOrder = 10; return o; };
+      const line = overlay(viewer.addLine(r.plan.elbow, PLAN_COLOR));
+      const stops = r.plan.stops.map((st) => { const m = overlay(viewer.addMarker(STOP_COLOR, 0.03)); m.position.set(...st.elbow); return m; });
+      const pos = line.geometry.attributes.position;
+      state.plan = { elbow: Array.from({ length: pos.count }, (_, i) => [pos.getX(i), pos.getY(i), pos.getZ(i)]), stops: stops.map((m) => m.position.toArray()) };
+    }
+    viewer.fit([...r.arms.flatMap((a) => armPoints(a)), ...r.scene.flatMap(shapePoints), ...(r.plan ? r.plan.elbow : [])]);
     const t = r.t, lim = r.limits, ev = r.events.map((e) => ({ x: e.t }));
     plots = [new Plot(right, { title: 'manipulability w(t)', x: t, series: [{ y: r.series.w, color: COLORS[0] }], vlines: ev, xlabel: 't (s)' })];
     if (r.series.clearance) plots.push(new Plot(right, { title: 'clearance: min link-obstacle distance (m)', x: t, series: [{ y: r.series.clearance, color: COLORS[1] }], hlines: [{ y: 0, color: '#d62728' }], vlines: ev, xlabel: 't (s)' }));
@@ -263,7 +275,7 @@ function runsSection(main) {
     plots.push(new Plot(right, { title: 'joint speeds against their limits: qdot / limit', x: t, ylim: [-1.05, 1.05], hlines: [{ y: -1, color: '#d62728' }, { y: 1, color: '#d62728' }], series: r.series.qdot.map((q, j) => ({ y: q.map((v) => v / lim.velocity[j]), color: COLORS[j] })), vlines: ev, xlabel: 't (s)' }));
     plots.forEach((p) => p.onClick((x) => setFrame(nearest(t, x))));
     const s = r.summary, evs = r.events.length ? r.events.map((e) => `t=${e.t}s ${e.kind}${e.joint >= 0 ? ' j' + (e.joint + 1) : ''}`).join('; ') : 'none';
-    info.textContent = `k1 = ${s.k1}  min w = ${s.min_w}  max path error = ${s.max_path_error_mm} mm` + (s.min_clearance_mm !== null ? `  min clearance = ${s.min_clearance_mm} mm` : '') + `  ${s.ok ? 'ok' : 'FAILED (' + s.reason + ')'}\nevents: ${evs}\n${!r.arms[1] ? `${r.arms[0].side} arm drawn through its joint origins` : r.arms[1].static ? `${r.arms[1].side} arm (light) rests at its ${r.arms[1].static} pose (a run records one arm)` : `${r.arms[1].side} arm: run ${r.arms[1].run}`}; dashed: desired tool path, green: actual; ${s.shown} of ${s.samples} samples shown`;
+    info.textContent = `k1 = ${s.k1}  min w = ${s.min_w}  max path error = ${s.max_path_error_mm} mm` + (s.min_clearance_mm !== null ? `  min clearance = ${s.min_clearance_mm} mm` : '') + `  ${s.ok ? 'ok' : 'FAILED (' + s.reason + ')'}\nevents: ${evs}\n${!r.arms[1] ? `${r.arms[0].side} arm drawn ${r.arms[0].drawn === 'joint origins' ? 'through its joint origins' : 'from its capsules'}` : r.arms[1].static ? `${r.arms[1].side} arm (light) rests at its ${r.arms[1].static} pose (a run records one arm)` : `${r.arms[1].side} arm: run ${r.arms[1].run}`}; dashed: desired tool path, green: actual` + (r.plan ? `; purple: planned elbow path, orange: its ${r.plan.stops.length} stop(s)${r.plan.stops.map((st) => ` t=${st.t}s for ${st.duration}s`).join(',')}` : '') + `; ${s.shown} of ${s.samples} samples shown`;
     slider.max = t.length - 1;
     setFrame(0);
   }
