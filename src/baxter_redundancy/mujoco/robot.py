@@ -169,8 +169,9 @@ class MujocoRobot(VelocityModeRobot):
             ``(center, radius[, velocity])``); a moving one follows its velocity (a mocap body).
         scene: a :class:`~baxter_redundancy.geometry.Scene` (spheres, capsules, boxes; fixed or
             moving: velocity or waypoints, mocap bodies placed at every physics step).
-        body: Baxter's body shapes (torso, upper torso, head, pedestal) in the model (None: when
-            every arm is Baxter's).
+        body: the robot's body shapes from its description (Baxter: torso, upper torso, head,
+            pedestal; Sawyer: head, pedestal, controller box) in the model (None: when every arm is
+            one robot whose description has a body).
         servo: the actuator gains (:class:`~baxter_redundancy.mujoco.model.Servo`).
         timestep: the physics step (s); every :meth:`step` must be a whole number of them.
         horizon: the look-ahead (s) of the limit check (None: the last step's dt, 0.01 s at first).

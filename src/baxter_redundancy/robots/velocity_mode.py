@@ -42,6 +42,7 @@ from baxter_redundancy.errors import InputError
 from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.robots import _command_kernels as _k
 from baxter_redundancy.robots.arm import Arm
+from baxter_redundancy.robots.description import robot as _description
 from baxter_redundancy.robots.robot import Event, Robot, positive_real
 
 __all__ = [
@@ -55,6 +56,7 @@ __all__ = [
     "as_command",
     "check_command",
     "command_events",
+    "rules_of",
     "scale_within",
     "start_pose",
 ]
@@ -116,6 +118,30 @@ def start_pose(arm: Arm) -> NDArray[np.float64]:
     return 0.5 * (np.asarray(arm.lower) + np.asarray(arm.upper))
 
 
+def rules_of(arms: Arm | Mapping[str, Arm]) -> VelocityRules:
+    """The velocity-mode rules of the arms' robot, from its description.
+
+    The timeout is :attr:`RobotDescription.command_timeout
+    <baxter_redundancy.robots.description.RobotDescription.command_timeout>` with its source (Baxter:
+    0.2 s, thesis §1.3), or :data:`~baxter_redundancy.robots.description.DEFAULT_COMMAND_TIMEOUT` (0.2 s) where the description gives none (every URDF
+    arm, Sawyer's included). Arms of several robots in one simulator share the shortest of their timeouts
+    (the strictest rule).
+
+    Args:
+        arms: an arm, or ``{name: Arm}``.
+
+    Example:
+        >>> import baxter_redundancy as br
+        >>> rules_of(br.baxter.left_arm()).timeout, rules_of(br.panda.arm()).source[:8]
+        (0.2, 'default:')
+    """
+    models = [arms] if isinstance(arms, Arm) else list(dict(arms).values())
+    robots = list(dict.fromkeys(str(a.robot) for a in models))
+    found = sorted((*_description(r).timeout, r) for r in robots)
+    timeout, source, _ = found[0]
+    return VelocityRules(timeout, " and ".join(robots) or "the robot", source)
+
+
 def arm_arguments(
     arms: Arm | Mapping[str, Arm],
     q0: ArrayLike | Mapping[str, ArrayLike] | None,
@@ -126,7 +152,8 @@ def arm_arguments(
     Args:
         arms: the arm, or ``{name: Arm}`` (a single arm is named by ``arm.name``).
         q0: one (n,) array for a single arm, or ``{name: q}`` (default: :func:`start_pose`).
-        rules: a :class:`VelocityRules`, a mapping of its fields, or None (a 0.2 s timeout).
+        rules: a :class:`VelocityRules`, a mapping of its fields, or None (the robot's own, from its
+            description: :func:`rules_of`).
 
     Raises:
         InputError: no arm or not Arms, an unknown arm in q0, bad rules, a q0 that is not n real numbers.
@@ -146,7 +173,7 @@ def arm_arguments(
     if unknown:
         raise InputError(f"unknown arm(s) {sorted(unknown)}; expected {sorted(models)}")
     if rules is None:
-        rules = VelocityRules()
+        rules = rules_of(models)
     elif not isinstance(rules, VelocityRules):
         rules = VelocityRules.from_mapping(rules)
     start = {

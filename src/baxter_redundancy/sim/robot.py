@@ -47,7 +47,6 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.robots import _command_kernels as _k
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.description import DEFAULT_COMMAND_TIMEOUT
-from baxter_redundancy.robots.description import robot as _description
 from baxter_redundancy.robots.robot import Event, JointState, positive_real
 from baxter_redundancy.robots.velocity_mode import (
     ArmMode,
@@ -55,6 +54,7 @@ from baxter_redundancy.robots.velocity_mode import (
     VelocityModeRobot,
     VelocityRules,
     arm_arguments,
+    rules_of,
     start_pose,
 )
 
@@ -62,30 +62,6 @@ __all__ = ["DEFAULT_TIMEOUT", "SimulatedRobot", "VelocityRules", "rules_of", "st
 
 #: s: the command timeout of an arm whose robot's description gives none (see :func:`rules_of`).
 DEFAULT_TIMEOUT = DEFAULT_COMMAND_TIMEOUT
-
-
-def rules_of(arms: Arm | Mapping[str, Arm]) -> VelocityRules:
-    """The velocity-mode rules of the arms' robot, from its description.
-
-    The timeout is :attr:`RobotDescription.command_timeout
-    <baxter_redundancy.robots.description.RobotDescription.command_timeout>` with its source (Baxter:
-    0.2 s, thesis §1.3), or :data:`DEFAULT_TIMEOUT` (0.2 s) where the description gives none (every URDF
-    arm, Sawyer's included). Arms of several robots in one simulator share the shortest of their timeouts
-    (the strictest rule).
-
-    Args:
-        arms: an arm, or ``{name: Arm}``.
-
-    Example:
-        >>> import baxter_redundancy as br
-        >>> rules_of(br.baxter.left_arm()).timeout, rules_of(br.panda.arm()).source[:8]
-        (0.2, 'default:')
-    """
-    models = [arms] if isinstance(arms, Arm) else list(dict(arms).values())
-    robots = list(dict.fromkeys(str(a.robot) for a in models))
-    found = sorted((*_description(r).timeout, r) for r in robots)
-    timeout, source, _ = found[0]
-    return VelocityRules(timeout, " and ".join(robots) or "the robot", source)
 
 
 class _ArmState(ArmMode):
