@@ -17,7 +17,7 @@ import timeit
 import numpy as np
 
 import baxter_redundancy as br
-from baxter_redundancy.kinematics import _fastw
+from baxter_redundancy.kinematics import _manipulability_kernels
 from baxter_redundancy.kinematics.transforms import rot_x, rot_z, translation
 
 
@@ -126,8 +126,8 @@ def main() -> None:
     Q = rng.uniform(arm.lower, arm.upper, size=(N, 7))
     out = np.empty(N)
     tool = np.ascontiguousarray(arm.T_flange_tool[:3, 3])
-    r_reduced = batch_rate(lambda: _fastw.w7_many(Q, arm.chain.dh, tool, True, out), N)
-    r_full = batch_rate(lambda: _fastw.w7_many(Q, arm.chain.dh, tool, False, out), N)
+    r_reduced = batch_rate(lambda: _manipulability_kernels.w7_many(Q, arm.chain.dh, tool, True, out), N)
+    r_full = batch_rate(lambda: _manipulability_kernels.w7_many(Q, arm.chain.dh, tool, False, out), N)
     r_api = batch_rate(lambda: arm.manipulability(Q), N)
     n_small = 20_000
     r_general = batch_rate(lambda: arm.state(Q[:n_small]), n_small, repeat=5)

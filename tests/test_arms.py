@@ -18,7 +18,7 @@ import pytest
 
 import baxter_redundancy as br
 from baxter_redundancy.errors import InputError
-from baxter_redundancy.kinematics import SerialChain, _fastw
+from baxter_redundancy.kinematics import SerialChain, _manipulability_kernels
 from baxter_redundancy.robots import urdf
 from baxter_redundancy.robots.builtin import urdf_path, urdf_text
 
@@ -136,7 +136,9 @@ def test_batched_w_kernel_equals_the_general_kernel(name: str) -> None:
     cond = np.linalg.cond(s.J)
     assert np.all(np.abs(w - s.w) <= np.maximum(1e-12 * s.w, 10 * np.finfo(float).eps * cond))
     out = np.empty(len(Q))
-    _fastw.w7_many(Q, arm.chain.table, arm.T_flange_tool[:3, 3].copy(), False, out)  # all 7 joints
+    _manipulability_kernels.w7_many(
+        Q, arm.chain.table, arm.T_flange_tool[:3, 3].copy(), False, out
+    )  # all 7 joints
     assert np.all(np.abs(out - s.w) <= np.maximum(1e-12 * s.w, 10 * np.finfo(float).eps * cond))
 
 

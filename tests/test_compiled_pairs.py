@@ -1,4 +1,4 @@
-"""The compiled users of a ProximityModel's pairs (control/_pairs.py, _terms.mk_pairs_step) against numpy.
+"""The compiled users of a ProximityModel's pairs (control/_pair_kernels.py, _resolver_kernels.mk_pairs_step) against numpy.
 
 The clearance soft-min, the dampers' pairs and rows and the Maciejewski-Klein step are compiled on a
 real ``geometry.ProximityModel`` and fall back to the Python reference on any other (duck-typed) model.
@@ -15,7 +15,7 @@ import pytest
 
 import baxter_redundancy as br
 from baxter_redundancy import testing
-from baxter_redundancy.control import Clearance, Controller, _pairs, pack_reference
+from baxter_redundancy.control import Clearance, Controller, _pair_kernels, pack_reference
 from baxter_redundancy.control.limits import ObstacleDamper, SelfCollisionDamper
 from baxter_redundancy.control.resolvers import N_DIAG
 from baxter_redundancy.control.resolvers import buffer as B
@@ -208,7 +208,7 @@ def test_pairwise_sum_is_numpys_sum() -> None:
     rng = np.random.default_rng(4)
     for n in [*range(0, 260), 511, 1000, 1025, 4099]:
         a = rng.normal(size=n + 2) * 10.0 ** rng.uniform(-4, 4, n + 2)
-        assert _pairs.pairwise_sum(a, 2, n) == np.sum(a[2:])
+        assert _pair_kernels.pairwise_sum(a, 2, n) == np.sum(a[2:])
 
 
 def test_compiled_paths_raise_the_models_errors() -> None:

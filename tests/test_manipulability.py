@@ -210,12 +210,12 @@ def test_polynomial_sincos_within_one_ulp_of_libm() -> None:
     """The vectorisable sincos of the batched kernel agrees with libm to 1 ulp."""
     from numba import njit
 
-    from baxter_redundancy.kinematics import _fastw
+    from baxter_redundancy.kinematics import _manipulability_kernels
 
     @njit
     def evaluate(x, s, c):
         for i in range(x.size):
-            s[i], c[i] = _fastw.sincos(x[i])
+            s[i], c[i] = _manipulability_kernels.sincos(x[i])
 
     for span in (4.0, 100.0, 1e5):
         x = np.random.default_rng(3).uniform(-span, span, 100_001)

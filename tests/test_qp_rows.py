@@ -1,4 +1,4 @@
-"""The QP resolver's compiled rows (``control._pairs.qp_rows``) against the dampers' own rows, bit for bit.
+"""The QP resolver's compiled rows (``control._pair_kernels.qp_rows``) against the dampers' own rows, bit for bit.
 
 The default QP (``Controller(resolver="qp", proximity=ProximityModel(...))``: an obstacle and a
 self-collision damper on one model) takes every damper's rows and DAQP's bounds from one compiled call

@@ -7,7 +7,7 @@ inner loop runs over the last two joints' values (from two precomputed columns
 loads and no index arithmetic, and the prefix values (index decoding, gathers)
 are hoisted out of it.
 
-The maths is :func:`baxter_redundancy.kinematics._fastw.w7_scalar` (never a copy):
+The maths is :func:`baxter_redundancy.kinematics._manipulability_kernels.w7_scalar` (never a copy):
 
 * reduced mode: joints 2-6 are enumerated (prefix = joints 2, 3, 4; inner = 5, 6)
   and w is evaluated as ``w7_scalar(q2, ..., q6, rows)``;
@@ -32,10 +32,10 @@ import numpy as np
 from numba import njit, prange
 
 from baxter_redundancy._numba_cache import drop_stale
-from baxter_redundancy.kinematics import _fastw, _kernels
+from baxter_redundancy.kinematics import _kernels, _manipulability_kernels
 from baxter_redundancy.kinematics._kernels import PLACEMENT_COLUMNS
 
-drop_stale(__file__, _fastw, _kernels)
+drop_stale(__file__, _manipulability_kernels, _kernels)
 
 # Prefixes per block: fixed (never derived from the thread count) so that the
 # floating-point block sums are the same on every machine.
@@ -49,26 +49,28 @@ def _inner_reduced(q2, q3, q4, qa, qb, dh, buf):  # pragma: no cover - compiled
     ``dh`` is either kernel-table form (:mod:`baxter_redundancy.kinematics._kernels`).
     """
     if dh.shape[1] == PLACEMENT_COLUMNS:
-        prows = _fastw.prows7(dh)
+        prows = _manipulability_kernels.prows7(dh)
         for t in range(buf.shape[0]):
-            buf[t] = _fastw.w7_scalar_p(q2, q3, q4, qa[t], qb[t], prows)
+            buf[t] = _manipulability_kernels.w7_scalar_p(q2, q3, q4, qa[t], qb[t], prows)
         return
-    rows = _fastw.rows7(dh)
+    rows = _manipulability_kernels.rows7(dh)
     for t in range(buf.shape[0]):
-        buf[t] = _fastw.w7_scalar(q2, q3, q4, qa[t], qb[t], rows)
+        buf[t] = _manipulability_kernels.w7_scalar(q2, q3, q4, qa[t], qb[t], rows)
 
 
 @njit(cache=True)
 def _inner_brute(q1, q2, q3, q4, q5, qa, qb, dh, tx, ty, tz, buf):  # pragma: no cover - compiled
     """buf[t] = w(q1, ..., q5, qa[t], qb[t]) at the tool point: the brute-force inner loop."""
     if dh.shape[1] == PLACEMENT_COLUMNS:
-        prows = _fastw.prows7(dh)
+        prows = _manipulability_kernels.prows7(dh)
         for t in range(buf.shape[0]):
-            buf[t] = _fastw.w7_full_scalar_p(q1, q2, q3, q4, q5, qa[t], qb[t], prows, tx, ty, tz)
+            buf[t] = _manipulability_kernels.w7_full_scalar_p(
+                q1, q2, q3, q4, q5, qa[t], qb[t], prows, tx, ty, tz
+            )
         return
-    rows = _fastw.rows7(dh)
+    rows = _manipulability_kernels.rows7(dh)
     for t in range(buf.shape[0]):
-        buf[t] = _fastw.w7_full_scalar(q1, q2, q3, q4, q5, qa[t], qb[t], rows, tx, ty, tz)
+        buf[t] = _manipulability_kernels.w7_full_scalar(q1, q2, q3, q4, q5, qa[t], qb[t], rows, tx, ty, tz)
 
 
 @njit(cache=True)

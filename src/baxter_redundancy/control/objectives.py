@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.control import _pairs
+from baxter_redundancy.control import _pair_kernels as _pairs
 from baxter_redundancy.control.limits.dampers import proximity_at
 from baxter_redundancy.control.objective import KernelTerms, Objective
 from baxter_redundancy.errors import ConfigError, InputError

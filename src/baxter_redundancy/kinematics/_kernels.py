@@ -32,7 +32,7 @@ OUT_OF_LIMITS = 2
 
 
 # Largest |joint angle| (rad) used as it is; beyond it an angle is first reduced to [-pi, pi].
-# The polynomial sincos of ._fastw is accurate to |x| ~ 1e5 only, and reducing here also
+# The polynomial sincos of ._manipulability_kernels is accurate to |x| ~ 1e5 only, and reducing here also
 # keeps ``q + offset`` from rounding away the offset for huge q.
 ANGLE_RANGE = 1e5
 

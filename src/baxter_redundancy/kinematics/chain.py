@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError, JointLimitError
-from baxter_redundancy.kinematics import _fastw, _kernels
+from baxter_redundancy.kinematics import _kernels, _manipulability_kernels
 
 JacobianFrame = Literal["base", "body", "tool"]
 PoseFrame = Literal["base", "body"]
@@ -438,12 +438,12 @@ def manipulability_of_configurations(
     """6D manipulability w of many configurations (..., n), the fastest path.
 
     For 7-joint chains this runs the vectorised, multi-threaded kernel of
-    :mod:`._fastw`; otherwise the general fused kernel.
+    :mod:`._manipulability_kernels`; otherwise the general fused kernel.
     """
     Q, batch = chain.prepare(q, check_limits)
     out = np.empty(Q.shape[0])
     if chain.n == 7:
-        _fastw.w7_many(Q, chain.table, chain.T_flange_tool[:3, 3].copy(), True, out)
+        _manipulability_kernels.w7_many(Q, chain.table, chain.T_flange_tool[:3, 3].copy(), True, out)
     else:
         out = state(chain, Q, check_limits=False).w
     return out.reshape(batch)

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.control import _pairs
+from baxter_redundancy.control import _pair_kernels
 from baxter_redundancy.control.limits.limit import Limit
 from baxter_redundancy.errors import ConfigError, InputError
 from baxter_redundancy.geometry.proximity import ProximityModel
@@ -174,9 +174,9 @@ class CollisionDamper(Limit):
         self._take = np.zeros(16, dtype=bool)  # kind -> taken by this damper
         self._take[list(self.kinds)] = True
         self._cache = _cache_of(proximity)
-        # the compiled path (control._pairs) on a geometry.ProximityModel; others: the Python reference
+        # the compiled path (control._pair_kernels) on a geometry.ProximityModel; others: the Python reference
         self._model = proximity if isinstance(proximity, ProximityModel) else None
-        self._mask = self._take[: _pairs.N_KINDS].astype(np.float64)  # kind -> 1.0 if taken
+        self._mask = self._take[: _pair_kernels.N_KINDS].astype(np.float64)  # kind -> 1.0 if taken
         self._res = np.zeros(2)
         self.t = 0.0
         self.other: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
@@ -238,14 +238,14 @@ class CollisionDamper(Limit):
         """The active pairs (d < d_i) of this damper's kinds: d (k,), grad (k, n), ddt (k,).
 
         Also sets :attr:`clearance` (the smallest d of this damper's kinds, active or not). On a
-        ``ProximityModel``: one compiled call (``control._pairs.damper_pairs``) on the model's shared
+        ``ProximityModel``: one compiled call (``control._pair_kernels.damper_pairs``) on the model's shared
         rows; else the Python reference below.
         """
         st = self.compiled_state(q)
         if st is not None:
             static, rows, key = self._model.compiled  # type: ignore[union-attr]
             res = self._res
-            out = _pairs.entry("damper_pairs")(
+            out = _pair_kernels.entry("damper_pairs")(
                 q, static, self.t, st[0], st[1], st[2], self._model.influence, rows, key, self._mask,  # type: ignore[union-attr]
                 self.d_i, res,
             )  # fmt: skip
@@ -268,10 +268,10 @@ class CollisionDamper(Limit):
         self, arm: Arm, q: NDArray[np.float64], qdot_prev: NDArray[np.float64], dt: float
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         st = self.compiled_state(q)
-        if st is not None:  # compiled (control._pairs.damper_rows), the arithmetic below
+        if st is not None:  # compiled (control._pair_kernels.damper_rows), the arithmetic below
             static, rows, key = self._model.compiled  # type: ignore[union-attr]
             res = self._res
-            G, h = _pairs.entry("damper_rows")(
+            G, h = _pair_kernels.entry("damper_rows")(
                 q, static, self.t, st[0], st[1], st[2], self._model.influence, rows, key, self._mask,  # type: ignore[union-attr]
                 self.d_i, self.d_s, self.xi, res,
             )  # fmt: skip

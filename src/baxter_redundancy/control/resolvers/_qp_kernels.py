@@ -1,9 +1,9 @@
 """The QP resolver's compiled step around the solve: its work arrays in one structref, two calls a step.
 
 ``QPResolver`` on plain collision dampers of one ``ProximityModel`` (the default setup) calls
-:func:`qp_assemble` (the cost and box, :func:`._terms.qp_setup`, then every damper's rows and the
-solver's bounds, :func:`~baxter_redundancy.control._pairs.qp_rows`), DAQP, then :func:`qp_done`
-(:func:`._terms.qp_finish` and the diagnostics). The arrays live in a :class:`QPWork` packed once
+:func:`qp_assemble` (the cost and box, :func:`._resolver_kernels.qp_setup`, then every damper's rows and the
+solver's bounds, :func:`~baxter_redundancy.control._pair_kernels.qp_rows`), DAQP, then :func:`qp_done`
+(:func:`._resolver_kernels.qp_finish` and the diagnostics). The arrays live in a :class:`QPWork` packed once
 (shared with Python, which hands G, h and the bounds to the solver), so a call unboxes one
 pointer instead of some twenty arrays. The arithmetic is that of the kernels it calls.
 """
@@ -18,13 +18,13 @@ from numba import njit, types
 from numba.experimental import structref
 
 from baxter_redundancy import _numba_cache
-from baxter_redundancy.control import _pairs
-from baxter_redundancy.control.resolvers import _terms
+from baxter_redundancy.control import _pair_kernels
+from baxter_redundancy.control.resolvers import _resolver_kernels
 from baxter_redundancy.control.resolvers import buffer as B
+from baxter_redundancy.control.resolvers._resolver_kernels import qp_finish, qp_setup
 from baxter_redundancy.control.resolvers._step import STEP_DATA
-from baxter_redundancy.control.resolvers._terms import qp_finish, qp_setup
 
-_numba_cache.drop_stale(__file__, _pairs, _terms)
+_numba_cache.drop_stale(__file__, _pair_kernels, _resolver_kernels)
 
 
 class QPWorkParams(NamedTuple):
@@ -33,7 +33,7 @@ class QPWorkParams(NamedTuple):
     Attributes:
         cfg: (rho, k1, c_m, lambda). W: diag of the weights (n,). want_gw: 1.0 if c_m != 0 (1,).
         J (6, n), rdot (6,), xi, gw (n,), H (n, n), f, lo, hi (n,), diag (4,): as ``qp_setup``.
-        G (R_max, n), h (R_max,), bu, bl (n + R_max,): as ``_pairs.qp_rows``.
+        G (R_max, n), h (R_max,), bu, bl (n + R_max,): as ``_pair_kernels.qp_rows``.
     """
 
     cfg: np.ndarray
@@ -116,7 +116,7 @@ def qp_assemble(q, ref, P, D, Wk, t):  # pragma: no cover - compiled
     """
     qp_setup(q, ref, P, Wk.cfg, Wk.W, Wk.want_gw[0] != 0.0, Wk.J, Wk.rdot, Wk.xi, Wk.gw, Wk.H, Wk.f,
              Wk.lo, Wk.hi, Wk.diag)  # fmt: skip
-    return _pairs.qp_rows(q, t, D, Wk.lo, Wk.hi, Wk.G, Wk.h, Wk.bu, Wk.bl)
+    return _pair_kernels.qp_rows(q, t, D, Wk.lo, Wk.hi, Wk.G, Wk.h, Wk.bu, Wk.bl)
 
 
 @njit(cache=True)
@@ -142,6 +142,6 @@ def qp_done(x, k, tol, P, Wk, clear, out):  # pragma: no cover - compiled
 def entries() -> tuple[Any, Any]:
     """The compiled :func:`qp_assemble` and :func:`qp_done` for C-contiguous float64 arrays."""
     return (
-        qp_assemble.compile((_V, _V, STEP_DATA, _pairs.PAIRS_DATA, QP_WORK, types.float64)),
+        qp_assemble.compile((_V, _V, STEP_DATA, _pair_kernels.PAIRS_DATA, QP_WORK, types.float64)),
         qp_done.compile((_V, types.int64, types.float64, STEP_DATA, QP_WORK, types.float64, _V)),
     )

@@ -12,7 +12,7 @@ slower Python path, tens of microseconds a step instead of about three. An objec
 ``add_to(arm, q, weight, out)`` method (:class:`~baxter_redundancy.control.objectives.Clearance`)
 adds its weighted gradient and value itself, compiled; a lone Clearance on a ``ProximityModel``
 (no other Python part or limit) runs as :meth:`Clearance.prepare` and one compiled call of the rest
-with the step (:func:`~._terms.clearance_step`), about 7 us a step on the benchmark's scenes.
+with the step (:func:`~._resolver_kernels.clearance_step`), about 7 us a step on the benchmark's scenes.
 """
 
 from __future__ import annotations
@@ -24,11 +24,11 @@ import numpy as np
 from numba import typeof, types
 from numpy.typing import NDArray
 
-from baxter_redundancy.control._pairs import PAIRS_DATA
+from baxter_redundancy.control._pair_kernels import PAIRS_DATA
 from baxter_redundancy.control.limits import AccelerationLimit, JointPositionLimit, Limit, VelocityLimit
 from baxter_redundancy.control.objective import Objective
+from baxter_redundancy.control.resolvers._resolver_kernels import clearance_step
 from baxter_redundancy.control.resolvers._step import STEP_DATA, StepParams, closed_form_step, pack
-from baxter_redundancy.control.resolvers._terms import clearance_step
 from baxter_redundancy.control.resolvers.resolver import Resolver
 from baxter_redundancy.control.tasks import PoseTask, PositionTask, Task
 from baxter_redundancy.errors import ConfigError, InputError

@@ -14,7 +14,7 @@ one): ``a_h = 1`` for ``d <= d_s``, ``0`` for ``d >= d_i``, and the smooth
 closed form (3.3) itself (bit for bit). The joint box is enforced as in the closed form
 (saturation in the null space): the avoidance term is a baseline, it does not guarantee the
 dampers' rows. On a ``geometry.ProximityModel`` the whole step (the closest pair, its activation
-and the step) is one compiled call (``_terms.mk_pairs_step``); on a duck-typed proximity model the
+and the step) is one compiled call (``_resolver_kernels.mk_pairs_step``); on a duck-typed proximity model the
 dampers' Python path below, the reference it is tested against. Half of its steps on the
 benchmark's scenes leave the joint box and run SNS; it asks SNS to solve a well-conditioned reduced
 problem as ``Qr^T L^-1`` (``exact_first``: the same J+ to rounding) rather than by LAPACK's SVD
@@ -30,12 +30,12 @@ import numpy as np
 from numba import typeof, types
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.control import _pairs
+from baxter_redundancy.control import _pair_kernels
 from baxter_redundancy.control.limits import CollisionDamper, Limit
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.resolvers import buffer as B
+from baxter_redundancy.control.resolvers._resolver_kernels import mk_pairs_step, mk_step
 from baxter_redundancy.control.resolvers._step import STEP_DATA
-from baxter_redundancy.control.resolvers._terms import mk_pairs_step, mk_step
 from baxter_redundancy.control.resolvers.closed_form import ClosedFormResolver
 from baxter_redundancy.control.resolvers.resolver import Resolver
 from baxter_redundancy.control.tasks import Task
@@ -118,10 +118,12 @@ class MaciejewskiKleinResolver(Resolver):
         self._fused: Any = None
         if self._model is not None:
             table = np.array([[*dmp._mask, dmp.d_i, dmp.d_s, dmp.xi] for dmp in self.dampers])
-            self._pp, self._pairs = _pairs.pack_pairs(
+            self._pp, self._pairs = _pair_kernels.pack_pairs(
                 self._model, table=table, lam_o2=self.lam_o * self.lam_o
             )
-            self._fused = mk_pairs_step.compile((vec, vec, STEP_DATA, _pairs.PAIRS_DATA, types.float64, vec))
+            self._fused = mk_pairs_step.compile(
+                (vec, vec, STEP_DATA, _pair_kernels.PAIRS_DATA, types.float64, vec)
+            )
             self._seen = -1  # the dampers' observation count at the last _sync (-1: the Python path)
             self._t = 0.0
             self._sync()
@@ -138,7 +140,7 @@ class MaciejewskiKleinResolver(Resolver):
                 return
             total += dmp.version
         if st[0]:  # type: ignore[index]
-            _pairs.set_other(self._pp, st)  # type: ignore[arg-type]
+            _pair_kernels.set_other(self._pp, st)  # type: ignore[arg-type]
         else:
             self._pp.other[14] = 0.0
         self._seen = total

@@ -53,14 +53,14 @@ import numpy as np
 from numba import typeof, types
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.control import _pairs
+from baxter_redundancy.control import _pair_kernels
 from baxter_redundancy.control.limits import Limit
 from baxter_redundancy.control.limits.dampers import CollisionDamper, ObstacleDamper, SelfCollisionDamper
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.control.resolvers import _qp_kernels as _qpk
 from baxter_redundancy.control.resolvers import buffer as B
+from baxter_redundancy.control.resolvers._resolver_kernels import qp_finish, qp_setup
 from baxter_redundancy.control.resolvers._step import STEP_DATA
-from baxter_redundancy.control.resolvers._terms import qp_finish, qp_setup
 from baxter_redundancy.control.resolvers.closed_form import ClosedFormResolver
 from baxter_redundancy.control.resolvers.maciejewski_klein import _same_other
 from baxter_redundancy.control.resolvers.resolver import Resolver
@@ -222,7 +222,7 @@ class QPResolver(Resolver):
         self._init_fast_rows()
 
     def _init_fast_rows(self) -> None:
-        """The compiled rows (``control._pairs.qp_rows``: every damper's rows and DAQP's bounds in one
+        """The compiled rows (``control._pair_kernels.qp_rows``: every damper's rows and DAQP's bounds in one
         call, into buffers kept here) where every row limit is a plain collision damper on one
         ``ProximityModel``; other rows keep the Python path (:meth:`_rows`)."""
         dampers = self.rows
@@ -233,12 +233,12 @@ class QPResolver(Resolver):
         if not isinstance(model, ProximityModel) or any(lim.proximity is not model for lim in dampers):
             return
         table = np.array([[*lim._mask, lim.d_i, lim.d_s, lim.xi] for lim in dampers])  # type: ignore[attr-defined]
-        self._pp, self._pairs_data = _pairs.pack_pairs(model, table=table)
+        self._pp, self._pairs_data = _pair_kernels.pack_pairs(model, table=table)
         n, rmax = self._n, len(dampers) * model.compiled[1].shape[0]
         self._Gb, self._hb = np.zeros((rmax, n)), np.zeros(rmax)
         self._bu, self._bl = np.zeros(n + rmax), np.zeros(n + rmax)
         self._sense = np.zeros(n + rmax, dtype=np.int32)
-        self._rows_fast = _pairs.qp_rows_entry()
+        self._rows_fast = _pair_kernels.qp_rows_entry()
         if self.solver == "daqp":
             import daqp
 
@@ -266,7 +266,7 @@ class QPResolver(Resolver):
                 return
             total += lim.version  # type: ignore[attr-defined]
         if st[0]:
-            _pairs.set_other(self._pp, st)
+            _pair_kernels.set_other(self._pp, st)
         else:
             self._pp.other[14] = 0.0
         self._rows_seen = total

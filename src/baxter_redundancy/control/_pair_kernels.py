@@ -276,7 +276,7 @@ _M = types.float64[:, ::1]
 _F = types.float64
 # the state every kernel above starts with: q, static, t, have, q_o, qd_o, influence, rows, key
 STATE_TYPES = (_V, _V, _F, types.boolean, _V, _V, _F, _M, _V)
-_REST = {  # the dampers' kernels (the others run through PairsData: pairs_entries, _terms)
+_REST = {  # the dampers' kernels (the others run through PairsData: pairs_entries, _resolver_kernels)
     "damper_pairs": (_V, _F, _V),
     "damper_rows": (_V, _F, _F, _F, _V),
 }

@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from baxter_redundancy import _numba_cache
-from baxter_redundancy.control import _pairs
+from baxter_redundancy.control import _pair_kernels
 from baxter_redundancy.control.resolvers import _linalg, _step
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._linalg import project_null, reorthonormalise
@@ -39,7 +39,7 @@ from baxter_redundancy.kinematics._kernels import (
     tool_pose,
 )
 
-_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step, _pairs, _dk, _capsules)
+_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step, _pair_kernels, _dk, _capsules)
 
 
 @njit(cache=True)
@@ -262,8 +262,8 @@ def activation(d, d_i, d_s):  # pragma: no cover - compiled
 def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
     """The Maciejewski-Klein step on a proximity model's rows; writes ``out`` as :func:`mk_step`.
 
-    The closest active pair over the dampers (:func:`~baxter_redundancy.control._pairs.closest_active`
-    with ``D.table`` (D, N_KINDS + 3) = kind mask, d_i, d_s, xi, of the :class:`~._pairs.PairsData` D),
+    The closest active pair over the dampers (:func:`~baxter_redundancy.control._pair_kernels.closest_active`
+    with ``D.table`` (D, N_KINDS + 3) = kind mask, d_i, d_s, xi, of the :class:`~._pair_kernels.PairsData` D),
     its activation a_h; with ``a_h > 0`` and a finite gradient and rate, :func:`mk_step` with
     ``coef = (a_h, xi - ddt, lam_o^2)``, else the closed form (3.3). ``out[n + CLEARANCE]`` is the
     smallest d over the dampers' kinds; ``D.work[10:]`` keeps ``closest_active``'s results (each
@@ -278,7 +278,7 @@ def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
     coef = w[7:10]
     res = w[10:]
     table = D.table
-    _pairs.closest_active(
+    _pair_kernels.closest_active(
         q, D.static, t, o[14] != 0.0, o[0:7], o[7:14], D.influence, D.rows, D.key, table, g, res
     )
     c = int(res[0])
@@ -286,7 +286,7 @@ def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
         return c
     n = q.shape[0]
     nd = table.shape[0]
-    nk = _pairs.N_KINDS
+    nk = _pair_kernels.N_KINDS
     j = int(res[1])
     a_h = 0.0
     if j >= 0:
@@ -315,10 +315,10 @@ def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
 def clearance_step(q, ref, P, D, k, weight, out):  # pragma: no cover - compiled
     """The closed-form step (3.3) with a clearance objective on a proximity model's rows as its Python
     part: ``P.xi_extra`` = ``weight`` times the soft-min's gradient and value
-    (:func:`~baxter_redundancy.control._pairs.soft_min_add` on the :class:`~._pairs.PairsData` D, whose
+    (:func:`~baxter_redundancy.control._pair_kernels.soft_min_add` on the :class:`~._pair_kernels.PairsData` D, whose
     first half :meth:`Clearance.prepare` ran), then :func:`~._step.closed_form_step`."""
     xe = P.xi_extra
     for c in range(xe.shape[0]):
         xe[c] = 0.0
-    _pairs.soft_min_add(k, D, weight, xe)
+    _pair_kernels.soft_min_add(k, D, weight, xe)
     closed_form_step(q, ref, P, out)
