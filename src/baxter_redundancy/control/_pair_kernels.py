@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Any, NamedTuple, get_type_hints
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, types
@@ -26,6 +26,7 @@ from numba.experimental import structref
 from numpy.typing import NDArray
 
 from baxter_redundancy import _numba_cache
+from baxter_redundancy.control._structref import StructRefOf, define
 from baxter_redundancy.geometry import _distance_kernels as _dk
 from baxter_redundancy.geometry._distance_kernels import NCOL, proximity_cached
 from baxter_redundancy.kinematics import _kernels as _kin
@@ -325,25 +326,20 @@ _P2D = ("rows", "G", "table")
 
 
 @structref.register
-class PairsDataType(types.StructRef):
+class PairsDataType(StructRefOf):
     """The numba type of :class:`PairsData`: the fields of :class:`PairsParams`, typed."""
-
-    def preprocess_fields(self, fields):
-        """numba's hook: the fields' types without literal values."""
-        return tuple((name, types.unliteral(t)) for name, t in fields)
 
 
 class PairsData(structref.StructRefProxy):
     """A compiled user's :class:`PairsParams` as one structref (opaque from Python)."""
 
 
-PAIRS_DATA = PairsDataType(
-    [
-        (name, (_M if name in _P2D else _V) if ann is np.ndarray else _F)
-        for name, ann in get_type_hints(PairsParams).items()
-    ]
+PAIRS_DATA = define(
+    PairsParams,
+    PairsDataType,
+    PairsData,
+    lambda name, ann: (_M if name in _P2D else _V) if ann is np.ndarray else _F,
 )
-structref.define_boxing(PairsDataType, PairsData)
 
 
 @njit(cache=True)

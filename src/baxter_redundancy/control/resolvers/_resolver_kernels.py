@@ -22,21 +22,17 @@ from baxter_redundancy.control.resolvers._step import (
     closed_form_step,
     finish,
     joint_box,
-    objective_gradient,
+    prologue,
     saturate,
+    task_factors,
     task_solve,
-    task_velocity,
 )
 from baxter_redundancy.geometry import _distance_kernels as _dk
 from baxter_redundancy.geometry import capsules as _capsules
 from baxter_redundancy.kinematics import _kernels, _so3
 from baxter_redundancy.kinematics._kernels import (
-    frames_one,
-    gram_lower,
     hessian_one,
-    jacobian_one,
     manipulability_gradient_one,
-    tool_pose,
 )
 
 _numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step, _pair_kernels, _dk, _capsules)
@@ -58,18 +54,11 @@ def step_terms(q, ref, P, want_gw, J, rdot, xi, gw, lo, hi, diag):  # pragma: no
     X = np.empty((6, n))
     p = np.empty(3)
     phi = np.empty(3)
-    frames_one(q, P.dh, F)
-    tool_pose(F[n], P.tool, T)
-    for r in range(3):
-        p[r] = T[r, 3]
-    jacobian_one(F, p, J)
-    w, pval = objective_gradient(P, q, F, J, L, Qr, X, gw, xi)
-    if want_gw and P.c_manip == 0.0:
+    w, pval, ep2, eo = prologue(q, ref, P, F, T, J, L, Qr, X, gw, xi, p, phi, rdot[: P.m])
+    if want_gw and P.c_manip == 0.0:  # (task_velocity, above, reads none of what this writes)
         H = np.empty((n, 6, n))
         hessian_one(F, J, H)
         manipulability_gradient_one(J, H, L, Qr, X, gw)
-    m = P.m
-    ep2, eo = task_velocity(P, ref, T, p, phi, rdot[:m])
     joint_box(P, q, lo, hi)
     diag[0] = w
     diag[1] = pval
@@ -110,24 +99,9 @@ def mk_step(q, ref, P, g, coef, out):  # pragma: no cover - compiled
     phi = np.empty(3)
     rdot6 = np.empty(6)
     y6 = np.empty(6)
-    frames_one(q, P.dh, F)
-    tool_pose(F[n], P.tool, T)
-    for r in range(3):
-        p[r] = T[r, 3]
-    jacobian_one(F, p, J)
-    w, pval = objective_gradient(P, q, F, J, L, Qr, X, gg, xi)
-    m = P.m
-    rdot = rdot6[:m]
-    ep2, eo = task_velocity(P, ref, T, p, phi, rdot)
-    if m == 6:
-        Lm = L
-        Qm = Qr
-        Jm = J
-    else:
-        Jm = np.ascontiguousarray(J[:3, :])
-        Lm = np.empty((3, 3))
-        Qm = np.empty((3, n))
-        gram_lower(Jm, Lm, Qm)
+    rdot = rdot6[: P.m]
+    w, pval, ep2, eo = prologue(q, ref, P, F, T, J, L, Qr, X, gg, xi, p, phi, rdot)
+    Jm, Lm, Qm = task_factors(P, J, L, Qr)
     lam, sing = task_solve(P, Jm, Lm, Qm, rdot, y6, qdot)
     reorthonormalise(Qm, Lm, P.rcond)
     project_null(Qm, g, ng)  # N g
@@ -315,8 +289,9 @@ def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
 def clearance_step(q, ref, P, D, k, weight, out):  # pragma: no cover - compiled
     """The closed-form step (3.3) with a clearance objective on a proximity model's rows as its Python
     part: ``P.xi_extra`` = ``weight`` times the soft-min's gradient and value
-    (:func:`~baxter_redundancy.control._pair_kernels.soft_min_add` on the :class:`~._pair_kernels.PairsData` D, whose
-    first half :meth:`Clearance.prepare` ran), then :func:`~._step.closed_form_step`."""
+    (:func:`~baxter_redundancy.control._pair_kernels.soft_min_add` on the
+    :class:`~._pair_kernels.PairsData` D, whose first half :meth:`Clearance.prepare` ran), then
+    :func:`~._step.closed_form_step`."""
     xe = P.xi_extra
     for c in range(xe.shape[0]):
         xe[c] = 0.0

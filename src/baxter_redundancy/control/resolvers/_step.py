@@ -4,22 +4,24 @@
 :func:`pack` copies its fields once into a :class:`StepData`, a numba structref with the same typed
 fields (the arrays shared, not copied), which the step takes: one pointer to unbox per call, where
 unboxing the NamedTuple's 32 fields cost about 0.9 us of a 3.6 us step. :func:`closed_form_step`
-runs, in order, :func:`objective_gradient`, :func:`task_velocity` (error feedback (4.3)),
-:func:`task_solve` (J+ rdot, robust), :func:`null_motion` ((I - J+ J) k1 xi with the bound (3.4)),
-:func:`joint_box` (the limits' boxes) and :func:`saturate` (saturation in the null space). The
-maths of each piece is described in :mod:`._linalg` (the small shared kernels); the tests
-compare the whole step with a numpy reference (``tests/_reference_step.py``).
+runs, in order, :func:`prologue` (the chain, the Jacobian, :func:`objective_gradient` and
+:func:`task_velocity`: error feedback (4.3); the Maciejewski-Klein and QP kernels start with it
+too), :func:`task_factors`, :func:`task_solve` (J+ rdot, robust), :func:`null_motion` ((I - J+ J)
+k1 xi with the bound (3.4)), :func:`joint_box` (the limits' boxes) and :func:`saturate` (saturation
+in the null space). The maths of each piece is described in :mod:`._linalg` (the small shared
+kernels); the tests compare the whole step with a numpy reference (``tests/_reference_step.py``).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple, get_type_hints
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, types
 from numba.experimental import structref
 
 from baxter_redundancy import _numba_cache
+from baxter_redundancy.control._structref import StructRefOf, define
 from baxter_redundancy.control.resolvers import _linalg
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._linalg import (
@@ -107,28 +109,22 @@ _READONLY_2D = types.Array(types.float64, 2, "C", readonly=True)
 
 
 @structref.register
-class StepDataType(types.StructRef):
+class StepDataType(StructRefOf):
     """The numba type of :class:`StepData`: the fields of :class:`StepParams`, typed."""
-
-    def preprocess_fields(self, fields):
-        """numba's hook: the fields' types without literal values."""
-        return tuple((name, types.unliteral(t)) for name, t in fields)
 
 
 class StepData(structref.StructRefProxy):
     """The compiled step's parameters: a structref built by :func:`pack` (opaque from Python)."""
 
 
-STEP_DATA = StepDataType(
-    [
-        (
-            name,
-            (_READONLY_2D if name in _2D else types.float64[::1]) if ann is np.ndarray else _NUMBA_TYPE[ann],
-        )
-        for name, ann in get_type_hints(StepParams).items()
-    ]
-)
-structref.define_boxing(StepDataType, StepData)
+def _field_type(name: str, ann: Any) -> Any:
+    """The numba type of field ``name`` (annotated ``ann``) of :class:`StepParams`."""
+    if ann is np.ndarray:
+        return _READONLY_2D if name in _2D else types.float64[::1]
+    return _NUMBA_TYPE[ann]
+
+
+STEP_DATA = define(StepParams, StepDataType, StepData, _field_type)
 
 
 @njit(cache=True)
@@ -242,6 +238,40 @@ def task_velocity(P, ref, T, p, phi, rdot):  # pragma: no cover - compiled
             rdot[3 + r] = ref[15 + r] + P_ko * phi[r]
             eo += phi[r] * phi[r]
     return ep2, eo
+
+
+@njit(cache=True, inline="always")
+def prologue(q, ref, P, F, T, J, L, Qr, X, g, xi, p, phi, rdot):  # pragma: no cover - compiled
+    """What every step evaluates first at q (n,) for the reference ref (18,): the chain's frames
+    F (n + 1, 4, 4), the tool pose T (4, 4) and its position p (3,), the Jacobian J (6, n) at p,
+    the objectives' gradient xi (n,) (:func:`objective_gradient`, which factors J = L Qr and uses g
+    and X as work arrays) and rdot_M (m,) with the orientation error phi (3,) (:func:`task_velocity`).
+
+    Returns (w, the objectives' value p, |e_p|^2, |e_o|^2).
+    """
+    n = q.shape[0]
+    frames_one(q, P.dh, F)
+    tool_pose(F[n], P.tool, T)
+    for r in range(3):
+        p[r] = T[r, 3]
+    jacobian_one(F, p, J)
+    w, pval = objective_gradient(P, q, F, J, L, Qr, X, g, xi)
+    ep2, eo = task_velocity(P, ref, T, p, phi, rdot)
+    return w, pval, ep2, eo
+
+
+@njit(cache=True, inline="always")
+def task_factors(P, J, L, Qr):  # pragma: no cover - compiled
+    """The task rows of J and their factors ``Jm = Lm Qm``: J, L, Qr for a pose task (m = 6), else
+    the position rows (3, n) factored anew. Returns (Jm, Lm, Qm)."""
+    if P.m == 6:
+        return J, L, Qr
+    n = J.shape[1]
+    Jm = np.ascontiguousarray(J[:3, :])
+    Lm = np.empty((3, 3))
+    Qm = np.empty((3, n))
+    gram_lower(Jm, Lm, Qm)
+    return Jm, Lm, Qm
 
 
 @njit(cache=True, inline="always")
@@ -479,9 +509,6 @@ def closed_form_step(q, ref, P, out):  # pragma: no cover - compiled
         P: the :class:`StepData` of a :class:`StepParams` (``P.prev`` becomes this step's command).
         out: the command buffer, slots in :mod:`~baxter_redundancy.control.resolvers.buffer`.
     """
-    P_dh = P.dh
-    P_tool = P.tool
-    P_m = P.m
     n = q.shape[0]
     F = np.empty((n + 1, 4, 4))
     T = np.empty((4, 4))
@@ -501,24 +528,9 @@ def closed_form_step(q, ref, P, out):  # pragma: no cover - compiled
     phi = vec[7 * n + 3 : 7 * n + 6]
     rdot6 = vec[7 * n + 6 : 7 * n + 12]
     y6 = vec[7 * n + 12 : 7 * n + 18]
-    frames_one(q, P_dh, F)
-    tool_pose(F[n], P_tool, T)
-    for r in range(3):
-        p[r] = T[r, 3]
-    jacobian_one(F, p, J)
-    w, pval = objective_gradient(P, q, F, J, L, Qr, X, g, xi)
-    m = P_m
-    rdot = rdot6[:m]
-    ep2, eo = task_velocity(P, ref, T, p, phi, rdot)
-    if m == 6:
-        Lm = L
-        Qm = Qr
-        Jm = J
-    else:
-        Jm = np.ascontiguousarray(J[:3, :])
-        Lm = np.empty((3, 3))
-        Qm = np.empty((3, n))
-        gram_lower(Jm, Lm, Qm)
+    rdot = rdot6[: P.m]
+    w, pval, ep2, eo = prologue(q, ref, P, F, T, J, L, Qr, X, g, xi, p, phi, rdot)
+    Jm, Lm, Qm = task_factors(P, J, L, Qr)
     lam, sing = task_solve(P, Jm, Lm, Qm, rdot, y6, qdot)
     k1 = null_motion(P, Qm, Lm, xi, nul)
     finite = True
