@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 from baxter_redundancy import _numba_cache
-from baxter_redundancy.control import _pairs
+from baxter_redundancy.control import _pair_kernels
 from baxter_redundancy.control.resolvers import _linalg, _step
 from baxter_redundancy.control.resolvers import buffer as B
 from baxter_redundancy.control.resolvers._linalg import project_null, reorthonormalise
@@ -22,24 +22,20 @@ from baxter_redundancy.control.resolvers._step import (
     closed_form_step,
     finish,
     joint_box,
-    objective_gradient,
+    prologue,
     saturate,
+    task_factors,
     task_solve,
-    task_velocity,
 )
 from baxter_redundancy.geometry import _distance_kernels as _dk
 from baxter_redundancy.geometry import capsules as _capsules
 from baxter_redundancy.kinematics import _kernels, _so3
 from baxter_redundancy.kinematics._kernels import (
-    frames_one,
-    gram_lower,
     hessian_one,
-    jacobian_one,
     manipulability_gradient_one,
-    tool_pose,
 )
 
-_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step, _pairs, _dk, _capsules)
+_numba_cache.drop_stale(__file__, _kernels, _so3, _linalg, _step, _pair_kernels, _dk, _capsules)
 
 
 @njit(cache=True)
@@ -58,18 +54,11 @@ def step_terms(q, ref, P, want_gw, J, rdot, xi, gw, lo, hi, diag):  # pragma: no
     X = np.empty((6, n))
     p = np.empty(3)
     phi = np.empty(3)
-    frames_one(q, P.dh, F)
-    tool_pose(F[n], P.tool, T)
-    for r in range(3):
-        p[r] = T[r, 3]
-    jacobian_one(F, p, J)
-    w, pval = objective_gradient(P, q, F, J, L, Qr, X, gw, xi)
-    if want_gw and P.c_manip == 0.0:
+    w, pval, ep2, eo = prologue(q, ref, P, F, T, J, L, Qr, X, gw, xi, p, phi, rdot[: P.m])
+    if want_gw and P.c_manip == 0.0:  # (task_velocity, above, reads none of what this writes)
         H = np.empty((n, 6, n))
         hessian_one(F, J, H)
         manipulability_gradient_one(J, H, L, Qr, X, gw)
-    m = P.m
-    ep2, eo = task_velocity(P, ref, T, p, phi, rdot[:m])
     joint_box(P, q, lo, hi)
     diag[0] = w
     diag[1] = pval
@@ -110,24 +99,9 @@ def mk_step(q, ref, P, g, coef, out):  # pragma: no cover - compiled
     phi = np.empty(3)
     rdot6 = np.empty(6)
     y6 = np.empty(6)
-    frames_one(q, P.dh, F)
-    tool_pose(F[n], P.tool, T)
-    for r in range(3):
-        p[r] = T[r, 3]
-    jacobian_one(F, p, J)
-    w, pval = objective_gradient(P, q, F, J, L, Qr, X, gg, xi)
-    m = P.m
-    rdot = rdot6[:m]
-    ep2, eo = task_velocity(P, ref, T, p, phi, rdot)
-    if m == 6:
-        Lm = L
-        Qm = Qr
-        Jm = J
-    else:
-        Jm = np.ascontiguousarray(J[:3, :])
-        Lm = np.empty((3, 3))
-        Qm = np.empty((3, n))
-        gram_lower(Jm, Lm, Qm)
+    rdot = rdot6[: P.m]
+    w, pval, ep2, eo = prologue(q, ref, P, F, T, J, L, Qr, X, gg, xi, p, phi, rdot)
+    Jm, Lm, Qm = task_factors(P, J, L, Qr)
     lam, sing = task_solve(P, Jm, Lm, Qm, rdot, y6, qdot)
     reorthonormalise(Qm, Lm, P.rcond)
     project_null(Qm, g, ng)  # N g
@@ -262,8 +236,8 @@ def activation(d, d_i, d_s):  # pragma: no cover - compiled
 def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
     """The Maciejewski-Klein step on a proximity model's rows; writes ``out`` as :func:`mk_step`.
 
-    The closest active pair over the dampers (:func:`~baxter_redundancy.control._pairs.closest_active`
-    with ``D.table`` (D, N_KINDS + 3) = kind mask, d_i, d_s, xi, of the :class:`~._pairs.PairsData` D),
+    The closest active pair over the dampers (:func:`~baxter_redundancy.control._pair_kernels.closest_active`
+    with ``D.table`` (D, N_KINDS + 3) = kind mask, d_i, d_s, xi, of the :class:`~._pair_kernels.PairsData` D),
     its activation a_h; with ``a_h > 0`` and a finite gradient and rate, :func:`mk_step` with
     ``coef = (a_h, xi - ddt, lam_o^2)``, else the closed form (3.3). ``out[n + CLEARANCE]`` is the
     smallest d over the dampers' kinds; ``D.work[10:]`` keeps ``closest_active``'s results (each
@@ -278,7 +252,7 @@ def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
     coef = w[7:10]
     res = w[10:]
     table = D.table
-    _pairs.closest_active(
+    _pair_kernels.closest_active(
         q, D.static, t, o[14] != 0.0, o[0:7], o[7:14], D.influence, D.rows, D.key, table, g, res
     )
     c = int(res[0])
@@ -286,7 +260,7 @@ def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
         return c
     n = q.shape[0]
     nd = table.shape[0]
-    nk = _pairs.N_KINDS
+    nk = _pair_kernels.N_KINDS
     j = int(res[1])
     a_h = 0.0
     if j >= 0:
@@ -315,10 +289,11 @@ def mk_pairs_step(q, ref, P, D, t, out):  # pragma: no cover - compiled
 def clearance_step(q, ref, P, D, k, weight, out):  # pragma: no cover - compiled
     """The closed-form step (3.3) with a clearance objective on a proximity model's rows as its Python
     part: ``P.xi_extra`` = ``weight`` times the soft-min's gradient and value
-    (:func:`~baxter_redundancy.control._pairs.soft_min_add` on the :class:`~._pairs.PairsData` D, whose
-    first half :meth:`Clearance.prepare` ran), then :func:`~._step.closed_form_step`."""
+    (:func:`~baxter_redundancy.control._pair_kernels.soft_min_add` on the
+    :class:`~._pair_kernels.PairsData` D, whose first half :meth:`Clearance.prepare` ran), then
+    :func:`~._step.closed_form_step`."""
     xe = P.xi_extra
     for c in range(xe.shape[0]):
         xe[c] = 0.0
-    _pairs.soft_min_add(k, D, weight, xe)
+    _pair_kernels.soft_min_add(k, D, weight, xe)
     closed_form_step(q, ref, P, out)
