@@ -3,7 +3,8 @@
 At a tool pose ``T`` where the Jacobian J (6, 7) has full rank, the configurations
 with ``fk(q) = T`` form a one-dimensional manifold (thesis chapter II §2, Figure
 2.1: the same end-effector pose, different postures, different manipulability).
-:func:`trace_self_motion` follows it by predictor-corrector continuation:
+:func:`trace_self_motion` follows it by predictor-corrector continuation (the package's one
+self-motion walker, :func:`~baxter_redundancy.kinematics.continuation.walk_self_motion`):
 
 * predictor: a step of length ``h`` (rad, joint-space arc length) along the null
   direction ``n(q)``, the right singular vector of J for its zero singular value,
@@ -43,6 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError, SingularityError
 from baxter_redundancy.kinematics import _ik_kernels as _K
+from baxter_redundancy.kinematics.continuation import project, walk_self_motion
 from baxter_redundancy.kinematics.ik import RngLike, check_pose, ik_many
 from baxter_redundancy.kinematics.manipulability import null_direction
 from baxter_redundancy.kinematics.transforms import to_base
@@ -273,71 +275,6 @@ class SelfMotion:
         np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.12g")
 
 
-def _project(arm: Arm, T: NDArray[np.float64], q: NDArray[np.float64], tol: float, max_iter: int) -> bool:
-    c = arm.chain
-    dp, th, _ = _K.newton_project(T, q, c.table, c.T_flange_tool, c.lower, c.upper, tol, max_iter, False)
-    return bool(dp <= tol and th <= tol)
-
-
-def _wrap(d: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Angle differences wrapped into [-pi, pi) (revolute joints: q and q + 2 pi are one posture)."""
-    return (d + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def _limit_name(arm: Arm, q: NDArray[np.float64]) -> str:
-    lo = q - arm.lower
-    hi = arm.upper - q
-    j = int(np.argmin(np.minimum(lo, hi)))
-    return f"limit {arm.joint_names[j]} ({'lower' if lo[j] <= hi[j] else 'upper'})"
-
-
-def _walk(
-    arm: Arm,
-    T: NDArray[np.float64],
-    q0: NDArray[np.float64],
-    t0: NDArray[np.float64],
-    step: float,
-    min_step: float,
-    max_steps: int,
-    tol: float,
-    close_check: bool,
-) -> tuple[list[NDArray[np.float64]], str]:
-    """Walk from q0 along +t0; return the new postures and why it stopped."""
-    lower, upper = arm.lower, arm.upper
-    q, t = q0.copy(), t0.copy()
-    out: list[NDArray[np.float64]] = []
-    h = step
-    travelled = 0.0
-    cos_max_turn = np.cos(np.radians(30.0))
-    while len(out) < max_steps:
-        qp = q + h * t
-        if np.any(qp < lower) or np.any(qp > upper):
-            if h <= min_step:
-                return out, _limit_name(arm, q)
-            h *= 0.5
-            continue
-        qc = qp.copy()
-        ok = _project(arm, T, qc, tol, 8)
-        inside = not (np.any(qc < lower) or np.any(qc > upper))
-        jump = np.linalg.norm(qc - q)
-        if ok and inside and jump < 2.0 * h:
-            tn, _ = null_direction(arm.jacobian(qc, check_limits=False))
-            if tn @ t < 0.0:
-                tn = -tn
-            if tn @ t >= cos_max_turn or h <= min_step:
-                q, t = qc, tn
-                out.append(q)
-                travelled += jump
-                h = min(1.5 * h, step)
-                if close_check and travelled > 4.0 * step and np.linalg.norm(_wrap(q - q0)) < 1.5 * step:
-                    return out, "closed"
-                continue
-        if h <= min_step:
-            return out, (_limit_name(arm, q) if ok and not inside else "stalled")
-        h *= 0.5
-    return out, "max_steps"
-
-
 def _check_redundancy(arm: Arm) -> None:
     """The self-motion of a 6D pose is a curve for 7 joints only (a 1-D null space of J (6, n))."""
     if arm.n != 7:
@@ -388,21 +325,21 @@ def trace_self_motion(
             f"q0 does not reach T_target (position error {float(dp0):.3g} m, orientation error "
             f"{float(ang0):.3g} rad; need <= 1e-4): solve IK first"
         )
-    if not _project(arm, T, q, tol, 30) or np.any(q < arm.lower) or np.any(q > arm.upper):
+    if not project(arm, T, q, tol, 30) or np.any(q < arm.lower) or np.any(q > arm.upper):
         raise InputError("q0 does not reach T_target within the joint limits (re-projection failed)")
     t0, sv = null_direction(arm.jacobian(q))
     if sv[-1] < 1e-9 * sv[0]:
         raise SingularityError(
             f"J is singular at q0 (sigma_6 = {sv[-1]:.3g}): the self-motion is not a curve"
         )
-    fwd, why_f = _walk(arm, T, q, t0, step, min_step, max_steps, tol, True)
+    fwd, why_f = walk_self_motion(arm, T, q, t0, step, min_step, max_steps, tol, True)
     if why_f == "closed":
         # the loop: the last sample is within 1.5 steps of the first (angles modulo 2 pi)
         Q = np.vstack([q[None], np.array(fwd).reshape(-1, arm.n)])
         ends = ("closed", "closed")
         start, closed = 0, True
     else:
-        bwd, why_b = _walk(arm, T, q, -t0, step, min_step, max_steps, tol, False)
+        bwd, why_b = walk_self_motion(arm, T, q, -t0, step, min_step, max_steps, tol, False)
         parts = [np.array(bwd[::-1]).reshape(-1, arm.n), q[None], np.array(fwd).reshape(-1, arm.n)]
         Q = np.vstack(parts)
         start, closed, ends = len(bwd), False, (why_b, why_f)

@@ -16,7 +16,9 @@ their limits shrunk by ``joint_margin``.
 
 If gradient ascent stalls below the clearance (a local maximum of the distance
 along the self-motion, or a joint limit), the one-dimensional self-motion is swept
-in both directions instead and the clear posture nearest to ``q_hit`` is taken.
+in both directions instead, by the package's self-motion walker
+(:func:`~baxter_redundancy.kinematics.continuation.walk_self_motion`, steps of at most ``step``
+rad of arc length, corrected to ``pose_tol``), and the clear posture nearest to ``q_hit`` is taken.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from numpy.typing import ArrayLike, NDArray
 from baxter_redundancy.errors import InputError
 from baxter_redundancy.geometry.capsules import MinDistance, min_sphere_distance
 from baxter_redundancy.kinematics.chain import PoseFrame
+from baxter_redundancy.kinematics.continuation import walk_self_motion
 from baxter_redundancy.kinematics.manipulability import null_direction
 from baxter_redundancy.kinematics.so3 import pose_error
 from baxter_redundancy.robots.arm import Arm
@@ -201,21 +204,30 @@ def teach_posture(
         # 2. sweep the one-dimensional self-motion both ways; keep the nearer clear posture
         best: tuple[list[NDArray[np.float64]], list[float]] | None = None
         J0 = arm.jacobian(q0, check_limits=False)
+        T_walk = np.ascontiguousarray(T_target)
         for sign in (1.0, -1.0):
-            v = sign * null_direction(J0)[0]
-            sp, sd = [q0], [dists[0]]
-            qs = q0
-            for _ in range(max_steps):
-                if sd[-1] >= clearance:
-                    break
-                n = null_direction(arm.jacobian(qs, check_limits=False))[0]
-                v = n if n @ v >= 0 else -n  # keep the direction of travel
-                q_new = walker.step(qs, v, step)
-                if q_new is None:
-                    break
-                sp.append(q_new)
-                sd.append(float(dist(q_new).distance))
-                qs = q_new
+            sd = [dists[0]]
+
+            def clear(q: NDArray[np.float64], sd: list[float] = sd) -> bool:
+                sd.append(float(dist(q).distance))
+                return sd[-1] >= clearance
+
+            t0 = sign * null_direction(J0)[0]
+            walked, _ = walk_self_motion(
+                arm,
+                T_walk,
+                q0,
+                t0,
+                step=step,
+                min_step=min(1e-5, 0.5 * step),
+                max_steps=max_steps,
+                tol=pose_tol,
+                close_check=True,
+                lower=lo,
+                upper=hi,
+                stop=clear,
+            )
+            sp = [q0, *walked]
             if sd[-1] >= clearance and (best is None or len(sp) < len(best[0])):
                 best = (sp, sd)
         if best is not None:
