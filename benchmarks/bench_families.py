@@ -26,7 +26,7 @@ uncontrolled run at the run's time; the wrist or hand within 2 cm of the body al
 path itself is never blocked; what remains is for the redundancy to solve.
 
 Every method is built by the project's own config path (``experiments.runner.build_controller`` of a
-validated config: the ``[controller]`` defaults, i.e. ``Controller``'s: d_i = 0.3 m, d_s = 5 cm,
+validated config: the ``[controller]`` defaults, i.e. ``Controller``'s: d_i = 0.3 m, d_s = 5 mm,
 xi = 1 m/s, kp = ko = 10 /s, the default ``ProximityModel(arm, scene)``: scene, body and own links),
 with the k1 the project recommends per method (``experiments/avoidance.py``) and runs on
 ``experiments.avoidance.run_scene`` (a fresh SimulatedBaxter, dt = 10 ms, speed caps).
@@ -42,8 +42,8 @@ config's ``plan_samples`` and ``plan_d_min``): Plan or Infeasible (with its reas
 
 Usage::
 
-    python benchmarks/bench_families.py --seed 1 --scenes 20 --json benchmarks/families.json
-    python benchmarks/bench_families.py --seed 2 --scenes 20 --json benchmarks/families_heldout.json
+    python benchmarks/bench_families.py --seed 1 --scenes 20 --json benchmarks/families_ds5.json
+    python benchmarks/bench_families.py --seed 2 --scenes 20 --json benchmarks/families_ds5_heldout.json
     python benchmarks/bench_families.py --seed 1 --scenes 5 --families crossing --methods qp-clearance
 """
 

@@ -4,8 +4,8 @@
   itself (the text a user sees, at 100 columns).
 * ``<!-- generated: avoidance -->``: the table of ``benchmarks/avoidance.json`` (the benchmark's output).
 * ``<!-- generated: demo-bench -->``: the table of ``benchmarks/demo.json`` (``benchmarks/bench_demo.py``).
-* ``<!-- generated: families -->``: the tables of ``benchmarks/families.json`` (tuning seed) and
-  ``benchmarks/families_heldout.json`` (held-out seed), ``benchmarks/bench_families.py``'s output.
+* ``<!-- generated: families -->``: the tables of ``benchmarks/families*.json`` (per stopping distance,
+  tuning and held-out seed), ``benchmarks/bench_families.py``'s output.
 """
 
 from __future__ import annotations
@@ -171,18 +171,18 @@ def _family_table(path: Path) -> str:
     return "\n".join(rows)
 
 
-# (JSON of benchmarks/bench_families.py, its heading): the shipped defaults, then smaller stopping distances
+# (JSON of benchmarks/bench_families.py, its heading): the shipped stopping distance first, then the others
 FAMILY_FILES = (
-    ("families.json", "Shipped defaults (d_s = 5 cm), tuning seed"),
-    ("families_heldout.json", "Shipped defaults (d_s = 5 cm), held-out seed"),
+    ("families_ds5.json", "Shipped defaults (d_s = 5 mm), tuning seed"),
+    ("families_ds5_heldout.json", "Shipped defaults (d_s = 5 mm), held-out seed"),
     ("families_ds10.json", "d_s = 1 cm (the planner's d_min), tuning seed"),
     ("families_ds10_heldout.json", "d_s = 1 cm, held-out seed"),
-    ("families_ds5.json", "d_s = 5 mm (the old benchmark's), tuning seed"),
-    ("families_ds5_heldout.json", "d_s = 5 mm, held-out seed"),
-    ("families_panda_seed1.json", "Panda, shipped defaults, tuning seed"),
-    ("families_panda_seed2.json", "Panda, shipped defaults, held-out seed"),
+    ("families.json", "d_s = 5 cm (NEO's, the default before 2026-12-22), tuning seed"),
+    ("families_heldout.json", "d_s = 5 cm, held-out seed"),
     ("families_panda_ds10_seed1.json", "Panda, d_s = 1 cm, tuning seed"),
     ("families_panda_ds10_seed2.json", "Panda, d_s = 1 cm, held-out seed"),
+    ("families_panda_seed1.json", "Panda, d_s = 5 cm, tuning seed"),
+    ("families_panda_seed2.json", "Panda, d_s = 5 cm, held-out seed"),
 )
 
 

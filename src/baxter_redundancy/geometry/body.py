@@ -16,8 +16,8 @@ Example:
     ('torso', 'upper_torso', 'head_1', 'head_2', 'pedestal')
     >>> body_obstacles()[2].shape
     Sphere(center=[0.04, -0.04, 0.75], radius=0.22)
-    >>> [o.name for o in body_obstacles("sawyer")]
-    ['pedestal', 'controller_box', 'pedestal_feet', 'head']
+    >>> tuple(o.name for o in body_obstacles("sawyer"))
+    ('pedestal', 'controller_box', 'pedestal_feet', 'head')
     >>> body_obstacles("panda")
     ()
 """

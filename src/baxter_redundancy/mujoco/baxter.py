@@ -40,10 +40,18 @@ class MujocoBaxter(MujocoRobot):
     Args:
         q0: initial joint angles per arm (default: the ``neutral`` pose); within the limits.
         arms: the Arm models (default: both of Baxter's, hand tool); names ``"left"``/``"right"``.
-        spheres, scene, servo, timestep, horizon, video, video_fps, viewer, servo_margin,
-            allow_start_contact: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
         body: Baxter's body shapes (torso, upper torso, head, pedestal) in the model.
         timeout: the command timeout (s), 0.2 on the real robot.
+        spheres: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
+        scene: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
+        servo: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
+        timestep: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
+        horizon: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
+        video: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
+        video_fps: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
+        viewer: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
+        servo_margin: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
+        allow_start_contact: as for :class:`~baxter_redundancy.mujoco.robot.MujocoRobot`.
 
     Raises:
         InputError: an unknown arm, bad obstacles, a bad timeout, horizon, timestep or servo

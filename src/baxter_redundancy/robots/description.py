@@ -10,8 +10,8 @@ reads these numbers from here (:func:`robot`), never from a robot's data module.
 Example:
     >>> from baxter_redundancy.robots import description
     >>> baxter = description.robot("baxter")
-    >>> baxter.arms, baxter.command_timeout, [s.name for s in baxter.body][:2]
-    (('left', 'right'), 0.2, ['torso', 'upper_torso'])
+    >>> baxter.arms, baxter.command_timeout, tuple(s.name for s in baxter.body[:2])
+    (('left', 'right'), 0.2, ('torso', 'upper_torso'))
     >>> description.robot("panda").body
     ()
 """

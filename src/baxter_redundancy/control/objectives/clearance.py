@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from baxter_redundancy.control import _pair_kernels as _pairs
+from baxter_redundancy.control import _pair_kernels
 from baxter_redundancy.control.limits.dampers import proximity_at
 from baxter_redundancy.control.objective import Objective
 from baxter_redundancy.errors import ConfigError, InputError
@@ -33,8 +33,8 @@ class Clearance(Objective):
     Gradient projection of it with the closed form ((3.3) with ``k1 xi``) pushes the arm away from
     the closest things without a taught posture. The resolvers take it through :meth:`add_to` (and
     the closed form, for a lone Clearance, through :meth:`prepare` and one compiled call of its
-    second half with the step, ``resolvers._terms.clearance_step``): on a ``geometry.ProximityModel``
-    compiled (``control._pairs``: the pairs' ``u`` and gradients, numpy's ``expm1``, then the sum,
+    second half with the step, ``resolvers._resolver_kernels.clearance_step``): on a ``geometry.ProximityModel``
+    compiled (``control._pair_kernels``: the pairs' ``u`` and gradients, numpy's ``expm1``, then the sum,
     log and ``(e / S) @ grad``), on the model's rows of the state that the dampers on it share, with
     the Python reference's arithmetic (bit for bit on the machines tested: numpy's pairwise sum and
     its SIMD ``expm1``, the BLAS ``dgemv``); on any other proximity model (duck-typed ``compute``)
@@ -65,14 +65,18 @@ class Clearance(Objective):
         self._key: Any = None
         self._val: tuple[float, NDArray[np.float64]] = (0.0, np.zeros(0))
         self._model = proximity if isinstance(proximity, ProximityModel) else None
-        self._take = np.zeros(_pairs.N_KINDS)
-        for kind in range(_pairs.N_KINDS):
+        self._take = np.zeros(_pair_kernels.N_KINDS)
+        for kind in range(_pair_kernels.N_KINDS):
             self._take[kind] = 1.0 if self.kinds is None or kind in self.kinds else 0.0
         self._state: tuple[bool, NDArray[np.float64], NDArray[np.float64]] | None = None
-        self.compiled_data: Any = None  # the compiled path's control._pairs.PairsData (None: Python path)
+        self.compiled_data: Any = (
+            None  # the compiled path's control._pair_kernels.PairsData (None: Python path)
+        )
         if self._model is not None:
-            self._pp, self.compiled_data = _pairs.pack_pairs(self._model, beta=self.beta, take=self._take)
-            self._first, self._add = _pairs.pairs_entries()
+            self._pp, self.compiled_data = _pair_kernels.pack_pairs(
+                self._model, beta=self.beta, take=self._take
+            )
+            self._first, self._add = _pair_kernels.pairs_entries()
         self._alone = (  # the compiled state without another arm (None: the model needs one, or none)
             self._model.other_state() if self._model is not None and self._model.other_arm is None else None
         )
@@ -91,14 +95,14 @@ class Clearance(Objective):
                 self._state = (
                     self._model.other_state(*other) if other is not None else self._model.other_state()
                 )
-                _pairs.set_other(self._pp, self._state)
+                _pair_kernels.set_other(self._pp, self._state)
             except (InputError, TypeError, ValueError):
                 self._state = None
 
     def prepare(self, q: NDArray[np.float64]) -> int | None:
         """The compiled path's first half at q (n,) float64, C-contiguous (not checked): the pairs'
-        ``u`` and gradients (``control._pairs.soft_min_pairs``) and numpy's ``expm1`` of ``u``; the
-        second half, ``control._pairs.soft_min_add(k, data, out)``, adds the weighted gradient and
+        ``u`` and gradients (``control._pair_kernels.soft_min_pairs``) and numpy's ``expm1`` of ``u``; the
+        second half, ``control._pair_kernels.soft_min_add(k, data, out)``, adds the weighted gradient and
         value. Returns k, or None where the Python path runs (no ``ProximityModel``, a refused state).
 
         Raises:
