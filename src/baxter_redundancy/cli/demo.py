@@ -568,7 +568,10 @@ def track(
         ):
             if value is not None:
                 overrides[table][key] = value
-        cfg = validate(merged(data, **overrides), str(config) if config else "options")
+        given = merged(data, **overrides)
+        if pose is not None:  # --pose overrides the file's start, also one given (or made) as q0_deg
+            given["run"].pop("q0_deg", None)
+        cfg = validate(given, str(config) if config else "options")
         check_pose(cfg, pose, str(config) if config else "options")
         if not is_baxter(cfg) and backend == "ros":  # before any work
             raise BaxterRedundancyError(

@@ -1,0 +1,38 @@
+"""Adversarial pass 5: defects found using the merged loop/, robots/, planning/ and the CLI as a user
+would, each pinned by the numbers or exit statuses that were wrong."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from tests._cli import cli, one_error_line
+
+URDF = Path(__file__).resolve().parent / "data" / "baxter_description" / "baxter.urdf"
+
+
+def test_track_pose_option_overrides_the_files_q0_deg(tmp_path: Path) -> None:
+    """``track -c FILE --pose NAME``: the option overrides the file's start (``options below override
+    it``), also a start the file gives as ``q0_deg``; it was refused as 'q0 and q0_deg both given'."""
+    cfg = tmp_path / "b.toml"
+    cfg.write_text("[run]\nq0_deg = [0, -30, 0, 60, 0, 30, 0]\n[trajectory]\nduration = 0.1\n")
+    out = tmp_path / "run"
+    r = cli("track", "-c", str(cfg), "--pose", "neutral", "--out", str(out), "--no-figures")
+    assert r.exit_code == 0, r.output
+    run = json.loads((out / "experiment.json").read_text())["config"]["run"]
+    assert run["q0"] == "neutral" and "q0_deg" not in run
+    meta = json.loads((out / "run" / "meta.json").read_text())
+    import baxter_redundancy as br
+
+    assert np.allclose(meta["q0"], br.baxter.left_arm().pose("neutral"))
+
+
+def test_track_pose_option_on_a_urdf_config_names_the_unknown_pose(tmp_path: Path) -> None:
+    """A ``[robot].urdf`` arm has no named poses; ``--pose zeros`` is refused as an unknown pose, not as
+    a conflict with a ``q0_deg`` the user never wrote (the start the config fills in for such an arm)."""
+    cfg = tmp_path / "u.toml"
+    cfg.write_text(f'[robot]\nurdf = "{URDF.as_posix()}"\nbase = "torso"\ntip = "left_hand"\n')
+    line = one_error_line(cli("track", "-c", str(cfg), "--pose", "zeros", "--out", str(tmp_path / "o")))
+    assert "unknown pose 'zeros'" in line and "q0_deg" not in line
+    assert not (tmp_path / "o").exists()
