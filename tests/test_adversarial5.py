@@ -36,3 +36,19 @@ def test_track_pose_option_on_a_urdf_config_names_the_unknown_pose(tmp_path: Pat
     line = one_error_line(cli("track", "-c", str(cfg), "--pose", "zeros", "--out", str(tmp_path / "o")))
     assert "unknown pose 'zeros'" in line and "q0_deg" not in line
     assert not (tmp_path / "o").exists()
+
+
+def test_the_deprecated_baxter_data_star_import_gives_baxters_numbers() -> None:
+    """``from baxter_redundancy.robots.baxter_data import *`` (the old module had no ``__all__``, so it
+    gave every number): the shim answered names only through ``__getattr__``, so it imported nothing."""
+    import warnings
+
+    from baxter_redundancy.robots.baxter import data
+
+    ns: dict = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        exec("from baxter_redundancy.robots.baxter_data import *", ns)
+    assert ns["LOWER"] is data.LOWER and ns["COMMAND_TIMEOUT"] == 0.2
+    assert ns["LINK_INERTIALS"] is data.LINK_INERTIALS and ns["inertia_box"] is data.inertia_box
+    assert "np" not in ns and "annotations" not in ns

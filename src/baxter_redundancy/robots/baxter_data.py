@@ -8,10 +8,19 @@ timeout, poses) from :data:`baxter_redundancy.robots.baxter.ROBOT` (or
 
 from __future__ import annotations
 
+import types
 import warnings
 from typing import Any
 
 from baxter_redundancy.robots.baxter import data as _data
+
+# ``from baxter_redundancy.robots.baxter_data import *`` imports Baxter's numbers as before (a module
+# with only __getattr__ would give nothing): every public name of the data module but its imports
+__all__ = [
+    n
+    for n, v in vars(_data).items()
+    if not n.startswith("_") and not isinstance(v, types.ModuleType) and n != "annotations"
+]
 
 warnings.warn(
     "baxter_redundancy.robots.baxter_data is deprecated: use baxter_redundancy.robots.baxter.data, "
