@@ -52,3 +52,44 @@ def test_the_deprecated_baxter_data_star_import_gives_baxters_numbers() -> None:
     assert ns["LOWER"] is data.LOWER and ns["COMMAND_TIMEOUT"] == 0.2
     assert ns["LINK_INERTIALS"] is data.LINK_INERTIALS and ns["inertia_box"] is data.inertia_box
     assert "np" not in ns and "annotations" not in ns
+
+
+def _arm_without_speed_limits() -> object:
+    """Baxter's left arm from its URDF with ``velocity="0"`` (no limit) on w0 and w2."""
+    import baxter_redundancy as br
+
+    text = URDF.read_text()
+    for j in ("left_w0", "left_w2"):
+        head = f'<joint name="{j}" type="revolute">'
+        i = text.index(head)
+        k = text.index('velocity="4.0"', i)
+        text = text[:k] + 'velocity="0"' + text[k + len('velocity="4.0"') :]
+    return br.Arm.from_urdf(URDF, base_link="torso", tip_link="left_hand", name="arm", text=text)
+
+
+def test_velocity_mode_backends_refuse_an_arm_without_speed_limits() -> None:
+    """An arm whose URDF gives no speed limit (inf) was driven at any commanded speed: SimulatedRobot and
+    MujocoRobot accepted 200 rad/s on w0 (the command 'capped' at inf) and MuJoCo's joint reached
+    9.9 rad/s in one 10 ms step. The backends now refuse such an arm, as ``track`` already did."""
+    import pytest
+
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.mujoco import MujocoRobot
+    from baxter_redundancy.sim import SimulatedRobot
+
+    arm = _arm_without_speed_limits()
+    assert np.isinf(arm.velocity_limits).tolist() == [False] * 4 + [True, False, True]
+    for backend in (SimulatedRobot, MujocoRobot):
+        with pytest.raises(InputError, match=r"no speed limit for left_w0, left_w2"):
+            backend(arm)
+    # with the limits given, the arm runs and its commands are capped at them
+    import baxter_redundancy as br
+
+    capped = br.Arm.from_urdf(
+        URDF, "torso", "left_hand", name="arm", text=None, velocity_limits=np.full(7, 1.5)
+    )
+    robot = SimulatedRobot(capped)
+    v = np.zeros(7)
+    v[4] = 200.0
+    assert robot.command_velocity("arm", v, horizon=1e-6)
+    assert robot.commanded_velocity("arm")[4] == 1.5

@@ -156,12 +156,22 @@ def arm_arguments(
             description: :func:`rules_of`).
 
     Raises:
-        InputError: no arm or not Arms, an unknown arm in q0, bad rules, a q0 that is not n real numbers.
+        InputError: no arm or not Arms, an arm without a finite speed limit > 0 on every joint (the
+            commands are capped at them), an unknown arm in q0, bad rules, a q0 that is not n real numbers.
         JointLimitError: a start posture outside the limits.
     """
     models = {arms.name: arms} if isinstance(arms, Arm) else dict(arms)
     if not models or not all(isinstance(m, Arm) for m in models.values()):
         raise InputError("arms must be an Arm or a non-empty mapping of names to Arms")
+    for name, model in models.items():  # every command is capped at these: an arm without one is refused
+        vmax = np.asarray(model.velocity_limits, dtype=np.float64)
+        bad = [j for j, v in zip(model.joint_names, vmax, strict=True) if not (np.isfinite(v) and v > 0)]
+        if bad:
+            raise InputError(
+                f"arm {name!r} has no speed limit for {', '.join(bad)} (its description gives none: no URDF "
+                "<limit velocity>, or 0): velocity mode caps every command at each joint's limit; give "
+                "velocity_limits= (rad/s) to Arm.from_urdf"
+            )
     if q0 is None:
         q0 = {}
     elif not isinstance(q0, Mapping):
