@@ -93,3 +93,46 @@ def test_velocity_mode_backends_refuse_an_arm_without_speed_limits() -> None:
     v[4] = 200.0
     assert robot.command_velocity("arm", v, horizon=1e-6)
     assert robot.commanded_velocity("arm")[4] == 1.5
+
+
+def _search(volume: float, robot: str | None) -> dict:
+    best = {"volume": volume, "w": volume / 5.2}
+    s = {
+        "cases": 1000,
+        "step_deg": 20.0,
+        "offsets_deg": [0.0],
+        "max": best,
+        "min": {"volume": 1e-6, "w": 2e-7},
+        "refined_max": best,
+        "refined_min": {"volume": 0.0, "w": 0.0},
+    }
+    if robot is not None:
+        s["arm_description"] = {"robot": robot, "name": robot}
+    return s
+
+
+def test_the_thesis_table_compares_only_baxters_search_and_runs() -> None:
+    """The report's 'Beside the thesis' table put any arm's search beside Baxter's thesis, with a fixed
+    '12% below the thesis' whatever the numbers (a Panda search of W = 0.3: 63% below), and a Panda
+    demo's singularity runs under Figure 3.1 with Baxter's line (0.44 m along Y of {B})."""
+    import baxter_redundancy as br
+    from baxter_redundancy.control import Controller, Manipulability
+    from baxter_redundancy.loop import Line, run
+    from baxter_redundancy.report import comparison
+    from baxter_redundancy.sim import SimulatedRobot
+
+    rows = comparison(_search(0.3, "panda"))
+    assert len(rows) == 1 and "panda arm: not compared" in rows[0].ours
+    assert not any("12%" in r.reason for r in rows)
+    baxter = comparison(_search(0.3, None))
+    assert "63% below the thesis" in baxter[1].reason  # 0.3 / 0.8199 - 1 = -63.4%
+    assert "12% below the thesis" in comparison(_search(0.7244, None))[1].reason  # the hand's maximum
+    panda = br.panda.arm()
+    q0 = panda.pose("ready")
+    runs = []
+    for k1 in (0.0, 2.0):
+        ctl = Controller(panda, Manipulability(), k1=k1, dt=0.01)
+        res = run(SimulatedRobot(panda), ctl, Line.along(panda, q0, "y", speed=0.05, duration=0.05))
+        res.name = f"singularity_k1_{k1:g}"
+        runs.append(res)
+    assert not any("Figure 3.1" in r.quantity for r in comparison(None, runs))

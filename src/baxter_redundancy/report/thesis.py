@@ -39,13 +39,43 @@ def _by_prefix(runs: Sequence[Result], prefix: str) -> list[Result]:
     return [r for r in runs if r.name.startswith(prefix)]
 
 
+def _robot_of_search(search: dict[str, Any]) -> str | None:
+    """The robot of a non-Baxter search (its ``arm_description`` names it), or None for Baxter's."""
+    desc = search.get("arm_description")
+    robot = desc.get("robot", "baxter") if isinstance(desc, dict) else "baxter"
+    return None if robot == "baxter" else str(robot)
+
+
+def _robot_of_run(res: Result) -> str:
+    arm = res.meta.get("arm")
+    return str(arm.get("robot", "baxter")) if isinstance(arm, dict) else "baxter"
+
+
+def _below(volume: float) -> str:
+    """How our maximum W compares with the thesis's, in per cent (``12% below``)."""
+    r = (float(volume) / THESIS["max_W"] - 1.0) * 100.0
+    return f"{abs(r):.0f}% {'below' if r < 0 else 'above'}"
+
+
 def comparison(search: dict[str, Any] | None, runs: Sequence[Result] = ()) -> list[Row]:
     """The rows of the thesis table for a search (``search.json`` dict) and the demo's runs.
 
-    A part not given (no search, no singularity or obstacle runs) gives a row saying so.
+    No search gives a row saying so, and so does another arm's search (nothing of it is compared);
+    the figures' rows come from Baxter's runs among ``runs`` (another arm's are not compared), each
+    row once its runs are there. The maximum's difference is computed from the search given.
     """
     rows: list[Row] = []
-    if search is not None:
+    other = None if search is None else _robot_of_search(search)
+    if other is not None:  # another arm's search: nothing of it is the thesis's Baxter
+        rows.append(
+            Row(
+                "global search",
+                "ch. II s. 2 (Baxter's arm)",
+                f"a search of the {other} arm: not compared",
+                "the thesis searched Baxter's arm; another arm's manipulability is not its result",
+            )
+        )
+    elif search is not None:
         best = search.get("refined_max") or search["max"]
         worst = search.get("refined_min") or search["min"]
         rows += [
@@ -61,7 +91,7 @@ def comparison(search: dict[str, Any] | None, runs: Sequence[Result] = ()) -> li
                 "maximum W = d(6) w",
                 f"{THESIS['max_W']:.4f}",
                 f"grid {search['max']['volume']:.6g}; refined {best['volume']:.8g} (w = {best['w']:.6g})",
-                "12% below the thesis; ours is certified (independent starts agree, projected gradient "
+                f"{_below(best['volume'])} the thesis; ours is certified (independent starts agree, projected gradient "
                 "zero, above every grid value); the thesis gives no maximising configuration, and its "
                 "MATLAB model may differ (its printed DH table misprints row 2: theta_1 + 90 deg for "
                 "theta_2 + 90 deg)",
@@ -77,6 +107,7 @@ def comparison(search: dict[str, Any] | None, runs: Sequence[Result] = ()) -> li
         ]
     else:
         rows.append(Row("global search", "ch. II s. 2", "not in this report", "no search was given"))
+    runs = [r for r in runs if _robot_of_run(r) == "baxter"]  # the thesis's figures are Baxter's runs
     sing = sorted(_by_prefix(runs, "singularity"), key=lambda r: r.meta.get("controller", {}).get("k1", 0.0))
     if len(sing) >= 2:
         lo, hi = sing[0], sing[-1]
