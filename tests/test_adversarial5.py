@@ -136,3 +136,36 @@ def test_the_thesis_table_compares_only_baxters_search_and_runs() -> None:
         res.name = f"singularity_k1_{k1:g}"
         runs.append(res)
     assert not any("Figure 3.1" in r.quantity for r in comparison(None, runs))
+
+
+def test_run_refuses_arguments_of_neither_form_with_an_input_error() -> None:
+    """``loop.run`` documents InputError for 'arguments of neither form'; a swapped or missing
+    controller or trajectory (``run(robot, trajectory, controller)``, the old form with None) raised
+    AttributeError from deep inside instead."""
+    import warnings
+
+    import pytest
+
+    import baxter_redundancy as br
+    from baxter_redundancy.control import Controller
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.loop import Line, run
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    arm = br.baxter.left_arm()
+    q0 = arm.pose("thesis_start")
+    ctl = Controller(arm, dt=0.01)
+    line = Line.along(arm, q0, "y", speed=0.05, duration=0.05)
+    cases = [
+        ((line, ctl), "controller must be a Controller, got Line"),
+        ((ctl, None), "trajectory must be a Trajectory, got NoneType"),
+        (("left", None, line), "controller must be a Controller, got NoneType"),
+        (("left", ctl, "line"), "trajectory must be a Trajectory, got str"),
+    ]
+    for args, msg in cases:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            with pytest.raises(InputError, match=msg):
+                run(SimulatedBaxter({"left": q0}), *args)
+    res = run(SimulatedBaxter({"left": q0}), ctl, line)  # the right form still runs
+    assert res.stats["ok"] and res.stats["steps"] == 5

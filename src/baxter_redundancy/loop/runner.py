@@ -295,11 +295,13 @@ def _run_arguments(
         arm_name, controller, trajectory = controller, trajectory, args[0]
         if len(args) == 2:
             duration = args[1]
+        _check_types(controller, trajectory, "run(robot, arm_name, controller, trajectory[, duration])")
         return arm_name, controller, trajectory, duration
     if len(args) > 1 or (args and duration is not None):
         raise InputError("run(robot, controller, trajectory[, duration]) takes one duration")
     if args:
         duration = args[0]
+    _check_types(controller, trajectory, "run(robot, controller, trajectory[, duration])")
     if arm is None:
         arm = controller.arm.name
         if arm not in robot.arms:
@@ -308,6 +310,13 @@ def _run_arguments(
                 "name the robot's arm with run(..., arm=NAME)"
             )
     return arm, controller, trajectory, duration
+
+
+def _check_types(controller: Any, trajectory: Any, form: str) -> None:
+    """A Controller and a Trajectory where ``form`` puts them (arguments of neither form: InputError)."""
+    for what, value, kind in (("controller", controller, Controller), ("trajectory", trajectory, Trajectory)):
+        if not isinstance(value, kind):
+            raise InputError(f"{form}: {what} must be a {kind.__name__}, got {type(value).__name__}")
 
 
 class _ArmLoop:
