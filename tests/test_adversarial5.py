@@ -169,3 +169,20 @@ def test_run_refuses_arguments_of_neither_form_with_an_input_error() -> None:
                 run(SimulatedBaxter({"left": q0}), *args)
     res = run(SimulatedBaxter({"left": q0}), ctl, line)  # the right form still runs
     assert res.stats["ok"] and res.stats["steps"] == 5
+
+
+def test_torque_mode_rejects_what_is_not_real_numbers() -> None:
+    """TorqueDrive.command documents 'rejected ... not a number'; strings ('10'), booleans (True -> 1 N m)
+    and complex values (10+5j -> 10 N m, a ComplexWarning) reached the physics as torques."""
+    from baxter_redundancy.mujoco import MujocoBaxter
+    from baxter_redundancy.mujoco.torque import TorqueDrive
+
+    robot = MujocoBaxter()
+    drive = TorqueDrive(robot)
+    for bad, word in ((["10"] * 7, "numeric"), ([True] * 7, "numeric"), (np.full(7, 10 + 5j), "real")):
+        assert drive.command("left", bad) is False
+        assert not drive.active("left") and drive.torque("left").tolist() == [0.0] * 7
+        e = robot.events[-1]
+        assert e.kind == "rejected" and e.arm == "left" and f"torque command must be {word}" in e.detail
+    assert drive.command("left", np.full(7, 10.0)) and drive.torque("left").tolist() == [10.0] * 7
+    assert drive.command("left", ["1"] * 7) is False and not drive.active("left")  # leaves torque mode

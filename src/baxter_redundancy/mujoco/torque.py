@@ -148,19 +148,24 @@ class TorqueDrive:
     def command(self, arm: str, tau: ArrayLike) -> bool:
         """A joint torque command (N m, (n,)) on top of gravity compensation; False if rejected.
 
-        Rejected (wrong shape, a value not finite or not a number): the arm leaves torque mode and
+        Rejected (wrong shape, a value not finite or not a real number: a string, a boolean, a complex
+        value): the arm leaves torque mode and
         holds where it is (a ``rejected`` event). Values past a joint's peak torque are clipped to it
         (a ``saturated`` event, once per new command).
         """
+        from baxter_redundancy.errors import InputError
+        from baxter_redundancy.kinematics.chain import as_real
+
         s = self._get(arm)
         try:
-            v = np.asarray(tau, dtype=np.float64)
-        except (TypeError, ValueError):
-            v = None
-        if v is None or v.shape != s.limit.shape:
-            shape = None if v is None else v.shape
+            v = as_real(tau, "torque command")  # strings, booleans and complex values are not torques
+        except InputError as exc:
             self.release(arm)
-            self._event(arm, "rejected", -1, f"torque command must have shape {s.limit.shape}, got {shape}")
+            self._event(arm, "rejected", -1, str(exc))
+            return False
+        if v.shape != s.limit.shape:
+            self.release(arm)
+            self._event(arm, "rejected", -1, f"torque command must have shape {s.limit.shape}, got {v.shape}")
             return False
         bad = np.flatnonzero(~np.isfinite(v))
         if bad.size:
