@@ -186,3 +186,23 @@ def test_torque_mode_rejects_what_is_not_real_numbers() -> None:
         assert e.kind == "rejected" and e.arm == "left" and f"torque command must be {word}" in e.detail
     assert drive.command("left", np.full(7, 10.0)) and drive.torque("left").tolist() == [10.0] * 7
     assert drive.command("left", ["1"] * 7) is False and not drive.active("left")  # leaves torque mode
+
+
+def test_avoidance_clearance_all_of_a_one_arm_robot_has_no_baxter_arm_in_it() -> None:
+    """experiments.avoidance.clearance_all (the benchmark's hit_anything / success_all) put Baxter's left
+    arm, at its thesis start, beside a Panda as 'the other arm': on 85 of 200 random Panda postures of
+    scene 0 (seed 1) it differed from the Panda's own model (spheres, body, own links)."""
+    import baxter_redundancy as br
+    from baxter_redundancy.experiments import avoidance as A
+    from baxter_redundancy.geometry import Obstacle, ProximityModel, Scene, Sphere
+
+    panda = br.panda.arm()
+    scene = A.generate_scene(0, 1, arm=panda)
+    obstacles = [
+        Obstacle(f"s{j}", Sphere(c, float(r)))
+        for j, (c, r) in enumerate(zip(scene.centers, scene.radii, strict=True))
+    ]
+    own = ProximityModel(panda, Scene(obstacles), influence=10.0)
+    Q = np.random.default_rng(0).uniform(panda.lower, panda.upper, (200, 7))
+    expected = np.array([own.compute(q, 0.0).d.min(initial=np.inf) for q in Q])
+    np.testing.assert_array_equal(A.clearance_all(panda, Q, scene), expected)

@@ -357,18 +357,22 @@ def clearance(arm: Arm, q: ArrayLike, scene: AvoidanceScene) -> NDArray[np.float
 def clearance_all(arm: Arm, q: ArrayLike, scene: AvoidanceScene) -> NDArray[np.float64]:
     """The smallest signed distance (m) of everything the arm can hit, at each q (N, 7): (N,).
 
-    The default ``ProximityModel(arm, scene)`` (the spheres, Baxter's body, the arm's own links)
-    with the other arm as a shape at rest in its thesis start posture (as the benchmark's
-    SimulatedBaxter holds it); ``+inf`` where nothing is within 10 m. Public outputs only
+    The default ``ProximityModel(arm, scene)`` (the spheres, the robot's body, the arm's own links),
+    for a Baxter arm with the other arm as a shape at rest in its thesis start posture (as the
+    benchmark's SimulatedBaxter holds it); ``+inf`` where nothing is within 10 m. Public outputs only
     (``ProximityModel.compute``).
     """
-    other = baxter.right_arm() if arm.name == "left" else baxter.left_arm()
     obstacles = [
         Obstacle(f"sphere{j}", Sphere(c, float(R)))
         for j, (c, R) in enumerate(zip(scene.centers, scene.radii, strict=True))
     ]
-    model = ProximityModel(arm, Scene(obstacles), other_arm=other, influence=10.0)
-    q_other = SimulatedBaxter().joint_positions(other.name)
+    if arm.robot == "baxter":  # Baxter's other arm; a one-arm robot has none (never Baxter's)
+        other = baxter.right_arm() if arm.name == "left" else baxter.left_arm()
+        model = ProximityModel(arm, Scene(obstacles), other_arm=other, influence=10.0)
+        q_other = SimulatedBaxter().joint_positions(other.name)
+    else:
+        model = ProximityModel(arm, Scene(obstacles), influence=10.0)
+        q_other = None
     Q = np.atleast_2d(np.asarray(q, dtype=np.float64))
     out = np.full(len(Q), np.inf)
     for i, qi in enumerate(Q):
