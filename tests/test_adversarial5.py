@@ -206,3 +206,22 @@ def test_avoidance_clearance_all_of_a_one_arm_robot_has_no_baxter_arm_in_it() ->
     Q = np.random.default_rng(0).uniform(panda.lower, panda.upper, (200, 7))
     expected = np.array([own.compute(q, 0.0).d.min(initial=np.inf) for q in Q])
     np.testing.assert_array_equal(A.clearance_all(panda, Q, scene), expected)
+
+
+def test_check_command_refuses_a_look_ahead_that_is_not_positive() -> None:
+    """velocity_mode.check_command (the ROS adapter's check, public) took any horizon: with NaN, 0 or
+    -0.01 s a command carrying left_s0 from 1e-4 rad below its limit past it (1 rad/s) was accepted."""
+    import pytest
+
+    import baxter_redundancy as br
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.robots.velocity_mode import check_command
+
+    a = br.baxter.left_arm()
+    q = a.upper - 1e-4
+    args = (a.lower, a.upper, a.velocity_limits, a.joint_names)
+    c = check_command(q, np.full(7, 1.0), 0.01, *args)
+    assert not c.accepted and c.joint == 0 and c.command.tolist() == [0.0] * 7
+    for h in (float("nan"), 0.0, -0.01, float("inf"), "0.01"):
+        with pytest.raises(InputError, match="horizon"):
+            check_command(q, np.full(7, 1.0), h, *args)

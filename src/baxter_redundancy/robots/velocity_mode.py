@@ -264,8 +264,11 @@ def check_command(
         within ``horizon``; each speed is capped at its maximum.
 
     Raises:
-        InputError: ``qdot`` not real numbers (a string, a boolean, a complex value).
+        InputError: ``qdot`` not real numbers (a string, a boolean, a complex value), or ``horizon``
+            not a finite real number of seconds > 0 (a NaN, 0 or negative look-ahead would pass a
+            command that carries a joint past its limit).
     """
+    h = _seconds(horizon, "horizon")
     qa = np.ascontiguousarray(q, dtype=np.float64)
     v = as_real(qdot, "qdot")
     names = joint_names if joint_names is not None else [f"joint {j}" for j in range(qa.shape[0])]
@@ -275,7 +278,6 @@ def check_command(
     if v.shape != qa.shape:
         return CommandCheck(False, zero, -1, -1, _shape_reason(qa.shape, v.shape))
     cmd = np.empty_like(qa)
-    h = float(horizon)
     status, j, sat = _k.check_command(qa, np.ascontiguousarray(v, dtype=np.float64), lo, hi, vmax, h, cmd)
     if status == _k.NOT_FINITE:
         return CommandCheck(False, zero, -1, j, _finite_reason(names[j], v[j]))
