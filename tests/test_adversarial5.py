@@ -225,3 +225,15 @@ def test_check_command_refuses_a_look_ahead_that_is_not_positive() -> None:
     for h in (float("nan"), 0.0, -0.01, float("inf"), "0.01"):
         with pytest.raises(InputError, match="horizon"):
             check_command(q, np.full(7, 1.0), h, *args)
+
+
+def test_demo_no_figures_does_not_list_a_figures_folder(tmp_path: Path) -> None:
+    """``demo --no-figures`` printed 'run folder: ... (summary.json, <run>/timeseries.csv, figures/)' though
+    it writes no figures/ folder."""
+    out = tmp_path / "d"
+    r = cli("demo", "--robot", "xarm7", "--quick", "--no-figures", "--out", str(out))
+    assert r.exit_code == 0, r.output
+    text = "".join(r.output.split())  # the console wraps long lines
+    line = text[text.index("runfolder:") :].partition(")")[0]
+    assert "timeseries.csv" in line and "figures/" not in line and not (out / "figures").exists()
+    assert (out / "summary.json").is_file()

@@ -386,7 +386,9 @@ def demo(
         else f"{backend} backend" + (" (dry run)" if dry_run else "")
     )
     con.print(demo_table(entries, f"baxter-redundancy demo: {robot}, left arm, hand frame"))
-    con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
+    con.print(
+        f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv{', figures/' if figures else ''})"
+    )
     if report:
         con.print(f"  report: {(out / 'report' / 'index.html').resolve()} (open it in a browser)")
     if figures:
@@ -436,7 +438,9 @@ def _arm_demo(
     except OSError as exc:
         raise fail(f"cannot write {out}: {exc.strerror or exc}") from exc
     con.print(demo_table(entries, f"baxter-redundancy demo: simulated {robot}"))
-    con.print(f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv, figures/)")
+    con.print(
+        f"run folder: {out.resolve()} (summary.json, <run>/timeseries.csv{', figures/' if figures else ''})"
+    )
     if figures:
         show_figures(sorted((out / "figures").glob("*.png")), show, con)
     _demo_exit(entries)
