@@ -237,3 +237,21 @@ def test_demo_no_figures_does_not_list_a_figures_folder(tmp_path: Path) -> None:
     line = text[text.index("runfolder:") :].partition(")")[0]
     assert "timeseries.csv" in line and "figures/" not in line and not (out / "figures").exists()
     assert (out / "summary.json").is_file()
+
+
+def test_a_second_posture_of_the_wrong_length_is_refused_when_the_controller_is_made() -> None:
+    """``Posture(7 angles) + Posture(6 angles)``: the compiled posture's length was checked, the second
+    one (evaluated in Python) not, and every resolver's first step raised numpy's ValueError
+    ('operands could not be broadcast together with shapes (7,) (6,)')."""
+    import pytest
+
+    import baxter_redundancy as br
+    from baxter_redundancy.control import Controller, Posture
+    from baxter_redundancy.errors import ConfigError
+
+    arm = br.baxter.left_arm()
+    for resolver in ("closed_form", "qp", "mk"):
+        with pytest.raises(ConfigError, match=r"theta_r must have 7 joint angles, got shape \(6,\)"):
+            Controller(arm, Posture(np.zeros(7)) + Posture(np.ones(6)), k1=1.0, dt=0.01, resolver=resolver)
+    ok = Controller(arm, Posture(np.zeros(7)) + 0.5 * Posture(np.ones(7)), k1=1.0, dt=0.01)
+    assert len(ok.objective.parts) == 2

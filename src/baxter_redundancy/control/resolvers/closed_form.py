@@ -119,6 +119,10 @@ class ClosedFormResolver(Resolver):
                 self._python_parts = (
                     objective.python_parts() if isinstance(objective, WeightedSum) else [(1.0, objective)]
                 )
+                for _, part in self._python_parts:  # a second Posture is evaluated in Python
+                    tr = part.terms().theta_r
+                    if tr is not None and np.shape(tr) != (n,):
+                        raise ConfigError(f"theta_r must have {n} joint angles, got shape {np.shape(tr)}")
         k3, qdh = gain_bound if gain_bound is not None else (0.0, 0.0)
         f64 = np.ascontiguousarray
         self.params = StepParams(
