@@ -255,3 +255,25 @@ def test_a_second_posture_of_the_wrong_length_is_refused_when_the_controller_is_
             Controller(arm, Posture(np.zeros(7)) + Posture(np.ones(6)), k1=1.0, dt=0.01, resolver=resolver)
     ok = Controller(arm, Posture(np.zeros(7)) + 0.5 * Posture(np.ones(7)), k1=1.0, dt=0.01)
     assert len(ok.objective.parts) == 2
+
+
+def test_time_map_and_paused_refuse_malformed_input_with_an_input_error() -> None:
+    """planning.retiming: TimeMap([(1, 2)]) raised numpy's reshape ValueError, TimeMap('x') a float
+    ValueError, TimeMap([('1', '2', '3')]) took the strings as numbers, and Paused(path, 'x') raised
+    AttributeError; each is now the package's InputError."""
+    import pytest
+
+    import baxter_redundancy as br
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.loop import Line
+    from baxter_redundancy.planning.retiming import Paused, TimeMap
+
+    for bad in ([(1.0, 2.0)], "x", [("1", "2", "3")], 5, [(0.5, 0.1, 0.2j)]):
+        with pytest.raises(InputError, match="triples of numbers"):
+            TimeMap(bad)  # type: ignore[arg-type]
+    arm = br.baxter.left_arm()
+    line = Line.along(arm, arm.pose("thesis_start"), "y", speed=0.05, duration=1.0)
+    with pytest.raises(InputError, match="time_map must be a TimeMap, got str"):
+        Paused(line, "x")  # type: ignore[arg-type]
+    paused = Paused(line, TimeMap([(0.5, 0.1, 0.2)]))
+    assert paused.duration == pytest.approx(1.3) and len(TimeMap([])) == 0

@@ -31,6 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.kinematics.chain import as_real
 from baxter_redundancy.loop.trajectory import Reference, Trajectory
 
 __all__ = ["Paused", "TimeMap"]
@@ -45,11 +46,21 @@ class TimeMap:
             and the first must not start before 0 (``tau_0 >= ramp_0 / 2``).
 
     Raises:
-        InputError: negative durations or ramps, unordered or overlapping stops.
+        InputError: pauses that are not (tau, duration, ramp) triples of numbers, negative durations or
+            ramps, unordered or overlapping stops.
     """
 
     def __init__(self, pauses: Sequence[tuple[float, float, float]]) -> None:
-        P = np.asarray(list(pauses), dtype=np.float64).reshape(-1, 3)
+        bad = f"pauses must be (tau, duration, ramp) triples of numbers (s), got {pauses!r}"[:200]
+        if isinstance(pauses, str | bytes):
+            raise InputError(bad)
+        try:
+            P = as_real(list(pauses), "pauses")  # strings, booleans, complex values refused
+        except (TypeError, InputError):
+            raise InputError(bad) from None
+        if P.size and (P.ndim != 2 or P.shape[1] != 3):
+            raise InputError(bad)
+        P = P.reshape(-1, 3)
         if not np.isfinite(P).all() or (P[:, 1:] < 0).any():
             raise InputError("pauses need finite tau, duration >= 0 and ramp >= 0 (s)")
         tau, D, r = P[:, 0], P[:, 1], P[:, 2]
@@ -102,11 +113,16 @@ class Paused(Trajectory):
     Args:
         base: the tool path (any :class:`~baxter_redundancy.loop.trajectory.Trajectory`).
         time_map: the pauses, in the path's own time.
+
+    Raises:
+        InputError: ``base`` not a Trajectory or ``time_map`` not a :class:`TimeMap`.
     """
 
     def __init__(self, base: Trajectory, time_map: TimeMap) -> None:
         if not isinstance(base, Trajectory):
             raise InputError(f"base must be a loop Trajectory, got {type(base).__name__}")
+        if not isinstance(time_map, TimeMap):
+            raise InputError(f"time_map must be a TimeMap, got {type(time_map).__name__}")
         self.base, self.time_map = base, time_map
         self.duration = float(base.duration + time_map.extra)
 
