@@ -277,3 +277,28 @@ def test_time_map_and_paused_refuse_malformed_input_with_an_input_error() -> Non
         Paused(line, "x")  # type: ignore[arg-type]
     paused = Paused(line, TimeMap([(0.5, 0.1, 0.2)]))
     assert paused.duration == pytest.approx(1.3) and len(TimeMap([])) == 0
+
+
+def test_run_keeps_the_earlier_signatures_keyword_form() -> None:
+    """The earlier ``run(robot, arm_name, controller, trajectory)`` could be called with keywords
+    (``run(robot, arm_name='left', controller=..., trajectory=...)``); the new signature raised
+    TypeError ('unexpected keyword argument arm_name'). It works again and warns."""
+    import pytest
+
+    import baxter_redundancy as br
+    from baxter_redundancy.control import Controller
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.loop import Line, run
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    arm = br.baxter.left_arm()
+    q0 = arm.pose("thesis_start")
+    ctl = Controller(arm, dt=0.01)
+    line = Line.along(arm, q0, "y", speed=0.05, duration=0.05)
+    with pytest.warns(DeprecationWarning, match="arm_name"):
+        res = run(SimulatedBaxter({"left": q0}), arm_name="left", controller=ctl, trajectory=line)
+    new = run(SimulatedBaxter({"left": q0}), ctl, line)
+    assert res.stats["steps"] == new.stats["steps"] == 5
+    np.testing.assert_array_equal(res.q, new.q)
+    with pytest.warns(DeprecationWarning), pytest.raises(InputError, match="not both"):
+        run(SimulatedBaxter({"left": q0}), ctl, line, arm="left", arm_name="left")

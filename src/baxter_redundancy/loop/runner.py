@@ -213,13 +213,15 @@ def run(
     sink: Sink | None = None,
     keep: int = 100_000,
     stop: bool = True,
+    arm_name: str | None = None,
 ) -> Result:
     """Run the loop for ``duration`` s (default: the trajectory's) at the controller's dt.
 
     ``run(robot, controller, trajectory[, duration])`` drives the arm the controller's model
     describes: the robot's arm named ``controller.arm.name`` (``"left"``, ``"panda"``, ...), or
     ``arm``. The earlier form ``run(robot, arm_name, controller, trajectory[, duration])`` still
-    works and warns (DeprecationWarning).
+    works and warns (DeprecationWarning), and so does its keyword form
+    ``run(robot, arm_name=..., controller=..., trajectory=...)`` (``arm_name`` is then ``arm``).
 
     Args:
         robot: the robot (e.g. a :class:`~baxter_redundancy.sim.SimulatedBaxter`).
@@ -250,12 +252,23 @@ def run(
             (``stats["stop_time_s"]``, ``stats["stop_distance_m"]`` say how long and how far). Without
             it (or with no acceleration bound) the run ends with the arm at speed, as a robot
             that simply stops being commanded would (Baxter's timeout then holds it at once).
+        arm_name: deprecated (the earlier signature's keyword): as ``arm``.
 
     Raises:
         InputError: a duration that is not positive or shorter than dt, more than
             :data:`MAX_STEPS` steps, ``record_every`` below 1 or a tolerance not positive; an arm
             the robot does not have; arguments of neither form.
     """
+    if arm_name is not None:  # the earlier signature's keyword
+        warnings.warn(
+            "run(..., arm_name=...) is deprecated: use run(robot, controller, trajectory), which drives the "
+            "controller's arm (arm= names it when the robot calls it otherwise)",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        if arm is not None:
+            raise InputError("give arm= (or the deprecated arm_name=), not both")
+        arm = arm_name
     arm_name, controller, trajectory, duration = _run_arguments(
         robot, controller, trajectory, args, duration, arm
     )
