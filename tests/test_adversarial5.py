@@ -302,3 +302,25 @@ def test_run_keeps_the_earlier_signatures_keyword_form() -> None:
     np.testing.assert_array_equal(res.q, new.q)
     with pytest.warns(DeprecationWarning), pytest.raises(InputError, match="not both"):
         run(SimulatedBaxter({"left": q0}), ctl, line, arm="left", arm_name="left")
+
+
+def test_the_ros_adapter_refuses_a_model_without_speed_limits() -> None:
+    """BaxterROS caps each command at its models' speed limits before publishing it; a model without
+    them (a URDF with no <limit velocity>: inf) let any speed be published. It is refused, as the
+    simulated backends refuse it."""
+    import pytest
+
+    import baxter_redundancy as br
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.ros import BaxterROS, DryRunTransport, SimNodeCore
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    def transport() -> DryRunTransport:
+        return DryRunTransport(SimNodeCore(SimulatedBaxter()))
+
+    with pytest.raises(InputError, match=r"arm 'left' has no speed limit for left_w0, left_w2"):
+        BaxterROS(transport(), {"left": _arm_without_speed_limits()})
+    with pytest.raises(InputError, match=r"arms\['left'\] must be an Arm, got str"):
+        BaxterROS(transport(), {"left": "left"})  # type: ignore[dict-item]
+    robot = BaxterROS(transport(), {"left": br.baxter.left_arm()})
+    assert robot.model("left").velocity_limits.tolist() == [2.0] * 4 + [4.0] * 3

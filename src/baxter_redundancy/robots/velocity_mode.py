@@ -55,6 +55,7 @@ __all__ = [
     "arm_arguments",
     "as_command",
     "check_command",
+    "check_speed_limits",
     "command_events",
     "rules_of",
     "scale_within",
@@ -142,6 +143,23 @@ def rules_of(arms: Arm | Mapping[str, Arm]) -> VelocityRules:
     return VelocityRules(timeout, " and ".join(robots) or "the robot", source)
 
 
+def check_speed_limits(name: str, arm: Arm) -> None:
+    """Refuse an arm without a finite speed limit > 0 on every joint: every command is capped at them.
+
+    Raises:
+        InputError: naming the arm and the joints without a limit (a URDF with no ``<limit velocity>``,
+            or 0, reads as inf).
+    """
+    vmax = np.asarray(arm.velocity_limits, dtype=np.float64)
+    bad = [j for j, v in zip(arm.joint_names, vmax, strict=True) if not (np.isfinite(v) and v > 0)]
+    if bad:
+        raise InputError(
+            f"arm {name!r} has no speed limit for {', '.join(bad)} (its description gives none: no URDF "
+            "<limit velocity>, or 0): velocity mode caps every command at each joint's limit; give "
+            "velocity_limits= (rad/s) to Arm.from_urdf"
+        )
+
+
 def arm_arguments(
     arms: Arm | Mapping[str, Arm],
     q0: ArrayLike | Mapping[str, ArrayLike] | None,
@@ -164,14 +182,7 @@ def arm_arguments(
     if not models or not all(isinstance(m, Arm) for m in models.values()):
         raise InputError("arms must be an Arm or a non-empty mapping of names to Arms")
     for name, model in models.items():  # every command is capped at these: an arm without one is refused
-        vmax = np.asarray(model.velocity_limits, dtype=np.float64)
-        bad = [j for j, v in zip(model.joint_names, vmax, strict=True) if not (np.isfinite(v) and v > 0)]
-        if bad:
-            raise InputError(
-                f"arm {name!r} has no speed limit for {', '.join(bad)} (its description gives none: no URDF "
-                "<limit velocity>, or 0): velocity mode caps every command at each joint's limit; give "
-                "velocity_limits= (rad/s) to Arm.from_urdf"
-            )
+        check_speed_limits(name, model)
     if q0 is None:
         q0 = {}
     elif not isinstance(q0, Mapping):

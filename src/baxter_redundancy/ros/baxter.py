@@ -42,6 +42,7 @@ from baxter_redundancy.errors import BaxterRedundancyError, InputError
 from baxter_redundancy.robots import baxter as _baxter
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.robots.robot import Event, JointState, Robot, positive_real
+from baxter_redundancy.robots.velocity_mode import check_speed_limits
 from baxter_redundancy.ros import msgs
 from baxter_redundancy.ros.transport import RosConnectionError, Transport
 from baxter_redundancy.sim.velocity_mode import check_command, command_events
@@ -89,7 +90,8 @@ class BaxterROS(Robot):
         own_transport: close the transport in :meth:`close`.
 
     Raises:
-        InputError: an unknown arm, a timeout / stale_after / horizon / wait not a finite number > 0.
+        InputError: an unknown arm, a model without a speed limit on every joint, a timeout /
+            stale_after / horizon / wait not a finite number > 0.
     """
 
     def __init__(
@@ -110,6 +112,10 @@ class BaxterROS(Robot):
                 raise InputError(f"unknown arm {a!r}; expected one of {', '.join(_baxter.SIDES)}")
         if not models:
             raise InputError("arms is empty: name at least one of left, right")
+        for a, m in models.items():  # the commands are capped at these before they are published
+            if not isinstance(m, Arm):
+                raise InputError(f"arms[{a!r}] must be an Arm, got {type(m).__name__}")
+            check_speed_limits(a, m)
         self._t = transport
         self._models = models
         self.timeout = positive_real(timeout, "timeout", "s")
