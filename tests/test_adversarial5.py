@@ -324,3 +324,20 @@ def test_the_ros_adapter_refuses_a_model_without_speed_limits() -> None:
         BaxterROS(transport(), {"left": "left"})  # type: ignore[dict-item]
     robot = BaxterROS(transport(), {"left": br.baxter.left_arm()})
     assert robot.model("left").velocity_limits.tolist() == [2.0] * 4 + [4.0] * 3
+
+
+def test_body_shape_refuses_what_is_not_numbers_with_an_input_error() -> None:
+    """robots.description.BodyShape (a robot's body as data) raised ValueError / TypeError from float()
+    for a centre or size that is not numbers ('abc', None, a bare 5), and took strings of digits."""
+    import pytest
+
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.robots.description import BodyShape
+
+    for center, size in (("abc", (1, 1, 1)), ((0, 0, 0), 5), ((0, 0, 0), ("a", 1, 1)), (None, (1, 1, 1))):
+        with pytest.raises(InputError, match="body shape 'b': a centre of 3 and 3 size number"):
+            BodyShape("b", "box", center, size)  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="a centre of 3 and 1 size"):
+        BodyShape("s", "sphere", ("0", "0", "0"), (0.1,))  # type: ignore[arg-type]
+    b = BodyShape("s", "sphere", (0, 0, 1), (0.1,))
+    assert b.center == (0.0, 0.0, 1.0) and b.size == (0.1,)

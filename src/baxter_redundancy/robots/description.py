@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.kinematics.chain import as_real
 
 __all__ = ["DEFAULT_COMMAND_TIMEOUT", "DEFAULT_TIMEOUT_SOURCE", "BodyShape", "RobotDescription", "robot"]
 
@@ -62,8 +63,17 @@ class BodyShape:
     def __post_init__(self) -> None:
         if self.kind not in _KINDS:
             raise InputError(f"body shape {self.name!r}: kind must be 'box' or 'sphere', got {self.kind!r}")
-        center = tuple(float(v) for v in self.center)
-        size = tuple(float(v) for v in self.size)
+        try:  # real numbers only (no strings, booleans or complex values), as 1-D sequences
+            c, z = as_real(self.center, "center"), as_real(self.size, "size")
+            if c.ndim != 1 or z.ndim != 1:
+                raise InputError("not a sequence")
+        except InputError:
+            raise InputError(
+                f"body shape {self.name!r}: a centre of 3 and {_KINDS[self.kind]} size number(s), "
+                f"got center={self.center!r}, size={self.size!r}"[:300]
+            ) from None
+        center = tuple(float(v) for v in c)
+        size = tuple(float(v) for v in z)
         if len(center) != 3 or len(size) != _KINDS[self.kind] or not all(map(math.isfinite, center)):
             raise InputError(
                 f"body shape {self.name!r}: a centre of 3 and {_KINDS[self.kind]} size number(s)"
