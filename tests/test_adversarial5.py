@@ -341,3 +341,14 @@ def test_body_shape_refuses_what_is_not_numbers_with_an_input_error() -> None:
         BodyShape("s", "sphere", ("0", "0", "0"), (0.1,))  # type: ignore[arg-type]
     b = BodyShape("s", "sphere", (0, 0, 1), (0.1,))
     assert b.center == (0.0, 0.0, 1.0) and b.size == (0.1,)
+
+
+def test_a_non_baxter_search_json_quotes_no_thesis_estimate(tmp_path: Path) -> None:
+    """``search --robot panda`` wrote ``thesis_cases_estimate: 410572800`` (the thesis's figure for
+    Baxter's 20-degree grid) into the Panda's search.json, though the command prints it for Baxter only."""
+    out = tmp_path / "s"
+    r = cli("search", "--robot", "panda", "--step", "60", "--no-refine", "--no-figures", "--out", str(out))
+    assert r.exit_code == 0, r.output
+    d = json.loads((out / "search.json").read_text())
+    assert "thesis_cases_estimate" not in d and d["arm"] == "panda" and d["cases"] == 324_936
+    assert d["arm_description"]["robot"] == "panda"

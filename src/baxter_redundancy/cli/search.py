@@ -329,6 +329,7 @@ def search(
             payload = res.to_json()
             if a.robot != "baxter":  # what rebuilds the arm (report); Baxter's search.json stays as it was
                 payload["arm_description"] = a.describe()
+                del payload["thesis_cases_estimate"]  # the thesis's figure is of Baxter's grid
             cert = None
             if certify:
                 from baxter_redundancy.analysis.certify import certify_max
