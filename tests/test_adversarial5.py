@@ -352,3 +352,28 @@ def test_a_non_baxter_search_json_quotes_no_thesis_estimate(tmp_path: Path) -> N
     d = json.loads((out / "search.json").read_text())
     assert "thesis_cases_estimate" not in d and d["arm"] == "panda" and d["cases"] == 324_936
     assert d["arm_description"]["robot"] == "panda"
+
+
+def test_a_urdf_arms_description_rebuilds_from_another_folder_and_from_xacro(
+    tmp_path: Path, monkeypatch: object
+) -> None:
+    """An arm read from a relative URDF path recorded that relative path (``track --urdf cfgs/a.urdf``:
+    the report run from another folder failed 'cannot read URDF cfgs/a.urdf'), and an arm read from a
+    .xacro file recorded no path at all ('names no URDF file to rebuild it from')."""
+    import shutil
+
+    import baxter_redundancy as br
+    from baxter_redundancy.robots import from_description
+
+    (tmp_path / "cfgs").mkdir()
+    (tmp_path / "elsewhere").mkdir()
+    shutil.copy(URDF, tmp_path / "cfgs" / "a.urdf")
+    shutil.copy(URDF, tmp_path / "cfgs" / "a.xacro")  # a URDF is a xacro file without macros
+    monkeypatch.chdir(tmp_path)  # type: ignore[attr-defined]
+    arms = [br.Arm.from_urdf(f"cfgs/a.{ext}", "torso", "left_hand", name="arm") for ext in ("urdf", "xacro")]
+    monkeypatch.chdir(tmp_path / "elsewhere")  # type: ignore[attr-defined]
+    for arm, ext in zip(arms, ("urdf", "xacro"), strict=True):
+        assert arm.source["path"] == str((tmp_path / "cfgs" / f"a.{ext}").resolve())
+        again = from_description(arm.describe())
+        np.testing.assert_array_equal(again.chain.table, arm.chain.table)
+        assert again.joint_names == arm.joint_names and again.n == 7

@@ -574,7 +574,8 @@ def arm_from_urdf(
     """
     from baxter_redundancy.robots.arm import Arm
 
-    if text is None and path.suffix == ".xacro":
+    from_file = text is None  # read from path (a .xacro expanded): the description names the file
+    if from_file and path.suffix == ".xacro":
         text = expand_xacro(path)
     model = parse(text, f"URDF {path.name}") if text is not None else read(path)
     spec = chain_spec(model, base_link, tip_link)
@@ -586,8 +587,8 @@ def arm_from_urdf(
         T_tool = T_tool @ off
     chain = SerialChain(spec.joint_names, spec.placements, spec.lower, spec.upper, T_flange_tool=T_tool)
     info = {"file": path.name, "robot": model.name, "base_link": base_link, "tip_link": tip_link}
-    if text is None:
-        info["path"] = str(path)
+    if from_file:  # absolute: a later reader (the report, another folder) rebuilds the arm from it
+        info["path"] = str(path.resolve())
     info.update(source or {})
     return Arm(
         name=name,
