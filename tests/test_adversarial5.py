@@ -377,3 +377,17 @@ def test_a_urdf_arms_description_rebuilds_from_another_folder_and_from_xacro(
         again = from_description(arm.describe())
         np.testing.assert_array_equal(again.chain.table, arm.chain.table)
         assert again.joint_names == arm.joint_names and again.n == 7
+
+
+def test_search_no_figures_leaves_no_earlier_runs_figures_beside_its_json(tmp_path: Path) -> None:
+    """A search folder is updated in place: ``search --step 60`` then ``search --step 50 --no-figures``
+    into it left the 60-degree run's histogram.png, joint_maps.png and postures.png beside the
+    50-degree search.json."""
+    out = tmp_path / "s"
+    args = ("search", "--robot", "panda", "--no-refine", "--out", str(out))
+    assert cli(*args, "--step", "60").exit_code == 0
+    assert {p.name for p in out.glob("*.png")} == {"histogram.png", "joint_maps.png", "postures.png"}
+    r = cli(*args, "--step", "50", "--no-figures")
+    assert r.exit_code == 0, r.output
+    assert json.loads((out / "search.json").read_text())["step_deg"] == 50.0
+    assert list(out.glob("*.png")) == []

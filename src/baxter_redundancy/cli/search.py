@@ -341,6 +341,10 @@ def search(
                 from baxter_redundancy.plots.search import save_figures
 
                 paths = save_figures(res, a, out_dir)
+            else:  # an earlier run's figures would not be of this search.json: ours, removed
+                for name in ("histogram.png", "joint_maps.png", "postures.png"):
+                    with contextlib.suppress(FileNotFoundError):
+                        (out_dir / name).unlink()
         except br.BaxterRedundancyError as exc:
             raise fail(str(exc)) from exc
         except KeyboardInterrupt:
