@@ -391,3 +391,16 @@ def test_search_no_figures_leaves_no_earlier_runs_figures_beside_its_json(tmp_pa
     assert r.exit_code == 0, r.output
     assert json.loads((out / "search.json").read_text())["step_deg"] == 50.0
     assert list(out.glob("*.png")) == []
+
+
+def test_same_trajectory_of_an_arm_without_speed_limits_runs_without_a_robot() -> None:
+    """``ik --all-postures`` draws trajectory.png with run_same_trajectory, which drove a SimulatedBaxter;
+    once the backends refuse an arm without speed limits, 'auto' takes the lstsq loop for such an arm
+    (the command stays exit 0 and writes its four files)."""
+    from baxter_redundancy.experiments.selfmotion import run_same_trajectory
+    from baxter_redundancy.robots.velocity_mode import start_pose
+
+    arm = _arm_without_speed_limits()
+    runs = run_same_trajectory(arm, [start_pose(arm)], duration=0.5)  # type: ignore[arg-type]
+    assert len(runs) == 1 and runs[0].controller.startswith("resolved-rate lstsq loop")
+    assert runs[0].position_error.max() < 1e-3

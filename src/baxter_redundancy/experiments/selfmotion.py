@@ -95,7 +95,9 @@ def run_same_trajectory(
             :class:`~baxter_redundancy.sim.SimulatedBaxter` through ``loop.run``;
             ``"lstsq"``: a plain resolved-rate loop here, ``qdot = J^+ (V_d + gain e)``
             by ``np.linalg.lstsq``, speeds scaled into the limits, joints clipped;
-            ``"auto"``: ``"sim"`` (the control, loop and sim layers are always installed).
+            ``"auto"``: ``"sim"`` (the control, loop and sim layers are always installed), or
+            ``"lstsq"`` for an arm without a finite speed limit on every joint (a URDF without
+            ``<limit velocity>``), which no velocity-mode robot takes.
     """
     if controller not in ("auto", "sim", "lstsq"):
         raise InputError(f"controller must be 'auto', 'sim' or 'lstsq', got {controller!r}")
@@ -106,7 +108,7 @@ def run_same_trajectory(
         raise InputError("duration and dt must be > 0 s")
     qs = [arm.check(p.q if isinstance(p, Posture) else p) for p in starts]
     if controller == "auto":
-        controller = "sim"
+        controller = "sim" if bool(np.all(np.isfinite(arm.velocity_limits))) else "lstsq"
     runs: list[TrajectoryRun] = []
     for i, q0 in enumerate(qs):
         if controller == "sim":
