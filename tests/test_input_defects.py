@@ -587,7 +587,9 @@ def test_search_real_run_over_the_chunk_cap_gives_the_exact_chunk_size(tmp_path:
 def test_search_dry_run_within_the_cap_says_the_chunks() -> None:
     r = _cli("search", "--dry-run", "--step", "20")
     assert r.exit_code == 0, r.output
-    assert "chunks: 8 of --chunk-size 4,194,304 (within the maximum 2,000,000)" in " ".join(r.output.split())
+    assert "chunks: 8 of --chunk-size 4,194,304 (at most 2,000,000 chunks are allowed)" in " ".join(
+        r.output.split()
+    )
 
 
 @pytest.mark.parametrize(

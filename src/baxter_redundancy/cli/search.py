@@ -269,8 +269,8 @@ def search(
         )
         if too_many is None:
             con.print(
-                f"chunks: {spec.n_chunks:,} of --chunk-size {spec.chunk_size:,} (within the maximum "
-                f"{S.MAX_CHUNKS:,}): a real run can use this chunk size"
+                f"chunks: {spec.n_chunks:,} of --chunk-size {spec.chunk_size:,} (at most {S.MAX_CHUNKS:,} "
+                "chunks are allowed): a real run can use this chunk size"
             )
         else:
             con.print(

@@ -103,7 +103,7 @@ class Controller:
         k1: null-space gain of (3.3).
         kp, ko: diagonal error-feedback gains H1 for position and orientation (1/s), (4.3).
         task: ``"pose"`` (m = 6) or ``"position"`` (m = 3, orientation free).
-        dt: control period (s), at most the 0.2 s command timeout of Baxter's velocity mode;
+        dt: control period (s), below the velocity mode's 0.2 s command timeout (every built-in robot's);
             the joint-limit check looks one period ahead (with braking, below).
         method: ``"pinv"`` (exact pseudo-inverse, SVD fallback near rank loss) or
             ``"dls"`` (damped least squares, adaptive damping below ``eps``).

@@ -14,16 +14,19 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from baxter_redundancy.errors import InputError
+from baxter_redundancy.robots.description import DEFAULT_COMMAND_TIMEOUT
 from baxter_redundancy.robots.description import robot as _robot
 from baxter_redundancy.validate import Choice, Error, Real, Vector, spec
 
 MIN_DT = 1e-6  # s: the shortest control period accepted
-COMMAND_TIMEOUT = _robot("baxter").command_timeout  # s: Baxter's velocity mode (robots/baxter), thesis §1.3
+# s: the shortest command timeout of the built-in robots' velocity modes (each 0.2 s: Baxter's, thesis §1.3,
+# and the description default the others take); a backend still applies its own robot's timeout
+COMMAND_TIMEOUT = min(_robot("baxter").timeout[0], _robot("sawyer").timeout[0], DEFAULT_COMMAND_TIMEOUT)
 DT = Real(
     MIN_DT,
     COMMAND_TIMEOUT,
     open_hi=True,
-    why_hi=f" (s): it must be below Baxter's {COMMAND_TIMEOUT} s command timeout (a command not renewed within it stops the arm)",
+    why_hi=f" (s): it must be below the velocity mode's {COMMAND_TIMEOUT:g} s command timeout (a command not renewed within it stops the arm)",
 )
 STABLE = "must be < 1 for a stable loop (H1 dt < 1, (4.3))"
 

@@ -282,7 +282,9 @@ def check_command(
     h = _seconds(horizon, "horizon")
     qa = np.ascontiguousarray(q, dtype=np.float64)
     v = as_real(qdot, "qdot")
-    names = joint_names if joint_names is not None else [f"joint {j}" for j in range(qa.shape[0])]
+    names = [f"joint {j}" for j in range(qa.shape[0])]
+    if joint_names is not None:  # a short list of names: the rest keep their index
+        names[: len(joint_names)] = list(joint_names)[: len(names)]
     lo, hi = np.ascontiguousarray(lower, dtype=np.float64), np.ascontiguousarray(upper, dtype=np.float64)
     vmax = np.ascontiguousarray(velocity_limits, dtype=np.float64)
     zero = np.zeros_like(qa)
