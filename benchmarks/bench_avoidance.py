@@ -22,6 +22,9 @@ Methods (``--methods``, comma-separated keys):
 * ``mk``: Maciejewski & Klein (1985), closed-form task priority on the closest point;
 * ``qp``: our QP resolver with velocity dampers (d_i = 0.3 m, d_s = 5 mm, xi = 1 m/s);
 * ``qp-clearance``: that QP with the clearance gradient in its cost (k1 = 30);
+* ``qp-default``, ``qp-clearance-default``: the same two on the default ``ProximityModel(arm, scene)``
+  (the spheres, the robot's body, the arm's own links) instead of the spheres alone, as a user's
+  controller sees the scene (``experiments.avoidance.default_model``);
 * ``neo``: NEO through the Robotics Toolbox's code and QP, as rtb ships it (``neo_baxter.py``);
 * ``neo-world``: the same NEO with its collision damper written in the world frame (the rtb
   damper's frames are mixed; see ``neo_baxter.py``);
@@ -43,6 +46,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -88,6 +92,11 @@ def methods(solver: str) -> dict[str, tuple[str, Callable[[], A.MethodFactory | 
         "mk": ("Maciejewski & Klein", lambda: A.maciejewski_klein),
         "qp": ("QP (ours)", lambda: A.qp_resolver),
         "qp-clearance": ("QP + clearance (ours)", lambda: A.qp_clearance),
+        "qp-default": ("QP, default model (ours)", lambda: partial(A.qp_resolver, model=A.default_model)),
+        "qp-clearance-default": (
+            "QP + clearance, default model (ours)",
+            lambda: partial(A.qp_clearance, model=A.default_model),
+        ),
         "neo": ("NEO (rtb as shipped)", lambda: _neo("rtb", solver)),
         "neo-world": ("NEO (world-frame damper)", lambda: _neo("world", solver)),
         "neo-world-ds": (
@@ -236,7 +245,7 @@ def main() -> None:
             f"| {1e3 * row['min_clearance_m']:.1f} | {1e3 * row['max_path_error_m']:.2f} "
             f"| {row['step_median_us']:.1f} | {row['step_p99_us']:.1f} |"
         )
-    print("\nscored on everything the arm can hit (spheres, Baxter's body, own links, the other arm):")
+    print("\nscored on everything the arm can hit (spheres, the robot's body, own links, the other arm):")
     for row in (results["methods"][k] for k in order):
         if row["available"] and "success_all" in row:
             print(

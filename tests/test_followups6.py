@@ -40,3 +40,46 @@ def test_python_dash_m_runs_the_command() -> None:
     )
     assert r.returncode == 0, r.stderr
     assert "demo" in r.stdout and "track" in r.stdout
+
+
+def test_a_urdf_arm_is_not_rebuilt_from_a_file_that_changed(tmp_path) -> None:
+    """The description records the chain's digest: a run's arm is rebuilt as it was, or refused."""
+    import json
+    import re
+
+    import baxter_redundancy as br
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.robots.builtin import urdf_text
+
+    text = urdf_text("xarm7")
+    f = tmp_path / "x.urdf"
+    f.write_text(text, encoding="utf-8")
+    arm = br.Arm.from_urdf(f, "link_base", "link7", name="mine")
+    d = json.loads(json.dumps(arm.describe()))
+    f.write_text(text + "\n<!-- a comment -->\n", encoding="utf-8")  # the chain is the same: rebuilt
+    again = br.robots.from_description(d)
+    assert np.array_equal(again.chain.table, arm.chain.table)
+    # joint3's origin moved by 1 mm: refused, naming the file
+    m = re.search(r'<joint name="joint3" type="revolute">.*?<origin xyz="([^"]+)"', text, re.S)
+    assert m is not None
+    x, y, z = (float(v) for v in m.group(1).split())
+    f.write_text(
+        text.replace(m.group(0), m.group(0).replace(m.group(1), f"{x + 0.001} {y} {z}")), encoding="utf-8"
+    )
+    with pytest.raises(InputError, match="changed since arm 'mine' was described"):
+        br.robots.from_description(d)
+
+
+def test_the_avoidance_benchmarks_default_model_sees_the_own_links() -> None:
+    """``qp-default`` / ``qp-clearance-default`` of bench_avoidance: the same spheres plus the arm's own
+    links (Panda: no body), where the table's model has the spheres alone."""
+    from baxter_redundancy.experiments import avoidance as A
+    from baxter_redundancy.robots import load
+
+    arm = load("panda")
+    scene = A.generate_scenes(1, seed=0, arm=arm)[0]
+    spheres, full = A.proximity_model(arm, scene), A.default_model(arm, scene)
+    q = arm.poses["ready"]
+    d_s, d_f = spheres.compute(q), full.compute(q)
+    assert len(d_f.d) > len(d_s.d) > 0
+    assert set(np.unique(d_s.kind)) < set(np.unique(d_f.kind))  # the own-link pairs' kind is new

@@ -549,6 +549,21 @@ def proximity_model(arm: Arm, scene: AvoidanceScene) -> ProximityModel:
     return ProximityModel(arm, Scene(obstacles), body=False, self_collision=False, influence=INFLUENCE)
 
 
+def default_model(arm: Arm, scene: AvoidanceScene) -> ProximityModel:
+    """The default ``geometry.ProximityModel(arm, scene)`` of the scene's spheres: also the robot's body
+    (where its description has one) and the arm's own links, as a user's controller sees them."""
+    obstacles = [
+        Obstacle(f"sphere{j}", Sphere(c, float(R)))
+        for j, (c, R) in enumerate(zip(scene.centers, scene.radii, strict=True))
+    ]
+    return ProximityModel(arm, Scene(obstacles), influence=INFLUENCE)
+
+
+ModelFactory = Callable[[Arm, AvoidanceScene], ProximityModel]
+"""``model(arm, scene)``: what a method's dampers and clearance see (:func:`proximity_model`, the table's
+spheres alone, or :func:`default_model`)."""
+
+
 def observing_step(ctl: Controller, traj: Trajectory, dt: float) -> StepFn:
     """:func:`controller_step` with ``ctl.observe(t)`` before each step (part of the step's time)."""
     inner = controller_step(ctl, traj, dt)
@@ -562,7 +577,13 @@ def observing_step(ctl: Controller, traj: Trajectory, dt: float) -> StepFn:
 
 
 def _resolver(
-    arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float, kind: str, d_s: float = STOP_DISTANCE
+    arm: Arm,
+    scene: AvoidanceScene,
+    traj: Trajectory,
+    dt: float,
+    kind: str,
+    d_s: float = STOP_DISTANCE,
+    model: ModelFactory = proximity_model,
 ) -> StepFn:
     ctl = Controller(
         arm,
@@ -570,7 +591,7 @@ def _resolver(
         ko=KO,
         dt=dt,
         resolver=kind,
-        proximity=proximity_model(arm, scene),
+        proximity=model(arm, scene),
         d_i=INFLUENCE,
         d_s=d_s,
         xi=DAMPER_GAIN,
@@ -579,12 +600,17 @@ def _resolver(
 
 
 def qp_resolver(
-    arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float, d_s: float = STOP_DISTANCE
+    arm: Arm,
+    scene: AvoidanceScene,
+    traj: Trajectory,
+    dt: float,
+    d_s: float = STOP_DISTANCE,
+    model: ModelFactory = proximity_model,
 ) -> StepFn:
     """Our QP (``Controller(resolver="qp", proximity=...)``): velocity dampers with NEO's d_i and xi,
-    stopping distance d_s (m, default ``STOP_DISTANCE``); the QP's own defaults (DAQP, slack weight
-    1e5, no manipulability term)."""
-    return _resolver(arm, scene, traj, dt, "qp", d_s)
+    stopping distance d_s (m, default ``STOP_DISTANCE``), on ``model(arm, scene)``; the QP's own
+    defaults (DAQP, slack weight 1e5, no manipulability term)."""
+    return _resolver(arm, scene, traj, dt, "qp", d_s, model)
 
 
 # 1/s: the clearance gradient's weight in the QP's cost, chosen on seed 1 (40/40 scenes for 10, 30, 60);
@@ -593,21 +619,27 @@ QP_CLEARANCE_K1 = 30.0
 
 
 def qp_clearance(
-    arm: Arm, scene: AvoidanceScene, traj: Trajectory, dt: float, d_s: float = STOP_DISTANCE
+    arm: Arm,
+    scene: AvoidanceScene,
+    traj: Trajectory,
+    dt: float,
+    d_s: float = STOP_DISTANCE,
+    model: ModelFactory = proximity_model,
 ) -> StepFn:
     """Our QP with the clearance gradient in its cost (``objective=Clearance(...)``, ``k1 =
     QP_CLEARANCE_K1``): the dampers as in :func:`qp_resolver` (stopping distance d_s (m)), and a
-    pull away from the spheres while there is room, so the dampers rarely have to stop a link."""
-    model = proximity_model(arm, scene)
+    pull away from the spheres while there is room, so the dampers rarely have to stop a link; both
+    on ``model(arm, scene)``."""
+    proximity = model(arm, scene)
     ctl = Controller(
         arm,
-        Clearance(model, beta=CLEARANCE_BETA),
+        Clearance(proximity, beta=CLEARANCE_BETA),
         k1=QP_CLEARANCE_K1,
         kp=KP,
         ko=KO,
         dt=dt,
         resolver="qp",
-        proximity=model,
+        proximity=proximity,
         d_i=INFLUENCE,
         d_s=d_s,
         xi=DAMPER_GAIN,

@@ -248,6 +248,12 @@ def from_description(description: Mapping[str, Any]) -> Arm:
         arm = _urdf.arm_from_urdf(
             Path(source["path"]), source["base_link"], source["tip_link"], name=name, robot=robot
         )
+        recorded = source.get("chain_sha256")
+        if recorded is not None and recorded != _urdf.chain_digest(arm.chain):
+            raise InputError(
+                f"the URDF file {source['path']} changed since arm {name!r} was described: its chain "
+                f"from {source['base_link']} to {source['tip_link']} is not the recorded one"
+            )
     if "capsules" in description:  # the recorded collision model (None: the run's arm had none)
         caps = description["capsules"]
         model = None if caps is None else CapsuleModel.from_dict(caps)

@@ -551,6 +551,17 @@ def chain_dynamics(model: Model, base_link: str, tip_link: str) -> ChainDynamics
     )
 
 
+def chain_digest(chain: Any) -> str:
+    """The sha256 of a chain's numbers (joint names, placements, limits; not the tool): what a rebuilt
+    arm must match (:func:`baxter_redundancy.robots.from_description`)."""
+    import hashlib
+
+    h = hashlib.sha256("\0".join(chain.joint_names).encode())
+    for a in (chain.placements, chain.lower, chain.upper, chain.T_body_base):
+        h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
 def arm_from_urdf(
     path: Path,
     base_link: str,
@@ -589,6 +600,7 @@ def arm_from_urdf(
     info = {"file": path.name, "robot": model.name, "base_link": base_link, "tip_link": tip_link}
     if from_file:  # absolute: a later reader (the report, another folder) rebuilds the arm from it
         info["path"] = str(path.resolve())
+        info["chain_sha256"] = chain_digest(chain)  # so a rebuild from a changed file is refused
     info.update(source or {})
     return Arm(
         name=name,
