@@ -83,3 +83,15 @@ def test_the_avoidance_benchmarks_default_model_sees_the_own_links() -> None:
     d_s, d_f = spheres.compute(q), full.compute(q)
     assert len(d_f.d) > len(d_s.d) > 0
     assert set(np.unique(d_s.kind)) < set(np.unique(d_f.kind))  # the own-link pairs' kind is new
+
+
+def test_a_robot_table_whose_urdf_cannot_be_read_names_the_experiment_file(tmp_path) -> None:
+    from baxter_redundancy.errors import ConfigError
+    from baxter_redundancy.experiments.config import load_toml
+
+    f = tmp_path / "mine.toml"
+    f.write_text('[robot]\nurdf = "missing.urdf"\nbase = "a"\ntip = "b"\n', encoding="utf-8")
+    with pytest.raises(ConfigError) as e:
+        load_toml(f)
+    msg = str(e.value)
+    assert msg.startswith(f"{f}: [robot]: cannot read URDF") and "\n" not in msg

@@ -542,7 +542,10 @@ def _robot_rules(cfg: dict[str, Any], source: str) -> None:
         raise ConfigError(f"{source}: [run].arm = {r['arm']!r} is Baxter's; {what} has one arm")
     if r["tool"] != "hand":
         raise ConfigError(f"{source}: [run].tool = {r['tool']!r} is Baxter's; give [robot].tool")
-    arm = config_arm(cfg)
+    try:
+        arm = config_arm(cfg)
+    except ConfigError as exc:  # a URDF that cannot be read: say which experiment file names it
+        raise ConfigError(f"{source}: {exc}") from None
     if arm.n != 7:  # the [run] start (q0_deg), controllers and objectives are 7-joint
         raise ConfigError(f"{source}: [robot]: a run needs a 7-joint arm; {what} has {arm.n} joints")
     if not np.isfinite(arm.velocity_limits).all():  # the commands are checked against these caps
