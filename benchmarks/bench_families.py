@@ -391,6 +391,8 @@ def plan_of(arm: Arm, s: FamilyScene, cfg: dict[str, Any]) -> tuple[Any, float]:
         rate=1.0 / cfg["run"]["dt"],
         samples=c["plan_samples"],
         d_min=c["plan_d_min"],
+        damper_gain=c["xi"],
+        damper_stop=c["d_s"],
     )
     return plan, time.perf_counter() - t0
 
@@ -481,6 +483,7 @@ def run_family(
             "feasible": bool(plan.feasible),
             "reason": None if plan.feasible else plan.reason,
             "t_s": None if plan.feasible else plan.t,
+            "cost": float(plan.cost) if plan.feasible else None,
             "plan_s": t_plan,
             "generate_s": t_gen,
         }

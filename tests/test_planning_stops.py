@@ -90,9 +90,8 @@ def test_no_continuous_plan_but_the_plan_with_the_fewest_stops_passes_within_the
     ts = np.arange(0.0, plan.run_duration, 0.002)
     Qt = np.array([plan.q(t) for t in ts])
     assert np.abs(np.diff(Qt, axis=0)).max() <= vmax.max() * 0.002 * 1.01
-    assert np.allclose(
-        plan.q(s.t + 0.5 * s.duration), s.q[round(0.5 * s.duration * plan.options.rate)], atol=1e-3
-    )
+    m = (len(s.q) - 1) // 2  # a whole step into the pause: its posture of the move
+    assert np.allclose(plan.q(s.t + m / plan.options.rate), s.q[m], atol=1e-3)
     # moving obstacles: a stopped plan is not made (their motion during a pause is not checked)
     moving = Scene([*model.scene.obstacles[:1], Obstacle("drift", Sphere([0.38, -0.032, 0.447], 0.04), velocity=[0.0, 0.0, 1e-4])])  # fmt: skip
     w = plan_path(ARM, path, q0, ProximityModel(ARM, moving), allow_stops=True)

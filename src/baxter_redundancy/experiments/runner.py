@@ -279,6 +279,8 @@ def plan_of(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64], traj: Trajec
             rate=1.0 / cfg["run"]["dt"],
             samples=c["plan_samples"],
             d_min=c["plan_d_min"],
+            damper_gain=c["xi"],
+            damper_stop=c["d_s"],
             allow_stops=True,
         )
     except InputError as e:  # e.g. a path too long to plan at this rate

@@ -99,22 +99,49 @@ def measures(
 
 
 @njit(cache=True)
-def bottleneck_dp(Q, ok, score, bounds, step, closed, smooth, j0, back):  # pragma: no cover - compiled
+def approach_score(D, a, i, b, j, damp):  # pragma: no cover - compiled
+    """How far (in units of d_ref) the move from sample i at instant a to sample j at instant b brings
+    the nearest shape closer than the QP's velocity dampers let a pair approach, ``d' >= -xi (d - d_s) /
+    (d_i - d_s)`` within d_i: ``((D[b, j] - d_s) - (min(D[a, i], d_i) - d_s) * decay ** (b - a)) / d_ref``
+    where that is negative, else +inf (within the bound, or ``D[b, j] >= d_i``).
+
+    ``damp`` = (decay per instant = exp(-xi dt / (d_i - d_s)), d_s, d_i, d_ref); decay < 0: +inf.
+    """
+    if damp[0] < 0.0:
+        return np.inf
+    db = D[b, j]
+    if db >= damp[2]:
+        return np.inf
+    da = min(D[a, i], damp[2])
+    x = db - damp[1] - (da - damp[1]) * damp[0] ** (b - a)
+    return np.inf if x >= 0.0 else x / damp[3]
+
+
+@njit(cache=True)
+def bottleneck_dp(
+    Q, ok, score, bounds, span, step, closed, smooth, j0, back, D, damp
+):  # pragma: no cover - compiled
     """Dynamic programming over M samples at the stride boundaries ``bounds`` (B,) of K + 1 instants.
 
     An edge from sample i at instant a = bounds[s] to sample j at b = bounds[s + 1] is allowed when
     every joint's change ``|Q[b, j] - Q[a, i]|`` is at most ``step * (b - a)`` (``step`` (n,): the
-    joint's largest change per instant) and every sample from i to j (along the self-motion, the
+    joint's largest change per instant) and its change along the self-motion ``|Q[b, j] - Q[b, i]|``
+    (beyond what staying at sample i would move it) at most ``step * span[s]`` (``span[s] <= b - a``:
+    less near the start, where the self-motion leaves rest within the acceleration cap) and every sample from i to j (along the self-motion, the
     shorter way round on a closed curve) is ``ok`` at every instant a..b; its score is the smallest
     ``score`` over those samples and instants. The value of a sample is the best bottleneck (largest
     smallest edge score) of a sequence from sample j0 at instant 0; ties go to the largest sum of
-    edge scores less ``smooth`` times the joint-space length of the moves.
+    edge scores less ``smooth`` times the joint-space length of the moves. With ``damp[0] >= 0`` an
+    edge's score is at most its :func:`approach_score` (negative where it approaches faster than the
+    dampers allow), so a plan within the dampers' approach rate is preferred to any that is not.
 
     Args:
         Q: (K + 1, M, n) postures. ok: (K + 1, M) bool. score: (K + 1, M).
-        bounds: (B,) int64 instants, 0 first and K last. step: (n,). closed: the samples form a loop.
+        bounds: (B,) int64 instants, 0 first and K last. span: (B - 1,) float. step: (n,). closed: the
+            samples form a loop.
         smooth: tie-break weight (1/rad). j0: the start sample.
         back: (B - 1, M) int64, written: the offset o of the best edge into j (source j - o).
+        D: (K + 1, M) clearances (m). damp: (4,) the approach bound (:func:`approach_score`).
 
     Returns:
         (value (M,), tie-break sum (M,), the first segment after which no sample is reachable, or -1).
@@ -169,12 +196,17 @@ def bottleneck_dp(Q, ok, score, bounds, step, closed, smooth, j0, back):  # prag
                         for c in range(n):
                             dq = Q[b, j, c] - Q[a, i, c]
                             L2 += dq * dq
-                            if abs(dq) > step[c] * (b - a):
+                            if (
+                                abs(dq) > step[c] * (b - a)
+                                or abs(Q[b, j, c] - Q[b, i, c]) > step[c] * span[s]
+                            ):
                                 fits = False
                                 break
                         if not fits:
                             continue
-                        cand = V[i] if V[i] < run else run
+                        ap = approach_score(D, a, i, b, j, damp)
+                        er = run if run < ap else ap
+                        cand = V[i] if V[i] < er else er
                         tie = S[i] + run - smooth * np.sqrt(L2)
                         if cand > bestV or (cand == bestV and tie > bestS):
                             bestV = cand
@@ -193,7 +225,7 @@ def bottleneck_dp(Q, ok, score, bounds, step, closed, smooth, j0, back):  # prag
 
 
 @njit(cache=True)
-def grow_once(Q, ok, a, b, step, closed, reach, out, pred):  # pragma: no cover - compiled
+def grow_once(Q, ok, a, b, span, step, closed, reach, out, pred):  # pragma: no cover - compiled
     """The samples at instant b reachable by one edge (as in :func:`bottleneck_dp`) from ``reach``
     (M,) bool at instant a: ``out`` (M,) bool, and ``pred`` (M,) int64 one source of each (-1: none)."""
     M = Q.shape[1]
@@ -226,7 +258,10 @@ def grow_once(Q, ok, a, b, step, closed, reach, out, pred):  # pragma: no cover 
                     continue
                 fits = True
                 for c in range(n):
-                    if abs(Q[b, j, c] - Q[a, i, c]) > step[c] * (b - a):
+                    if (
+                        abs(Q[b, j, c] - Q[a, i, c]) > step[c] * (b - a)
+                        or abs(Q[b, j, c] - Q[b, i, c]) > step[c] * span
+                    ):
                         fits = False
                         break
                 if fits:

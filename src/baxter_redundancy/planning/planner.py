@@ -27,12 +27,30 @@ do with a redundancy parameter):
    ``S dt`` and every sample between i and j (along the self-motion) is clear and valid at every
    instant of the stride (the posture passes over them). S is the smallest stride over which a
    neighbouring sample can be reached within the caps (so with M = 64 at 100 Hz, S is several
-   instants); the edge's score is the smallest score over those samples and instants.
+   instants); the edge's score is the smallest score over those samples and instants. The arm
+   starts at rest (``start_at_rest``): over the first ``speed_fraction * accel_time`` s a move along
+   the self-motion (beyond what staying at sample i moves the joints) may cover only what a joint
+   leaving rest at the acceleration cap ``v_max / accel_time`` covers, ``v t^2 / (2 T)``, not
+   ``v t`` (a plan that sweeps at full speed from t = 0 cannot be tracked: the controller's
+   ``max_acceleration`` holds the arm back, and its catching up later overshoots the plan).
 4. **Cost.** Maximise the smallest score over the whole path (the bottleneck: the plan's worst
    instant is as good as it can be), ties broken by the largest sum of edge scores less
    ``smoothness`` times the joint-space length (rad) of the moves. This is "maximise the smallest of
    the three margins" (the first choice of issue 20): a weighted sum would trade a near-contact at one
-   instant for comfort elsewhere.
+   instant for comfort elsewhere. With ``damper_gain`` (the QP's xi; ``damper_stop`` its d_s and the
+   proximity model's influence its d_i) an edge's score is also at most its shortfall from the
+   dampers' approach bound ``d' >= -xi (d - d_s) / (d_i - d_s)`` (in ``d_ref`` units, negative; +inf
+   where the edge keeps to it): where some plan keeps to the bound the DP picks one, else the one that
+   misses it least. A plan that brings an obstacle nearer faster than the dampers allow is one the
+   tracking QP cannot follow: its link is slowed, the plan runs on, and the lag (over 1 rad in the
+   benchmark's failures) puts the arm where the passage the plan used has closed. The bound changes
+   only the choice among plans, never the verdict.
+6. **Smoothing.** The continuous plan's postures go through two centred moving averages over
+   ``2 accel_time`` each (the start posture and its slope kept), are re-projected onto the poses and
+   measured again: the DP's moves change the joint velocities in steps at the stride boundaries
+   (move, rest, move at one sample per stride), far past the acceleration cap; smoothed, a change
+   of ``speed_fraction`` of a cap takes at least ``2 accel_time``. If the smoothed postures are not
+   all valid and clear or pass a speed cap, the plan keeps the DP's (``smooth``: on by default).
 5. **The plan.** The chosen samples, linearly interpolated over each stride and re-projected onto
    the pose of every instant, give the posture at every ``t_k`` (the result checks that every step
    fits the caps and reports the largest fraction it uses). Between instants :meth:`Plan.q`
@@ -126,6 +144,12 @@ class PlanOptions:
             close together or near the start.
         tol: IK tolerance of every planned posture (m and rad).
         max_iter: corrector iterations per pose.
+        smooth: smooth a continuous plan's postures over ``2 accel_time`` (step 6).
+        start_at_rest: the self-motion leaves rest at the start within the acceleration cap
+            ``v_max / accel_time`` (step 3).
+        damper_gain: the tracking QP's damper gain xi (m/s): prefer plans within its approach bound
+            (step 4); None: no such preference (the config path passes ``[controller].xi``).
+        damper_stop: the dampers' stopping distance d_s (m) (``[controller].d_s``).
     """
 
     rate: float = 100.0
@@ -144,11 +168,18 @@ class PlanOptions:
     stop_ramp: float = 0.5
     tol: float = 1e-9
     max_iter: int = 20
+    smooth: bool = True
+    start_at_rest: bool = True
+    damper_gain: float | None = None
+    damper_stop: float = 0.005
 
     def __post_init__(self) -> None:
         pos = Real(0.0, open_lo=True)
         for name in ("rate", "d_ref", "w_ref", "m_ref", "tol", "accel_time"):
             pos.check(getattr(self, name), name, InputError)
+        if self.damper_gain is not None:
+            pos.check(self.damper_gain, "damper_gain", InputError)
+        Real(0.0).check(self.damper_stop, "damper_stop", InputError)
         Real().check(self.d_min, "d_min", InputError)
         Real(0.0, 1.0, open_lo=True).check(self.speed_fraction, "speed_fraction", InputError)
         Real(0.0).check(self.smoothness, "smoothness", InputError)
@@ -209,7 +240,8 @@ class Plan:
         limit_margin: its distance to the nearest joint limit (K + 1,) (rad).
         score: the per-instant score ``min((d - d_min) / d_ref, w / w_ref, m / m_ref)`` (K + 1,).
         cost: the plan's bottleneck: the smallest score of its edges (the quantity maximised; with
-            stops, the smallest over the segments between them).
+            stops, the smallest over the segments between them); negative where the DP's best plan
+            misses the dampers' approach bound (step 4; ``damper_gain``).
         speed_ratio: the largest ``|dq| / (v_max dt)`` over the steps and joints (<= 1: within caps),
             the stops' moves included.
         position_error: |p_k - p(q_k)| of every planned posture (K + 1,) (m), recomputed by FK.
@@ -519,18 +551,18 @@ def _search(
     vmax = arm.velocity_limits
     S = opt.stride if opt.stride is not None else _auto_stride(Q[0], vmax, dt, opt, closed)
     bounds = np.unique(np.r_[np.arange(0, K, S), K])
-    nodes, cost, fail = _dp(Q, ok, score, bounds, vmax * opt.speed_fraction * dt, closed, opt.smoothness, j0)
+    appr = _approach(d, proximity, dt, opt)
+    step = vmax * opt.speed_fraction * dt
+    nodes, cost, fail = _dp(Q, ok, score, bounds, step, closed, opt.smoothness, j0, appr, _ramp(opt))
     if fail is not None:
-        v = _verdict(
-            fail, Q, ok, d, valid, bounds, times, vmax * opt.speed_fraction * dt, closed, j0, arm, opt
-        )
+        v = _verdict(fail, Q, ok, d, valid, bounds, times, step, closed, j0, arm, opt)
         if v.reason == "unreachable" and opt.max_stops > 0:
-            found = _fewest_stops(Q, ok, bounds, vmax * opt.speed_fraction * dt, closed, j0, opt.max_stops)
+            found = _fewest_stops(Q, ok, bounds, step, closed, j0, opt.max_stops, _ramp(opt))
             if found is not None:
                 stops = [int(bounds[s]) for s, _, _ in found[0]]
                 if opt.allow_stops and not proximity.scene.moving:
                     return _stopped(
-                        arm, proximity, Ts, times, Q, ok, score, bounds, S, closed, j0, found, opt
+                        arm, proximity, Ts, times, Q, ok, score, bounds, S, closed, j0, found, opt, appr
                     )
                 note = (" (a plan with stops is made for fixed obstacles only: their motion during the pauses "
                         "is not checked)" if opt.allow_stops else "")  # fmt: skip
@@ -540,7 +572,80 @@ def _search(
                     f"(at t = {', '.join(f'{times[k]:.2f}' for k in stops)} s){note}",
                 )  # fmt: skip
         return v
-    return _dense(arm, proximity, Ts, times, Q, nodes, nodes, bounds, cost, S, opt)
+    plan = _dense(arm, proximity, Ts, times, Q, nodes, nodes, bounds, cost, S, opt)
+    return _smoothed(plan, proximity, Ts, opt) if opt.smooth else plan
+
+
+def _box(x: NDArray[np.float64], h: int) -> NDArray[np.float64]:
+    """The centred moving average of x (N, n) over 2h + 1 rows, x extended by point reflection about
+    its first row (which keeps it and the slope there) and mirrored about its last (at rest there)."""
+    N = x.shape[0]
+    h = min(h, N - 1)
+    if h < 1:
+        return x.copy()
+    ext = np.concatenate([2.0 * x[0] - x[h:0:-1], x, x[-2 : -h - 2 : -1]])  # (N + 2h, n)
+    c = np.concatenate([np.zeros((1, x.shape[1])), np.cumsum(ext, axis=0)])
+    return (c[2 * h + 1 :] - c[:N]) / (2 * h + 1)
+
+
+def _smoothed(plan: Plan, proximity: ProximityModel, Ts: NDArray[np.float64], opt: PlanOptions) -> Plan:
+    """Step 6 of the module docstring: the continuous plan's postures through two centred moving
+    averages over ``2 accel_time`` each (the start posture kept), re-projected onto the poses and
+    measured again; the plan as the DP found it when the smoothed one is not valid and clear, or
+    passes a speed cap."""
+    arm, times = plan.arm, plan.times
+    h = round(opt.accel_time * opt.rate)
+    if h < 1 or len(times) < 3:
+        return plan
+    q = _box(_box(plan.q_samples, h), h)
+    q[0] = plan.q_samples[0]  # (kept up to rounding by the reflection: exactly)
+    c = arm.chain
+    sub, good = np.ascontiguousarray(q[1:]), np.zeros(len(q) - 1, dtype=np.bool_)
+    _P.project_many(np.ascontiguousarray(Ts[1:]), sub, c.table, c.T_flange_tool, arm.lower, arm.upper, opt.tol,
+                    opt.max_iter, good)  # fmt: skip
+    q[1:] = sub
+    d, w = _measure(arm, proximity, q, times)
+    dt = dt_of(times)
+    ratio = float(np.max(np.abs(np.diff(q, axis=0)) / (arm.velocity_limits * dt)))
+    if not good.all() or d.min() < opt.d_min or ratio > 1.0:
+        return plan
+    margin = joint_limit_margin(arm, q)
+    score = np.minimum(np.minimum((d - opt.d_min) / opt.d_ref, w / opt.w_ref), margin / opt.m_ref)
+    ep, eo = pose_errors(arm, q, Ts)
+    return dataclasses.replace(plan, q_samples=q, clearance=d, w=w, limit_margin=margin, score=score,
+                               speed_ratio=ratio, position_error=ep, orientation_error=eo)  # fmt: skip
+
+
+def _ramp(opt: PlanOptions) -> float:
+    """The instants a joint takes from rest to ``speed_fraction`` of its cap at the acceleration cap
+    ``v_max / accel_time``."""
+    return opt.speed_fraction * opt.accel_time * opt.rate if opt.start_at_rest else 0.0
+
+
+def _span(bounds: NDArray[np.int64], ramp: float) -> NDArray[np.float64]:
+    """Per segment of ``bounds`` (instants from the start, its first 0), the instants of motion at
+    ``speed_fraction`` of the caps that a joint leaving rest at instant 0 covers within it: b - a
+    after ``ramp`` instants, ``(b^2 - a^2) / (2 ramp)`` before (the acceleration cap)."""
+    b = np.asarray(bounds, dtype=np.float64) - float(bounds[0])
+    if not ramp > 0:
+        return np.diff(b)
+    P = np.where(b <= ramp, b * b / (2.0 * ramp), b - 0.5 * ramp)
+    return np.diff(P)
+
+
+_NO_APPROACH = (np.zeros((1, 1)), np.array([-1.0, 0.0, 0.0, 1.0]))  # the verdict's DP: no approach bound
+
+
+def _approach(
+    d: NDArray[np.float64], proximity: ProximityModel, dt: float, opt: PlanOptions
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The clearances and the dampers' approach bound (decay per instant, d_s, d_i, d_ref) of the DP's
+    edges (:func:`._kernels.approach_score`); none (decay -1) without ``damper_gain``."""
+    d_i = float(proximity.influence)
+    if opt.damper_gain is None or not d_i > opt.damper_stop:
+        return np.ascontiguousarray(d), _NO_APPROACH[1]
+    decay = math.exp(-opt.damper_gain * dt / (d_i - opt.damper_stop))
+    return np.ascontiguousarray(d), np.array([decay, opt.damper_stop, d_i, opt.d_ref])
 
 
 def _measure(
@@ -574,12 +679,15 @@ def _dp(
     closed: bool,
     smooth: float,
     j0: int,
+    appr: tuple[NDArray[np.float64], NDArray[np.float64]],
+    ramp: float,
 ) -> tuple[NDArray[np.int64], float, int | None]:
     """The compiled DP (:func:`._kernels.bottleneck_dp`) and its back-tracking: (the chosen sample at
     every boundary, the bottleneck, None), or (empty, -inf, the segment where the set emptied)."""
     M = Q.shape[1]
     back = np.zeros((len(bounds) - 1, M), dtype=np.int64)
-    V, Ssum, fail = _P.bottleneck_dp(Q, ok, score, bounds, step, closed, float(smooth), j0, back)
+    V, Ssum, fail = _P.bottleneck_dp(Q, ok, score, bounds, _span(bounds, ramp), step, closed, float(smooth), j0, back,
+                                     *appr)  # fmt: skip
     if fail >= 0:
         return np.zeros(0, np.int64), -np.inf, int(fail)
     best = V.max()
@@ -614,7 +722,8 @@ def _verdict(
     for m in range(1, b - a + 1):  # the strides before, then one edge from a to a + m
         sub = np.r_[bounds[: seg + 1], a + m].astype(np.int64)
         back = np.zeros((len(sub) - 1, Q.shape[1]), dtype=np.int64)
-        if _P.bottleneck_dp(Q, ok, zero, sub, step, closed, 0.0, j0, back)[2] >= 0:
+        span = _span(sub, _ramp(opt))
+        if _P.bottleneck_dp(Q, ok, zero, sub, span, step, closed, 0.0, j0, back, *_NO_APPROACH)[2] >= 0:
             k_fail = a + m
             break
     if seg == 0 and not ok[0, j0]:
@@ -648,6 +757,7 @@ def _fewest_stops(
     closed: bool,
     j0: int,
     max_stops: int,
+    ramp: float,
 ) -> tuple[list[tuple[int, int, int]], NDArray[np.int64], NDArray[np.int64]] | None:
     """The fewest stops that pass the whole path, or None (more than ``max_stops``, or none needed).
 
@@ -666,11 +776,14 @@ def _fewest_stops(
     stop_pred = np.full((B, L1, M), -1, dtype=np.int64)
     G[0, 0, j0] = ok[0, j0]
     tmp, pred = np.zeros(M, dtype=np.bool_), np.zeros(M, dtype=np.int64)
+    span = _span(bounds, ramp)
     for s in range(B):
         if s:
             a, b = int(bounds[s - 1]), int(bounds[s])
             for L in range(L1):
-                _P.grow_once(Q, ok, a, b, step, closed, R[s - 1, L], G[s, L], grow_pred[s, L])
+                _P.grow_once(
+                    Q, ok, a, b, float(span[s - 1]), step, closed, R[s - 1, L], G[s, L], grow_pred[s, L]
+                )
         k = int(bounds[s])
         R[s, 0] = G[s, 0]
         for L in range(1, L1):
@@ -768,6 +881,7 @@ def _stopped(
     j0: int,
     found: tuple[list[tuple[int, int, int]], NDArray[np.int64], NDArray[np.int64]],
     opt: PlanOptions,
+    appr: tuple[NDArray[np.float64], NDArray[np.float64]],
 ) -> Plan:
     """The plan with the fewest stops: each segment between stops optimised by the same DP as a
     continuous plan (from the sample the last stop departs from, to the clear run of samples the
@@ -793,7 +907,8 @@ def _stopped(
             okseg[-1] &= tmp
         nodes, cost, fail = _dp(Q[a : b + 1], okseg, np.ascontiguousarray(score[a : b + 1]),
                                 np.ascontiguousarray(bounds[a_s : b_s + 1] - a), step, closed, opt.smoothness,
-                                int(nodes_out[a_s]))  # fmt: skip
+                                int(nodes_out[a_s]), (np.ascontiguousarray(appr[0][a : b + 1]), appr[1]),
+                                _ramp(opt) if a_s == 0 else 0.0)  # fmt: skip
         if fail is not None:  # cannot happen: the back-tracked path is one such sequence
             raise AssertionError(f"segment {a}-{b} of a stopped plan has no sequence")
         nodes_in[a_s + 1 : b_s + 1] = nodes[1:]
