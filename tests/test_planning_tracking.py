@@ -1,27 +1,33 @@
 """Plans the tracking QP can follow (issue 20: plan + track succeeds where the verdict says feasible).
 
-Scenes of the family benchmark (``benchmarks/bench_families.py``) where the first planner's
+Three scenes of the family benchmark (``benchmarks/bench_families.py``) where the first planner's
 plans were lost by the tracker, each pinning one mechanism:
 
 * the DP's plan swept the self-motion at 2/3 of the speed caps from t = 0 and changed speed in steps
   at the stride boundaries, far past the controller's acceleration bound (``crossing`` 13 of seed 2):
   the plan now leaves rest within the bound and is smoothed;
 * the plan brought an obstacle nearer faster than the QP's velocity dampers allow (``crossing`` 1 of
-  seed 1): with ``damper_gain`` the DP prefers plans within that bound.
+  seed 1): with ``damper_gain`` the DP prefers plans within that bound;
+* a lag the dampers started grew past 1 rad with the pull diag(H2) = 1 (``shapes`` 4 of seed 1):
+  ``TRACKING_H2`` holds it.
 """
 
 from __future__ import annotations
 
+import functools
 import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import baxter_redundancy.planning as planning
 import bench_families as F
 from baxter_redundancy.experiments import avoidance as A
 from baxter_redundancy.geometry import ProximityModel
 from baxter_redundancy.planning import Plan, plan_path
+from baxter_redundancy.planning.tracking import TRACKING_H2, tracking_objective
 from baxter_redundancy.robots import baxter
 
 ARM = baxter.left_arm()
@@ -86,3 +92,14 @@ def test_the_planner_prefers_plans_that_keep_to_the_dampers_approach_rate() -> N
     assert _approach(plan) < 1.15 and plan.cost > 0.05  # (1.05, 0.12): nearly within, as clear
     lag, err = _track(s, plan)  # the first plan: 19 mm off the path at 2.14 s, 28 relaxed QP steps
     assert lag < 0.15 and err < 0.002  # (0.034 rad, 0.6 mm)
+
+
+def test_tracking_h2_holds_a_lag_the_dampers_start(monkeypatch: pytest.MonkeyPatch) -> None:
+    assert tracking_objective.__defaults__[0] == TRACKING_H2 and 30.0 * TRACKING_H2 * DT < 1.0
+    s = F.generate(ARM, "shapes", 4, 1)
+    plan, _ = F.plan_of(ARM, s, F.config("plan+track"))
+    lag, err = _track(s, plan)
+    assert lag < 0.5 and err < 0.003  # (0.24 rad, 1.3 mm)
+    monkeypatch.setattr(planning, "tracking_objective", functools.partial(tracking_objective, h2=1.0))
+    lag1, err1 = _track(s, plan)
+    assert lag1 > 1.0 and err1 > A.SUCCESS_PATH_ERROR  # (4.5 rad, 76 mm): the plan is lost

@@ -91,13 +91,25 @@ class PlannedPosture(Objective):
 # Kept for code written against the first planner: a WeightedSum now forwards observe() itself.
 ObservedSum = WeightedSum
 
+TRACKING_H2 = 3.0
+"""diag(H2) of :func:`tracking_objective`: with the recommended k1 = 30 /s the pull ``k1 H2 (q_p - q)``
+corrects a lag at 90 /s, within about one 10 ms control step without overshooting it (k1 H2 dt < 1).
+The feed-forward ``qdot_p`` is the plan's velocity at the plan's posture: a good guess only near it.
+With H2 = 1 (30 /s) the feed-forward dominates once the arm lags by a few hundredths of a rad, and on
+a curved self-motion it then points past the arm's own null space; on the family benchmark a lag
+that a damper started (over 1 rad) was then never recovered (seed 1 ``shapes`` 4)."""
+
 
 def tracking_objective(
-    plan: Plan, k1: float, h2: float = 1.0, clearance: Objective | None = None, clearance_weight: float = 1.0
+    plan: Plan,
+    k1: float,
+    h2: float = TRACKING_H2,
+    clearance: Objective | None = None,
+    clearance_weight: float = 1.0,
 ) -> Objective:
     """The objective that tracks ``plan`` with null-space gain k1 (1/s): :class:`PlannedPosture` with
-    the feed-forward, plus ``clearance_weight`` times ``clearance`` (e.g. ``control.Clearance(model)``)
-    when given."""
+    diag(H2) = ``h2`` (:data:`TRACKING_H2`) and the feed-forward, plus ``clearance_weight`` times
+    ``clearance`` (e.g. ``control.Clearance(model)``) when given."""
     pp = PlannedPosture(plan, h2=h2, feedforward=k1)
     if clearance is None:
         return pp
