@@ -156,8 +156,12 @@ def test_a_feasible_plan_never_exceeds_the_speed_caps() -> None:
     a feasible plan whose steps used 101 % of a joint's speed cap (``Plan.speed_ratio`` 1.0104,
     documented as <= 1: within caps): the re-projection onto each instant's pose moved postures past
     what the DP checked. The planner now searches again within 0.99 / 1.0104 of the caps and finds a
-    plan within them (0.9903); the options it reports are the ones asked for."""
-    plan = _scene3_plan()
+    plan within them (0.9903); the options it reports are the ones asked for. (The DP's own plan, as
+    before the smoothing and the start from rest of issue 20's tracking change: the smoothed plan
+    stays within the caps here without a repair, 0.88.)"""
+    smoothed = _scene3_plan()
+    assert smoothed.feasible and smoothed.speed_ratio <= 1.0
+    plan = _scene3_plan(smooth=False, start_at_rest=False)
     assert plan.feasible and plan.speed_ratio <= 1.0
     assert plan.speed_ratio > 0.98  # (0.9903: the repaired search used 0.98 of the caps)
     assert plan.options.speed_fraction == 1.0
@@ -172,7 +176,7 @@ def test_a_plan_still_past_the_caps_after_the_repairs_is_infeasible(monkeypatch:
     from baxter_redundancy.planning import planner
 
     monkeypatch.setattr(planner, "REPAIRS", 0)
-    v = _scene3_plan()
+    v = _scene3_plan(smooth=False, start_at_rest=False)
     assert not v.feasible and v.reason == "unreachable"
     assert (
         "speed ratio 1.0104 > 1" in v.message and 0 < v.index < 200 and v.t == pytest.approx(v.index / 100.0)
