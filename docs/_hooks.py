@@ -121,7 +121,12 @@ def _family_table(path: Path) -> str:
         f"Seed {d['seed']} ({d['role']}), {d['robot']}, dt = {d['dt_s'] * 1e3:g} ms, d_i = {c['d_i']:g} m, "
         f"d_s = {c['d_s'] * 1e3:g} mm, xi = {c['xi']:g} m/s; load average {d['load_average_start']:.1f} at the "
         f"start, {d.get('load_average_end', d['load_average_start']):.1f} at the end; {d['machine']}. "
-        "Each cell: success of all scenes / of the scenes the planner calls feasible.\n",
+        + "".join(
+            f"Re-run at commit {r['commit']}: {r['what']} (load average {r['load_average_start']:.1f}-"
+            f"{r['load_average_end']:.1f}). "
+            for r in d.get("reruns", [])
+        )
+        + "Each cell: success of all scenes / of the scenes the planner calls feasible.\n",
         "| family | scenes | planner: feasible | " + " | ".join(names[k] for k in keys) + " | plan + track |",
         "|---|---:|---:|" + "---|" * len(keys) + "---|",
     ]

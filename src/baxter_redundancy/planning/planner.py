@@ -49,7 +49,8 @@ do with a redundancy parameter):
    ``2 accel_time`` each (the start posture and its slope kept), are re-projected onto the poses and
    measured again: the DP's moves change the joint velocities in steps at the stride boundaries
    (move, rest, move at one sample per stride), far past the acceleration cap; smoothed, a change
-   of ``speed_fraction`` of a cap takes at least ``2 accel_time``. If the smoothed postures are not
+   of ``speed_fraction`` of a cap takes at least ``2 accel_time`` (the first step keeps the smoothed
+   slope at the start: up to about a third of a cap on the family benchmark's scenes). If the smoothed postures are not
    all valid and clear or pass a speed cap, the plan keeps the DP's (``smooth``: on by default).
 5. **The plan.** The chosen samples, linearly interpolated over each stride and re-projected onto
    the pose of every instant, give the posture at every ``t_k`` (the result checks that every step
@@ -62,7 +63,7 @@ do with a redundancy parameter):
 
 When no sequence exists the answer is :class:`Infeasible` with the first instant and the reason:
 ``"no clear posture"`` (no valid clear sample at ``t``) or ``"unreachable"`` (clear samples exist at
-``t``, none within the speed caps from those reachable before). The verdict is about the start
+``t``, none within the speed caps, and the start's acceleration bound, from those reachable before). The verdict is about the start
 posture's self-motion component, sampled M times: other IK components of the pose are reached only
 by a stop (a reconfiguration) and are not searched; a finer sampling may find a narrow passage the M
 samples miss. For ``"unreachable"`` the verdict adds the fewest stops for reconfiguration that pass the
