@@ -205,7 +205,11 @@ class ControllerTable(ControllerParams):
     )
     plan: bool = field(
         default=False,
-        metadata=spec(Bool(), "", "plan the postures along the whole path first and track them (planning/)"),
+        metadata=spec(
+            Bool(),
+            "",
+            "plan the postures along the whole path first and track them (planning/); the plan replaces objective 'manipulability' (the planner already weighs w along the path), 'clearance' adds its gradient",
+        ),
     )
     plan_samples: int = field(
         default=64, metadata=spec(Int(4, 4096), "1", "plan: self-motion samples per instant")
