@@ -282,9 +282,10 @@ def check_command(
     h = _seconds(horizon, "horizon")
     qa = np.ascontiguousarray(q, dtype=np.float64)
     v = as_real(qdot, "qdot")
-    names = [f"joint {j}" for j in range(qa.shape[0])]
-    if joint_names is not None:  # a short list of names: the rest keep their index
-        names[: len(joint_names)] = list(joint_names)[: len(names)]
+
+    def name(j: int) -> str:  # only for a rejection's message; a short list of names: the rest by index
+        return str(joint_names[j]) if joint_names is not None and j < len(joint_names) else f"joint {j}"
+
     lo, hi = np.ascontiguousarray(lower, dtype=np.float64), np.ascontiguousarray(upper, dtype=np.float64)
     vmax = np.ascontiguousarray(velocity_limits, dtype=np.float64)
     zero = np.zeros_like(qa)
@@ -293,9 +294,9 @@ def check_command(
     cmd = np.empty_like(qa)
     status, j, sat = _k.check_command(qa, np.ascontiguousarray(v, dtype=np.float64), lo, hi, vmax, h, cmd)
     if status == _k.NOT_FINITE:
-        return CommandCheck(False, zero, -1, j, _finite_reason(names[j], v[j]))
+        return CommandCheck(False, zero, -1, j, _finite_reason(name(j), v[j]))
     if status == _k.PAST_LIMIT:
-        return CommandCheck(False, zero, sat, j, _limit_reason(names[j], qa[j] + cmd[j] * h, lo[j], hi[j], h))
+        return CommandCheck(False, zero, sat, j, _limit_reason(name(j), qa[j] + cmd[j] * h, lo[j], hi[j], h))
     return CommandCheck(True, cmd, sat, -1, "")
 
 
