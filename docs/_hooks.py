@@ -180,6 +180,8 @@ def _family_table(path: Path) -> str:
 FAMILY_FILES = (
     ("families_ds5.json", "Shipped defaults (d_s = 5 mm), tuning seed"),
     ("families_ds5_heldout.json", "Shipped defaults (d_s = 5 mm), held-out seed"),
+    ("families_panda_ds5_seed1.json", "Panda, shipped defaults (d_s = 5 mm), tuning seed"),
+    ("families_panda_ds5_seed2.json", "Panda, shipped defaults (d_s = 5 mm), held-out seed"),
     ("families_ds10.json", "d_s = 1 cm (the planner's d_min), tuning seed"),
     ("families_ds10_heldout.json", "d_s = 1 cm, held-out seed"),
     ("families.json", "d_s = 5 cm (NEO's, the default before 2026-12-22), tuning seed"),
