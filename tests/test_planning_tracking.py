@@ -103,3 +103,24 @@ def test_tracking_h2_holds_a_lag_the_dampers_start(monkeypatch: pytest.MonkeyPat
     monkeypatch.setattr(planning, "tracking_objective", functools.partial(tracking_objective, h2=1.0))
     lag1, err1 = _track(s, plan)
     assert lag1 > 1.0 and err1 > A.SUCCESS_PATH_ERROR  # (4.5 rad, 76 mm): the plan is lost
+
+
+def test_a_plan_that_misses_the_dampers_bound_says_so() -> None:
+    """Seed 1 ``shapes`` 4: no plan keeps to the approach bound (the DP's best misses it by 0.033 d_ref);
+    the plan says so, its run's metadata records it and ``track`` prints a note. Planned without the
+    dampers' gain the same scene has nothing to miss."""
+    from baxter_redundancy.cli.demo import plan_note
+    from baxter_redundancy.experiments.runner import plan_meta
+
+    _, plan = _plan("shapes", 4, 1, damper_gain=1.0, damper_stop=0.005)
+    assert plan.cost < -0.01
+    assert not plan.within_dampers
+    assert plan.damper_shortfall == pytest.approx(-plan.cost * plan.options.d_ref, rel=1e-12)
+    assert plan.damper_shortfall > 5e-4
+    meta = plan_meta(plan)
+    assert meta["within_dampers"] is False and meta["damper_shortfall_m"] == plan.damper_shortfall
+    note = plan_note(meta)
+    assert note is not None and f"{1e3 * plan.damper_shortfall:.1f} mm" in note
+    _, free = _plan("shapes", 4, 1)
+    assert free.cost >= 0 and free.within_dampers and free.damper_shortfall == 0.0
+    assert plan_note(plan_meta(free)) is None and plan_note(None) is None

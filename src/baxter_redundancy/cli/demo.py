@@ -617,6 +617,10 @@ def track(
     con.print(_table(entries, "baxter-redundancy track"))
     con.print(f"run folder: {out.resolve()}")
     for res in runs:
+        note = plan_note(res.meta.get("plan"))
+        if note is not None:
+            typer.secho(note + (f" [{res.name}]" if len(runs) > 1 else ""), err=True)
+    for res in runs:
         if res.ok:
             continue
         losses = [e for e in res.events if e.kind == "tracking_lost"]
@@ -631,6 +635,17 @@ def track(
         )
     if not all(res.ok for res in runs):
         raise typer.Exit(code=MISSED)
+
+
+def plan_note(plan: dict[str, Any] | None) -> str | None:
+    """The line ``track`` prints for a run whose plan (its ``meta["plan"]``) misses the dampers' approach
+    bound (``planning.Plan.within_dampers``); None otherwise."""
+    if not plan or plan.get("within_dampers", True):
+        return None
+    return (
+        "note: the plan brings an obstacle nearer faster than the QP's dampers allow (by "
+        f"{1e3 * float(plan.get('damper_shortfall_m', 0.0)):.1f} mm in a stride): the tracker may lag it"
+    )
 
 
 def _track_figures(d: Path, res: Any) -> None:

@@ -306,6 +306,8 @@ def plan_meta(plan: Any, dt: float | None = None) -> dict[str, Any]:
         "stride": plan.stride,
         "rate_hz": plan.options.rate,
         "cost": plan.cost,
+        "within_dampers": plan.within_dampers,
+        "damper_shortfall_m": plan.damper_shortfall,
         "min_clearance_m": plan.min_clearance,
         "min_w": float(plan.w.min()),
         "min_limit_margin_rad": float(plan.limit_margin.min()),

@@ -288,6 +288,20 @@ class Plan:
         return self.duration + (0.0 if self.time_map is None else self.time_map.extra)
 
     @property
+    def within_dampers(self) -> bool:
+        """Whether the plan keeps to the tracking QP's damper approach bound (step 4), i.e.
+        :attr:`cost` >= 0; True when it was planned without ``damper_gain``. A plan that misses it
+        is one the tracker may lag: on the family benchmark every plan + track failure was such a
+        plan (docs/benchmarks/avoidance.md)."""
+        return bool(self.cost >= 0.0)
+
+    @property
+    def damper_shortfall(self) -> float:
+        """How far (m, in a stride) the plan's fastest approach misses the dampers' bound
+        (``-cost * d_ref``); 0 for a plan within it."""
+        return 0.0 if self.within_dampers else float(-self.cost * self.options.d_ref)
+
+    @property
     def min_clearance(self) -> float:
         """The smallest clearance (m) of the planned postures, the stops' moves included."""
         return float(min([self.clearance.min(), *(s.clearance.min() for s in self.stops)]))
