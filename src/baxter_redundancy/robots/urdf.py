@@ -211,9 +211,13 @@ def z_onto(axis: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.eye(3)
     if c < -1.0 + 1e-15:  # z -> -z: a half turn about x
         return np.diag([1.0, -1.0, -1.0])
-    v = np.array([-a[1], a[0], 0.0])  # z x a
+    v = np.array([-a[1], a[0], 0.0])  # z x a, |v| = sin(angle)
     K = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    return np.eye(3) + K + (K @ K) / (1.0 + c)
+    # Rodrigues: I + K + (1 - c) / |v|^2 K^2. Near z, 1 / (1 + c) is the same factor (|v|^2 = 1 - c^2)
+    # and exact; near -z, 1 + c loses its digits (an axis 1e-6 off -z, as CAD exports write, gave a
+    # placement 7e-4 from orthogonal), while (1 - c) / |v|^2 keeps every one of them.
+    f = 1.0 / (1.0 + c) if c >= 0.0 else (1.0 - c) / float(v @ v)
+    return np.eye(3) + K + f * (K @ K)
 
 
 def _joint(el: ET.Element) -> Joint:

@@ -1,0 +1,109 @@
+"""Adversarial pass 6a: a researcher brings their own 7-DOF URDF (not a built-in arm) and runs every
+feature with it; each test failed before its fix.
+
+The arm is written here (:func:`odd_urdf`): a fixed joint before the first joint and one mid-chain,
+joint origins with non-identity rpy, axes along x, y, -z and oblique, two continuous joints, two
+joints without ``<limit effort>``, a tool offset, and a gripper's prismatic + mimic fingers beside the
+chain. The independent FK below reads the same text with ElementTree and composes the URDF's
+transforms directly (axis-angle rotations about each joint's own axis), sharing no code with
+``robots/urdf.py``.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+import baxter_redundancy as br
+
+
+def odd_urdf(j3_axis: str = "0 0 -1", names: tuple[str, ...] = tuple(f"j{i}" for i in range(1, 8))) -> str:
+    """A legal but odd 7-DOF URDF; ``names`` are its chain joints' names."""
+    n = names
+    inertial = '<inertial><origin xyz="0 0 0.05"/><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
+    links = "".join(
+        f'<link name="{k}">{inertial}</link>'
+        for k in ("base_link", "l1", "l2", "l3", "l4", "l5", "l6", "l7", "finger_l", "finger_r")
+    )
+    return f"""<?xml version="1.0"?>
+<robot name="odd7">
+  <link name="world"/><link name="l2b"/><link name="tool0"/>{links}
+  <joint name="world_fix" type="fixed"><parent link="world"/><child link="base_link"/>
+    <origin xyz="0.1 -0.2 0.3" rpy="0 0 0.5"/></joint>
+  <joint name="{n[0]}" type="revolute"><parent link="base_link"/><child link="l1"/>
+    <origin xyz="0 0 0.15" rpy="0.1 -0.2 0.3"/><axis xyz="0 0 1"/>
+    <limit lower="-2.9" upper="2.9" velocity="2.0" effort="80"/></joint>
+  <joint name="{n[1]}" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0 0 0.2" rpy="1.5707963267948966 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-1.8" upper="1.8" velocity="2.0" effort="80"/></joint>
+  <joint name="mid_fix" type="fixed"><parent link="l2"/><child link="l2b"/>
+    <origin xyz="0.02 0.1 0.05" rpy="0 0.3 -0.4"/></joint>
+  <joint name="{n[2]}" type="revolute"><parent link="l2b"/><child link="l3"/>
+    <origin xyz="0 0 0.1"/><axis xyz="{j3_axis}"/>
+    <limit lower="-2.9" upper="2.9" velocity="2.2" effort="40"/></joint>
+  <joint name="{n[3]}" type="revolute"><parent link="l3"/><child link="l4"/>
+    <origin xyz="0.03 0 0.25" rpy="0 0 0.2"/><axis xyz="0.6 0.8 0"/>
+    <limit lower="-2.5" upper="0.5" velocity="2.2"/></joint>
+  <joint name="{n[4]}" type="continuous"><parent link="l4"/><child link="l5"/>
+    <origin xyz="0 0.02 0.2"/><axis xyz="1 0 0"/><limit velocity="2.6" effort="12"/></joint>
+  <joint name="{n[5]}" type="revolute"><parent link="l5"/><child link="l6"/>
+    <origin xyz="0 0 0.1" rpy="-0.5 0 0"/><axis xyz="0 -1 0"/>
+    <limit lower="-1.7" upper="3.7" velocity="2.6"/><dynamics damping="0.2"/></joint>
+  <joint name="{n[6]}" type="continuous"><parent link="l6"/><child link="l7"/>
+    <origin xyz="0 0 0.09"/><axis xyz="0 0 1"/><limit velocity="3.0" effort="12"/></joint>
+  <joint name="tool_fix" type="fixed"><parent link="l7"/><child link="tool0"/>
+    <origin xyz="0 0 0.1" rpy="0 0 -0.785"/></joint>
+  <joint name="finger_l_joint" type="prismatic"><parent link="tool0"/><child link="finger_l"/>
+    <axis xyz="0 1 0"/><limit lower="0" upper="0.04" velocity="0.2" effort="20"/></joint>
+  <joint name="finger_r_joint" type="prismatic"><parent link="tool0"/><child link="finger_r"/>
+    <axis xyz="0 -1 0"/><limit lower="0" upper="0.04" velocity="0.2" effort="20"/>
+    <mimic joint="finger_l_joint"/></joint>
+</robot>
+"""
+
+
+def reference_fk(text: str, base: str, tip: str, q: np.ndarray) -> np.ndarray:
+    """The tip link's pose in ``base`` (4, 4): the URDF's own transforms, origin then a turn about the axis."""
+    root = ET.fromstring(text)
+    by_child = {j.find("child").get("link"): j for j in root.findall("joint")}  # type: ignore[union-attr]
+    path, link = [], tip
+    while link != base:
+        j = by_child[link]
+        path.append(j)
+        link = j.find("parent").get("link")  # type: ignore[union-attr]
+    T, i = np.eye(4), 0
+    for j in reversed(path):
+        o = j.find("origin")
+        xyz = [float(v) for v in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split()]
+        rpy = [float(v) for v in (o.get("rpy", "0 0 0") if o is not None else "0 0 0").split()]
+        A = np.eye(4)
+        A[:3, :3] = Rotation.from_euler("xyz", rpy).as_matrix()  # extrinsic: Rz(y) Ry(p) Rx(r)
+        A[:3, 3] = xyz
+        T = T @ A
+        if j.get("type") in ("revolute", "continuous"):
+            axis = np.array([float(v) for v in j.find("axis").get("xyz").split()])  # type: ignore[union-attr]
+            M = np.eye(4)
+            M[:3, :3] = Rotation.from_rotvec(q[i] * axis / np.linalg.norm(axis)).as_matrix()
+            T = T @ M
+            i += 1
+    return T
+
+
+# ----------------------------------------------------------------------------- the URDF reader
+def test_a_joint_axis_a_hair_off_minus_z_is_read_as_a_rigid_placement(tmp_path: Path) -> None:
+    # was: InputError "placement of joint j3 is not a rigid transform" for axis "2e-6 0 -1" (CAD
+    # exporters write such axes): z_onto's (K K) / (1 + c) lost its digits near -z (7.5e-4 from
+    # orthogonal at 1e-6 off, 0.09 at 1e-7); from about 3e-4 off, placements 1e-8 from orthogonal
+    rng = np.random.default_rng(0)
+    for axis in ("2e-6 0 -1", "0 -3e-5 -1", "1e-7 2e-7 -1", "4e-4 0 -1", "0 0 -1"):
+        text = odd_urdf(j3_axis=axis)
+        (tmp_path / "a.urdf").write_text(text)
+        arm = br.Arm.from_urdf(tmp_path / "a.urdf", base_link="world", tip_link="tool0")
+        P = arm.chain.placements[:, :3, :3]
+        assert np.abs(np.swapaxes(P, -1, -2) @ P - np.eye(3)).max() < 1e-14, axis
+        Q = rng.uniform(arm.lower, arm.upper, size=(50, 7))
+        err = max(np.abs(arm.fk(q) - reference_fk(text, "world", "tool0", q)).max() for q in Q)
+        assert err < 1e-12, (axis, err)
