@@ -15,7 +15,9 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
+from tests._cli import cli
 
 import baxter_redundancy as br
 
@@ -107,3 +109,44 @@ def test_a_joint_axis_a_hair_off_minus_z_is_read_as_a_rigid_placement(tmp_path: 
         Q = rng.uniform(arm.lower, arm.upper, size=(50, 7))
         err = max(np.abs(arm.fk(q) - reference_fk(text, "world", "tool0", q)).max() for q in Q)
         assert err < 1e-12, (axis, err)
+
+
+# ----------------------------------------------------------------------------- ik -> report
+def test_report_draws_the_self_motion_of_the_urdf_arm_that_was_traced(tmp_path: Path) -> None:
+    # was: `report --ik` guessed the arm from the CSV's joint names: a URDF arm with joints
+    # joint1..joint7 was read as the built-in xArm7 (its postures drawn on another arm, silently),
+    # one with j1..j7 refused ("names 0 joints of Baxter's arms"); a tool other than the default lost
+    from baxter_redundancy.report.folders import read_ik_folder
+
+    names = tuple(f"joint{i}" for i in range(1, 8))  # the xArm7's joint names
+    (tmp_path / "mine.urdf").write_text(odd_urdf(names=names))
+    mine = br.Arm.from_urdf(tmp_path / "mine.urdf", base_link="world", tip_link="tool0")
+    q = np.array([0.3, 0.5, -0.4, -1.0, 0.7, 1.2, 0.2])
+    T = mine.fk(q)
+    pose = [*T[:3, 3], *Rotation.from_matrix(T[:3, :3]).as_quat()]
+    r = cli("ik", "--urdf", str(tmp_path / "mine.urdf"), "--base", "world", "--tip", "tool0",
+            "--all-postures", "--pose", *(f"{v:.12f}" for v in pose), "--out", str(tmp_path / "ik"))  # fmt: skip
+    assert r.exit_code == 0, r.output
+    comps, arm = read_ik_folder(tmp_path / "ik")
+    assert arm.robot == "urdf" and arm.joint_names == names
+    assert np.array_equal(arm.chain.placements, mine.chain.placements)
+    Q = np.vstack([c["q"] for c in comps])
+    assert Q.shape[0] > 100
+    err = np.abs(arm.fk(Q)[:, :3, 3] - T[:3, 3]).max()  # every posture read holds the traced pose
+    assert err < 1e-6, err
+    # Panda's flange (not its default tcp): the tool comes back too
+    r = cli("ik", "--robot", "panda", "--tool", "flange", "--all-postures",
+            "--pose", *"0.4 0.1 0.6 1 0 0 0".split(), "--out", str(tmp_path / "ikp"))  # fmt: skip
+    assert r.exit_code == 0, r.output
+    comps, arm = read_ik_folder(tmp_path / "ikp")
+    assert arm.robot == "panda" and arm.tool == "flange"
+    assert np.allclose(arm.fk(comps[0]["q"][0])[:3, 3], [0.4, 0.1, 0.6], atol=1e-6)
+
+
+def test_an_ik_folder_whose_arm_json_is_broken_is_named(tmp_path: Path) -> None:
+    from baxter_redundancy.report.folders import read_ik_folder
+
+    (tmp_path / "manifold.csv").write_text("component,s_rad,j1,w\n1,0,0,0.1\n")
+    (tmp_path / "arm.json").write_text('{"arm": 1}')
+    with pytest.raises(br.InputError, match=r"arm\.json: must be an object with an 'arm_description'"):
+        read_ik_folder(tmp_path)

@@ -162,7 +162,7 @@ def ik(
         raise fail(str(exc)) from exc
     except OSError as exc:
         raise fail(f"cannot write {folder.path}: {exc.strerror or exc}") from exc
-    con.print(f"wrote {folder.path}: manifold.csv, manifold.png, postures.png, trajectory.png")
+    con.print(f"wrote {folder.path}: manifold.csv, arm.json, manifold.png, postures.png, trajectory.png")
 
 
 def _all_postures(a, T, q, out: Path, rng: int, con) -> None:
@@ -171,7 +171,7 @@ def _all_postures(a, T, q, out: Path, rng: int, con) -> None:
     matplotlib.use("Agg")
     import numpy as np
 
-    from baxter_redundancy._io import atomic_open
+    from baxter_redundancy._io import atomic_open, atomic_write_text, json_text
     from baxter_redundancy.analysis.selfmotion import self_motion_family, trace_self_motion
     from baxter_redundancy.experiments.selfmotion import run_same_trajectory
     from baxter_redundancy.plots import selfmotion as figs
@@ -201,6 +201,9 @@ def _all_postures(a, T, q, out: Path, rng: int, con) -> None:
     )
     with atomic_open(out / "manifold.csv", "wb") as fh:
         np.savetxt(fh, np.vstack(rows), delimiter=",", header=header, comments="", fmt="%.12g")
+    # what rebuilds the arm (report --ik): the joint names alone do not name it (a URDF arm's
+    # joint1..joint7 are also the xArm7's; the tool is not in the CSV)
+    atomic_write_text(out / "arm.json", json_text({"arm_description": a.describe()}))
     bests = [c.best() for c in comps]
     kb = int(np.argmax([b.w for b in bests]))
     best = bests[kb]

@@ -527,16 +527,35 @@ def _builtin_arm_of(names: Sequence[str]) -> Arm | None:
     return None
 
 
+def _ik_arm(p: Path) -> Arm | None:
+    """The arm an ik folder's ``arm.json`` describes, or None when the folder has none."""
+    if not p.exists() and not p.is_symlink():
+        return None
+    d = _read_json(p)
+    if not isinstance(d, dict) or not isinstance(d.get("arm_description"), dict):
+        raise _bad(p, f"must be an object with an 'arm_description' object, got {_short(d)}")
+    from baxter_redundancy.robots import from_description
+
+    try:
+        return from_description(d["arm_description"])
+    except InputError as exc:
+        raise _bad(p, f"'arm_description': {exc}") from None
+
+
 def read_ik_folder(path: str | Path, tool: str = "hand") -> tuple[list[dict[str, Any]], Arm]:
     """The self-motion components of an ``ik --all-postures`` folder (``manifold.csv``) and the arm.
 
-    The arm's side comes from the joint names of the CSV header; the folder does not record
-    the tool, so it is ``tool`` (``hand`` by default, as the ``ik`` command's default). A folder of
-    another built-in arm (its joint names: ``panda_joint1``, ...) gives that arm with its default tool.
+    The arm is the one ``arm.json`` describes (:meth:`Arm.describe`, written by ``ik --all-postures``:
+    a URDF arm, any tool), its joints the CSV's columns of that name. A folder without it (written
+    before it was) names its arm by the CSV header's joint names: Baxter's side, with the tool
+    ``tool`` (``hand`` by default, as the ``ik`` command's default), or another built-in arm
+    (``panda_joint1``, ...) with its default tool.
 
     Raises:
-        InputError: the file missing or malformed (named, with what is wrong).
+        InputError: the file missing or malformed (named, with what is wrong), or an ``arm.json``
+            that does not rebuild the arm (a URDF file gone or changed) or whose joints the CSV lacks.
     """
+    described = _ik_arm(Path(path) / "arm.json")
     p = Path(path) / "manifold.csv"
     try:
         _regular(p)
@@ -555,8 +574,13 @@ def read_ik_folder(path: str | Path, tool: str = "hand") -> tuple[list[dict[str,
     names = header.strip().split(",")
     joints = [n for n in names if n.endswith(JOINT_SUFFIXES)]
     sides = {j.split("_")[0] for j in joints}
-    arm: Arm | None = None
-    if len(joints) != 7 or len(sides) != 1 or not sides <= {"left", "right"}:
+    arm: Arm | None = described
+    if arm is not None:
+        joints = list(arm.joint_names)
+        missing = [j for j in joints if j not in names]
+        if missing:
+            raise _bad(p, f"has no column for joint(s) {', '.join(missing)} of the arm arm.json describes")
+    elif len(joints) != 7 or len(sides) != 1 or not sides <= {"left", "right"}:
         arm = _builtin_arm_of(names)  # a Panda's, iiwa14's, ... folder: its joints name the arm
         if arm is None:
             raise _bad(
