@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from tests._cli import cli
+from tests._cli import cli, one_error_line
 
 import baxter_redundancy as br
 
@@ -150,3 +150,18 @@ def test_an_ik_folder_whose_arm_json_is_broken_is_named(tmp_path: Path) -> None:
     (tmp_path / "arm.json").write_text('{"arm": 1}')
     with pytest.raises(br.InputError, match=r"arm\.json: must be an object with an 'arm_description'"):
         read_ik_folder(tmp_path)
+
+
+# ----------------------------------------------------------------------------- track from a TOML file
+def test_plan_on_a_urdf_arm_without_capsules_names_the_file_and_the_key(tmp_path: Path) -> None:
+    # was: "error: arm 'arm' (urdf) has no collision capsules: collision avoidance needs ...": the
+    # upfront check listed [obstacle], the resolver, 'clearance' and teach, not plan, so the refusal
+    # came later, naming neither the experiment file nor the key (and no avoidance was asked for)
+    (tmp_path / "odd.urdf").write_text(odd_urdf())
+    (tmp_path / "plan.toml").write_text(
+        '[robot]\nurdf = "odd.urdf"\nbase = "world"\ntip = "tool0"\n[trajectory]\naxis = "y"\n'
+        "duration = 0.5\n[controller]\nk1 = 5.0\nplan = true\n"
+    )
+    line = one_error_line(cli("track", "-c", str(tmp_path / "plan.toml"), "--out", str(tmp_path / "out")))
+    assert "plan.toml: [controller].plan need(s) the arm's collision capsules" in line, line
+    assert not (tmp_path / "out").exists()

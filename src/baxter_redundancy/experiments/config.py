@@ -581,6 +581,8 @@ def _robot_rules(cfg: dict[str, Any], source: str) -> None:
             uses.append("[controller].objective = 'clearance'")
         if c["teach"]:
             uses.append("[controller].teach")
+        if c["plan"]:  # the planner weighs the clearance of the arm's own links along the path
+            uses.append("[controller].plan")
         if uses:
             raise ConfigError(
                 f"{source}: {', '.join(uses)} need(s) the arm's collision capsules, and {what} has none "
