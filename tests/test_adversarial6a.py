@@ -165,3 +165,22 @@ def test_plan_on_a_urdf_arm_without_capsules_names_the_file_and_the_key(tmp_path
     line = one_error_line(cli("track", "-c", str(tmp_path / "plan.toml"), "--out", str(tmp_path / "out")))
     assert "plan.toml: [controller].plan need(s) the arm's collision capsules" in line, line
     assert not (tmp_path / "out").exists()
+
+
+# ----------------------------------------------------------------------------- a tool offset
+def test_a_tool_transform_that_is_not_rigid_is_refused(tmp_path: Path) -> None:
+    # was: accepted; the kernels read the top 3 rows only, so a transposed tool (its offset in the
+    # bottom row, a common slip) lost its 12 cm silently, and a scaled one gave FK "rotations" of
+    # column norm 2; placements were checked rigid, the tool and the base mount were not
+    (tmp_path / "odd.urdf").write_text(odd_urdf())
+    T = np.eye(4)
+    T[:3, 3] = [0.0, 0.0, 0.12]
+    arm = br.Arm.from_urdf(tmp_path / "odd.urdf", base_link="world", tip_link="tool0", tool=T)
+    bare = br.Arm.from_urdf(tmp_path / "odd.urdf", base_link="world", tip_link="tool0")
+    q = np.array([0.3, 0.5, -0.4, -1.0, 0.7, 1.2, 0.2])
+    assert np.allclose(arm.fk(q), bare.fk(q) @ T, atol=1e-14)  # the rigid offset, as given
+    for bad in (T.T, np.diag([2.0, 2.0, 2.0, 1.0]), np.diag([1.0, 1.0, -1.0, 1.0])):
+        with pytest.raises(br.InputError, match="tool must be a rigid transform"):
+            br.Arm.from_urdf(tmp_path / "odd.urdf", base_link="world", tip_link="tool0", tool=bad)
+        with pytest.raises(br.InputError, match="T_flange_tool must be a rigid transform"):
+            bare.with_tool(bad)

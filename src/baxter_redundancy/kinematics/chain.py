@@ -71,6 +71,18 @@ def _check_transform(value: object, name: str) -> NDArray[np.float64]:
     T = np.array(as_real(value, name))  # type: ignore[arg-type]
     if T.shape != (4, 4) or not np.isfinite(T).all():
         raise InputError(f"{name} must be a finite 4x4 transform, got shape {T.shape}")
+    # rigid, as the placements: the kernels read only the top 3 rows, so a transposed transform (the
+    # offset in the bottom row) lost its offset, and a scaled or mirrored one gave poses that are not
+    R = T[:3, :3]
+    if (
+        np.abs(R.T @ R - np.eye(3)).max() > 1e-9
+        or np.linalg.det(R) < 0
+        or np.any(T[3] != (0.0, 0.0, 0.0, 1.0))
+    ):
+        raise InputError(
+            f"{name} must be a rigid transform (a rotation, an offset, bottom row 0 0 0 1), got "
+            f"{np.array2string(T, precision=4, separator=', ')}".replace("\n", "")
+        )
     T.setflags(write=False)
     return T
 

@@ -596,10 +596,9 @@ def arm_from_urdf(
     spec = chain_spec(model, base_link, tip_link)
     T_tool = spec.T_last_tip
     if tool is not None:
-        off = np.asarray(tool, dtype=np.float64)
-        if off.shape != (4, 4) or not np.isfinite(off).all():
-            raise InputError(f"tool must be a finite 4x4 transform, got shape {off.shape}")
-        T_tool = T_tool @ off
+        from baxter_redundancy.kinematics.chain import _check_transform
+
+        T_tool = T_tool @ _check_transform(tool, "tool")  # finite, 4x4, rigid
     chain = SerialChain(spec.joint_names, spec.placements, spec.lower, spec.upper, T_flange_tool=T_tool)
     info = {"file": path.name, "robot": model.name, "base_link": base_link, "tip_link": tip_link}
     if from_file:  # absolute: a later reader (the report, another folder) rebuilds the arm from it
