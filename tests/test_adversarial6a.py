@@ -184,3 +184,26 @@ def test_a_tool_transform_that_is_not_rigid_is_refused(tmp_path: Path) -> None:
             br.Arm.from_urdf(tmp_path / "odd.urdf", base_link="world", tip_link="tool0", tool=bad)
         with pytest.raises(br.InputError, match="T_flange_tool must be a rigid transform"):
             bare.with_tool(bad)
+
+
+def test_the_qp_resolver_runs_a_urdf_arm_without_capsules_when_nothing_needs_them(tmp_path: Path) -> None:
+    # was: "[controller].resolver = 'qp' need(s) the arm's collision capsules" whatever the rest: the
+    # QP (hard joint limits and speed caps) ran such an arm from Python (proximity None) but never
+    # from a file, even with no obstacle and avoid_self = false
+    import json
+
+    (tmp_path / "odd.urdf").write_text(odd_urdf())
+    head = '[robot]\nurdf = "odd.urdf"\nbase = "world"\ntip = "tool0"\n[trajectory]\naxis = "y"\nduration = 1.0\n'
+    (tmp_path / "qp.toml").write_text(head + '[controller]\nk1 = 5.0\nresolver = "qp"\navoid_self = false\n')
+    r = cli("track", "-c", str(tmp_path / "qp.toml"), "--out", str(tmp_path / "out"), "--no-figures")
+    assert r.exit_code == 0, r.output
+    meta = json.loads((tmp_path / "out" / "run" / "meta.json").read_text())
+    assert meta["controller"]["resolver"] == "qp" and meta["arm"]["robot"] == "urdf"
+    s = meta["stats"]
+    assert s["ok"] and s["max_position_error_m"] < 0.01 and s["max_speed_ratio"] <= 1.0
+    assert s["limits_exceeded"] == 0 and s["min_clearance_m"] is None
+    # its own links are what the default avoid_self = true needs: refused, saying what to change
+    (tmp_path / "own.toml").write_text(head + '[controller]\nk1 = 5.0\nresolver = "qp"\n')
+    line = one_error_line(cli("track", "-c", str(tmp_path / "own.toml"), "--out", str(tmp_path / "no")))
+    assert "[controller].resolver = 'qp' with avoid_self = true need(s)" in line
+    assert "avoid_self = false" in line and not (tmp_path / "no").exists()

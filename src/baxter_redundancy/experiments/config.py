@@ -575,8 +575,9 @@ def _robot_rules(cfg: dict[str, Any], source: str) -> None:
         uses = []
         if "obstacle" in cfg:
             uses.append("[obstacle]")
-        if c["resolver"] != "closed_form":
-            uses.append(f"[controller].resolver = {c['resolver']!r}")
+        if c["resolver"] != "closed_form" and c["avoid_self"]:  # its own links; without them and
+            # without obstacles the resolver runs as it does in Python (proximity None: limits only)
+            uses.append(f"[controller].resolver = {c['resolver']!r} with avoid_self = true")
         if c["objective"] == "clearance":
             uses.append("[controller].objective = 'clearance'")
         if c["teach"]:
@@ -584,9 +585,10 @@ def _robot_rules(cfg: dict[str, Any], source: str) -> None:
         if c["plan"]:  # the planner weighs the clearance of the arm's own links along the path
             uses.append("[controller].plan")
         if uses:
+            own = " (for the resolver: avoid_self = false)" if any("avoid_self" in u for u in uses) else ""
             raise ConfigError(
                 f"{source}: {', '.join(uses)} need(s) the arm's collision capsules, and {what} has none "
-                "(avoidance never uses another arm's shapes): remove them or run an arm with capsules"
+                f"(avoidance never uses another arm's shapes): remove them{own} or run an arm with capsules"
             )
 
 

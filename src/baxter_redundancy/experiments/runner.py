@@ -157,6 +157,10 @@ def proximity_of(cfg: dict[str, Any], arm: Arm, other_arm: Arm | None = None) ->
     c = cfg["controller"]
     if c["resolver"] == "closed_form" and c["objective"] != "clearance":
         return None
+    from baxter_redundancy.robots.capsules import model_of
+
+    if model_of(arm) is None:  # validated: no obstacle, no avoid_self, no clearance (the QP's limits only)
+        return None
     from baxter_redundancy.geometry import ProximityModel
 
     return ProximityModel(
