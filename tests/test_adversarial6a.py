@@ -150,6 +150,9 @@ def test_an_ik_folder_whose_arm_json_is_broken_is_named(tmp_path: Path) -> None:
     (tmp_path / "arm.json").write_text('{"arm": 1}')
     with pytest.raises(br.InputError, match=r"arm\.json: must be an object with an 'arm_description'"):
         read_ik_folder(tmp_path)
+    (tmp_path / "arm.json").unlink()  # a folder written before arm.json: the guess, and what is missing
+    with pytest.raises(br.InputError, match=r"names its arm in arm\.json, which this one lacks"):
+        read_ik_folder(tmp_path)
 
 
 # ----------------------------------------------------------------------------- track from a TOML file

@@ -586,7 +586,8 @@ def read_ik_folder(path: str | Path, tool: str = "hand") -> tuple[list[dict[str,
             raise _bad(
                 p,
                 f"names {len(joints)} joints of Baxter's arms and not the joints of another built-in arm, "
-                "expected the 7 of one arm",
+                "expected the 7 of one arm (a URDF arm's folder names its arm in arm.json, which this one "
+                "lacks: run ik --all-postures again)",
             )
         joints = list(arm.joint_names)
     for k in ("component", "s_rad", "w"):
