@@ -211,9 +211,13 @@ def z_onto(axis: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.eye(3)
     if c < -1.0 + 1e-15:  # z -> -z: a half turn about x
         return np.diag([1.0, -1.0, -1.0])
-    v = np.array([-a[1], a[0], 0.0])  # z x a
+    v = np.array([-a[1], a[0], 0.0])  # z x a, |v| = sin(angle)
     K = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    return np.eye(3) + K + (K @ K) / (1.0 + c)
+    # Rodrigues: I + K + (1 - c) / |v|^2 K^2. Near z, 1 / (1 + c) is the same factor (|v|^2 = 1 - c^2)
+    # and exact; near -z, 1 + c loses its digits (an axis 1e-6 off -z, as CAD exports write, gave a
+    # placement 7e-4 from orthogonal), while (1 - c) / |v|^2 keeps every one of them.
+    f = 1.0 / (1.0 + c) if c >= 0.0 else (1.0 - c) / float(v @ v)
+    return np.eye(3) + K + f * (K @ K)
 
 
 def _joint(el: ET.Element) -> Joint:
@@ -592,10 +596,9 @@ def arm_from_urdf(
     spec = chain_spec(model, base_link, tip_link)
     T_tool = spec.T_last_tip
     if tool is not None:
-        off = np.asarray(tool, dtype=np.float64)
-        if off.shape != (4, 4) or not np.isfinite(off).all():
-            raise InputError(f"tool must be a finite 4x4 transform, got shape {off.shape}")
-        T_tool = T_tool @ off
+        from baxter_redundancy.kinematics.chain import _check_transform
+
+        T_tool = T_tool @ _check_transform(tool, "tool")  # finite, 4x4, rigid
     chain = SerialChain(spec.joint_names, spec.placements, spec.lower, spec.upper, T_flange_tool=T_tool)
     info = {"file": path.name, "robot": model.name, "base_link": base_link, "tip_link": tip_link}
     if from_file:  # absolute: a later reader (the report, another folder) rebuilds the arm from it
