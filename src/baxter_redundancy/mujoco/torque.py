@@ -273,16 +273,24 @@ class TorqueDrive:
         """Advance the robot by ``dt`` s: the timeout before, the speed limit and check around the step.
 
         While an arm is in torque mode the step is taken one physics step at a time: before each the
-        torques are limited so that no joint passes its speed limit (:meth:`limit_speed`; a torque so
+        command timeout is applied (a command not renewed ends at its timeout, not at the end of a
+        longer step) and the torques are limited so that no joint passes its speed limit (:meth:`limit_speed`; a torque so
         limited ends torque mode after the step), after each the speeds are checked. Checked after
         each 10 ms step only, a 15 N m wrist command reached 5.3 times its speed limit; checked after
         each 1 ms physics step, 2.9 times.
+
+        Raises:
+            InputError: ``dt`` not a finite number of seconds > 0, not below the robot's command
+                timeout, or not a whole number of physics steps.
         """
+        dt = positive_real(dt, "dt", "s")  # InputError: not a finite number of seconds > 0
         self.expire()
         ts = float(self._m.opt.timestep)
         n = round(dt / ts) if ts > 0.0 else 0
         if n >= 1 and abs(n * ts - dt) <= 1e-9 * max(1.0, dt) and any(s.active for s in self._arms.values()):
-            for _ in range(n):
+            for i in range(n):
+                if i:  # a command not renewed ends at its timeout, also within a long step
+                    self.expire()
                 limited = self.limit_speed()
                 self.robot.step(ts)
                 for name, j, v in limited:
