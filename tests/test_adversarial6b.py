@@ -43,3 +43,51 @@ def test_torque_drive_step_refuses_a_dt_that_is_not_seconds(dt: object) -> None:
     drive.command("left", np.zeros(7))
     with pytest.raises(InputError, match="dt"):
         drive.step(dt)  # type: ignore[arg-type]
+
+
+BIG = 10**400  # a Python (and TOML) integer beyond a float's range
+
+
+def test_a_command_or_time_too_large_for_a_float_is_an_input_error() -> None:
+    """``command_velocity('left', [10**400, 0, ...])``, ``step(10**400)``, ``arm.fk([10**400, ...])``
+    raised OverflowError ('int too large to convert to float') from the real-number check, which
+    documents InputError for what is not real numbers."""
+    import baxter_redundancy as br
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    robot = SimulatedBaxter()
+    with pytest.raises(InputError, match="qdot holds a number too large for a float"):
+        robot.command_velocity("left", [BIG, 0, 0, 0, 0, 0, 0])
+    with pytest.raises(InputError, match="dt"):
+        robot.step(BIG)
+    with pytest.raises(InputError, match="too large for a float"):
+        br.baxter.left_arm().fk([BIG, 0, 0, 0, 0, 0, 0])
+    assert robot.events == []  # nothing was taken as a command
+
+
+@pytest.mark.parametrize(
+    ("edit", "key"),
+    [
+        (("dt = 0.01", f"dt = {BIG}"), r"\[run\].dt must be in \[1e-06, 0.2\), got an integer of 401 digits"),
+        (("k1 = 1.0", f"k1 = {BIG}"), r"\[controller\].k1 must be in"),
+        (("k1 = 1.0", f"k1 = 1.0\ngain_bound = [0.5, {BIG}]"), r"gain_bound entry 1 \(qdot_h\) must be in"),
+        (
+            ("[controller]", f"[obstacle]\ncenter = [{BIG}, 0, 0]\n[controller]"),
+            r"\[obstacle\].center entry 0",
+        ),
+    ],
+)
+def test_an_integer_too_large_for_a_float_in_a_toml_file_is_a_config_error(tmp_path, edit, key) -> None:
+    """``dt = 1000...0`` (401 digits: TOML integers have no bound) in an experiment file: the range
+    check called float() on it, OverflowError, a traceback and exit status 1. Now the one line naming the
+    key, status 2, nothing written."""
+    import re
+
+    from tests._cli import cli, one_error_line
+
+    text = "[run]\ndt = 0.01\n[trajectory]\nduration = 0.1\n[controller]\nk1 = 1.0\n".replace(*edit)
+    cfg = tmp_path / "big.toml"
+    cfg.write_text(text, encoding="utf-8")
+    line = one_error_line(cli("track", "-c", str(cfg), "--out", str(tmp_path / "out"), "--no-figures"))
+    assert re.search(key, line), line
+    assert not (tmp_path / "out").exists()

@@ -119,7 +119,11 @@ class Real(Rule):
     def problem(self, v: Any) -> str | None:
         if not _is_real(v):
             return f"must be a real number{_OR_NONE}, got {type(v).__name__} {v!r}"
-        x = float(v)
+        try:
+            x = float(v)
+        except OverflowError:  # an integer beyond a float's range (TOML integers have no bound)
+            digits = len(str(abs(v))) if abs(v).bit_length() < 14000 else "thousands of"
+            return f"must be in {self.interval()}, got an integer of {digits} digits"
         if math.isnan(x) or (math.isinf(x) and not self.allow_inf):
             return f"must be finite, got {v!r}"
         above = x >= self.hi if self.open_hi else x > self.hi

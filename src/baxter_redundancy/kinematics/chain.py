@@ -37,7 +37,8 @@ def as_real(value: ArrayLike, name: str) -> NDArray[np.float64]:
 
     Raises:
         InputError: naming ``name`` and the value, for complex numbers (numpy would drop the
-            imaginary part with only a warning), strings, booleans, or anything non-numeric.
+            imaginary part with only a warning), strings, booleans, integers too large for a float,
+            or anything non-numeric.
     """
     try:
         A = np.asarray(value)
@@ -55,6 +56,8 @@ def as_real(value: ArrayLike, name: str) -> NDArray[np.float64]:
             if any(isinstance(x, bool | np.bool_ | str | bytes) for x in A.ravel()):
                 raise TypeError
             return A.astype(np.float64)
+        except OverflowError as exc:  # a Python int beyond a float's range (10**400)
+            raise InputError(f"{name} holds a number too large for a float, got {_shown(value)}") from exc
         except (TypeError, ValueError) as exc:
             raise InputError(f"{name} must be numeric, got {_shown(value)}") from exc
     raise InputError(f"{name} must be numeric, got {_shown(value)}")
