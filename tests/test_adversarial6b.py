@@ -91,3 +91,27 @@ def test_an_integer_too_large_for_a_float_in_a_toml_file_is_a_config_error(tmp_p
     line = one_error_line(cli("track", "-c", str(cfg), "--out", str(tmp_path / "out"), "--no-figures"))
     assert re.search(key, line), line
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "what"),
+    [
+        ("[run]\ndt = " + "1" * 5000 + "\n", "Exceeds the limit (4300 digits)"),
+        ("[run]\nx = " + "[" * 5000 + "]" * 5000 + "\n", "nested too deep"),
+    ],
+)
+def test_a_toml_file_python_cannot_parse_is_a_config_error(tmp_path, text, what) -> None:
+    """An experiment (or scene) file with a 5000-digit integer made tomllib raise ValueError, one with
+    arrays nested 5000 deep RecursionError: neither is TOMLDecodeError, so both were tracebacks (exit 1).
+    Now one line naming the file, status 2 (``Scene.from_toml``: ConfigError)."""
+    from tests._cli import cli, one_error_line
+
+    from baxter_redundancy.errors import ConfigError
+    from baxter_redundancy.geometry.scene import Scene
+
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(text, encoding="utf-8")
+    line = one_error_line(cli("track", "-c", str(cfg), "--out", str(tmp_path / "out")))
+    assert "bad.toml: not a usable TOML file" in line and what in line
+    with pytest.raises(ConfigError, match="not a usable TOML file"):
+        Scene.from_toml(cfg)

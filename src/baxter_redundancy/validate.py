@@ -43,6 +43,15 @@ MAX_NAME_BYTES = 223
 REFUSED_CATEGORIES = frozenset({"Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"})
 
 
+def toml_problem(exc: BaseException) -> str:
+    """What is wrong with a TOML text that ``tomllib`` parsed with an error other than its own
+    ``TOMLDecodeError``: a ValueError (an integer of more than Python's 4300 digits) or a
+    RecursionError (arrays or inline tables nested thousands deep), in one short line."""
+    if isinstance(exc, RecursionError):
+        return "arrays or tables nested too deep"
+    return " ".join(str(exc).split("; use sys.")[0].split())[:200]
+
+
 _OR_NONE = "\x00"  # marks where a type message says "or None" when None is accepted
 
 

@@ -49,6 +49,7 @@ from baxter_redundancy.validate import (
     fields_table,
     from_mapping,
     spec,
+    toml_problem,
 )
 
 # Range of positions (m) in a config: Baxter's arm reaches about 1.1 m from its shoulder and
@@ -669,6 +670,8 @@ def load_toml(path: str | Path) -> dict[str, dict[str, Any]]:
         raise ConfigError(f"cannot read experiment file {p}: {exc.strerror or exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: invalid TOML: {exc}") from exc
+    except (ValueError, RecursionError) as exc:  # an integer of > 4300 digits, arrays nested thousands deep
+        raise ConfigError(f"{p}: not a usable TOML file: {toml_problem(exc)}") from None
     rb = raw.get("robot")
     if isinstance(rb, dict) and isinstance(rb.get("urdf"), str) and rb["urdf"]:
         urdf = Path(rb["urdf"])

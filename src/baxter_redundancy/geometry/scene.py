@@ -69,6 +69,7 @@ from baxter_redundancy.validate import (
     fields_table,
     from_mapping,
     spec,
+    toml_problem,
 )
 
 __all__ = ["Obstacle", "ObstacleTable", "Scene", "SceneState", "scene_keys_markdown"]
@@ -412,6 +413,8 @@ class Scene:
             raise ConfigError(f"cannot read scene file {p}: {exc}") from None
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"{p}: invalid TOML: {exc}") from None
+        except (ValueError, RecursionError) as exc:  # an integer of > 4300 digits, arrays nested deep
+            raise ConfigError(f"{p}: not a usable TOML file: {toml_problem(exc)}") from None
         tables = raw.get("obstacle", [])
         if isinstance(tables, Mapping):
             raise ConfigError(
