@@ -115,3 +115,31 @@ def test_a_toml_file_python_cannot_parse_is_a_config_error(tmp_path, text, what)
     assert "bad.toml: not a usable TOML file" in line and what in line
     with pytest.raises(ConfigError, match="not a usable TOML file"):
         Scene.from_toml(cfg)
+
+
+def test_a_controller_of_another_arm_is_refused_before_it_commands_the_robot() -> None:
+    """``run(SimulatedBaxter(), Controller(left_arm), line, arm="right")``: the right arm was driven with
+    the left arm's kinematics; from the mirrored start the left model saw a 1.2 m error and the right
+    hand lunged 1.1 m in one second at the speed caps. A controller whose model's joints are not the
+    robot's arm's is refused before any command (the tool frame may differ)."""
+    import baxter_redundancy as br
+    from baxter_redundancy.control import Controller
+    from baxter_redundancy.loop import ArmPlan, Line, run, run_arms
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    left = br.baxter.left_arm()
+    q0 = left.pose("thesis_start")
+    robot = SimulatedBaxter()
+    q_right = np.array(robot.positions("right"))
+    line = Line.along(left, q0, axis="y", frame="body", speed=0.1, duration=1.0)
+    ctl = Controller(left, k1=0.0, dt=0.01)
+    with pytest.raises(InputError, match="not the robot's arm 'right'"):
+        run(robot, ctl, line, arm="right")
+    with pytest.raises(InputError, match="not the robot's arm 'right'"):
+        run_arms(robot, [ArmPlan("right", ctl, line)])
+    assert robot.events == [] and np.array_equal(robot.positions("right"), q_right)
+    # the same arm with another tool frame is the robot's arm
+    gripper = br.baxter.left_arm(tool="gripper")
+    robot = SimulatedBaxter({"left": q0})
+    line = Line.along(gripper, q0, axis="y", frame="body", speed=0.1, duration=0.2)
+    assert run(robot, Controller(gripper, k1=0.0, dt=0.01), line).stats["ok"]

@@ -257,7 +257,8 @@ def run(
     Raises:
         InputError: a duration that is not positive or shorter than dt, more than
             :data:`MAX_STEPS` steps, ``record_every`` below 1 or a tolerance not positive; an arm
-            the robot does not have; arguments of neither form.
+            the robot does not have; a controller whose model's joints are not the robot's arm's
+            (``robot.model(arm)``, where the robot gives it); arguments of neither form.
     """
     if arm_name is not None:  # the earlier signature's keyword
         warnings.warn(
@@ -332,6 +333,24 @@ def _check_types(controller: Any, trajectory: Any, form: str) -> None:
             raise InputError(f"{form}: {what} must be a {kind.__name__}, got {type(value).__name__}")
 
 
+def _check_model(robot: Robot, arm_name: str, controller: Controller) -> None:
+    """Refuse a controller whose model is not the robot's arm (its joints by name, in order): the
+    commands would be computed with another arm's kinematics (Baxter's left model on the right arm,
+    a Panda's on Baxter) and the run's tool poses, from that model, would not be the arm's. Only a
+    robot that gives its arms' models (``robot.model(arm)``) is checked; the tool may differ."""
+    model = getattr(robot, "model", None)
+    if not callable(model) or arm_name not in robot.arms:
+        return
+    own = tuple(model(arm_name).joint_names)
+    theirs = tuple(controller.arm.joint_names)
+    if own != theirs:
+        raise InputError(
+            f"the controller's model ({controller.arm.name!r}: joints {', '.join(theirs)}) is not the "
+            f"robot's arm {arm_name!r} (joints {', '.join(own)}): its commands would move the arm with "
+            "another arm's kinematics; make the Controller with robot.model(arm)"
+        )
+
+
 class _ArmLoop:
     """One arm's share of the loop: the checked arguments, then :meth:`steps`, a generator.
 
@@ -364,6 +383,7 @@ class _ArmLoop:
         other: str | None = None,
         live_reference: Callable[[int], NDArray[np.float64]] | None = None,
     ) -> None:
+        _check_model(robot, arm_name, controller)
         dt = controller.dt
         T_run = trajectory.duration if duration is None else positive_real(duration, "duration", "s")
         if T_run < dt:
