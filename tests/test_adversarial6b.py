@@ -143,3 +143,24 @@ def test_a_controller_of_another_arm_is_refused_before_it_commands_the_robot() -
     robot = SimulatedBaxter({"left": q0})
     line = Line.along(gripper, q0, axis="y", frame="body", speed=0.1, duration=0.2)
     assert run(robot, Controller(gripper, k1=0.0, dt=0.01), line).stats["ok"]
+
+
+@pytest.mark.parametrize("model", ["right", "panda"])
+def test_the_ros_adapter_refuses_a_model_that_is_not_the_limbs_arm(model: str) -> None:
+    """``BaxterROS(transport, arms={"left": <the right arm's model>})`` started: it read the right arm's
+    joint states as the left arm's, published commands naming right_s0.. on the left limb's topic (the
+    limb ignores them) and answered True, 'accepted'; a Panda's model ended in 'no /robot/joint_states
+    within 5 s', as if the robot were not running. Both are refused at once, naming the joints."""
+    import baxter_redundancy as br
+    from baxter_redundancy.ros import BaxterROS
+    from baxter_redundancy.ros.node import SimNodeCore
+    from baxter_redundancy.ros.transport import DryRunTransport
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    arm = br.baxter.arm("right") if model == "right" else br.panda.arm()
+    tr = DryRunTransport(SimNodeCore(SimulatedBaxter()))
+    with pytest.raises(InputError, match=r"not Baxter's left arm's \(left_s0, "):
+        BaxterROS(tr, arms={"left": arm})
+    assert tr.sent == []  # nothing was published
+    with BaxterROS(tr, arms={"left": br.baxter.left_arm(tool="gripper")}, wait=0.5) as robot:
+        assert robot.command_velocity("left", np.zeros(7))  # the left arm with another tool is the left arm

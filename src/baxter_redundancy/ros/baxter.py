@@ -90,7 +90,8 @@ class BaxterROS(Robot):
         own_transport: close the transport in :meth:`close`.
 
     Raises:
-        InputError: an unknown arm, a model without a speed limit on every joint, a timeout /
+        InputError: an unknown arm, a model whose joints are not that arm's (by name, in order), a
+            model without a speed limit on every joint, a timeout /
             stale_after / horizon / wait not a finite number > 0.
     """
 
@@ -115,6 +116,12 @@ class BaxterROS(Robot):
         for a, m in models.items():  # the commands are capped at these before they are published
             if not isinstance(m, Arm):
                 raise InputError(f"arms[{a!r}] must be an Arm, got {type(m).__name__}")
+            want = tuple(_baxter.arm(a).joint_names)
+            if tuple(m.joint_names) != want:  # its commands would name joints the limb does not have
+                raise InputError(
+                    f"arms[{a!r}] has the joints {', '.join(m.joint_names)}, not Baxter's {a} arm's "
+                    f"({', '.join(want)}): the adapter reads and commands the {a} limb by these names"
+                )
             check_speed_limits(a, m)
         self._t = transport
         self._models = models
