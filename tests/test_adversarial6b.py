@@ -164,3 +164,38 @@ def test_the_ros_adapter_refuses_a_model_that_is_not_the_limbs_arm(model: str) -
     assert tr.sent == []  # nothing was published
     with BaxterROS(tr, arms={"left": br.baxter.left_arm(tool="gripper")}, wait=0.5) as robot:
         assert robot.command_velocity("left", np.zeros(7))  # the left arm with another tool is the left arm
+
+
+def test_every_kernel_module_that_compiles_in_another_modules_kernels_drops_its_stale_cache() -> None:
+    """numba keys a cached kernel on its own file only: mujoco/_kernels.py compiles in the shared command
+    check (robots/_command_kernels.py) and did not call ``_numba_cache.drop_stale``, so after a change
+    of the check a source checkout's MuJoCo fast path kept running the old one (measured: the NaN-angle
+    rule below was taken by SimulatedBaxter and not by MujocoBaxter until its cache was dropped);
+    control/resolvers/_linalg.py compiles in kinematics' gram_lower the same way. Every module with
+    compiled kernels that imports another module's kernels drops its stale cache at import."""
+    import ast
+    from pathlib import Path
+
+    import baxter_redundancy
+
+    root = Path(baxter_redundancy.__file__).parent
+    missing = []
+    for p in sorted(root.rglob("*.py")):
+        src = p.read_text(encoding="utf-8")
+        if "@njit" not in src:
+            continue
+        deps = []
+        for node in ast.walk(ast.parse(src)):
+            if (
+                isinstance(node, ast.ImportFrom)
+                and node.module
+                and node.module.startswith("baxter_redundancy")
+            ):
+                for m in [f"{node.module}.{a.name}" for a in node.names] + [node.module]:
+                    f = root.parent / (m.replace(".", "/") + ".py")
+                    if f.exists() and f != p and "@njit" in f.read_text(encoding="utf-8"):
+                        deps.append(m)
+                        break
+        if deps and "drop_stale(" not in src:
+            missing.append(f"{p.relative_to(root)} ({', '.join(deps)})")
+    assert missing == []

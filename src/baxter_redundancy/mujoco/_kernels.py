@@ -6,7 +6,12 @@ from __future__ import annotations
 
 from numba import njit
 
+from baxter_redundancy import _numba_cache
+from baxter_redundancy.robots import _command_kernels
 from baxter_redundancy.robots._command_kernels import OK, check_command
+
+# command() compiles the shared check in: its cached machine code is stale once that check changes
+_numba_cache.drop_stale(__file__, _command_kernels)
 
 
 @njit(cache=True)

@@ -34,7 +34,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from baxter_redundancy import _numba_cache
+from baxter_redundancy.kinematics import _kernels as _kin
 from baxter_redundancy.kinematics._kernels import gram_lower
+
+_numba_cache.drop_stale(__file__, _kin)  # the kernels here compile gram_lower in
 
 
 @njit(cache=True)
