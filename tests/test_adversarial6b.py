@@ -199,3 +199,65 @@ def test_every_kernel_module_that_compiles_in_another_modules_kernels_drops_its_
         if deps and "drop_stale(" not in src:
             missing.append(f"{p.relative_to(root)} ({', '.join(deps)})")
     assert missing == []
+
+
+def test_no_command_is_taken_at_a_joint_angle_that_is_not_finite() -> None:
+    """The limit look-ahead compared ``q + v h`` with the limits; at a NaN angle both comparisons are
+    False, so ``check_command`` (the ROS adapter's check), SimulatedBaxter and MuJoCo's fast path took
+    any command there (0.1 rad/s on s0: accepted). A NaN angle (or limit) now rejects every command."""
+    pytest.importorskip("mujoco")
+    import baxter_redundancy as br
+    from baxter_redundancy.mujoco import MujocoBaxter
+    from baxter_redundancy.robots.velocity_mode import check_command
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    arm = br.baxter.left_arm()
+    q = np.array(arm.pose("neutral"))
+    v = np.zeros(7)
+    v[0] = 0.1
+    q_nan = q.copy()
+    q_nan[0] = np.nan
+    c = check_command(q_nan, v, 0.01, arm.lower, arm.upper, arm.velocity_limits, arm.joint_names)
+    assert (c.accepted, c.joint, float(np.abs(c.command).max())) == (False, 0, 0.0)
+    assert "left_s0" in c.reason and "not finite" in c.reason
+    lower = np.array(arm.lower)
+    lower[3] = np.nan
+    assert not check_command(q, v, 0.01, lower, arm.upper, arm.velocity_limits).accepted
+    assert check_command(q, v, 0.01, arm.lower, arm.upper, arm.velocity_limits).accepted
+    for make in (SimulatedBaxter, MujocoBaxter):
+        robot = make()
+        assert robot.command_velocity("left", v)
+        robot.step(0.01)  # in velocity mode: MuJoCo's compiled fast path takes the next command
+        if make is MujocoBaxter:
+            robot.mj_data.qpos[robot.mj_model.joint("left_s0").qposadr[0]] = np.nan
+        else:
+            robot._arms["left"].q[0] = np.nan
+        assert not robot.command_velocity("left", v)
+        assert float(np.abs(robot.commanded_velocity("left")).max()) == 0.0
+        assert robot.events[-1].kind == "rejected" and robot.events[-1].joint == 0
+
+
+@pytest.mark.parametrize(
+    "case",
+    ["one speed for all", "limits of one joint", "angles as a column"],
+)
+def test_check_command_refuses_limits_or_angles_that_are_not_one_per_joint(case: str) -> None:
+    """``check_command(q, v, h, lower, upper, 0.5)`` (one speed for every joint) read the speed caps
+    past the end of a 1-element array: w2's 4 rad/s became 1.8e-321 rad/s ('saturated' at w2, accepted);
+    limits of one joint passed w2 at 4 rad/s unchecked (accepted); angles as a (7, 1) column raised
+    numba's TypingError. Each is an InputError naming the argument."""
+    import baxter_redundancy as br
+    from baxter_redundancy.robots.velocity_mode import check_command
+
+    arm = br.baxter.left_arm()
+    q = np.array(arm.pose("neutral"))
+    v = np.zeros(7)
+    v[6] = 4.0
+    lo, hi, vmax = np.array(arm.lower), np.array(arm.upper), np.array(arm.velocity_limits)
+    args = {
+        "one speed for all": ((q, v, 0.01, lo, hi, 0.5), "velocity_limits must have q's shape"),
+        "limits of one joint": ((q, v, 0.01, lo[:1], hi[:1], vmax[:1]), "lower must have q's shape"),
+        "angles as a column": ((q[:, None], v[:, None], 0.01, lo, hi, vmax), r"q must be the joint angles"),
+    }[case]
+    with pytest.raises(InputError, match=args[1]):
+        check_command(*args[0])

@@ -17,7 +17,7 @@ def check_command(q, v, lower, upper, vmax, h, out):  # pragma: no cover - compi
 
     Writes the speed-capped command into ``out`` and returns ``(status, joint,
     saturated_joint)``: status OK, NOT_FINITE or PAST_LIMIT (with the first offending
-    joint), and the first capped joint (or -1).
+    joint; also a joint whose angle or limit is NaN), and the first capped joint (or -1).
     """
     n = q.shape[0]
     sat = -1
@@ -36,7 +36,7 @@ def check_command(q, v, lower, upper, vmax, h, out):  # pragma: no cover - compi
         out[j] = x
     for j in range(n):
         qn = q[j] + out[j] * h
-        if qn > upper[j] or qn < lower[j]:
+        if not (lower[j] <= qn <= upper[j]):  # also a NaN angle or limit: nothing can be checked
             return PAST_LIMIT, j, sat
     return OK, -1, sat
 

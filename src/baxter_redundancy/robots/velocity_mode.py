@@ -243,6 +243,8 @@ def _finite_reason(name: str, value: float) -> str:
 
 
 def _limit_reason(name: str, qn: float, lo: float, hi: float, h: float) -> str:
+    if not np.isfinite(qn):  # the angle (or a limit) is not a number: nothing can be checked
+        return f"{name} would reach {qn} rad: the angle is not finite, so no command is safe"
     return f"{name} would reach {qn:.6g} rad outside [{lo:.6g}, {hi:.6g}] within {h:.3g} s"
 
 
@@ -274,20 +276,31 @@ def check_command(
         value, or when the capped command would carry a joint outside ``[lower, upper]``
         within ``horizon``; each speed is capped at its maximum.
 
+        A ``q`` that is not finite (a NaN angle) rejects every command: nothing can be checked.
+
     Raises:
-        InputError: ``qdot`` not real numbers (a string, a boolean, a complex value), or ``horizon``
+        InputError: ``qdot`` not real numbers (a string, a boolean, a complex value), ``horizon``
             not a finite real number of seconds > 0 (a NaN, 0 or negative look-ahead would pass a
-            command that carries a joint past its limit).
+            command that carries a joint past its limit), ``q`` not a vector (n,) of real numbers, or
+            ``lower``, ``upper``, ``velocity_limits`` not of ``q``'s shape.
     """
     h = _seconds(horizon, "horizon")
-    qa = np.ascontiguousarray(q, dtype=np.float64)
+    qa = np.ascontiguousarray(as_real(q, "q"))
+    if qa.ndim != 1:
+        raise InputError(f"q must be the joint angles (n,), got shape {qa.shape}")
     v = as_real(qdot, "qdot")
 
     def name(j: int) -> str:  # only for a rejection's message; a short list of names: the rest by index
         return str(joint_names[j]) if joint_names is not None and j < len(joint_names) else f"joint {j}"
 
-    lo, hi = np.ascontiguousarray(lower, dtype=np.float64), np.ascontiguousarray(upper, dtype=np.float64)
-    vmax = np.ascontiguousarray(velocity_limits, dtype=np.float64)
+    # the kernel reads every limit at q's indices: a shorter array (or one number) would be read past its end
+    lo, hi, vmax = (
+        np.ascontiguousarray(as_real(a, what))
+        for a, what in ((lower, "lower"), (upper, "upper"), (velocity_limits, "velocity_limits"))
+    )
+    for a, what in ((lo, "lower"), (hi, "upper"), (vmax, "velocity_limits")):
+        if a.shape != qa.shape:
+            raise InputError(f"{what} must have q's shape {qa.shape} (one per joint), got {a.shape}")
     zero = np.zeros_like(qa)
     if v.shape != qa.shape:
         return CommandCheck(False, zero, -1, -1, _shape_reason(qa.shape, v.shape))
