@@ -261,3 +261,27 @@ def test_check_command_refuses_limits_or_angles_that_are_not_one_per_joint(case:
     }[case]
     with pytest.raises(InputError, match=args[1]):
         check_command(*args[0])
+
+
+def test_a_video_path_that_cannot_be_written_is_refused_before_the_run(tmp_path) -> None:
+    """``MujocoBaxter(video=<a folder>)`` ran the whole run and then raised IsADirectoryError when the
+    finished video was renamed onto the folder, leaving its 5 kB temporary ``.<name>.tmp-PID-RANDOM``
+    beside it; a video in a folder that does not exist ended at the first frame in a raw 'Broken pipe'
+    OSError with ffmpeg's log. Both are InputErrors when the robot is made; a place that changes during
+    the run still leaves no temporary."""
+    pytest.importorskip("mujoco")
+    from baxter_redundancy.mujoco import MujocoBaxter
+
+    (tmp_path / "folder").mkdir()
+    with pytest.raises(InputError, match="is a folder"):
+        MujocoBaxter(video=tmp_path / "folder")
+    with pytest.raises(InputError, match="does not exist"):
+        MujocoBaxter(video=tmp_path / "missing" / "run.mp4")
+    robot = MujocoBaxter(video=tmp_path / "run.mp4", video_fps=20)
+    for _ in range(10):
+        robot.step(0.01)
+    (tmp_path / "run.mp4").mkdir()  # the place changed while the run computed
+    with pytest.raises(OSError):
+        robot.close()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "run.mp4"]
+    assert list((tmp_path / "run.mp4").iterdir()) == []

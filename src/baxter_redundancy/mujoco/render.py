@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from baxter_redundancy.errors import BaxterRedundancyError
+from baxter_redundancy.errors import BaxterRedundancyError, InputError
 
 __all__ = [
     "LIBRARIES",
@@ -300,6 +300,10 @@ class VideoRecorder:
         path: the MP4 file.
         fps: frames per second of robot time.
         width, height: the frame size (pixels).
+
+    Raises:
+        InputError: ``path`` is a folder, or its folder does not exist (checked here, before the run,
+            not when the finished video is renamed into place).
     """
 
     def __init__(
@@ -308,6 +312,10 @@ class VideoRecorder:
         from baxter_redundancy._io import _tmp_name
 
         self.path = Path(path)
+        if self.path.is_dir():
+            raise InputError(f"video {self.path}: is a folder; give the path of the MP4 file to write")
+        if not self.path.parent.is_dir():
+            raise InputError(f"video {self.path}: the folder {self.path.parent} does not exist")
         self.fps = float(fps)
         self.width, self.height = int(width), int(height)
         self._tmp = self.path.with_name(_tmp_name(self.path.name, "tmp"))
@@ -349,7 +357,11 @@ class VideoRecorder:
             return None
         self._writer.close()
         self._writer = None
-        os.replace(self._tmp, self.path)
+        try:
+            os.replace(self._tmp, self.path)
+        except BaseException:  # (the place changed during the run): no temporary is left behind
+            self._tmp.unlink(missing_ok=True)
+            raise
         return self.path
 
     def abort(self) -> None:

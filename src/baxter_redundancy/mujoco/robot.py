@@ -283,9 +283,13 @@ class MujocoRobot(VelocityModeRobot):
             from baxter_redundancy.mujoco.render import VideoRecorder
 
             fps = positive_real(video_fps, "video_fps", "1/s")
-            self._video = VideoRecorder(video, fps)
+            self._video = VideoRecorder(video, fps)  # InputError: a folder, or no such folder
             self._frame_every = max(1, round(1.0 / (fps * self._ts)))
-            self._video.frame(self.mj_model, self.mj_data)
+            try:
+                self._video.frame(self.mj_model, self.mj_data)
+            except BaseException:
+                self._video.abort()  # no temporary left behind
+                raise
         self._viewer: Any = None
         if viewer:
             from baxter_redundancy.mujoco.viewer import open_viewer
