@@ -285,3 +285,29 @@ def test_a_video_path_that_cannot_be_written_is_refused_before_the_run(tmp_path)
         robot.close()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "run.mp4"]
     assert list((tmp_path / "run.mp4").iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("spheres", "what"),
+    [
+        (["x"], r"spheres\[0\] must be a Sphere or \(center, radius"),
+        ([5], r"spheres\[0\] must be a Sphere"),
+        ([(("a", "b", "c"), 0.1)], r"spheres\[0\].center must be 3 finite numbers"),
+        ([((BIG, 0.5, 0.5), 0.1)], r"spheres\[0\].center must be 3 finite numbers"),
+        ([((0.5, 0.5, 0.5), BIG)], r"spheres\[0\].radius holds a number too large"),
+        ([((0.5, 0.5, 0.5), 0.1, (1, "a", 0))], r"spheres\[0\].velocity must be 3 finite numbers"),
+    ],
+)
+def test_mujoco_obstacles_that_are_not_numbers_are_input_errors(spheres, what) -> None:
+    """``MujocoBaxter(spheres=...)``: a sphere that is not a (center, radius) pair raised TypeError from
+    Sphere(*s) ('missing 1 required positional argument'), a centre of strings numpy's ValueError, an
+    integer beyond a float's range OverflowError (from np.asarray or math.isfinite); each is the
+    InputError the constructor documents for bad obstacles (and ``Servo(omega=10**400)`` too)."""
+    pytest.importorskip("mujoco")
+    from baxter_redundancy.mujoco import MujocoBaxter
+    from baxter_redundancy.mujoco.model import Servo
+
+    with pytest.raises(InputError, match=what):
+        MujocoBaxter(spheres=spheres)
+    with pytest.raises(InputError, match=r"Servo\.omega must be a finite number > 0"):
+        Servo(omega=BIG)

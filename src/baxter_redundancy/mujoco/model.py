@@ -130,7 +130,8 @@ class Servo:
     def __post_init__(self) -> None:
         for key in ("omega", "zeta"):
             v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not (math.isfinite(v) and v > 0):
+            ok = not isinstance(v, bool) and isinstance(v, int | float)
+            if not ok or not 0 < v < 1e300:  # (nan fails both; an integer of 400 digits is no float)
                 raise InputError(f"Servo.{key} must be a finite number > 0, got {v!r}")
 
 
@@ -512,19 +513,31 @@ def _generic_parts(arm: Arm, dyn: Any, caps: Any) -> _ArmParts:
 
 
 def _check_spheres(spheres: Sequence[Sphere | tuple]) -> tuple[Sphere, ...]:
+    from baxter_redundancy.kinematics.chain import as_real
+    from baxter_redundancy.robots.robot import positive_real
+
     out = []
     for k, s in enumerate(spheres):
-        sp = s if isinstance(s, Sphere) else Sphere(*s)
-        c = np.asarray(sp.center, dtype=np.float64)
-        v = np.asarray(sp.velocity, dtype=np.float64)
-        if c.shape != (3,) or not np.isfinite(c).all():
-            raise InputError(f"spheres[{k}].center must be 3 finite numbers (m), got {sp.center!r}")
-        if v.shape != (3,) or not np.isfinite(v).all():
-            raise InputError(f"spheres[{k}].velocity must be 3 finite numbers (m/s), got {sp.velocity!r}")
+        try:
+            sp = s if isinstance(s, Sphere) else Sphere(*s)
+        except TypeError:  # not a (center, radius[, velocity]) sequence
+            raise InputError(
+                f"spheres[{k}] must be a Sphere or (center, radius[, velocity]), got {s!r}"
+            ) from None
+        vectors = []
+        for what, value, unit in (("center", sp.center, "m"), ("velocity", sp.velocity, "m/s")):
+            try:
+                a = as_real(value, f"spheres[{k}].{what}")  # strings, booleans, complex, too large: refused
+            except InputError:
+                a = np.full(0, np.nan)
+            if a.shape != (3,) or not np.isfinite(a).all():
+                raise InputError(f"spheres[{k}].{what} must be 3 finite numbers ({unit}), got {value!r}")
+            vectors.append(tuple(a.tolist()))
         r = sp.radius
-        if isinstance(r, bool) or not isinstance(r, int | float) or not (math.isfinite(r) and r > 0):
+        if isinstance(r, bool | np.bool_) or not isinstance(r, int | float | np.integer | np.floating):
             raise InputError(f"spheres[{k}].radius must be a finite number > 0 (m), got {r!r}")
-        out.append(Sphere(tuple(c.tolist()), float(r), tuple(v.tolist())))
+        r = positive_real(r, f"spheres[{k}].radius", "m")  # nan, inf, <= 0, an integer too large: refused
+        out.append(Sphere(vectors[0], float(r), vectors[1]))
     return tuple(out)
 
 
