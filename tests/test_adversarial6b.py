@@ -311,3 +311,25 @@ def test_mujoco_obstacles_that_are_not_numbers_are_input_errors(spheres, what) -
         MujocoBaxter(spheres=spheres)
     with pytest.raises(InputError, match=r"Servo\.omega must be a finite number > 0"):
         Servo(omega=BIG)
+
+
+def test_a_velocity_command_on_an_arm_in_torque_mode_is_executed() -> None:
+    """With a TorqueDrive, ``robot.command_velocity("left", 0.5 rad/s on s0)`` on the arm in torque mode
+    answered True ('accepted') for 0.1 s while the arm's servos stayed off: s0 moved 1e-17 rad (0.05
+    expected) and torque mode went on. A velocity command now ends torque mode (as on the robot and the
+    sim node) and runs."""
+    pytest.importorskip("mujoco")
+    from baxter_redundancy.mujoco import MujocoBaxter
+    from baxter_redundancy.mujoco.torque import TorqueDrive
+
+    robot = MujocoBaxter()
+    drive = TorqueDrive(robot)
+    q0 = np.array(robot.positions("left"))
+    assert drive.command("left", np.zeros(7))
+    v = np.zeros(7)
+    v[0] = 0.5
+    for _ in range(10):
+        assert robot.command_velocity("left", v)
+        drive.step(0.01)
+    assert not drive.active("left")
+    assert float(robot.positions("left")[0] - q0[0]) == pytest.approx(0.05, abs=0.01)

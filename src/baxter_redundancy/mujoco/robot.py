@@ -38,7 +38,7 @@ Example:
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -273,6 +273,8 @@ class MujocoRobot(VelocityModeRobot):
                 elif isinstance(s.servo, slice) and s.feed.start == s.servo.start + n:
                     s.fast = (s.q_view, d.ctrl[s.servo.start : s.servo.start + 2 * n], s.act_view)
         self._t = 0.0
+        # called with the arm's name before each velocity command (TorqueDrive: it ends torque mode)
+        self._before_command: Callable[[str], None] | None = None
         self._k = 0  # physics steps done
         self._active: dict[tuple[int, int], tuple[Contact, list[int]]] = {}
         self.contacts: list[Contact] = []
@@ -345,6 +347,8 @@ class MujocoRobot(VelocityModeRobot):
         s = self._arms.get(arm)
         if s is None:
             s = self._get(arm)  # raises
+        if self._before_command is not None:  # a TorqueDrive: a velocity command ends torque mode
+            self._before_command(arm)
         v = as_command(qdot)
         h = self._mode.look_ahead(horizon)
         fast = s.fast

@@ -33,9 +33,9 @@ Checked before a command reaches the physics:
   for safety purposes"). The SDK 0.7.0 change log and the ``joint_torque_springs.py`` example's
   comment say the robot disables instead; the 1.2.0 docstring, the newer, is followed.
 
-A velocity or position command to the robot (:meth:`release`, or the sim node changing the mode)
-ends torque mode: the servo references are set to the measured angles, then the servos are
-switched back on (no jump).
+A velocity or position command to the robot (:meth:`release`, the robot's ``command_velocity`` on
+the arm, or the sim node changing the mode) ends torque mode: the servo references are set to the
+measured angles, then the servos are switched back on (no jump), and the velocity command runs.
 
 Example:
     >>> import numpy as np
@@ -125,6 +125,14 @@ class TorqueDrive:
                 np.asarray(model.torque_limits, dtype=np.float64),
                 np.asarray(model.velocity_limits, dtype=np.float64),
             )
+        # a velocity command to the robot ends torque mode (the servos are off in it: the command
+        # would be accepted and never executed)
+        robot._before_command = self._leave_torque_mode  # type: ignore[attr-defined]
+
+    def _leave_torque_mode(self, arm: str) -> None:
+        s = self._arms.get(arm)
+        if s is not None and s.active:
+            self.release(arm)
 
     def _get(self, arm: str) -> _Arm:
         from baxter_redundancy.errors import InputError
