@@ -333,3 +333,22 @@ def test_a_velocity_command_on_an_arm_in_torque_mode_is_executed() -> None:
         drive.step(0.01)
     assert not drive.active("left")
     assert float(robot.positions("left")[0] - q0[0]) == pytest.approx(0.05, abs=0.01)
+
+
+def test_a_run_folders_json_nested_too_deep_is_a_one_line_error(tmp_path) -> None:
+    """A run folder's meta.json of arrays nested 100000 deep: json.loads raised RecursionError, which the
+    reader (report --demo, read_demo_folder) did not catch, so ``report`` was a traceback (exit 1). It is
+    now the reader's InputError naming the file, status 2."""
+    from tests._cli import cli, one_error_line
+
+    from baxter_redundancy.report.folders import read_demo_folder
+
+    d = tmp_path / "runs"
+    r = cli("track", "--out", str(d), "--duration", "0.2", "--no-figures")
+    assert r.exit_code == 0, r.output
+    (d / "run" / "meta.json").write_text("[" * 100_000 + "]" * 100_000, encoding="utf-8")
+    with pytest.raises(InputError, match=r"meta\.json: is not JSON this program writes \(values nested"):
+        read_demo_folder(d)
+    line = one_error_line(cli("report", "--out", str(tmp_path / "rep"), "--demo", str(d), "--search", str(d)))
+    assert "meta.json: is not JSON this program writes" in line
+    assert not (tmp_path / "rep").exists()

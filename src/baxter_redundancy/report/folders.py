@@ -91,6 +91,8 @@ def _read_json(path: Path) -> Any:
         return json.loads(text)
     except ValueError as exc:
         raise _bad(path, f"is not valid JSON ({exc})") from None
+    except RecursionError:  # arrays or objects nested thousands deep: nothing this program writes
+        raise _bad(path, "is not JSON this program writes (values nested too deep)") from None
 
 
 def _is_num(x: Any) -> bool:
