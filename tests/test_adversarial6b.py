@@ -352,3 +352,21 @@ def test_a_run_folders_json_nested_too_deep_is_a_one_line_error(tmp_path) -> Non
     line = one_error_line(cli("report", "--out", str(tmp_path / "rep"), "--demo", str(d), "--search", str(d)))
     assert "meta.json: is not JSON this program writes" in line
     assert not (tmp_path / "rep").exists()
+
+
+def test_the_sim_nodes_gripper_ignores_json_arguments_it_cannot_use() -> None:
+    """The simulated electric gripper's EndEffectorCommand ``args`` (any string from the network):
+    arrays nested 100000 deep raised RecursionError from json.loads, and ``{"position": <400 digits>}``
+    OverflowError from math.isfinite, in the sim node's callback; both are arguments it ignores, as it
+    ignores any other JSON it cannot use."""
+    from baxter_redundancy.ros.emulation import ElectricGripper
+
+    g = ElectricGripper()
+    g.command("calibrate", "")
+    g.step(1.0)
+    g.command("go", '{"position": 20}', "sdk", 1)
+    assert g.target == 20.0
+    g.command("go", "[" * 100_000 + "]" * 100_000, "sdk", 2)
+    g.command("go", '{"position": 1' + "0" * 400 + "}", "sdk", 3)
+    g.command("configure", '{"velocity": 1' + "0" * 400 + "}", "sdk", 4)
+    assert (g.target, g.parameters["velocity"]) == (20.0, 50.0)

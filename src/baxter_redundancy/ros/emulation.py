@@ -249,6 +249,11 @@ CALIBRATION_TIME = 0.5  # s (our choice)
 GRIPPER_ID = 65664  # EndEffectorId the SDK echoes back in its commands (any fixed value)
 
 
+def _finite(v: Any) -> bool:
+    """``v`` a finite real number of a JSON argument (an integer of 400 digits is none: no float holds it)."""
+    return isinstance(v, int | float) and not isinstance(v, bool) and -1e300 < v < 1e300
+
+
 @dataclass
 class ElectricGripper:
     """Rethink's electric parallel gripper, without an object between its fingers (it never grips).
@@ -284,7 +289,7 @@ class ElectricGripper:
         self.command_name, self.command_sender, self.command_sequence = command, sender, sequence
         try:
             a = json.loads(args) if args else {}
-        except ValueError:
+        except (ValueError, RecursionError):  # not JSON, or nested thousands deep: no arguments
             a = {}
         if not isinstance(a, dict):
             a = {}
@@ -296,7 +301,7 @@ class ElectricGripper:
             self.target = self.position
         elif command == "configure":
             for k, v in a.items():
-                if k in self.parameters and isinstance(v, int | float) and math.isfinite(v):
+                if k in self.parameters and _finite(v):
                     self.parameters[k] = min(100.0, max(0.0, float(v)))
         elif command in ("reset", "reboot"):
             self.error = False
@@ -305,7 +310,7 @@ class ElectricGripper:
             self.target = self.position
         elif command == "go" and self.calibrated and not self.calibrating:
             p = a.get("position")
-            if isinstance(p, int | float) and math.isfinite(p):
+            if _finite(p):
                 self.target = min(100.0, max(0.0, float(p)))
         elif command == "release" and self.calibrated:
             self.target = 100.0
