@@ -370,3 +370,24 @@ def test_the_sim_nodes_gripper_ignores_json_arguments_it_cannot_use() -> None:
     g.command("go", '{"position": 1' + "0" * 400 + "}", "sdk", 3)
     g.command("configure", '{"velocity": 1' + "0" * 400 + "}", "sdk", 4)
     assert (g.target, g.parameters["velocity"]) == (20.0, 50.0)
+
+
+def test_the_ros_adapters_move_to_and_model_refuse_an_unknown_arm_or_a_stopped_adapter() -> None:
+    """``BaxterROS.move_to("middle", q)`` and ``model("middle")`` raised KeyError, and ``move_to`` before
+    ``start()`` KeyError 'left' (from its speed-ratio publisher); they are InputErrors, as
+    ``command_velocity`` and ``joint_state`` already said."""
+    from baxter_redundancy.ros import BaxterROS
+    from baxter_redundancy.ros.node import SimNodeCore
+    from baxter_redundancy.ros.transport import DryRunTransport
+    from baxter_redundancy.sim import SimulatedBaxter
+
+    tr = DryRunTransport(SimNodeCore(SimulatedBaxter()))
+    robot = BaxterROS(tr)
+    with pytest.raises(InputError, match="not started"):
+        robot.move_to("left", np.zeros(7))
+    assert tr.sent == []
+    with robot:
+        with pytest.raises(InputError, match="unknown arm 'middle'"):
+            robot.model("middle")
+        with pytest.raises(InputError, match="unknown arm 'middle'"):
+            robot.move_to("middle", np.zeros(7))

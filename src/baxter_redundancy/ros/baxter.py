@@ -321,8 +321,15 @@ class BaxterROS(Robot):
         return self._events
 
     def model(self, arm: str) -> Arm:
-        """The kinematic model of ``arm``."""
-        return self._models[arm]
+        """The kinematic model of ``arm``.
+
+        Raises:
+            InputError: an arm the adapter does not drive.
+        """
+        try:
+            return self._models[arm]
+        except (KeyError, TypeError):  # (a list is no arm's name)
+            raise InputError(f"unknown arm {arm!r}; expected one of {', '.join(self._models)}") from None
 
     @property
     def stopped(self) -> str | None:
@@ -431,10 +438,13 @@ class BaxterROS(Robot):
         target (position mode has no timeout).
 
         Raises:
+            InputError: an unknown arm, the adapter not started, a bad speed, tolerance or dt.
             JointLimitError: ``q`` outside the limits. RobotStoppedError: the robot stopped on the way.
             RosConnectionError: not there within the time of the move at the ratio's speeds plus 10 s.
         """
-        target = self._models[arm].check(q)
+        target = self.model(arm).check(q)  # InputError: an unknown arm
+        if not self._started:
+            raise InputError("BaxterROS is not started: use it in a `with` block (or call start())")
         speed = positive_real(speed, "speed", "rad/s")
         tolerance = positive_real(tolerance, "tolerance", "rad")
         dt = positive_real(dt, "dt", "s")
