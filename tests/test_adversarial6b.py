@@ -391,3 +391,21 @@ def test_the_ros_adapters_move_to_and_model_refuse_an_unknown_arm_or_a_stopped_a
             robot.model("middle")
         with pytest.raises(InputError, match="unknown arm 'middle'"):
             robot.move_to("middle", np.zeros(7))
+
+
+def test_the_simulated_backends_refuse_arms_or_arm_names_of_the_wrong_type() -> None:
+    """``SimulatedRobot([arm])`` (a list of Arms) and ``SimulatedRobot(None)`` raised TypeError from
+    dict(); ``command_velocity(["left"], ...)`` 'unhashable type: list' (SimulatedBaxter, MujocoBaxter):
+    each is the InputError the constructors and commands document for an unknown arm."""
+    pytest.importorskip("mujoco")
+    import baxter_redundancy as br
+    from baxter_redundancy.mujoco import MujocoBaxter
+    from baxter_redundancy.sim import SimulatedBaxter, SimulatedRobot
+
+    for arms in ([br.baxter.left_arm()], None):
+        with pytest.raises(InputError, match="arms must be an Arm or a non-empty mapping"):
+            SimulatedRobot(arms)  # type: ignore[arg-type]
+    for robot in (SimulatedBaxter(), MujocoBaxter()):
+        with pytest.raises(InputError, match=r"unknown arm \['left'\]"):
+            robot.command_velocity(["left"], np.zeros(7))  # type: ignore[arg-type]
+        assert robot.events == []

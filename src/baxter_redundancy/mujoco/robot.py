@@ -344,7 +344,10 @@ class MujocoRobot(VelocityModeRobot):
         Raises:
             InputError: ``qdot`` not real numbers, or an invalid ``horizon``.
         """
-        s = self._arms.get(arm)
+        try:
+            s = self._arms.get(arm)
+        except TypeError:  # (a list is no arm's name)
+            s = None
         if s is None:
             s = self._get(arm)  # raises
         if self._before_command is not None:  # a TorqueDrive: a velocity command ends torque mode

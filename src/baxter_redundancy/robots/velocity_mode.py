@@ -178,7 +178,10 @@ def arm_arguments(
             commands are capped at them), an unknown arm in q0, bad rules, a q0 that is not n real numbers.
         JointLimitError: a start posture outside the limits.
     """
-    models = {arms.name: arms} if isinstance(arms, Arm) else dict(arms)
+    try:
+        models = {arms.name: arms} if isinstance(arms, Arm) else dict(arms)
+    except (TypeError, ValueError):  # None, a list of Arms, ...
+        models = {}
     if not models or not all(isinstance(m, Arm) for m in models.values()):
         raise InputError("arms must be an Arm or a non-empty mapping of names to Arms")
     for name, model in models.items():  # every command is capped at these: an arm without one is refused
@@ -524,7 +527,7 @@ class VelocityModeRobot(Robot):
     def _get(self, arm: str) -> Any:
         try:
             return self._arms[arm]
-        except KeyError:
+        except (KeyError, TypeError):  # (a list is no arm's name)
             raise InputError(f"unknown arm {arm!r}; expected one of {', '.join(self._arms)}") from None
 
     def model(self, arm: str) -> Arm:
