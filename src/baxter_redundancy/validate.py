@@ -43,6 +43,15 @@ MAX_NAME_BYTES = 223
 REFUSED_CATEGORIES = frozenset({"Cc", "Cf", "Cs", "Co", "Cn", "Zl", "Zp"})
 
 
+def toml_problem(exc: BaseException) -> str:
+    """What is wrong with a TOML text that ``tomllib`` parsed with an error other than its own
+    ``TOMLDecodeError``: a ValueError (an integer of more than Python's 4300 digits) or a
+    RecursionError (arrays or inline tables nested thousands deep), in one short line."""
+    if isinstance(exc, RecursionError):
+        return "arrays or tables nested too deep"
+    return " ".join(str(exc).split("; use sys.")[0].split())[:200]
+
+
 _OR_NONE = "\x00"  # marks where a type message says "or None" when None is accepted
 
 
@@ -119,7 +128,11 @@ class Real(Rule):
     def problem(self, v: Any) -> str | None:
         if not _is_real(v):
             return f"must be a real number{_OR_NONE}, got {type(v).__name__} {v!r}"
-        x = float(v)
+        try:
+            x = float(v)
+        except OverflowError:  # an integer beyond a float's range (TOML integers have no bound)
+            digits = len(str(abs(v))) if abs(v).bit_length() < 14000 else "thousands of"
+            return f"must be in {self.interval()}, got an integer of {digits} digits"
         if math.isnan(x) or (math.isinf(x) and not self.allow_inf):
             return f"must be finite, got {v!r}"
         above = x >= self.hi if self.open_hi else x > self.hi

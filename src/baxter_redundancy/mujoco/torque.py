@@ -33,9 +33,9 @@ Checked before a command reaches the physics:
   for safety purposes"). The SDK 0.7.0 change log and the ``joint_torque_springs.py`` example's
   comment say the robot disables instead; the 1.2.0 docstring, the newer, is followed.
 
-A velocity or position command to the robot (:meth:`release`, or the sim node changing the mode)
-ends torque mode: the servo references are set to the measured angles, then the servos are
-switched back on (no jump).
+A velocity or position command to the robot (:meth:`release`, the robot's ``command_velocity`` on
+the arm, or the sim node changing the mode) ends torque mode: the servo references are set to the
+measured angles, then the servos are switched back on (no jump), and the velocity command runs.
 
 Example:
     >>> import numpy as np
@@ -125,6 +125,14 @@ class TorqueDrive:
                 np.asarray(model.torque_limits, dtype=np.float64),
                 np.asarray(model.velocity_limits, dtype=np.float64),
             )
+        # a velocity command to the robot ends torque mode (the servos are off in it: the command
+        # would be accepted and never executed)
+        robot._before_command = self._leave_torque_mode  # type: ignore[attr-defined]
+
+    def _leave_torque_mode(self, arm: str) -> None:
+        s = self._arms.get(arm)
+        if s is not None and s.active:
+            self.release(arm)
 
     def _get(self, arm: str) -> _Arm:
         from baxter_redundancy.errors import InputError
@@ -273,16 +281,24 @@ class TorqueDrive:
         """Advance the robot by ``dt`` s: the timeout before, the speed limit and check around the step.
 
         While an arm is in torque mode the step is taken one physics step at a time: before each the
-        torques are limited so that no joint passes its speed limit (:meth:`limit_speed`; a torque so
+        command timeout is applied (a command not renewed ends at its timeout, not at the end of a
+        longer step) and the torques are limited so that no joint passes its speed limit (:meth:`limit_speed`; a torque so
         limited ends torque mode after the step), after each the speeds are checked. Checked after
         each 10 ms step only, a 15 N m wrist command reached 5.3 times its speed limit; checked after
         each 1 ms physics step, 2.9 times.
+
+        Raises:
+            InputError: ``dt`` not a finite number of seconds > 0, not below the robot's command
+                timeout, or not a whole number of physics steps.
         """
+        dt = positive_real(dt, "dt", "s")  # InputError: not a finite number of seconds > 0
         self.expire()
         ts = float(self._m.opt.timestep)
         n = round(dt / ts) if ts > 0.0 else 0
         if n >= 1 and abs(n * ts - dt) <= 1e-9 * max(1.0, dt) and any(s.active for s in self._arms.values()):
-            for _ in range(n):
+            for i in range(n):
+                if i:  # a command not renewed ends at its timeout, also within a long step
+                    self.expire()
                 limited = self.limit_speed()
                 self.robot.step(ts)
                 for name, j, v in limited:

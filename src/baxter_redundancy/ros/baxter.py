@@ -90,7 +90,8 @@ class BaxterROS(Robot):
         own_transport: close the transport in :meth:`close`.
 
     Raises:
-        InputError: an unknown arm, a model without a speed limit on every joint, a timeout /
+        InputError: an unknown arm, a model whose joints are not that arm's (by name, in order), a
+            model without a speed limit on every joint, a timeout /
             stale_after / horizon / wait not a finite number > 0.
     """
 
@@ -115,6 +116,12 @@ class BaxterROS(Robot):
         for a, m in models.items():  # the commands are capped at these before they are published
             if not isinstance(m, Arm):
                 raise InputError(f"arms[{a!r}] must be an Arm, got {type(m).__name__}")
+            want = tuple(_baxter.arm(a).joint_names)
+            if tuple(m.joint_names) != want:  # its commands would name joints the limb does not have
+                raise InputError(
+                    f"arms[{a!r}] has the joints {', '.join(m.joint_names)}, not Baxter's {a} arm's "
+                    f"({', '.join(want)}): the adapter reads and commands the {a} limb by these names"
+                )
             check_speed_limits(a, m)
         self._t = transport
         self._models = models
@@ -314,8 +321,15 @@ class BaxterROS(Robot):
         return self._events
 
     def model(self, arm: str) -> Arm:
-        """The kinematic model of ``arm``."""
-        return self._models[arm]
+        """The kinematic model of ``arm``.
+
+        Raises:
+            InputError: an arm the adapter does not drive.
+        """
+        try:
+            return self._models[arm]
+        except (KeyError, TypeError):  # (a list is no arm's name)
+            raise InputError(f"unknown arm {arm!r}; expected one of {', '.join(self._models)}") from None
 
     @property
     def stopped(self) -> str | None:
@@ -424,10 +438,13 @@ class BaxterROS(Robot):
         target (position mode has no timeout).
 
         Raises:
+            InputError: an unknown arm, the adapter not started, a bad speed, tolerance or dt.
             JointLimitError: ``q`` outside the limits. RobotStoppedError: the robot stopped on the way.
             RosConnectionError: not there within the time of the move at the ratio's speeds plus 10 s.
         """
-        target = self._models[arm].check(q)
+        target = self.model(arm).check(q)  # InputError: an unknown arm
+        if not self._started:
+            raise InputError("BaxterROS is not started: use it in a `with` block (or call start())")
         speed = positive_real(speed, "speed", "rad/s")
         tolerance = positive_real(tolerance, "tolerance", "rad")
         dt = positive_real(dt, "dt", "s")
