@@ -348,6 +348,9 @@ class BaxterROS(Robot):
     def command_velocity(self, arm: str, qdot: ArrayLike, horizon: float | None = None) -> bool:
         """Check a joint-velocity command (n,) (rad/s) by the simulator's rules, then publish it (mode 2).
 
+        The joint limits are checked over the horizon from the latest state's posture advanced by its
+        measured velocity over the state's age (up to ``stale_after``): where the arm is now.
+
         Returns False (with a ``rejected`` event) when the rules reject it: it is not published, a
         zero-velocity command goes instead.
 
@@ -358,7 +361,11 @@ class BaxterROS(Robot):
         s = self._fresh(arm)
         h = positive_real(horizon, "horizon", "s") if horizon is not None else (self.horizon or self._next_dt)
         lo, hi, vmax = self._lim[arm]
-        check = check_command(s.q, qdot, h, lo, hi, vmax, self._names[arm])
+        # the state is up to stale_after old: the limits are checked from where its measured velocity has
+        # taken the arm since (the one posture the robot can be in now), not from where it was then
+        age = max(0.0, self._t.clock() - s.t)
+        q_now = s.q + s.v * age if np.all(np.isfinite(s.v)) else s.q
+        check = check_command(q_now, qdot, h, lo, hi, vmax, self._names[arm])
         self._events.extend(command_events(check, self.time, arm, vmax, self._names[arm]))
         cmd = check.command if check.accepted else None
         pub = self._pub[arm]
