@@ -40,3 +40,32 @@ def test_the_ros_adapter_checks_limits_from_where_an_aged_state_has_taken_the_ar
         # where the arm is, 0.5 * (0.08 + 0.01) = 0.045 rad, past the limit
         assert not robot.command_velocity("left", v, horizon=0.01)
         assert sum(e.kind == "rejected" for e in robot.events) == n_rejected + 1
+
+
+def test_run_refuses_callbacks_that_are_not_functions_and_distances_that_are_not() -> None:
+    """``run(obstacle_distance=...)`` took a callback answering the wrong shape or NaN into the Result, and a
+    non-callable ``obstacle_distance``, ``progress`` or ``sink`` raised TypeError mid-run."""
+    import pytest
+
+    from baxter_redundancy.control import Controller
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.loop import run
+    from baxter_redundancy.loop.trajectory import Line
+
+    arm = br.baxter.left_arm()
+
+    def once(**kw: object) -> object:
+        robot = SimulatedBaxter()
+        q0 = robot.joint_positions("left")
+        line = Line(arm.fk(q0), np.array([0.0, 1.0, 0.0]), 0.02, 0.2)
+        return run(robot, Controller(arm, dt=0.01), line, **kw)
+
+    for key in ("obstacle_distance", "progress", "sink"):
+        with pytest.raises(InputError, match=f"{key} must be a function or None, got int"):
+            once(**{key: 3})
+    with pytest.raises(InputError, match=r"shape \(2,\) for \d+ samples"):
+        once(obstacle_distance=lambda a, Q: np.zeros(2))
+    with pytest.raises(InputError, match="NaN"):
+        once(obstacle_distance=lambda a, Q: np.full(len(Q), np.nan))
+    res = once(obstacle_distance=lambda a, Q: [0.25] * len(Q))  # a list of the right length is fine
+    assert res.obstacle_distance.shape == (len(res.t),) and float(res.obstacle_distance[0]) == 0.25

@@ -333,6 +333,19 @@ def _check_types(controller: Any, trajectory: Any, form: str) -> None:
             raise InputError(f"{form}: {what} must be a {kind.__name__}, got {type(value).__name__}")
 
 
+def _distances(d: Any, n: int) -> NDArray[np.float64]:
+    """An ``obstacle_distance`` callback's answer for n samples as (n,) float64 (m; +inf: nothing near)."""
+    try:
+        out = np.asarray(d, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"obstacle_distance returned {type(d).__name__}, not distances (m)") from None
+    if out.shape != (n,):
+        raise InputError(f"obstacle_distance returned shape {out.shape} for {n} samples: expected ({n},)")
+    if np.isnan(out).any():
+        raise InputError("obstacle_distance returned NaN distances")
+    return out
+
+
 def _check_model(robot: Robot, arm_name: str, controller: Controller) -> None:
     """Refuse a controller whose model is not the robot's arm (its joints by name, in order): the
     commands would be computed with another arm's kinematics (Baxter's left model on the right arm,
@@ -384,6 +397,9 @@ class _ArmLoop:
         live_reference: Callable[[int], NDArray[np.float64]] | None = None,
     ) -> None:
         _check_model(robot, arm_name, controller)
+        for what, f in (("obstacle_distance", obstacle_distance), ("progress", progress), ("sink", sink)):
+            if f is not None and not callable(f):
+                raise InputError(f"{what} must be a function or None, got {type(f).__name__}")
         dt = controller.dt
         T_run = trajectory.duration if duration is None else positive_real(duration, "duration", "s")
         if T_run < dt:
@@ -1243,7 +1259,7 @@ class _Post:
         obj = ctl.objective
         objective = obj.value(arm, Q) if obj is not None else np.full(N, np.nan)
         f = self.obstacle_distance
-        dist = None if f is None else (f(arm, Q, t) if _timed(f) else f(arm, Q))
+        dist = None if f is None else _distances(f(arm, Q, t) if _timed(f) else f(arm, Q), N)
         res = Result(
             name=self.name,
             t=t.copy(),
