@@ -69,3 +69,25 @@ def test_run_refuses_callbacks_that_are_not_functions_and_distances_that_are_not
         once(obstacle_distance=lambda a, Q: np.full(len(Q), np.nan))
     res = once(obstacle_distance=lambda a, Q: [0.25] * len(Q))  # a list of the right length is fine
     assert res.obstacle_distance.shape == (len(res.t),) and float(res.obstacle_distance[0]) == 0.25
+
+
+def test_arm_with_urdf_is_refused_not_ignored(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``model``, ``ik`` and ``search`` took ``--arm right`` with ``--urdf`` and ignored it; a URDF arm is
+    --base to --tip, so the option is refused (status 2, one line)."""
+    import subprocess
+    import sys
+
+    from baxter_redundancy.robots.builtin import urdf_text
+
+    f = tmp_path / "panda.urdf"
+    f.write_text(urdf_text("panda"))
+    base = [sys.executable, "-m", "baxter_redundancy"]
+    common = ["--urdf", str(f), "--base", "panda_link0", "--tip", "panda_link8"]
+    ok = subprocess.run([*base, "model", *common], capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    for cmd in (["model"], ["ik", "--pose", "0.4", "0", "0.4", "0", "0", "0", "1"], ["search", "--dry-run"]):
+        r = subprocess.run(
+            [*base, *cmd, *common, "--arm", "right"], capture_output=True, text=True, timeout=300
+        )
+        assert r.returncode == 2, (cmd, r.returncode, r.stderr)
+        assert "--arm applies to baxter" in r.stderr and "Traceback" not in r.stderr

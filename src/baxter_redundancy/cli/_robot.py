@@ -49,6 +49,10 @@ def resolve_arm(
             raise InputError("--urdf needs --base LINK and --tip LINK")
         if tool is not None:
             raise InputError("--tool names a built-in tool frame; with --urdf the tool is --tip")
+        if arm != "left":  # the option's default: a URDF is one arm, from --base to --tip
+            raise InputError(
+                "--arm applies to baxter (left or right); with --urdf the arm is --base to --tip"
+            )
         return br.Arm.from_urdf(urdf, base_link=base, tip_link=tip, name="arm")
     if base is not None or tip is not None:
         raise InputError("--base and --tip go with --urdf FILE")
