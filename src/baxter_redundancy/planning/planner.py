@@ -44,7 +44,9 @@ do with a redundancy parameter):
    misses it least. A plan that brings an obstacle nearer faster than the dampers allow is one the
    tracking QP cannot follow: its link is slowed, the plan runs on, and the lag (over 1 rad in the
    benchmark's failures) puts the arm where the passage the plan used has closed. The bound changes
-   only the choice among plans, never the verdict.
+   only the choice among plans, never the verdict. Every plan also gives the least damper gain it
+   keeps to per pair (:attr:`Plan.approach_gain`), which the tracker then uses
+   (:func:`~baxter_redundancy.planning.tracking.tracking_gain`).
 6. **Smoothing.** The continuous plan's postures go through two centred moving averages over
    ``2 accel_time`` each (the start posture and its slope kept), are re-projected onto the poses and
    measured again: the DP's moves change the joint velocities in steps at the stride boundaries
@@ -255,6 +257,13 @@ class Plan:
         time_map: the run time -> path time map of the stops
             (:class:`~baxter_redundancy.planning.retiming.TimeMap`), None without stops. The plan's
             :meth:`q` and :meth:`qdot` take the run's time; :meth:`retimed` gives the path to track.
+        approach_gain: the smallest damper gain xi (m/s) under which every pair of the proximity
+            model keeps to the dampers' approach bound along the planned postures (the stops' moves
+            included), with the model's influence as d_i and ``damper_stop`` as d_s: the largest
+            ``-(d_i - d_s) / dt * ln((d_{k+1} - d_s) / (min(d_k, d_i) - d_s))`` over the pairs and
+            steps that come nearer within d_i (0 where none does; inf where one reaches d_s). The
+            tracking QP needs a gain of at least this to follow the plan
+            (:func:`~baxter_redundancy.planning.tracking.tracking_gain`).
     """
 
     arm: Arm
@@ -274,6 +283,7 @@ class Plan:
     options: PlanOptions = field(repr=False)
     stops: tuple[Stop, ...] = ()
     time_map: TimeMap | None = field(default=None, repr=False)
+    approach_gain: float = 0.0
 
     feasible = True
 
@@ -520,11 +530,9 @@ def plan_path(
             f"plans found at speed fraction {how} of a cap)" if tried else "")  # fmt: skip
     if isinstance(out, Plan) and out.speed_ratio > 1.0:
         return _over_caps(out, d, valid, note)
-    if not tried:
-        return out
     if isinstance(out, Infeasible):
-        return dataclasses.replace(out, message=out.message + note)
-    return dataclasses.replace(out, options=opt)
+        return dataclasses.replace(out, message=out.message + note) if tried else out
+    return dataclasses.replace(out, options=opt, approach_gain=_approach_gain(out, proximity, opt))
 
 
 REPAIRS = 4
@@ -955,6 +963,32 @@ def _stopped(
                           int(i0), int(i1), v, a))  # fmt: skip
     ratio = max([plan.speed_ratio, *(s.speed_ratio for s in stops)])
     return dataclasses.replace(plan, stops=tuple(stops), time_map=tm, speed_ratio=ratio)
+
+
+def _approach_gain(plan: Plan, proximity: ProximityModel, opt: PlanOptions) -> float:
+    """:attr:`Plan.approach_gain`: per pair of the model (kind, link, other shape), over consecutive
+    planned postures (every planning step of the run, the stops' moves included)."""
+    dt = 1.0 / opt.rate
+    t, Q = plan.sampled(dt) if plan.stops else (plan.times, plan.q_samples)
+    d_i, d_s = float(proximity.influence), float(opt.damper_stop)
+    if not d_i > d_s:
+        return 0.0
+    need, last = 0.0, {}
+    for k in range(len(t)):
+        p = proximity.compute(Q[k], float(t[k]))
+        now = {
+            (int(a), int(b), int(c)): float(x)
+            for a, b, c, x in zip(p.kind, p.link, p.other, p.d, strict=True)
+        }
+        for key, d1 in now.items():
+            d0 = last.get(key)
+            if d0 is None or d1 >= min(d0, d_i):
+                continue
+            if not d1 > d_s:
+                return math.inf
+            need = max(need, -(d_i - d_s) / dt * math.log((d1 - d_s) / (min(d0, d_i) - d_s)))
+        last = now
+    return need
 
 
 def dt_of(times: NDArray[np.float64]) -> float:
