@@ -9,12 +9,17 @@ plans were lost by the tracker, each pinning one mechanism:
 * the plan brought an obstacle nearer faster than the QP's velocity dampers allow (``crossing`` 1 of
   seed 1): with ``damper_gain`` the DP prefers plans within that bound;
 * a lag the dampers started grew past 1 rad with the pull diag(H2) = 1 (``shapes`` 4 of seed 1):
-  ``TRACKING_H2`` holds it.
+  ``TRACKING_H2`` holds it;
+* where no plan keeps to the dampers' bound, the tracker at the configured gain and with the
+  predictive rows was held off the passage the plan used (``below`` 6 of seed 2; the Panda's
+  ``crossing`` 4 of seed 1): it now tracks with the dampers at the gain the plan needs
+  (``Plan.approach_gain``, ``tracking_gain``) and without the predictive rows.
 """
 
 from __future__ import annotations
 
 import functools
+import itertools
 import sys
 from pathlib import Path
 
@@ -27,7 +32,13 @@ import bench_families as F
 from baxter_redundancy.experiments import avoidance as A
 from baxter_redundancy.geometry import ProximityModel
 from baxter_redundancy.planning import Plan, plan_path
-from baxter_redundancy.planning.tracking import TRACKING_H2, tracking_objective
+from baxter_redundancy.planning.tracking import (
+    TRACKING_GAIN_MARGIN,
+    TRACKING_GAIN_MAX,
+    TRACKING_H2,
+    tracking_gain,
+    tracking_objective,
+)
 from baxter_redundancy.robots import baxter
 
 ARM = baxter.left_arm()
@@ -98,6 +109,10 @@ def test_tracking_h2_holds_a_lag_the_dampers_start(monkeypatch: pytest.MonkeyPat
     assert tracking_objective.__defaults__[0] == TRACKING_H2 and 30.0 * TRACKING_H2 * DT < 1.0
     s = F.generate(ARM, "shapes", 4, 1)
     plan, _ = F.plan_of(ARM, s, F.config("plan+track"))
+    assert plan.approach_gain > 1.0  # the plan misses the bound at xi = 1 m/s
+    lag0, err0 = _track(s, plan)  # tracked at tracking_gain: the dampers start no lag (0.035 rad)
+    assert lag0 < 0.15 and err0 < 0.002
+    monkeypatch.setattr(planning, "tracking_gain", lambda plan, xi: xi)  # the dampers at xi = 1 m/s
     lag, err = _track(s, plan)
     assert lag < 0.5 and err < 0.003  # (0.24 rad, 1.3 mm)
     monkeypatch.setattr(planning, "tracking_objective", functools.partial(tracking_objective, h2=1.0))
@@ -121,6 +136,91 @@ def test_a_plan_that_misses_the_dampers_bound_says_so() -> None:
     assert meta["within_dampers"] is False and meta["damper_shortfall_m"] == plan.damper_shortfall
     note = plan_note(meta)
     assert note is not None and f"{1e3 * plan.damper_shortfall:.1f} mm" in note
+    assert meta["approach_gain_m_s"] == plan.approach_gain > 1.0
+    assert meta["tracking_xi_m_s"] == tracking_gain(plan, 1.0) == TRACKING_GAIN_MARGIN * plan.approach_gain
+    assert f"xi = {meta['tracking_xi_m_s']:.3g} m/s" in note and "lag" not in note
+    capped = plan_note({**meta, "approach_gain_m_s": 5.0, "tracking_xi_m_s": TRACKING_GAIN_MAX})
+    assert capped is not None and "less than the 5 m/s it needs: the tracker may lag it" in capped
     _, free = _plan("shapes", 4, 1)
     assert free.cost >= 0 and free.within_dampers and free.damper_shortfall == 0.0
     assert plan_note(plan_meta(free)) is None and plan_note(None) is None
+
+
+def _pairs(model: ProximityModel, plan: Plan) -> list[dict[tuple[int, int, int], float]]:
+    out = []
+    for q, t in zip(plan.q_samples, plan.times, strict=True):
+        p = model.compute(q, float(t))
+        out.append(
+            {
+                (int(a), int(b), int(c)): float(x)
+                for a, b, c, x in zip(p.kind, p.link, p.other, p.d, strict=True)
+            }
+        )
+    return out
+
+
+def _keeps_bound(
+    pairs: list[dict[tuple[int, int, int], float]], xi: float, d_s: float = 0.005, d_i: float = 0.3
+) -> bool:
+    """Whether every pair's step keeps to the dampers' discrete bound at gain xi (the planner's decay form)."""
+    decay = np.exp(-xi * DT / (d_i - d_s))
+    return all(
+        d1 - d_s >= (min(a[key], d_i) - d_s) * decay - 1e-12
+        for a, b in itertools.pairwise(pairs)
+        for key, d1 in b.items()
+        if key in a and d1 < min(a[key], d_i)
+    )
+
+
+@pytest.mark.parametrize(("family", "index", "seed"), [("below", 6, 2), ("shapes", 4, 1), ("crossing", 1, 1)])
+def test_approach_gain_is_the_least_gain_whose_bound_every_pair_keeps(
+    family: str, index: int, seed: int
+) -> None:
+    s, plan = _plan(family, index, seed, damper_gain=1.0, damper_stop=0.005)
+    g = plan.approach_gain
+    assert 0.0 < g < 10.0
+    pairs = _pairs(ProximityModel(ARM, s.scene, influence=0.3), plan)
+    assert _keeps_bound(pairs, g * (1.0 + 1e-6)) and not _keeps_bound(pairs, g * (1.0 - 1e-3))
+    assert tracking_gain(plan, 1.0) == pytest.approx(
+        max(1.0, min(TRACKING_GAIN_MARGIN * g, TRACKING_GAIN_MAX))
+    )
+    assert tracking_gain(plan, 100.0) == 100.0  # never below the configured gain
+
+
+def _run(arm: object, s: F.FamilyScene, plan: Plan) -> dict:
+    outcomes: list[int] = []
+    run = A.run_scene(arm, s, F._factory(F.config("plan+track"), s.scene, plan, outcomes))
+    return F.score(arm, s, run, outcomes)
+
+
+def test_plans_outside_the_dampers_bound_are_tracked_at_the_gain_they_need(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The two plan + track failures of the family benchmark's 241 planner-feasible scenes (Baxter seed 2
+    ``below`` 6, 0.64 m off the path; the Panda's seed 1 ``crossing`` 4, 5.03 mm off): both plans miss the
+    bound at xi = 1 m/s (need 1.73 and 1.24 m/s) and are now tracked within 1 mm of the path."""
+    from baxter_redundancy import robots
+    from baxter_redundancy.control import controller as C
+
+    panda = robots.load("panda")
+    for arm, family, index, seed in ((ARM, "below", 6, 2), (panda, "crossing", 4, 1)):
+        s = F.generate(arm, family, index, seed)
+        plan, _ = F.plan_of(arm, s, F.config("plan+track"))
+        assert isinstance(plan, Plan) and not plan.within_dampers and plan.approach_gain > 1.1
+        r = _run(arm, s, plan)
+        assert r["success_all"] and r["max_path_error_m"] < 0.001, r  # (0.66 mm, 0.32 mm)
+        assert r["min_clearance_m"]["obstacle"] > 0.005  # (14 mm, 29 mm)
+    # Baxter's below 6 as it was tracked: dampers at xi = 1 m/s, or the predictive rows on
+    s = F.generate(ARM, "below", 6, 2)
+    plan, _ = F.plan_of(ARM, s, F.config("plan+track"))
+    monkeypatch.setattr(planning, "tracking_gain", lambda plan, xi: xi)
+    assert _run(ARM, s, plan)["max_path_error_m"] > 0.1  # (0.64 m: the plan is lost)
+    monkeypatch.undo()
+    real = C.Controller.__init__
+
+    def with_rows(self: object, *a: object, **kw: object) -> None:
+        kw["predict"] = C.PREDICTION_HORIZON
+        real(self, *a, **kw)
+
+    monkeypatch.setattr(C.Controller, "__init__", with_rows)
+    assert _run(ARM, s, plan)["max_path_error_m"] > 0.1  # (0.50 m at xi = 2.16 m/s with the rows)

@@ -639,12 +639,22 @@ def track(
 
 def plan_note(plan: dict[str, Any] | None) -> str | None:
     """The line ``track`` prints for a run whose plan (its ``meta["plan"]``) misses the dampers' approach
-    bound (``planning.Plan.within_dampers``); None otherwise."""
+    bound at ``[controller].xi`` (``planning.Plan.within_dampers``): the gain it is tracked with
+    (``planning.tracking_gain``), and whether that is less than the plan needs; None otherwise."""
     if not plan or plan.get("within_dampers", True):
         return None
+    miss = f"{1e3 * float(plan.get('damper_shortfall_m', 0.0)):.1f} mm in a stride"
+    xi, need = plan.get("tracking_xi_m_s"), plan.get("approach_gain_m_s")
+    if xi is None:
+        return f"note: the plan brings an obstacle nearer faster than the QP's dampers allow (by {miss}): the tracker may lag it"
+    head = (
+        f"note: the plan brings a shape nearer faster than the dampers at [controller].xi allow (by {miss}):"
+    )
+    if need is not None and float(xi) >= float(need):
+        return f"{head} tracked with the dampers at xi = {float(xi):.3g} m/s (it needs {float(need):.3g})"
+    want = "an unbounded gain" if need is None else f"{float(need):.3g} m/s"
     return (
-        "note: the plan brings an obstacle nearer faster than the QP's dampers allow (by "
-        f"{1e3 * float(plan.get('damper_shortfall_m', 0.0)):.1f} mm in a stride): the tracker may lag it"
+        f"{head} tracked at xi = {float(xi):.3g} m/s, less than the {want} it needs: the tracker may lag it"
     )
 
 

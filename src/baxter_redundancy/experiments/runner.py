@@ -299,7 +299,12 @@ PLAN_RECORD = 600  # most planned postures kept in a run's metadata (evenly thin
 
 def plan_meta(plan: Any, dt: float | None = None) -> dict[str, Any]:
     """A plan's summary for run metadata; with ``dt`` (the run's period, s) also the planned postures
-    at most :data:`PLAN_RECORD` of the run's times (``t`` (s), ``q`` (rad), 1e-5 rad), for the report."""
+    at most :data:`PLAN_RECORD` of the run's times (``t`` (s), ``q`` (rad), 1e-5 rad), for the report.
+    ``tracking_xi_m_s``: the dampers' gain the run tracks it with
+    (:func:`~baxter_redundancy.planning.tracking_gain` of the gain it was planned for, ``[controller].xi``)."""
+    from baxter_redundancy.planning import tracking_gain
+
+    xi = plan.options.damper_gain
     extra: dict[str, Any] = {}
     if dt is not None:
         t, q = plan.sampled(dt)
@@ -312,6 +317,8 @@ def plan_meta(plan: Any, dt: float | None = None) -> dict[str, Any]:
         "cost": plan.cost,
         "within_dampers": plan.within_dampers,
         "damper_shortfall_m": plan.damper_shortfall,
+        "approach_gain_m_s": plan.approach_gain if math.isfinite(plan.approach_gain) else None,
+        "tracking_xi_m_s": None if xi is None else tracking_gain(plan, xi),
         "min_clearance_m": plan.min_clearance,
         "min_w": float(plan.w.min()),
         "min_limit_margin_rad": float(plan.limit_margin.min()),
@@ -434,7 +441,11 @@ def build_controller(
     ``other_arm``: the other arm of a two-arm run (a moving obstacle for ``qp``/``mk``/``clearance``).
     ``plan``: a feasible :class:`~baxter_redundancy.planning.Plan` (``[controller].plan``): its postures
     become the null-space objective (:func:`~baxter_redundancy.planning.tracking_objective`, with the
-    clearance gradient too for objective ``'clearance'``).
+    clearance gradient too for objective ``'clearance'``); the QP's and M-K's dampers get the gain the
+    plan needs (:func:`~baxter_redundancy.planning.tracking_gain`, at least ``xi``), and no predictive
+    rows: the plan has looked ahead along the obstacles' known motion for the whole path, and the
+    rows' straight-line extrapolation of the arm for 0.25 s (a plan turns it around an obstacle) held
+    it off a passage the plan used (family benchmark, seed 2 ``below`` 6).
     """
     c = cfg["controller"]
     proximity = proximity_of(cfg, arm, other_arm)
@@ -462,6 +473,11 @@ def build_controller(
             "xi": c["xi"],
             "manipulability": c["manipulability_weight"] if c["objective"] == "manipulability" else 0.0,
         }
+        if plan is not None:  # the plan looked ahead: dampers at the gain it needs, no predictive rows
+            from baxter_redundancy.planning import tracking_gain
+
+            extra["xi"] = tracking_gain(plan, c["xi"])
+            extra["predict"] = None
     return Controller(
         arm,
         objective,

@@ -13,7 +13,7 @@ the closed loop never import it.
 
 from baxter_redundancy.planning.planner import Infeasible, Plan, PlanOptions, Stop, plan_path
 from baxter_redundancy.planning.retiming import Paused, TimeMap
-from baxter_redundancy.planning.tracking import ObservedSum, PlannedPosture, tracking_objective
+from baxter_redundancy.planning.tracking import ObservedSum, PlannedPosture, tracking_gain, tracking_objective
 
 __all__ = [
     "Infeasible",
@@ -25,5 +25,6 @@ __all__ = [
     "Stop",
     "TimeMap",
     "plan_path",
+    "tracking_gain",
     "tracking_objective",
 ]

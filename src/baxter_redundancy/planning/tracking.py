@@ -9,7 +9,9 @@ step), plus the plan's own velocity as a feed-forward:
 
 so the preferred joint velocity ``k1 xi`` of the closed form's null-space term (3.3) and of the QP's
 cost is ``k1 H2 (q_p - q) + qdot_p``: it moves with the plan and corrects the drift from it. With
-the QP and a ``ProximityModel`` the dampers stay active against what the plan did not foresee.
+the QP and a ``ProximityModel`` the dampers stay active against what the plan did not foresee, at the
+gain the plan needs (:func:`tracking_gain`; ``Controller(..., xi=tracking_gain(plan, xi),
+predict=None)``, as ``[controller] plan = true`` builds it).
 :func:`tracking_objective` adds the clearance gradient as well, forwarding ``observe`` to both.
 """
 
@@ -27,7 +29,7 @@ from baxter_redundancy.planning.planner import Plan
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.validate import Real
 
-__all__ = ["ObservedSum", "PlannedPosture", "tracking_objective"]
+__all__ = ["ObservedSum", "PlannedPosture", "tracking_gain", "tracking_objective"]
 
 
 class PlannedPosture(Objective):
@@ -98,6 +100,36 @@ The feed-forward ``qdot_p`` is the plan's velocity at the plan's posture: a good
 With H2 = 1 (30 /s) the feed-forward dominates once the arm lags by a few hundredths of a rad, and on
 a curved self-motion it then points past the arm's own null space; on the family benchmark a lag
 that a damper started (over 1 rad) was then never recovered (seed 1 ``shapes`` 4)."""
+
+
+TRACKING_GAIN_MARGIN = 1.25
+""":func:`tracking_gain` raises the dampers' gain to this times the plan's :attr:`Plan.approach_gain`."""
+
+TRACKING_GAIN_MAX = 3.0
+"""The most :func:`tracking_gain` raises the dampers' gain to (m/s): three times NEO's xi. A plan that
+needs more is tracked at this gain, and its run says the tracker may lag it."""
+
+
+def tracking_gain(plan: Plan, xi: float) -> float:
+    """The damper gain (m/s) that tracks ``plan``: the configured ``xi``, or where the plan comes nearer
+    a shape than the dampers at ``xi`` allow (:attr:`Plan.approach_gain` > xi) the plan's need times
+    :data:`TRACKING_GAIN_MARGIN`, at most :data:`TRACKING_GAIN_MAX` (never below ``xi``).
+
+    The planner already prefers plans within the bound at ``xi`` (``PlanOptions.damper_gain``); where
+    none exists the best plan approaches a shape faster, with the known motion of every obstacle
+    accounted for and ``d_min`` kept all along. Tracked at ``xi``, its link is slowed, the plan runs on
+    and the lag leaves the arm where the passage the plan used has closed (on the family benchmark
+    both plan + track failures were such plans, needing 1.2 and 1.7 m/s). At the raised gain the
+    dampers still stop every pair at d_s, against what the plan did not foresee, and let the arm come
+    no nearer faster than the plan does with the margin. Track without the predictive rows
+    (``Controller(predict=None)``): they extrapolate the arm along its present velocity, which a plan
+    turning the arm around an obstacle leaves, and held the arm back in the same scene.
+    """
+    xi = float(xi)
+    need = float(plan.approach_gain)
+    if not need > xi:
+        return xi
+    return max(xi, min(TRACKING_GAIN_MARGIN * need, TRACKING_GAIN_MAX))
 
 
 def tracking_objective(
