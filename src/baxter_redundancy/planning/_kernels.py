@@ -99,6 +99,48 @@ def measures(
 
 
 @njit(cache=True)
+def approach_gain(
+    Q, times, static, have_other, q_o, qd_o, influence, n_rows, d_s, dt
+):  # pragma: no cover - compiled
+    """The least damper gain xi (m/s) under which every pair of the proximity model keeps to the
+    dampers' approach bound over consecutive postures Q (N, n) at times (N,) (s), steps of dt (s):
+    the largest ``-(d_i - d_s) / dt * ln((d_1 - d_s) / (min(d_0, d_i) - d_s))`` over the pairs (the
+    same kind, link and other shape at both instants) that come nearer within d_i = ``influence``;
+    0 where none does, inf where one reaches d_s, -1 where the proximity kernel fails."""
+    N = Q.shape[0]
+    a = np.empty((n_rows, _dk.NCOL + 3))
+    b = np.empty((n_rows, _dk.NCOL + 3))
+    need = 0.0
+    if N == 0:
+        return need
+    ma = _dk.proximity(Q[0], static, times[0], have_other, q_o, qd_o, influence, a)
+    if ma < 0:
+        return -1.0
+    for k in range(1, N):
+        mb = _dk.proximity(Q[k], static, times[k], have_other, q_o, qd_o, influence, b)
+        if mb < 0:
+            return -1.0
+        ia = a.view(np.int64)
+        ib = b.view(np.int64)
+        for r in range(mb):
+            d1 = b[r, 0]
+            for j in range(ma):
+                if (ib[r, _dk.NCOL] == ia[j, _dk.NCOL] and ib[r, _dk.NCOL + 1] == ia[j, _dk.NCOL + 1]
+                        and ib[r, _dk.NCOL + 2] == ia[j, _dk.NCOL + 2]):  # fmt: skip
+                    d0 = min(a[j, 0], influence)
+                    if d1 < d0:
+                        if not d1 > d_s:
+                            return np.inf
+                        g = -(influence - d_s) / dt * np.log((d1 - d_s) / (d0 - d_s))
+                        if g > need:
+                            need = g
+                    break
+        a, b = b, a
+        ma = mb
+    return need
+
+
+@njit(cache=True)
 def approach_score(D, a, i, b, j, damp):  # pragma: no cover - compiled
     """How far (in units of d_ref) the move from sample i at instant a to sample j at instant b brings
     the nearest shape closer than the QP's velocity dampers let a pair approach, ``d' >= -xi (d - d_s) /

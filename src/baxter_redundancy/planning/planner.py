@@ -966,29 +966,21 @@ def _stopped(
 
 
 def _approach_gain(plan: Plan, proximity: ProximityModel, opt: PlanOptions) -> float:
-    """:attr:`Plan.approach_gain`: per pair of the model (kind, link, other shape), over consecutive
-    planned postures (every planning step of the run, the stops' moves included)."""
+    """:attr:`Plan.approach_gain` (:func:`._kernels.approach_gain`): per pair of the model (kind, link,
+    other shape), over consecutive planned postures (every planning step of the run, the stops' moves
+    included)."""
     dt = 1.0 / opt.rate
     t, Q = plan.sampled(dt) if plan.stops else (plan.times, plan.q_samples)
     d_i, d_s = float(proximity.influence), float(opt.damper_stop)
     if not d_i > d_s:
         return 0.0
-    need, last = 0.0, {}
-    for k in range(len(t)):
-        p = proximity.compute(Q[k], float(t[k]))
-        now = {
-            (int(a), int(b), int(c)): float(x)
-            for a, b, c, x in zip(p.kind, p.link, p.other, p.d, strict=True)
-        }
-        for key, d1 in now.items():
-            d0 = last.get(key)
-            if d0 is None or d1 >= min(d0, d_i):
-                continue
-            if not d1 > d_s:
-                return math.inf
-            need = max(need, -(d_i - d_s) / dt * math.log((d1 - d_s) / (min(d0, d_i) - d_s)))
-        last = now
-    return need
+    static, rows, _ = proximity.compiled
+    have, qo, qdo = proximity.other_state()
+    g = _P.approach_gain(np.ascontiguousarray(Q, dtype=np.float64), np.ascontiguousarray(t, dtype=np.float64),
+                         static, have, qo, qdo, d_i, rows.shape[0], d_s, dt)  # fmt: skip
+    if g < 0.0:
+        raise ProximityModel.kernel_error(-1, Q[0], qo, qdo)
+    return float(g)
 
 
 def dt_of(times: NDArray[np.float64]) -> float:
