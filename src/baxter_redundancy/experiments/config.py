@@ -398,6 +398,8 @@ def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[
             cls, given, lambda k, t=table: f"[{t}].{k}", ConfigError, prefix=f"{source}: ", allow_none=False
         )
     out: dict[str, Any] = {t: {k: v for k, v in asdict(o).items() if v is not None} for t, o in objs.items()}
+    if "urdf" in out.get("robot", {}):  # a URDF arm is not the built-in robot the name defaults to
+        out["robot"].pop("name", None)
     if scene is not None:
         out["obstacle"] = [dict(t) for t in data["obstacle"]]  # [[obstacle]]: the checked tables, as given
     c = out["controller"]
@@ -540,7 +542,7 @@ def _robot_rules(cfg: dict[str, Any], source: str) -> None:
             raise ConfigError(f"{source}: [robot].tool: Baxter's tool is [run].tool")
         return
     r, c = cfg["run"], cfg["controller"]
-    what = cfg["robot"].get("urdf", cfg["robot"]["name"])
+    what = cfg["robot"].get("urdf") or cfg["robot"]["name"]
     if "second_arm" in cfg:
         raise ConfigError(f"{source}: [second_arm] needs a two-arm robot (baxter); {what} has one arm")
     if r["arm"] != "left":

@@ -1,0 +1,22 @@
+"""Follow-ups of what earlier adversarial passes noticed and left (session of 2026-12-22, evening)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import baxter_redundancy as br
+from baxter_redundancy.experiments.config import config_arm, is_baxter, validate
+
+
+def test_a_urdf_config_does_not_record_the_builtin_name_it_defaults_to(tmp_path: Path) -> None:
+    """A URDF arm's validated config (and so its run's ``experiment.json``) said ``[robot].name =
+    "baxter"`` beside the ``urdf`` key: the name's default, not the arm that ran."""
+    urdf = br.robots.builtin.urdf_path("iiwa14")
+    cfg = validate({"robot": {"urdf": str(urdf), "base": "base_link", "tip": "tool0"}})
+    assert "name" not in cfg["robot"] and cfg["robot"]["urdf"] == str(urdf)
+    assert not is_baxter(cfg) and config_arm(cfg).n == 7
+    again = validate(json.loads(json.dumps(cfg)))  # a recorded config validates to itself
+    assert again["robot"] == cfg["robot"]
+    assert is_baxter(validate({}))  # Baxter's default is untouched
+    assert validate({"robot": {"name": "panda"}})["robot"]["name"] == "panda"
