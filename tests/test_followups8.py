@@ -20,3 +20,21 @@ def test_a_urdf_config_does_not_record_the_builtin_name_it_defaults_to(tmp_path:
     assert again["robot"] == cfg["robot"]
     assert is_baxter(validate({}))  # Baxter's default is untouched
     assert validate({"robot": {"name": "panda"}})["robot"]["name"] == "panda"
+
+
+def test_a_wrong_length_max_acceleration_names_the_file_and_key(tmp_path: Path) -> None:
+    """``[controller].max_acceleration = [1, 2]`` was refused by the Controller, late and without the
+    file's name or the key's table; now by the config check, as every other key is."""
+    import pytest
+
+    from baxter_redundancy.errors import ConfigError
+    from baxter_redundancy.experiments.config import load_toml
+
+    f = tmp_path / "ma.toml"
+    f.write_text("[controller]\nmax_acceleration = [1.0, 2.0]\n", encoding="utf-8")
+    with pytest.raises(
+        ConfigError, match=r"ma\.toml: \[controller\]\.max_acceleration must be one number or 7"
+    ):
+        load_toml(f)
+    for ok in (2.0, [2.0], [2.0] * 7):
+        assert validate({"controller": {"max_acceleration": ok}})["controller"]["max_acceleration"] == ok

@@ -428,6 +428,12 @@ def validate(data: Mapping[str, Any], source: str = "config") -> dict[str, dict[
     objs["controller"].check_stable(
         out["run"]["dt"], ConfigError, f"{source}: [controller].kp", ".ko", "[run].dt"
     )
+    ma = out["controller"].get("max_acceleration")
+    if isinstance(ma, list) and len(ma) not in (1, 7):  # every arm a config runs has 7 joints
+        raise ConfigError(
+            f"{source}: [controller].max_acceleration must be one number or 7 (one per joint, rad/s^2), "
+            f"got {len(ma)}"
+        )
     return out
 
 
