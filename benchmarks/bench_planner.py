@@ -57,11 +57,11 @@ def scene(arm: br.Arm, index: int, seed: int) -> tuple[Trajectory, np.ndarray, P
 def sweep(arm: br.Arm, n: int, seed: int) -> dict:
     """Plan + track on the first n avoidance scenes of ``seed`` (4 s paths, the default model: spheres,
     body, own links): per scene the planner's verdict, and for the feasible ones whether the QP
-    tracking the plan (d_s = 5 mm dampers on the same model) keeps the path (< 5 mm) and stays clear
+    tracking the plan (d_s = 5 mm dampers on the same model, at ``tracking_gain``) keeps the path (< 5 mm) and stays clear
     of everything (scored by the model's distances); QP + clearance (the benchmark's, spheres only)
     beside it."""
     from baxter_redundancy.control import Controller
-    from baxter_redundancy.planning import tracking_objective
+    from baxter_redundancy.planning import tracking_gain, tracking_objective
 
     rows = []
     k1 = 5.0  # 1/s: the pull towards the plan
@@ -78,7 +78,8 @@ def sweep(arm: br.Arm, n: int, seed: int) -> dict:
 
             def factory(arm, scene, traj, dt, plan=plan, model=model):  # type: ignore[no-untyped-def]
                 ctl = Controller(arm, tracking_objective(plan, k1), k1=k1, kp=A.KP, ko=A.KO, dt=dt, resolver="qp",
-                                 proximity=model, d_i=A.INFLUENCE, d_s=A.STOP_DISTANCE, xi=A.DAMPER_GAIN)  # fmt: skip
+                                 proximity=model, d_i=A.INFLUENCE, d_s=A.STOP_DISTANCE,
+                                 xi=tracking_gain(plan, A.DAMPER_GAIN), predict=None)  # fmt: skip
                 return A.observing_step(ctl, traj, dt)
 
             run = A.run_scene(arm, s, factory)
