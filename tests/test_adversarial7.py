@@ -12,7 +12,6 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 import bench_families as F
-
 from baxter_redundancy import robots
 from baxter_redundancy.cli.demo import plan_note
 from baxter_redundancy.experiments.runner import plan_meta

@@ -638,23 +638,45 @@ def track(
 
 
 def plan_note(plan: dict[str, Any] | None) -> str | None:
-    """The line ``track`` prints for a run whose plan (its ``meta["plan"]``) misses the dampers' approach
-    bound at ``[controller].xi`` (``planning.Plan.within_dampers``): the gain it is tracked with
-    (``planning.tracking_gain``), and whether that is less than the plan needs; None otherwise."""
-    if not plan or plan.get("within_dampers", True):
+    """The line ``track`` prints for a run whose plan (its ``meta["plan"]``) is tracked at a damper gain
+    other than ``[controller].xi`` (``planning.tracking_gain``), needs more than it is tracked with
+    (``planning.Plan.approach_gain``), or misses the planner's stride check of the dampers' approach bound
+    (``planning.Plan.within_dampers``); None otherwise. The two checks differ (the stride check: the
+    nearest shape between the plan's strides; the gain: every pair, every step), so either may trip
+    alone: the note says which, and what the run does."""
+    if not plan:
         return None
+    within = bool(plan.get("within_dampers", True))
     miss = f"{1e3 * float(plan.get('damper_shortfall_m', 0.0)):.1f} mm in a stride"
-    xi, need = plan.get("tracking_xi_m_s"), plan.get("approach_gain_m_s")
-    if xi is None:
+    xi = plan.get("tracking_xi_m_s")
+    if xi is None:  # a plan with no damper gain (or a record from before the gain)
+        if within:
+            return None
         return f"note: the plan brings an obstacle nearer faster than the QP's dampers allow (by {miss}): the tracker may lag it"
-    head = (
-        f"note: the plan brings a shape nearer faster than the dampers at [controller].xi allow (by {miss}):"
-    )
-    if need is not None and float(xi) >= float(need):
-        return f"{head} tracked with the dampers at xi = {float(xi):.3g} m/s (it needs {float(need):.3g})"
-    want = "an unbounded gain" if need is None else f"{float(need):.3g} m/s"
+    xi, need, base = float(xi), plan.get("approach_gain_m_s"), plan.get("damper_gain_m_s")
+    by = "" if within else f" (by {miss})"
+    if need is None:  # approach_gain inf
+        return (
+            f"note: the plan comes nearer a shape inside the dampers' stopping distance d_s{by}, which no damper "
+            f"gain lets the tracker follow: tracked at xi = {xi:.3g} m/s, the tracker may lag it"
+        )
+    need = float(need)
+    if need > xi:
+        return (
+            f"note: the plan brings a shape nearer faster than the dampers allow{by}: tracked at xi = {xi:.3g} m/s, "
+            f"less than the {need:.3g} m/s it needs: the tracker may lag it"
+        )
+    if base is not None and xi > float(base):
+        return (
+            f"note: the plan brings a shape nearer faster than the dampers at [controller].xi = {float(base):.3g} "
+            f"m/s allow{by}: tracked with the dampers at xi = {xi:.3g} m/s (it needs {need:.3g})"
+        )
+    if within:
+        return None
     return (
-        f"{head} tracked at xi = {float(xi):.3g} m/s, less than the {want} it needs: the tracker may lag it"
+        f"note: the planner's stride check finds the plan nearer the nearest shape faster than the dampers allow "
+        f"(by {miss}), but every pair keeps to their bound step by step (it needs {need:.3g} m/s): tracked at "
+        f"xi = {xi:.3g} m/s"
     )
 
 

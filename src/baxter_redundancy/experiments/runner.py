@@ -300,8 +300,8 @@ PLAN_RECORD = 600  # most planned postures kept in a run's metadata (evenly thin
 def plan_meta(plan: Any, dt: float | None = None) -> dict[str, Any]:
     """A plan's summary for run metadata; with ``dt`` (the run's period, s) also the planned postures
     at most :data:`PLAN_RECORD` of the run's times (``t`` (s), ``q`` (rad), 1e-5 rad), for the report.
-    ``tracking_xi_m_s``: the dampers' gain the run tracks it with
-    (:func:`~baxter_redundancy.planning.tracking_gain` of the gain it was planned for, ``[controller].xi``)."""
+    ``damper_gain_m_s``: the gain it was planned for (``[controller].xi``); ``tracking_xi_m_s``: the
+    dampers' gain the run tracks it with (:func:`~baxter_redundancy.planning.tracking_gain` of that)."""
     from baxter_redundancy.planning import tracking_gain
 
     xi = plan.options.damper_gain
@@ -318,6 +318,7 @@ def plan_meta(plan: Any, dt: float | None = None) -> dict[str, Any]:
         "within_dampers": plan.within_dampers,
         "damper_shortfall_m": plan.damper_shortfall,
         "approach_gain_m_s": plan.approach_gain if math.isfinite(plan.approach_gain) else None,
+        "damper_gain_m_s": xi,
         "tracking_xi_m_s": None if xi is None else tracking_gain(plan, xi),
         "min_clearance_m": plan.min_clearance,
         "min_w": float(plan.w.min()),
