@@ -79,7 +79,7 @@ def sweep(arm: br.Arm, n: int, seed: int) -> dict:
             def factory(arm, scene, traj, dt, plan=plan, model=model):  # type: ignore[no-untyped-def]
                 ctl = Controller(arm, tracking_objective(plan, k1), k1=k1, kp=A.KP, ko=A.KO, dt=dt, resolver="qp",
                                  proximity=model, d_i=A.INFLUENCE, d_s=A.STOP_DISTANCE,
-                                 xi=tracking_gain(plan, A.DAMPER_GAIN), predict=None)  # fmt: skip
+                                 xi=tracking_gain(plan, A.DAMPER_GAIN, d_i=A.INFLUENCE, dt=dt), predict=None)  # fmt: skip
                 return A.observing_step(ctl, traj, dt)
 
             run = A.run_scene(arm, s, factory)

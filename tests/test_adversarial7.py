@@ -68,10 +68,10 @@ def test_a_plan_inside_the_stopping_distance_is_noted_in_plain_words() -> None:
     assert plan.approach_gain == float("inf")
     meta = plan_meta(plan)
     json.dumps(meta, allow_nan=False)
-    assert meta["approach_gain_m_s"] is None and meta["tracking_xi_m_s"] == 3.0
+    assert meta["approach_gain_m_s"] is None and meta["tracking_xi_m_s"] == 1.0  # no gain helps: xi kept
     note = plan_note(meta)
     assert note is not None and "the an " not in note
-    assert "stopping distance" in note and "xi = 3 m/s" in note and "may lag it" in note
+    assert "stopping distance" in note and "xi = 1 m/s" in note and "may lag it" in note
 
 
 @pytest.mark.parametrize(

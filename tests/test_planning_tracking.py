@@ -112,7 +112,7 @@ def test_tracking_h2_holds_a_lag_the_dampers_start(monkeypatch: pytest.MonkeyPat
     assert plan.approach_gain > 1.0  # the plan misses the bound at xi = 1 m/s
     lag0, err0 = _track(s, plan)  # tracked at tracking_gain: the dampers start no lag (0.035 rad)
     assert lag0 < 0.15 and err0 < 0.002
-    monkeypatch.setattr(planning, "tracking_gain", lambda plan, xi: xi)  # the dampers at xi = 1 m/s
+    monkeypatch.setattr(planning, "tracking_gain", lambda plan, xi, **kw: xi)  # the dampers at xi = 1 m/s
     lag, err = _track(s, plan)
     assert lag < 0.5 and err < 0.003  # (0.24 rad, 1.3 mm)
     monkeypatch.setattr(planning, "tracking_objective", functools.partial(tracking_objective, h2=1.0))
@@ -213,7 +213,7 @@ def test_plans_outside_the_dampers_bound_are_tracked_at_the_gain_they_need(
     # Baxter's below 6 as it was tracked: dampers at xi = 1 m/s, or the predictive rows on
     s = F.generate(ARM, "below", 6, 2)
     plan, _ = F.plan_of(ARM, s, F.config("plan+track"))
-    monkeypatch.setattr(planning, "tracking_gain", lambda plan, xi: xi)
+    monkeypatch.setattr(planning, "tracking_gain", lambda plan, xi, **kw: xi)
     assert _run(ARM, s, plan)["max_path_error_m"] > 0.1  # (0.64 m: the plan is lost)
     monkeypatch.undo()
     real = C.Controller.__init__
@@ -224,3 +224,26 @@ def test_plans_outside_the_dampers_bound_are_tracked_at_the_gain_they_need(
 
     monkeypatch.setattr(C.Controller, "__init__", with_rows)
     assert _run(ARM, s, plan)["max_path_error_m"] > 0.1  # (0.50 m at xi = 2.16 m/s with the rows)
+
+
+def test_tracking_gain_keeps_the_dampers_step_a_contraction_and_does_not_chase_an_unbounded_need() -> None:
+    """Raised to at most half of (d_i - d_s) / dt (the one-step factor 1 - xi dt / (d_i - d_s) >= 1/2), and
+    not at all for a plan that needs an unbounded gain (found by the seventh adversarial pass)."""
+    import dataclasses
+
+    from baxter_redundancy.experiments.runner import plan_meta
+    from baxter_redundancy.planning.tracking import TRACKING_STEP_SHARE
+
+    _, plan = _plan("shapes", 4, 1, damper_gain=1.0, damper_stop=0.005)
+    need = plan.approach_gain
+    assert (
+        tracking_gain(plan, 1.0, d_i=0.3, dt=0.01) == tracking_gain(plan, 1.0) == TRACKING_GAIN_MARGIN * need
+    )
+    slow = tracking_gain(plan, 1.0, d_i=0.3, dt=0.1)  # 0.5 * 0.295 / 0.1 = 1.475 m/s
+    assert (
+        slow == pytest.approx(TRACKING_STEP_SHARE * 0.295 / 0.1) and 1.0 - slow * 0.1 / 0.295 >= 0.5 - 1e-12
+    )
+    assert tracking_gain(plan, 2.0, d_i=0.3, dt=0.1) == 2.0  # never below the configured gain
+    assert plan_meta(plan, 0.1, 0.3)["tracking_xi_m_s"] == slow
+    inf = dataclasses.replace(plan, approach_gain=float("inf"))
+    assert tracking_gain(inf, 1.0) == 1.0 and tracking_gain(inf, 1.0, d_i=0.3, dt=0.01) == 1.0

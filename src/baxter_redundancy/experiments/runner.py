@@ -297,11 +297,12 @@ def plan_of(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64], traj: Trajec
 PLAN_RECORD = 600  # most planned postures kept in a run's metadata (evenly thinned, for the report)
 
 
-def plan_meta(plan: Any, dt: float | None = None) -> dict[str, Any]:
+def plan_meta(plan: Any, dt: float | None = None, d_i: float | None = None) -> dict[str, Any]:
     """A plan's summary for run metadata; with ``dt`` (the run's period, s) also the planned postures
     at most :data:`PLAN_RECORD` of the run's times (``t`` (s), ``q`` (rad), 1e-5 rad), for the report.
     ``damper_gain_m_s``: the gain it was planned for (``[controller].xi``); ``tracking_xi_m_s``: the
-    dampers' gain the run tracks it with (:func:`~baxter_redundancy.planning.tracking_gain` of that)."""
+    dampers' gain the run tracks it with (:func:`~baxter_redundancy.planning.tracking_gain` of that, with
+    the dampers' influence ``d_i`` (m) and ``dt`` when given, as :func:`build_controller` computes it)."""
     from baxter_redundancy.planning import tracking_gain
 
     xi = plan.options.damper_gain
@@ -319,7 +320,7 @@ def plan_meta(plan: Any, dt: float | None = None) -> dict[str, Any]:
         "damper_shortfall_m": plan.damper_shortfall,
         "approach_gain_m_s": plan.approach_gain if math.isfinite(plan.approach_gain) else None,
         "damper_gain_m_s": xi,
-        "tracking_xi_m_s": None if xi is None else tracking_gain(plan, xi),
+        "tracking_xi_m_s": None if xi is None else tracking_gain(plan, xi, d_i=d_i, dt=dt),
         "min_clearance_m": plan.min_clearance,
         "min_w": float(plan.w.min()),
         "min_limit_margin_rad": float(plan.limit_margin.min()),
@@ -372,7 +373,7 @@ def run_config(
     meta: dict[str, Any] = {"config": cfg}
     duration = r.get("duration")
     if plan is not None:
-        meta["plan"] = plan_meta(plan, r["dt"])
+        meta["plan"] = plan_meta(plan, r["dt"], c["d_i"])
         if plan.stops:  # the path with its pauses; a set duration grows by them
             traj = plan.retimed(traj)
             duration = None if duration is None else duration + plan.run_duration - plan.duration
@@ -477,7 +478,7 @@ def build_controller(
         if plan is not None:  # the plan looked ahead: dampers at the gain it needs, no predictive rows
             from baxter_redundancy.planning import tracking_gain
 
-            extra["xi"] = tracking_gain(plan, c["xi"])
+            extra["xi"] = tracking_gain(plan, c["xi"], d_i=c["d_i"], dt=cfg["run"]["dt"])
             extra["predict"] = None
     return Controller(
         arm,

@@ -10,13 +10,14 @@ step), plus the plan's own velocity as a feed-forward:
 so the preferred joint velocity ``k1 xi`` of the closed form's null-space term (3.3) and of the QP's
 cost is ``k1 H2 (q_p - q) + qdot_p``: it moves with the plan and corrects the drift from it. With
 the QP and a ``ProximityModel`` the dampers stay active against what the plan did not foresee, at the
-gain the plan needs (:func:`tracking_gain`; ``Controller(..., xi=tracking_gain(plan, xi),
+gain the plan needs (:func:`tracking_gain`; ``Controller(..., xi=tracking_gain(plan, xi, d_i, dt),
 predict=None)``, as ``[controller] plan = true`` builds it).
 :func:`tracking_objective` adds the clearance gradient as well, forwarding ``observe`` to both.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -110,10 +111,20 @@ TRACKING_GAIN_MAX = 3.0
 needs more is tracked at this gain, and its run says the tracker may lag it."""
 
 
-def tracking_gain(plan: Plan, xi: float) -> float:
+TRACKING_STEP_SHARE = 0.5
+"""With ``d_i`` given, :func:`tracking_gain` raises the gain to at most this share of ``(d_i - d_s) / dt``:
+the dampers' one-step factor ``1 - xi dt / (d_i - d_s)`` stays at least 1/2, so a step cannot carry a
+pair past d_s in the linearised model (at xi = 3 m/s, dt = 0.1 s and d_i = 0.3 m it would be -0.02)."""
+
+
+def tracking_gain(plan: Plan, xi: float, d_i: float | None = None, dt: float | None = None) -> float:
     """The damper gain (m/s) that tracks ``plan``: the configured ``xi``, or where the plan comes nearer
     a shape than the dampers at ``xi`` allow (:attr:`Plan.approach_gain` > xi) the plan's need times
-    :data:`TRACKING_GAIN_MARGIN`, at most :data:`TRACKING_GAIN_MAX` (never below ``xi``).
+    :data:`TRACKING_GAIN_MARGIN`, at most :data:`TRACKING_GAIN_MAX` and, given the dampers' influence
+    distance ``d_i`` (m), at most :data:`TRACKING_STEP_SHARE` of ``(d_i - d_s) / dt`` (``dt``: the
+    control period, s; default the plan's step; d_s the plan's ``damper_stop``); never below ``xi``.
+    A plan that needs an unbounded gain (a pair nearing inside d_s: ``approach_gain`` inf) is tracked
+    at ``xi``: no gain lets the dampers follow it, and raising every pair's would only weaken them.
 
     The planner already prefers plans within the bound at ``xi`` (``PlanOptions.damper_gain``); where
     none exists the best plan approaches a shape faster, with the known motion of every obstacle
@@ -127,9 +138,13 @@ def tracking_gain(plan: Plan, xi: float) -> float:
     """
     xi = float(xi)
     need = float(plan.approach_gain)
-    if not need > xi:
+    if not need > xi or not math.isfinite(need):
         return xi
-    return max(xi, min(TRACKING_GAIN_MARGIN * need, TRACKING_GAIN_MAX))
+    g = min(TRACKING_GAIN_MARGIN * need, TRACKING_GAIN_MAX)
+    if d_i is not None:
+        step = float(dt) if dt is not None else 1.0 / plan.options.rate
+        g = min(g, TRACKING_STEP_SHARE * (float(d_i) - plan.options.damper_stop) / step)
+    return max(xi, g)
 
 
 def tracking_objective(
