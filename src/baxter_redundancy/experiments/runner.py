@@ -297,9 +297,15 @@ def plan_of(cfg: dict[str, Any], arm: Arm, q0: NDArray[np.float64], traj: Trajec
 PLAN_RECORD = 600  # most planned postures kept in a run's metadata (evenly thinned, for the report)
 
 
-def plan_meta(plan: Any, dt: float | None = None) -> dict[str, Any]:
+def plan_meta(plan: Any, dt: float | None = None, d_i: float | None = None) -> dict[str, Any]:
     """A plan's summary for run metadata; with ``dt`` (the run's period, s) also the planned postures
-    at most :data:`PLAN_RECORD` of the run's times (``t`` (s), ``q`` (rad), 1e-5 rad), for the report."""
+    at most :data:`PLAN_RECORD` of the run's times (``t`` (s), ``q`` (rad), 1e-5 rad), for the report.
+    ``damper_gain_m_s``: the gain it was planned for (``[controller].xi``); ``tracking_xi_m_s``: the
+    dampers' gain the run tracks it with (:func:`~baxter_redundancy.planning.tracking_gain` of that, with
+    the dampers' influence ``d_i`` (m) and ``dt`` when given, as :func:`build_controller` computes it)."""
+    from baxter_redundancy.planning import tracking_gain
+
+    xi = plan.options.damper_gain
     extra: dict[str, Any] = {}
     if dt is not None:
         t, q = plan.sampled(dt)
@@ -312,6 +318,9 @@ def plan_meta(plan: Any, dt: float | None = None) -> dict[str, Any]:
         "cost": plan.cost,
         "within_dampers": plan.within_dampers,
         "damper_shortfall_m": plan.damper_shortfall,
+        "approach_gain_m_s": plan.approach_gain if math.isfinite(plan.approach_gain) else None,
+        "damper_gain_m_s": xi,
+        "tracking_xi_m_s": None if xi is None else tracking_gain(plan, xi, d_i=d_i, dt=dt),
         "min_clearance_m": plan.min_clearance,
         "min_w": float(plan.w.min()),
         "min_limit_margin_rad": float(plan.limit_margin.min()),
@@ -364,7 +373,7 @@ def run_config(
     meta: dict[str, Any] = {"config": cfg}
     duration = r.get("duration")
     if plan is not None:
-        meta["plan"] = plan_meta(plan, r["dt"])
+        meta["plan"] = plan_meta(plan, r["dt"], c["d_i"])
         if plan.stops:  # the path with its pauses; a set duration grows by them
             traj = plan.retimed(traj)
             duration = None if duration is None else duration + plan.run_duration - plan.duration
@@ -434,7 +443,11 @@ def build_controller(
     ``other_arm``: the other arm of a two-arm run (a moving obstacle for ``qp``/``mk``/``clearance``).
     ``plan``: a feasible :class:`~baxter_redundancy.planning.Plan` (``[controller].plan``): its postures
     become the null-space objective (:func:`~baxter_redundancy.planning.tracking_objective`, with the
-    clearance gradient too for objective ``'clearance'``).
+    clearance gradient too for objective ``'clearance'``); the QP's and M-K's dampers get the gain the
+    plan needs (:func:`~baxter_redundancy.planning.tracking_gain`, at least ``xi``), and no predictive
+    rows: the plan has looked ahead along the obstacles' known motion for the whole path, and the
+    rows' straight-line extrapolation of the arm for 0.25 s (a plan turns it around an obstacle) held
+    it off a passage the plan used (family benchmark, seed 2 ``below`` 6).
     """
     c = cfg["controller"]
     proximity = proximity_of(cfg, arm, other_arm)
@@ -462,6 +475,11 @@ def build_controller(
             "xi": c["xi"],
             "manipulability": c["manipulability_weight"] if c["objective"] == "manipulability" else 0.0,
         }
+        if plan is not None:  # the plan looked ahead: dampers at the gain it needs, no predictive rows
+            from baxter_redundancy.planning import tracking_gain
+
+            extra["xi"] = tracking_gain(plan, c["xi"], d_i=c["d_i"], dt=cfg["run"]["dt"])
+            extra["predict"] = None
     return Controller(
         arm,
         objective,

@@ -9,12 +9,15 @@ step), plus the plan's own velocity as a feed-forward:
 
 so the preferred joint velocity ``k1 xi`` of the closed form's null-space term (3.3) and of the QP's
 cost is ``k1 H2 (q_p - q) + qdot_p``: it moves with the plan and corrects the drift from it. With
-the QP and a ``ProximityModel`` the dampers stay active against what the plan did not foresee.
+the QP and a ``ProximityModel`` the dampers stay active against what the plan did not foresee, at the
+gain the plan needs (:func:`tracking_gain`; ``Controller(..., xi=tracking_gain(plan, xi, d_i, dt),
+predict=None)``, as ``[controller] plan = true`` builds it).
 :func:`tracking_objective` adds the clearance gradient as well, forwarding ``observe`` to both.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -27,7 +30,7 @@ from baxter_redundancy.planning.planner import Plan
 from baxter_redundancy.robots.arm import Arm
 from baxter_redundancy.validate import Real
 
-__all__ = ["ObservedSum", "PlannedPosture", "tracking_objective"]
+__all__ = ["ObservedSum", "PlannedPosture", "tracking_gain", "tracking_objective"]
 
 
 class PlannedPosture(Objective):
@@ -98,6 +101,50 @@ The feed-forward ``qdot_p`` is the plan's velocity at the plan's posture: a good
 With H2 = 1 (30 /s) the feed-forward dominates once the arm lags by a few hundredths of a rad, and on
 a curved self-motion it then points past the arm's own null space; on the family benchmark a lag
 that a damper started (over 1 rad) was then never recovered (seed 1 ``shapes`` 4)."""
+
+
+TRACKING_GAIN_MARGIN = 1.25
+""":func:`tracking_gain` raises the dampers' gain to this times the plan's :attr:`Plan.approach_gain`."""
+
+TRACKING_GAIN_MAX = 3.0
+"""The most :func:`tracking_gain` raises the dampers' gain to (m/s): three times NEO's xi. A plan that
+needs more is tracked at this gain, and its run says the tracker may lag it."""
+
+
+TRACKING_STEP_SHARE = 0.5
+"""With ``d_i`` given, :func:`tracking_gain` raises the gain to at most this share of ``(d_i - d_s) / dt``:
+the dampers' one-step factor ``1 - xi dt / (d_i - d_s)`` stays at least 1/2, so a step cannot carry a
+pair past d_s in the linearised model (at xi = 3 m/s, dt = 0.1 s and d_i = 0.3 m it would be -0.02)."""
+
+
+def tracking_gain(plan: Plan, xi: float, d_i: float | None = None, dt: float | None = None) -> float:
+    """The damper gain (m/s) that tracks ``plan``: the configured ``xi``, or where the plan comes nearer
+    a shape than the dampers at ``xi`` allow (:attr:`Plan.approach_gain` > xi) the plan's need times
+    :data:`TRACKING_GAIN_MARGIN`, at most :data:`TRACKING_GAIN_MAX` and, given the dampers' influence
+    distance ``d_i`` (m), at most :data:`TRACKING_STEP_SHARE` of ``(d_i - d_s) / dt`` (``dt``: the
+    control period, s; default the plan's step; d_s the plan's ``damper_stop``); never below ``xi``.
+    A plan that needs an unbounded gain (a pair nearing inside d_s: ``approach_gain`` inf) is tracked
+    at ``xi``: no gain lets the dampers follow it, and raising every pair's would only weaken them.
+
+    The planner already prefers plans within the bound at ``xi`` (``PlanOptions.damper_gain``); where
+    none exists the best plan approaches a shape faster, with the known motion of every obstacle
+    accounted for and ``d_min`` kept all along. Tracked at ``xi``, its link is slowed, the plan runs on
+    and the lag leaves the arm where the passage the plan used has closed (on the family benchmark
+    both plan + track failures were such plans, needing 1.2 and 1.7 m/s). At the raised gain the
+    dampers still stop every pair at d_s, against what the plan did not foresee, and let the arm come
+    no nearer faster than the plan does with the margin. Track without the predictive rows
+    (``Controller(predict=None)``): they extrapolate the arm along its present velocity, which a plan
+    turning the arm around an obstacle leaves, and held the arm back in the same scene.
+    """
+    xi = float(xi)
+    need = float(plan.approach_gain)
+    if not need > xi or not math.isfinite(need):
+        return xi
+    g = min(TRACKING_GAIN_MARGIN * need, TRACKING_GAIN_MAX)
+    if d_i is not None:
+        step = float(dt) if dt is not None else 1.0 / plan.options.rate
+        g = min(g, TRACKING_STEP_SHARE * (float(d_i) - plan.options.damper_stop) / step)
+    return max(xi, g)
 
 
 def tracking_objective(
