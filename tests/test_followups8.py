@@ -38,3 +38,27 @@ def test_a_wrong_length_max_acceleration_names_the_file_and_key(tmp_path: Path) 
         load_toml(f)
     for ok in (2.0, [2.0], [2.0] * 7):
         assert validate({"controller": {"max_acceleration": ok}})["controller"]["max_acceleration"] == ok
+
+
+def test_the_planner_refuses_a_damper_stop_at_or_beyond_the_influence() -> None:
+    """With damper_gain given, damper_stop >= the model's influence (d_s >= d_i) silently turned the
+    approach preference off and gave approach_gain 0 (found by the seventh adversarial pass; the
+    Controller refuses such dampers)."""
+    import pytest
+
+    from baxter_redundancy.errors import InputError
+    from baxter_redundancy.geometry import ProximityModel
+    from baxter_redundancy.loop import Line
+    from baxter_redundancy.planning import plan_path
+
+    arm = br.baxter.left_arm()
+    q0 = arm.pose("thesis_start")
+    path = Line.along(arm, q0, axis="y", speed=0.05, duration=0.2)
+    model = ProximityModel(arm, influence=0.1)
+    for d_s in (0.1, 0.2):
+        with pytest.raises(
+            InputError, match=r"damper_stop = .* must be below the proximity model's influence 0\.1 m"
+        ):
+            plan_path(arm, path, q0, model, rate=50.0, samples=16, damper_gain=1.0, damper_stop=d_s)
+    plan = plan_path(arm, path, q0, model, rate=50.0, samples=16, damper_gain=1.0, damper_stop=0.05)
+    assert plan.feasible

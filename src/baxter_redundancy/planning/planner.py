@@ -152,7 +152,8 @@ class PlanOptions:
             ``v_max / accel_time`` (step 3).
         damper_gain: the tracking QP's damper gain xi (m/s): prefer plans within its approach bound
             (step 4); None: no such preference (the config path passes ``[controller].xi``).
-        damper_stop: the dampers' stopping distance d_s (m) (``[controller].d_s``).
+        damper_stop: the dampers' stopping distance d_s (m) (``[controller].d_s``); with
+            ``damper_gain``, below the proximity model's influence (their d_i).
     """
 
     rate: float = 100.0
@@ -476,6 +477,11 @@ def plan_path(
             raise InputError(f"unknown plan option(s) {', '.join(bad)}; known: {', '.join(sorted(known))}")
         opt = PlanOptions(**{**{k: getattr(opt, k) for k in known}, **overrides})  # type: ignore[arg-type]
     q0 = _check_inputs(arm, trajectory, q0, proximity)
+    if opt.damper_gain is not None and not opt.damper_stop < proximity.influence:
+        raise InputError(
+            f"damper_stop = {opt.damper_stop:g} m must be below the proximity model's influence "
+            f"{proximity.influence:g} m (the dampers' d_i: they act between d_s and d_i)"
+        )
     dt = 1.0 / opt.rate
     if 0.0 < trajectory.duration * opt.rate < 1.0 - 1e-9:  # (a path of no duration: one step, held)
         raise InputError(
