@@ -212,6 +212,14 @@ class ControllerTable(ControllerParams):
             "plan the postures along the whole path first and track them (planning/); the plan replaces objective 'manipulability' (the planner already weighs w along the path), 'clearance' adds its gradient",
         ),
     )
+    scan: bool = field(
+        default=False,
+        metadata=spec(
+            Bool(),
+            "",
+            "objective 'clearance': also pull along the present self-motion towards its clearest reachable posture (planning.SelfMotionScan; reactive: the present pose and obstacles)",
+        ),
+    )
     plan_samples: int = field(
         default=64, metadata=spec(Int(4, 4096), "1", "plan: self-motion samples per instant")
     )
@@ -250,6 +258,14 @@ class ControllerTable(ControllerParams):
                 f"combine with {'teach' if self.teach else f'objective {self.objective!r}'} (use objective "
                 "'none', 'manipulability' or 'clearance')"
             )
+        if self.scan and (self.objective != "clearance" or self.plan):
+            raise error(
+                f"{name('scan')} = true scans the self-motion for the clearance objective of a reactive run: "
+                + ("it does not combine with plan = true (the plan already chose the postures along the path)"
+                   if self.plan else f"set objective = 'clearance' (it is {self.objective!r})")
+            )
+        if self.scan and not self.k1 > 0:
+            raise error(f"{name('k1')} = {self.k1!r}: scan = true pulls in the null space, k1 > 0")
         if self.plan and not self.k1 > 0:
             raise error(f"{name('k1')} = {self.k1!r}: plan = true tracks the plan in the null space, k1 > 0")
         if self.plan and self.resolver == "mk":

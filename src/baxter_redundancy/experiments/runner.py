@@ -457,6 +457,11 @@ def build_controller(
 
         clear = Clearance(proximity) if c["objective"] == "clearance" else None
         objective: Objective | None = tracking_objective(plan, c["k1"], clearance=clear)
+    elif c["objective"] == "clearance" and c.get("scan"):
+        from baxter_redundancy.control import Clearance, WeightedSum
+        from baxter_redundancy.planning import SelfMotionScan
+
+        objective = WeightedSum([(1.0, Clearance(proximity)), (1.0, SelfMotionScan(arm, proximity))])
     elif c["objective"] == "clearance":
         from baxter_redundancy.control import Clearance
 

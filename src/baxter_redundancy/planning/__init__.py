@@ -13,6 +13,7 @@ the closed loop never import it.
 
 from baxter_redundancy.planning.planner import Infeasible, Plan, PlanOptions, Stop, plan_path
 from baxter_redundancy.planning.retiming import Paused, TimeMap
+from baxter_redundancy.planning.scan import SelfMotionScan
 from baxter_redundancy.planning.tracking import ObservedSum, PlannedPosture, tracking_gain, tracking_objective
 
 __all__ = [
@@ -22,6 +23,7 @@ __all__ = [
     "Plan",
     "PlanOptions",
     "PlannedPosture",
+    "SelfMotionScan",
     "Stop",
     "TimeMap",
     "plan_path",
