@@ -101,7 +101,7 @@ def demo_bench_table(path: Path = ROOT / "benchmarks" / "demo.json") -> str:
     return "\n".join(rows)
 
 
-FAMILY_METHODS = ("k1=0", "gradient", "mk", "qp", "qp-clearance")
+FAMILY_METHODS = ("k1=0", "gradient", "mk", "qp", "qp-clearance", "qp-scan")
 
 
 def _family_table(path: Path) -> str:

@@ -261,8 +261,11 @@ class ControllerTable(ControllerParams):
         if self.scan and (self.objective != "clearance" or self.plan):
             raise error(
                 f"{name('scan')} = true scans the self-motion for the clearance objective of a reactive run: "
-                + ("it does not combine with plan = true (the plan already chose the postures along the path)"
-                   if self.plan else f"set objective = 'clearance' (it is {self.objective!r})")
+                + (
+                    "it does not combine with plan = true (the plan already chose the postures along the path)"
+                    if self.plan
+                    else f"set objective = 'clearance' (it is {self.objective!r})"
+                )
             )
         if self.scan and not self.k1 > 0:
             raise error(f"{name('k1')} = {self.k1!r}: scan = true pulls in the null space, k1 > 0")

@@ -448,6 +448,11 @@ def build_controller(
     rows: the plan has looked ahead along the obstacles' known motion for the whole path, and the
     rows' straight-line extrapolation of the arm for 0.25 s (a plan turns it around an obstacle) held
     it off a passage the plan used (family benchmark, seed 2 ``below`` 6).
+
+    ``[controller] scan = true`` (objective ``'clearance'``, no plan): the clearance gradient plus
+    :class:`~baxter_redundancy.planning.SelfMotionScan` on the same model; the predictive rows stay
+    (without them the family benchmark's tuning seed passed one scene more, 84 of 85, the held-out
+    seed none more, and one more infeasible scene entered a moving obstacle: they are a safety layer).
     """
     c = cfg["controller"]
     proximity = proximity_of(cfg, arm, other_arm)

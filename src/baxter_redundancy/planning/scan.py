@@ -52,6 +52,9 @@ EVALS = 5
 """A scan runs at least every this many evaluations at new postures (a controller that is never given
 the time, ``observe``, still re-scans)."""
 
+CHUNK = 16
+"""Postures per thread task of a scan's distance evaluation."""
+
 _TOL, _ITER = 1e-10, 30  # the corrector's tolerance (m, rad) and iterations, as the planner's
 
 
@@ -94,6 +97,7 @@ class SelfMotionScan(Objective):
         if arm.n != 7:
             raise ConfigError(f"the self-motion scan needs a 7-joint arm (a curve), {arm.name} has {arm.n}")
         self.arm, self.proximity = arm, proximity
+        self._moving = bool(getattr(proximity.scene, "moving", False))
         self.samples = Int(8, 4096).check(samples, "samples", ConfigError)
         self.period = Real(0.0, 10.0, open_lo=True).check(period, "period", ConfigError)
         self.lead = Real(0.0, 10.0).check(lead, "lead", ConfigError)
@@ -111,6 +115,7 @@ class SelfMotionScan(Objective):
         self._evals = 0
         self._last_q: bytes | None = None
         self._wp: NDArray[np.float64] | None = None
+        self._target: NDArray[np.float64] | None = None
 
     def observe(self, t: float, other: Any = None) -> None:
         """The controller's time t (s) and the other arm's (q, qdot) for the next evaluations."""
@@ -121,7 +126,9 @@ class SelfMotionScan(Objective):
         observed); None when the model needs the other arm's state and has none."""
         model = self.proximity
         try:
-            have, qo, qdo = model.other_state(*self._other) if self._other is not None else model.other_state()
+            have, qo, qdo = (
+                model.other_state(*self._other) if self._other is not None else model.other_state()
+            )
         except (InputError, TypeError, ValueError):
             return None
         static, rows, _ = model.compiled
@@ -129,13 +136,18 @@ class SelfMotionScan(Objective):
         d, w = np.empty(M), np.empty(M)
         c = self.arm.chain
         _P.measures(Q, np.full(M, t), c.table, c.T_flange_tool, static, have, qo, qdo, float(model.influence),
-                    rows.shape[0], 64, d, w)  # fmt: skip
+                    rows.shape[0], CHUNK, d, w)  # fmt: skip
         return d
 
     @property
     def waypoint(self) -> NDArray[np.float64] | None:
         """The posture (n,) (rad) the objective pulls towards now, or None (no clearer sample)."""
         return None if self._wp is None else self._wp.copy()
+
+    @property
+    def target(self) -> NDArray[np.float64] | None:
+        """The clearest reachable sample (n,) (rad) the last scan chose, or None."""
+        return None if self._target is None else self._target.copy()
 
     def _due(self, q: NDArray[np.float64]) -> bool:
         key = q.tobytes()
@@ -146,6 +158,7 @@ class SelfMotionScan(Objective):
 
     def _scan(self, q: NDArray[np.float64]) -> NDArray[np.float64] | None:
         arm, M = self.arm, self.samples
+        self._target = None
         T = arm.fk(q)
         c = arm.chain
         if self._Q is None:
@@ -161,7 +174,7 @@ class SelfMotionScan(Objective):
         if d_now is None:
             return None
         d = d_now
-        if self.lead > 0.0:
+        if self.lead > 0.0 and self._moving:  # (fixed shapes and the other arm: where they are now)
             d_lead = self._distances(self._Q, self.t + self.lead)
             if d_lead is None:
                 return None
@@ -184,6 +197,7 @@ class SelfMotionScan(Objective):
                     best, best_score = i, score
         if best == j:
             return None
+        self._target = self._Q[best].copy()
         ahead = (best - j) % M if self._closed else best - j
         if self._closed and ahead > M // 2:
             ahead -= M
@@ -211,6 +225,26 @@ class SelfMotionScan(Objective):
         if self._wp is None:
             return np.zeros_like(qa)
         return self.gain * (self._wp - qa)
+
+    def add_to(self, arm: Arm, q: NDArray[np.float64], weight: float, out: NDArray[np.float64]) -> None:
+        """``out[:n] += weight * xi(q)`` and ``out[n] += weight * p(q)``: the resolvers' path (beside
+        :meth:`Clearance.add_to <baxter_redundancy.control.objectives.Clearance.add_to>`, which then stays
+        compiled).
+
+        Args:
+            arm: the arm (n joints).
+            q: joint angles (n,) (rad), float64.
+            weight: the objective's weight.
+            out: (n + 1,) float64: the gradient (rad) then the value, accumulated.
+        """
+        qa = np.asarray(q, dtype=np.float64)
+        self._update(qa)
+        if self._wp is None:
+            return
+        n = self.arm.n
+        e = self._wp - qa
+        out[:n] += (weight * self.gain) * e
+        out[n] += -0.5 * weight * self.gain * float(e @ e)
 
     def describe(self) -> dict:
         return {"kind": self.name, "samples": self.samples, "period": self.period, "lead": self.lead,
