@@ -94,11 +94,6 @@ START_FREE = 0.02  # m: the start this far from the body and its own links (and 
 TRIES = 60
 
 # The methods: the config's [controller] defaults plus the k1 the project recommends for each.
-SCAN_XI = 2.0
-"""The dampers' gain (m/s) of ``qp-scan``: the scan moves the arm along its self-motion before a shape
-comes near, and at xi = 1 m/s the dampers then held it back (tuning seed: 80 of 85 scenes at 1 m/s,
-82 at 2 m/s; ``benchmarks/sweep_families.py``)."""
-
 METHODS: dict[str, tuple[str, dict[str, Any]]] = {
     "k1=0": ("k1 = 0", {"resolver": "closed_form", "objective": "none"}),
     "gradient": ("gradient projection (Clearance)", {"objective": "clearance", "k1": A.CLEARANCE_K1}),
@@ -110,7 +105,7 @@ METHODS: dict[str, tuple[str, dict[str, Any]]] = {
     ),
     "qp-scan": (
         "QP + clearance + self-motion scan",
-        {"resolver": "qp", "objective": "clearance", "k1": A.QP_CLEARANCE_K1, "scan": True, "xi": SCAN_XI},
+        {"resolver": "qp", "objective": "clearance", "k1": A.QP_CLEARANCE_K1, "scan": True},  # xi: 2 m/s
     ),
     "plan+track": (
         "plan + track (QP + clearance)",

@@ -151,3 +151,10 @@ def test_add_to_is_the_gradient_and_value() -> None:
     assert np.any(g != 0.0)
     np.testing.assert_allclose(out[:7], 2.0 * g, rtol=1e-15, atol=0)
     np.testing.assert_allclose(out[7], 2.0 * float(b.value(ARM, q)), rtol=1e-15, atol=0)
+
+
+def test_scan_defaults_the_damper_gain_it_was_measured_with() -> None:
+    base = {"resolver": "qp", "objective": "clearance", "k1": 30.0}
+    assert validate({"controller": base | {"scan": True}})["controller"]["xi"] == 2.0
+    assert validate({"controller": base | {"scan": True, "xi": 1.0}})["controller"]["xi"] == 1.0
+    assert validate({"controller": base})["controller"]["xi"] == 1.0

@@ -43,6 +43,10 @@ INFLUENCE = 0.3  # m: d_i of the dampers and the proximity model's influence (NE
 # arm is held 5 cm from an obstacle or the torso where the planner finds postures 1 cm clear.
 STOP_DISTANCE = 0.005
 DAMPER_GAIN = 1.0  # m/s: xi of the dampers (NEO's value)
+SCAN_DAMPER_GAIN = 2.0
+"""m/s: the dampers' xi that ``[controller] scan = true`` defaults to (``planning.SelfMotionScan`` moves the
+arm along its self-motion before a shape is near; at 1 m/s the dampers then held it back: 80 of the family
+benchmark's 85 tuning scenes at 1 m/s, 82 at 2 m/s, with the prototype)."""
 
 
 @dataclass

@@ -34,7 +34,14 @@ from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from baxter_redundancy.control.params import DAMPER_GAIN, DT, INFLUENCE, STOP_DISTANCE, ControllerParams
+from baxter_redundancy.control.params import (
+    DAMPER_GAIN,
+    DT,
+    INFLUENCE,
+    SCAN_DAMPER_GAIN,
+    STOP_DISTANCE,
+    ControllerParams,
+)
 from baxter_redundancy.errors import ConfigError
 from baxter_redundancy.loop.runner import MAX_STEPS
 from baxter_redundancy.validate import (
@@ -178,7 +185,11 @@ class ControllerTable(ControllerParams):
     )
     xi: float = field(
         default=DAMPER_GAIN,
-        metadata=spec(Real(0.0, 10.0, open_lo=True), "m/s", "qp, mk: approach speed at d_i"),
+        metadata=spec(
+            Real(0.0, 10.0, open_lo=True),
+            "m/s",
+            f"qp, mk: approach speed at d_i ({SCAN_DAMPER_GAIN} with scan = true)",
+        ),
     )
     avoid_body: bool = field(
         default=True, metadata=spec(Bool(), "", "qp, mk, clearance: avoid Baxter's torso, head, pedestal")
@@ -269,6 +280,8 @@ class ControllerTable(ControllerParams):
             )
         if self.scan and not self.k1 > 0:
             raise error(f"{name('k1')} = {self.k1!r}: scan = true pulls in the null space, k1 > 0")
+        if self.scan and given is not None and "xi" not in given:
+            self.xi = SCAN_DAMPER_GAIN  # the gain the scan was measured with
         if self.plan and not self.k1 > 0:
             raise error(f"{name('k1')} = {self.k1!r}: plan = true tracks the plan in the null space, k1 > 0")
         if self.plan and self.resolver == "mk":
