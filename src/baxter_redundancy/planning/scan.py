@@ -159,7 +159,7 @@ class SelfMotionScan(Objective):
     def _scan(self, q: NDArray[np.float64]) -> NDArray[np.float64] | None:
         arm, M = self.arm, self.samples
         self._target = None
-        T = arm.fk(q)
+        T = arm.fk(q, check_limits=False)  # a measured q may sit a rounding error past a limit
         c = arm.chain
         if self._Q is None:
             try:
