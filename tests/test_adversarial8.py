@@ -10,9 +10,27 @@ from numpy.typing import NDArray
 
 from baxter_redundancy.experiments.config import validate
 from baxter_redundancy.experiments.runner import build_controller
-from baxter_redundancy.robots import baxter
+from baxter_redundancy.geometry import ProximityModel
+from baxter_redundancy.planning import SelfMotionScan
+from baxter_redundancy.robots import baxter, xarm7
 
 ARM = baxter.left_arm()
+
+
+class _Rigged(SelfMotionScan):
+    """A scan whose distances are set per sample relative to the arm's nearest sample j:
+    ``layout(j, M) -> d (M,)`` (m); the walk and the waypoint are the code under test."""
+
+    layout: object = None
+    q_arm: NDArray[np.float64] | None = None
+
+    def _distances(self, Q: NDArray[np.float64], t: float) -> NDArray[np.float64]:
+        j = int(np.argmin(np.sum((Q - self.q_arm) ** 2, axis=1)))
+        return self.layout(j, Q.shape[0])  # type: ignore[operator]
+
+
+def _nearest(Q: NDArray[np.float64], x: NDArray[np.float64]) -> int:
+    return int(np.argmin(np.sum((Q - x) ** 2, axis=1)))
 
 
 def _ref(q: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -38,3 +56,35 @@ def test_a_posture_a_rounding_error_past_a_limit_does_not_raise_in_the_step() ->
         ctl.observe(0.05)  # a scan is due
         ctl.step_into(q2, _ref(q), out)
         assert np.all(np.isfinite(out[:7])) and np.abs(out[:7]).max() < 2.0
+
+
+# A posture of xArm7 whose self-motion is a closed loop (traced: closed, closing gap 0.06 rad).
+XARM_LOOP = np.array([-1.27668433, -1.05614443, -1.2302437, 2.69302598, 0.05342498, -0.35306898, 0.07498395])
+
+
+def test_on_a_closed_loop_the_waypoint_follows_the_walk_not_the_short_way_round() -> None:
+    """On a closed self-motion the walk reached the clearest sample the long way round (40 samples back,
+    the near side blocked), but the waypoint was put on the short way (index difference taken modulo M):
+    3 samples forward, into the samples that are not clear (d < d_clear: inside an obstacle)."""
+    arm = xarm7.arm()
+    model = ProximityModel(arm, influence=0.3, body=False, self_collision=False)
+    scan = _Rigged(arm, model, lead=0.0, hop=3)
+    scan.q_arm = XARM_LOOP
+
+    def layout(j: int, M: int) -> NDArray[np.float64]:
+        d = np.full(M, 0.05)
+        d[[(j + k) % M for k in range(1, 6)]] = 0.0  # blocked just ahead
+        d[(j - 40) % M] = 0.25  # clear, the long way round
+        return d
+
+    scan.layout = layout
+    scan.observe(0.0)
+    scan.gradient(arm, XARM_LOOP)
+    assert scan._closed and scan._Q is not None
+    Q, M = scan._Q, scan.samples
+    j = _nearest(Q, XARM_LOOP)
+    assert scan.target is not None and _nearest(Q, scan.target) == (j - 40) % M
+    w = scan.waypoint
+    assert w is not None
+    assert _nearest(Q, w) == (j - 3) % M  # hop samples along the way walked (was (j + 3) % M)
+    assert layout(j, M)[_nearest(Q, w)] >= scan.d_clear

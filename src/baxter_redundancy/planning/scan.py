@@ -181,7 +181,7 @@ class SelfMotionScan(Objective):
             d = np.minimum(d_now, d_lead)
         passable = ok & (d_now >= self.d_clear)
         j = int(np.argmin(np.sum((self._Q - q) ** 2, axis=1)))
-        best, best_score = j, d[j]
+        best, best_score, way, far = j, d[j], 0, 0
         for sign in (1, -1):
             i = j
             for walked in range(1, M):
@@ -194,14 +194,12 @@ class SelfMotionScan(Objective):
                     break
                 score = d[i] - self.cost * walked
                 if score > best_score + self.margin:
-                    best, best_score = i, score
+                    best, best_score, way, far = i, score, sign, walked
         if best == j:
             return None
         self._target = self._Q[best].copy()
-        ahead = (best - j) % M if self._closed else best - j
-        if self._closed and ahead > M // 2:
-            ahead -= M
-        w = j + int(math.copysign(min(abs(ahead), self.hop), ahead))
+        # the waypoint on the way walked (on a loop the other way round may be blocked)
+        w = j + way * min(far, self.hop)
         return self._Q[w % M].copy()
 
     def _update(self, q: NDArray[np.float64]) -> None:
