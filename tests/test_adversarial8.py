@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 from baxter_redundancy.experiments.config import validate
 from baxter_redundancy.experiments.runner import build_controller
 from baxter_redundancy.geometry import ProximityModel
+from baxter_redundancy.kinematics.ik import pose_errors
 from baxter_redundancy.planning import SelfMotionScan
 from baxter_redundancy.robots import baxter, xarm7
 
@@ -88,3 +89,34 @@ def test_on_a_closed_loop_the_waypoint_follows_the_walk_not_the_short_way_round(
     assert w is not None
     assert _nearest(Q, w) == (j - 3) % M  # hop samples along the way walked (was (j + 3) % M)
     assert layout(j, M)[_nearest(Q, w)] >= scan.d_clear
+
+
+def test_a_new_run_forgets_the_last_runs_waypoint_and_samples() -> None:
+    """The scan's state (its samples, the waypoint, the next scan's time) outlived a run: a Controller
+    used for a second run (its time back at 0) pulled towards the first run's last waypoint, a posture
+    of another pose, until the next scan came due by count (5 steps), and went on carrying the old
+    samples (traced at the first run's start) to the new pose."""
+    model = ProximityModel(ARM, influence=0.3, body=False, self_collision=False)
+    scan = _Rigged(ARM, model, lead=0.0)
+
+    def layout(j: int, M: int) -> NDArray[np.float64]:
+        d = np.full(M, 0.05)
+        d[j + 10 if j + 10 < M else j - 10] = 0.25
+        return d
+
+    scan.layout = layout
+    qa = ARM.pose("thesis_start")
+    scan.q_arm = qa
+    for k in range(3):  # the first run, to t = 1 s
+        scan.observe(0.5 * k)
+        scan.gradient(ARM, qa)
+    assert scan.waypoint is not None
+    qb = ARM.pose("neutral")
+    scan.q_arm = qb
+    scan.observe(0.0)  # the second run
+    scan.gradient(ARM, qb)
+    w = scan.waypoint
+    assert w is not None
+    dp, ang = pose_errors(ARM, w, ARM.fk(qb))
+    assert dp < 1e-8 and ang < 1e-8  # on the present pose's self-motion (was the first run's: 0.65 m off)
+    assert scan._Q is not None and np.abs(scan._Q - qb).sum(axis=1).min() < 1e-12  # traced at qb

@@ -27,7 +27,8 @@ With no clearer sample (or a scan that cannot run: the arm at a singularity, the
 limits) the objective is zero until the next scan. Use it beside the clearance gradient, as
 ``[controller] scan = true`` builds it: ``WeightedSum([(1, Clearance(model)), (1, SelfMotionScan(arm,
 model))])``. Cost: one scan is ``samples`` re-projections and ``2 samples`` distance evaluations
-(about 0.3 ms on Baxter at 64 samples), once per ``period``.
+(about 0.3 ms on Baxter at 64 samples), once per ``period``. A time given to
+:meth:`~SelfMotionScan.observe` before the last one starts a new run: the samples are traced again.
 """
 
 from __future__ import annotations
@@ -118,8 +119,16 @@ class SelfMotionScan(Objective):
         self._target: NDArray[np.float64] | None = None
 
     def observe(self, t: float, other: Any = None) -> None:
-        """The controller's time t (s) and the other arm's (q, qdot) for the next evaluations."""
-        self.t, self._other = float(t), other
+        """The controller's time t (s) and the other arm's (q, qdot) for the next evaluations.
+
+        A time before the last one is a new run: the scan forgets its samples (traced again at the next
+        posture), its waypoint and when it scanned.
+        """
+        t = float(t)
+        if t < self.t:
+            self._Q, self._closed, self._wp, self._target = None, False, None, None
+            self._next, self._evals, self._last_q = -math.inf, 0, None
+        self.t, self._other = t, other
 
     def _distances(self, Q: NDArray[np.float64], t: float) -> NDArray[np.float64] | None:
         """The smallest distance (m) of every posture of Q (M, n) at time t (the other arm where it was
