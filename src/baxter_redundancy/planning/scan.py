@@ -7,7 +7,7 @@ along (issue 20: most of the reactive step's failures on the family benchmark). 
 looks along the whole self-motion of the present pose instead, at the present instant only: no part
 of the tool path ahead is used, so it stays a reactive objective.
 
-Every ``period`` s of controller time (and at least every ``EVALS`` new postures):
+Every ``period`` s of controller time (and at the latest at the ``EVALS + 1``-th new posture):
 
 1. ``samples`` postures of the present self-motion: traced once at the first posture
    (as :func:`~baxter_redundancy.planning.plan_path` samples its start) and from then on carried to the
@@ -26,9 +26,10 @@ Every ``period`` s of controller time (and at least every ``EVALS`` new postures
 With no clearer sample (or a scan that cannot run: the arm at a singularity, the self-motion at the
 limits) the objective is zero until the next scan. Use it beside the clearance gradient, as
 ``[controller] scan = true`` builds it: ``WeightedSum([(1, Clearance(model)), (1, SelfMotionScan(arm,
-model))])``. Cost: one scan is ``samples`` re-projections and ``2 samples`` distance evaluations
-(about 0.3 ms on Baxter at 64 samples), once per ``period``. A time given to
-:meth:`~SelfMotionScan.observe` before the last one starts a new run: the samples are traced again.
+model))])``. Cost: one scan is ``samples`` re-projections and ``samples`` distance evaluations
+(``2 samples`` with moving obstacles and ``lead > 0``; about 0.3 ms on Baxter at 64 samples), once per
+``period``. A time given to :meth:`~SelfMotionScan.observe` before the last one starts a new run: the
+samples are traced again.
 """
 
 from __future__ import annotations
@@ -50,8 +51,8 @@ from baxter_redundancy.validate import Int, Real
 __all__ = ["SelfMotionScan"]
 
 EVALS = 5
-"""A scan runs at least every this many evaluations at new postures (a controller that is never given
-the time, ``observe``, still re-scans)."""
+"""A scan runs at the latest at the ``EVALS + 1``-th evaluation at a new posture after the last one (a
+controller that is never given the time, ``observe``, still re-scans)."""
 
 CHUNK = 16
 """Postures per thread task of a scan's distance evaluation."""
