@@ -7,7 +7,7 @@ along (issue 20: most of the reactive step's failures on the family benchmark). 
 looks along the whole self-motion of the present pose instead, at the present instant only: no part
 of the tool path ahead is used, so it stays a reactive objective.
 
-Every ``period`` s of controller time (and at least every ``EVALS`` new postures):
+Every ``period`` s of controller time (and at the latest at the ``EVALS + 1``-th new posture):
 
 1. ``samples`` postures of the present self-motion: traced once at the first posture
    (as :func:`~baxter_redundancy.planning.plan_path` samples its start) and from then on carried to the
@@ -26,8 +26,10 @@ Every ``period`` s of controller time (and at least every ``EVALS`` new postures
 With no clearer sample (or a scan that cannot run: the arm at a singularity, the self-motion at the
 limits) the objective is zero until the next scan. Use it beside the clearance gradient, as
 ``[controller] scan = true`` builds it: ``WeightedSum([(1, Clearance(model)), (1, SelfMotionScan(arm,
-model))])``. Cost: one scan is ``samples`` re-projections and ``2 samples`` distance evaluations
-(about 0.3 ms on Baxter at 64 samples), once per ``period``.
+model))])``. Cost: one scan is ``samples`` re-projections and ``samples`` distance evaluations
+(``2 samples`` with moving obstacles and ``lead > 0``; about 0.3 ms on Baxter at 64 samples), once per
+``period``. A time given to :meth:`~SelfMotionScan.observe` before the last one starts a new run: the
+samples are traced again.
 """
 
 from __future__ import annotations
@@ -49,8 +51,8 @@ from baxter_redundancy.validate import Int, Real
 __all__ = ["SelfMotionScan"]
 
 EVALS = 5
-"""A scan runs at least every this many evaluations at new postures (a controller that is never given
-the time, ``observe``, still re-scans)."""
+"""A scan runs at the latest at the ``EVALS + 1``-th evaluation at a new posture after the last one (a
+controller that is never given the time, ``observe``, still re-scans)."""
 
 CHUNK = 16
 """Postures per thread task of a scan's distance evaluation."""
@@ -118,8 +120,16 @@ class SelfMotionScan(Objective):
         self._target: NDArray[np.float64] | None = None
 
     def observe(self, t: float, other: Any = None) -> None:
-        """The controller's time t (s) and the other arm's (q, qdot) for the next evaluations."""
-        self.t, self._other = float(t), other
+        """The controller's time t (s) and the other arm's (q, qdot) for the next evaluations.
+
+        A time before the last one is a new run: the scan forgets its samples (traced again at the next
+        posture), its waypoint and when it scanned.
+        """
+        t = float(t)
+        if t < self.t:
+            self._Q, self._closed, self._wp, self._target = None, False, None, None
+            self._next, self._evals, self._last_q = -math.inf, 0, None
+        self.t, self._other = t, other
 
     def _distances(self, Q: NDArray[np.float64], t: float) -> NDArray[np.float64] | None:
         """The smallest distance (m) of every posture of Q (M, n) at time t (the other arm where it was
@@ -159,7 +169,7 @@ class SelfMotionScan(Objective):
     def _scan(self, q: NDArray[np.float64]) -> NDArray[np.float64] | None:
         arm, M = self.arm, self.samples
         self._target = None
-        T = arm.fk(q)
+        T = arm.fk(q, check_limits=False)  # a measured q may sit a rounding error past a limit
         c = arm.chain
         if self._Q is None:
             try:
@@ -181,7 +191,7 @@ class SelfMotionScan(Objective):
             d = np.minimum(d_now, d_lead)
         passable = ok & (d_now >= self.d_clear)
         j = int(np.argmin(np.sum((self._Q - q) ** 2, axis=1)))
-        best, best_score = j, d[j]
+        best, best_score, way, far = j, d[j], 0, 0
         for sign in (1, -1):
             i = j
             for walked in range(1, M):
@@ -194,14 +204,12 @@ class SelfMotionScan(Objective):
                     break
                 score = d[i] - self.cost * walked
                 if score > best_score + self.margin:
-                    best, best_score = i, score
+                    best, best_score, way, far = i, score, sign, walked
         if best == j:
             return None
         self._target = self._Q[best].copy()
-        ahead = (best - j) % M if self._closed else best - j
-        if self._closed and ahead > M // 2:
-            ahead -= M
-        w = j + int(math.copysign(min(abs(ahead), self.hop), ahead))
+        # the waypoint on the way walked (on a loop the other way round may be blocked)
+        w = j + way * min(far, self.hop)
         return self._Q[w % M].copy()
 
     def _update(self, q: NDArray[np.float64]) -> None:
