@@ -142,7 +142,22 @@ class SelfMotion:
         closed curve (the period of its arc length); :attr:`length` on an open one."""
         if not self.closed:
             return self.length
-        return float(self.s[-1] + np.linalg.norm(self.q[0] - self.q[-1]))
+        return float(self.s[-1] + np.linalg.norm(self.closing_gap))
+
+    @property
+    def closing_gap(self) -> NDArray[np.float64]:
+        """On a closed curve the step (n,) (rad) from the last sample back to the first, each joint's
+        wrapped into [-pi, pi): a curve that closes modulo 2 pi (a joint with more than a turn of range
+        came round once) is then continuous across it; zeros on an open curve."""
+        if not self.closed:
+            return np.zeros(self.q.shape[1])
+        return _wrap(self.q[0] - self.q[-1])
+
+    @property
+    def seam(self) -> bool:
+        """True when the curve closes only modulo 2 pi: its first and last samples are the same posture
+        with a joint a full turn apart (the loop cannot be passed in joint space without that turn)."""
+        return bool(self.closed and np.max(np.abs(self.q[0] - self.q[-1] - self.closing_gap)) > np.pi)
 
     def at_arc(
         self, s: ArrayLike, tol: float | None = None, max_iter: int = 30, accept: float | None = None
@@ -150,7 +165,7 @@ class SelfMotion:
         """Postures at arc lengths s (N,) (rad) along the curve, between the samples.
 
         Each is linear between the two samples around it (on a closed curve across the closing gap
-        too, s taken modulo :attr:`loop_length`), then re-projected onto ``T_target`` by the
+        too, :attr:`closing_gap`, s taken modulo :attr:`loop_length`), then re-projected onto ``T_target`` by the
         minimum-norm corrector (orthogonal to the self-motion).
 
         Args:
@@ -166,7 +181,7 @@ class SelfMotion:
         want = np.atleast_1d(np.asarray(s, dtype=np.float64))
         if self.closed:
             L = self.loop_length
-            Qc, sc = np.vstack([self.q, self.q[:1]]), np.append(self.s, L)
+            Qc, sc = np.vstack([self.q, self.q[-1:] + self.closing_gap]), np.append(self.s, L)
             want = want % L
         else:
             Qc, sc = self.q, self.s
@@ -273,6 +288,11 @@ class SelfMotion:
             [self.s, self.q, self.w, self.sigma_min, self.margin, self.position_error, self.orientation_error]
         )
         np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.12g")
+
+
+def _wrap(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angles (rad) wrapped into [-pi, pi)."""
+    return (np.asarray(x, dtype=np.float64) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def _check_redundancy(arm: Arm) -> None:

@@ -426,9 +426,24 @@ def _start_samples(
     arm: Arm, q0: NDArray[np.float64], T0: NDArray[np.float64], M: int, tol: float, max_iter: int
 ) -> tuple[NDArray[np.float64], bool, int, NDArray[np.bool_]]:
     """M postures of q0's self-motion at T0, evenly spaced in arc length: (postures (M, n), closed?,
-    the index of q0 among them (0 on a closed curve), on the pose within the limits (M,))."""
+    the index of q0 among them (0 on a closed curve), on the pose within the limits (M,)). A curve that
+    closes only modulo 2 pi (:attr:`~baxter_redundancy.analysis.selfmotion.SelfMotion.seam`: its ends a
+    joint's full turn apart) is sampled as an open one with q0 in the middle: the half of the loop
+    behind q0 a full turn back on those joints (the joint values the arm reaches by moving that way;
+    samples the turn puts past a limit are invalid), the far ends a turn apart and not neighbours."""
     sm = trace_self_motion(arm, q0, T0, step=0.05)
     s = sm.s
+    if sm.seam:  # M samples around the loop, q0 in the middle, the half behind it a full turn back
+        L = sm.loop_length
+        j0 = M // 2
+        arc = (np.arange(M) - j0) * (L / M)
+        out, ok = sm.at_arc(arc % L, tol=tol, max_iter=max_iter)
+        turn = sm.q[-1] + sm.closing_gap - sm.q[0]  # whole turns of the joints that came round
+        out[arc < 0] -= turn
+        ok &= np.all((out >= arm.lower) & (out <= arm.upper), axis=1)
+        out[j0] = q0
+        ok[j0] = True
+        return np.ascontiguousarray(out), False, j0, ok
     if sm.closed:
         want = (s[sm.start_index] + sm.loop_length * np.arange(M) / M) % sm.loop_length
         i0 = 0
