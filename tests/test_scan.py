@@ -48,7 +48,9 @@ def test_waypoint_is_on_the_self_motion_and_clearer() -> None:
     g = scan.gradient(ARM, q)
     w = scan.waypoint
     assert w is not None
-    np.testing.assert_allclose(g, w - q, rtol=0, atol=1e-15)
+    e = w - q  # the pull: towards the waypoint, no joint's offset above reach
+    np.testing.assert_allclose(g, e * min(1.0, scan.reach / np.max(np.abs(e))), rtol=1e-15, atol=1e-17)
+    assert np.max(np.abs(g)) <= scan.reach * (1 + 1e-15)
     dp, ang = pose_errors(ARM, w, ARM.fk(q))
     assert dp < 1e-8 and ang < 1e-8  # the same tool pose
     target = scan.target
