@@ -80,7 +80,7 @@ def test_on_a_closed_loop_the_waypoint_follows_the_walk_not_the_short_way_round(
 
     scan.layout = layout
     scan.observe(0.0)
-    scan.gradient(arm, XARM_LOOP)
+    scan.update(XARM_LOOP)
     assert scan._closed and scan._Q is not None
     Q, M = scan._Q, scan.samples
     j = _nearest(Q, XARM_LOOP)
@@ -109,12 +109,12 @@ def test_a_new_run_forgets_the_last_runs_waypoint_and_samples() -> None:
     scan.q_arm = qa
     for k in range(3):  # the first run, to t = 1 s
         scan.observe(0.5 * k)
-        scan.gradient(ARM, qa)
+        scan.update(qa)
     assert scan.waypoint is not None
     qb = ARM.pose("neutral")
     scan.q_arm = qb
     scan.observe(0.0)  # the second run
-    scan.gradient(ARM, qb)
+    scan.update(qb)
     w = scan.waypoint
     assert w is not None
     dp, ang = pose_errors(ARM, w, ARM.fk(qb))

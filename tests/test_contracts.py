@@ -52,6 +52,25 @@ def _plan() -> object:
     return plan
 
 
+def _scan() -> Objective:
+    """A SelfMotionScan with a waypoint (a family scene where the clearance gradient alone is stuck)."""
+    import sys
+    from pathlib import Path
+
+    from baxter_redundancy.geometry import ProximityModel
+    from baxter_redundancy.planning import SelfMotionScan
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    import bench_families
+
+    s = bench_families.generate(ARM, "shapes", 4, bench_families.TUNING_SEED)
+    scan = SelfMotionScan(ARM, ProximityModel(ARM, s.scene, influence=0.3))
+    scan.observe(0.0)
+    scan.update(np.ascontiguousarray(s.q0))
+    assert scan.waypoint is not None
+    return scan
+
+
 def _objectives() -> list[Objective]:
     from baxter_redundancy.planning import PlannedPosture
 
@@ -67,6 +86,7 @@ def _objectives() -> list[Objective]:
         JointLimits(),
         WeightedSum([(1.0, Manipulability()), (0.3, JointLimits()), (0.1, Posture(theta))]),
         Clearance(PROX, beta=40.0),
+        _scan(),
     ]
 
 

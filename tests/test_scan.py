@@ -34,6 +34,7 @@ def test_nothing_clearer_pulls_nowhere() -> None:
     model = ProximityModel(ARM, influence=0.3, body=False, self_collision=False)  # d = 0.3 everywhere
     scan = SelfMotionScan(ARM, model)
     scan.observe(0.0)
+    scan.update(Q0)
     assert np.array_equal(scan.gradient(ARM, Q0), np.zeros(7))
     assert scan.waypoint is None and scan.scans == 1
     assert float(scan.value(ARM, Q0)) == 0.0
@@ -45,12 +46,13 @@ def test_waypoint_is_on_the_self_motion_and_clearer() -> None:
     scan = SelfMotionScan(ARM, model, lead=0.0, hop=3)
     q = np.ascontiguousarray(s.q0)
     scan.observe(0.0)
+    scan.update(q)
     g = scan.gradient(ARM, q)
     w = scan.waypoint
     assert w is not None
-    e = w - q  # the pull: towards the waypoint, no joint's offset above reach
-    np.testing.assert_allclose(g, e * min(1.0, scan.reach / np.max(np.abs(e))), rtol=1e-15, atol=1e-17)
-    assert np.max(np.abs(g)) <= scan.reach * (1 + 1e-15)
+    e = w - q  # the pull: towards the waypoint, its length at most reach
+    np.testing.assert_allclose(g, e * min(1.0, scan.reach / np.linalg.norm(e)), rtol=1e-14, atol=1e-17)
+    assert np.linalg.norm(g) <= scan.reach * (1 + 1e-14)
     dp, ang = pose_errors(ARM, w, ARM.fk(q))
     assert dp < 1e-8 and ang < 1e-8  # the same tool pose
     target = scan.target
@@ -69,11 +71,11 @@ def test_scans_once_per_period_and_on_new_postures() -> None:
     q = np.ascontiguousarray(s.q0)
     for k in range(10):  # 10 steps of 10 ms, the same posture: scans at 0 and 0.05 s
         scan.observe(0.01 * k)
-        scan.gradient(ARM, q)
+        scan.update(q)
     assert scan.scans == 2
     never = SelfMotionScan(ARM, ProximityModel(ARM, s.scene, influence=0.3), period=5.0)
     for k in range(12):  # never observed: new postures still re-scan (every EVALS + 1)
-        never.gradient(ARM, q + 1e-6 * k)
+        never.update(q + 1e-6 * k)
     assert never.scans == 2
 
 
@@ -84,10 +86,11 @@ def test_other_arm_state_is_taken_when_observed() -> None:
     scan = SelfMotionScan(ARM, model)
     q = np.ascontiguousarray(s.q0)
     scan.observe(0.0)  # no state of the other arm: no scan result, no exception
+    scan.update(q)
     assert np.array_equal(scan.gradient(ARM, q), np.zeros(7))
     scan2 = SelfMotionScan(ARM, model)
     scan2.observe(0.0, (right.pose("thesis_start"), np.zeros(7)))
-    scan2.gradient(ARM, q)
+    scan2.update(q)
     assert scan2.scans == 1
 
 
@@ -149,6 +152,7 @@ def test_add_to_is_the_gradient_and_value() -> None:
     b.observe(0.0)
     out = np.zeros(8)
     a.add_to(ARM, q, 2.0, out)
+    b.update(q)
     g = b.gradient(ARM, q)
     assert np.any(g != 0.0)
     np.testing.assert_allclose(out[:7], 2.0 * g, rtol=1e-15, atol=0)
@@ -160,3 +164,20 @@ def test_scan_defaults_the_damper_gain_it_was_measured_with() -> None:
     assert validate({"controller": base | {"scan": True}})["controller"]["xi"] == 2.0
     assert validate({"controller": base | {"scan": True, "xi": 1.0}})["controller"]["xi"] == 1.0
     assert validate({"controller": base})["controller"]["xi"] == 1.0
+
+
+def test_gradient_is_the_value_s_derivative_beyond_reach_too() -> None:
+    """The Huber potential: central differences of the value equal the pull, inside reach and beyond."""
+    s = F.generate(ARM, "shapes", 4, F.TUNING_SEED)
+    scan = SelfMotionScan(ARM, ProximityModel(ARM, s.scene, influence=0.3), reach=0.1)
+    q = np.ascontiguousarray(s.q0)
+    scan.observe(0.0)
+    scan.update(q)
+    w = scan.waypoint
+    assert w is not None
+    rng = np.random.default_rng(7)
+    for scale in (0.01, 0.2):  # |q_w - q| within reach, and beyond it
+        x = w + scale * rng.standard_normal(7)
+        fd = np.array([(scan.value(ARM, x + h) - scan.value(ARM, x - h)) / 2e-6 for h in 1e-6 * np.eye(7)])
+        np.testing.assert_allclose(scan.gradient(ARM, x), fd, rtol=1e-6, atol=1e-9)
+    assert np.linalg.norm(scan.gradient(ARM, w + 0.2 * np.ones(7))) == pytest.approx(0.1, rel=1e-12)

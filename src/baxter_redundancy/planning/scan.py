@@ -20,9 +20,10 @@ Every ``period`` s of controller time (and at the latest at the ``EVALS + 1``-th
    and clear now (``d(t) >= d_clear``); each one whose clearance less ``cost`` per sample of arc
    walked beats the best so far (first the arm's own sample) by more than ``margin`` becomes the best;
 4. the waypoint: at most ``hop`` samples from the arm's towards it. The objective is the posture pull
-   ``xi = e``, ``p = -1/2 |e|^2`` with ``e = q_w - q`` (rad) scaled down so that no joint's exceeds
-   ``reach``: projected onto the null space it moves the arm along its self-motion towards the clearer
-   side (a waypoint near the arm keeps the chord close to the arc) at a bounded pace.
+   ``xi = e min(1, reach / |e|)`` with ``e = q_w - q`` (rad), the gradient of a Huber potential
+   (:meth:`SelfMotionScan.value`): projected onto the null space it moves the arm along its
+   self-motion towards the clearer side (a waypoint near the arm keeps the chord close to the arc) at
+   a bounded pace.
 
 With no clearer sample (or a scan that cannot run: the arm at a singularity, the self-motion at the
 limits) the objective is zero until the next scan. Use it beside the clearance gradient, as
@@ -75,10 +76,10 @@ class SelfMotionScan(Objective):
         cost: clearance (m) given up per sample of arc walked (prefers the nearer of two).
         hop: the waypoint's distance from the arm's sample (samples), >= 1.
         gain: the pull's weight (1: ``xi = q_w - q``).
-        reach: the pull's largest joint offset (rad): ``q_w - q`` is scaled down so that no joint's
-            exceeds it (with k1 = 30 /s the scan asks at most 1.5 rad/s of a joint; unscaled it asked
+        reach: the pull's largest length (rad): ``q_w - q`` is scaled down to it where longer (with
+            k1 = 30 /s the scan asks at most ``30 reach`` rad/s of the joints; unscaled it asked
             10-15 rad/s, and the QP drove the arm at its speed caps on 2,091 of the tuning seed's 34,000
-            steps, 1,217 with 0.05 rad, with the same scenes passing).
+            steps).
 
     Raises:
         ConfigError: a bad setting, not a ProximityModel, or an arm without 7 joints.
@@ -98,7 +99,7 @@ class SelfMotionScan(Objective):
         cost: float = 0.001,
         hop: int = 3,
         gain: float = 1.0,
-        reach: float = 0.05,
+        reach: float = 0.1,
     ) -> None:
         if not isinstance(proximity, ProximityModel):
             raise ConfigError(f"proximity must be a ProximityModel, got {type(proximity).__name__}")
@@ -219,38 +220,39 @@ class SelfMotionScan(Objective):
         w = j + way * min(far, self.hop)
         return self._Q[w % M].copy()
 
-    def _update(self, q: NDArray[np.float64]) -> None:
-        if self._due(q):
-            self._wp = self._scan(q)
+    def update(self, q: ArrayLike) -> None:
+        """Scan at the posture q (n,) (rad) if one is due (``period`` s of controller time since the last,
+        or more than :data:`EVALS` new postures): the resolvers call it through :meth:`add_to` once a
+        step; :meth:`value` and :meth:`gradient` are the pull towards the waypoint it left."""
+        qa = np.asarray(q, dtype=np.float64)
+        if self._due(qa):
+            self._wp = self._scan(qa)
             self.scans += 1
             self._next = self.t + self.period
             self._evals = 0
 
     def value(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
+        """``p = -1/2 |e|^2`` for ``|e| <= reach``, ``-(reach |e| - reach^2 / 2)`` beyond (a Huber
+        potential: its gradient is the pull ``e`` scaled to norm ``reach``), ``e = q_w - q``; 0 with no
+        waypoint."""
         qa = np.asarray(q, dtype=np.float64)
         if self._wp is None:
             return np.zeros(qa.shape[:-1])
-        e = self._pull(qa)
-        return -0.5 * self.gain * np.sum(e * e, axis=-1)
+        r = np.linalg.norm(self._wp - qa, axis=-1)
+        return -self.gain * np.where(r <= self.reach, 0.5 * r * r, self.reach * r - 0.5 * self.reach**2)
 
     def gradient(self, arm: Arm, q: ArrayLike) -> NDArray[np.float64]:
+        """The pull ``xi = gain e min(1, reach / |e|)``, ``e = q_w - q`` (rad); zeros with no waypoint."""
         qa = np.asarray(q, dtype=np.float64)
-        if qa.shape == (self.arm.n,):
-            self._update(qa)
         if self._wp is None:
             return np.zeros_like(qa)
         return self.gain * self._pull(qa)
 
     def _pull(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """``q_w - q`` (rad), scaled down so that no joint's exceeds ``reach``."""
+        """``q_w - q`` (rad), scaled down to norm ``reach`` where longer."""
         e = self._wp - q  # type: ignore[operator]
-        m = float(np.max(np.abs(e))) if e.ndim == 1 else 0.0
-        if m > self.reach:
-            e = e * (self.reach / m)
-        elif e.ndim > 1:
-            big = np.max(np.abs(e), axis=-1, keepdims=True)
-            e = e * np.minimum(1.0, self.reach / np.maximum(big, 1e-300))
-        return e
+        r = np.linalg.norm(e, axis=-1, keepdims=True)
+        return e * np.minimum(1.0, self.reach / np.maximum(r, 1e-300))
 
     def add_to(self, arm: Arm, q: NDArray[np.float64], weight: float, out: NDArray[np.float64]) -> None:
         """``out[:n] += weight * xi(q)`` and ``out[n] += weight * p(q)``: the resolvers' path (beside
@@ -264,13 +266,12 @@ class SelfMotionScan(Objective):
             out: (n + 1,) float64: the gradient (rad) then the value, accumulated.
         """
         qa = np.asarray(q, dtype=np.float64)
-        self._update(qa)
+        self.update(qa)
         if self._wp is None:
             return
         n = self.arm.n
-        e = self._pull(qa)
-        out[:n] += (weight * self.gain) * e
-        out[n] += -0.5 * weight * self.gain * float(e @ e)
+        out[:n] += weight * self.gradient(arm, qa)
+        out[n] += weight * float(self.value(arm, qa))
 
     def describe(self) -> dict:
         return {"kind": self.name, "samples": self.samples, "period": self.period, "lead": self.lead,
